@@ -1,0 +1,175 @@
+"""A precompiled codec for the bus contract, byte-identical to cantools.
+
+cantools decodes a 48-byte frame in tens of microseconds; the motion loop needs several per 8 ms
+tick at 40x real time, so the hot path uses ``struct`` formats compiled once from the DBC.  Every
+signal in ``ers7.dbc`` is a byte-aligned little-endian integer, which is what makes a plain
+``struct`` format exact; :class:`FrameCodec` refuses a database that breaks that rule.
+``tests/test_codec.py`` proves with hypothesis that encode and decode agree with cantools for
+every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
+
+>>> from ers7.contract import load_database
+>>> codec = FrameCodec(load_database())
+>>> data = codec.encode("TickDone", {"tick": 7})
+>>> codec.decode(codec.frame_id("TickDone"), data)
+{'tick': 7}
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from ers7.errors import CodecError, FrameLengthError, SignalRangeError, UnknownFrameError
+
+_STRUCT_CHAR = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "h",
+                (32, False): "I", (32, True): "i", (64, False): "Q", (64, True): "q"}
+
+
+@dataclass(frozen=True)
+class CompiledMessage:
+    """One message of the contract, compiled to a ``struct`` layout."""
+
+    frame_id: int
+    name: str
+    length: int
+    senders: tuple[str, ...]
+    signal_names: tuple[str, ...]  # in payload order
+    scales: tuple[float, ...]
+    offsets: tuple[float, ...]
+    minimums: tuple[float, ...]
+    maximums: tuple[float, ...]
+    raw_minimums: tuple[int, ...]
+    raw_maximums: tuple[int, ...]
+    layout: struct.Struct
+
+
+def _compile(message) -> CompiledMessage:
+    fields = sorted(message.signals, key=lambda s: s.start)
+    fmt, pos = "<", 0
+    for s in fields:
+        if s.byte_order != "little_endian" or s.start % 8 or (s.length, s.is_signed) not in _STRUCT_CHAR:
+            raise CodecError(f"signal {message.name}.{s.name} is not a byte-aligned little-endian "
+                             f"8/16/32/64-bit integer; the precompiled codec cannot represent it")
+        if s.conversion.is_float or s.choices:
+            raise CodecError(f"signal {message.name}.{s.name} uses float or choice values, "
+                             f"which the precompiled codec does not support")
+        start_byte = s.start // 8
+        if start_byte < pos:
+            raise CodecError(f"signal {message.name}.{s.name} overlaps the previous signal")
+        fmt += "x" * (start_byte - pos) + _STRUCT_CHAR[(s.length, s.is_signed)]
+        pos = start_byte + s.length // 8
+    if pos > message.length:
+        raise CodecError(f"message {message.name}: signals run past its {message.length} bytes")
+    fmt += "x" * (message.length - pos)
+    raw_bounds = [(-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed
+                  else (0, (1 << s.length) - 1) for s in fields]
+    return CompiledMessage(
+        frame_id=message.frame_id,
+        name=message.name,
+        length=message.length,
+        senders=tuple(message.senders),
+        signal_names=tuple(s.name for s in fields),
+        scales=tuple(s.scale for s in fields),
+        offsets=tuple(s.offset for s in fields),
+        minimums=tuple(s.minimum if s.minimum is not None else float("-inf") for s in fields),
+        maximums=tuple(s.maximum if s.maximum is not None else float("inf") for s in fields),
+        raw_minimums=tuple(b[0] for b in raw_bounds),
+        raw_maximums=tuple(b[1] for b in raw_bounds),
+        layout=struct.Struct(fmt),
+    )
+
+
+class FrameCodec:
+    """Encode and decode the contract's frames with precompiled ``struct`` layouts.
+
+    Values are physical (scaled) numbers, as in cantools.  Encoding checks every value against
+    the signal's [minimum, maximum] like cantools' strict mode; decoding checks the payload
+    length and, with ``check_ranges=True``, the decoded values.  Errors name the message, the
+    signal, the bound and the value.
+    """
+
+    def __init__(self, database) -> None:
+        self._by_id: dict[int, CompiledMessage] = {}
+        self._by_name: dict[str, CompiledMessage] = {}
+        for m in database.messages:
+            c = _compile(m)
+            self._by_id[c.frame_id] = c
+            self._by_name[c.name] = c
+
+    @property
+    def messages(self) -> tuple[CompiledMessage, ...]:
+        return tuple(self._by_id.values())
+
+    def message(self, name_or_id: str | int) -> CompiledMessage:
+        """The compiled message by name or frame ID; raises :class:`UnknownFrameError`."""
+        table = self._by_name if isinstance(name_or_id, str) else self._by_id
+        try:
+            return table[name_or_id]
+        except KeyError:
+            shown = name_or_id if isinstance(name_or_id, str) else f"0x{name_or_id:03X}"
+            valid = ", ".join(sorted(self._by_name))
+            raise UnknownFrameError(f"frame {shown!s} is not in the bus contract; known: {valid}") from None
+
+    def frame_id(self, name: str) -> int:
+        return self.message(name).frame_id
+
+    def knows(self, frame_id: int) -> bool:
+        return frame_id in self._by_id
+
+    # --- encoding --------------------------------------------------------------------------
+    def encode(self, name_or_id: str | int, values: Mapping[str, float]) -> bytes:
+        """Encode a mapping of physical values, as ``cantools`` ``Message.encode`` does."""
+        m = self.message(name_or_id)
+        try:
+            ordered = [values[n] for n in m.signal_names]
+        except KeyError as e:
+            raise CodecError(f"message {m.name}: missing signal {e.args[0]!r}") from None
+        return self.encode_values(m, ordered)
+
+    def encode_values(self, m: CompiledMessage | str | int, values: Sequence[float]) -> bytes:
+        """Encode physical values given in payload order (the fast path)."""
+        if not isinstance(m, CompiledMessage):
+            m = self.message(m)
+        if len(values) != len(m.signal_names):
+            raise CodecError(f"message {m.name}: {len(values)} values given, "
+                             f"{len(m.signal_names)} signals expected")
+        raws = []
+        for v, name, scale, offset, lo, hi, rlo, rhi in zip(
+                values, m.signal_names, m.scales, m.offsets, m.minimums, m.maximums,
+                m.raw_minimums, m.raw_maximums):
+            if not (lo <= v <= hi):  # also refuses NaN
+                raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} is outside "
+                                       f"[{lo}, {hi}]")
+            # cantools: round((value - offset) / scale) for integer signals (banker's rounding)
+            raw = round((v - offset) / scale)
+            if not (rlo <= raw <= rhi):
+                raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} does not fit its "
+                                       f"raw range [{rlo}, {rhi}]")
+            raws.append(raw)
+        return m.layout.pack(*raws)
+
+    # --- decoding --------------------------------------------------------------------------
+    def decode_values(self, frame_id: int, data: bytes | bytearray | memoryview,
+                      check_ranges: bool = False) -> tuple[float, ...]:
+        """Physical values in payload order; raises :class:`CodecError` subclasses."""
+        m = self._by_id.get(frame_id)
+        if m is None:
+            self.message(frame_id)  # raises UnknownFrameError with the list of known frames
+        if len(data) != m.length:
+            raise FrameLengthError(f"message {m.name} (0x{frame_id:03X}): payload of {len(data)} "
+                                   f"bytes, the contract says {m.length}")
+        raws = m.layout.unpack(data)
+        vals = tuple(r * s + o for r, s, o in zip(raws, m.scales, m.offsets))
+        if check_ranges:
+            for v, name, lo, hi in zip(vals, m.signal_names, m.minimums, m.maximums):
+                if not (lo <= v <= hi):
+                    raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} is outside "
+                                           f"[{lo}, {hi}]")
+        return vals
+
+    def decode(self, frame_id: int, data: bytes | bytearray | memoryview,
+               check_ranges: bool = False) -> dict[str, float]:
+        """Decode to a ``{signal: physical value}`` dict, as ``cantools`` does."""
+        m = self.message(frame_id)
+        return dict(zip(m.signal_names, self.decode_values(frame_id, data, check_ranges)))

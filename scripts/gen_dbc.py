@@ -1,0 +1,183 @@
+"""Generate ``ers7/contract/ers7.dbc``, the bus contract, with cantools.
+
+The DBC file is the contract and is committed; this script is how it was written, so that the
+fifteen near-identical joint signals are not typed by hand.  ``tests/test_contract.py`` checks
+the committed file equals this script's output.
+
+    python scripts/gen_dbc.py            # rewrite the DBC
+    python scripts/gen_dbc.py --check    # exit 1 if the committed file differs
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Message, Node, Signal
+from cantools.database.conversion import LinearConversion
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from ers7 import spec  # noqa: E402
+
+DBC_PATH = ROOT / "ers7" / "contract" / "ers7.dbc"
+
+BODY, RUNTIME, CAMERA = "ERS7_BODY", "ERS7_RUNTIME", "ERS7_CAMERA"
+
+
+def sig(name, start, length, *, signed=False, scale=1, offset=0, lo=None, hi=None, unit=None,
+        receivers=(), comment=None):
+    # Choice values and float signals are not used: every signal is a byte-aligned little-endian
+    # integer, which is what the precompiled codec relies on.
+    return Signal(
+        name=name,
+        start=start,
+        length=length,
+        byte_order="little_endian",
+        is_signed=signed,
+        conversion=LinearConversion(scale=scale, offset=offset, is_float=False),
+        minimum=lo,
+        maximum=hi,
+        unit=unit,
+        receivers=list(receivers),
+        comment=comment,
+    )
+
+
+def msg(frame_id, name, length, sender, signals, comment):
+    return Message(
+        frame_id=frame_id,
+        name=name,
+        length=length,
+        signals=signals,
+        senders=[sender],
+        comment=comment,
+        is_fd=True,
+        strict=True,
+    )
+
+
+VFRAME_CHOICES = ["StandardCAN", "ExtendedCAN", "reserved", "J1939PG", *["reserved"] * 10,
+                  "StandardCAN_FD", "ExtendedCAN_FD"]
+ANGLE_SCALE = 0.0001  # rad per bit (0.1 mrad); int16 covers +-3.2767 rad
+ANGLE_LIMIT = 3.2767
+
+
+def joint_signals(prefix_byte, receivers, what):
+    out = []
+    for i, name in enumerate(spec.JOINT_NAMES):
+        out.append(sig(f"{name}_rad", (prefix_byte + 2 * i) * 8, 16, signed=True, scale=ANGLE_SCALE,
+                       lo=-ANGLE_LIMIT, hi=ANGLE_LIMIT, unit="rad", receivers=receivers,
+                       comment=f"{what} of {name}, 0.1 mrad per bit"))
+    return out
+
+
+def build():
+    msgs = [
+        msg(0x010, "Sync", 12, BODY, [
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME, CAMERA],
+                comment="motion tick number, 8 ms each"),
+            sig("sim_time_us", 32, 64, lo=0, hi=18446744073709551615, unit="us", receivers=[RUNTIME],
+                comment="simulated time at the start of this tick"),
+        ], "Start of a motion tick; the body node is the clock master."),
+        msg(0x020, "JointCommand", 48, RUNTIME, [
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[BODY],
+                comment="the Sync tick this command answers"),
+            *joint_signals(4, [BODY], "commanded angle"),
+        ], "Joint setpoints for the 12 leg and 3 head joints, radians, 0.1 mrad per bit."),
+        msg(0x028, "TickDone", 4, RUNTIME, [
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[BODY],
+                comment="the runtime has finished this tick"),
+        ], "The runtime finished a tick; in lockstep the body waits for it."),
+        msg(0x030, "JointState", 48, BODY, [
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME]),
+            *joint_signals(4, [RUNTIME], "measured angle"),
+            sig("fault_bits", 34 * 8, 16, lo=0, hi=32767, receivers=[RUNTIME],
+                comment="bit i set: joint i received a command outside its limits (clamped)"),
+            sig("saturated_bits", 36 * 8, 16, lo=0, hi=32767, receivers=[RUNTIME],
+                comment="bit i set: joint i is moving at its maximum speed or is blocked"),
+        ], "Measured joint angles (radians, 0.1 mrad per bit) and servo status bits."),
+        msg(0x040, "Sensors", 24, BODY, [
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME]),
+            sig("chest_ir_mm", 32, 16, lo=0, hi=2000, unit="mm", receivers=[RUNTIME],
+                comment="chest IR distance, valid range 100-900 mm; see range_flags"),
+            sig("head_near_ir_mm", 48, 16, lo=0, hi=2000, unit="mm", receivers=[RUNTIME],
+                comment="head near IR distance, valid range 50-500 mm"),
+            sig("head_far_ir_mm", 64, 16, lo=0, hi=2000, unit="mm", receivers=[RUNTIME],
+                comment="head far IR distance, valid range 200-1500 mm"),
+            sig("accel_x_m_s2", 80, 16, signed=True, scale=0.001, lo=-19.62, hi=19.62, unit="m/s^2",
+                receivers=[RUNTIME], comment="accelerometer, body x (forward), +-2 g"),
+            sig("accel_y_m_s2", 96, 16, signed=True, scale=0.001, lo=-19.62, hi=19.62, unit="m/s^2",
+                receivers=[RUNTIME], comment="accelerometer, body y (left)"),
+            sig("accel_z_m_s2", 112, 16, signed=True, scale=0.001, lo=-19.62, hi=19.62, unit="m/s^2",
+                receivers=[RUNTIME], comment="accelerometer, body z (up); reads +g standing"),
+            sig("switch_bits", 128, 8, lo=0, hi=63, receivers=[RUNTIME],
+                comment="bit 0-3 paw lf, rf, lh, rh pressed; bit 4 chin; bit 5 back"),
+            sig("range_flags", 136, 8, lo=0, hi=7, receivers=[RUNTIME],
+                comment="bit set: that IR saw nothing in range (0 chest, 1 head near, 2 head far)"),
+            sig("battery_pct", 144, 8, scale=0.5, lo=0, hi=100, unit="%", receivers=[RUNTIME],
+                comment="battery charge, 0.5 % per bit"),
+            sig("battery_mv", 152, 16, lo=0, hi=9000, unit="mV", receivers=[RUNTIME]),
+        ], "Body sensors sampled at this tick."),
+        msg(0x060, "FrameReady", 16, CAMERA, [
+            sig("seq", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME],
+                comment="camera frame sequence number"),
+            sig("slot", 32, 8, lo=0, hi=63, receivers=[RUNTIME],
+                comment="shared-memory ring slot holding the frame"),
+            sig("capture_time_us", 40, 64, lo=0, hi=18446744073709551615, unit="us", receivers=[RUNTIME],
+                comment="simulated time the exposure started"),
+        ], "A 208x160 YUV camera frame is ready in a shared-memory slot."),
+    ]
+    for node_id, (node, receivers) in enumerate(
+            [(BODY, [RUNTIME]), (RUNTIME, [BODY]), (CAMERA, [RUNTIME])], start=1):
+        short = node.split("_", 1)[1].title()
+        msgs.append(msg(0x700 + node_id, f"Heartbeat{short}", 16, node, [
+            sig("counter", 0, 32, lo=0, hi=4294967295, receivers=receivers,
+                comment="heartbeats sent since start"),
+            sig("state", 32, 8, lo=0, hi=3, receivers=receivers,
+                comment="0 starting, 1 running, 2 link lost, 3 fault"),
+            sig("rx_frames", 40, 32, lo=0, hi=4294967295, receivers=receivers,
+                comment="frames received since start"),
+            sig("rx_rejected", 72, 16, lo=0, hi=65535, receivers=receivers,
+                comment="received frames rejected by validation (saturates)"),
+            sig("late_commands", 88, 16, lo=0, hi=65535, receivers=receivers,
+                comment="body: ticks whose command came late or never; runtime: ticks overrun"),
+            sig("tx_errors", 104, 16, lo=0, hi=65535, receivers=receivers,
+                comment="frames that failed to send"),
+        ], f"Status of the {short.lower()} node, sent every 125 ticks (1 s)."))
+    nodes = [Node(BODY, comment="fieldsim VirtualERS7: servos, sensors, clock master"),
+             Node(RUNTIME, comment="onboard software: motion, perception, behaviour"),
+             Node(CAMERA, comment="fieldsim head camera: announces shared-memory frames")]
+    draft = cantools.database.can.Database(messages=msgs, nodes=nodes, version="ers7-1").as_dbc_string()
+    # cantools marks frames FD through the BusType and VFrameFormat attributes; declaring them in
+    # the text and loading it back lets cantools write the canonical form itself.
+    fd_attrs = "\n".join([
+        'BA_DEF_  "BusType" STRING ;',
+        'BA_DEF_ BO_  "VFrameFormat" ENUM  ' + ",".join(f'"{c}"' for c in VFRAME_CHOICES) + ";",
+        'BA_DEF_DEF_  "BusType" "CAN FD";',
+        'BA_DEF_DEF_  "VFrameFormat" "StandardCAN";',
+        'BA_ "BusType" "CAN FD";',
+        *(f'BA_ "VFrameFormat" BO_ {m.frame_id} {VFRAME_CHOICES.index("StandardCAN_FD")};' for m in msgs),
+    ])
+    return cantools.database.load_string(draft + "\n" + fd_attrs + "\n", database_format="dbc", strict=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--check", action="store_true")
+    args = ap.parse_args()
+    text = build().as_dbc_string().replace("\r\n", "\n")  # cantools writes CRLF; keep git diffs plain
+    if args.check:
+        same = DBC_PATH.exists() and DBC_PATH.read_text() == text
+        print("ers7.dbc is up to date" if same else "ers7.dbc differs from scripts/gen_dbc.py")
+        return 0 if same else 1
+    DBC_PATH.write_text(text)
+    print(f"wrote {DBC_PATH}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
