@@ -81,3 +81,151 @@ def up_vector_in_body(a: float, b: float) -> np.ndarray:
     """Unit 'up' (the ground normal) in the body frame for a ground plane with slopes a, b."""
     n = np.array([-a, -b, 1.0])
     return n / math.sqrt(float(n @ n))
+
+
+# --- inverse kinematics -----------------------------------------------------------------------
+#
+# The exact inverse of ``foot_positions_mm``.  Per leg: the abductor is the angle of the foot
+# about the body x axis seen from the J1 axis; the rest is a planar two-link problem in the leg's
+# sagittal plane, the second link being the (straight) knee-to-pad vector of length ``L`` at a
+# fixed angle ``gamma`` = atan2(pad_forward, pad_down) from the shin.  We take the knee branch
+# ``knee >= gamma`` (the lower leg folded the way positive knee folds it), which covers the whole
+# workspace; the other branch exists only near full extension (knee in [-25 deg, gamma]).
+
+_TWO_PI = 2.0 * math.pi
+
+
+class _LegIK:
+    """Constants of one leg's IK, precomputed so a solve is plain float arithmetic (no numpy)."""
+
+    __slots__ = ("hip_x", "hip_y", "sx", "sy", "upper", "lower", "gamma", "d_max", "d_min",
+                 "r_lo", "r_hi", "ab_lo", "ab_hi", "k_lo", "k_hi", "ul2", "two_ul")
+
+    def __init__(self, leg: int) -> None:
+        base = 3 * leg
+        self.hip_x = float(HIP_POSITIONS_MM[leg, 0])
+        self.hip_y = float(HIP_POSITIONS_MM[leg, 1])
+        self.sx = float(LEG_X_SIGN[leg])
+        self.sy = float(LEG_Y_SIGN[leg])
+        a, b = (float(v) for v in PAD_VECTORS_MM[leg])
+        self.upper = spec.UPPER_LEG_MM
+        self.lower = math.hypot(a, b)
+        self.gamma = math.atan2(a, b)
+        self.r_lo, self.r_hi = spec.JOINT_MIN_RAD[base], spec.JOINT_MAX_RAD[base]
+        self.ab_lo, self.ab_hi = spec.JOINT_MIN_RAD[base + 1], spec.JOINT_MAX_RAD[base + 1]
+        self.k_lo, self.k_hi = spec.JOINT_MIN_RAD[base + 2], spec.JOINT_MAX_RAD[base + 2]
+        self.ul2 = self.upper ** 2 + self.lower ** 2
+        self.two_ul = 2.0 * self.upper * self.lower
+        # Hip-to-foot distance spans [d(knee_max), d(gamma)] on our branch: d^2 = U^2 + L^2 +
+        # 2UL cos(gamma - knee).
+        self.d_max = self.upper + self.lower
+        k_fold = min(self.k_hi, self.gamma + math.pi)
+        self.d_min = math.sqrt(self.ul2 + self.two_ul * math.cos(self.gamma - k_fold))
+
+    def solve(self, x: float, y: float, z: float) -> tuple[float, float, float, bool]:
+        """Joint angles (rotator, abductor, knee) in rad for a foot target in the body frame (mm).
+
+        Returns ``clamped=True`` when the target lay outside the workspace or the joint limits and
+        the angles reach the nearest point we could find instead (never NaN for finite input).
+        """
+        clamped = False
+        u = self.sx * (x - self.hip_x)          # along the leg's own 'forward'
+        w = self.sy * (y - self.hip_y)          # outward from the J1 axis
+        ab = math.atan2(w, -z)                  # FK: w = rho sin(ab), z = -rho cos(ab)
+        if ab < self.ab_lo or ab > self.ab_hi:
+            ab = self.ab_lo if ab < self.ab_lo else self.ab_hi
+            clamped = True
+        # In-plane depth: the target projected onto the leg plane for this abductor angle.
+        depth = w * math.sin(ab) - z * math.cos(ab)
+        d = math.hypot(u, depth)
+        if d > self.d_max or d < self.d_min:
+            if d < 1e-9:  # on the J1 axis: no direction, so reach straight down
+                u, depth, d = 0.0, 1.0, 1.0
+            scale = (self.d_max if d > self.d_max else self.d_min) / d
+            u, depth, d = u * scale, depth * scale, d * scale
+            clamped = True
+        c = (d * d - self.ul2) / self.two_ul
+        c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # rounding at the workspace edge
+        phi = -math.acos(c)                      # relative link angle gamma - knee, <= 0
+        knee = self.gamma - phi
+        if knee > self.k_hi:
+            knee, phi, clamped = self.k_hi, self.gamma - self.k_hi, True
+        beta = math.atan2(u, depth)              # target direction from straight down
+        beta0 = math.atan2(self.lower * math.sin(phi), self.upper + self.lower * math.cos(phi))
+        rot = beta - beta0
+        if rot > math.pi:
+            rot -= _TWO_PI
+        elif rot < -math.pi:
+            rot += _TWO_PI
+        if rot < self.r_lo or rot > self.r_hi:
+            rot = self.r_lo if rot < self.r_lo else self.r_hi
+            clamped = True
+        return rot, ab, knee, clamped
+
+
+_LEG_IK = tuple(_LegIK(i) for i in range(4))
+
+
+def leg_ik_one(leg: int | str, foot_mm) -> tuple[tuple[float, float, float], bool]:
+    """Inverse kinematics of one leg: ((rotator, abductor, knee) rad, clamped) for a foot target.
+
+    ``leg`` is an index or name from :data:`ers7.spec.LEGS`; ``foot_mm`` is the pad centre
+    (x, y, z) in the body frame, mm.  An unreachable target (or one needing angles outside the
+    :mod:`ers7.spec` limits) is clamped to the workspace and reported with ``clamped=True``.
+    Raises ``ValueError`` for an unknown leg or a non-finite / wrongly shaped target.
+
+    >>> angles, clamped = leg_ik_one("lf", (93.3, 62.5, -141.0))
+    >>> [round(a, 3) for a in angles], clamped
+    ([0.0, 0.0, 0.0], False)
+    """
+    if isinstance(leg, str):
+        if leg not in spec.LEGS:
+            raise ValueError(f"unknown leg {leg!r}; valid legs: {', '.join(spec.LEGS)}")
+        leg = spec.LEGS.index(leg)
+    if not (isinstance(leg, int) and 0 <= leg < 4):
+        raise ValueError(f"leg index must be 0..3, got {leg!r}")
+    p = np.asarray(foot_mm, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"expected a finite (x, y, z) foot target in mm, got {foot_mm!r}")
+    rot, ab, knee, clamped = _LEG_IK[leg].solve(float(p[0]), float(p[1]), float(p[2]))
+    return (rot, ab, knee), clamped
+
+
+def leg_ik_into(targets_mm, out: list) -> int:
+    """Fast path of :func:`leg_ik` for the 8 ms motion loop: plain floats, no validation.
+
+    ``targets_mm`` is a flat sequence of 12 floats (x, y, z per leg, :data:`ers7.spec.LEGS`
+    order); writes 12 angles into ``out[0:12]`` and returns how many legs were clamped.  The
+    caller guarantees finite input (the gait engine builds its targets from validated values).
+    """
+    n = 0
+    for i, ik in enumerate(_LEG_IK):
+        j = 3 * i
+        r, a, k, c = ik.solve(targets_mm[j], targets_mm[j + 1], targets_mm[j + 2])
+        out[j] = r
+        out[j + 1] = a
+        out[j + 2] = k
+        n += c
+    return n
+
+
+def leg_ik(foot_targets_mm) -> tuple[np.ndarray, int]:
+    """Inverse of :func:`foot_positions_mm`: 12 leg angles (rad, JOINT_NAMES order) and a count.
+
+    ``foot_targets_mm`` is a (4, 3) array of pad centres in the body frame (legs in
+    :data:`ers7.spec.LEGS` order).  Inside the workspace ``foot_positions_mm(leg_ik(p)[0]) == p``;
+    a target out of reach or beyond a joint limit is clamped (angles stay inside the
+    :mod:`ers7.spec` limits) and counted in the returned number of clamped legs.  Never NaN.
+    Raises ``ValueError`` when the input is not 4x3 finite numbers.
+
+    >>> import numpy as np
+    >>> q, n = leg_ik(foot_positions_mm(np.full(12, 0.3)))
+    >>> bool(np.allclose(q, 0.3)), n
+    (True, 0)
+    """
+    p = np.asarray(foot_targets_mm, dtype=float)
+    if p.shape != (4, 3) or not np.all(np.isfinite(p)):
+        raise ValueError(f"expected a (4, 3) array of finite foot targets in mm, got {foot_targets_mm!r}")
+    out = [0.0] * 12
+    n = leg_ik_into(p.ravel().tolist(), out)
+    return np.array(out), n

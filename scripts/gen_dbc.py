@@ -63,7 +63,9 @@ def msg(frame_id, name, length, sender, signals, comment):
 VFRAME_CHOICES = ["StandardCAN", "ExtendedCAN", "reserved", "J1939PG", *["reserved"] * 10,
                   "StandardCAN_FD", "ExtendedCAN_FD"]
 ANGLE_SCALE = 0.0001  # rad per bit (0.1 mrad); int16 covers +-3.2767 rad
-ANGLE_LIMIT = 3.2767
+# Valid range +-135 deg: wider than every joint's limits (the servo clamps and flags those), so an
+# angle outside it is a corrupt frame, not a command to clamp.
+ANGLE_LIMIT = 2.3562
 
 
 def joint_signals(prefix_byte, receivers, what):
@@ -137,8 +139,8 @@ def build():
         msgs.append(msg(0x700 + node_id, f"Heartbeat{short}", 16, node, [
             sig("counter", 0, 32, lo=0, hi=4294967295, receivers=receivers,
                 comment="heartbeats sent since start"),
-            sig("state", 32, 8, lo=0, hi=3, receivers=receivers,
-                comment="0 starting, 1 running, 2 link lost, 3 fault"),
+            sig("state", 32, 8, lo=0, hi=4, receivers=receivers,
+                comment="0 starting, 1 running, 2 link lost, 3 fault, 4 done (job finished)"),
             sig("rx_frames", 40, 32, lo=0, hi=4294967295, receivers=receivers,
                 comment="frames received since start"),
             sig("rx_rejected", 72, 16, lo=0, hi=65535, receivers=receivers,

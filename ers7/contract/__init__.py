@@ -29,7 +29,7 @@ RUNTIME_NODE = "ERS7_RUNTIME"
 CAMERA_NODE = "ERS7_CAMERA"
 
 #: Heartbeat ``state`` values.
-NODE_STARTING, NODE_RUNNING, NODE_LINK_LOST, NODE_FAULT = 0, 1, 2, 3
+NODE_STARTING, NODE_RUNNING, NODE_LINK_LOST, NODE_FAULT, NODE_DONE = 0, 1, 2, 3, 4
 #: Heartbeats go out every this many ticks (1 s of robot time).
 HEARTBEAT_PERIOD_TICKS = 125
 

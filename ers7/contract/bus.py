@@ -47,8 +47,12 @@ def open_bus(url: str | BusUrl, *, receive_own_messages: bool = False):
     import can
 
     u = url if isinstance(url, BusUrl) else parse_bus_url(url)
+    extra = {}
+    if u.interface == "virtual":
+        # keep the sender's timestamp (sim time) so recorded logs are deterministic
+        extra["preserve_timestamps"] = True
     try:
         return can.Bus(interface=u.interface, channel=u.channel, fd=True,
-                       receive_own_messages=receive_own_messages)
+                       receive_own_messages=receive_own_messages, **extra)
     except (OSError, can.CanError) as e:
         raise LinkError(f"cannot open bus {u}: {e}") from e

@@ -1,0 +1,156 @@
+"""The ``ers7`` command line.
+
+    ers7 run SCENARIO [--bus URL] [--seed N] [--realtime] [--record FILE] [--json]
+    ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--json]
+    ers7 robot --bus URL --scenario S [--json]
+    ers7 bus dbc
+    ers7 bench bus [--json]
+    ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
+
+Exit codes: 0 success, 1 the job ran but failed (e.g. timeout), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
+from ers7.errors import ConfigError, Ers7Error
+
+BUS_HELP = f"bus URL (default {DEFAULT_BUS_URL}); valid forms: {'; '.join(VALID_FORMS)}"
+
+
+def _emit(report: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(report, sort_keys=True))
+        return
+    for k, v in report.items():
+        if isinstance(v, dict):
+            print(f"{k}:")
+            for k2, v2 in v.items():
+                print(f"    {k2}: {v2}")
+        else:
+            print(f"{k}: {v}")
+
+
+def cmd_run(a) -> int:
+    from ers7.launcher import run_scenario
+
+    report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record)
+    _emit(report, a.json)
+    return 0 if report.get("finished", True) else 1
+
+
+def cmd_sim(a) -> int:
+    from ers7.launcher import run_body
+
+    report = run_body(bus_url=a.bus, scenario=a.scenario, seed=a.seed, realtime=a.realtime,
+                      max_ticks=a.ticks, wait_s=a.wait_s)
+    _emit(report, a.json)
+    return 0
+
+
+def cmd_robot(a) -> int:
+    from ers7.launcher import run_robot
+
+    report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s)
+    _emit(report, a.json)
+    return 0 if report.get("finished") else 1
+
+
+def cmd_bus_dbc(a) -> int:
+    from ers7.contract import DBC_PATH
+
+    print(DBC_PATH)
+    return 0
+
+
+def cmd_bench_bus(a) -> int:
+    from ers7.benchmarks import bench_bus
+
+    report = bench_bus(ticks=a.ticks, vcan=a.vcan)
+    _emit(report, a.json)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log link and body warnings")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="run a scenario with body and runtime in this process")
+    p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/posture.toml")
+    p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
+    p.add_argument("--seed", type=int, default=0, help="seed of every random generator (default 0)")
+    p.add_argument("--realtime", action="store_true", help="tick on the wall clock instead of lockstep")
+    p.add_argument("--record", metavar="FILE", help="write the bus traffic as a python-can log (.log, .asc, .blf)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("sim", help="the body node (fieldsim) alone, e.g. over socketcan:vcan0")
+    p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
+    p.add_argument("--scenario", help="scenario TOML for the world side (start posture, world)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--realtime", action="store_true")
+    p.add_argument("--ticks", type=int, help="stop after this many ticks (default: the scenario's limit)")
+    p.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the runtime (s)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("robot", help="the onboard runtime alone, serving a body over the bus")
+    p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
+    p.add_argument("--scenario", required=True, help="scenario TOML for the robot side")
+    p.add_argument("--max-wall-s", type=float, default=None, help="give up after this many wall seconds")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_robot)
+
+    p = sub.add_parser("bus", help="the bus contract")
+    bsub = p.add_subparsers(dest="bus_command", required=True)
+    q = bsub.add_parser("dbc", help="print the path of the DBC file")
+    q.set_defaults(func=cmd_bus_dbc)
+
+    p = sub.add_parser("bench", help="speed and quality benchmarks (results: benchmarks/RESULTS.md)")
+    bench = p.add_subparsers(dest="bench_command", required=True)
+    q = bench.add_parser("bus", help="lockstep ticks per second over the bus")
+    q.add_argument("--ticks", type=int, default=5000)
+    q.add_argument("--vcan", default="auto", choices=("auto", "yes", "no"),
+                   help="also measure over socketcan:vcan0 (auto: if it exists)")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_bus)
+
+    import importlib
+    import importlib.util
+
+    # the learner's commands join when its CLI module exists (it is optional at import time)
+    if importlib.util.find_spec("learner.cli") is not None:
+        learner_cli = importlib.import_module("learner.cli")
+        if hasattr(learner_cli, "add_learn_command"):
+            learner_cli.add_learn_command(sub)
+        if hasattr(learner_cli, "add_bench_commands"):
+            learner_cli.add_bench_commands(bench)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING if a.verbose else logging.ERROR,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return a.func(a)
+    except ConfigError as e:
+        print(f"ers7: error: {e}", file=sys.stderr)
+        return 2
+    except Ers7Error as e:
+        print(f"ers7: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("ers7: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,188 @@
+"""Wiring both sides of the robot together: the only module that imports fieldsim *and* runtime.
+
+``run_scenario`` puts the body node (fieldsim) and the runtime link on one bus in one process:
+in lockstep it interleaves them on one thread (body publishes a tick, the runtime answers, the
+body advances), which is deterministic; in real time the body ticks on its own thread against
+the wall clock.  ``run_body`` and ``run_robot`` are the two halves for ``ers7 sim`` and
+``ers7 robot`` as separate processes.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from ers7 import scenario as scenario_mod
+from ers7.contract.bus import DEFAULT_BUS_URL, open_bus, parse_bus_url
+from ers7.errors import ConfigError, LinkTimeout
+
+RECORD_SUFFIXES = (".log", ".asc", ".blf")
+
+
+def make_world(sc: scenario_mod.Scenario):
+    from fieldsim.world import EmptyWorld
+
+    return EmptyWorld()
+
+
+def make_controller(sc: scenario_mod.Scenario):
+    from runtime.posture import PostureController
+
+    if sc.kind == "posture":
+        return PostureController(scenario_mod.posture_script(sc))
+    raise ConfigError(f"scenario kind {sc.kind!r} has no robot behaviour")
+
+
+def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
+    """A bus that hears all traffic and a python-can writer chosen by the file's extension."""
+    import can
+
+    p = Path(path)
+    if p.suffix not in RECORD_SUFFIXES:
+        raise ConfigError(f"record file {str(p)!r}: extension {p.suffix!r} is not valid; "
+                          f"valid: {', '.join(RECORD_SUFFIXES)}")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    bus = stack.enter_context(open_bus(bus_url))
+    writer = can.Logger(str(p))
+    stack.callback(writer.stop)
+    return bus, writer
+
+
+def _drain_to(bus, writer) -> int:
+    n = 0
+    while (m := bus.recv(0.0)) is not None:
+        writer(m)
+        n += 1
+    return n
+
+
+def body_report(node) -> dict:
+    st = node.stats
+    return {
+        "ticks": st.ticks,
+        "robot_time_s": round(node.sim_time_s, 3),
+        "commands": st.commands,
+        "late_commands": st.late_commands,
+        "missing_commands": st.missing_commands,
+        "overruns": st.overruns,
+        "servo_clamped_commands": node.servos.clamped_commands,
+        "rejected_frames": node.validator.rejected_total,
+        "rejected_by_reason": dict(node.validator.rejected),
+        "tx_errors": st.tx_errors,
+    }
+
+
+def robot_report(link, controller) -> dict:
+    out = dict(controller.report.as_dict()) if hasattr(controller, "report") else {}
+    st = link.stats
+    out.update({
+        "finished": bool(controller.finished),
+        "rejected_frames": link.validator.rejected_total,
+        "rejected_by_reason": dict(link.validator.rejected),
+        "link_losses": st.link_losses,
+        "link_restores": st.link_restores,
+        "incomplete_ticks": st.incomplete_ticks,
+        "tx_errors": st.tx_errors,
+    })
+    return out
+
+
+def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
+                 record: str | Path | None = None, max_ticks: int | None = None) -> dict:
+    """Run a scenario with both sides in this process; returns the JSON-ready report."""
+    from fieldsim.node import VirtualERS7
+    from runtime.link import Link
+
+    sc = scenario_mod.load_scenario(path)
+    parse_bus_url(bus_url)
+    limit = sc.max_ticks if max_ticks is None else max_ticks
+    wall0 = time.perf_counter()
+    with ExitStack() as stack:
+        body_bus = stack.enter_context(open_bus(bus_url))
+        robot_bus = stack.enter_context(open_bus(bus_url))
+        rec = open_recorder(stack, bus_url, record) if record else None
+        node = stack.enter_context(VirtualERS7(body_bus, np.random.default_rng(seed), make_world(sc),
+                                               clock="realtime" if realtime else "lockstep",
+                                               initial_rad=scenario_mod.start_pose_rad(sc)))
+        controller = make_controller(sc)
+        link = stack.enter_context(Link(robot_bus, controller))
+        recorded = 0
+        if realtime:
+            body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
+            body.start()
+            link.run(max_wall_s=limit * 0.008 * 3 + 5)
+            body.join(timeout=5)
+            if rec:
+                recorded += _drain_to(*rec)
+        else:
+            while not controller.finished and node.stats.ticks < limit:
+                node.publish_tick()
+                deadline = time.monotonic() + node.lockstep_timeout_s
+                while link.last_done_tick != node.tick and time.monotonic() < deadline:
+                    link.poll(0.0 if bus_url.startswith("virtual:") else 0.05)
+                if link.last_done_tick != node.tick:
+                    raise LinkTimeout(f"runtime did not answer tick {node.tick} within "
+                                      f"{node.lockstep_timeout_s} s")
+                node.wait_tick_done()
+                if rec:
+                    recorded += _drain_to(*rec)
+                node.advance()
+        wall = time.perf_counter() - wall0
+        report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
+                  "clock": "realtime" if realtime else "lockstep"}
+        report.update(robot_report(link, controller))
+        body = body_report(node)
+        report["rejected_frames"] += body["rejected_frames"]
+        report.update({
+            "robot_time_s": body["robot_time_s"],
+            "wall_time_s": round(wall, 3),
+            "realtime_factor": round(body["robot_time_s"] / wall, 2) if wall > 0 else None,
+            "late_commands": body["late_commands"],
+            "missing_commands": body["missing_commands"],
+            "servo_clamped_commands": body["servo_clamped_commands"],
+            "body": body,
+        })
+        if record:
+            report["recorded_frames"] = recorded
+            report["record"] = str(record)
+    return report
+
+
+def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: bool,
+             max_ticks: int | None, wait_s: float) -> dict:
+    """``ers7 sim``: the body node alone; waits up to ``wait_s`` for the runtime to appear."""
+    from fieldsim.node import VirtualERS7
+
+    sc = scenario_mod.load_scenario(scenario) if scenario else None
+    world = make_world(sc) if sc else None
+    start = scenario_mod.start_pose_rad(sc) if sc else None
+    limit = max_ticks if max_ticks is not None else (sc.max_ticks if sc else None)
+    wall0 = time.perf_counter()
+    with open_bus(bus_url) as bus, VirtualERS7(bus, np.random.default_rng(seed), world,
+                                               clock="realtime" if realtime else "lockstep",
+                                               initial_rad=start) as node:
+        if not node.wait_for_runtime(wait_s):
+            raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
+        node.run(max_ticks=limit)
+        out = body_report(node)
+    out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3),
+                "clock": "realtime" if realtime else "lockstep", "runtime_done": node.peer_done})
+    return out
+
+
+def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None) -> dict:
+    """``ers7 robot``: the onboard software alone, serving the body over the bus until done."""
+    from runtime.link import Link
+
+    sc = scenario_mod.load_scenario(scenario)
+    controller = make_controller(sc)
+    wall0 = time.perf_counter()
+    with open_bus(bus_url) as bus, Link(bus, controller) as link:
+        link.run(max_wall_s=max_wall_s)
+        out = robot_report(link, controller)
+    out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3)})
+    return out

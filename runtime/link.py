@@ -1,0 +1,223 @@
+"""The runtime's link to the body: read -> update -> write, once per 8 ms tick.
+
+Per tick the body sends ``Sync``, ``JointState`` and ``Sensors``; once both of the latter have
+arrived for the current Sync tick, the link asks its :class:`Controller` for joint targets and
+answers with ``JointCommand(tick)`` and ``TickDone(tick)``.  Every received frame is validated
+(:mod:`ers7.contract.validate`); bad ones are counted per reason and dropped.
+
+Heartbeat supervision: if nothing valid arrives from the body for ``link_timeout_s`` of wall time
+(default 0.5 s; the body sends at 125 Hz and a heartbeat every second), the link reports link
+loss, tells the controller, and stops commanding motion; the first valid body frame afterwards
+restores the link and the controller resumes from the measured posture.  Wall time is used here
+only because a silent peer has no sim time; nothing in motion or behaviour reads it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import can
+import numpy as np
+
+from ers7 import spec
+from ers7.contract import (FRAME_READY_ID, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_TICKS, JOINT_STATE_ID,
+                           NODE_DONE, NODE_LINK_LOST, NODE_RUNNING, NODE_STARTING, RUNTIME_NODE, SENSORS_ID,
+                           SYNC_ID, default_codec)
+from ers7.contract.validate import FrameValidator
+from runtime.frames import JointState, Sensors, TickInput
+
+_log = logging.getLogger("ers7.link")
+_U16_MAX = 65535
+
+
+class Controller(Protocol):
+    """What the link drives: the robot's onboard software above the bus."""
+
+    finished: bool
+
+    def update(self, inp: TickInput) -> np.ndarray | None:
+        """Joint targets (15 rad, JOINT_NAMES order) for this tick, or None to send none."""
+
+    def on_link_lost(self) -> None: ...
+
+    def on_link_restored(self) -> None: ...
+
+
+@dataclass
+class LinkStats:
+    ticks: int = 0  # ticks answered with TickDone
+    commands: int = 0
+    incomplete_ticks: int = 0  # a Sync came before the previous tick's state and sensors did
+    link_losses: int = 0
+    link_restores: int = 0
+    tx_errors: int = 0
+    rejected: dict = field(default_factory=dict)
+    body_heartbeats: int = 0
+    frames_ready: int = 0
+
+
+class Link:
+    """The runtime's bus client.  A context manager; ``close()`` is idempotent.
+
+    ``clock`` (wall seconds, monotonic) is injectable so tests can age the link without sleeping.
+    """
+
+    def __init__(self, bus, controller: Controller, *, link_timeout_s: float = 0.5,
+                 clock: Callable[[], float] = time.monotonic, own_bus: bool = False,
+                 on_frame_ready: Callable[[tuple], None] | None = None) -> None:
+        if not link_timeout_s > 0:
+            raise ValueError(f"link_timeout_s must be positive, got {link_timeout_s!r}")
+        self.bus = bus
+        self.controller = controller
+        self.link_timeout_s = link_timeout_s
+        self.clock = clock
+        self.codec = default_codec()
+        self.validator = FrameValidator(self.codec, RUNTIME_NODE)
+        self.stats = LinkStats()
+        self.state = NODE_STARTING
+        self.on_frame_ready = on_frame_ready
+        self._own_bus = own_bus
+        self._closed = False
+        self._last_body_rx = clock()
+        self._sync: tuple[int, float] | None = None
+        self._joints: JointState | None = None
+        self._sensors: Sensors | None = None
+        self.last_done_tick = -1
+        self._heartbeats = 0
+        self._m_cmd = self.codec.message("JointCommand")
+        self._m_done = self.codec.message("TickDone")
+        self._m_hb = self.codec.message("HeartbeatRuntime")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if self._own_bus:
+            self.bus.shutdown()
+
+    # --- sending -----------------------------------------------------------------------------
+    def _send(self, m, values, t_s: float) -> None:
+        msg = can.Message(arbitration_id=m.frame_id, data=self.codec.encode_values(m, values),
+                          is_fd=True, is_extended_id=False, timestamp=t_s)
+        try:
+            self.bus.send(msg)
+        except can.CanError as e:
+            self.stats.tx_errors += 1
+            _log.warning("runtime: send of %s failed: %s", m.name, e)
+
+    def send_heartbeat(self, t_s: float = 0.0) -> None:
+        st = self.stats
+        state = NODE_DONE if self.controller.finished else self.state
+        self._send(self._m_hb, (self._heartbeats, state, min(self.validator.accepted, 2**32 - 1),
+                                min(self.validator.rejected_total, _U16_MAX),
+                                min(st.incomplete_ticks, _U16_MAX), min(st.tx_errors, _U16_MAX)), t_s)
+        self._heartbeats += 1
+
+    # --- receiving ---------------------------------------------------------------------------
+    def handle(self, msg) -> None:
+        ok = self.validator.check(msg)
+        self.stats.rejected = dict(self.validator.rejected)
+        if ok is None:
+            return
+        fid, v = ok
+        if fid == FRAME_READY_ID:
+            self.stats.frames_ready += 1
+            if self.on_frame_ready is not None:
+                self.on_frame_ready(v)
+            return
+        # any valid body frame proves the body alive
+        self._last_body_rx = self.clock()
+        if self.state != NODE_RUNNING:
+            if self.state == NODE_LINK_LOST:
+                self.stats.link_restores += 1
+                _log.warning("runtime: link to the body restored")
+                self.controller.on_link_restored()
+            self.state = NODE_RUNNING
+        if fid == SYNC_ID:
+            if self._sync is not None and self.last_done_tick != self._sync[0]:
+                self.stats.incomplete_ticks += 1
+            self._sync = (int(v[0]), v[1] * 1e-6)
+            self._joints = self._sensors = None
+        elif fid == JOINT_STATE_ID:
+            self._joints = JointState.from_values(v)
+        elif fid == SENSORS_ID:
+            self._sensors = Sensors.from_values(v)
+        elif fid == HEARTBEAT_BODY_ID:
+            self.stats.body_heartbeats += 1
+        self._maybe_update()
+
+    def _maybe_update(self) -> None:
+        s, j, se = self._sync, self._joints, self._sensors
+        if s is None or j is None or se is None or not (s[0] == j.tick == se.tick):
+            return
+        if self.last_done_tick == s[0]:
+            return
+        tick, t_s = s
+        targets = self.controller.update(TickInput(tick, t_s, j, se))
+        if targets is not None:
+            self._send(self._m_cmd, (tick, *np.clip(targets, -2.3562, 2.3562).tolist()), t_s)
+            self.stats.commands += 1
+        self._send(self._m_done, (tick,), t_s)
+        self.last_done_tick = tick
+        self.stats.ticks += 1
+        if tick % HEARTBEAT_PERIOD_TICKS == 0:
+            self.send_heartbeat(t_s)
+
+    def supervise(self) -> None:
+        """Declare link loss if the body has been silent longer than the timeout."""
+        if self.state == NODE_RUNNING and self.clock() - self._last_body_rx > self.link_timeout_s:
+            self.state = NODE_LINK_LOST
+            self.stats.link_losses += 1
+            _log.warning("runtime: body silent for more than %.3f s: link lost, motion stopped",
+                         self.link_timeout_s)
+            self.controller.on_link_lost()
+
+    def poll(self, timeout_s: float = 0.0) -> bool:
+        """Handle one frame if one arrives within ``timeout_s``; then supervise the link."""
+        msg = self.bus.recv(timeout_s)
+        if msg is not None:
+            self.handle(msg)
+        self.supervise()
+        return msg is not None
+
+    def drain(self) -> None:
+        while self.poll(0.0):
+            pass
+
+    def run(self, *, max_wall_s: float | None = None, startup_heartbeat_s: float = 0.1,
+            stop: Callable[[], bool] | None = None) -> LinkStats:
+        """Serve ticks until the controller is finished (then announce it), ``stop()`` or timeout.
+
+        Until the body's first frame arrives, a STARTING heartbeat goes out every
+        ``startup_heartbeat_s`` so a waiting body node knows the runtime is up.
+        """
+        start = self.clock()
+        last_hb = -1e9
+        while not self.controller.finished:
+            if stop is not None and stop():
+                break
+            now = self.clock()
+            if max_wall_s is not None and now - start > max_wall_s:
+                break
+            if self.state == NODE_STARTING and now - last_hb >= startup_heartbeat_s:
+                self.send_heartbeat()
+                last_hb = now
+            self.poll(0.02)
+        if self.controller.finished:
+            for _ in range(3):  # a frame may be lost; the body stops on the first it sees
+                self.send_heartbeat()
+        return self.stats
+
+
+def hold_targets(measured_rad: np.ndarray) -> np.ndarray:
+    """Targets that hold the measured posture (used after a link restore)."""
+    return np.clip(measured_rad, spec.JOINT_MIN_RAD, spec.JOINT_MAX_RAD)
