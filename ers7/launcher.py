@@ -49,15 +49,32 @@ def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
     bus = stack.enter_context(open_bus(bus_url))
     writer = can.Logger(str(p))
     stack.callback(writer.stop)
-    return bus, writer
+    return bus, writer, [0]
 
 
-def _drain_to(bus, writer) -> int:
-    n = 0
+def _drain_to(bus, writer, count: list[int]) -> None:
     while (m := bus.recv(0.0)) is not None:
         writer(m)
-        n += 1
-    return n
+        count[0] += 1
+
+
+def lockstep_tick(node, link, poll_s: float = 0.0, recorder=None) -> None:
+    """One deterministic lockstep tick with both sides on this thread.
+
+    The body publishes, the runtime answers (``poll_s`` is how long one receive may wait: 0 on
+    the in-process bus, where delivery is immediate), the body takes the answer and advances.
+    Raises :class:`LinkTimeout` if the runtime does not answer within the body's timeout.
+    """
+    node.publish_tick()
+    deadline = time.monotonic() + node.lockstep_timeout_s
+    while link.last_done_tick != node.tick and time.monotonic() < deadline:
+        link.poll(poll_s)
+    if link.last_done_tick != node.tick:
+        raise LinkTimeout(f"runtime did not answer tick {node.tick} within {node.lockstep_timeout_s} s")
+    node.wait_tick_done()
+    if recorder:
+        _drain_to(*recorder)
+    node.advance()
 
 
 def body_report(node) -> dict:
@@ -110,27 +127,17 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                                                initial_rad=scenario_mod.start_pose_rad(sc)))
         controller = make_controller(sc)
         link = stack.enter_context(Link(robot_bus, controller))
-        recorded = 0
         if realtime:
             body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
             body.start()
             link.run(max_wall_s=limit * 0.008 * 3 + 5)
             body.join(timeout=5)
             if rec:
-                recorded += _drain_to(*rec)
+                _drain_to(*rec)
         else:
+            poll_s = 0.0 if bus_url.startswith("virtual:") else 0.05
             while not controller.finished and node.stats.ticks < limit:
-                node.publish_tick()
-                deadline = time.monotonic() + node.lockstep_timeout_s
-                while link.last_done_tick != node.tick and time.monotonic() < deadline:
-                    link.poll(0.0 if bus_url.startswith("virtual:") else 0.05)
-                if link.last_done_tick != node.tick:
-                    raise LinkTimeout(f"runtime did not answer tick {node.tick} within "
-                                      f"{node.lockstep_timeout_s} s")
-                node.wait_tick_done()
-                if rec:
-                    recorded += _drain_to(*rec)
-                node.advance()
+                lockstep_tick(node, link, poll_s, recorder=rec)
         wall = time.perf_counter() - wall0
         report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
                   "clock": "realtime" if realtime else "lockstep"}
@@ -146,8 +153,8 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             "servo_clamped_commands": body["servo_clamped_commands"],
             "body": body,
         })
-        if record:
-            report["recorded_frames"] = recorded
+        if rec:
+            report["recorded_frames"] = rec[2][0]
             report["record"] = str(record)
     return report
 

@@ -62,6 +62,9 @@ def msg(frame_id, name, length, sender, signals, comment):
 
 VFRAME_CHOICES = ["StandardCAN", "ExtendedCAN", "reserved", "J1939PG", *["reserved"] * 10,
                   "StandardCAN_FD", "ExtendedCAN_FD"]
+# cantools scales through floats: above 2^53 a 64-bit value loses its last bits, so the contract
+# caps times at 2^53 - 1 us (285 years) and stays exact in every decoder.
+MAX_TIME_US = 2**53 - 1
 ANGLE_SCALE = 0.0001  # rad per bit (0.1 mrad); int16 covers +-3.2767 rad
 # Valid range +-135 deg: wider than every joint's limits (the servo clamps and flags those), so an
 # angle outside it is a corrupt frame, not a command to clamp.
@@ -82,8 +85,8 @@ def build():
         msg(0x010, "Sync", 12, BODY, [
             sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME, CAMERA],
                 comment="motion tick number, 8 ms each"),
-            sig("sim_time_us", 32, 64, lo=0, hi=18446744073709551615, unit="us", receivers=[RUNTIME],
-                comment="simulated time at the start of this tick"),
+            sig("sim_time_us", 32, 64, lo=0, hi=MAX_TIME_US, unit="us", receivers=[RUNTIME],
+                comment="simulated time at the start of this tick (< 2^53 us, 285 years)"),
         ], "Start of a motion tick; the body node is the clock master."),
         msg(0x020, "JointCommand", 48, RUNTIME, [
             sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[BODY],
@@ -129,7 +132,7 @@ def build():
                 comment="camera frame sequence number"),
             sig("slot", 32, 8, lo=0, hi=63, receivers=[RUNTIME],
                 comment="shared-memory ring slot holding the frame"),
-            sig("capture_time_us", 40, 64, lo=0, hi=18446744073709551615, unit="us", receivers=[RUNTIME],
+            sig("capture_time_us", 40, 64, lo=0, hi=MAX_TIME_US, unit="us", receivers=[RUNTIME],
                 comment="simulated time the exposure started"),
         ], "A 208x160 YUV camera frame is ready in a shared-memory slot."),
     ]

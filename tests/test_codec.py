@@ -1,0 +1,113 @@
+"""The precompiled codec is byte-identical to cantools for every message of the contract."""
+
+from __future__ import annotations
+
+import math
+
+import cantools
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ers7.contract import DBC_PATH, default_codec, load_database
+from ers7.contract.codec import FrameCodec
+from ers7.errors import CodecError, FrameLengthError, SignalRangeError, UnknownFrameError
+
+DB = cantools.database.load_file(str(DBC_PATH))
+CODEC = FrameCodec(DB)
+MESSAGES = [m.name for m in DB.messages]
+
+
+def physical_values(message):
+    """Hypothesis strategy of valid physical values: raw integers inside [min, max], scaled."""
+    fields = {}
+    for s in message.signals:
+        lo_raw = math.ceil((s.minimum - s.offset) / s.scale - 1e-9)
+        hi_raw = math.floor((s.maximum - s.offset) / s.scale + 1e-9)
+        bits_lo = -(1 << (s.length - 1)) if s.is_signed else 0
+        bits_hi = (1 << (s.length - 1)) - 1 if s.is_signed else (1 << s.length) - 1
+        lo_raw, hi_raw = max(lo_raw, bits_lo), min(hi_raw, bits_hi)
+        fields[s.name] = st.integers(lo_raw, hi_raw).map(
+            lambda r, s=s: r * s.scale + s.offset).filter(lambda v, s=s: s.minimum <= v <= s.maximum)
+    return st.fixed_dictionaries(fields)
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_encode_is_byte_identical_to_cantools(name, data):
+    m = DB.get_message_by_name(name)
+    values = data.draw(physical_values(m))
+    assert CODEC.encode(name, values) == m.encode(values, strict=True)
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_decode_equals_cantools_for_any_payload(name, data):
+    m = DB.get_message_by_name(name)
+    payload = data.draw(st.binary(min_size=m.length, max_size=m.length))
+    ours = CODEC.decode(m.frame_id, payload)
+    theirs = m.decode(payload, decode_choices=False, scaling=True)
+    assert ours == theirs
+    assert [type(v) for v in ours.values()] == [type(theirs[k]) for k in ours]
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_round_trip(name, data):
+    m = DB.get_message_by_name(name)
+    values = data.draw(physical_values(m))
+    back = CODEC.decode(m.frame_id, CODEC.encode(name, values), check_ranges=True)
+    for k, v in values.items():
+        assert back[k] == pytest.approx(v, abs=m.get_signal_by_name(k).scale / 2)
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@given(extra=st.integers(1, 16), short=st.booleans())
+def test_wrong_length_is_refused_with_the_lengths(name, extra, short):
+    m = DB.get_message_by_name(name)
+    n = max(0, m.length - extra) if short else m.length + extra
+    with pytest.raises(FrameLengthError, match=rf"{m.name}.*{n} bytes.*{m.length}"):
+        CODEC.decode(m.frame_id, bytes(n))
+
+
+@given(fid=st.integers(0, 0x7FF).filter(lambda i: not CODEC.knows(i)))
+def test_unknown_id_is_refused_listing_known_frames(fid):
+    with pytest.raises(UnknownFrameError, match="JointCommand"):
+        CODEC.decode(fid, bytes(8))
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@given(data=st.data())
+def test_out_of_range_value_is_refused_naming_signal_and_bound(name, data):
+    m = DB.get_message_by_name(name)
+    values = data.draw(physical_values(m))
+    sig = data.draw(st.sampled_from(m.signals))
+    bad = data.draw(st.sampled_from([sig.maximum + sig.scale * 2, sig.minimum - sig.scale * 2, float("nan")]))
+    values[sig.name] = bad
+    with pytest.raises(SignalRangeError, match=rf"{m.name}: signal {sig.name} = "):
+        CODEC.encode(name, values)
+    if not math.isnan(bad):  # cantools agrees the value is invalid
+        with pytest.raises(cantools.database.EncodeError):
+            m.encode(values, strict=True)
+
+
+def test_missing_signal_is_refused_by_name():
+    with pytest.raises(CodecError, match="missing signal 'tick'"):
+        CODEC.encode("TickDone", {})
+
+
+def test_decode_range_check_names_the_signal():
+    m = DB.get_message_by_name("JointCommand")
+    raw = bytearray(m.length)
+    raw[4:6] = (30000).to_bytes(2, "little", signed=True)  # 3.0 rad: outside +-2.3562
+    CODEC.decode(m.frame_id, bytes(raw))  # decoding alone does not judge values
+    with pytest.raises(SignalRangeError, match="lf_rotator_rad = 3.0"):
+        CODEC.decode(m.frame_id, bytes(raw), check_ranges=True)
+
+
+def test_default_codec_is_built_from_the_shipped_dbc():
+    assert {m.name for m in default_codec().messages} == set(MESSAGES)
+    assert load_database().get_message_by_name("Sync").frame_id == 0x010
