@@ -1,0 +1,170 @@
+"""Back to back: the body node and the runtime link on one bus, run on ``virtual`` and on ``vcan0``.
+
+One test class holds the suite; ``TestVirtual`` runs it on python-can's in-process bus and
+``TestVcan`` (marker ``vcan``) on real SocketCAN, natively or inside the test VM
+(``scripts/vcan_suite.sh``).
+"""
+
+from __future__ import annotations
+
+import os
+
+import can
+import numpy as np
+import pytest
+
+from ers7 import spec
+from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, NODE_RUNNING, SENSORS_ID, default_codec
+from ers7.contract.bus import open_bus
+from ers7.launcher import lockstep_tick, run_scenario
+from fieldsim.node import VirtualERS7
+from runtime.link import Link
+from runtime.posture import Keyframe, PostureController, PostureScript
+
+from .conftest import ROOT
+
+POSTURE = ROOT / "scenarios" / "posture.toml"
+CODEC = default_codec()
+
+
+def short_script():
+    stand = [0.0] * spec.JOINT_COUNT
+    stand[spec.joint_index("neck_pan")] = 0.5
+    return PostureScript([Keyframe("look", tuple(stand), move_s=0.4, hold_s=0.2)])
+
+
+def frame(fid, data, fd=True, extended=False):
+    return can.Message(arbitration_id=fid, data=data, is_fd=fd, is_extended_id=extended)
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+class BackToBack:
+    bus_url: str
+
+    @property
+    def poll_s(self) -> float:
+        return 0.0 if self.bus_url.startswith("virtual:") else 0.05
+
+    def test_posture_scenario_completes_and_tracks(self):
+        r = run_scenario(POSTURE, bus_url=self.bus_url, seed=3)
+        assert r["finished"]
+        assert r["keyframes_done"] == ["stand", "sit", "sit_look_left", "sit_look_right", "sit", "stand",
+                                       "stand_head_down", "stand"]
+        assert r["rejected_frames"] == 0 and r["missing_commands"] == 0 and r["late_commands"] == 0
+        # lag and speed caps make the servos trail the commands, but never by more than ~5 deg
+        assert 0.001 < r["max_tracking_error_rad"] < 0.09
+        assert r["ticks"] == r["body"]["ticks"]
+
+    def test_malformed_frames_are_counted_per_reason_and_dropped(self):
+        with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2, open_bus(self.bus_url) as evil:
+            node = VirtualERS7(b1, np.random.default_rng(0))
+            ctl = PostureController(short_script())
+            link = Link(b2, ctl)
+            good_sensors = CODEC.encode_values("Sensors", (0, 900, 500, 1500, 0, 0, 9.8, 15, 7, 100, 8400))
+            bad = {
+                "bad_length": frame(SENSORS_ID, good_sensors[:-4]),
+                "unknown_id": frame(0x555, bytes(8)),
+                "out_of_range": frame(HEARTBEAT_BODY_ID, CODEC.encode_values("HeartbeatBody", (0, 1, 0, 0, 0, 0))[:4]
+                                      + bytes([9]) + bytes(11)),
+                "unexpected_sender": frame(JOINT_COMMAND_ID, CODEC.encode_values(
+                    "JointCommand", (0,) + (0.0,) * 15)),
+                "not_fd": frame(0x010, bytes(8), fd=False),
+                "extended_id": frame(0x010, bytes(12), extended=True),
+            }
+            ticks = 0
+            while not ctl.finished:
+                if ticks == 20:
+                    for m in bad.values():
+                        evil.send(m)
+                lockstep_tick(node, link, self.poll_s)
+                ticks += 1
+            for _ in range(3):
+                link.poll(self.poll_s)  # anything still in flight
+            assert ctl.finished and node.stats.missing_commands == 0
+            got = dict(link.validator.rejected)
+            # the runtime hears all but the JointCommand, which it is not meant to receive
+            assert got == {k: 1 for k in bad}, got
+            # the body heard them too; to it the stray JointCommand (tick 0) is a valid but late one
+            assert dict(node.validator.rejected) == {k: 1 for k in bad if k != "unexpected_sender"}
+            assert node.stats.late_commands == 1
+
+    def test_link_loss_stops_motion_and_resumes_cleanly(self):
+        clock = FakeClock()
+        with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2, open_bus(self.bus_url) as spy:
+            node = VirtualERS7(b1, np.random.default_rng(1))
+            ctl = PostureController(short_script())
+            link = Link(b2, ctl, link_timeout_s=0.5, clock=clock)
+            for _ in range(20):
+                lockstep_tick(node, link, self.poll_s)
+                clock.t += 0.008
+            while spy.recv(0.05 if self.poll_s else 0.0) is not None:
+                pass
+            # the body goes silent for longer than the timeout
+            clock.t += 0.6
+            link.poll(self.poll_s)
+            assert link.state == NODE_LINK_LOST and link.stats.link_losses == 1 and ctl.link_lost
+            seen = []
+            while (m := spy.recv(0.05 if self.poll_s else 0.0)) is not None:
+                seen.append(m.arbitration_id)
+            assert JOINT_COMMAND_ID not in seen  # no motion commanded while the link is down
+            # the body returns where its servos are; the first command holds that posture
+            node.publish_tick()
+            for _ in range(5):
+                link.poll(self.poll_s)
+            assert link.state == NODE_RUNNING and link.stats.link_restores == 1 and not ctl.link_lost
+            node.wait_tick_done()
+            first = node.servos.setpoint_rad.copy()
+            assert np.allclose(first, node.servos.angle_rad, atol=0.01)
+            node.advance()
+            while not ctl.finished:
+                lockstep_tick(node, link, self.poll_s)
+            assert node.stats.missing_commands == 0
+
+    def test_out_of_limit_command_sets_the_fault_bit_the_runtime_sees(self):
+        class Greedy:
+            finished = False
+            faults = []
+
+            def update(self, inp):
+                self.faults.append(inp.joints.fault_bits)
+                cmd = np.zeros(spec.JOINT_COUNT)
+                cmd[spec.joint_index("neck_tilt1")] = 0.5  # tilt1 may not go above 0
+                return cmd
+
+            def on_link_lost(self):
+                pass
+
+            def on_link_restored(self):
+                pass
+
+        with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2:
+            node = VirtualERS7(b1, np.random.default_rng(2))
+            ctl = Greedy()
+            link = Link(b2, ctl)
+            for _ in range(3):
+                lockstep_tick(node, link, self.poll_s)
+            assert ctl.faults[0] == 0 and ctl.faults[1] == 1 << spec.joint_index("neck_tilt1")
+            assert node.servos.angle_rad[spec.joint_index("neck_tilt1")] <= 0.0
+
+
+class TestVirtual(BackToBack):
+    @pytest.fixture(autouse=True)
+    def _bus(self, channel_name):
+        self.bus_url = f"virtual:{channel_name}"
+
+
+@pytest.mark.vcan
+class TestVcan(BackToBack):
+    bus_url = "socketcan:vcan0"
+
+    @pytest.fixture(autouse=True)
+    def _need_vcan(self):
+        if not os.path.exists("/sys/class/net/vcan0"):
+            pytest.skip("no vcan0 here: run scripts/vcan_suite.sh (it boots a VM when the kernel lacks vcan)")
