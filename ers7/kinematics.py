@@ -90,7 +90,8 @@ def up_vector_in_body(a: float, b: float) -> np.ndarray:
 # sagittal plane, the second link being the (straight) knee-to-pad vector of length ``L`` at a
 # fixed angle ``gamma`` = atan2(pad_forward, pad_down) from the shin.  We take the knee branch
 # ``knee >= gamma`` (the lower leg folded the way positive knee folds it), which covers the whole
-# workspace; the other branch exists only near full extension (knee in [-25 deg, gamma]).
+# workspace; the other branch (knee in [-25 deg, gamma], near full extension) is used only when
+# the folded one would need a rotator beyond its limits.
 
 _TWO_PI = 2.0 * math.pi
 
@@ -133,9 +134,17 @@ class _LegIK:
         w = self.sy * (y - self.hip_y)          # outward from the J1 axis
         ab = math.atan2(w, -z)                  # FK: w = rho sin(ab), z = -rho cos(ab)
         if ab < self.ab_lo or ab > self.ab_hi:
-            ab = self.ab_lo if ab < self.ab_lo else self.ab_hi
-            clamped = True
-        # In-plane depth: the target projected onto the leg plane for this abductor angle.
+            # The same plane with the foot above the J1 axis (rotator beyond 90 degrees).
+            alt = ab - math.pi if ab > 0.0 else ab + math.pi
+            if self.ab_lo <= alt <= self.ab_hi:
+                ab = alt
+            else:
+                # Out of the abductor's range: the limit whose plane passes nearer the target.
+                off_lo = abs(w * math.cos(self.ab_lo) + z * math.sin(self.ab_lo))
+                off_hi = abs(w * math.cos(self.ab_hi) + z * math.sin(self.ab_hi))
+                ab = self.ab_lo if off_lo <= off_hi else self.ab_hi
+                clamped = True
+        # In-plane depth below the J1 axis: the target projected onto the leg plane.
         depth = w * math.sin(ab) - z * math.cos(ab)
         d = math.hypot(u, depth)
         if d > self.d_max or d < self.d_min:
@@ -146,21 +155,32 @@ class _LegIK:
             clamped = True
         c = (d * d - self.ul2) / self.two_ul
         c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # rounding at the workspace edge
-        phi = -math.acos(c)                      # relative link angle gamma - knee, <= 0
+        fold = math.acos(c)
+        beta = math.atan2(u, depth)              # target direction from straight down
+        # Knee branches: folded (knee = gamma + fold, the usual one) first, then extended.
+        for phi in (-fold, fold):
+            knee = self.gamma - phi
+            if knee > self.k_hi or knee < self.k_lo:
+                continue
+            rot = self._rotator(beta, phi)
+            if self.r_lo <= rot <= self.r_hi:
+                return rot, ab, knee, clamped
+        phi = -fold
         knee = self.gamma - phi
         if knee > self.k_hi:
-            knee, phi, clamped = self.k_hi, self.gamma - self.k_hi, True
-        beta = math.atan2(u, depth)              # target direction from straight down
-        beta0 = math.atan2(self.lower * math.sin(phi), self.upper + self.lower * math.cos(phi))
-        rot = beta - beta0
+            knee, phi = self.k_hi, self.gamma - self.k_hi
+        rot = self._rotator(beta, phi)
+        rot = self.r_lo if rot < self.r_lo else (self.r_hi if rot > self.r_hi else rot)
+        return rot, ab, knee, True
+
+    def _rotator(self, beta: float, phi: float) -> float:
+        """Rotator angle putting the foot at direction ``beta`` for relative link angle ``phi``."""
+        rot = beta - math.atan2(self.lower * math.sin(phi), self.upper + self.lower * math.cos(phi))
         if rot > math.pi:
             rot -= _TWO_PI
         elif rot < -math.pi:
             rot += _TWO_PI
-        if rot < self.r_lo or rot > self.r_hi:
-            rot = self.r_lo if rot < self.r_lo else self.r_hi
-            clamped = True
-        return rot, ab, knee, clamped
+        return rot
 
 
 _LEG_IK = tuple(_LegIK(i) for i in range(4))
@@ -174,9 +194,9 @@ def leg_ik_one(leg: int | str, foot_mm) -> tuple[tuple[float, float, float], boo
     :mod:`ers7.spec` limits) is clamped to the workspace and reported with ``clamped=True``.
     Raises ``ValueError`` for an unknown leg or a non-finite / wrongly shaped target.
 
-    >>> angles, clamped = leg_ik_one("lf", (93.3, 62.5, -141.0))
-    >>> [round(a, 3) for a in angles], clamped
-    ([0.0, 0.0, 0.0], False)
+    >>> angles, clamped = leg_ik_one("lf", (47.52, 90.73, -139.24))
+    >>> [round(a, 2) for a in angles], clamped
+    ([0.1, 0.2, 0.8], False)
     """
     if isinstance(leg, str):
         if leg not in spec.LEGS:
@@ -219,8 +239,8 @@ def leg_ik(foot_targets_mm) -> tuple[np.ndarray, int]:
     Raises ``ValueError`` when the input is not 4x3 finite numbers.
 
     >>> import numpy as np
-    >>> q, n = leg_ik(foot_positions_mm(np.full(12, 0.3)))
-    >>> bool(np.allclose(q, 0.3)), n
+    >>> q, n = leg_ik(foot_positions_mm(np.tile([0.3, 0.2, 0.9], 4)))
+    >>> bool(np.allclose(q, np.tile([0.3, 0.2, 0.9], 4))), n
     (True, 0)
     """
     p = np.asarray(foot_targets_mm, dtype=float)
