@@ -1,0 +1,120 @@
+"""Statistics the seeds use: Wilson 95 % intervals for success rates (acquisition), Welch's t-test
+(seed 000 compares initial vs learned policies with a t-test), an exact test for two rates, and
+t-based confidence bands for learning curves.
+
+scipy does the work; every argument whose default differs from what we mean, or whose default
+could change, is passed explicitly (``equal_var=False`` makes ``ttest_ind`` Welch's test,
+``method="wilson"`` overrides ``proportion_ci``'s default Clopper–Pearson, ``ddof=1`` for the
+sample standard deviation).
+
+>>> lo, hi = wilson_interval(36, 100)
+>>> round(lo, 4), round(hi, 4)
+(0.2727, 0.4576)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["wilson_interval", "welch_t_test", "TTestResult", "two_rates_exact_test", "t_band", "mean_ci"]
+
+
+def _confidence(c: float) -> float:
+    if not 0.0 < float(c) < 1.0:
+        raise ConfigError(f"confidence = {c!r}: must be in (0, 1)")
+    return float(c)
+
+
+def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval (fractions) for ``successes`` out of ``trials``.
+
+    Raises :class:`ConfigError` unless 0 ≤ successes ≤ trials and trials ≥ 1.
+    """
+    from scipy.stats import binomtest
+
+    if not (isinstance(trials, (int, np.integer)) and isinstance(successes, (int, np.integer))):
+        raise ConfigError(f"successes, trials = {successes!r}, {trials!r}: must be integers")
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ConfigError(f"successes, trials = {successes!r}, {trials!r}: need 0 ≤ successes ≤ trials ≥ 1")
+    ci = binomtest(int(successes), int(trials), p=0.5, alternative="two-sided").proportion_ci(
+        confidence_level=_confidence(confidence), method="wilson"
+    )
+    return float(ci.low), float(ci.high)
+
+
+@dataclass(frozen=True)
+class TTestResult:
+    """Welch's test: ``statistic`` t, two-sided ``p_value``, Welch–Satterthwaite ``df``, and the
+    difference of means ``mean_a − mean_b``."""
+
+    statistic: float
+    p_value: float
+    df: float
+    mean_difference: float
+
+
+def welch_t_test(a: Sequence[float], b: Sequence[float]) -> TTestResult:
+    """Welch's unequal-variance two-sided t-test of mean(a) = mean(b).
+
+    Raises :class:`ConfigError` when a sample has fewer than 2 values or holds NaN.
+    """
+    from scipy.stats import ttest_ind
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size < 2 or b.size < 2:
+        raise ConfigError(f"welch_t_test: samples of size {a.size} and {b.size}; need ≥ 2 each")
+    if np.isnan(a).any() or np.isnan(b).any():
+        raise ConfigError("welch_t_test: NaN in a sample")
+    r = ttest_ind(a, b, equal_var=False, alternative="two-sided", nan_policy="raise")
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1)) if va + vb > 0 else float("inf")
+    return TTestResult(float(r.statistic), float(r.pvalue), float(df), float(a.mean() - b.mean()))
+
+
+def two_rates_exact_test(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided p-value of Fisher's exact test that two success rates k1/n1 and k2/n2 are equal
+    (conditional on the total successes; exact at any sample size, unlike a z-test).
+
+    Raises :class:`ConfigError` unless 0 ≤ k ≤ n for both and n ≥ 1.
+    """
+    from scipy.stats import fisher_exact
+
+    for k, n in ((k1, n1), (k2, n2)):
+        if n < 1 or not 0 <= k <= n:
+            raise ConfigError(f"k, n = {k!r}, {n!r}: need 0 ≤ k ≤ n ≥ 1")
+    _, p = fisher_exact([[k1, n1 - k1], [k2, n2 - k2]], alternative="two-sided")
+    return float(p)
+
+
+def mean_ci(values: Sequence[float], confidence: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high): t-based interval of the mean; low = high = NaN for fewer than 2 values."""
+    from scipy.stats import t as student_t
+
+    v = np.asarray(values, dtype=float)
+    m = float(v.mean())
+    if v.size < 2:
+        return m, float("nan"), float("nan")
+    half = float(student_t.ppf(0.5 + _confidence(confidence) / 2, df=v.size - 1)) * float(
+        np.std(v, ddof=1)
+    ) / np.sqrt(v.size)
+    return m, float(m - half), float(m + half)
+
+
+def t_band(samples: np.ndarray, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and t-based band of a learning curve: ``samples`` is runs × points; returns arrays
+    (mean, low, high) over runs per point (NaN band where fewer than 2 runs)."""
+    from scipy.stats import t as student_t
+
+    s = np.atleast_2d(np.asarray(samples, dtype=float))
+    n = s.shape[0]
+    mean = s.mean(axis=0)
+    if n < 2:
+        nan = np.full_like(mean, np.nan)
+        return mean, nan, nan.copy()
+    half = student_t.ppf(0.5 + _confidence(confidence) / 2, df=n - 1) * s.std(axis=0, ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
