@@ -237,7 +237,8 @@ class VirtualERS7:
                 if stop is not None and stop():
                     break
                 self.publish_tick()
-                self.wait_tick_done()
+                if not self.wait_tick_done() and self.peer_done:
+                    break  # the runtime finished before this tick: it never happened
                 self.advance()
         else:
             self._run_realtime(max_ticks, stop)
@@ -258,6 +259,8 @@ class VirtualERS7:
                 self.poll(left)
             if time.monotonic() - deadline > spec.TICK_S:
                 self.stats.overruns += 1
+            if self.peer_done and not self._have_command:
+                break  # the runtime finished before this tick
             self.advance()
 
 

@@ -1,0 +1,87 @@
+"""Real SocketCAN: `ers7 sim` and `ers7 robot` as two processes over vcan0, watched by candump.
+
+Runs where ``vcan0`` exists: natively, or inside the VM that ``scripts/vcan_suite.sh`` boots on
+Debian's kernel when this machine's kernel has no CAN.  Under ``CI=true`` the runner fails the
+build if this suite did not run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ers7.contract import DBC_PATH
+
+from ..conftest import ROOT
+
+pytestmark = pytest.mark.vcan
+
+POSTURE = ROOT / "scenarios" / "posture.toml"
+ERS7 = [sys.executable, "-m", "ers7.cli"]
+
+
+@pytest.fixture(autouse=True)
+def _need_vcan():
+    if not os.path.exists("/sys/class/net/vcan0"):
+        pytest.skip("no vcan0 here: run scripts/vcan_suite.sh")
+    for tool in ("candump", "cansend"):
+        if shutil.which(tool) is None:
+            pytest.skip(f"{tool} (Debian can-utils) is not installed")
+
+
+def _last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp_path):
+    dump = tmp_path / "candump.log"
+    with open(dump, "w") as f:
+        candump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=f, stderr=subprocess.PIPE)
+    try:
+        time.sleep(0.5)
+        robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(POSTURE),
+                                         "--json", "--max-wall-s", "600"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(POSTURE),
+                                       "--json", "--seed", "4", "--wait-s", "120"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        # a malformed frame from a real peer: a Sensors frame with a 2-byte payload
+        time.sleep(3.0)
+        subprocess.run(["cansend", "vcan0", "040##0.0102"], check=True)
+        sim_out, sim_err = sim.communicate(timeout=900)
+        robot_out, robot_err = robot.communicate(timeout=120)
+    finally:
+        time.sleep(0.3)
+        candump.terminate()
+        candump.wait(timeout=10)
+    assert sim.returncode == 0, sim_err
+    assert robot.returncode == 0, robot_err
+    body, rt = _last_json(sim_out), _last_json(robot_out)
+    assert rt["finished"] and body["runtime_done"]
+    assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
+    assert body["missing_commands"] == 0 and body["late_commands"] == 0
+    # the injected frame was counted and dropped by both nodes without disturbing the run
+    assert rt["rejected_by_reason"] == {"bad_length": 1}
+    assert body["rejected_by_reason"] == {"bad_length": 1}
+    assert rt["max_tracking_error_rad"] < 0.09
+
+    # every captured frame decodes with cantools and the project's DBC
+    r = subprocess.run([sys.executable, "-m", "cantools", "decode", str(DBC_PATH)],
+                       stdin=open(dump), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    lines = dump.read_text().splitlines()
+    ticks = body["ticks"]
+    assert len(lines) >= 5 * ticks
+    assert "Sync(" in r.stdout and "JointCommand(" in r.stdout and "TickDone(" in r.stdout
+    # cantools prints "<frame> :: <error>" for a frame it cannot decode: only the injected one
+    errors = [ln for ln in r.stdout.splitlines() if re.search(r"::\s+\S", ln)]
+    assert len(errors) == 1 and "Wrong data size: 2 instead of 24" in errors[0], errors[:3]
+    decoded = r.stdout.count("Sync(")
+    assert decoded == len([ln for ln in lines if " 010##" in ln])
