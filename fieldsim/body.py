@@ -1,0 +1,437 @@
+"""The ERS-7's body on flat ground: feet from the true joint angles, support, attitude, locomotion.
+
+Each physics step :meth:`BodyModel.step` takes the servos' *true* leg angles and
+
+1. runs the leg forward kinematics (:func:`ers7.kinematics.foot_positions_mm`);
+2. finds the feet on the ground and the body's attitude from them: with three or more feet in
+   contact the ground is the plane through them; with two (a trot's diagonal pair) the plane is
+   the smallest change of the last one that puts both on the ground -- the rotation about the
+   support line is held, which is the dynamic-balance assumption of a trot; with one or none the
+   attitude is held;
+3. sets the body's height so that no foot sinks into the floor; if the legs pull up faster than
+   gravity can follow the body is airborne (ballistic) until a foot lands;
+4. moves the body in the plane by the motion of its stance feet: feet that stay in contact over
+   a step are taken to stay put on the carpet, so the body moves by the rigid motion (2-D fit,
+   translation and yaw) that keeps them there.  Traction is reduced when the stance feet
+   disagree (a foot dragging forward while the others push back: the fit's residual) or when
+   only one foot is down, and the body's planar acceleration never exceeds ``mu * g``; in the
+   air the body coasts;
+5. checks balance: when the centre of mass, projected along gravity, lies outside the support
+   polygon (widened by ``stability_margin_mm``) for longer than ``fall_after_s`` the robot falls;
+   it lies on its side for ``get_up_after_s`` and then gets up (scripted: legs back under it);
+6. derives the accelerometer (specific force: body acceleration minus gravity, body frame, m/s^2).
+
+Pure Python floats on the hot path: numpy for 3-vectors costs more than it saves here.
+Modelling assumptions are stated in :class:`BodyParams` and ``docs/field.md``.
+
+>>> import numpy as np
+>>> b = BodyModel()
+>>> b.step(np.zeros(12), 0.008).contacts
+(True, True, True, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from ers7 import kinematics, spec
+from ers7.errors import ConfigError
+
+from . import ers7_shape as shape
+
+_G_MM_S2 = spec.GRAVITY_M_S2 * 1000.0
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    """Body-model constants (mm, s).  All modelling assumptions; raises ``ConfigError``.
+
+    * ``contact_band_mm``: a foot this close to the floor bears weight (the pads are soft).
+    * ``mu``: carpet-rubber traction; caps the planar acceleration at ``mu * g``.
+    * ``slip_residual_mm``: stance-foot disagreement (rms, per step) at which traction halves.
+    * ``single_foot_traction``: fraction of the stance motion one foot transmits (it pivots).
+    * ``stability_margin_mm``: how far outside the support polygon the centre of mass may stray
+      before it counts as unstable (a trot balances dynamically about its diagonal line).
+    * ``fall_after_s``: unstable this long -> fall.  ``max_tilt_rad``: beyond this, fall at once.
+    * ``get_up_after_s``: time lying down before the scripted get-up.
+    * ``air_damping_per_s``: planar velocity loss while airborne (small).
+    """
+
+    contact_band_mm: float = 3.0
+    mu: float = 0.7
+    slip_residual_mm: float = 1.5
+    single_foot_traction: float = 0.5
+    stability_margin_mm: float = 30.0
+    fall_after_s: float = 0.4
+    max_tilt_rad: float = math.radians(50.0)
+    get_up_after_s: float = 3.0
+    air_damping_per_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("contact_band_mm", "mu", "slip_residual_mm", "fall_after_s",
+                     "max_tilt_rad", "get_up_after_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"body {name} must be positive, got {v!r}")
+        for name in ("stability_margin_mm", "air_damping_per_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"body {name} must be >= 0, got {v!r}")
+        if not 0 <= self.single_foot_traction <= 1:
+            raise ConfigError(f"body single_foot_traction must be in [0, 1], "
+                              f"got {self.single_foot_traction!r}")
+
+
+class BodyStep(NamedTuple):
+    """What one body step produced (robot frame: x forward along the heading, y left; mm, s).
+
+    A named tuple rather than a frozen dataclass: one is built every physics step, and a frozen
+    dataclass costs several microseconds to construct.
+    """
+
+    feet_body_mm: list             # 4 x [x, y, z] in the body frame, legs in spec.LEGS order
+    contacts: tuple[bool, bool, bool, bool]
+    height_mm: float               # body origin above the floor
+    pitch_rad: float               # nose-down positive
+    roll_rad: float                # right side down positive
+    velocity_mm_s: tuple[float, float]  # planar, robot frame
+    yaw_rate_rad_s: float
+    accel_m_s2: tuple[float, float, float]  # accelerometer reading before noise and clipping
+    airborne: bool
+    fallen: bool
+    com_outside_mm: float          # distance of the COM projection outside the support (0 inside)
+
+
+def _plane3(p, q, r):
+    """Plane z = c + a x + b y through three points; None if they are (nearly) collinear."""
+    ux, uy, uz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+    vx, vy, vz = r[0] - p[0], r[1] - p[1], r[2] - p[2]
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
+        return None
+    a, b = -nx / nz, -ny / nz
+    return a, b
+
+
+def _plane_lsq(pts):
+    """Least-squares plane slopes (a, b) through 4 points (z = c + a x + b y); None if degenerate."""
+    n = len(pts)
+    sx = sum(p[0] for p in pts) / n
+    sy = sum(p[1] for p in pts) / n
+    sz = sum(p[2] for p in pts) / n
+    xx = xy = yy = xz = yz = 0.0
+    for x, y, z in pts:
+        dx, dy, dz = x - sx, y - sy, z - sz
+        xx += dx * dx
+        xy += dx * dy
+        yy += dy * dy
+        xz += dx * dz
+        yz += dy * dz
+    det = xx * yy - xy * xy
+    if abs(det) < 1e-9:
+        return None
+    return (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
+
+
+#: Feet in counter-clockwise order around the body (LF, LH, RH, RF): any subset of a convex
+#: quadrilateral taken in this order stays in convex order, so no hull sort is needed.
+_CCW = (0, 2, 3, 1)
+
+
+def _outside_distance(pt, poly):
+    """Distance of 2-D point ``pt`` outside the convex polygon ``poly`` (0 when inside).
+
+    ``poly`` lists 1 to 4 points in convex (either winding) order; 1 point or 2 are a point or
+    a segment, whose "inside" is empty.
+    """
+    px, py = pt
+    n = len(poly)
+    if n == 0:
+        return math.inf
+    if n == 1:
+        return math.hypot(px - poly[0][0], py - poly[0][1])
+    if n == 2:
+        edges = ((poly[0], poly[1]),)
+    else:
+        edges = tuple((poly[i], poly[(i + 1) % n]) for i in range(n))
+        area = sum(ax * by - bx * ay for (ax, ay), (bx, by) in edges)
+        sign = 1.0 if area >= 0 else -1.0
+        if all(sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0
+               for (ax, ay), (bx, by) in edges):
+            return 0.0
+    best = math.inf
+    for (ax, ay), (bx, by) in edges:
+        ex, ey = bx - ax, by - ay
+        L2 = ex * ex + ey * ey
+        t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((px - ax) * ex + (py - ay) * ey) / L2))
+        d = math.hypot(px - ax - t * ex, py - ay - t * ey)
+        if d < best:
+            best = d
+    return best
+
+
+class BodyModel:
+    """The body's state on flat ground, advanced once per physics step from the true leg angles.
+
+    State: ground plane in the body frame (slopes ``a``, ``b``), height and vertical speed,
+    planar velocity and yaw rate (robot frame), the stance feet of the last step, fall timers.
+    The pose in the field (x, y, heading) is *not* kept here: the field world integrates the
+    velocities in pymunk, where walls can stop the body.
+    """
+
+    def __init__(self, params: BodyParams = BodyParams()) -> None:
+        self.params = params
+        self.falls = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget motion and support: the next step settles the body on its feet."""
+        self._a = self._b = 0.0
+        self._settled = False
+        self.height_mm = 0.0
+        self._vz = 0.0
+        self._vx = self._vy = self._wz = 0.0
+        self._prev_h = None  # horizontal coords of each foot last step (None: not in contact)
+        self._unstable_s = 0.0
+        self.fallen = False
+        self._fallen_s = 0.0
+        self._fall_side = 1.0
+        self.last: BodyStep | None = None
+        self.basis = self._basis()
+
+    # --- attitude helpers -------------------------------------------------------------------
+    def _basis(self):
+        """World up and the horizontal heading axes, as unit vectors in the body frame."""
+        a, b = self._a, self._b
+        k = 1.0 / math.sqrt(1.0 + a * a + b * b)
+        nx, ny, nz = -a * k, -b * k, k
+        # heading: body x with its component along the up vector removed
+        hx, hy, hz = 1.0 - nx * nx, -nx * ny, -nx * nz
+        m = 1.0 / math.sqrt(hx * hx + hy * hy + hz * hz)
+        hx, hy, hz = hx * m, hy * m, hz * m
+        # left = up x heading
+        lx, ly, lz = ny * hz - nz * hy, nz * hx - nx * hz, nx * hy - ny * hx
+        return (nx, ny, nz), (hx, hy, hz), (lx, ly, lz)
+
+    def _fit_attitude(self, feet, cand):
+        pts = [feet[i] for i in cand]
+        if len(pts) >= 3:
+            ab = _plane3(*pts) if len(pts) == 3 else _plane_lsq(pts)
+            if ab is not None:
+                self._a, self._b = ab
+        elif len(pts) == 2:
+            (x1, y1, z1), (x2, y2, z2) = pts
+            dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
+            d2 = dx * dx + dy * dy
+            if d2 > 900.0:  # feet closer than 30 mm say nothing about attitude
+                lam = (dz - (self._a * dx + self._b * dy)) / d2
+                self._a += lam * dx
+                self._b += lam * dy
+
+    def _lowest_c(self, feet):
+        a, b = self._a, self._b
+        return min(z - a * x - b * y for x, y, z in feet)
+
+    # --- one step ----------------------------------------------------------------------------
+    def step(self, leg_angles_rad, dt_s: float) -> BodyStep:
+        """Advance the body by ``dt_s`` given 12 true leg angles (rad); returns this step's result.
+
+        Raises ``ValueError`` for a bad angle vector (from the kinematics) or a non-positive dt.
+        """
+        if not dt_s > 0:
+            raise ValueError(f"body step dt_s must be positive, got {dt_s!r}")
+        feet = kinematics.foot_positions_mm(leg_angles_rad[: spec.LEG_JOINT_COUNT]).tolist()
+        p = self.params
+        if self.fallen:
+            return self._lying(feet, dt_s)
+        if not self._settled:
+            ab = _plane_lsq(feet)
+            self._a, self._b = ab if ab is not None else (0.0, 0.0)
+            c = self._lowest_c(feet)
+            self.height_mm = -c / math.sqrt(1 + self._a ** 2 + self._b ** 2)
+            self._settled = True
+        band = p.contact_band_mm
+
+        a, b = self._a, self._b
+        gaps = [z - a * x - b * y for x, y, z in feet]
+        c = min(gaps)
+        cand = [i for i in range(4) if gaps[i] - c <= band]
+        if len(cand) >= 2:
+            self._fit_attitude(feet, cand)
+            a, b = self._a, self._b
+            gaps = [z - a * x - b * y for x, y, z in feet]
+            c = min(gaps)
+        h_kin = -c / math.sqrt(1.0 + a * a + b * b)
+
+        # vertical: kinematic support, or ballistic when the legs pull away faster than gravity
+        vz_prev = self._vz
+        h_free = self.height_mm + vz_prev * dt_s - 0.5 * _G_MM_S2 * dt_s * dt_s
+        if h_free > h_kin + band:
+            airborne = True
+            h = h_free
+            self._vz = vz_prev - _G_MM_S2 * dt_s
+            contacts = (False, False, False, False)
+        else:
+            airborne = False
+            h = h_kin
+            self._vz = (h_kin - self.height_mm) / dt_s
+            contacts = (gaps[0] - c <= band, gaps[1] - c <= band, gaps[2] - c <= band,
+                        gaps[3] - c <= band)
+        self.height_mm = h
+
+        up, fwd, left = self.basis = self._basis()
+        fx, fy, fz = fwd
+        lx, ly, lz = left
+        horiz = [(x * fx + y * fy + z * fz, x * lx + y * ly + z * lz) for x, y, z in feet]
+
+        # planar motion from the stance feet that stayed down over the step
+        vx0, vy0, wz0 = self._vx, self._vy, self._wz
+        prev = self._prev_h
+        stance = [] if prev is None else [i for i in range(4) if contacts[i] and prev[i] is not None]
+        if airborne or not stance:
+            damp = math.exp(-p.air_damping_per_s * dt_s)
+            tx, ty, tw = vx0 * damp, vy0 * damp, wz0 * damp
+        else:
+            dx, dy, dth, resid = self._rigid_fit([horiz[i] for i in stance], [prev[i] for i in stance])
+            if len(stance) == 1:
+                traction = p.single_foot_traction
+                dth = 0.0
+            else:
+                traction = 1.0 / (1.0 + (resid / p.slip_residual_mm) ** 2)
+            inv = traction / dt_s
+            keep = 1.0 - traction
+            ddx = dx * inv + keep * vx0 - vx0
+            ddy = dy * inv + keep * vy0 - vy0
+            dw = dth * inv + keep * wz0 - wz0
+            amax = p.mu * _G_MM_S2 * dt_s
+            dv = math.hypot(ddx, ddy)
+            if dv > amax:
+                ddx, ddy = ddx * amax / dv, ddy * amax / dv
+            # yaw acceleration cap: the same traction at a 100 mm lever (half the stance width)
+            wmax = amax / 100.0
+            dw = wmax if dw > wmax else (-wmax if dw < -wmax else dw)
+            tx, ty, tw = vx0 + ddx, vy0 + ddy, wz0 + dw
+        self._vx, self._vy, self._wz = tx, ty, tw
+        self._prev_h = [horiz[i] if contacts[i] else None for i in range(4)]
+
+        # balance: the centre of mass projected along gravity against the support polygon
+        cx, cy, cz = shape.COM_BODY_MM
+        com_h = (cx * fx + cy * fy + cz * fz, cx * lx + cy * ly + cz * lz)
+        support = [horiz[i] for i in _CCW if contacts[i]]
+        outside = 0.0 if airborne else _outside_distance(com_h, support)
+        pitch = math.atan2(-up[0], up[2])  # nose-down positive: up tilts back in the body frame
+        roll = math.atan2(up[1], up[2])  # right side down positive
+        if outside > p.stability_margin_mm:
+            self._unstable_s += dt_s
+        else:
+            self._unstable_s = 0.0
+        if self._unstable_s > p.fall_after_s or max(abs(pitch), abs(roll)) > p.max_tilt_rad:
+            side = com_h[1] - sum(q[1] for q in support) / len(support) if support else roll
+            self._fall(side)
+            return self._lying(feet, 0.0)
+        # accelerometer: specific force (acceleration minus gravity) in the body frame, m/s^2
+        ax = (tx - vx0) / dt_s
+        ay = (ty - vy0) / dt_s
+        az = (self._vz - vz_prev) / dt_s + _G_MM_S2
+        acc = ((ax * fx + ay * lx + az * up[0]) * 1e-3, (ax * fy + ay * ly + az * up[1]) * 1e-3,
+               (ax * fz + ay * lz + az * up[2]) * 1e-3)
+        self.last = BodyStep(feet, contacts, h, pitch, roll, (tx, ty), tw, acc, airborne, False,
+                             outside)
+        return self.last
+
+    @staticmethod
+    def _rigid_fit(cur, prev):
+        """Body motion (dx, dy, dtheta) in the old robot frame that keeps the feet fixed on the
+        ground, and the fit's rms residual (mm).  Feet move cur <- prev in the body frame; the
+        body moves by the transform taking cur onto prev."""
+        n = len(cur)
+        cxc = sum(q[0] for q in cur) / n
+        cyc = sum(q[1] for q in cur) / n
+        cxp = sum(q[0] for q in prev) / n
+        cyp = sum(q[1] for q in prev) / n
+        if n == 1:
+            return cxp - cxc, cyp - cyc, 0.0, 0.0
+        s_dot = s_cross = 0.0
+        for (ux, uy), (vx, vy) in zip(cur, prev):
+            ux, uy, vx, vy = ux - cxc, uy - cyc, vx - cxp, vy - cyp
+            s_dot += ux * vx + uy * vy
+            s_cross += ux * vy - uy * vx
+        th = math.atan2(s_cross, s_dot)
+        cth, sth = math.cos(th), math.sin(th)
+        dx = cxp - (cth * cxc - sth * cyc)
+        dy = cyp - (sth * cxc + cth * cyc)
+        r2 = 0.0
+        for (ux, uy), (vx, vy) in zip(cur, prev):
+            ex = cth * ux - sth * uy + dx - vx
+            ey = sth * ux + cth * uy + dy - vy
+            r2 += ex * ex + ey * ey
+        return dx, dy, th, math.sqrt(r2 / n)
+
+    def _fall(self, side: float) -> None:
+        self.fallen = True
+        self.falls += 1
+        self._fallen_s = 0.0
+        self._fall_side = 1.0 if side >= 0 else -1.0
+        self._vx = self._vy = self._wz = self._vz = 0.0
+        self._unstable_s = 0.0
+
+    def _lying(self, feet, dt_s: float) -> BodyStep:
+        """The robot on its side: no contacts, no motion, gravity along the body's y axis."""
+        self._fallen_s += dt_s
+        if self._fallen_s >= self.params.get_up_after_s:
+            # scripted get-up: it stands back on its feet where it lies
+            self.fallen = False
+            self._settled = False
+            self._prev_h = None
+        g = spec.GRAVITY_M_S2
+        lying_on = self._fall_side  # +1: fell to its left, the left side is down
+        roll = -lying_on * math.pi / 2
+        self.last = BodyStep(feet, (False, False, False, False),
+                             shape.TORSO_HALF_WIDTH_MM, 0.0, roll, (0.0, 0.0), 0.0,
+                             (0.0, -lying_on * g, 0.0), False, True, 0.0)
+        return self.last
+
+
+# --- head kinematics -------------------------------------------------------------------------
+
+def head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float):
+    """Head frame in the body frame: (origin_mm, (x_axis, y_axis, z_axis)) as 3-tuples.
+
+    Origin on the tilt2 (nod) axis; x along the camera axis.  Conventions (ours, matching the
+    joint limits): tilt1 negative lowers the neck forward and down about the body's y axis at
+    ``spec.NECK_TILT1_AXIS_MM``; pan turns about the neck's own axis (coincident with tilt1);
+    the neck is ``spec.NECK_LENGTH_MM`` long, straight up at zero tilt; tilt2 positive raises
+    the nose.
+
+    >>> o, (x, y, z) = head_pose(0.0, 0.0, 0.0)
+    >>> [round(v, 1) for v in o], [round(v, 3) for v in x]
+    ([67.5, 0.0, 99.5], [1.0, 0.0, 0.0])
+    """
+    # A = Ry_nosedown(-tilt1) * Rz(pan);  head = A * Ry_nosedown(-tilt2)
+    c1, s1 = math.cos(-tilt1_rad), math.sin(-tilt1_rad)
+    cp, sp = math.cos(pan_rad), math.sin(pan_rad)
+    c2, s2 = math.cos(-tilt2_rad), math.sin(-tilt2_rad)
+    # Ry_nd(t) = [[c,0,s],[0,1,0],[-s,0,c]]; Rz(p) = [[cp,-sp,0],[sp,cp,0],[0,0,1]]
+    A = ((c1 * cp, -c1 * sp, s1), (sp, cp, 0.0), (-s1 * cp, s1 * sp, c1))
+    # columns of Ry_nd(t2): x=(c2,0,-s2), y=(0,1,0), z=(s2,0,c2)
+    def col(v):
+        return (A[0][0] * v[0] + A[0][1] * v[1] + A[0][2] * v[2],
+                A[1][0] * v[0] + A[1][1] * v[1] + A[1][2] * v[2],
+                A[2][0] * v[0] + A[2][1] * v[1] + A[2][2] * v[2])
+    x_ax = col((c2, 0.0, -s2))
+    y_ax = col((0.0, 1.0, 0.0))
+    z_ax = col((s2, 0.0, c2))
+    L = spec.NECK_LENGTH_MM
+    t1x, t1y, t1z = spec.NECK_TILT1_AXIS_MM
+    o = (t1x + A[0][2] * L, t1y + A[1][2] * L, t1z + A[2][2] * L)
+    return o, (x_ax, y_ax, z_ax)
+
+
+def head_point(pose, p_head) -> tuple[float, float, float]:
+    """A head-frame point (mm) in the body frame, given :func:`head_pose`'s result."""
+    o, (x, y, z) = pose
+    return (o[0] + x[0] * p_head[0] + y[0] * p_head[1] + z[0] * p_head[2],
+            o[1] + x[1] * p_head[0] + y[1] * p_head[1] + z[1] * p_head[2],
+            o[2] + x[2] * p_head[0] + y[2] * p_head[1] + z[2] * p_head[2])
