@@ -1,0 +1,185 @@
+"""Command-line entry points: ``ers7 learn`` and ``ers7 bench abstract|bbob``.
+
+The top-level ``ers7`` parser calls :func:`add_learn_command` and :func:`add_bench_commands`;
+``python -m learner`` builds the same commands on its own parser. Each command's ``func`` takes
+the parsed arguments and returns an exit code: 0 success, 2 bad input (the message names it),
+1 another failure (e.g. no usable checkpoint).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ers7.errors import ConfigError, Ers7Error
+
+__all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main"]
+
+
+def _kv(text: str) -> tuple[str, Any]:
+    """``key=value`` with the value parsed as JSON when it is JSON (numbers, true, lists)."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE")
+    key, raw = text.split("=", 1)
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw
+    return key.strip(), value
+
+
+def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``learn`` to an argparse subparsers object; returns its parser."""
+    p = subparsers.add_parser(
+        "learn",
+        help="run an optimiser on a registered task, writing a resumable run folder",
+        description="Run any optimiser on any registered task. Writes config.json, evaluations.jsonl, "
+        "checkpoints, curve.png and summary.md into the run folder; --resume continues after a crash.",
+    )
+    p.add_argument("--config", type=Path, help="TOML experiment config (see experiments/)")
+    p.add_argument("--task", help="task name (overrides the config's)")
+    p.add_argument("--optimiser", "--optimizer", dest="optimiser", help="optimiser name (overrides the config's)")
+    p.add_argument("--task-option", type=_kv, action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--optimiser-option", type=_kv, action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--budget", type=int, help="policy evaluations (budget_evaluations)")
+    p.add_argument("--seed", type=int, help="run seed")
+    p.add_argument("--trials", type=int, help="trials per policy evaluation")
+    p.add_argument("--run-dir", type=Path, help="run folder (default runs/<optimiser>-<task>-<run id>)")
+    p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    p.add_argument("--robots", type=int, default=1, help="simulated robots evaluating in parallel")
+    p.add_argument("--backend", choices=("inline", "process", "ray"),
+                   help="evaluator back end (default: inline for 1 robot, process for more)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--list", action="store_true", help="list optimisers and tasks, then exit")
+    p.set_defaults(func=_learn)
+    return p
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from .optimiser import OPTIMISERS
+    from .run import RunConfig, load_config, run_learning
+    from .tasks import task_description, task_names
+
+    if args.list:
+        print("optimisers: " + ", ".join(sorted(OPTIMISERS)))
+        for name in task_names():
+            print(f"task {name}: {task_description(name)}")
+        return 0
+    try:
+        if args.robots < 1:
+            raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
+        if args.resume is not None:
+            cfg_file = args.resume / "config.json"
+            try:
+                data = json.loads(cfg_file.read_text(encoding="utf-8"))["config"]
+            except (OSError, ValueError, KeyError) as e:
+                raise ConfigError(f"--resume {args.resume}: no readable config.json ({e})") from e
+            config, run_dir = RunConfig.from_mapping(data), args.resume
+        else:
+            data = load_config(args.config).to_json() if args.config else {}
+            task = dict(data.get("task") or {})
+            opt = dict(data.get("optimiser") or {})
+            if args.task:
+                if args.task != task.get("name"):
+                    task = {}
+                task["name"] = args.task
+            if args.optimiser:
+                if args.optimiser != opt.get("name"):
+                    opt = {}
+                opt["name"] = args.optimiser
+            task.update(dict(args.task_option))
+            opt.update(dict(args.optimiser_option))
+            if "name" not in task or "name" not in opt:
+                raise ConfigError("give --config, or --task and --optimiser (see --list)")
+            data["task"], data["optimiser"] = task, opt
+            for key, arg in (("budget_evaluations", args.budget), ("seed", args.seed), ("trials_per_policy", args.trials)):
+                if arg is not None:
+                    data[key] = arg
+            config = RunConfig.from_mapping(data)
+            run_dir = args.run_dir or Path("runs") / f"{config.optimiser}-{config.task.name}-{config.run_id()}"
+        backend = args.backend or ("process" if args.robots > 1 else "inline")
+        result = run_learning(config, run_dir, backend=backend, robots=args.robots,
+                              resume=args.resume is not None, progress=not args.no_progress)
+    except ConfigError as e:
+        print(f"ers7 learn: {e}", file=sys.stderr)
+        return 2
+    except Ers7Error as e:
+        print(f"ers7 learn: {e}", file=sys.stderr)
+        return 1
+    print(f"run folder: {result.run_dir}")
+    print(f"evaluations: {result.evaluations}  iterations: {result.iterations}  best score: {result.best_score:.6g}")
+    return 0
+
+
+def add_bench_commands(bench_subparsers: Any) -> None:
+    """Add ``abstract`` and ``bbob`` under ``ers7 bench``; each takes ``--json`` (one JSON object
+    as the last line of stdout)."""
+    a = bench_subparsers.add_parser("abstract", help="seed 003 abstract benchmark (Fig 11) and search volume (Fig 10)")
+    a.add_argument("--seeds", type=int, default=10, help="runs per function and noise level (≥ 1)")
+    a.add_argument("--budget", type=int, default=350, help="policy evaluations per run")
+    a.add_argument("--noise", type=float, nargs="+", default=None, help="noise levels (default 0 … 0.4)")
+    a.add_argument("--functions", type=int, default=10, help="how many of the ten functions")
+    a.add_argument("--volume-seeds", type=int, default=2, help="runs per algorithm for the search-volume figure (0: skip)")
+    a.add_argument("--out", type=Path, default=Path("benchmarks/learner"), help="output folder")
+    a.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    a.set_defaults(func=_bench_abstract)
+    b = bench_subparsers.add_parser("bbob", help="COCO bbob-noisy: our four optimisers vs CMA-ES and nevergrad")
+    b.add_argument("--dims", type=int, nargs="+", default=[5, 10])
+    b.add_argument("--budget", type=int, default=1000, help="evaluations per run (≤ 1000 in RESULTS.md)")
+    b.add_argument("--seeds", type=int, default=3)
+    b.add_argument("--functions", type=int, nargs="+", default=None, help="bbob-noisy ids (default all 101…130)")
+    b.add_argument("--optimisers", nargs="+", default=None, help="default: ours and the peers that are installed")
+    b.add_argument("--out", type=Path, default=Path("benchmarks/learner"))
+    b.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    b.set_defaults(func=_bench_bbob)
+
+
+def _bench_abstract(args: argparse.Namespace) -> int:
+    from .bench_abstract import run_abstract_benchmark
+
+    try:
+        summary = run_abstract_benchmark(
+            seeds=args.seeds, budget=args.budget, noise_levels=args.noise, n_functions=args.functions,
+            volume_seeds=args.volume_seeds, out_dir=args.out, progress=not args.json)
+    except ConfigError as e:
+        print(f"ers7 bench abstract: {e}", file=sys.stderr)
+        return 2
+    print(summary["table_markdown"])
+    if args.json:
+        print(json.dumps({k: v for k, v in summary.items() if k != "table_markdown"}))
+    return 0
+
+
+def _bench_bbob(args: argparse.Namespace) -> int:
+    from .bench_bbob import run_bbob_benchmark
+
+    try:
+        summary = run_bbob_benchmark(
+            dims=args.dims, budget=args.budget, seeds=args.seeds, functions=args.functions,
+            optimisers=args.optimisers, out_dir=args.out, progress=not args.json)
+    except ConfigError as e:
+        print(f"ers7 bench bbob: {e}", file=sys.stderr)
+        return 2
+    print(summary["table_markdown"])
+    if args.json:
+        print(json.dumps({k: v for k, v in summary.items() if k != "table_markdown"}))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A stand-alone parser with ``learn`` and ``bench {abstract,bbob}`` (for ``python -m learner``)."""
+    parser = argparse.ArgumentParser(prog="python -m learner", description="ers7 learner")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_learn_command(sub)
+    bench = sub.add_parser("bench", help="learner benchmarks")
+    add_bench_commands(bench.add_subparsers(dest="bench", required=True))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen command; returns its exit code."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
