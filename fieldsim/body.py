@@ -49,6 +49,7 @@ class BodyParams:
     """Body-model constants (mm, s).  All modelling assumptions; raises ``ConfigError``.
 
     * ``contact_band_mm``: a foot this close to the floor bears weight (the pads are soft).
+    * ``attitude_band_mm``: only feet this close to the lowest one set the body's attitude.
     * ``mu``: carpet-rubber traction; caps the planar acceleration at ``mu * g``.
     * ``slip_residual_mm``: stance-foot disagreement (rms, per step) at which traction halves.
     * ``single_foot_traction``: fraction of the stance motion one foot transmits (it pivots).
@@ -59,7 +60,8 @@ class BodyParams:
     * ``air_damping_per_s``: planar velocity loss while airborne (small).
     """
 
-    contact_band_mm: float = 3.0
+    contact_band_mm: float = 1.5
+    attitude_band_mm: float = 0.5
     mu: float = 0.7
     slip_residual_mm: float = 1.5
     single_foot_traction: float = 0.5
@@ -70,7 +72,7 @@ class BodyParams:
     air_damping_per_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("contact_band_mm", "mu", "slip_residual_mm", "fall_after_s",
+        for name in ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", "fall_after_s",
                      "max_tilt_rad", "get_up_after_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -257,7 +259,22 @@ class BodyModel:
         a, b = self._a, self._b
         gaps = [z - a * x - b * y for x, y, z in feet]
         c = min(gaps)
-        cand = [i for i in range(4) if gaps[i] - c <= band]
+        # only feet pressed onto the ground set the attitude; a foot lifting off (still inside the
+        # contact band) must leave the ground, not tilt the body after it
+        fit = p.attitude_band_mm
+        cand = [i for i in range(4) if gaps[i] - c <= fit]
+        # tipping (quasi-static): one foot cannot carry the body, and two carry it only while
+        # the mass centre stays near their line -- otherwise the body tips onto the next-lowest
+        # foot.  Sustained loss of support is still caught by the fall timer below.
+        if len(cand) < 3:
+            order = sorted(range(4), key=gaps.__getitem__)
+            if len(cand) == 1:
+                cand = order[:2]
+            if len(cand) == 2:
+                (x1, y1, _), (x2, y2, _) = feet[cand[0]], feet[cand[1]]
+                cx, cy, _ = shape.COM_BODY_MM
+                if _outside_distance((cx, cy), [(x1, y1), (x2, y2)]) > p.stability_margin_mm:
+                    cand = order[:3]
         if len(cand) >= 2:
             self._fit_attitude(feet, cand)
             a, b = self._a, self._b

@@ -89,14 +89,17 @@ class HoldParams:
     0.3, so about 0.3 N holds it sideways -- a turn at up to ~6 rad/s keeps a 50 g ball 150 mm
     out, a sharp turn start or a kick does not.  ``release_mm``: the ball is lost once it is this
     far from where it was caught.  ``lift_mm``: the ball is lost once the head is this far off it.
+    ``capture_speed_mm_s``: a ball moving faster than this relative to the robot (kicked, or
+    bounding off the chest) slips out under a landing chin instead of being caught.
     """
 
     force_n: float = 0.3
     release_mm: float = 12.0
     lift_mm: float = 8.0
+    capture_speed_mm_s: float = 300.0
 
     def __post_init__(self) -> None:
-        for name in ("force_n", "release_mm", "lift_mm"):
+        for name in ("force_n", "release_mm", "lift_mm", "capture_speed_mm_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"hold {name} must be positive, got {v!r}")
@@ -311,6 +314,10 @@ class FieldWorld(World):
                          and abs(fy) <= shape.POCKET_HALF_WIDTH_MM)
             on_top = -n[2] >= math.cos(math.radians(shape.POCKET_TOP_CONE_DEG))
             if in_pocket and on_top:
+                rvx, rvy = self.robot.velocity_at_world_point((bx, by))
+                vbx, vby = self.ball.body.velocity
+                in_pocket = math.hypot(vbx - rvx, vby - rvy) <= self.hold_params.capture_speed_mm_s
+            if in_pocket and on_top:
                 self._capture(servos, float(q[_TILT1]))
             else:
                 pa, pb = prev[0], prev[1]
@@ -347,7 +354,7 @@ class FieldWorld(World):
         bx, by = self.ball.body.position
         self._hold_anchor = tuple(self.robot.world_to_local((bx, by)))
         j = pymunk.PivotJoint(self.robot, self.ball.body, self._hold_anchor, (0.0, 0.0))
-        j.max_force = self.hold_params.force_n * 1e6  # N -> kg*mm/s^2
+        j.max_force = self.hold_params.force_n * 1000.0  # N -> kg*mm/s^2
         j.collide_bodies = True
         self.space.add(j)
         self._hold_joint = j

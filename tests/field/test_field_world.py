@@ -1,0 +1,212 @@
+"""The robot in the field: walls stop it, IR ray casts, the three chin-pinch outcomes, the held
+ball turning with the robot, and determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ers7 import spec
+from fieldsim import ers7_shape as shape
+from fieldsim.body import head_point, head_pose
+from fieldsim.field_world import FieldWorld, HoldParams
+from fieldsim.servo import ServoBank
+
+from .helpers import HEAD_DOWN_RAD, STAND, Driver, approach
+from .trot import Trot, cycle_table
+
+
+def test_world_rejects_a_foreign_dt_and_bad_placements():
+    w = FieldWorld()
+    servos = ServoBank(np.random.default_rng(0))
+    with pytest.raises(ValueError, match="dt_s"):
+        w.step(0.004, servos)
+    with pytest.raises(ValueError, match="2500"):
+        w.place_robot(2500.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="nan"):
+        w.place_ball(math.nan, 0.0)
+    with FieldWorld(physics_dt_s=0.004) as w4:
+        assert w4.field.steps_per_tick == 2
+
+
+def test_trot_moves_the_robot_and_a_wall_stops_it():
+    d = Driver()
+    d.world.place_robot(1700.0, 700.0, 0.0)  # beside the goal mouth: a solid end wall 500 mm ahead
+    d.trot(125 * 8)
+    gt = d.world.ground_truth()
+    # the chest (105 mm ahead of the centre) and the head stop at the wall's inside face
+    assert gt["robot"]["x_mm"] + shape.TORSO_FRONT_MM <= 2200.0 + 1.0
+    assert gt["robot"]["x_mm"] > 1700.0 + 250.0
+    assert "wall" in gt["contacts"]
+    assert gt["falls"] == 0
+
+
+def test_speed_in_the_field_is_near_the_no_slip_estimate():
+    d = Driver()
+    d.world.place_robot(-1500.0, 0.0, 0.0)
+    d.trot(125)
+    x0 = d.world.ground_truth()["robot"]["x_mm"]
+    d.trot(125 * 5)
+    speed = (d.world.ground_truth()["robot"]["x_mm"] - x0) / 5.0
+    nominal = Trot().no_slip_speed_mm_s()
+    assert 0.75 * nominal < speed < 1.1 * nominal  # servo lag shortens the real locus
+
+
+def _standing_world(x=0.0, y=0.0, heading=0.0):
+    d = Driver()
+    d.world.place_robot(x, y, heading)
+    d.world.place_ball(1500.0, 1000.0)
+    d.stand(10)
+    return d
+
+
+def test_horizontal_ray_hits_the_ball_at_the_right_distance():
+    d = _standing_world()
+    w = d.world
+    w.place_ball(500.0, 0.0)
+    h = w.body.height_mm
+    # a ray from the body origin's foot-print at the ball's centre height, straight ahead
+    up, fwd, left = w.body.basis
+    o = tuple(up[i] * (42.0 - h) for i in range(3))
+    dist = w.ray_mm(o, fwd, 1500.0)
+    assert dist == pytest.approx(500.0 - 42.0, abs=0.5)
+
+
+def test_head_ir_reads_the_wall_ahead():
+    d = _standing_world(1400.0, 700.0, 0.0)
+    d.stand(12)
+    w = d.world
+    pose = head_pose(*[float(v) for v in d.servos.angle_rad[12:15]])
+    cam = w._to_world(head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1])))
+    assert cam[2] < 300.0  # below the wall top: the head IR sees the wall
+    axis = w._dir_to_world(pose[1][0])
+    expected = (2200.0 - cam[0]) / axis[0]  # along the (slightly pitched) camera axis
+    far = [f.head_far_ir_mm for f in d.frames if f.head_far_ir_mm is not None]
+    near = [f.head_near_ir_mm for f in d.frames if f.head_near_ir_mm is not None]
+    assert far and np.mean(far) == pytest.approx(expected, rel=0.05)
+    assert not near  # 650 mm is beyond the near sensor's 500 mm
+
+
+def test_chest_ir_reads_the_floor_when_nothing_is_ahead():
+    d = _standing_world()
+    reads = [f.chest_ir_mm for f in d.frames if f.chest_ir_mm is not None]
+    w = d.world
+    cd = spec.CHEST_IR_DOWN_RAD
+    exact = w.ray_mm((spec.CHEST_IR_X_MM, 0.0, shape.CHEST_IR_Z_MM), (math.cos(cd), 0.0, -math.sin(cd)), 900.0)
+    pitch = w.body.last.pitch_rad
+    height = w.body.height_mm + spec.CHEST_IR_X_MM * -math.sin(pitch)
+    assert exact == pytest.approx(height / math.sin(cd + pitch), rel=0.03)
+    assert np.mean(reads) == pytest.approx(exact, rel=0.1)
+
+
+# --- the chin pinch -------------------------------------------------------------------------
+
+def test_head_lowered_in_time_holds_the_ball_blocks_the_tilt_and_reads_near_on_the_chest_ir():
+    d, _ = approach(lower_at_tick=110)
+    gt = d.world.ground_truth()
+    assert gt["ball_held"] and gt["captures"] == 1
+    tilt = d.servos.angle_rad[spec.joint_index("neck_tilt1")]
+    assert tilt > HEAD_DOWN_RAD + math.radians(8.0)  # seed 000: the tilt stops short
+    assert d.servos.setpoint_rad[12] == pytest.approx(HEAD_DOWN_RAD)
+    chest = [f.chest_ir_mm for f in d.frames[-40:] if f.chest_ir_mm is not None]
+    assert max(chest) < 120.0  # seed 001: the ball under the chin reads near
+    free = approach(lower_at_tick=60)[0]
+    free_chest = [f.chest_ir_mm for f in free.frames[-40:] if f.chest_ir_mm is not None]
+    assert np.mean(free_chest) > np.mean(chest) + 15.0
+    assert d.ball_distance_mm() < shape.TORSO_FRONT_MM + 42.0 + 40.0
+
+
+def test_head_lowered_too_early_knocks_the_ball_away():
+    d, chest_tick = approach(lower_at_tick=85)
+    gt = d.world.ground_truth()
+    assert not gt["ball_held"] and gt["captures"] == 0
+    assert chest_tick is None  # the chest never touched it: the head did
+    assert d.ball_distance_mm() > 400.0
+    assert d.servos.angle_rad[12] == pytest.approx(HEAD_DOWN_RAD, abs=0.01)
+
+
+def test_head_lowered_too_late_the_chest_bumps_the_ball_away():
+    d, chest_tick = approach(lower_at_tick=150)
+    gt = d.world.ground_truth()
+    assert chest_tick is not None and chest_tick < 150
+    assert not gt["ball_held"] and gt["captures"] == 0
+    assert d.ball_distance_mm() > shape.TORSO_FRONT_MM + 42.0 + 40.0
+    assert d.servos.angle_rad[12] == pytest.approx(HEAD_DOWN_RAD, abs=0.01)
+
+
+def _capture_then_turn(hold: HoldParams):
+    d = Driver(FieldWorld(hold=hold))
+    d.world.place_robot(0.0, 0.0, 0.0)
+    d.stand(20)
+    d.ball_ahead(5.0)
+    d.stand(60, HEAD_DOWN_RAD)
+    assert d.world.ball_held
+    h0 = d.world.ground_truth()["robot"]["heading_rad"]
+    turn = np.c_[cycle_table(Trot(locus_length_mm=0.0, turn_mm=40.0)), np.zeros((80, 3))]
+    turn[:, 12] = HEAD_DOWN_RAD
+    for k in range(250):
+        d.tick(turn[k % len(turn)])
+    return d, d.world.ground_truth()["robot"]["heading_rad"] - h0
+
+
+def test_held_ball_turns_with_the_robot():
+    d, turned = _capture_then_turn(HoldParams())
+    assert turned > 1.0
+    assert d.world.ball_held
+    x, y = d.world._ball_in_robot_frame()
+    assert abs(y) < shape.POCKET_HALF_WIDTH_MM and x < shape.TORSO_FRONT_MM + 42.0 + 40.0
+
+
+def test_a_weak_hold_is_torn_loose_by_the_turn_and_the_tilt_is_freed():
+    d, turned = _capture_then_turn(HoldParams(force_n=0.002))
+    assert turned > 1.0
+    assert not d.world.ball_held and d.world.releases >= 1
+    assert d.servos.angle_rad[12] == pytest.approx(HEAD_DOWN_RAD, abs=0.02)
+
+
+def test_a_kick_releases_the_ball():
+    d = Driver()
+    d.world.place_robot(0.0, 0.0, 0.0)
+    d.stand(20)
+    d.ball_ahead(5.0)
+    d.stand(60, HEAD_DOWN_RAD)
+    assert d.world.ball_held
+    bx, by = d.world.ball.position_mm
+    d.world.ball.body.velocity = (1500.0, 0.0)  # an impulse from outside (a kick)
+    d.stand(20, HEAD_DOWN_RAD)
+    assert not d.world.ball_held
+    assert d.world.ball.position_mm[0] > bx + 100.0
+
+
+def test_falls_show_in_ground_truth():
+    d = Driver()
+    d.world.place_robot(0.0, 0.0, 0.0)
+    bad = STAND.copy()
+    bad[0] = bad[3] = -0.9
+    bad[2] = bad[5] = 0.2
+    for _ in range(100):
+        d.tick(bad)
+    gt = d.world.ground_truth()
+    assert gt["fallen"] and gt["falls"] == 1
+    assert d.frames[-1].paws == (False, False, False, False)
+
+
+def _run(seed: int):
+    d = Driver(seed=seed, noise=True)
+    d.world.place_robot(-1000.0, 0.0, 0.0)
+    d.trot(160)
+    d.ball_ahead(150.0)
+    d.trot(110)
+    d.stand(80, HEAD_DOWN_RAD)
+    return d.world.ground_truth(), d.frames
+
+
+def test_two_seeded_runs_are_exactly_equal():
+    a, fa = _run(7)
+    b, fb = _run(7)
+    assert a == b
+    assert fa == fb
+    c, fc = _run(8)
+    assert fc != fa  # the seed reaches the sensor noise
