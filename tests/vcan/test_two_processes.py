@@ -52,8 +52,13 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
         sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(POSTURE),
                                        "--json", "--seed", "4", "--wait-s", "120"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-        # a malformed frame from a real peer: a Sensors frame with a 2-byte payload
-        time.sleep(3.0)
+        # a malformed frame from a real peer (a Sensors frame with a 2-byte payload), sent once
+        # both processes are up: the body only ticks after it has heard the runtime
+        deadline = time.monotonic() + 300
+        while dump.read_text().count(" 010##") < 20:
+            assert time.monotonic() < deadline, "the body never started ticking"
+            assert sim.poll() is None and robot.poll() is None, "a process ended early"
+            time.sleep(0.2)
         subprocess.run(["cansend", "vcan0", "040##0.0102"], check=True)
         sim_out, sim_err = sim.communicate(timeout=900)
         robot_out, robot_err = robot.communicate(timeout=120)
