@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -91,8 +91,10 @@ def _subset(rng: np.random.Generator) -> np.ndarray:
     return rng.random(12) < 0.5
 
 
+@lru_cache(maxsize=4)
 def abstract_functions(family_seed: int = FAMILY_SEED) -> tuple[AbstractFunction, ...]:
-    """The ten functions of the family ``family_seed`` (the default is the benchmark's)."""
+    """The ten functions of the family ``family_seed`` (the default is the benchmark's); cached,
+    because ``f_max`` and ``scale`` are costly and the functions never change."""
     rng = np.random.default_rng(family_seed)
     out = []
     for i in range(N_FUNCTIONS):
