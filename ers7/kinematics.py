@@ -5,9 +5,13 @@ rotator J1 in the leg's sagittal plane, with the abductor J2 tilting that plane 
 body x axis.  Modelling conventions (ours; the sources do not give one common convention):
 
 * Front legs: positive rotator swings the foot forward (+x); positive knee folds the lower leg
-  back and up.  Hind legs are the mirror image in x: positive rotator swings the foot backward,
-  positive knee folds the lower leg forward.  This matches the mirrored Tekkotsu/rUNSWift J1
-  limits, front (-115, 130) and hind (-130, 115) degrees.
+  forward and up (the elbow points backward, as on the robot).  Hind legs are the mirror image
+  in x: positive rotator swings the foot backward, positive knee folds the lower leg backward
+  and up (the knee points forward).  This matches the mirrored Tekkotsu/rUNSWift J1 limits,
+  front (-115, 130) and hind (-130, 115) degrees.
+* The knee folds towards the side the pad vector leans to.  The other choice (folding away from
+  it) keeps a front foot at least 94 mm from its shoulder, which would make rUNSWift's own walk
+  stance (shoulders 100 mm up, feet lifted 20 mm) unreachable; this one allows 46 mm.
 * Positive abductor moves the foot outward (away from the body's midline).
 * At all-zero angles a leg hangs straight down, the pad offset forward (front) or backward
   (hind) by the pad vector's first component.
@@ -42,7 +46,7 @@ def leg_plane_foot_mm(rotator_rad, knee_rad, pad_forward_mm, pad_down_mm):
     """
     u_knee = spec.UPPER_LEG_MM * np.sin(rotator_rad)
     z_knee = -spec.UPPER_LEG_MM * np.cos(rotator_rad)
-    th = rotator_rad - knee_rad
+    th = rotator_rad + knee_rad
     u = u_knee + pad_forward_mm * np.cos(th) + pad_down_mm * np.sin(th)
     z = z_knee + pad_forward_mm * np.sin(th) - pad_down_mm * np.cos(th)
     return u, z
@@ -88,10 +92,11 @@ def up_vector_in_body(a: float, b: float) -> np.ndarray:
 # The exact inverse of ``foot_positions_mm``.  Per leg: the abductor is the angle of the foot
 # about the body x axis seen from the J1 axis; the rest is a planar two-link problem in the leg's
 # sagittal plane, the second link being the (straight) knee-to-pad vector of length ``L`` at a
-# fixed angle ``gamma`` = atan2(pad_forward, pad_down) from the shin.  We take the knee branch
-# ``knee >= gamma`` (the lower leg folded the way positive knee folds it), which covers the whole
-# workspace; the other branch (knee in [-25 deg, gamma], near full extension) is used only when
-# the folded one would need a rotator beyond its limits.
+# fixed angle ``gamma`` = atan2(pad_forward, pad_down) from the shin, so the lower link points at
+# ``phi = knee + gamma`` from the upper leg.  We take the branch ``phi >= 0`` (knee >= -gamma,
+# the lower leg folded the way positive knee folds it), which covers the whole workspace; the
+# other branch (knee in [-25 deg, -gamma], at full extension) is used only when the folded one
+# would need a rotator beyond its limits.
 
 _TWO_PI = 2.0 * math.pi
 
@@ -117,11 +122,11 @@ class _LegIK:
         self.k_lo, self.k_hi = spec.JOINT_MIN_RAD[base + 2], spec.JOINT_MAX_RAD[base + 2]
         self.ul2 = self.upper ** 2 + self.lower ** 2
         self.two_ul = 2.0 * self.upper * self.lower
-        # Hip-to-foot distance spans [d(knee_max), d(gamma)] on our branch: d^2 = U^2 + L^2 +
-        # 2UL cos(gamma - knee).
+        # Hip-to-foot distance spans [d(knee_max), d(-gamma)] on our branch: d^2 = U^2 + L^2 +
+        # 2UL cos(gamma + knee).
         self.d_max = self.upper + self.lower
-        k_fold = min(self.k_hi, self.gamma + math.pi)
-        self.d_min = math.sqrt(self.ul2 + self.two_ul * math.cos(self.gamma - k_fold))
+        k_fold = min(self.k_hi, math.pi - self.gamma)
+        self.d_min = math.sqrt(self.ul2 + self.two_ul * math.cos(self.gamma + k_fold))
 
     def solve(self, x: float, y: float, z: float) -> tuple[float, float, float, bool]:
         """Joint angles (rotator, abductor, knee) in rad for a foot target in the body frame (mm).
@@ -157,18 +162,18 @@ class _LegIK:
         c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # rounding at the workspace edge
         fold = math.acos(c)
         beta = math.atan2(u, depth)              # target direction from straight down
-        # Knee branches: folded (knee = gamma + fold, the usual one) first, then extended.
-        for phi in (-fold, fold):
-            knee = self.gamma - phi
+        # Knee branches: folded (knee = fold - gamma, the usual one) first, then extended.
+        for phi in (fold, -fold):
+            knee = phi - self.gamma
             if knee > self.k_hi or knee < self.k_lo:
                 continue
             rot = self._rotator(beta, phi)
             if self.r_lo <= rot <= self.r_hi:
                 return rot, ab, knee, clamped
-        phi = -fold
-        knee = self.gamma - phi
+        phi = fold
+        knee = phi - self.gamma
         if knee > self.k_hi:
-            knee, phi = self.k_hi, self.gamma - self.k_hi
+            knee, phi = self.k_hi, self.gamma + self.k_hi
         rot = self._rotator(beta, phi)
         rot = self.r_lo if rot < self.r_lo else (self.r_hi if rot > self.r_hi else rot)
         return rot, ab, knee, True
@@ -194,7 +199,7 @@ def leg_ik_one(leg: int | str, foot_mm) -> tuple[tuple[float, float, float], boo
     :mod:`ers7.spec` limits) is clamped to the workspace and reported with ``clamped=True``.
     Raises ``ValueError`` for an unknown leg or a non-finite / wrongly shaped target.
 
-    >>> angles, clamped = leg_ik_one("lf", (47.52, 90.73, -139.24))
+    >>> angles, clamped = leg_ik_one("lf", (145.54, 80.66, -89.61))
     >>> [round(a, 2) for a in angles], clamped
     ([0.1, 0.2, 0.8], False)
     """

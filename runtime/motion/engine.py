@@ -36,7 +36,7 @@ from runtime.motion.scripts import CAPTURE, Segment, kick_script
 #: quarter of a Fig 7 cycle and no foot target jumps by more than ~2 mm per tick).
 STROKE_RATE_MM_S = 250.0
 LIFT_RATE_PER_S = 5.0
-POSTURE_RATE_MM_S = 150.0
+POSTURE_RATE_MM_S = 100.0
 GROUND_FRACTION_RATE_PER_S = 1.0
 #: Caps on the stroke a turn may ask for (mm): beyond these the IK would only clamp.
 MAX_SKEW_MM = 40.0

@@ -2,7 +2,7 @@
 
 Test scaffolding only (the gait engine proper lives in ``runtime/motion``, which fieldsim tests
 must not depend on while it is being written).  Forward kinematics is ``ers7.kinematics``; the
-inverse is a few Newton steps on it, so the two cannot disagree.
+inverse is ``ers7.kinematics.leg_ik_one``, so the two cannot disagree.
 """
 
 from __future__ import annotations
@@ -34,26 +34,15 @@ class Trot:
         return self.locus_length_mm / (self.period_s * self.ground_fraction)
 
 
-def _ik_leg(leg: int, u_target: float, z_target: float):
-    """(rotator, knee) in rad reaching (u, z) in the leg plane with the knee inside its limits.
+def _ik_leg(leg: int, x_mm: float, z_mm: float) -> tuple[float, float]:
+    """(rotator, knee) in rad putting the foot at body-frame (x, hip y, z) with the shared IK.
 
-    Two-link closed form on the FK's own geometry: thigh ``UPPER_LEG_MM`` at angle r - 90 deg,
-    then the pad vector at a relative angle rho = beta + 90 deg - knee.  Raises ``ValueError``
-    when the target is out of reach within the knee's limits.
+    Raises ``ValueError`` when the target is out of reach within the joint limits.
     """
-    pf, pd = kinematics.PAD_VECTORS_MM[leg]
-    L1, L2 = spec.UPPER_LEG_MM, math.hypot(pf, pd)
-    beta = math.atan2(-pd, pf)
-    c = (u_target ** 2 + z_target ** 2 - L1 ** 2 - L2 ** 2) / (2 * L1 * L2)
-    lo, hi = spec.JOINT_MIN_RAD[3 * leg + 2], spec.JOINT_MAX_RAD[3 * leg + 2]
-    if abs(c) <= 1:
-        for rho in (math.acos(c), -math.acos(c)):
-            k = beta + math.pi / 2 - rho
-            if lo <= k <= hi:
-                r = math.atan2(z_target, u_target) - math.atan2(L2 * math.sin(rho), L1 + L2 * math.cos(rho)) + math.pi / 2
-                r = (r + math.pi) % (2 * math.pi) - math.pi
-                return r, k
-    raise ValueError(f"leg {leg}: no in-limit IK for (u, z) = ({u_target}, {z_target}) mm")
+    (r, ab, k), clamped = kinematics.leg_ik_one(leg, (x_mm, kinematics.HIP_POSITIONS_MM[leg, 1], z_mm))
+    if clamped or abs(ab) > 1e-9:
+        raise ValueError(f"leg {leg}: no in-limit IK for (x, z) = ({x_mm}, {z_mm}) mm")
+    return r, k
 
 
 def foot_targets_mm(t: Trot, phase: float):
@@ -81,9 +70,7 @@ def leg_angles(t: Trot, phase: float) -> np.ndarray:
     """12 leg angles (rad) for the trot at ``phase``."""
     q = np.zeros(12)
     for leg, (x, z) in enumerate(foot_targets_mm(t, phase)):
-        hip_x = kinematics.HIP_POSITIONS_MM[leg, 0]
-        u = kinematics.LEG_X_SIGN[leg] * (x - hip_x)
-        r, k = _ik_leg(leg, u, z)
+        r, k = _ik_leg(leg, x, z)
         q[3 * leg] = r
         q[3 * leg + 2] = k
     return q
@@ -103,6 +90,6 @@ def stand_angles(t: Trot = Trot()) -> np.ndarray:
         hip_x = kinematics.HIP_POSITIONS_MM[leg, 0]
         x = hip_x + (t.front_x_mm if front else t.rear_x_mm)
         z = -(t.front_height_mm if front else t.rear_height_mm)
-        r, k = _ik_leg(leg, kinematics.LEG_X_SIGN[leg] * (x - hip_x), z)
+        r, k = _ik_leg(leg, x, z)
         q[3 * leg], q[3 * leg + 2] = r, k
     return q
