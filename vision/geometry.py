@@ -1,0 +1,179 @@
+"""The onboard camera model: pinhole intrinsics, the head's kinematics and the camera's pose in
+the robot frame estimated from measured joint angles.
+
+Robot frame (mm): origin on the carpet under the body centre, x along the robot's heading, y to
+its left, z up (the frame percepts are reported in).  Camera frame: x along the optical axis, y
+left, z up; image pixels (u right, v down), pixel centres at integer + 0.5.
+
+This is the *robot's own* model (vision must not import fieldsim).  The head kinematics repeat
+``fieldsim.body.head_pose`` on purpose -- the onboard software has its own copy of the robot's
+geometry, as on the real ERS-7 -- and ``tests/vision/test_geometry.py`` proves the two agree.
+
+>>> cam = CameraIntrinsics()
+>>> round(cam.fx_px, 1), round(cam.fy_px, 1)
+(191.9, 192.2)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ers7 import kinematics, spec
+
+_TILT1 = spec.joint_index("neck_tilt1")
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole model of the 208x160 working image (Sony's 56.9 x 45.2 degree field of view)."""
+
+    width_px: int = spec.CAMERA_WIDTH_PX
+    height_px: int = spec.CAMERA_HEIGHT_PX
+    fov_h_rad: float = spec.CAMERA_FOV_H_RAD
+    fov_v_rad: float = spec.CAMERA_FOV_V_RAD
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.width_px, int) and isinstance(self.height_px, int)
+                and self.width_px > 0 and self.height_px > 0):
+            raise ValueError(f"image size must be positive integers, got {self.width_px!r} x "
+                             f"{self.height_px!r}")
+        for name in ("fov_h_rad", "fov_v_rad"):
+            v = getattr(self, name)
+            if not 0 < v < math.pi:
+                raise ValueError(f"camera {name} must be in (0, pi), got {v!r}")
+
+    @property
+    def fx_px(self) -> float:
+        return (self.width_px / 2) / math.tan(self.fov_h_rad / 2)
+
+    @property
+    def fy_px(self) -> float:
+        return (self.height_px / 2) / math.tan(self.fov_v_rad / 2)
+
+    @property
+    def cx_px(self) -> float:
+        return self.width_px / 2
+
+    @property
+    def cy_px(self) -> float:
+        return self.height_px / 2
+
+    def ray_cam(self, u_px: float, v_px: float) -> tuple[float, float, float]:
+        """Camera-frame direction through image point (u, v), scaled so its x (depth) is 1."""
+        return (1.0, (self.cx_px - u_px) / self.fx_px, (self.cy_px - v_px) / self.fy_px)
+
+    def direction_grid(self) -> np.ndarray:
+        """(H*W, 3) float32 camera-frame directions of every pixel centre (depth component 1)."""
+        u = np.arange(self.width_px, dtype=np.float64) + 0.5
+        v = np.arange(self.height_px, dtype=np.float64) + 0.5
+        uu, vv = np.meshgrid(u, v)
+        d = np.empty((self.height_px * self.width_px, 3), dtype=np.float32)
+        d[:, 0] = 1.0
+        d[:, 1] = ((self.cx_px - uu) / self.fx_px).ravel()
+        d[:, 2] = ((self.cy_px - vv) / self.fy_px).ravel()
+        return d
+
+
+def head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float):
+    """Head frame in the body frame: (origin_mm, (x_axis, y_axis, z_axis)), as fieldsim's model.
+
+    tilt1 negative lowers the neck forward about the body y axis at the tilt1 axis; pan turns
+    about the neck's own axis; the neck is 80 mm; tilt2 positive raises the nose.
+    """
+    c1, s1 = math.cos(-tilt1_rad), math.sin(-tilt1_rad)
+    cp, sp = math.cos(pan_rad), math.sin(pan_rad)
+    c2, s2 = math.cos(-tilt2_rad), math.sin(-tilt2_rad)
+    A = ((c1 * cp, -c1 * sp, s1), (sp, cp, 0.0), (-s1 * cp, s1 * sp, c1))
+
+    def col(v):
+        return (A[0][0] * v[0] + A[0][1] * v[1] + A[0][2] * v[2],
+                A[1][0] * v[0] + A[1][1] * v[1] + A[1][2] * v[2],
+                A[2][0] * v[0] + A[2][1] * v[1] + A[2][2] * v[2])
+    L = spec.NECK_LENGTH_MM
+    t1x, t1y, t1z = spec.NECK_TILT1_AXIS_MM
+    o = (t1x + A[0][2] * L, t1y + A[1][2] * L, t1z + A[2][2] * L)
+    return o, (col((c2, 0.0, -s2)), col((0.0, 1.0, 0.0)), col((s2, 0.0, c2)))
+
+
+def camera_in_body(joints_rad) -> tuple[np.ndarray, np.ndarray]:
+    """Camera position (3,) and rotation (3x3, columns = camera x, y, z axes) in the body frame."""
+    q = joints_rad
+    o, (x, y, z) = head_pose(float(q[_TILT1]), float(q[_TILT1 + 1]), float(q[_TILT1 + 2]))
+    fx, fz = spec.CAMERA_FROM_TILT2_MM
+    p = np.array([o[i] + x[i] * fx + z[i] * fz for i in range(3)])
+    return p, np.array([x, y, z]).T
+
+
+def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Estimate (up, forward, left) unit vectors in the body frame and the body height (mm).
+
+    The ground plane is the least-squares plane through the four feet (forward kinematics of
+    the measured leg angles); the lowest foot is taken to touch the carpet.  During a trot only
+    two feet bear weight, so this is an estimate -- the error it makes is part of what a shaking
+    gait does to vision.
+    """
+    feet = kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12])
+    _, a, b = kinematics.ground_plane(feet)
+    up = kinematics.up_vector_in_body(a, b)
+    fwd = np.array([1.0, 0.0, 0.0]) - up[0] * up
+    fwd /= np.linalg.norm(fwd)
+    left = np.cross(up, fwd)
+    height = float(np.max(-(feet @ up)))
+    return up, fwd, left, height
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """Camera in the robot frame: position (mm) and rotation (columns = camera axes)."""
+
+    position_mm: np.ndarray
+    rotation: np.ndarray
+
+    @classmethod
+    def from_joints(cls, joints_rad) -> "CameraPose":
+        """The onboard estimate from 15 measured joint angles (legs give the body's attitude)."""
+        q = np.asarray(joints_rad, dtype=float)
+        if q.shape != (spec.JOINT_COUNT,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"expected {spec.JOINT_COUNT} finite joint angles, got {q!r}")
+        up, fwd, left, h = body_basis_from_legs(q)
+        return cls.from_body(camera_in_body(q), (up, fwd, left), h)
+
+    @classmethod
+    def from_body(cls, cam_body, basis, height_mm: float) -> "CameraPose":
+        """Compose a body-frame camera pose with the body's attitude basis (up, fwd, left)."""
+        p_b, R_b = cam_body
+        up, fwd, left = (np.asarray(v, dtype=float) for v in basis)
+        M = np.array([fwd, left, up])  # body vector -> robot ground frame
+        pos = M @ p_b
+        pos[2] += height_mm
+        return cls(pos, M @ R_b)
+
+    def ray_robot(self, intr: CameraIntrinsics, u_px: float, v_px: float) -> np.ndarray:
+        return self.rotation @ np.array(intr.ray_cam(u_px, v_px))
+
+    def project(self, intr: CameraIntrinsics, p_mm) -> tuple[float, float, float]:
+        """(u, v, depth_mm) of a robot-frame point; depth <= 0 means behind the camera."""
+        d = self.rotation.T @ (np.asarray(p_mm, dtype=float) - self.position_mm)
+        if d[0] <= 1e-6:
+            return (math.nan, math.nan, float(d[0]))
+        return (intr.cx_px - intr.fx_px * d[1] / d[0], intr.cy_px - intr.fy_px * d[2] / d[0],
+                float(d[0]))
+
+    def image_up(self) -> tuple[float, float]:
+        """Unit image vector (du, dv) pointing to world 'up' at the image centre (roll)."""
+        z = self.rotation.T @ np.array([0.0, 0.0, 1.0])  # world up in camera axes
+        du, dv = -z[1], -z[2]
+        n = math.hypot(du, dv)
+        return (0.0, -1.0) if n < 1e-9 else (du / n, dv / n)
+
+    def ground_point(self, intr: CameraIntrinsics, u_px: float, v_px: float,
+                     plane_z_mm: float = 0.0) -> np.ndarray | None:
+        """Where the ray through (u, v) meets the plane z = plane_z_mm; None above the horizon."""
+        d = self.ray_robot(intr, u_px, v_px)
+        if d[2] >= -1e-9:
+            return None
+        t = (plane_z_mm - self.position_mm[2]) / d[2]
+        return None if t <= 0 else self.position_mm + t * d
