@@ -35,3 +35,16 @@ def sphere_score(space: PolicySpace, optimum: np.ndarray):
         return -float(np.sum(((x - optimum) / space.epsilon) ** 2))
 
     return score
+
+
+@pytest.fixture(autouse=True)
+def _no_leaked_robot_processes():
+    """Fail a test that leaves evaluator worker processes running (evaluators are context
+    managers whose close() must reap their robots)."""
+    import multiprocessing
+
+    before = {p.pid for p in multiprocessing.active_children()}
+    yield
+    leaked = [p for p in multiprocessing.active_children() if p.pid not in before]
+    if leaked:
+        pytest.fail(f"test leaked robot worker processes: {leaked}")
