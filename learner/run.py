@@ -20,6 +20,7 @@ corrupt or foreign checkpoint is refused with a message and the previous good on
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -287,7 +288,11 @@ def run_learning(
     loaded = _load_checkpoint(run_dir, run_id, log) if resume else None
     if loaded is None:
         iteration = 0
-        opt = make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), config.optimiser_options)
+        options = dict(config.optimiser_options)
+        # nevergrad plans for a budget: default it to the run's, unless the config sets one.
+        if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
+            options.setdefault("budget", config.budget_evaluations)
+        opt = make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), options)
         _write_checkpoint(run_dir, run_id, iteration, opt)
     else:
         iteration, opt = loaded
