@@ -39,7 +39,8 @@ def _emit(report: dict, as_json: bool) -> None:
 def cmd_run(a) -> int:
     from ers7.launcher import run_scenario
 
-    report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record)
+    report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record,
+                          gait=a.gait)
     _emit(report, a.json)
     return 0 if report.get("finished", True) else 1
 
@@ -56,7 +57,7 @@ def cmd_sim(a) -> int:
 def cmd_robot(a) -> int:
     from ers7.launcher import run_robot
 
-    report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s)
+    report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
     _emit(report, a.json)
     return 0 if report.get("finished") else 1
 
@@ -87,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of every random generator (default 0)")
     p.add_argument("--realtime", action="store_true", help="tick on the wall clock instead of lockstep")
     p.add_argument("--record", metavar="FILE", help="write the bus traffic as a python-can log (.log, .asc, .blf)")
+    p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     p.set_defaults(func=cmd_run)
 
@@ -104,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--scenario", required=True, help="scenario TOML for the robot side")
     p.add_argument("--max-wall-s", type=float, default=None, help="give up after this many wall seconds")
+    p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_robot)
 

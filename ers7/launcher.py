@@ -9,6 +9,7 @@ the wall clock.  ``run_body`` and ``run_robot`` are the two halves for ``ers7 si
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from contextlib import ExitStack
@@ -23,18 +24,50 @@ from ers7.errors import ConfigError, LinkTimeout
 RECORD_SUFFIXES = (".log", ".asc", ".blf")
 
 
-def make_world(sc: scenario_mod.Scenario):
+def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
+    """The world side of a scenario: (world, driver)."""
+    from fieldsim.drivers import TraversalDriver, WorldDriver
     from fieldsim.world import EmptyWorld
 
-    return EmptyWorld()
+    if sc.world.get("type", "empty") == "empty":
+        return EmptyWorld(), WorldDriver()
+    from fieldsim.field_world import FieldWorld
+
+    world = FieldWorld()
+    r = sc.world.get("robot", {})
+    world.place_robot(float(r.get("x_mm", -1500.0)), float(r.get("y_mm", 0.0)),
+                      math.radians(float(r.get("heading_deg", 0.0))))
+    if "ball" in sc.world:
+        world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
+    if sc.kind == "walk":
+        return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
+    return world, WorldDriver()
 
 
-def make_controller(sc: scenario_mod.Scenario):
+def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None):
+    """The robot side of a scenario; ``gait`` overrides a walk scenario's gait file."""
     from runtime.posture import PostureController
+    from runtime.walk import WalkController
 
     if sc.kind == "posture":
+        if gait is not None:
+            raise ConfigError(f"--gait applies to walk scenarios; {sc.path} is a {sc.kind} scenario")
         return PostureController(scenario_mod.posture_script(sc))
+    if sc.kind == "walk":
+        w = scenario_mod.walk_settings(sc, gait)
+        return WalkController(w["gait"], speed_fraction=w["speed_fraction"], turn_deg=w["turn_deg"],
+                              stand_s=w["stand_s"])
     raise ConfigError(f"scenario kind {sc.kind!r} has no robot behaviour")
+
+
+def start_pose(sc: scenario_mod.Scenario, gait: str | Path | None = None):
+    """Joint angles at tick 0: the scenario's start pose, or for a walk the gait's stance."""
+    pose = scenario_mod.start_pose_rad(sc)
+    if pose is None and sc.kind == "walk":
+        from runtime.motion import MotionEngine
+
+        return MotionEngine(scenario_mod.walk_settings(sc, gait)["gait"]).step(0.0)
+    return pose
 
 
 def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
@@ -94,7 +127,7 @@ def body_report(node) -> dict:
 
 
 def robot_report(link, controller) -> dict:
-    out = dict(controller.report.as_dict()) if hasattr(controller, "report") else {}
+    out = dict(controller.report_dict()) if hasattr(controller, "report_dict") else {}
     st = link.stats
     out.update({
         "finished": bool(controller.finished),
@@ -109,7 +142,8 @@ def robot_report(link, controller) -> dict:
 
 
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
-                 record: str | Path | None = None, max_ticks: int | None = None) -> dict:
+                 record: str | Path | None = None, max_ticks: int | None = None,
+                 gait: str | Path | None = None) -> dict:
     """Run a scenario with both sides in this process; returns the JSON-ready report."""
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
@@ -122,10 +156,12 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         body_bus = stack.enter_context(open_bus(bus_url))
         robot_bus = stack.enter_context(open_bus(bus_url))
         rec = open_recorder(stack, bus_url, record) if record else None
-        node = stack.enter_context(VirtualERS7(body_bus, np.random.default_rng(seed), make_world(sc),
+        rng = np.random.default_rng(seed)
+        world, driver = make_world(sc, rng)
+        controller = make_controller(sc, gait)
+        node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver,
                                                clock="realtime" if realtime else "lockstep",
-                                               initial_rad=scenario_mod.start_pose_rad(sc)))
-        controller = make_controller(sc)
+                                               initial_rad=start_pose(sc, gait)))
         link = stack.enter_context(Link(robot_bus, controller))
         if realtime:
             body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
@@ -136,12 +172,15 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                 _drain_to(*rec)
         else:
             poll_s = 0.0 if bus_url.startswith("virtual:") else 0.05
-            while not controller.finished and node.stats.ticks < limit:
+            while not (controller.finished or driver.finished) and node.stats.ticks < limit:
                 lockstep_tick(node, link, poll_s, recorder=rec)
         wall = time.perf_counter() - wall0
         report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
                   "clock": "realtime" if realtime else "lockstep"}
         report.update(robot_report(link, controller))
+        report["finished"] = bool(controller.finished or driver.finished)
+        report.update(driver.report())
+        report["falls"] = world.ground_truth().get("falls", 0)
         body = body_report(node)
         report["rejected_frames"] += body["rejected_frames"]
         report.update({
@@ -165,31 +204,36 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
     from fieldsim.node import VirtualERS7
 
     sc = scenario_mod.load_scenario(scenario) if scenario else None
-    world = make_world(sc) if sc else None
-    start = scenario_mod.start_pose_rad(sc) if sc else None
+    rng = np.random.default_rng(seed)
+    world, driver = make_world(sc, rng) if sc else (None, None)
+    start = start_pose(sc) if sc else None
     limit = max_ticks if max_ticks is not None else (sc.max_ticks if sc else None)
     wall0 = time.perf_counter()
-    with open_bus(bus_url) as bus, VirtualERS7(bus, np.random.default_rng(seed), world,
+    with open_bus(bus_url) as bus, VirtualERS7(bus, rng, world, driver=driver,
                                                clock="realtime" if realtime else "lockstep",
                                                initial_rad=start) as node:
         if not node.wait_for_runtime(wait_s):
             raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
         node.run(max_ticks=limit)
         out = body_report(node)
+        out.update(node.driver.report())
+        out["falls"] = node.world.ground_truth().get("falls", 0)
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3),
                 "clock": "realtime" if realtime else "lockstep", "runtime_done": node.peer_done})
     return out
 
 
-def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None) -> dict:
+def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
+              gait: str | Path | None = None) -> dict:
     """``ers7 robot``: the onboard software alone, serving the body over the bus until done."""
     from runtime.link import Link
 
     sc = scenario_mod.load_scenario(scenario)
-    controller = make_controller(sc)
+    controller = make_controller(sc, gait)
     wall0 = time.perf_counter()
     with open_bus(bus_url) as bus, Link(bus, controller) as link:
         link.run(max_wall_s=max_wall_s)
         out = robot_report(link, controller)
+        out["finished"] = bool(controller.finished or link.body_done)
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3)})
     return out

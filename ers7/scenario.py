@@ -15,8 +15,11 @@ from pathlib import Path
 
 from ers7.errors import ConfigError
 
-KINDS = ("posture",)
-WORLD_TYPES = ("empty",)
+KINDS = ("posture", "walk")
+WORLD_TYPES = ("empty", "field")
+WALK_KEYS = {"gait", "speed_fraction", "turn_deg", "stand_s"}
+TIMING_KEYS = {"start_line_x_mm", "finish_line_x_mm", "lane_y_mm", "traversals", "run_up_mm",
+               "heading_sd_deg", "max_traversal_s", "max_attempts"}
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"scenario file {str(p)!r} does not exist") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"scenario file {str(p)!r} is not valid TOML: {e}") from e
-    _check_keys(data, {"scenario", "world", "poses", "keyframes"}, str(p))
+    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing"}, str(p))
     sc = data.get("scenario")
     if not isinstance(sc, dict):
         raise ConfigError(f"{p}: missing [scenario] table")
@@ -63,15 +66,62 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(limit, (int, float)) or not (0 < limit < 1e7):
         raise ConfigError(f"{p} [scenario]: max_robot_time_s = {limit!r} must be a positive number of seconds")
     world = data.get("world", {"type": "empty"})
-    _check_keys(world, {"type", "start_pose"}, f"{p} [world]")
+    _check_keys(world, {"type", "start_pose", "robot", "ball"}, f"{p} [world]")
     if world.get("type", "empty") not in WORLD_TYPES:
         raise ConfigError(f"{p} [world]: type {world.get('type')!r} is not valid; valid: {', '.join(WORLD_TYPES)}")
+    for key, fields in (("robot", {"x_mm", "y_mm", "heading_deg"}), ("ball", {"x_mm", "y_mm"})):
+        if key in world:
+            if world.get("type") != "field":
+                raise ConfigError(f"{p} [world]: {key} placement needs type = \"field\"")
+            _check_keys(world[key], fields, f"{p} [world.{key}]")
+            for f, v in world[key].items():
+                _number(v, f"{p} [world.{key}] {f}")
     scenario = Scenario(name=str(sc.get("name", p.stem)), kind=kind, description=str(sc.get("description", "")),
                         path=p, max_robot_time_s=float(limit), world=world, data=data)
     if kind == "posture":
         posture_script(scenario)  # validate now, not half-way through a run
-        start_pose_rad(scenario)
+    elif kind == "walk":
+        if world.get("type") != "field":
+            raise ConfigError(f"{p}: a walk scenario needs [world] type = \"field\"")
+        walk_settings(scenario)
+        timing_settings(scenario)
+    start_pose_rad(scenario)
     return scenario
+
+
+def _number(v, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{where} = {v!r} is not a finite number")
+    return float(v)
+
+
+def walk_settings(sc: Scenario, gait_override: str | Path | None = None) -> dict:
+    """The robot-side walk settings, with the gait loaded (a shipped name or a TOML path)."""
+    from runtime.motion import GAITS_DIR, load_gait
+
+    w = dict(sc.data.get("walk", {}))
+    _check_keys(w, WALK_KEYS, f"{sc.path} [walk]")
+    gait = gait_override if gait_override is not None else w.get("gait", "kohl_stone_initial")
+    gp = Path(gait)
+    if not gp.suffix:
+        gp = GAITS_DIR / f"{gait}.toml"
+    elif not gp.is_absolute() and not gp.exists():
+        gp = sc.path.parent / gp
+    out = {"gait": load_gait(gp), "gait_file": str(gp)}
+    for key, default in (("speed_fraction", 1.0), ("turn_deg", 0.0), ("stand_s", 1.0)):
+        out[key] = _number(w.get(key, default), f"{sc.path} [walk] {key}")
+    return out
+
+
+def timing_settings(sc: Scenario) -> dict:
+    """The world-side traversal timing of a walk scenario (see fieldsim.drivers.TraversalDriver)."""
+    t = dict(sc.data.get("timing", {}))
+    _check_keys(t, TIMING_KEYS, f"{sc.path} [timing]")
+    out = {}
+    for k, v in t.items():
+        out[k] = int(_number(v, f"{sc.path} [timing] {k}")) if k in ("traversals", "max_attempts") \
+            else _number(v, f"{sc.path} [timing] {k}")
+    return out
 
 
 def _poses(sc: Scenario) -> dict[str, tuple[float, ...]]:

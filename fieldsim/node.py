@@ -24,11 +24,11 @@ import can
 import numpy as np
 
 from ers7 import spec
-from ers7.contract import (BODY_NODE, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_TICKS, HEARTBEAT_RUNTIME_ID,
-                           JOINT_COMMAND_ID, JOINT_STATE_ID, NODE_DONE, NODE_RUNNING, SENSORS_ID, SYNC_ID,
-                           TICK_DONE_ID, default_codec)
+from ers7.contract import (BODY_NODE, HEARTBEAT_RUNTIME_ID, HEARTBEAT_PERIOD_TICKS, JOINT_COMMAND_ID,
+                           NODE_DONE, NODE_RUNNING, TICK_DONE_ID, default_codec)
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
+from fieldsim.drivers import WorldDriver
 from fieldsim.servo import ServoBank, ServoParams
 from fieldsim.world import EmptyWorld, SensorFrame, World
 
@@ -68,12 +68,14 @@ class VirtualERS7:
 
     def __init__(self, bus, rng: np.random.Generator, world: World | None = None, *,
                  clock: str = "lockstep", servo_params: ServoParams = ServoParams(),
-                 initial_rad=None, lockstep_timeout_s: float = 2.0, own_bus: bool = False) -> None:
+                 initial_rad=None, lockstep_timeout_s: float = 2.0, own_bus: bool = False,
+                 driver: WorldDriver | None = None) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
         self.bus = bus
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()
+        self.driver = driver if driver is not None else WorldDriver()
         self.substeps = physics_substeps(self.world.physics_dt_s)
         self.clock = clock
         self.servos = ServoBank(rng, servo_params, initial_rad)
@@ -146,7 +148,8 @@ class VirtualERS7:
 
     def _heartbeat(self) -> None:
         st = self.stats
-        self._send(self._m_hb, (self._heartbeats, NODE_RUNNING, min(self.validator.accepted, 2**32 - 1),
+        state = NODE_DONE if self.driver.finished else NODE_RUNNING
+        self._send(self._m_hb, (self._heartbeats, state, min(self.validator.accepted, 2**32 - 1),
                                 min(self.validator.rejected_total, _U16_MAX),
                                 min(st.late_commands + st.missing_commands, _U16_MAX),
                                 min(st.tx_errors, _U16_MAX)))
@@ -204,9 +207,15 @@ class VirtualERS7:
         for _ in range(self.substeps):
             self.servos.step(dt)
             self.world.step(dt, self.servos)
+        self.driver.after_tick(self.world, self.tick)
         self.tick += 1
         self.stats.ticks += 1
         self.stats.rejected = dict(self.validator.rejected)
+
+    @property
+    def finished(self) -> bool:
+        """The runtime or the world-side driver has declared the job done."""
+        return self.peer_done or self.driver.finished
 
     def wait_tick_done(self) -> bool:
         """Lockstep: handle frames until ``TickDone(tick)`` or the timeout; False on timeout."""
@@ -233,7 +242,7 @@ class VirtualERS7:
     def run(self, max_ticks: int | None = None, stop=None) -> BodyStats:
         """Tick until the runtime reports done, ``max_ticks`` ticks, or ``stop()`` is true."""
         if self.clock == "lockstep":
-            while not self.peer_done and (max_ticks is None or self.stats.ticks < max_ticks):
+            while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks):
                 if stop is not None and stop():
                     break
                 self.publish_tick()
@@ -242,12 +251,13 @@ class VirtualERS7:
                 self.advance()
         else:
             self._run_realtime(max_ticks, stop)
-        self._heartbeat()
+        for _ in range(3 if self.driver.finished else 1):  # a frame may be lost; say it thrice
+            self._heartbeat()
         return self.stats
 
     def _run_realtime(self, max_ticks, stop) -> None:
         start = time.monotonic()
-        while not self.peer_done and (max_ticks is None or self.stats.ticks < max_ticks):
+        while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks):
             if stop is not None and stop():
                 break
             deadline = start + (self.stats.ticks + 1) * spec.TICK_S

@@ -86,6 +86,7 @@ class Link:
         self._joints: JointState | None = None
         self._sensors: Sensors | None = None
         self.last_done_tick = -1
+        self.body_done = False
         self._heartbeats = 0
         self._m_cmd = self.codec.message("JointCommand")
         self._m_done = self.codec.message("TickDone")
@@ -153,6 +154,8 @@ class Link:
             self._sensors = Sensors.from_values(v)
         elif fid == HEARTBEAT_BODY_ID:
             self.stats.body_heartbeats += 1
+            if int(v[1]) == NODE_DONE:
+                self.body_done = True  # the world side ended the scenario
         self._maybe_update()
 
     def _maybe_update(self) -> None:
@@ -202,7 +205,7 @@ class Link:
         """
         start = self.clock()
         last_hb = -1e9
-        while not self.controller.finished:
+        while not (self.controller.finished or self.body_done):
             if stop is not None and stop():
                 break
             now = self.clock()

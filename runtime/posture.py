@@ -158,6 +158,9 @@ class PostureController:
         self._last_cmd = cmd
         return cmd
 
+    def report_dict(self) -> dict:
+        return self.report.as_dict()
+
     def on_link_lost(self) -> None:
         self.link_lost = True
         self._last_cmd = None  # no command is in force; do not score tracking across the gap

@@ -1,0 +1,153 @@
+"""World-side scenario drivers: what the experimenter does on the field while the robot runs.
+
+A driver sees the world after every tick (``after_tick``), may move things (carry the robot
+back to the start, swap the battery), decides when the scenario is over (``finished``) and
+reports ground truth (``report``).  Nothing here reaches the runtime except through the world.
+
+:class:`TraversalDriver` times walks between two landmark lines the way the seed 002 team timed
+their robots between two beacons -- with ground truth here, standing in for the stopwatch (the
+vision-timed gait trial is a behaviour of its own).  Departure from the papers: after each
+traversal the robot is carried back behind the start line instead of turning round, so every
+traversal is a straight forward walk; a small random heading error (from the seeded generator)
+makes repeated traversals differ the way placements by hand do.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ers7 import spec
+from ers7.errors import ConfigError
+
+
+class WorldDriver:
+    """No-op driver: the scenario ends when the runtime says so."""
+
+    finished = False
+
+    def after_tick(self, world, tick: int) -> None:
+        pass
+
+    def report(self) -> dict:
+        return {}
+
+
+@dataclass
+class Traversal:
+    start_s: float | None = None
+    end_s: float | None = None
+    outcome: str = "running"  # "done", "fell", "timeout"
+    speed_mm_s: float | None = None
+
+
+@dataclass
+class TraversalDriver(WorldDriver):
+    """Time ``traversals`` walks from the line ``start_line_x_mm`` to ``finish_line_x_mm``.
+
+    The robot starts ``run_up_mm`` behind the start line, heading along +x with a heading error
+    of ``heading_sd_deg`` (normal, seeded).  A traversal fails on a fall or after
+    ``max_traversal_s``; the robot is then carried back (after getting up) and tries again, up to
+    ``max_attempts`` in all.  Speeds are line distance / time between the crossings (interpolated
+    within the tick), mm/s.
+    """
+
+    world: object
+    rng: np.random.Generator
+    start_line_x_mm: float = -1000.0
+    finish_line_x_mm: float = 1000.0
+    lane_y_mm: float = 0.0
+    traversals: int = 3
+    run_up_mm: float = 300.0
+    heading_sd_deg: float = 1.0
+    max_traversal_s: float = 30.0
+    max_attempts: int = 6
+    done: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.finish_line_x_mm - self.start_line_x_mm >= 500.0:
+            raise ConfigError(f"finish line {self.finish_line_x_mm} mm must be at least 500 mm past the "
+                              f"start line {self.start_line_x_mm} mm")
+        if self.traversals < 1:
+            raise ConfigError(f"traversals = {self.traversals} must be at least 1")
+        self.finished = False
+        self._cur = Traversal()
+        self._attempts = 0
+        self._t_s = 0.0
+        self._attempt_t0_s = 0.0
+        self._prev_x: float | None = None
+        self._falls_seen = 0
+        self._wait_get_up = False
+        self._path_mm = 0.0
+        self._prev_xy: tuple[float, float] | None = None
+        self._place()
+
+    def _place(self) -> None:
+        heading = math.radians(self.rng.normal(0.0, self.heading_sd_deg))
+        self.world.place_robot(self.start_line_x_mm - self.run_up_mm, self.lane_y_mm, heading)
+        self._attempts += 1
+        self._attempt_t0_s = self._t_s
+        self._cur = Traversal()
+        self._prev_x = None
+        self._prev_xy = None
+
+    def _end(self, outcome: str) -> None:
+        c = self._cur
+        c.outcome = outcome
+        c.end_s = self._t_s if c.end_s is None else c.end_s
+        self.done.append(c)
+        ok = sum(1 for t in self.done if t.outcome == "done")
+        if ok >= self.traversals or self._attempts >= self.max_attempts:
+            self.finished = True
+        elif outcome == "fell":
+            self._wait_get_up = True  # carry it back once it is up again
+        else:
+            self._place()
+
+    def after_tick(self, world, tick: int) -> None:
+        if self.finished:
+            return
+        t = (tick + 1) * spec.TICK_S
+        dt = t - self._t_s
+        self._t_s = t
+        gt = world.ground_truth()
+        r = gt["robot"]
+        x, y = r["x_mm"], r["y_mm"]
+        if self._prev_xy is not None:
+            self._path_mm += math.hypot(x - self._prev_xy[0], y - self._prev_xy[1])
+        self._prev_xy = (x, y)
+        if self._wait_get_up:
+            if not gt["fallen"]:
+                self._wait_get_up = False
+                self._place()
+            return
+        c = self._cur
+        if gt["falls"] > self._falls_seen:
+            self._falls_seen = gt["falls"]
+            self._end("fell")
+            return
+        px = self._prev_x
+        self._prev_x = x
+        if px is not None:
+            if c.start_s is None and px < self.start_line_x_mm <= x:
+                c.start_s = t - dt * (x - self.start_line_x_mm) / (x - px)
+            elif c.start_s is not None and px < self.finish_line_x_mm <= x:
+                c.end_s = t - dt * (x - self.finish_line_x_mm) / (x - px)
+                c.speed_mm_s = (self.finish_line_x_mm - self.start_line_x_mm) / (c.end_s - c.start_s)
+                self._end("done")
+                return
+        if t - self._attempt_t0_s > self.max_traversal_s:
+            self._end("timeout")
+
+    def report(self) -> dict:
+        speeds = [t.speed_mm_s for t in self.done if t.outcome == "done"]
+        return {
+            "speed_mm_s": round(float(np.mean(speeds)), 2) if speeds else 0.0,
+            "traversal_speeds_mm_s": [round(v, 2) for v in speeds],
+            "traversal_outcomes": [t.outcome for t in self.done],
+            "timed_distance_mm": self.finish_line_x_mm - self.start_line_x_mm,
+            "distance_mm": round(self._path_mm, 1),
+            "timing": "ground truth at two landmark lines (the experimenter's stopwatch)",
+        }

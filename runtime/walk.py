@@ -1,0 +1,54 @@
+"""The robot side of a walk scenario: stand, then trot with a gait, through the motion engine.
+
+>>> from runtime.motion import GaitParams
+>>> c = WalkController(GaitParams.kohl_stone_initial(), stand_s=0.5)
+>>> c.finished
+False
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.frames import TickInput
+from runtime.motion import GaitParams, MotionEngine, Stand, Walk
+
+
+class WalkController:
+    """Stand for ``stand_s`` seconds of sim time, then walk with ``speed_fraction`` and ``turn_deg``.
+
+    It never finishes by itself: the world side (the experimenter) ends a walk scenario.  After
+    a link loss it stands, and walks again once the link is back.
+    """
+
+    def __init__(self, gait: GaitParams, *, speed_fraction: float = 1.0, turn_deg: float = 0.0,
+                 stand_s: float = 1.0) -> None:
+        self.engine = MotionEngine(gait)
+        self.walk = Walk(speed_fraction=speed_fraction, turn_deg=turn_deg)
+        self.stand_s = stand_s
+        self.finished = False
+        self.walking = False
+        self.ik_clamped_total = 0
+        self.ticks = 0
+        self._t0: float | None = None
+
+    def update(self, inp: TickInput) -> np.ndarray:
+        t = inp.sim_time_s
+        if self._t0 is None:
+            self._t0 = t
+        if not self.walking and t - self._t0 >= self.stand_s:
+            self.engine.request(self.walk)
+            self.walking = True
+        self.ticks += 1
+        return self.engine.step(t)
+
+    def on_link_lost(self) -> None:
+        self.engine.request(Stand())
+        self.walking = False
+
+    def on_link_restored(self) -> None:
+        self._t0 = None  # stand again for stand_s, then walk
+
+    def report_dict(self) -> dict:
+        st = self.engine.status
+        return {"ticks": self.ticks, "ik_clamped_total": st.ik_clamped_total, "walking": self.walking}
