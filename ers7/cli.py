@@ -77,6 +77,13 @@ def cmd_bench_bus(a) -> int:
     return 0
 
 
+def cmd_bench_motion(a) -> int:
+    from ers7.benchmarks import bench_motion
+
+    _emit(bench_motion(ticks=a.ticks), a.json)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
     ap.add_argument("-v", "--verbose", action="store_true", help="log link and body warnings")
@@ -123,6 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also measure over socketcan:vcan0 (auto: if it exists)")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_bus)
+    q = bench.add_parser("motion", help="cost per 8 ms tick: gait + bus + servos + body + physics")
+    q.add_argument("--ticks", type=int, default=3000)
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_motion)
 
     import importlib
     import importlib.util
