@@ -1,0 +1,161 @@
+"""``ers7 bench vision``: recognition accuracy against ground truth, and the per-frame cost.
+
+The benchmark needs the simulator to make frames, and vision must not import fieldsim, so the
+frame source is passed in: ``make_sampler(rng, field_spec_kwargs)`` returns an object with
+``sample(walking) -> (frame with truth, measured joints, world truth)`` and ``renderer`` (in the
+tree that is :class:`fieldsim.camera_node.BenchSampler`; the CLI wiring in ``ers7/cli.py``
+builds it -- see :func:`add_bench_command`).
+
+Scores (JSON keys): ``ball_recall`` (ball recognised in frames where >= 30 of its pixels are
+visible), ``ball_false_positive_rate`` (a ball reported in frames where none of it is visible),
+``ball_distance_median_rel_error`` (true distance <= 2 m), ``ball_bearing_median_error_deg``,
+``beacon_id_accuracy`` (frames where a whole beacon is visible: every such beacon named and no
+wrong name), ``ms_per_frame`` (render + classify + segment + recognise, one core), each also
+split into ``standing`` and ``walking``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+
+import numpy as np
+
+from .colour_table import ColourTable, default_table
+from .geometry import CameraPose
+from .recognise import Recogniser
+
+MIN_BALL_PX = 30
+
+
+def _median(xs):
+    return float(np.median(xs)) if xs else None
+
+
+def score(records) -> dict:
+    """Scores from records (truth ball, ball percept, whole beacons, beacon names)."""
+    seen = [r for r in records if r["ball_px"] >= MIN_BALL_PX]
+    unseen = [r for r in records if r["ball_px"] == 0]
+    found = [r for r in seen if r["ball"] is not None]
+    near = [r for r in found if r["ball_true_mm"] <= 2000.0]
+    rel = [abs(r["ball"][0] - r["ball_true_mm"]) / r["ball_true_mm"] for r in near]
+    brg = [abs(math.degrees(math.remainder(r["ball"][1] - r["ball_bearing_rad"], 2 * math.pi)))
+           for r in found]
+    bea = [r for r in records if r["whole_beacons"]]
+    ok = [r for r in bea if set(r["whole_beacons"]) <= set(r["beacon_names"])
+          and set(r["beacon_names"]) <= set(r["visible_beacons"])]
+    return {
+        "frames": len(records),
+        "ball_frames_visible": len(seen),
+        "ball_recall": len(found) / len(seen) if seen else None,
+        "ball_frames_absent": len(unseen),
+        "ball_false_positive_rate": (sum(r["ball"] is not None for r in unseen) / len(unseen)
+                                     if unseen else None),
+        "ball_distance_median_rel_error": _median(rel),
+        "ball_bearing_median_error_deg": _median(brg),
+        "beacon_frames_whole": len(bea),
+        "beacon_id_accuracy": len(ok) / len(bea) if bea else None,
+    }
+
+
+def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = None,
+                     walking_fraction: float = 0.5, timing_frames: int = 200) -> dict:
+    """Accuracy over ``n_frames`` samples and the per-frame cost over ``timing_frames``."""
+    if not (isinstance(n_frames, int) and n_frames >= 1):
+        raise ValueError(f"n_frames must be a positive integer, got {n_frames!r}")
+    if not 0 <= walking_fraction <= 1:
+        raise ValueError(f"walking_fraction must be in [0, 1], got {walking_fraction!r}")
+    rec = Recogniser(table if table is not None else default_table())
+    records = []
+    timing = []
+    for i in range(n_frames):
+        # spread the walking frames evenly: frame i walks when floor((i+1) f) steps up
+        walking = math.floor((i + 1) * walking_fraction) > math.floor(i * walking_fraction)
+        frame, q, _gt = sampler.sample(walking)
+        pose = CameraPose.from_joints(q)
+        p = rec.process(frame.yuv, pose)
+        t = frame.truth
+        beacons = [k for k in t if k.startswith("beacon")]
+        records.append({
+            "walking": bool(walking),
+            "ball_px": t["ball"].visible_px, "ball_true_mm": t["ball"].distance_mm,
+            "ball_bearing_rad": t["ball"].bearing_rad,
+            "ball": None if p.ball is None else (p.ball.distance_mm, p.ball.bearing_rad),
+            "whole_beacons": [k for k in beacons if t[k].whole],
+            "visible_beacons": [k for k in beacons if t[k].visible_px > 0],
+            "beacon_names": [b.name for b in p.beacons],
+        })
+        if len(timing) < timing_frames:
+            timing.append((sampler.last_render_args, q))
+    # speed: render (no truth) + classify + segment + recognise, same poses again
+    r = sampler.renderer
+    rng = np.random.default_rng(0)
+    t_render = t_vision = 0.0
+    for (pose_field, robot, ball, blur), q in timing:
+        t0 = time.perf_counter()
+        img = r.render(pose_field, robot, ball, rng, blur_px=blur).yuv
+        t1 = time.perf_counter()
+        rec.process(img, CameraPose.from_joints(q))
+        t2 = time.perf_counter()
+        t_render += t1 - t0
+        t_vision += t2 - t1
+    n = max(1, len(timing))
+    out = score(records)
+    out["standing"] = score([x for x in records if not x["walking"]])
+    out["walking"] = score([x for x in records if x["walking"]])
+    out["render_ms_per_frame"] = 1e3 * t_render / n
+    out["vision_ms_per_frame"] = 1e3 * t_vision / n
+    out["ms_per_frame"] = out["render_ms_per_frame"] + out["vision_ms_per_frame"]
+    out["machine"] = {"nproc": os.cpu_count(), "cpu": _cpu_model(), "python": platform.python_version()}
+    return out
+
+
+def _cpu_model() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+TARGETS = {"ball_recall": (">=", 0.95), "ball_false_positive_rate": ("<=", 0.01),
+           "ball_distance_median_rel_error": ("<=", 0.10), "ball_bearing_median_error_deg": ("<=", 2.0),
+           "beacon_id_accuracy": (">=", 0.95), "ms_per_frame": ("<=", 1.0)}
+
+
+def format_report(res: dict) -> str:
+    lines = [f"vision benchmark: {res['frames']} frames"]
+    for k, (op, tgt) in TARGETS.items():
+        v = res.get(k)
+        met = "n/a" if v is None else ("met" if (v >= tgt if op == ">=" else v <= tgt) else "MISSED")
+        lines.append(f"  {k:34s} {'n/a' if v is None else f'{v:.4g}':>10s}  target {op} {tgt}  {met}")
+    lines.append(f"  render {res['render_ms_per_frame']:.2f} ms + vision {res['vision_ms_per_frame']:.2f} ms;"
+                 f" whole-beacon frames {res['beacon_frames_whole']}")
+    return "\n".join(lines)
+
+
+def add_bench_command(bench_subparsers, make_sampler) -> None:
+    """Register ``vision`` under ``ers7 bench``.  ``make_sampler(rng, field_spec_kwargs)`` builds
+    the frame source (the caller imports the simulator; vision does not)."""
+    q = bench_subparsers.add_parser("vision", help="vision accuracy vs ground truth, and ms per frame")
+    q.add_argument("--frames", type=int, default=1000)
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--table", default=None, help="colour table file (default: the shipped one)")
+    q.add_argument("--wall-height-mm", type=float, default=None,
+                   help="override the field's wall height (see docs/vision.md on beacons)")
+    q.add_argument("--json", action="store_true")
+
+    def run(a) -> int:
+        import json
+        spec_kw = {} if a.wall_height_mm is None else {"wall_height_mm": a.wall_height_mm}
+        table = ColourTable.load(a.table) if a.table else None
+        with make_sampler(np.random.default_rng(a.seed), spec_kw) as sampler:
+            res = run_vision_bench(sampler, a.frames, table)
+        print(json.dumps(res, indent=2) if a.json else format_report(res))
+        return 0
+
+    q.set_defaults(func=run)

@@ -1,0 +1,66 @@
+"""Segmentation of a class image into connected regions (CMVision's blobs).
+
+Per colour class of interest: 8-connected components (OpenCV's union-find labelling, the same
+result CMVision's run-length merge gives) with area, inclusive bounding box, centroid and density
+(area over box area).  OpenCV is imported on first use, so importing vision stays light.
+
+>>> import numpy as np
+>>> img = np.zeros((10, 10), np.uint8); img[2:5, 3:7] = 6
+>>> r = segment(img, (6,))[6][0]
+>>> (r.area, r.box, r.density)
+(12, (3, 2, 6, 4), 1.0)
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Region(NamedTuple):
+    """A connected region of one colour class (pixels; box inclusive: u0, v0, u1, v1)."""
+
+    colour: int
+    area: int
+    box: tuple[int, int, int, int]
+    centroid: tuple[float, float]
+    density: float
+
+    @property
+    def width(self) -> int:
+        return self.box[2] - self.box[0] + 1
+
+    @property
+    def height(self) -> int:
+        return self.box[3] - self.box[1] + 1
+
+
+def segment(class_img: np.ndarray, colours, min_area: int = 4,
+            max_regions: int = 16) -> dict[int, list[Region]]:
+    """Regions of each colour in ``colours``, largest first, at least ``min_area`` pixels.
+
+    Raises ``ValueError`` for a class image that is not 2-D uint8.
+    """
+    import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
+
+    if class_img.dtype != np.uint8 or class_img.ndim != 2:
+        raise ValueError(f"expected a 2-D uint8 class image, got {class_img.dtype} {class_img.shape}")
+    out: dict[int, list[Region]] = {}
+    for c in colours:
+        mask = (class_img == c).view(np.uint8)
+        regions: list[Region] = []
+        if mask.any():
+            n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            areas = stats[1:, cv2.CC_STAT_AREA]
+            order = np.argsort(-areas, kind="stable")
+            for i in order[:max_regions]:
+                a = int(areas[i])
+                if a < min_area:
+                    break
+                x, y, w, h = (int(v) for v in stats[i + 1, :4])
+                regions.append(Region(int(c), a, (x, y, x + w - 1, y + h - 1),
+                                      (float(cents[i + 1, 0]) + 0.5, float(cents[i + 1, 1]) + 0.5),
+                                      a / (w * h)))
+        out[int(c)] = regions
+    return out
