@@ -62,6 +62,14 @@ def cmd_robot(a) -> int:
     return 0 if report.get("finished") else 1
 
 
+def cmd_replay(a) -> int:
+    from ers7.replay import replay
+
+    report = replay(a.log, scenario=a.scenario, gait=a.gait)
+    _emit(report, a.json)
+    return 0 if report["reproduced"] else 1
+
+
 def cmd_bus_dbc(a) -> int:
     from ers7.contract import DBC_PATH
 
@@ -116,6 +124,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_robot)
+
+    p = sub.add_parser("replay", help="run the runtime against a recorded bus log; did it say the same?")
+    p.add_argument("log", help="a log written by ers7 run --record (.log, .asc, .blf)")
+    p.add_argument("--scenario", help="scenario of the run (default: from LOG.meta.json)")
+    p.add_argument("--gait", help="gait of the run (default: from LOG.meta.json)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("bus", help="the bus contract")
     bsub = p.add_subparsers(dest="bus_command", required=True)

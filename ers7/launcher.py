@@ -195,6 +195,12 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if rec:
             report["recorded_frames"] = rec[2][0]
             report["record"] = str(record)
+    if record:
+        from ers7.replay import write_meta
+
+        write_meta(record, scenario=str(Path(path).resolve()), seed=seed,
+                   gait=str(gait) if gait is not None else None, bus=bus_url,
+                   clock="realtime" if realtime else "lockstep")
     return report
 
 

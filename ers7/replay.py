@@ -1,0 +1,113 @@
+"""``ers7 replay LOG``: run the runtime against a recorded bus log and check it says the same.
+
+The body's and camera's frames from the log are fed, in order, to a fresh runtime (the same
+scenario's controller) over an in-process bus; every frame the runtime sends is compared with
+the runtime frames recorded at that point.  Because nothing in the runtime reads the wall clock
+or unseeded randomness, a lockstep recording replays exactly; the first difference is reported.
+
+``ers7 run --record FILE`` writes ``FILE.meta.json`` beside the log (scenario, seed, gait), so
+``ers7 replay FILE`` needs no other arguments.  Limitation: camera frames live in shared memory
+and are not in the log, so runs whose runtime reads camera frames cannot be replayed yet.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import time
+from pathlib import Path
+
+from ers7.contract import BODY_NODE, CAMERA_NODE, RUNTIME_NODE, default_codec
+from ers7.contract.bus import open_bus
+from ers7.errors import ConfigError
+
+
+_channels = itertools.count()
+
+
+def meta_path(log: str | Path) -> Path:
+    return Path(str(log) + ".meta.json")
+
+
+def write_meta(log: str | Path, **fields) -> None:
+    meta_path(log).write_text(json.dumps(fields, indent=2, sort_keys=True) + "\n")
+
+
+def _sender(codec, frame_id: int) -> str | None:
+    if not codec.knows(frame_id):
+        return None
+    senders = codec.message(frame_id).senders
+    return senders[0] if senders else None
+
+
+class _FrozenClock:
+    """Link supervision needs a clock; a replay is instantaneous, so the link never times out."""
+
+    def __call__(self) -> float:
+        return 0.0
+
+
+def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | Path | None = None) -> dict:
+    """Replay ``log``; returns a report with ``reproduced`` (bool) and the first mismatch."""
+    import can
+
+    from ers7 import scenario as scenario_mod
+    from ers7.launcher import make_controller
+    from runtime.link import Link
+
+    log = Path(log)
+    if not log.exists():
+        raise ConfigError(f"log file {str(log)!r} does not exist")
+    meta = {}
+    if meta_path(log).exists():
+        meta = json.loads(meta_path(log).read_text())
+    scenario = scenario or meta.get("scenario")
+    if scenario is None:
+        raise ConfigError(f"no scenario for {log}: pass --scenario (no {meta_path(log).name} beside it)")
+    gait = gait or meta.get("gait")
+    sc = scenario_mod.load_scenario(scenario)
+    codec = default_codec()
+    try:
+        msgs = list(can.LogReader(str(log)))
+    except Exception as e:  # python-can raises various errors for unreadable logs
+        raise ConfigError(f"cannot read bus log {str(log)!r}: {e}") from e
+
+    wall0 = time.perf_counter()
+    controller = make_controller(sc, gait)
+    produced: list = []
+    recorded: list = []
+    channel = f"replay{next(_channels)}"  # a private in-process bus per replay
+    with open_bus(f"virtual:{channel}") as feeder, open_bus(f"virtual:{channel}") as robot_bus:
+        link = Link(robot_bus, controller, clock=_FrozenClock())
+        for m in msgs:
+            who = _sender(codec, m.arbitration_id)
+            if who == RUNTIME_NODE:
+                recorded.append((m.arbitration_id, bytes(m.data)))
+                continue
+            if who not in (BODY_NODE, CAMERA_NODE) and who is not None:
+                continue
+            feeder.send(can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data), is_fd=m.is_fd,
+                                    is_extended_id=m.is_extended_id, timestamp=m.timestamp))
+            link.drain()
+            while (out := feeder.recv(0.0)) is not None:
+                produced.append((out.arbitration_id, bytes(out.data)))
+    mismatch = next((i for i, (a, b) in enumerate(zip(produced, recorded)) if a != b), None)
+    reproduced = mismatch is None and len(produced) == len(recorded)
+    report = {
+        "log": str(log),
+        "scenario": str(scenario),
+        "frames_in_log": len(msgs),
+        "recorded_runtime_frames": len(recorded),
+        "replayed_runtime_frames": len(produced),
+        "reproduced": reproduced,
+        "wall_time_s": round(time.perf_counter() - wall0, 3),
+    }
+    if mismatch is not None:
+        fid, data = recorded[mismatch]
+        got = produced[mismatch]
+        report["first_mismatch"] = {
+            "index": mismatch,
+            "recorded": f"{codec.message(fid).name if codec.knows(fid) else hex(fid)} {data.hex()}",
+            "replayed": f"{codec.message(got[0]).name if codec.knows(got[0]) else hex(got[0])} {got[1].hex()}",
+        }
+    return report
