@@ -35,7 +35,7 @@ def test_a_lockstep_recording_replays_exactly(recorded):
 def test_a_changed_body_frame_is_found_as_the_first_mismatch(recorded, tmp_path):
     msgs = list(can.LogReader(str(recorded)))
     # the posture script follows sim time: shift one Sync's sim_time_us by a tick
-    idx = [i for i, m in enumerate(msgs) if m.arbitration_id == 0x010][40]
+    idx = [i for i, m in enumerate(msgs) if m.arbitration_id == 0x010][10]  # mid-move
     data = bytearray(msgs[idx].data)
     t_us = int.from_bytes(data[4:12], "little")
     data[4:12] = (t_us + 8000).to_bytes(8, "little")
