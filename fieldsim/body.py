@@ -282,10 +282,14 @@ class BodyModel:
             c = min(gaps)
         h_kin = -c / math.sqrt(1.0 + a * a + b * b)
 
-        # vertical: kinematic support, or ballistic when the legs pull away faster than gravity
+        # vertical: kinematic support, or ballistic when the legs pull away faster than gravity.
+        # Feet push on the floor but cannot pull on it, so the body never sinks faster than free
+        # fall: when the stance legs retract faster than that (a trot's lift-off under servo lag)
+        # the feet unload at once and the body falls onto whichever feet come down next, keeping
+        # its forward momentum (a retracting pair must not drag it down, nor brake it).
         vz_prev = self._vz
         h_free = self.height_mm + vz_prev * dt_s - 0.5 * _G_MM_S2 * dt_s * dt_s
-        if h_free > h_kin + band:
+        if h_free > h_kin:
             airborne = True
             h = h_free
             self._vz = vz_prev - _G_MM_S2 * dt_s
@@ -322,7 +326,12 @@ class BodyModel:
             ddx = dx * inv + keep * vx0 - vx0
             ddy = dy * inv + keep * vy0 - vy0
             dw = dth * inv + keep * wz0 - wz0
-            amax = p.mu * _G_MM_S2 * dt_s
+            # Coulomb: the feet's friction is mu times their normal load, and the load is what
+            # the vertical motion needs, m (g + z''): an unloading body (sinking as the legs
+            # retract) has little traction, a landing (an upward velocity jump) has more -- the
+            # friction impulse is at most mu times the normal impulse.
+            load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * _G_MM_S2))
+            amax = p.mu * _G_MM_S2 * load_g * dt_s
             dv = math.hypot(ddx, ddy)
             if dv > amax:
                 ddx, ddy = ddx * amax / dv, ddy * amax / dv

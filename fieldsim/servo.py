@@ -9,7 +9,9 @@ measured angle carries Gaussian sensor noise from the generator passed in.
 
 Modelling assumptions (no public source gives the ERS-7's servo dynamics): ``lag_s`` = 24 ms
 (three motion frames; the seeds note real loci lag and deviate from commands), measurement noise
-0.3 mrad (the position sensors resolve well under a milliradian).
+0.3 mrad (the position sensors resolve well under a milliradian).  An optional tracking
+disturbance (``tracking_noise_rad``, off by default) moves the true joints a little off their
+commands, slowly varying; the landscape benchmark turns it on for stride-to-stride variation.
 
 >>> import numpy as np
 >>> bank = ServoBank(np.random.default_rng(0))
@@ -21,6 +23,7 @@ Modelling assumptions (no public source gives the ERS-7's servo dynamics): ``lag
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,8 +37,18 @@ class ServoParams:
 
     lag_s: float = 0.024
     noise_rad: float = 0.0003
+    #: Tracking disturbance (off by default): gear backlash and a load-dependent PID error make a
+    #: real joint settle a little off its command, differently from one stride to the next.
+    #: Modelled as a slowly varying offset of the setpoint each joint follows -- an AR(1) process
+    #: per joint with this standard deviation and correlation time.
+    tracking_noise_rad: float = 0.0
+    tracking_corr_s: float = 0.1
 
     def __post_init__(self) -> None:
+        if not self.tracking_noise_rad >= 0:
+            raise ValueError(f"servo tracking_noise_rad must be >= 0, got {self.tracking_noise_rad!r}")
+        if not self.tracking_corr_s > 0:
+            raise ValueError(f"servo tracking_corr_s must be positive, got {self.tracking_corr_s!r}")
         if not self.lag_s > 0:
             raise ValueError(f"servo lag_s must be positive, got {self.lag_s!r}")
         if not self.noise_rad >= 0:
@@ -61,6 +74,7 @@ class ServoBank:
         self.clamped_commands = 0  # commands (per joint) clamped since start
         self._block_lo = np.full(spec.JOINT_COUNT, -np.inf)
         self._block_hi = np.full(spec.JOINT_COUNT, np.inf)
+        self._track_rad = np.zeros(spec.JOINT_COUNT)
 
     def command(self, setpoint_rad) -> None:
         """Take new setpoints; out-of-limit values are clamped and flagged as faults."""
@@ -84,8 +98,15 @@ class ServoBank:
 
     def step(self, dt_s: float) -> None:
         """Advance the servos by ``dt_s`` seconds (exact first-order response, then the caps)."""
-        alpha = 1.0 - np.exp(-dt_s / self.params.lag_s)
-        want = (self.setpoint_rad - self.angle_rad) * alpha
+        p = self.params
+        alpha = 1.0 - np.exp(-dt_s / p.lag_s)
+        goal = self.setpoint_rad
+        if p.tracking_noise_rad > 0:
+            rho = math.exp(-dt_s / p.tracking_corr_s)
+            self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
+                               * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
+            goal = np.clip(goal + self._track_rad, self.min_rad, self.max_rad)
+        want = (goal - self.angle_rad) * alpha
         cap = self.max_speed_rad_s * dt_s
         move = np.clip(want, -cap, cap)
         new = self.angle_rad + move
