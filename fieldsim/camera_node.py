@@ -33,7 +33,6 @@ from ers7.contract.frame_ring import FrameRing
 
 from .camera import CameraPoseField, CameraRenderer, RenderedFrame, blur_from_poses, camera_pose_of_world
 
-CAMERA_PERIOD_US = 1_000_000 / spec.CAMERA_FPS
 
 
 class CameraNode:
@@ -46,7 +45,7 @@ class CameraNode:
         self.ring = ring
         self.renderer = renderer
         self.rng = rng
-        self.period_us = 1_000_000 / fps
+        self.fps = fps
         self.frames = 0
         self._next_k = 0
         self._prev_pose: CameraPoseField | None = None
@@ -58,9 +57,10 @@ class CameraNode:
         pose = camera_pose_of_world(world, measured_rad)
         prev, prev_us = self._prev_pose, self._prev_us
         self._prev_pose, self._prev_us = pose, sim_time_us
-        if sim_time_us < self._next_k * self.period_us:
+        # integer arithmetic: frame k is due at ceil(k * 1e6 / fps) us (floats drift at the edges)
+        if sim_time_us * self.fps < self._next_k * 1_000_000:
             return []
-        self._next_k = int(math.floor(sim_time_us / self.period_us)) + 1
+        self._next_k = sim_time_us * self.fps // 1_000_000 + 1
         dt_s = 0.0 if prev_us is None else (sim_time_us - prev_us) * 1e-6
         blur = blur_from_poses(prev, pose, dt_s, self.renderer.params.exposure_s)
         X, Y = world.robot.position

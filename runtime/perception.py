@@ -1,0 +1,114 @@
+"""The perception loop: frames from the camera ring -> percepts -> the world model, at 30 Hz of
+sim time (one pass per ``FrameReady``).
+
+Hook-up in the runtime::
+
+    ring = FrameRing.attach(name)                 # or the body's own FrameRing in process
+    perception = Perception(ring)
+    link = RuntimeLink(bus, controller, on_frame_ready=perception.on_frame_ready)
+    ...
+    # in the controller, every tick, with that tick's measured joints:
+    percepts = perception.update(sim_time_s, joints_rad)   # None unless a frame was processed
+    perception.world.ball.state, perception.world.landmarks.m_d, ...
+
+``on_frame_ready`` only queues the announcement (it runs inside the link's receive path);
+``update`` reads the newest queued frame from the ring, computes the camera pose from the
+measured joints (``vision.geometry.CameraPose.from_joints``), recognises, and feeds the world
+model at the frame's *capture* time.  Older announcements still queued are skipped and
+counted (``stats.skipped``); dropped ring frames are counted by the ring.  A frame whose
+processing raises is counted (``stats.errors``) and the loop goes on.  No wall clock, no
+fieldsim; OpenCV is loaded on the first frame only.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ers7.contract.frame_ring import FrameRing
+from vision.colour_table import ColourTable, default_table
+from vision.geometry import CameraPose
+from vision.recognise import Percepts, Recogniser
+
+from .world_model import BallFilter, LandmarkObservation, LandmarkTracker
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class PerceptionStats:
+    announced: int = 0
+    processed: int = 0
+    skipped: int = 0
+    dropped: int = 0
+    errors: int = 0
+    ball_seen: int = 0
+    errors_by_type: dict = field(default_factory=dict)
+
+
+class WorldModel:
+    """The ball filter and the landmark tracker together."""
+
+    def __init__(self) -> None:
+        self.ball = BallFilter()
+        self.landmarks = LandmarkTracker()
+
+
+class Perception:
+    """The runtime's perception loop (see the module docstring)."""
+
+    def __init__(self, ring: FrameRing, table: ColourTable | None = None,
+                 world: WorldModel | None = None) -> None:
+        self.ring = ring
+        self.recogniser = Recogniser(table if table is not None else default_table())
+        self.world = world if world is not None else WorldModel()
+        self.stats = PerceptionStats()
+        self._pending: list[tuple[int, int, int]] = []
+        self.last: Percepts | None = None
+        self.last_capture_s: float | None = None
+
+    def on_frame_ready(self, values) -> None:
+        """``RuntimeLink`` callback: ``values`` = (seq, slot, capture_time_us)."""
+        seq, slot, t_us = (int(v) for v in values)
+        self.stats.announced += 1
+        self._pending.append((seq, slot, t_us))
+
+    def update(self, sim_time_s: float, joints_rad) -> Percepts | None:
+        """Process the newest announced frame (if any) with this tick's measured joints."""
+        if not self._pending:
+            if self.world.ball.t_s is not None:
+                self.world.ball.predict(sim_time_s)
+            return None
+        *older, (seq, slot, t_us) = self._pending
+        self._pending.clear()
+        self.stats.skipped += len(older)
+        frame = self.ring.read(seq, slot, t_us)
+        if frame is None:
+            self.stats.dropped += 1
+            return None
+        t_s = t_us * 1e-6
+        try:
+            pose = CameraPose.from_joints(np.asarray(joints_rad, dtype=float))
+            p = self.recogniser.process(frame.image, pose)
+        except (ValueError, ArithmeticError) as e:
+            self.stats.errors += 1
+            k = type(e).__name__
+            self.stats.errors_by_type[k] = self.stats.errors_by_type.get(k, 0) + 1
+            _log.warning("perception: frame %d failed: %s", seq, e)
+            return None
+        self.stats.processed += 1
+        self.last, self.last_capture_s = p, t_s
+        w = self.world
+        if p.ball is not None:
+            self.stats.ball_seen += 1
+            w.ball.update(t_s, p.ball.x_mm, p.ball.y_mm)
+        else:
+            w.ball.predict(t_s)
+        for b in p.beacons:
+            w.landmarks.observe(LandmarkObservation(b.name, t_s, b.distance_mm, b.bearing_rad,
+                                                    b.centroid_offset_px, b.slope_deg))
+        for g in p.goals:
+            w.landmarks.observe(LandmarkObservation(f"goal_{g.colour}", t_s, g.distance_mm, g.bearing_rad))
+        return p

@@ -1,0 +1,173 @@
+"""The runtime's world model: a ball filter and landmark observations, in sim time only.
+
+* :class:`BallFilter` -- a constant-velocity Kalman filter of the ball's position relative to the
+  robot (robot frame: x ahead, y left, mm) and its relative velocity (mm/s; the robot's own
+  motion shows up in it, as there is no odometry input yet), with the sim time it was last seen.
+  Measurement noise grows with distance (percepts far away are less precise).
+* :class:`LandmarkTracker` -- the latest observation of each beacon and goal, and running means
+  of seed 004's stability measures: the beacon centroid's distance from the image centre (M_d,
+  pixels; normalised by the image half-diagonal in ``m_d``) and the beacon axis's deviation from
+  the ideal 90 degree slope (M_theta, degrees).  ``reset()`` starts a new trial.
+
+>>> f = BallFilter()
+>>> f.update(0.0, 1000.0, 0.0)
+>>> f.predict(0.1); round(f.state.x_mm)
+1000
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BallFilterParams:
+    """Process and measurement noise (mm, s).  Raises ``ValueError`` unless positive."""
+
+    accel_noise_mm_s2: float = 800.0
+    meas_noise_mm: float = 20.0
+    meas_noise_frac: float = 0.08
+    lost_after_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("accel_noise_mm_s2", "meas_noise_mm", "meas_noise_frac", "lost_after_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"ball filter {name} must be positive, got {v!r}")
+
+
+@dataclass(frozen=True)
+class BallState:
+    x_mm: float
+    y_mm: float
+    vx_mm_s: float
+    vy_mm_s: float
+    last_seen_s: float | None
+    valid: bool
+
+    @property
+    def distance_mm(self) -> float:
+        return math.hypot(self.x_mm, self.y_mm)
+
+    @property
+    def bearing_rad(self) -> float:
+        return math.atan2(self.y_mm, self.x_mm)
+
+
+class BallFilter:
+    """Constant-velocity Kalman filter of the relative ball position (see the module docstring)."""
+
+    def __init__(self, params: BallFilterParams = BallFilterParams()) -> None:
+        self.params = params
+        self.x = np.zeros(4)
+        self.P = np.diag([1e8, 1e8, 1e6, 1e6])
+        self.t_s: float | None = None
+        self.last_seen_s: float | None = None
+        self.updates = 0
+
+    def predict(self, t_s: float) -> None:
+        """Advance to sim time ``t_s``; raises ``ValueError`` if time runs backward."""
+        if self.t_s is None:
+            self.t_s = t_s
+            return
+        dt = t_s - self.t_s
+        if dt < -1e-9:
+            raise ValueError(f"ball filter time went backward: {self.t_s!r} -> {t_s!r} s")
+        if dt <= 0:
+            return
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        q = self.params.accel_noise_mm_s2 ** 2
+        G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + q * (G @ G.T)
+        self.t_s = t_s
+
+    def update(self, t_s: float, x_mm: float, y_mm: float) -> None:
+        """Fuse a ball percept at (x, y) mm seen at sim time ``t_s``."""
+        if not (math.isfinite(x_mm) and math.isfinite(y_mm)):
+            raise ValueError(f"ball percept must be finite, got ({x_mm!r}, {y_mm!r})")
+        fresh = self.last_seen_s is None or t_s - self.last_seen_s > self.params.lost_after_s
+        self.predict(t_s)
+        if fresh:  # first sighting, or long lost: start over at the percept
+            self.x = np.array([x_mm, y_mm, 0.0, 0.0])
+            self.P = np.diag([1e4, 1e4, 1e6, 1e6])
+        sd = self.params.meas_noise_mm + self.params.meas_noise_frac * math.hypot(x_mm, y_mm)
+        Hm = np.zeros((2, 4))
+        Hm[0, 0] = Hm[1, 1] = 1.0
+        S = Hm @ self.P @ Hm.T + np.eye(2) * sd * sd
+        K = self.P @ Hm.T @ np.linalg.inv(S)
+        self.x = self.x + K @ (np.array([x_mm, y_mm]) - Hm @ self.x)
+        self.P = (np.eye(4) - K @ Hm) @ self.P
+        self.last_seen_s = t_s
+        self.updates += 1
+
+    @property
+    def state(self) -> BallState:
+        valid = (self.last_seen_s is not None and self.t_s is not None
+                 and self.t_s - self.last_seen_s <= self.params.lost_after_s)
+        return BallState(float(self.x[0]), float(self.x[1]), float(self.x[2]), float(self.x[3]),
+                         self.last_seen_s, valid)
+
+
+@dataclass(frozen=True)
+class LandmarkObservation:
+    name: str
+    t_s: float
+    distance_mm: float | None
+    bearing_rad: float
+    centroid_offset_px: tuple[float, float] | None = None
+    slope_deg: float | None = None
+
+
+class LandmarkTracker:
+    """Latest landmark observations and seed 004's M_d / M_theta accumulators."""
+
+    def __init__(self, image_half_diagonal_px: float = math.hypot(104.0, 80.0)) -> None:
+        if not image_half_diagonal_px > 0:
+            raise ValueError(f"image_half_diagonal_px must be positive, got {image_half_diagonal_px!r}")
+        self.half_diag_px = image_half_diagonal_px
+        self.latest: dict[str, LandmarkObservation] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Start a new trial's stability measures (observations are kept)."""
+        self._n = 0
+        self._sum_d_px = 0.0
+        self._sum_theta_deg = 0.0
+
+    def observe(self, obs: LandmarkObservation) -> None:
+        self.latest[obs.name] = obs
+        if obs.centroid_offset_px is not None and obs.slope_deg is not None:
+            self._n += 1
+            self._sum_d_px += math.hypot(*obs.centroid_offset_px)
+            self._sum_theta_deg += abs(obs.slope_deg - 90.0)
+
+    @property
+    def samples(self) -> int:
+        return self._n
+
+    @property
+    def mean_centroid_distance_px(self) -> float | None:
+        """M_d before normalisation: mean beacon centroid distance from the image centre (px)."""
+        return self._sum_d_px / self._n if self._n else None
+
+    @property
+    def m_d(self) -> float | None:
+        """M_d normalised to [0, 1] by the image half-diagonal."""
+        v = self.mean_centroid_distance_px
+        return None if v is None else v / self.half_diag_px
+
+    @property
+    def mean_slope_error_deg(self) -> float | None:
+        """M_theta before normalisation: mean |slope - 90| (degrees)."""
+        return self._sum_theta_deg / self._n if self._n else None
+
+    @property
+    def m_theta(self) -> float | None:
+        """M_theta normalised to [0, 1] by 90 degrees."""
+        v = self.mean_slope_error_deg
+        return None if v is None else v / 90.0

@@ -1,0 +1,183 @@
+"""Recognisers on rendered frames with known answers, the camera node, determinism, and the
+runtime's ball percept tracking the true ball while the robot walks toward it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ers7 import spec
+from ers7.contract.frame_ring import FrameRing
+from fieldsim.body import head_pose as sim_head_pose
+from fieldsim.camera import CameraRenderer, camera_pose_of_world
+from fieldsim.camera_node import CameraNode
+from fieldsim.field import FieldSpec
+from fieldsim.field_world import FieldWorld
+from fieldsim.servo import ServoBank
+from runtime.motion import HeadPosture, MotionEngine, Stand, Walk
+from runtime.motion.gait import GaitParams
+from runtime.perception import Perception
+from vision.colour_table import default_table
+from vision.geometry import CameraPose, head_pose
+from vision.recognise import Recogniser
+
+LOW_WALLS = FieldSpec(wall_height_mm=100.0)  # beacons wholly visible (see docs/vision.md)
+
+
+def settle(world, servos, engine, head, ticks=40, t0=0.0):
+    engine.request(HeadPosture(*head))
+    for k in range(ticks):
+        servos.command(engine.step(t0 + k * spec.TICK_S))
+        for _ in range(world.field.steps_per_tick):
+            servos.step(world.physics_dt_s)
+            world.step(world.physics_dt_s, servos)
+
+
+def snapshot(robot, ball, head, field_spec=FieldSpec(), seed=0):
+    """Render one frame of a standing robot; returns (yuv, measured joints, truth)."""
+    rng = np.random.default_rng(seed)
+    with FieldWorld(field_spec) as w:
+        w.place_robot(*robot)
+        w.place_ball(*ball)
+        servos = ServoBank(rng)
+        engine = MotionEngine(GaitParams.kohl_stone_initial())
+        engine.request(Stand())
+        settle(w, servos, engine, head)
+        q = servos.measured_rad()
+        r = CameraRenderer(w.field.geometry)
+        X, Y = w.robot.position
+        f = r.render(camera_pose_of_world(w, q), (X, Y, w.robot.angle), w.ball.position_mm, rng,
+                     truth=True)
+        return f.yuv, q, f.truth
+
+
+@pytest.fixture(scope="module")
+def rec():
+    return Recogniser(default_table())
+
+
+def test_onboard_head_kinematics_match_the_simulator():
+    for t1, p, t2 in [(0, 0, 0), (-0.7, 0.5, 0.3), (-1.2, -1.4, -0.2)]:
+        a, b = head_pose(t1, p, t2), sim_head_pose(t1, p, t2)
+        assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
+
+
+@pytest.mark.parametrize("ball,head", [((-600.0, 0.0), (-0.5, 0.0, 0.0)),
+                                       ((0.0, 300.0), (-0.2, 0.3, 0.1)),
+                                       ((700.0, -400.0), (0.0, -0.2, 0.1))])
+def test_ball_distance_and_bearing_on_known_frames(rec, ball, head):
+    yuv, q, truth = snapshot((-1000.0, 0.0, 0.0), ball, head)
+    assert truth["ball"].visible_px >= 30
+    p = rec.process(yuv, CameraPose.from_joints(q))
+    assert p.ball is not None
+    t = truth["ball"]
+    assert abs(p.ball.distance_mm - t.distance_mm) / t.distance_mm < 0.10
+    assert abs(math.degrees(p.ball.bearing_rad - t.bearing_rad)) < 2.0
+
+
+def test_no_ball_when_none_is_in_view_even_with_orange_ish_noise(rec):
+    yuv, q, truth = snapshot((-1000.0, 0.0, 0.0), (1500.0, 1200.0), (-0.3, -0.8, 0.0))
+    assert truth["ball"].visible_px == 0
+    noisy = yuv.copy()
+    rng = np.random.default_rng(3)
+    vs, us = rng.integers(0, 160, 300), rng.integers(0, 208, 300)
+    noisy[vs, us] = (150, 80, 190)  # isolated orange pixels
+    assert rec.process(noisy, CameraPose.from_joints(q)).ball is None
+
+
+def test_ball_cut_by_the_image_edge_is_still_found(rec):
+    # head panned left: the ball ahead sits on the right edge of the image, partly outside
+    yuv, q, truth = snapshot((-1000.0, 0.0, 0.0), (-500.0, 0.0), (0.0, 0.40, -0.1))
+    t = truth["ball"]
+    assert t.visible_px >= 30 and t.box_px[2] == 207 and not t.whole
+    p = rec.process(yuv, CameraPose.from_joints(q))
+    assert p.ball is not None
+    assert abs(p.ball.distance_mm - t.distance_mm) / t.distance_mm < 0.15
+
+
+@pytest.mark.parametrize("robot,pan,name", [
+    ((1350.0, 0.0, math.pi / 2), 0.0, "beacon_yellow_left"),
+    ((1350.0, 0.0, -math.pi / 2), 0.0, "beacon_yellow_right"),
+    ((-1350.0, 0.0, math.pi / 2), 0.0, "beacon_sky_blue_left"),
+    ((-1350.0, 0.0, -math.pi / 2), 0.0, "beacon_sky_blue_right")])
+def test_beacon_identity_from_which_colour_is_on_top(rec, robot, pan, name):
+    yuv, q, truth = snapshot(robot, (0.0, 0.0), (0.0, pan, 0.15), LOW_WALLS)
+    assert truth[name].whole
+    p = rec.process(yuv, CameraPose.from_joints(q))
+    assert [b.name for b in p.beacons] == [name]
+    b = p.beacons[0]
+    assert abs(b.slope_deg - 90.0) < 5.0
+    assert abs(b.distance_mm - truth[name].distance_mm) / truth[name].distance_mm < 0.25
+
+
+def test_default_field_walls_hide_the_lower_beacon_band():
+    # the shipped field: 300 mm walls in front of bands at 200-300 and 300-400 mm
+    yuv, q, truth = snapshot((1350.0, 0.0, math.pi / 2), (0.0, 0.0), (0.0, 0.0, 0.15))
+    t = truth["beacon_yellow_left"]
+    assert t.visible_px > 0 and not t.whole
+
+
+def test_two_seeded_renders_are_equal_and_seeds_differ():
+    a = snapshot((-1000.0, 0.0, 0.0), (-600.0, 0.0), (-0.5, 0.0, 0.0), seed=4)[0]
+    b = snapshot((-1000.0, 0.0, 0.0), (-600.0, 0.0), (-0.5, 0.0, 0.0), seed=4)[0]
+    c = snapshot((-1000.0, 0.0, 0.0), (-600.0, 0.0), (-0.5, 0.0, 0.0), seed=5)[0]
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def run_walk(seed, ticks=500):
+    """Walk toward a ball 1.5 m ahead: body, camera node, ring and runtime perception."""
+    rng = np.random.default_rng(seed)
+    out = []
+    with FieldWorld() as w, FrameRing.create(n_slots=4) as ring:
+        w.place_robot(-1500.0, 0.0, 0.0)
+        w.place_ball(0.0, 60.0)
+        servos = ServoBank(rng)
+        engine = MotionEngine(GaitParams.kohl_stone_initial())
+        engine.request(Stand())
+        settle(w, servos, engine, (-0.05, 0.0, 0.0))
+        engine.request(Walk(speed_fraction=1.0))
+        cam = CameraNode(ring, CameraRenderer(w.field.geometry), rng)
+        per = Perception(ring)
+        for k in range(ticks):
+            t_s = 40 * spec.TICK_S + k * spec.TICK_S
+            q = servos.measured_rad()
+            for values in cam.on_tick(k, int(round(t_s * 1e6)), w, q):
+                per.on_frame_ready(values)
+            p = per.update(t_s, q)
+            if p is not None:
+                gt = w.ground_truth()
+                r, b = gt["robot"], gt["ball"]
+                dx, dy = b["x_mm"] - r["x_mm"], b["y_mm"] - r["y_mm"]
+                c, s = math.cos(r["heading_rad"]), math.sin(r["heading_rad"])
+                st = per.world.ball.state
+                out.append((c * dx + s * dy, -s * dx + c * dy, st.x_mm, st.y_mm, p.ball is not None))
+            servos.command(engine.step(t_s))
+            for _ in range(w.field.steps_per_tick):
+                servos.step(w.physics_dt_s)
+                w.step(w.physics_dt_s, servos)
+        return out, cam.frames, per.stats, ring.stats
+
+
+def test_runtime_ball_percept_tracks_the_true_ball_while_walking_toward_it():
+    out, frames, stats, ring_stats = run_walk(7)
+    # ticks span 0.320 .. 4.312 s: the first tick's frame, then frames 10..129 of the 30 Hz clock
+    assert frames == 121
+    assert stats.processed == frames and ring_stats.dropped_total == 0
+    a = np.array(out)
+    true_d = np.hypot(a[:, 0], a[:, 1])
+    est_d = np.hypot(a[:, 2], a[:, 3])
+    assert true_d[-1] < true_d[0] - 300  # it really walked toward the ball
+    seen = a[:, 4] > 0
+    assert seen.mean() > 0.9
+    rel = np.abs(est_d - true_d)[seen] / true_d[seen]
+    assert np.median(rel) < 0.10 and np.percentile(rel, 90) < 0.25
+    brg = np.degrees(np.abs(np.arctan2(a[:, 3], a[:, 2]) - np.arctan2(a[:, 1], a[:, 0])))[seen]
+    assert np.median(brg) < 3.0
+
+
+def test_walk_with_perception_is_deterministic():
+    a, *_ = run_walk(11, ticks=150)
+    b, *_ = run_walk(11, ticks=150)
+    assert a == b and len(a) > 30
