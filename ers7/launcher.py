@@ -96,15 +96,20 @@ def lockstep_tick(node, link, poll_s: float = 0.0, recorder=None) -> None:
 
     The body publishes, the runtime answers (``poll_s`` is how long one receive may wait: 0 on
     the in-process bus, where delivery is immediate), the body takes the answer and advances.
-    Raises :class:`LinkTimeout` if the runtime does not answer within the body's timeout.
+    A tick the runtime could not answer (frames lost) ends without a command, which the body
+    counts as missing.
     """
     node.publish_tick()
-    deadline = time.monotonic() + node.lockstep_timeout_s
-    while link.last_done_tick != node.tick and time.monotonic() < deadline:
-        link.poll(poll_s)
-    if link.last_done_tick != node.tick:
-        raise LinkTimeout(f"runtime did not answer tick {node.tick} within {node.lockstep_timeout_s} s")
-    node.wait_tick_done()
+    if poll_s == 0.0:
+        # in process, delivery is immediate: one pass each way settles the tick, and a frame that
+        # a fault lost is simply missing (the body counts the missing command)
+        link.drain()
+        node.drain()
+    else:
+        deadline = time.monotonic() + node.lockstep_timeout_s
+        while link.last_done_tick != node.tick and time.monotonic() < deadline:
+            link.poll(poll_s)
+        node.wait_tick_done()
     if recorder:
         _drain_to(*recorder)
     node.advance()
@@ -159,10 +164,18 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         rng = np.random.default_rng(seed)
         world, driver = make_world(sc, rng)
         controller = make_controller(sc, gait)
+        faults = scenario_mod.bus_faults(sc)
+        if faults.any:
+            from fieldsim.faults import FaultyBus
+
+            # its own stream, so the world's noise is the same with and without faults
+            body_bus = FaultyBus(body_bus, faults, np.random.default_rng([seed, 1]))
         node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver,
                                                clock="realtime" if realtime else "lockstep",
                                                initial_rad=start_pose(sc, gait)))
-        link = stack.enter_context(Link(robot_bus, controller))
+        # in lockstep the whole system runs on sim time, so the link's supervision does too
+        link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)
+        link = stack.enter_context(Link(robot_bus, controller, clock=link_clock))
         if realtime:
             body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
             body.start()
@@ -181,6 +194,8 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         report["finished"] = bool(controller.finished or driver.finished)
         report.update(driver.report())
         report["falls"] = world.ground_truth().get("falls", 0)
+        if faults.any:
+            report["faults"] = body_bus.stats.as_dict()
         body = body_report(node)
         report["rejected_frames"] += body["rejected_frames"]
         report.update({

@@ -54,7 +54,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"scenario file {str(p)!r} does not exist") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"scenario file {str(p)!r} is not valid TOML: {e}") from e
-    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing"}, str(p))
+    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing", "faults"}, str(p))
     sc = data.get("scenario")
     if not isinstance(sc, dict):
         raise ConfigError(f"{p}: missing [scenario] table")
@@ -86,7 +86,29 @@ def load_scenario(path: str | Path) -> Scenario:
         walk_settings(scenario)
         timing_settings(scenario)
     start_pose_rad(scenario)
+    bus_faults(scenario)
     return scenario
+
+
+FAULT_KEYS = {"drop_rate", "corrupt_rate", "latency_ticks", "jitter_ticks", "silences"}
+
+
+def bus_faults(sc: Scenario):
+    """The ``[faults]`` table as :class:`fieldsim.faults.BusFaults` (all zero when absent)."""
+    from fieldsim.faults import BusFaults
+
+    f = dict(sc.data.get("faults", {}))
+    _check_keys(f, FAULT_KEYS, f"{sc.path} [faults]")
+    sil = f.pop("silences", [])
+    if not isinstance(sil, list):
+        raise ConfigError(f"{sc.path} [faults] silences = {sil!r} must be a list of [start_s, duration_s]")
+    silences = []
+    for s in sil:
+        if not (isinstance(s, list) and len(s) == 2):
+            raise ConfigError(f"{sc.path} [faults] silence {s!r} must be [start_s, duration_s]")
+        silences.append((_number(s[0], f"{sc.path} [faults] silence start"),
+                         _number(s[1], f"{sc.path} [faults] silence duration")))
+    return BusFaults(silences=tuple(silences), **f)
 
 
 def _number(v, where: str) -> float:

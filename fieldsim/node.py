@@ -135,6 +135,8 @@ class VirtualERS7:
         """Send this tick's Sync, JointState and Sensors (and a heartbeat every second)."""
         self._have_command = False
         self._tick_done = False
+        if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
+            self.bus.set_tick(self.tick)
         s = self.servos
         self._send(self._m_sync, (self.tick, self.sim_time_us))
         measured = np.clip(s.measured_rad(), -2.3562, 2.3562)
