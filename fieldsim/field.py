@@ -108,7 +108,11 @@ class FieldSpec:
     length_mm: float = 4400.0  # inside the end walls
     width_mm: float = 2900.0  # inside the side walls
     wall_thickness_mm: float = 100.0
-    wall_height_mm: float = 300.0  # R04: the outer wall is 30 cm high
+    # REFERENCE (R04, RU): "walls 10 cm thick; the outer wall 30 cm high".  We read the 30 cm as
+    # the outer barrier and model the field border at 10 cm: behind 30 cm walls the lower band of
+    # every beacon (200-300 mm) is hidden from a camera that never rises above ~250 mm, yet the
+    # seeds' robots told beacons apart by which band is on top.  A modelling choice.
+    wall_height_mm: float = 100.0
     #: Corner triangles: legs along each wall.  RU gives "corner width 50 cm incl. 2 x wall";
     #: we read that as 50 cm less two 10 cm walls = 300 mm legs (a modelling assumption).
     corner_leg_mm: float = 300.0

@@ -11,6 +11,7 @@ import pytest
 from ers7 import spec
 from fieldsim import ers7_shape as shape
 from fieldsim.body import head_point, head_pose
+from fieldsim.field import FieldSpec
 from fieldsim.field_world import FieldWorld, HoldParams
 from fieldsim.servo import ServoBank
 
@@ -54,8 +55,8 @@ def test_speed_in_the_field_is_near_the_no_slip_estimate():
     assert 0.75 * nominal < speed < 1.1 * nominal  # servo lag shortens the real locus
 
 
-def _standing_world(x=0.0, y=0.0, heading=0.0):
-    d = Driver()
+def _standing_world(x=0.0, y=0.0, heading=0.0, wall_height_mm=None):
+    d = Driver(FieldWorld(FieldSpec(wall_height_mm=wall_height_mm)) if wall_height_mm else None)
     d.world.place_robot(x, y, heading)
     d.world.place_ball(1500.0, 1000.0)
     d.stand(10)
@@ -75,7 +76,8 @@ def test_horizontal_ray_hits_the_ball_at_the_right_distance():
 
 
 def test_head_ir_reads_the_wall_ahead():
-    d = _standing_world(1400.0, 700.0, 0.0)
+    # walls taller than the head, so the level head IR meets one (the default border is 10 cm)
+    d = _standing_world(1400.0, 700.0, 0.0, wall_height_mm=300.0)
     d.stand(12)
     w = d.world
     pose = head_pose(*[float(v) for v in d.servos.angle_rad[12:15]])

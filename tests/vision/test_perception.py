@@ -23,7 +23,7 @@ from vision.colour_table import default_table
 from vision.geometry import CameraPose, head_pose
 from vision.recognise import Recogniser
 
-LOW_WALLS = FieldSpec(wall_height_mm=100.0)  # beacons wholly visible (see docs/vision.md)
+LOW_WALLS = FieldSpec(wall_height_mm=100.0)  # the shipped border height, stated for the record
 
 
 def settle(world, servos, engine, head, ticks=40, t0=0.0):
@@ -112,9 +112,13 @@ def test_beacon_identity_from_which_colour_is_on_top(rec, robot, pan, name):
     assert abs(b.distance_mm - truth[name].distance_mm) / truth[name].distance_mm < 0.25
 
 
-def test_default_field_walls_hide_the_lower_beacon_band():
-    # the shipped field: 300 mm walls in front of bands at 200-300 and 300-400 mm
+def test_the_shipped_field_shows_whole_beacons_and_30_cm_walls_would_hide_the_lower_band(rec):
+    # why the field border is modelled at 10 cm (fieldsim/field.py, docs/field.md)
     yuv, q, truth = snapshot((1350.0, 0.0, math.pi / 2), (0.0, 0.0), (0.0, 0.0, 0.15))
+    assert truth["beacon_yellow_left"].whole
+    assert [b.name for b in rec.process(yuv, CameraPose.from_joints(q)).beacons] == ["beacon_yellow_left"]
+    yuv, q, truth = snapshot((1350.0, 0.0, math.pi / 2), (0.0, 0.0), (0.0, 0.0, 0.15),
+                             FieldSpec(wall_height_mm=300.0))
     t = truth["beacon_yellow_left"]
     assert t.visible_px > 0 and not t.whole
 
