@@ -174,3 +174,21 @@ def bench_motion(ticks: int = 3000) -> dict:
     out["bus_and_link_us"] = round(out["full_tick_us"] - parts, 1)
     out["realtime_factor"] = round(spec.TICK_S * 1e6 / out["full_tick_us"], 1)
     return out
+
+
+def make_vision_sampler(rng, field_spec_kwargs=None):
+    """The vision benchmark's frame source: the simulator's camera on a walking or standing robot.
+
+    Lives here because ``vision`` may not import ``fieldsim``.
+    """
+    from fieldsim.camera_node import BenchSampler
+    from fieldsim.field import FieldSpec
+    from runtime.motion import GaitParams, MotionEngine, Walk
+
+    def walk_engine(stand: bool = False) -> MotionEngine:
+        e = MotionEngine(GaitParams.kohl_stone_initial())
+        if not stand:
+            e.request(Walk(speed_fraction=1.0))
+        return e
+
+    return BenchSampler(rng, walk_engine, FieldSpec(**(field_spec_kwargs or {})))

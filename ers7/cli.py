@@ -92,6 +92,13 @@ def cmd_bench_motion(a) -> int:
     return 0
 
 
+def cmd_bench_landscape(a) -> int:
+    from ers7.landscape import bench_landscape
+
+    _emit(bench_landscape(seed=a.seed, seeds=a.seeds, random_n=a.random, png_path=a.png, quick=a.quick), a.json)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
     ap.add_argument("-v", "--verbose", action="store_true", help="log link and body warnings")
@@ -149,6 +156,22 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ticks", type=int, default=3000)
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_motion)
+
+    q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--seeds", type=int, default=5, help="seeds per speed figure")
+    q.add_argument("--random", type=int, default=30, help="random gaits from the policy bounds")
+    q.add_argument("--png", default="benchmarks/landscape.png", help="where to write the sweep plot")
+    q.add_argument("--quick", action="store_true", help="a small smoke version")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_landscape)
+
+    from ers7.benchmarks import make_vision_sampler
+    from vision.bench import add_bench_command as add_vision_bench
+    from vision.cli import add_vision_command
+
+    add_vision_bench(bench, make_vision_sampler)
+    add_vision_command(sub)
 
     import importlib
     import importlib.util

@@ -155,7 +155,7 @@ def add_bench_command(bench_subparsers, make_sampler) -> None:
         table = ColourTable.load(a.table) if a.table else None
         with make_sampler(np.random.default_rng(a.seed), spec_kw) as sampler:
             res = run_vision_bench(sampler, a.frames, table)
-        print(json.dumps(res, indent=2) if a.json else format_report(res))
+        print(json.dumps(res, sort_keys=True) if a.json else format_report(res))  # JSON: one line
         return 0
 
     q.set_defaults(func=run)
