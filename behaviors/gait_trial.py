@@ -1,0 +1,290 @@
+"""The landmark-timed gait trial of seed 002 Fig 5, with seed 004's stability measures.
+
+The robot walks back and forth between a pair of landmarks (``a`` and ``b``), timing itself from
+vision alone.  Each leg of the walk (``gait/...``)::
+
+    begin (decision: enough traversals -> done, else find)
+    find        turn in place until the landmark ahead is seen within align_tol_deg
+    walk        walk at it with the current gait, head steady; the clock starts when the
+                landmark's perceived distance crosses start_dist_mm and stops when it crosses
+                finish_dist_mm ("close enough": the robot then turns to the other landmark)
+
+A traversal's time is interpolated between the two frames either side of each line, so the
+30 Hz frame rate does not quantise it; its speed is the course ``start_dist_mm -
+finish_dist_mm`` over that time.  Score: the mean speed of ``traversals`` (3, seed 002) timed
+traversals, in mm/s.  A leg that starts inside the start line (the first one, from wherever the
+robot was put down) is walked but not timed.
+
+Per traversal (between the two crossings) also seed 004's measures, unnormalised and normalised:
+the standard deviation of each accelerometer axis (``accel_std_m_s2`` is their mean, M_a before
+normalisation), the mean distance of the landmark centroid from the image centre (px; ``m_d`` /
+image half-diagonal) and the mean |slope - 90 deg| (``m_theta`` = that / 90 deg).  Each camera
+frame counts once (by its capture time).  Departure: seed 004 normalises against the initial
+gait's values, which belong to the learner, not the robot; the robot reports raw values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from runtime.frames import TickInput
+from runtime.motion import HeadPosture, Stand, TurnInPlace, Walk
+
+from .acquire import _number
+from .machine import Machine, State, Transition
+from .motion_port import MotionPort
+from .percepts import LandmarkPercept, PerceptSource
+from .results import Event, ResultLog
+
+
+@dataclass(frozen=True)
+class GaitTrialConfig:
+    """The course and the trial (units in the names; values ours).  Raises ``ValueError``."""
+
+    landmark_a: str = "beacon_a"
+    landmark_b: str = "beacon_b"
+    traversals: int = 3                 # seed 002: each policy evaluated three times
+    start_dist_mm: float = 2200.0
+    finish_dist_mm: float = 700.0
+    speed_fraction: float = 1.0
+    heading_gain: float = 1.0           # Walk.turn_deg per degree of landmark bearing
+    max_heading_turn_deg: float = 20.0
+    align_tol_deg: float = 10.0
+    find_turn_rate_rad_s: float = 1.5
+    find_timeout_s: float = 30.0
+    landmark_lost_s: float = 2.0
+    traversal_timeout_s: float = 40.0
+    image_half_diagonal_px: float = math.hypot(104.0, 80.0)
+
+    def __post_init__(self) -> None:
+        n = "GaitTrialConfig"
+        for name in ("landmark_a", "landmark_b"):
+            v = getattr(self, name)
+            if not isinstance(v, str) or not v:
+                raise ValueError(f"{n}.{name} = {v!r} must be a landmark name")
+        if self.landmark_a == self.landmark_b:
+            raise ValueError(f"{n}: landmark_a and landmark_b are both {self.landmark_a!r}")
+        if isinstance(self.traversals, bool) or not isinstance(self.traversals, int) or self.traversals < 1:
+            raise ValueError(f"{n}.traversals = {self.traversals!r} must be a positive integer")
+        for name in ("start_dist_mm", "finish_dist_mm", "heading_gain", "max_heading_turn_deg",
+                     "align_tol_deg", "find_timeout_s", "landmark_lost_s", "traversal_timeout_s",
+                     "image_half_diagonal_px"):
+            _number(n, name, getattr(self, name), 0.0, 1e6, lo_open=True)
+        if not self.start_dist_mm > self.finish_dist_mm:
+            raise ValueError(f"{n}: start_dist_mm = {self.start_dist_mm} must exceed "
+                             f"finish_dist_mm = {self.finish_dist_mm}")
+        _number(n, "speed_fraction", self.speed_fraction, 0.0, 1.0, lo_open=True)
+        _number(n, "find_turn_rate_rad_s", self.find_turn_rate_rad_s, 0.0, 6.0, lo_open=True)
+
+    @property
+    def course_mm(self) -> float:
+        return self.start_dist_mm - self.finish_dist_mm
+
+
+@dataclass(frozen=True)
+class Traversal:
+    """One timed traversal toward landmark ``to`` (times in sim s, speed mm/s)."""
+
+    index: int
+    to: str
+    start_s: float
+    end_s: float
+    course_mm: float
+    speed_mm_s: float
+    accel_std_m_s2: float
+    accel_std_xyz_m_s2: tuple[float, float, float]
+    centroid_offset_px: float | None
+    m_d: float | None
+    slope_error_deg: float | None
+    m_theta: float | None
+    frames: int
+    ticks: int
+
+    @property
+    def time_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["time_s"] = self.time_s
+        return d
+
+
+def _crossing_s(line_mm: float, prev: tuple[float, float], now: tuple[float, float]) -> float | None:
+    """Time (s) the distance crossed ``line_mm`` going down between two (t_s, d_mm) frames."""
+    (t0, d0), (t1, d1) = prev, now
+    if d0 > line_mm >= d1:
+        return t0 + (t1 - t0) * (d0 - line_mm) / (d0 - d1)
+    return None
+
+
+class GaitTrials:
+    """The gait trial as a behaviour (module docstring); driven by a Supervisor."""
+
+    def __init__(self, percepts: PerceptSource, motion: MotionPort,
+                 config: GaitTrialConfig = GaitTrialConfig(), *, log: ResultLog | None = None) -> None:
+        self.config = config
+        self.percepts = percepts
+        self.motion = motion
+        self.log = log if log is not None else ResultLog()
+        self.target = config.landmark_b
+        self.inp: TickInput | None = None
+        self.seen: LandmarkPercept | None = None   # latest sighting of the target
+        self._new_frame = False
+        self._prev: tuple[float, float] | None = None
+        self._clock_s: float | None = None
+        self._finish_s: float | None = None
+        self._accel: list[tuple[float, float, float]] = []
+        self._offsets: list[float] = []
+        self._slopes: list[float] = []
+        self._frames = 0
+        self._walk_open = False
+        tr, c = Transition, config
+        self.machine = Machine("gait", [
+            State("begin", [
+                tr("done", lambda v: len(self.log.results) >= c.traversals,
+                   f"{c.traversals} traversals timed"),
+                tr("find", lambda v: True, lambda v: f"next: walk to {self.target}"),
+            ], decision=True),
+            State("find", [
+                tr("walk", self._aligned, lambda v: f"{self.target} ahead at "
+                   f"{math.degrees(self.seen.bearing_rad):.1f} deg"),
+                tr("stop", lambda v: v.state_time_s >= c.find_timeout_s,
+                   f"no landmark found in {c.find_timeout_s} s"),
+            ], action=self._find_action),
+            State("walk", [
+                tr("arrive", lambda v: self._finish_s is not None,
+                   lambda v: f"{self.target} within {c.finish_dist_mm:.0f} mm"),
+                tr("find", lambda v: self._lost(), f"landmark unseen for {c.landmark_lost_s} s"),
+                tr("find", lambda v: v.state_time_s >= c.traversal_timeout_s,
+                   f"no finish in {c.traversal_timeout_s} s"),
+            ], on_enter=self._enter_walk, action=self._walk_action),
+            State("arrive", [tr("begin", lambda v: True, "turn to the other landmark")],
+                  on_enter=self._arrive, decision=True),
+            # A course without its landmarks is a scenario error the robot cannot fix: it stops.
+            State("stop", action=self._stand, final=True),
+            State("done", action=self._stand, final=True),
+        ], initial="begin")
+
+    # --- inputs ---------------------------------------------------------------------------
+
+    def observe(self, inp: TickInput) -> None:
+        self.inp = inp
+        obs = self.percepts.landmark(self.target)
+        self._new_frame = obs is not None and (self.seen is None or obs.t_s != self.seen.t_s)
+        if obs is not None:
+            self.seen = obs
+        if self.machine.state != "walk":
+            return
+        if self._clock_s is not None and self._finish_s is None:
+            self._accel.append(tuple(inp.sensors.accel_m_s2))
+        if self._new_frame and obs.distance_mm is not None:
+            now = (obs.t_s, obs.distance_mm)
+            if self._prev is not None:
+                if self._clock_s is None:
+                    self._clock_s = _crossing_s(self.config.start_dist_mm, self._prev, now)
+                elif self._finish_s is None:
+                    self._finish_s = _crossing_s(self.config.finish_dist_mm, self._prev, now)
+            elif obs.distance_mm <= self.config.finish_dist_mm:
+                self._finish_s = obs.t_s  # already there: turn, untimed
+            self._prev = now
+            if self._clock_s is not None and self._finish_s is None:
+                self._frames += 1
+                if obs.centroid_offset_px is not None:
+                    self._offsets.append(math.hypot(*obs.centroid_offset_px))
+                if obs.slope_deg is not None:
+                    self._slopes.append(abs(obs.slope_deg - 90.0))
+
+    @property
+    def done(self) -> bool:
+        return self.machine.done
+
+    def interrupt(self, kind: str, t_s: float) -> None:
+        """Any interruption discards the leg being walked (its timing is spoilt)."""
+        if self._walk_open and self._clock_s is not None:
+            self.log.append(Event(t_s, "traversal_discarded", f"{kind} while walking to {self.target}"))
+        self._walk_open = False
+
+    # --- states ---------------------------------------------------------------------------
+
+    def _aligned(self, v) -> bool:
+        s = self.seen
+        return (self._new_frame and s is not None
+                and abs(s.bearing_rad) < math.radians(self.config.align_tol_deg))
+
+    def _lost(self) -> bool:
+        s, t = self.seen, self.inp.sim_time_s if self.inp is not None else 0.0
+        return s is None or t - s.t_s >= self.config.landmark_lost_s
+
+    def _find_action(self, v) -> None:
+        s = self.seen
+        # Turn the short way when the landmark is in view, else keep turning left.
+        sign = -1.0 if (s is not None and not self._lost() and s.bearing_rad < 0) else 1.0
+        self.motion.head(HeadPosture())
+        self.motion.legs(TurnInPlace(sign * self.config.find_turn_rate_rad_s))
+
+    def _enter_walk(self, v) -> None:
+        self._prev = None
+        self._clock_s = self._finish_s = None
+        self._accel, self._offsets, self._slopes = [], [], []
+        self._frames = 0
+        self._walk_open = True
+
+    def _walk_action(self, v) -> None:
+        c = self.config
+        s = self.seen
+        turn = 0.0
+        if s is not None and not self._lost():
+            turn = max(-c.max_heading_turn_deg,
+                       min(c.max_heading_turn_deg, c.heading_gain * math.degrees(s.bearing_rad)))
+        # Head level and centred: seed 004's image measures assume a steady forward camera.
+        self.motion.head(HeadPosture())
+        self.motion.legs(Walk(speed_fraction=c.speed_fraction, turn_deg=turn))
+
+    def _arrive(self, v) -> None:
+        if self._clock_s is not None and self._walk_open:
+            self._append_traversal()
+        else:
+            self.log.append(Event(v.t_s, "traversal_untimed",
+                                  f"to {self.target}: started inside the start line"))
+        self._walk_open = False
+        self.target = (self.config.landmark_a if self.target == self.config.landmark_b
+                       else self.config.landmark_b)
+
+    def _append_traversal(self) -> None:
+        c = self.config
+        t = self._finish_s - self._clock_s
+        acc = np.array(self._accel, dtype=float).reshape(-1, 3)
+        std = tuple(float(x) for x in (acc.std(axis=0) if len(acc) > 1 else np.zeros(3)))
+        off = float(np.mean(self._offsets)) if self._offsets else None
+        slope = float(np.mean(self._slopes)) if self._slopes else None
+        self.log.append(Traversal(
+            index=len(self.log.results), to=self.target, start_s=self._clock_s,
+            end_s=self._finish_s, course_mm=c.course_mm,
+            speed_mm_s=c.course_mm / t if t > 0 else math.inf,
+            accel_std_m_s2=float(np.mean(std)), accel_std_xyz_m_s2=std,
+            centroid_offset_px=off, m_d=None if off is None else off / c.image_half_diagonal_px,
+            slope_error_deg=slope, m_theta=None if slope is None else slope / 90.0,
+            frames=self._frames, ticks=len(acc)))
+
+    def _stand(self, v) -> None:
+        self.motion.legs(Stand())
+        self.motion.head(HeadPosture())
+
+    # --- report ---------------------------------------------------------------------------
+
+    def report_dict(self) -> dict:
+        rs = self.log.results
+
+        def mean(key):
+            vals = [getattr(r, key) for r in rs if getattr(r, key) is not None]
+            return float(np.mean(vals)) if vals else None
+
+        return {"traversals": len(rs), "speed_mm_s": mean("speed_mm_s"),
+                "accel_std_m_s2": mean("accel_std_m_s2"),
+                "centroid_offset_px": mean("centroid_offset_px"), "m_d": mean("m_d"),
+                "slope_error_deg": mean("slope_error_deg"), "m_theta": mean("m_theta"),
+                "stopped": self.machine.state == "stop"}
