@@ -40,7 +40,7 @@ def cmd_run(a) -> int:
     from ers7.launcher import run_scenario
 
     report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record,
-                          gait=a.gait)
+                          gait=a.gait, video=a.video, snapshot=a.snapshot)
     _emit(report, a.json)
     return 0 if report.get("finished", True) else 1
 
@@ -111,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true", help="tick on the wall clock instead of lockstep")
     p.add_argument("--record", metavar="FILE", help="write the bus traffic as a python-can log (.log, .asc, .blf)")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
+    p.add_argument("--video", metavar="FILE", help="camera view beside a top-down field view (.mp4 or .gif)")
+    p.add_argument("--snapshot", metavar="FILE.png", help="the last such picture as a PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     p.set_defaults(func=cmd_run)
 

@@ -146,9 +146,23 @@ def robot_report(link, controller) -> dict:
     return out
 
 
+def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack):
+    """The head camera and its shared-memory ring, if the scenario's robot has one."""
+    if not sc.world.get("camera", False):
+        return None
+    from ers7.contract.frame_ring import FrameRing
+    from fieldsim.camera import CameraRenderer
+    from fieldsim.camera_node import CameraNode
+
+    ring = stack.enter_context(FrameRing.create(n_slots=4))
+    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
+    return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))
+
+
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
                  record: str | Path | None = None, max_ticks: int | None = None,
-                 gait: str | Path | None = None) -> dict:
+                 gait: str | Path | None = None, video: str | Path | None = None,
+                 snapshot: str | Path | None = None) -> dict:
     """Run a scenario with both sides in this process; returns the JSON-ready report."""
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
@@ -170,9 +184,18 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
 
             # its own stream, so the world's noise is the same with and without faults
             body_bus = FaultyBus(body_bus, faults, np.random.default_rng([seed, 1]))
-        node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver,
+        camera = make_camera(sc, world, seed, stack)
+        node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver, camera=camera,
                                                clock="realtime" if realtime else "lockstep",
                                                initial_rad=start_pose(sc, gait)))
+        viewer = None
+        if video or snapshot:
+            if not hasattr(world, "field"):
+                raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
+            from ers7.video import OwnCamera, RunRecorder
+
+            viewer = RunRecorder(world.field.geometry, video=video, snapshot=snapshot)
+            own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
         # in lockstep the whole system runs on sim time, so the link's supervision does too
         link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)
         link = stack.enter_context(Link(robot_bus, controller, clock=link_clock))
@@ -186,7 +209,15 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         else:
             poll_s = 0.0 if bus_url.startswith("virtual:") else 0.05
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
+                tick = node.tick
                 lockstep_tick(node, link, poll_s, recorder=rec)
+                if viewer is not None:
+                    label = getattr(controller, "state_path", sc.kind)
+                    if camera is not None:
+                        yuv = camera.last.yuv if camera.last is not None and camera.frames else None
+                    else:
+                        yuv = own_camera.frame(node.servos.angle_rad) if tick % viewer.every_ticks == 0 else None
+                    viewer.on_tick(tick, world.ground_truth(), yuv, label() if callable(label) else str(label))
         wall = time.perf_counter() - wall0
         report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
                   "clock": "realtime" if realtime else "lockstep"}
@@ -196,6 +227,11 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         report["falls"] = world.ground_truth().get("falls", 0)
         if faults.any:
             report["faults"] = body_bus.stats.as_dict()
+        if camera is not None:
+            report["camera"] = {"frames": camera.frames, "ring": {"written": camera.ring.stats.written,
+                                                                   "dropped": dict(camera.ring.stats.dropped)}}
+        if viewer is not None:
+            report.update(viewer.close())
         body = body_report(node)
         report["rejected_frames"] += body["rejected_frames"]
         report.update({

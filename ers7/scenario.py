@@ -66,7 +66,9 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(limit, (int, float)) or not (0 < limit < 1e7):
         raise ConfigError(f"{p} [scenario]: max_robot_time_s = {limit!r} must be a positive number of seconds")
     world = data.get("world", {"type": "empty"})
-    _check_keys(world, {"type", "start_pose", "robot", "ball"}, f"{p} [world]")
+    _check_keys(world, {"type", "start_pose", "robot", "ball", "camera"}, f"{p} [world]")
+    if world.get("camera", False) and world.get("type") != "field":
+        raise ConfigError(f"{p} [world]: camera = true needs type = \"field\" (there is nothing to see)")
     if world.get("type", "empty") not in WORLD_TYPES:
         raise ConfigError(f"{p} [world]: type {world.get('type')!r} is not valid; valid: {', '.join(WORLD_TYPES)}")
     for key, fields in (("robot", {"x_mm", "y_mm", "heading_deg"}), ("ball", {"x_mm", "y_mm"})):

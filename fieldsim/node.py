@@ -69,13 +69,14 @@ class VirtualERS7:
     def __init__(self, bus, rng: np.random.Generator, world: World | None = None, *,
                  clock: str = "lockstep", servo_params: ServoParams = ServoParams(),
                  initial_rad=None, lockstep_timeout_s: float = 2.0, own_bus: bool = False,
-                 driver: WorldDriver | None = None) -> None:
+                 driver: WorldDriver | None = None, camera=None) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
         self.bus = bus
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()
         self.driver = driver if driver is not None else WorldDriver()
+        self.camera = camera  # a fieldsim.camera_node.CameraNode, or None for a blind robot
         self.substeps = physics_substeps(self.world.physics_dt_s)
         self.clock = clock
         self.servos = ServoBank(rng, servo_params, initial_rad)
@@ -95,6 +96,8 @@ class VirtualERS7:
         self._m_state = self.codec.message("JointState")
         self._m_sensors = self.codec.message("Sensors")
         self._m_hb = self.codec.message("HeartbeatBody")
+        self._m_frame = self.codec.message("FrameReady")
+        self._m_hb_cam = self.codec.message("HeartbeatCamera")
         self.last_sensors: SensorFrame | None = None
 
     # --- resource ----------------------------------------------------------------------------
@@ -140,8 +143,11 @@ class VirtualERS7:
         s = self.servos
         self._send(self._m_sync, (self.tick, self.sim_time_us))
         measured = np.clip(s.measured_rad(), -2.3562, 2.3562)
-        self._send(self._m_state, (self.tick, *np.round(measured, 4).tolist(),
-                                   s.bits(s.fault), s.bits(s.saturated)))
+        self._send(self._m_state, (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated)))
+        if self.camera is not None:
+            # the camera node shares this node's bus connection; its frames are its own
+            for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, measured):
+                self._send(self._m_frame, values)
         sf = self.world.sense(s, self.rng)
         self.last_sensors = sf
         self._send(self._m_sensors, encode_sensor_values(self.tick, sf))
@@ -149,6 +155,10 @@ class VirtualERS7:
             self._heartbeat()
 
     def _heartbeat(self) -> None:
+        if self.camera is not None:
+            ring = self.camera.ring.stats
+            self._send(self._m_hb_cam, (self._heartbeats, NODE_RUNNING, 0, 0,
+                                        min(ring.dropped_total, _U16_MAX), 0))
         st = self.stats
         state = NODE_DONE if self.driver.finished else NODE_RUNNING
         self._send(self._m_hb, (self._heartbeats, state, min(self.validator.accepted, 2**32 - 1),

@@ -149,7 +149,7 @@ def build():
             sig("rx_rejected", 72, 16, lo=0, hi=65535, receivers=receivers,
                 comment="received frames rejected by validation (saturates)"),
             sig("late_commands", 88, 16, lo=0, hi=65535, receivers=receivers,
-                comment="body: ticks whose command came late or never; runtime: ticks overrun"),
+                comment="body: ticks whose command came late or never; runtime: incomplete ticks; camera: ring frames dropped"),
             sig("tx_errors", 104, 16, lo=0, hi=65535, receivers=receivers,
                 comment="frames that failed to send"),
         ], f"Status of the {short.lower()} node, sent every 125 ticks (1 s)."))
