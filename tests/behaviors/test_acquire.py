@@ -1,0 +1,256 @@
+"""The Fig 3 acquisition trial: each approach branch, the capture sensors, the kick side, the
+180 degree turn, and every outcome reason (in a tiny kinematic fake world)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from behaviors.acquire import (OUTCOMES, AcquisitionConfig, AcquisitionPolicy4,
+                               AcquisitionPolicy5, field_centre_side)
+from behaviors.percepts import Pose2D
+from runtime.motion import Capture, Kick, TurnInPlace, Walk
+from runtime.motion.scripts import CAPTURE_POSE_RAD
+
+from .fakeworld import FakeWorld
+from .helpers import acquisition
+
+D = math.radians
+TILT1 = 12
+
+
+def _ball_at(p, d, t, distance_mm, bearing_deg, n=1):
+    for _ in range(n):
+        p.set_ball(distance_mm, D(bearing_deg), t_s=d.t_s)
+        d.step()
+
+
+# --- approach branches ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("distance_mm,bearing_deg,state,want", [
+    (1000.0, 0.0, "approach/walk", Walk(1.0, 0.0)),              # far, ahead: full speed
+    (1000.0, 100.0, "approach/turn", "turn_left"),               # beyond turn_cutoff 90: turn
+    (1000.0, -120.0, "approach/turn", "turn_right"),
+    (150.0, 17.0, "approach/slow", Walk(0.8, 17.0)),              # inside slowdown_dist 200
+    (100.0, 10.0, "capture", Capture()),                          # < 110 mm and < 15 deg
+])
+def test_each_approach_branch_of_fig3(distance_mm, bearing_deg, state, want):
+    c, p, d = acquisition()
+    _ball_at(p, d, c, distance_mm, bearing_deg, n=2)
+    assert c.state_path == f"supervise/acquire/{state}"
+    legs = c.motion.leg_request
+    if want == "turn_left":
+        assert isinstance(legs, TurnInPlace) and legs.rate_rad_s > 0
+    elif want == "turn_right":
+        assert isinstance(legs, TurnInPlace) and legs.rate_rad_s < 0
+    elif isinstance(want, Walk):
+        assert isinstance(legs, Walk)
+        assert (legs.speed_fraction, legs.turn_deg) == pytest.approx((want.speed_fraction,
+                                                                      want.turn_deg))
+    else:
+        assert c.motion.head_request == want
+
+
+def test_within_capture_dist_but_outside_capture_angle_keeps_approaching_slowly():
+    c, p, d = acquisition()
+    _ball_at(p, d, c, 100.0, 20.0, n=3)   # close, but 20 deg > capture_angle 15 deg
+    assert c.state_path == "supervise/acquire/approach/slow"
+
+
+def test_turn_cutoff_is_the_policys_in_5d_and_fixed_in_4d():
+    c5, p5, d5 = acquisition(AcquisitionPolicy5(200.0, 0.8, 15.0, 110.0, 40.0))
+    _ball_at(p5, d5, c5, 800.0, 60.0, n=2)
+    assert c5.state_path.endswith("approach/turn")
+    c4, p4, d4 = acquisition(AcquisitionPolicy4.seed001_initial())
+    _ball_at(p4, d4, c4, 800.0, 60.0, n=2)
+    assert c4.state_path.endswith("approach/walk")          # fixed cutoff 90 deg
+    _ball_at(p4, d4, c4, 800.0, 100.0, n=2)
+    assert c4.state_path.endswith("approach/turn")
+    _ball_at(p4, d4, c4, 150.0, 5.0, n=2)
+    assert c4.motion.leg_request.speed_fraction == pytest.approx(0.7)  # seed 001 initial factor
+
+
+def test_search_scans_the_head_then_turns_in_place_in_a_seeded_direction():
+    signs = set()
+    for seed in range(6):
+        c, p, d = acquisition(seed=seed, scan_s=1.0)
+        d.step(5)
+        assert c.state_path == "supervise/acquire/search/scan"
+        assert c.motion.head_request.pan_rad != 0.0
+        d.step(130)
+        assert c.state_path == "supervise/acquire/search/turn"
+        signs.add(math.copysign(1.0, c.motion.leg_request.rate_rad_s))
+    assert signs == {1.0, -1.0}
+
+
+# --- capture sensors, kick, turn -------------------------------------------------------------
+
+def _to_capture(c, p, d):
+    _ball_at(p, d, c, 100.0, 0.0, n=2)
+    assert c.state_path == "supervise/acquire/capture"
+
+
+def _finish_capture(c, p, d, **kw):
+    for _ in range(300):
+        p.set_ball(100.0, 0.0, t_s=d.t_s)
+        d.step(**kw)
+        if not c.state_path.endswith("capture"):
+            break
+    return c.results.results
+
+
+@pytest.mark.parametrize("sensor,kw,captured", [
+    ("head_tilt", {"joint_override": {TILT1: D(-50.0)}}, True),   # blocked 25 deg short
+    ("head_tilt", {"joint_override": {TILT1: CAPTURE_POSE_RAD[0]}}, False),
+    ("chest_ir", {"chest_ir_mm": 100.0}, True),
+    ("chest_ir", {"chest_ir_mm": 135.0}, False),
+    ("chest_ir", {"chest_ir_mm": None}, False),                     # nothing in range
+])
+def test_capture_is_decided_by_the_selected_sensor(sensor, kw, captured):
+    c, p, d = acquisition(capture_sensor=sensor)
+    _to_capture(c, p, d)
+    res = _finish_capture(c, p, d, **kw)
+    if captured:
+        assert res[-1].outcome == "captured" and res[-1].sensor == sensor
+        assert c.state_path == "supervise/acquire/kick"
+    else:
+        assert not res and c.state_path == "supervise/acquire/look"
+        d.step(100)
+        assert c.results.results[-1].outcome in ("missed", "knocked_by_head")
+    detail = (c.results.results[-1].detail)
+    assert ("head tilt1" if sensor == "head_tilt" else "chest IR") in detail
+
+
+def test_head_tilt_sensor_ignores_the_chest_and_chest_sensor_ignores_the_tilt():
+    c, p, d = acquisition(capture_sensor="chest_ir")
+    _to_capture(c, p, d)
+    res = _finish_capture(c, p, d, joint_override={TILT1: D(-50.0)}, chest_ir_mm=140.0)
+    assert not res
+
+
+@pytest.mark.parametrize("pose,side", [(Pose2D(0.0, -1000.0, 0.0), "left"),
+                                       (Pose2D(0.0, 1000.0, 0.0), "right"),
+                                       (Pose2D(2000.0, 0.0, math.pi / 2), "left"),
+                                       (Pose2D(2000.0, 0.0, -math.pi / 2), "right")])
+def test_kick_goes_to_the_side_the_field_centre_lies_on(pose, side):
+    assert field_centre_side(pose) == side
+    c, p, d = acquisition()
+    p.set_pose(pose)
+    _to_capture(c, p, d)
+    _finish_capture(c, p, d, joint_override={TILT1: D(-50.0)})
+    assert c.results.results[-1].kick == side
+    assert c.motion.last_kick == Kick(side)
+
+
+def test_without_a_pose_estimate_the_default_kick_side_is_used_and_reported():
+    c, p, d = acquisition(default_kick="right")
+    _to_capture(c, p, d)
+    _finish_capture(c, p, d, joint_override={TILT1: D(-50.0)})
+    assert c.motion.last_kick == Kick("right")
+    assert c.results.event_counts() == {"kick_side_unknown": 1}
+
+
+def test_after_every_trial_the_robot_turns_about_180_degrees_in_place():
+    c, p, d = acquisition(turn_around_rate_rad_s=1.5)
+    _to_capture(c, p, d)
+    _finish_capture(c, p, d, joint_override={TILT1: CAPTURE_POSE_RAD[0]})
+    d.step(100)   # look, then record
+    assert c.state_path == "supervise/acquire/turn_around"
+    assert c.motion.leg_request == TurnInPlace(1.5)
+    start = next(r.t_s for r in reversed(c.transitions) if r.to_path.endswith("turn_around"))
+    p.lose_ball()
+    d.step(400)
+    end = next(r.t_s for r in c.transitions if r.from_path.endswith("turn_around"))
+    # 180 deg at 1.5 rad/s, to the 8 ms tick
+    assert end - start == pytest.approx(math.pi / 1.5, abs=0.009)
+    assert c.results.results[0].index == 0 and len(c.results.results) == 1
+
+
+# --- outcome reasons in the fake world -------------------------------------------------------
+
+def _world_run(policy, world, trials=1, max_ticks=20000, seed=0, **cfg):
+    c, _, _ = acquisition(policy, world.percepts, seed=seed, trials=trials, **cfg)
+    c.behavior.truth_hook = world.truth_hook
+    world.run(c, max_ticks)
+    return c
+
+
+LEARNED = AcquisitionPolicy5.seed000_learned_gait_a()   # capture_dist 155 mm
+
+
+@pytest.mark.parametrize("policy,world_kw,cfg,robot,truth", [
+    (LEARNED, {"body_mm": 100.0}, {}, "captured", "captured"),
+    (AcquisitionPolicy5.seed000_initial(), {}, {}, "bumped_by_body", "bumped_by_body"),
+    (AcquisitionPolicy5(200.0, 0.8, 15.0, 240.0, 90.0), {"body_mm": 100.0}, {},
+     "knocked_by_head", "knocked_by_head"),
+    (AcquisitionPolicy5(500.0, 0.8, 15.0, 400.0, 90.0), {"body_mm": 100.0}, {},
+     "missed", "missed"),
+    (LEARNED, {"ball": (3000.0, 0.0)}, {"trial_timeout_s": 3.0}, "timeout", "timeout"),
+    (LEARNED, {"max_speed_mm_s": 0.0}, {}, "stuck", "stuck"),
+])
+def test_outcome_reasons_robot_label_and_ground_truth(policy, world_kw, cfg, robot, truth):
+    w = FakeWorld(**world_kw)
+    c = _world_run(policy, w, **cfg)
+    r = c.results.results[0]
+    assert (r.outcome, r.truth) == (robot, truth), r.detail
+    assert c.finished and c.report_dict()["outcomes"][robot] == 1
+
+
+def test_a_ball_never_seen_ends_the_trial_as_lost_ball():
+    w = FakeWorld()
+    w.percepts.blind = True
+    c = _world_run(LEARNED, w, lost_ball_limit_s=5.0)
+    r = c.results.results[0]
+    assert r.outcome == "lost_ball" and r.end_s - r.start_s == pytest.approx(5.0, abs=0.01)
+
+
+def test_a_fall_during_a_trial_is_recorded_as_fell_and_trials_go_on_after_getting_up():
+    w = FakeWorld(body_mm=100.0)
+    c, _, _ = acquisition(LEARNED, w.percepts, trials=2)
+    w.run(c, 200)                          # walking at the ball
+    w.accel = (0.0, 9.81, 0.0)             # on its side
+    w.run(c, 100)
+    assert c.state_path == "supervise/fallen"
+    assert c.results.results[0].outcome == "fell"
+    w.accel = (0.0, 0.0, 9.81)
+    w.run(c, 20000)
+    assert [r.outcome for r in c.results.results] == ["fell", "captured"]
+    assert c.supervisor.fall_count == 1 and c.finished
+
+
+def test_score_is_captures_over_trials_and_every_outcome_is_counted():
+    w = FakeWorld(body_mm=100.0)
+    c = _world_run(LEARNED, w, trials=4)
+    rep = c.report_dict()
+    assert rep["trials"] == 4 and set(rep["outcomes"]) == set(OUTCOMES)
+    assert rep["score"] == rep["captures"] / 4
+    assert rep["captures"] >= 1 and sum(rep["outcomes"].values()) == 4
+    assert rep["kicks"]["left"] + rep["kicks"]["right"] == rep["captures"]
+
+
+# --- validation -------------------------------------------------------------------------
+
+def test_policies_and_config_validate_naming_the_bad_value():
+    with pytest.raises(ValueError, match="slowdown_factor = 1.5 is outside"):
+        AcquisitionPolicy4(200.0, 1.5, 15.0, 110.0)
+    with pytest.raises(ValueError, match="turn_cutoff_deg = 0.0 is outside"):
+        AcquisitionPolicy5(200.0, 0.8, 15.0, 110.0, 0.0)
+    with pytest.raises(ValueError, match="capture_dist_mm = nan must be a finite number"):
+        AcquisitionPolicy5(200.0, 0.8, 15.0, float("nan"), 90.0)
+    with pytest.raises(ValueError, match="capture_sensor = 'nose'; valid: head_tilt, chest_ir"):
+        AcquisitionConfig(capture_sensor="nose")
+    with pytest.raises(ValueError, match="trials = 0"):
+        AcquisitionConfig(trials=0)
+    p = AcquisitionPolicy5.seed000_initial()
+    assert AcquisitionPolicy5.from_dict(p.to_dict()) == p
+    with pytest.raises(ValueError, match="expected"):
+        AcquisitionPolicy4.from_dict(p.to_dict())
+
+
+def test_a_ground_truth_hook_returning_an_unknown_label_is_refused():
+    w = FakeWorld(body_mm=100.0)
+    c, _, _ = acquisition(LEARNED, w.percepts)
+    c.behavior.truth_hook = lambda i, o: "teleported"
+    with pytest.raises(ValueError, match="'teleported'; valid: captured"):
+        w.run(c, 20000)
