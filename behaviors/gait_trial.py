@@ -142,6 +142,9 @@ class GaitTrials:
         self._slopes: list[float] = []
         self._frames = 0
         self._walk_open = False
+        self._since_s = -math.inf
+        self._last_frame_s: float | None = None
+        self.stopped = False
         tr, c = Transition, config
         self.machine = Machine("gait", [
             State("begin", [
@@ -154,7 +157,7 @@ class GaitTrials:
                    f"{math.degrees(self.seen.bearing_rad):.1f} deg"),
                 tr("stop", lambda v: v.state_time_s >= c.find_timeout_s,
                    f"no landmark found in {c.find_timeout_s} s"),
-            ], action=self._find_action),
+            ], on_enter=self._enter_find, action=self._find_action),
             State("walk", [
                 tr("arrive", lambda v: self._finish_s is not None,
                    lambda v: f"{self.target} within {c.finish_dist_mm:.0f} mm"),
@@ -165,7 +168,7 @@ class GaitTrials:
             State("arrive", [tr("begin", lambda v: True, "turn to the other landmark")],
                   on_enter=self._arrive, decision=True),
             # A course without its landmarks is a scenario error the robot cannot fix: it stops.
-            State("stop", action=self._stand, final=True),
+            State("stop", action=self._stand, on_enter=self._enter_stop, final=True),
             State("done", action=self._stand, final=True),
         ], initial="begin")
 
@@ -173,12 +176,10 @@ class GaitTrials:
 
     def observe(self, inp: TickInput) -> None:
         self.inp = inp
-        obs = self.percepts.landmark(self.target)
-        self._new_frame = obs is not None and (self.seen is None or obs.t_s != self.seen.t_s)
-        if obs is not None:
-            self.seen = obs
+        self._refresh()
         if self.machine.state != "walk":
             return
+        obs = self.seen
         if self._clock_s is not None and self._finish_s is None:
             self._accel.append(tuple(inp.sensors.accel_m_s2))
         if self._new_frame and obs.distance_mm is not None:
@@ -198,6 +199,17 @@ class GaitTrials:
                 if obs.slope_deg is not None:
                     self._slopes.append(abs(obs.slope_deg - 90.0))
 
+    def _refresh(self) -> None:
+        """The current target's sighting, if made since the current state began (an older one
+        belongs to a previous leg, or the other side of a turn); and whether it is a new frame."""
+        obs = self.percepts.landmark(self.target)
+        if obs is not None and obs.t_s < self._since_s:
+            obs = None
+        self._new_frame = obs is not None and obs.t_s != self._last_frame_s
+        if self._new_frame:
+            self._last_frame_s = obs.t_s
+        self.seen = obs
+
     @property
     def done(self) -> bool:
         return self.machine.done
@@ -211,13 +223,18 @@ class GaitTrials:
     # --- states ---------------------------------------------------------------------------
 
     def _aligned(self, v) -> bool:
+        self._refresh()   # the target may have changed on this very tick
         s = self.seen
-        return (self._new_frame and s is not None
-                and abs(s.bearing_rad) < math.radians(self.config.align_tol_deg))
+        return s is not None and abs(s.bearing_rad) < math.radians(self.config.align_tol_deg)
 
     def _lost(self) -> bool:
-        s, t = self.seen, self.inp.sim_time_s if self.inp is not None else 0.0
-        return s is None or t - s.t_s >= self.config.landmark_lost_s
+        t = self.inp.sim_time_s if self.inp is not None else 0.0
+        last = max(self.seen.t_s if self.seen is not None else -math.inf, self._since_s)
+        return t - last >= self.config.landmark_lost_s
+
+    def _enter_find(self, v) -> None:
+        self._since_s = v.t_s
+        self._refresh()
 
     def _find_action(self, v) -> None:
         s = self.seen
@@ -227,6 +244,7 @@ class GaitTrials:
         self.motion.legs(TurnInPlace(sign * self.config.find_turn_rate_rad_s))
 
     def _enter_walk(self, v) -> None:
+        # The aligning sighting was made in find; walk keeps using sightings from then on.
         self._prev = None
         self._clock_s = self._finish_s = None
         self._accel, self._offsets, self._slopes = [], [], []
@@ -253,6 +271,8 @@ class GaitTrials:
         self._walk_open = False
         self.target = (self.config.landmark_a if self.target == self.config.landmark_b
                        else self.config.landmark_b)
+        self._since_s = math.inf   # nothing seen of the new target counts until find begins
+        self._last_frame_s = None
 
     def _append_traversal(self) -> None:
         c = self.config
@@ -269,6 +289,10 @@ class GaitTrials:
             centroid_offset_px=off, m_d=None if off is None else off / c.image_half_diagonal_px,
             slope_error_deg=slope, m_theta=None if slope is None else slope / 90.0,
             frames=self._frames, ticks=len(acc)))
+
+    def _enter_stop(self, v) -> None:
+        self.stopped = True
+        self.log.append(Event(v.t_s, "trial_stopped", f"{self.target} not found"))
 
     def _stand(self, v) -> None:
         self.motion.legs(Stand())
@@ -287,4 +311,4 @@ class GaitTrials:
                 "accel_std_m_s2": mean("accel_std_m_s2"),
                 "centroid_offset_px": mean("centroid_offset_px"), "m_d": mean("m_d"),
                 "slope_error_deg": mean("slope_error_deg"), "m_theta": mean("m_theta"),
-                "stopped": self.machine.state == "stop"}
+                "stopped": self.stopped}
