@@ -33,7 +33,9 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
         return EmptyWorld(), WorldDriver()
     from fieldsim.field_world import FieldWorld
 
-    world = FieldWorld()
+    from fieldsim.world import Battery
+
+    world = FieldWorld(battery=Battery(capacity_s=float(sc.world.get("battery_s", 3600.0))))
     r = sc.world.get("robot", {})
     world.place_robot(float(r.get("x_mm", -1500.0)), float(r.get("y_mm", 0.0)),
                       math.radians(float(r.get("heading_deg", 0.0))))
@@ -41,13 +43,44 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
         world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
     if sc.kind == "walk":
         return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
+    if sc.kind in ("acquire", "gait-trial"):
+        from fieldsim.drivers import ExperimenterDriver
+
+        return world, ExperimenterDriver(world, rng, **scenario_mod.experimenter_settings(sc))
     return world, WorldDriver()
 
 
-def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None):
-    """The robot side of a scenario; ``gait`` overrides a walk scenario's gait file."""
+def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *, ring=None, seed: int = 0,
+                    truth=None):
+    """The robot side of a scenario; ``gait`` overrides its gait file.
+
+    ``ring`` is the camera's frame ring (in process) for the robots that see; ``truth`` an
+    optional ground-truth labeller of trial outcomes (recorded beside the robot's own labels).
+    """
     from runtime.posture import PostureController
     from runtime.walk import WalkController
+
+    if sc.kind in ("acquire", "gait-trial"):
+        from behaviors.acquire import AcquisitionConfig
+        from behaviors.controllers import AcquisitionController, GaitTrialController
+        from behaviors.gait_trial import GaitTrialConfig
+        from runtime.percept_source import WorldModelPercepts
+        from runtime.perception import Perception
+
+        if ring is None:
+            raise ConfigError(f"a {sc.kind} scenario needs the camera's frame ring")
+        t = scenario_mod.trial_settings(sc, gait)
+        percepts = WorldModelPercepts(Perception(ring))
+        if sc.kind == "acquire":
+            cfg = {k: t[k] for k in ("capture_sensor", "trials", "trial_timeout_s", "default_kick") if k in t}
+            ctl = AcquisitionController(t["gait"], t["policy"], percepts, rng=np.random.default_rng([seed, 4]),
+                                        config=AcquisitionConfig(**cfg), ground_truth_outcome=truth)
+        else:
+            cfg = {k: t[k] for k in ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm")
+                   if k in t}
+            ctl = GaitTrialController(t["gait"], percepts, config=GaitTrialConfig(**cfg))
+        ctl.perception = percepts.perception
+        return ctl
 
     if sc.kind == "posture":
         if gait is not None:
@@ -63,10 +96,11 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None):
 def start_pose(sc: scenario_mod.Scenario, gait: str | Path | None = None):
     """Joint angles at tick 0: the scenario's start pose, or for a walk the gait's stance."""
     pose = scenario_mod.start_pose_rad(sc)
-    if pose is None and sc.kind == "walk":
+    if pose is None and sc.kind in ("walk", "acquire", "gait-trial"):
         from runtime.motion import MotionEngine
 
-        return MotionEngine(scenario_mod.walk_settings(sc, gait)["gait"]).step(0.0)
+        settings = scenario_mod.walk_settings if sc.kind == "walk" else scenario_mod.trial_settings
+        return MotionEngine(settings(sc, gait)["gait"]).step(0.0)
     return pose
 
 
@@ -159,6 +193,16 @@ def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack):
     return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))
 
 
+def _truth_labeller(world):
+    """Ground truth's verdict on a finished acquisition trial: was the ball really held?"""
+    def label(trial_index: int, robot_outcome: str) -> str | None:
+        gt = world.ground_truth()
+        if robot_outcome == "captured":
+            return "captured" if gt["ball_held"] else "not_held"
+        return "held_but_missed" if gt["ball_held"] else None
+    return label
+
+
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
                  record: str | Path | None = None, max_ticks: int | None = None,
                  gait: str | Path | None = None, video: str | Path | None = None,
@@ -177,14 +221,15 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         rec = open_recorder(stack, bus_url, record) if record else None
         rng = np.random.default_rng(seed)
         world, driver = make_world(sc, rng)
-        controller = make_controller(sc, gait)
+        camera = make_camera(sc, world, seed, stack)
+        controller = make_controller(sc, gait, ring=camera.ring if camera else None, seed=seed,
+                                     truth=_truth_labeller(world) if sc.kind == "acquire" else None)
         faults = scenario_mod.bus_faults(sc)
         if faults.any:
             from fieldsim.faults import FaultyBus
 
             # its own stream, so the world's noise is the same with and without faults
             body_bus = FaultyBus(body_bus, faults, np.random.default_rng([seed, 1]))
-        camera = make_camera(sc, world, seed, stack)
         node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver, camera=camera,
                                                clock="realtime" if realtime else "lockstep",
                                                initial_rad=start_pose(sc, gait)))
@@ -198,7 +243,9 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
         # in lockstep the whole system runs on sim time, so the link's supervision does too
         link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)
-        link = stack.enter_context(Link(robot_bus, controller, clock=link_clock))
+        perception = getattr(controller, "perception", None)
+        link = stack.enter_context(Link(robot_bus, controller, clock=link_clock,
+                                        on_frame_ready=perception.on_frame_ready if perception else None))
         if realtime:
             body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
             body.start()
@@ -227,6 +274,11 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         report["falls"] = world.ground_truth().get("falls", 0)
         if faults.any:
             report["faults"] = body_bus.stats.as_dict()
+        if perception is not None:
+            ps = perception.stats
+            report["perception"] = {"frames_announced": ps.announced, "frames_processed": ps.processed,
+                                    "frames_skipped": ps.skipped, "frames_dropped": ps.dropped,
+                                    "errors": ps.errors, "ball_seen": ps.ball_seen}
         if camera is not None:
             report["camera"] = {"frames": camera.frames, "ring": {"written": camera.ring.stats.written,
                                                                    "dropped": dict(camera.ring.stats.dropped)}}

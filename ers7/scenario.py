@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ers7.errors import ConfigError
 
-KINDS = ("posture", "walk")
+KINDS = ("posture", "walk", "acquire", "gait-trial")
 WORLD_TYPES = ("empty", "field")
 WALK_KEYS = {"gait", "speed_fraction", "turn_deg", "stand_s"}
 TIMING_KEYS = {"start_line_x_mm", "finish_line_x_mm", "lane_y_mm", "traversals", "run_up_mm",
@@ -54,7 +54,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"scenario file {str(p)!r} does not exist") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"scenario file {str(p)!r} is not valid TOML: {e}") from e
-    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing", "faults"}, str(p))
+    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing", "faults", "acquire",
+                       "gait_trial", "experimenter"}, str(p))
     sc = data.get("scenario")
     if not isinstance(sc, dict):
         raise ConfigError(f"{p}: missing [scenario] table")
@@ -66,7 +67,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(limit, (int, float)) or not (0 < limit < 1e7):
         raise ConfigError(f"{p} [scenario]: max_robot_time_s = {limit!r} must be a positive number of seconds")
     world = data.get("world", {"type": "empty"})
-    _check_keys(world, {"type", "start_pose", "robot", "ball", "camera"}, f"{p} [world]")
+    _check_keys(world, {"type", "start_pose", "robot", "ball", "camera", "battery_s"}, f"{p} [world]")
     if world.get("camera", False) and world.get("type") != "field":
         raise ConfigError(f"{p} [world]: camera = true needs type = \"field\" (there is nothing to see)")
     if world.get("type", "empty") not in WORLD_TYPES:
@@ -87,9 +88,63 @@ def load_scenario(path: str | Path) -> Scenario:
             raise ConfigError(f"{p}: a walk scenario needs [world] type = \"field\"")
         walk_settings(scenario)
         timing_settings(scenario)
+    elif kind in ("acquire", "gait-trial"):
+        if world.get("type") != "field" or not world.get("camera", False):
+            raise ConfigError(f"{p}: a {kind} scenario needs [world] type = \"field\" and camera = true "
+                              f"(the robot finds its way by vision)")
+        trial_settings(scenario)
+        experimenter_settings(scenario)
     start_pose_rad(scenario)
     bus_faults(scenario)
     return scenario
+
+
+ACQUIRE_KEYS = {"gait", "policy", "capture_sensor", "trials", "trial_timeout_s", "default_kick"}
+GAIT_TRIAL_KEYS = {"gait", "landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm"}
+EXPERIMENTER_KEYS = {"random_start", "margin_mm", "stuck_ball_s", "swap_after_s"}
+POLICY4_KEYS = {"slowdown_dist_mm", "slowdown_factor", "capture_angle_deg", "capture_dist_mm"}
+
+
+def _gait(sc: Scenario, name) -> "object":
+    from runtime.motion import GAITS_DIR, load_gait
+
+    gp = Path(str(name))
+    if not gp.suffix:
+        gp = GAITS_DIR / f"{name}.toml"
+    elif not gp.is_absolute() and not gp.exists():
+        gp = sc.path.parent / gp
+    return load_gait(gp)
+
+
+def trial_settings(sc: Scenario, gait_override=None) -> dict:
+    """The robot-side settings of an ``acquire`` or ``gait-trial`` scenario, validated."""
+    key, allowed = ("acquire", ACQUIRE_KEYS) if sc.kind == "acquire" else ("gait_trial", GAIT_TRIAL_KEYS)
+    t = dict(sc.data.get(key, {}))
+    _check_keys(t, allowed, f"{sc.path} [{key}]")
+    out = {"gait": _gait(sc, gait_override if gait_override is not None else t.pop("gait", "kohl_stone_learned"))}
+    t.pop("gait", None)
+    if sc.kind == "acquire":
+        from behaviors.acquire import AcquisitionPolicy4, AcquisitionPolicy5
+
+        pol = dict(t.pop("policy", {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
+                                     "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}))
+        _check_keys(pol, POLICY4_KEYS | {"turn_cutoff_deg"}, f"{sc.path} [acquire.policy]")
+        missing = sorted(POLICY4_KEYS - set(pol))
+        if missing:
+            raise ConfigError(f"{sc.path} [acquire.policy]: missing {missing[0]!r}")
+        vals = {k: _number(v, f"{sc.path} [acquire.policy] {k}") for k, v in pol.items()}
+        try:
+            out["policy"] = AcquisitionPolicy5(**vals) if "turn_cutoff_deg" in vals else AcquisitionPolicy4(**vals)
+        except ValueError as e:
+            raise ConfigError(f"{sc.path} [acquire.policy]: {e}") from e
+    out.update(t)
+    return out
+
+
+def experimenter_settings(sc: Scenario) -> dict:
+    e = dict(sc.data.get("experimenter", {}))
+    _check_keys(e, EXPERIMENTER_KEYS, f"{sc.path} [experimenter]")
+    return e
 
 
 FAULT_KEYS = {"drop_rate", "corrupt_rate", "latency_ticks", "jitter_ticks", "silences"}
@@ -121,17 +176,10 @@ def _number(v, where: str) -> float:
 
 def walk_settings(sc: Scenario, gait_override: str | Path | None = None) -> dict:
     """The robot-side walk settings, with the gait loaded (a shipped name or a TOML path)."""
-    from runtime.motion import GAITS_DIR, load_gait
-
     w = dict(sc.data.get("walk", {}))
     _check_keys(w, WALK_KEYS, f"{sc.path} [walk]")
     gait = gait_override if gait_override is not None else w.get("gait", "kohl_stone_initial")
-    gp = Path(gait)
-    if not gp.suffix:
-        gp = GAITS_DIR / f"{gait}.toml"
-    elif not gp.is_absolute() and not gp.exists():
-        gp = sc.path.parent / gp
-    out = {"gait": load_gait(gp), "gait_file": str(gp)}
+    out = {"gait": _gait(sc, gait)}
     for key, default in (("speed_fraction", 1.0), ("turn_deg", 0.0), ("stand_s", 1.0)):
         out[key] = _number(w.get(key, default), f"{sc.path} [walk] {key}")
     return out

@@ -151,3 +151,69 @@ class TraversalDriver(WorldDriver):
             "distance_mm": round(self._path_mm, 1),
             "timing": "ground truth at two landmark lines (the experimenter's stopwatch)",
         }
+
+
+def random_open_field_point(world, rng: np.random.Generator, margin_mm: float) -> tuple[float, float]:
+    """A uniformly random point at least ``margin_mm`` inside the walls (the open field)."""
+    g = world.field.geometry
+    hl, hw = g.spec.half_length_mm - margin_mm, g.spec.half_width_mm - margin_mm
+    for _ in range(1000):
+        x, y = float(rng.uniform(-hl, hl)), float(rng.uniform(-hw, hw))
+        if g.inside(x, y, margin_mm):
+            return x, y
+    raise ConfigError(f"no open-field point {margin_mm} mm inside the walls")
+
+
+@dataclass
+class ExperimenterDriver(WorldDriver):
+    """What the person beside the field does during acquisition and gait trials.
+
+    * At the start, with ``random_start``, robot and ball go to random open-field places (the
+      seeds started trials from random field locations, preferring the open field).
+    * A ball that has lain against a wall (or in a corner) for ``stuck_ball_s``, not held by the
+      robot, is picked up and put back on the open field.
+    * A flat battery is swapped ``swap_after_s`` after it ran out (seed 000: "battery change").
+
+    The run ends when the robot says it is done, not here.  Counts go in the report.
+    """
+
+    world: object
+    rng: np.random.Generator
+    random_start: bool = False
+    margin_mm: float = 500.0
+    stuck_ball_s: float = 15.0
+    wall_mm: float = 120.0
+    swap_after_s: float = 10.0
+    ball_replacements: int = 0
+    battery_swaps: int = 0
+
+    def __post_init__(self) -> None:
+        self.finished = False
+        self._ball_at_wall_s = 0.0
+        self._flat_s = 0.0
+        if self.random_start:
+            x, y = random_open_field_point(self.world, self.rng, self.margin_mm)
+            self.world.place_robot(x, y, float(self.rng.uniform(-math.pi, math.pi)))
+            self.world.place_ball(*random_open_field_point(self.world, self.rng, self.margin_mm))
+
+    def after_tick(self, world, tick: int) -> None:
+        gt = world.ground_truth()
+        b = gt["ball"]
+        g = world.field.geometry
+        if not gt["ball_held"] and not g.inside(b["x_mm"], b["y_mm"], self.wall_mm):
+            self._ball_at_wall_s += spec.TICK_S
+            if self._ball_at_wall_s >= self.stuck_ball_s:
+                world.place_ball(*random_open_field_point(world, self.rng, self.margin_mm))
+                self.ball_replacements += 1
+                self._ball_at_wall_s = 0.0
+        else:
+            self._ball_at_wall_s = 0.0
+        if world.battery.empty:
+            self._flat_s += spec.TICK_S
+            if self._flat_s >= self.swap_after_s:
+                world.battery.swap()
+                self.battery_swaps += 1
+                self._flat_s = 0.0
+
+    def report(self) -> dict:
+        return {"ball_replacements": self.ball_replacements, "battery_swaps": self.battery_swaps}
