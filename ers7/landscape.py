@@ -17,7 +17,13 @@ from the base seed and the traversal index with ``numpy.random.SeedSequence``):
   round by itself at the end of the last traversal (assumption);
 * the standing delay before the walk request, U(0, 1) gait cycle, which sets the trot phase;
 * the servos' tracking disturbance (:data:`SERVO`: the true joints wander ~0.3 deg off their
-  commands, an assumption) and sensor noise.
+  commands, an assumption) and sensor noise;
+* the lane: the traversal crosses the field U(-600, 600) mm off its long axis (the papers'
+  robots walked between landmark pairs on a shared field, never along one line; assumption), so
+  it meets different carpet -- the carpet's friction varies across the field
+  (``fieldsim.field.CarpetFriction``, one field for every traversal, seed :data:`CARPET_SEED`);
+* the battery's charge, U(10, 100) % (packs were changed when low, seed 002): a fuller pack
+  runs the servos faster (``fieldsim.servo``: no-load speed proportional to the voltage).
 
 The loop is the one the bus node runs, without the bus: ``MotionEngine.step`` -> ``ServoBank``
 -> ``FieldWorld.step`` every 8 ms, deterministic given the seed.  This module is the only place,
@@ -42,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from ers7 import spec
+from fieldsim.field import CarpetFriction
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
 from runtime.motion import MotionEngine, Walk
@@ -55,6 +62,12 @@ START_HEADING_SD_RAD = math.radians(1.0)
 #: Servo tracking disturbance for traversals (assumption: ~0.3 deg of backlash / PID error,
 #: drifting over ~0.1 s; see ``fieldsim.servo.ServoParams``).
 SERVO = ServoParams(tracking_noise_rad=0.005)
+#: The field every traversal walks on: its carpet friction field's seed (fixed: one venue).
+CARPET_SEED = 2004
+#: Lateral lanes the traversals use (assumption, see the module doc), mm either side of y = 0.
+LANE_HALF_WIDTH_MM = 600.0
+#: Battery charge at the start of a traversal, percent (packs changed when low; assumption).
+BATTERY_PCT_RANGE = (10.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -81,12 +94,14 @@ def _traversal_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def traverse(gait: GaitParams, seed: int, spacing_mm: float = 1500.0, run_up_mm: float = 350.0,
-             timeout_s: float | None = None, first_line_x_mm: float | None = None) -> Traversal:
+             timeout_s: float | None = None, first_line_x_mm: float | None = None,
+             carpet_seed: int | None = CARPET_SEED) -> Traversal:
     """Time one walk of ``gait`` between two lines ``spacing_mm`` apart (see the module doc).
 
     ``timeout_s`` defaults to the time at 40 mm/s plus the run-up at that speed.  The lines are
-    centred on the field unless ``first_line_x_mm`` is given.  Raises ``ValueError`` for a
-    spacing or run-up that is not positive or does not fit on the field.
+    centred on the field unless ``first_line_x_mm`` is given.  ``carpet_seed`` None walks on
+    uniform carpet.  Raises ``ValueError`` for a spacing or run-up that is not positive or does
+    not fit on the field.
     """
     if not (spacing_mm > 0 and run_up_mm > 0):
         raise ValueError(f"spacing_mm and run_up_mm must be positive, got {spacing_mm!r}, "
@@ -100,11 +115,16 @@ def traverse(gait: GaitParams, seed: int, spacing_mm: float = 1500.0, run_up_mm:
     y0 = float(rng.uniform(-START_Y_SPREAD_MM, START_Y_SPREAD_MM))
     h0 = float(rng.normal(0.0, START_HEADING_SD_RAD))
     delay_s = float(rng.uniform(0.0, gait.locus_time_s))
+    y0 += float(rng.uniform(-LANE_HALF_WIDTH_MM, LANE_HALF_WIDTH_MM))
+    charge = float(rng.uniform(*BATTERY_PCT_RANGE)) / 100.0
 
     engine = MotionEngine(gait)
-    with FieldWorld() as world:
+    carpet = (None if carpet_seed is None
+              else CarpetFriction(np.random.default_rng(np.random.SeedSequence([int(carpet_seed)]))))
+    with FieldWorld(carpet=carpet) as world:
         if x2 + 300.0 > world.field.spec.half_length_mm:
             raise ValueError(f"lines at x = {x1} and {x2} mm do not fit on the field")
+        world.battery.used_s = (1.0 - charge) * world.battery.capacity_s
         world.place_robot(x0, y0, h0)
         q = engine.step(0.0)
         servos = ServoBank(rng, SERVO, initial_rad=q)
@@ -155,7 +175,7 @@ def random_gaits(n: int, rng: np.random.Generator) -> list[GaitParams]:
 SWEEPS: dict[str, tuple[float, ...]] = {
     "ground_fraction": (0.15, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.85),
     "locus_length_mm": (10.0, 30.0, 48.93, 65.0, 80.0, 95.0, 110.0, 120.0),
-    "locus_time_s": (0.25, 0.35, 0.45, 0.55, 0.704, 0.9, 1.2, 1.6),
+    "locus_time_s": (0.2, 0.25, 0.35, 0.45, 0.55, 0.704, 0.9, 1.2, 1.6),
 }
 
 

@@ -19,7 +19,11 @@ Each physics step :meth:`BodyModel.step` takes the servos' *true* leg angles and
 5. checks balance: when the centre of mass, projected along gravity, lies outside the support
    polygon (widened by ``stability_margin_mm``) for longer than ``fall_after_s`` the robot falls;
    it lies on its side for ``get_up_after_s`` and then gets up (scripted: legs back under it);
-6. derives the accelerometer (specific force: body acceleration minus gravity, body frame, m/s^2).
+6. derives the accelerometer (specific force: body acceleration minus gravity, body frame, m/s^2);
+7. estimates the torque each leg joint delivers (:attr:`BodyModel.joint_load_nm`): the body's
+   weight shared equally by the feet in contact, times the horizontal lever arm from the joint's
+   axis to the foot (quasi-static; swing legs and the legs' own mass are neglected).  The field
+   world passes these to the servos, whose top speed falls with load.
 
 Pure Python floats on the hot path: numpy for 3-vectors costs more than it saves here.
 Modelling assumptions are stated in :class:`BodyParams` and ``docs/field.md``.
@@ -42,6 +46,14 @@ from ers7.errors import ConfigError
 from . import ers7_shape as shape
 
 _G_MM_S2 = spec.GRAVITY_M_S2 * 1000.0
+_WEIGHT_N = spec.BODY_MASS_KG * spec.GRAVITY_M_S2
+_NO_LOAD = (0.0,) * spec.LEG_JOINT_COUNT
+#: Per leg (spec.LEGS order): the kinematics' fore/aft and left/right mirror signs and the
+#: lower leg's pad vector (forward, down) at knee = 0.
+_LEGS = tuple((sx, sy) + tuple(pad) for sx, sy, pad in zip(
+    (1.0, 1.0, -1.0, -1.0), (1.0, -1.0, 1.0, -1.0),
+    (spec.FRONT_LOWER_LEG_MM, spec.FRONT_LOWER_LEG_MM, spec.HIND_LOWER_LEG_MM,
+     spec.HIND_LOWER_LEG_MM)))
 
 
 @dataclass(frozen=True)
@@ -202,6 +214,8 @@ class BodyModel:
         self._fall_side = 1.0
         self.last: BodyStep | None = None
         self.basis = self._basis()
+        #: Torque (N m) each leg joint delivers, from the last step (see the module doc, item 7).
+        self.joint_load_nm = _NO_LOAD
 
     # --- attitude helpers -------------------------------------------------------------------
     def _basis(self):
@@ -237,16 +251,21 @@ class BodyModel:
         return min(z - a * x - b * y for x, y, z in feet)
 
     # --- one step ----------------------------------------------------------------------------
-    def step(self, leg_angles_rad, dt_s: float) -> BodyStep:
+    def step(self, leg_angles_rad, dt_s: float, mu: float | None = None) -> BodyStep:
         """Advance the body by ``dt_s`` given 12 true leg angles (rad); returns this step's result.
 
-        Raises ``ValueError`` for a bad angle vector (from the kinematics) or a non-positive dt.
+        ``mu`` is the carpet's friction under the robot this step (default ``params.mu``): it
+        scales the traction cap and the stance-foot disagreement the pads absorb before they
+        slip.  Raises ``ValueError`` for a bad angle vector (from the kinematics) or a
+        non-positive dt.
         """
         if not dt_s > 0:
             raise ValueError(f"body step dt_s must be positive, got {dt_s!r}")
         feet = kinematics.foot_positions_mm(leg_angles_rad[: spec.LEG_JOINT_COUNT]).tolist()
         p = self.params
+        mu = p.mu if mu is None else mu
         if self.fallen:
+            self.joint_load_nm = _NO_LOAD
             return self._lying(feet, dt_s)
         if not self._settled:
             ab = _plane_lsq(feet)
@@ -320,7 +339,9 @@ class BodyModel:
                 traction = p.single_foot_traction
                 dth = 0.0
             else:
-                traction = 1.0 / (1.0 + (resid / p.slip_residual_mm) ** 2)
+                # the pads' shear give before they slide is mu N / k: grippier carpet absorbs
+                # more disagreement between the stance feet
+                traction = 1.0 / (1.0 + (resid * p.mu / (p.slip_residual_mm * mu)) ** 2)
             inv = traction / dt_s
             keep = 1.0 - traction
             ddx = dx * inv + keep * vx0 - vx0
@@ -331,7 +352,7 @@ class BodyModel:
             # retract) has little traction, a landing (an upward velocity jump) has more -- the
             # friction impulse is at most mu times the normal impulse.
             load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * _G_MM_S2))
-            amax = p.mu * _G_MM_S2 * load_g * dt_s
+            amax = mu * _G_MM_S2 * load_g * dt_s
             dv = math.hypot(ddx, ddy)
             if dv > amax:
                 ddx, ddy = ddx * amax / dv, ddy * amax / dv
@@ -341,6 +362,7 @@ class BodyModel:
             tx, ty, tw = vx0 + ddx, vy0 + ddy, wz0 + dw
         self._vx, self._vy, self._wz = tx, ty, tw
         self._prev_h = [horiz[i] if contacts[i] else None for i in range(4)]
+        self.joint_load_nm = self._joint_loads(leg_angles_rad, contacts, up)
 
         # balance: the centre of mass projected along gravity against the support polygon
         cx, cy, cz = shape.COM_BODY_MM
@@ -366,6 +388,37 @@ class BodyModel:
         self.last = BodyStep(feet, contacts, h, pitch, roll, (tx, ty), tw, acc, airborne, False,
                              outside)
         return self.last
+
+    @staticmethod
+    def _joint_loads(q, contacts, up):
+        """Quasi-static leg-joint load torques (N m, positive towards larger angles): each contact
+        foot carries an equal share F of the body's weight, pushing straight up, and the torque
+        on joint j is F times the upward component of d(foot)/d(q_j) -- the horizontal lever arm
+        from the joint's axis to the foot, with its sign (virtual work, tau = J^T F)."""
+        n = contacts[0] + contacts[1] + contacts[2] + contacts[3]
+        if n == 0:
+            return _NO_LOAD
+        f = _WEIGHT_N / n * 1e-3  # N per mm of lever -> N m
+        nx, ny, nz = up
+        L1 = spec.UPPER_LEG_MM
+        out = [0.0] * spec.LEG_JOINT_COUNT
+        for i in range(4):
+            if not contacts[i]:
+                continue
+            sx, sy, pf, pd = _LEGS[i]
+            r, ab, k = float(q[3 * i]), float(q[3 * i + 1]), float(q[3 * i + 2])
+            sr, cr = math.sin(r), math.cos(r)
+            st, ct = math.sin(r + k), math.cos(r + k)
+            sa, ca = math.sin(ab), math.cos(ab)
+            z = -L1 * cr + pf * st - pd * ct          # foot in the leg plane (see kinematics)
+            du_k = -pf * st + pd * ct                 # d u / d knee
+            dz_k = pf * ct + pd * st                  # d z / d knee
+            du_r, dz_r = du_k + L1 * cr, dz_k + L1 * sr
+            # body-frame foot = (hx + sx u, hy - sy z sin(ab), z cos(ab)); its upward derivative
+            out[3 * i] = f * (nx * sx * du_r - ny * sy * dz_r * sa + nz * dz_r * ca)
+            out[3 * i + 1] = f * (-ny * sy * z * ca - nz * z * sa)
+            out[3 * i + 2] = f * (nx * sx * du_k - ny * sy * dz_k * sa + nz * dz_k * ca)
+        return out
 
     @staticmethod
     def _rigid_fit(cur, prev):
@@ -402,6 +455,7 @@ class BodyModel:
         self._fall_side = 1.0 if side >= 0 else -1.0
         self._vx = self._vy = self._wz = self._vz = 0.0
         self._unstable_s = 0.0
+        self.joint_load_nm = _NO_LOAD
 
     def _lying(self, feet, dt_s: float) -> BodyStep:
         """The robot on its side: no contacts, no motion, gravity along the body's y axis."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 import pymunk
 
 from ers7 import spec
@@ -305,6 +306,43 @@ class Ball:
     def velocity_mm_s(self) -> tuple[float, float]:
         v = self.body.velocity
         return (v.x, v.y)
+
+
+class CarpetFriction:
+    """The carpet's friction coefficient across the field: a smooth random field, fixed by a seed.
+
+    Real carpet is not uniform (pile direction, wear along the robots' usual paths, seams): the
+    value here is ``mean + sd * sqrt(2 / modes) * sum(cos(k_i . p + phi_i))``, a sum of random
+    plane waves whose wave vectors are Gaussian with scale ``1 / corr_mm`` -- a stationary field
+    with standard deviation ``sd`` and a Gaussian correlation of length ``corr_mm``.  Modelling
+    assumption: sd 0.07 (10 % of the 0.7 carpet-rubber mean), correlation 400 mm.  Clipped to
+    [0.2, 1.5].  Plain floats: the world asks once per physics step.  Raises ``ConfigError`` for
+    a mean, sd, length or mode count out of range.
+
+    >>> import numpy as np
+    >>> c = CarpetFriction(np.random.default_rng(0))
+    >>> 0.4 < c.mu_at(0.0, 0.0) < 1.0, c.mu_at(0.0, 0.0) == c.mu_at(0.0, 0.0)
+    (True, True)
+    """
+
+    def __init__(self, rng: np.random.Generator, mean: float = 0.7, sd: float = 0.07,
+                 corr_mm: float = 400.0, modes: int = 16) -> None:
+        if not (math.isfinite(mean) and mean > 0 and math.isfinite(sd) and sd >= 0):
+            raise ConfigError(f"carpet friction needs mean > 0 and sd >= 0, got {mean!r}, {sd!r}")
+        if not (math.isfinite(corr_mm) and corr_mm > 0) or not (isinstance(modes, int) and modes >= 1):
+            raise ConfigError(f"carpet friction needs corr_mm > 0 and modes >= 1, got "
+                              f"{corr_mm!r}, {modes!r}")
+        self.mean, self.sd, self.corr_mm = float(mean), float(sd), float(corr_mm)
+        k = rng.normal(0.0, 1.0 / corr_mm, (modes, 2))
+        phi = rng.uniform(0.0, 2.0 * math.pi, modes)
+        self._modes = tuple((float(a), float(b), float(c)) for (a, b), c in zip(k, phi))
+        self._amp = sd * math.sqrt(2.0 / modes)
+
+    def mu_at(self, x_mm: float, y_mm: float) -> float:
+        """Friction coefficient at field point (x, y) mm."""
+        cos = math.cos
+        v = self.mean + self._amp * sum(cos(kx * x_mm + ky * y_mm + ph) for kx, ky, ph in self._modes)
+        return 0.2 if v < 0.2 else (1.5 if v > 1.5 else v)
 
 
 class Field:

@@ -40,7 +40,8 @@ from ers7.errors import ConfigError
 
 from . import ers7_shape as shape
 from .body import BodyModel, BodyParams, head_point, head_pose
-from .field import (CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL, BallParams, Field, FieldSpec)
+from .field import (CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL, BallParams, CarpetFriction, Field,
+                    FieldSpec)
 from .world import Battery, SensorFrame, World
 
 _TILT1 = spec.joint_index("neck_tilt1")
@@ -119,14 +120,18 @@ class FieldWorld(World):
 
     Raises ``ConfigError`` for a physics dt that does not divide 8 ms.  Deterministic: nothing
     here draws random numbers except :meth:`sense`, from the generator passed in, and nothing
-    reads the wall clock.
+    reads the wall clock; a ``carpet`` friction field is drawn once, from its own seeded
+    generator, when it is built.  Every step the body model's stance-leg loads and the
+    battery's voltage are passed to the servos (``ServoBank.set_load``).
     """
 
     def __init__(self, field_spec: FieldSpec = FieldSpec(), ball: BallParams = BallParams(),
                  body: BodyParams = BodyParams(), sensors: SensorParams = SensorParams(),
                  hold: HoldParams = HoldParams(), physics_dt_s: float = spec.TICK_S,
-                 battery: Battery | None = None) -> None:
+                 battery: Battery | None = None, carpet: CarpetFriction | None = None) -> None:
         self.field = Field(field_spec, ball, physics_dt_s)
+        #: Friction across the carpet (None: uniform, ``body.mu`` everywhere).
+        self.carpet = carpet
         self.physics_dt_s = physics_dt_s
         self.battery = battery if battery is not None else Battery()
         self.body = BodyModel(body)
@@ -246,7 +251,13 @@ class FieldWorld(World):
             servos.unblock(_TILT1)
             self._unblock_pending = False
         q = servos.angle_rad
-        bs = self.body.step(q, dt_s)
+        if self.carpet is None:
+            bs = self.body.step(q, dt_s)
+        else:
+            X, Y = self.robot.position
+            bs = self.body.step(q, dt_s, self.carpet.mu_at(X, Y))
+        # the stance legs' load and the pack's voltage set the servos' top speeds (next step)
+        servos.set_load(self.body.joint_load_nm, self.battery.mv)
         c, s = math.cos(self.robot.angle), math.sin(self.robot.angle)
         vx, vy = bs.velocity_mm_s
         self.control.velocity = (c * vx - s * vy, s * vx + c * vy)
@@ -317,6 +328,10 @@ class FieldWorld(World):
                 rvx, rvy = self.robot.velocity_at_world_point((bx, by))
                 vbx, vby = self.ball.body.velocity
                 in_pocket = math.hypot(vbx - rvx, vby - rvy) <= self.hold_params.capture_speed_mm_s
+            import os
+            if os.environ.get("ERS7_DEBUG_POCKET"):
+                rvx, rvy = self.robot.velocity_at_world_point((bx, by)); vbx, vby = self.ball.body.velocity
+                print(f"POCKET t={self._time_s:.3f} gap={gap:.1f} fy={fy:.1f} nz={-n[2]:.2f} tilt={math.degrees(float(q[_TILT1])):.1f} vrel={math.hypot(vbx-rvx,vby-rvy):.0f} in={in_pocket} top={on_top}")
             if in_pocket and on_top:
                 self._capture(servos, float(q[_TILT1]))
             else:

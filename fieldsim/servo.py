@@ -13,6 +13,18 @@ Modelling assumptions (no public source gives the ERS-7's servo dynamics): ``lag
 disturbance (``tracking_noise_rad``, off by default) moves the true joints a little off their
 commands, slowly varying; the landscape benchmark turns it on for stride-to-stride variation.
 
+Load and supply (:meth:`ServoBank.set_load`): a DC servo's top speed falls linearly with the
+torque it delivers and rises with its supply voltage, ``w_max = w0 * min(1, V / V_ref - tau /
+tau_stall)`` (the motor's torque-speed line, whose slope does not depend on V; ``tau`` the
+torque the motor must deliver in the direction of motion, so a joint moving with its load is
+not slowed), never below 0.  ``w0`` is Sony's recommended maximum, kept as a ceiling (the
+software limit); ``V_ref`` = 7.4 V, the pack's nominal voltage, is where the unloaded motor just
+reaches it.  ``tau_stall`` (``stall_torque_nm``, 0.85 N m, every joint) is an assumption -- no
+public source gives the ERS-7's servo torque; with it a stance leg carrying half of the 1.6 kg
+body at a 60 mm lever, on a nominal pack, runs at ~45 % of ``w0``.  The world sets the loads
+every physics step (the stance legs carry the body); a bank whose loads are never set runs at
+``w0``, as before.
+
 >>> import numpy as np
 >>> bank = ServoBank(np.random.default_rng(0))
 >>> bank.command(np.zeros(15))
@@ -43,6 +55,12 @@ class ServoParams:
     #: per joint with this standard deviation and correlation time.
     tracking_noise_rad: float = 0.0
     tracking_corr_s: float = 0.1
+    #: Torque at which a joint stalls at the reference supply (N m); the top speed falls
+    #: linearly to 0 there.  Assumption (no public figure); see the module doc.
+    stall_torque_nm: float = 0.85
+    #: Supply at which the unloaded motor just reaches Sony's recommended maximum (the pack's
+    #: nominal 7.4 V; a full pack gives loaded joints ~13 % more headroom, an empty one ~5 % less).
+    reference_mv: float = 7400.0
 
     def __post_init__(self) -> None:
         if not self.tracking_noise_rad >= 0:
@@ -53,6 +71,10 @@ class ServoParams:
             raise ValueError(f"servo lag_s must be positive, got {self.lag_s!r}")
         if not self.noise_rad >= 0:
             raise ValueError(f"servo noise_rad must be >= 0, got {self.noise_rad!r}")
+        if not (math.isfinite(self.stall_torque_nm) and self.stall_torque_nm > 0):
+            raise ValueError(f"servo stall_torque_nm must be positive, got {self.stall_torque_nm!r}")
+        if not (math.isfinite(self.reference_mv) and self.reference_mv > 0):
+            raise ValueError(f"servo reference_mv must be positive, got {self.reference_mv!r}")
 
 
 class ServoBank:
@@ -75,6 +97,12 @@ class ServoBank:
         self._block_lo = np.full(spec.JOINT_COUNT, -np.inf)
         self._block_hi = np.full(spec.JOINT_COUNT, np.inf)
         self._track_rad = np.zeros(spec.JOINT_COUNT)
+        self._w0 = [float(v) for v in self.max_speed_rad_s]
+        # this step's top speeds per joint, towards larger and towards smaller angles
+        self.speed_up_rad_s = self.max_speed_rad_s.copy()
+        self.speed_down_rad_s = self.max_speed_rad_s.copy()
+        self.load_nm = np.zeros(spec.JOINT_COUNT)
+        self.supply_mv = params.reference_mv
 
     def command(self, setpoint_rad) -> None:
         """Take new setpoints; out-of-limit values are clamped and flagged as faults."""
@@ -96,6 +124,43 @@ class ServoBank:
         else:
             self._block_lo[joint], self._block_hi[joint] = -np.inf, np.inf
 
+    def set_load(self, torque_nm, supply_mv: float | None = None) -> None:
+        """Set the external load on each joint and optionally the supply voltage (mV).
+
+        ``torque_nm``: the torque (N m) the load applies to each of the first ``len(torque_nm)``
+        joints in :data:`ers7.spec.JOINT_NAMES` order, positive towards larger angles; the rest
+        are unloaded.  A joint moving against its load (the motor delivering power) has its top
+        speed cut along the torque-speed line; moving with it (the motor braking) it keeps the
+        supply's no-load speed.  Sets the top speeds of the following :meth:`step` calls.  Plain
+        floats: the world calls this every physics step.  Raises ``ValueError`` for more than 15
+        torques or a supply that is not positive.
+        """
+        n = len(torque_nm)
+        if n > spec.JOINT_COUNT:
+            raise ValueError(f"expected at most {spec.JOINT_COUNT} joint torques, got {n}")
+        if supply_mv is not None:
+            if not supply_mv > 0:
+                raise ValueError(f"servo supply_mv must be positive, got {supply_mv!r}")
+            self.supply_mv = float(supply_mv)
+        v = self.supply_mv / self.params.reference_mv
+        inv = 1.0 / self.params.stall_torque_nm
+        w0 = self._w0
+        up = [0.0] * spec.JOINT_COUNT
+        down = [0.0] * spec.JOINT_COUNT
+        for i in range(spec.JOINT_COUNT):
+            t = torque_nm[i] * inv if i < n else 0.0
+            # moving up the motor must overcome -t (when t < 0); moving down, +t
+            f_up = v + t if t < 0.0 else v
+            f_dn = v - t if t > 0.0 else v
+            f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
+            f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
+            up[i] = w0[i] * f_up
+            down[i] = w0[i] * f_dn
+        self.speed_up_rad_s[:] = up
+        self.speed_down_rad_s[:] = down
+        self.load_nm[:n] = torque_nm
+        self.load_nm[n:] = 0.0
+
     def step(self, dt_s: float) -> None:
         """Advance the servos by ``dt_s`` seconds (exact first-order response, then the caps)."""
         p = self.params
@@ -107,11 +172,12 @@ class ServoBank:
                                * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
             goal = np.clip(goal + self._track_rad, self.min_rad, self.max_rad)
         want = (goal - self.angle_rad) * alpha
-        cap = self.max_speed_rad_s * dt_s
-        move = np.clip(want, -cap, cap)
+        lo = self.speed_down_rad_s * -dt_s
+        hi = self.speed_up_rad_s * dt_s
+        move = np.clip(want, lo, hi)
         new = self.angle_rad + move
         blocked = np.clip(new, self._block_lo, self._block_hi)
-        self.saturated = (np.abs(want) > cap) | (blocked != new)
+        self.saturated = (move != want) | (blocked != new)
         self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
         self.angle_rad = blocked
 

@@ -80,3 +80,43 @@ def test_bad_parameters_are_refused_with_the_value():
         ServoParams(lag_s=-1)
     with pytest.raises(ValueError, match="shape"):
         bank().command(np.zeros(3))
+
+
+def test_loads_never_set_leave_the_no_load_speed_caps():
+    b = bank(lag_s=1e-6)
+    b.command(np.full(spec.JOINT_COUNT, 0.5))
+    b.step(0.008)
+    cap = np.array(spec.JOINT_MAX_SPEED_RAD_S) * 0.008
+    np.testing.assert_allclose(b.angle_rad[:12], np.minimum(0.5, cap)[:12])
+
+
+def test_a_joint_moving_against_its_load_slows_along_the_torque_speed_line():
+    p = ServoParams(lag_s=1e-6)
+    b = ServoBank(np.random.default_rng(0), p)
+    tau = -0.3 * p.stall_torque_nm  # the load pushes the joint down; moving up the motor works
+    b.set_load([tau] + [0.0] * 11, supply_mv=p.reference_mv)
+    b.command(np.full(spec.JOINT_COUNT, 0.5))
+    b.step(0.008)
+    w0 = spec.JOINT_MAX_SPEED_RAD_S[0]
+    assert b.velocity_rad_s[0] == pytest.approx(0.7 * w0)
+    assert b.saturated[0]
+    assert b.speed_down_rad_s[0] == pytest.approx(w0)   # moving with the load: not slowed
+    assert b.velocity_rad_s[3] == pytest.approx(w0)     # an unloaded joint: not slowed
+
+
+def test_a_flat_battery_slows_loaded_joints_and_a_stall_stops_them():
+    p = ServoParams(lag_s=1e-6)
+    b = ServoBank(np.random.default_rng(0), p)
+    w0 = spec.JOINT_MAX_SPEED_RAD_S[0]
+    b.set_load([-0.3 * p.stall_torque_nm], supply_mv=0.9 * p.reference_mv)
+    assert b.speed_up_rad_s[0] == pytest.approx(0.6 * w0)
+    b.set_load([-2.0 * p.stall_torque_nm])   # the supply is kept from the last call
+    b.command(np.full(spec.JOINT_COUNT, 0.5))
+    b.step(0.008)
+    assert b.angle_rad[0] == 0.0
+    with pytest.raises(ValueError):
+        b.set_load([0.0] * 16)
+    with pytest.raises(ValueError):
+        b.set_load([0.0], supply_mv=0.0)
+    with pytest.raises(ValueError):
+        ServoParams(stall_torque_nm=0.0)

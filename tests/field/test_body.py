@@ -156,3 +156,40 @@ def test_head_pose_follows_the_neck_geometry():
     assert x[1] == pytest.approx(math.sin(math.radians(30.0)))  # pan turns left
     cam = head_point(head_pose(0.0, 0.0, 0.0), (81.06, 0.0, 14.6))
     assert cam == pytest.approx((148.56, 0.0, 114.1))
+
+
+def test_joint_loads_are_the_weight_share_times_the_signed_lever_arm():
+    """tau = J^T F: the load on each leg joint is the foot's weight share times d(foot z)/dq."""
+    body = BodyModel()
+    q = stand_angles(Trot())
+    s = body.step(q, 0.008)
+    assert all(s.contacts)
+    share_n = spec.BODY_MASS_KG * spec.GRAVITY_M_S2 / 4
+    for j in range(12):
+        dq = np.zeros(12)
+        dq[j] = 1e-6
+        dz = (kinematics.foot_positions_mm(q + dq) - kinematics.foot_positions_mm(q - dq))[j // 3] / 2e-6
+        up = body.basis[0]
+        assert body.joint_load_nm[j] == pytest.approx(share_n * 1e-3 * float(np.dot(dz, up)), abs=1e-6)
+    body.step(q, 0.008)
+    lifted = q.copy()
+    lifted[2] += 0.6  # bend the left front knee: that foot leaves the ground and carries nothing
+    s = body.step(lifted, 0.008)
+    assert not s.contacts[0] and body.joint_load_nm[:3] == [0.0, 0.0, 0.0]
+
+
+def test_the_carpet_friction_changes_the_walk():
+    # grip sets how much stance-foot disagreement the pads absorb -- a landing foot still moving
+    # forward brakes the body more on grippier carpet, so the sign depends on the gait
+    def speed(mu):
+        body = BodyModel()
+        table = cycle_table(Trot())
+        v = []
+        for k in range(400):
+            s = body.step(table[k % len(table)], 0.008, mu=mu)
+            if k >= 100:
+                v.append(s.velocity_mm_s[0])
+        return float(np.mean(v))
+    v = [speed(mu) for mu in (0.5, 0.7, 0.9)]
+    assert min(abs(a - b) for a, b in zip(v, v[1:])) > 1.0, v
+    assert speed(0.7) == v[1]

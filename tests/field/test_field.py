@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pymunk
 import pytest
 
@@ -98,3 +99,17 @@ def test_ball_bounces_off_a_side_wall_with_the_wall_restitution():
     after = -min(vys)
     assert max(p[1] for p, _ in track) <= 1450.0 - 42.0 + 2.0  # never inside the wall
     assert 0.5 < after / before < 0.7  # restitution 0.6 (less rolling loss)
+
+
+def test_carpet_friction_is_a_smooth_seeded_field_with_the_stated_spread():
+    from fieldsim.field import CarpetFriction
+
+    a = CarpetFriction(np.random.default_rng(3))
+    b = CarpetFriction(np.random.default_rng(3))
+    pts = [(x, y) for x in range(-2000, 2001, 100) for y in range(-1400, 1401, 100)]
+    mu = np.array([a.mu_at(x, y) for x, y in pts])
+    assert list(mu) == [b.mu_at(x, y) for x, y in pts]
+    assert 0.6 < mu.mean() < 0.8 and 0.03 < mu.std() < 0.12
+    assert abs(a.mu_at(0.0, 0.0) - a.mu_at(10.0, 0.0)) < 0.01   # smooth over a footstep
+    with pytest.raises(ConfigError):
+        CarpetFriction(np.random.default_rng(0), sd=-0.1)

@@ -212,3 +212,16 @@ def test_two_seeded_runs_are_exactly_equal():
     assert fa == fb
     c, fc = _run(8)
     assert fc != fa  # the seed reaches the sensor noise
+
+
+def test_the_world_hands_the_stance_loads_and_the_battery_voltage_to_the_servos():
+    from .helpers import Driver
+
+    d = Driver()
+    d.world.battery.used_s = 0.5 * d.world.battery.capacity_s
+    d.trot(30)
+    assert d.servos.supply_mv == pytest.approx(d.world.battery.mv)
+    assert list(d.servos.load_nm[:12]) == list(d.world.body.joint_load_nm)
+    assert np.abs(d.servos.load_nm[:12]).max() > 0.05
+    slowest = np.minimum(d.servos.speed_up_rad_s, d.servos.speed_down_rad_s)
+    assert (slowest[:12] < d.servos.max_speed_rad_s[:12]).any()

@@ -51,9 +51,8 @@ def test_ground_fraction_has_an_interior_optimum():
     assert _interior(s), s
 
 
-@pytest.mark.xfail(strict=True, reason="known miss: within PARAM_BOUNDS (<= 120 mm) speed still "
-                   "rises with locus length; see benchmarks/RESULTS.md 'Locomotion landscape'")
 def test_locus_length_has_an_interior_optimum():
+    # the loaded servos cannot sweep a long stroke's far-out stance feet at the speed it asks
     s = sweep(INITIAL, "locus_length_mm", (10.0, 80.0, 120.0), seed=2, **SHORT)
     assert _interior(s), s
 
