@@ -78,6 +78,11 @@ def _number(owner: str, name: str, v, lo: float, hi: float, lo_open: bool = Fals
         raise ValueError(f"{owner}.{name} = {v} is outside {'(' if lo_open else '['}{lo}, {hi}]")
 
 
+#: How far the neck may lower while tracking the ball on the approach (rad below level).
+APPROACH_MAX_NECK_RAD = math.radians(5.0)
+_NOD_DOWN_RAD = -math.radians(15.0)  # tilt2's lowest (ers7.spec)
+
+
 @dataclass(frozen=True)
 class AcquisitionPolicy4:
     """Seed 001's four acquisition parameters (no ``turn_cutoff``).
@@ -495,8 +500,13 @@ class AcquisitionTrials:
         # is about 200 mm up; ours, a heuristic until perception asks for something better).
         b = self.ball
         pan = max(-1.5, min(1.5, b.bearing_rad))
-        tilt = -max(0.0, min(1.2, math.atan2(200.0, max(b.distance_mm, 1.0)) - 0.2))
-        self.motion.head(HeadPosture(tilt1_rad=tilt, pan_rad=pan))
+        # Look down at the ball with the nod (tilt2) first and the neck (tilt1) only as far as
+        # APPROACH_MAX_NECK_RAD: a neck lowered to look at a near ball puts the head where the
+        # ball is, and the head would knock it away before the capture begins.
+        want = max(0.0, math.atan2(200.0, max(b.distance_mm, 1.0)) - 0.2)
+        nod = min(want, -_NOD_DOWN_RAD)
+        neck = min(want - nod, APPROACH_MAX_NECK_RAD)
+        self.motion.head(HeadPosture(tilt1_rad=-neck, pan_rad=pan, tilt2_rad=-nod))
         if self.ball.valid:
             self._min_dist = min(self._min_dist, b.distance_mm)
 

@@ -6,7 +6,8 @@ match ``runtime.world_model`` on purpose: ``BallState`` already is a :class:`Bal
 ``LandmarkObservation`` already is a :class:`LandmarkPercept`, so the adapter is a few lines.
 
 Frames: robot frame, x ahead, y left; bearings in radians, positive to the left; distances in
-millimetres from the robot's body centre; times are sim seconds.
+millimetres (the runtime's source measures ball distances from the neck, see
+``runtime.percept_source``); times are sim seconds.
 
 >>> b = BallSighting(valid=True, distance_mm=500.0, bearing_rad=0.1, last_seen_s=2.0)
 >>> isinstance(b, BallEstimate)

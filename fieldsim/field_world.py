@@ -328,10 +328,6 @@ class FieldWorld(World):
                 rvx, rvy = self.robot.velocity_at_world_point((bx, by))
                 vbx, vby = self.ball.body.velocity
                 in_pocket = math.hypot(vbx - rvx, vby - rvy) <= self.hold_params.capture_speed_mm_s
-            import os
-            if os.environ.get("ERS7_DEBUG_POCKET"):
-                rvx, rvy = self.robot.velocity_at_world_point((bx, by)); vbx, vby = self.ball.body.velocity
-                print(f"POCKET t={self._time_s:.3f} gap={gap:.1f} fy={fy:.1f} nz={-n[2]:.2f} tilt={math.degrees(float(q[_TILT1])):.1f} vrel={math.hypot(vbx-rvx,vby-rvy):.0f} in={in_pocket} top={on_top}")
             if in_pocket and on_top:
                 self._capture(servos, float(q[_TILT1]))
             else:

@@ -4,10 +4,12 @@ An adapter over :class:`runtime.perception.Perception`: it runs the perception l
 with that tick's measured joints, and hands out the ball filter's state and the latest landmark
 observations.
 
-Ball distances are measured from the robot's *front* (the chest, ``ers7.spec.CHEST_IR_X_MM``
-ahead of the body centre), not from the body centre.  Interpretation: the seeds' capture
+Ball distances are measured from the neck (the head's tilt1/pan axis, ``ers7.spec.NECK_TILT1_AXIS_MM``,
+67.5 mm ahead of the body centre), not from the body centre.  Interpretation: the seeds' capture
 distances (110 mm in the seed 000 and 001 initial policies) would lie inside the chest if taken
-from the body centre, so the robot could never begin a capture before bumping the ball.
+from the body centre; from the neck, 110 mm puts the ball just ahead of the chest, where lowering
+the head can still trap it.  (Taken from the chest front, every capture began so early that the
+descending head met the ball's back and knocked it away.)
 ``pose()`` is None: there is no localisation yet, so the acquisition trial kicks to its default
 side (it logs ``kick_side_unknown``).
 """
@@ -23,7 +25,7 @@ from runtime.frames import TickInput
 
 @dataclass(frozen=True)
 class BallFromFront:
-    """The ball filter's estimate with the distance taken from the chest (mm, rad, s)."""
+    """The ball filter's estimate with the distance taken from the neck (mm, rad, s)."""
 
     valid: bool
     distance_mm: float
@@ -36,7 +38,7 @@ class BallFromFront:
 class WorldModelPercepts:
     """``PerceptSource`` over a :class:`runtime.perception.Perception`."""
 
-    def __init__(self, perception, front_offset_mm: float = spec.CHEST_IR_X_MM) -> None:
+    def __init__(self, perception, front_offset_mm: float = spec.NECK_TILT1_AXIS_MM[0]) -> None:
         self.perception = perception
         self.front_offset_mm = front_offset_mm
 
