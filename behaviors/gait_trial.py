@@ -58,6 +58,9 @@ class GaitTrialConfig:
     landmark_lost_s: float = 2.0
     traversal_timeout_s: float = 40.0
     image_half_diagonal_px: float = math.hypot(104.0, 80.0)
+    # The trot pitches the body nose-down (about 15 deg for the Fig 7 gaits); nodding the head up
+    # keeps a beacon's two bands in view, which its identity needs.
+    head_nod_up_rad: float = 0.3
 
     def __post_init__(self) -> None:
         n = "GaitTrialConfig"
@@ -187,6 +190,8 @@ class GaitTrials:
             if self._prev is not None:
                 if self._clock_s is None:
                     self._clock_s = _crossing_s(self.config.start_dist_mm, self._prev, now)
+                    if self._clock_s is None and obs.distance_mm <= self.config.finish_dist_mm:
+                        self._finish_s = obs.t_s  # started inside the course: arrive, untimed
                 elif self._finish_s is None:
                     self._finish_s = _crossing_s(self.config.finish_dist_mm, self._prev, now)
             elif obs.distance_mm <= self.config.finish_dist_mm:
@@ -240,7 +245,7 @@ class GaitTrials:
         s = self.seen
         # Turn the short way when the landmark is in view, else keep turning left.
         sign = -1.0 if (s is not None and not self._lost() and s.bearing_rad < 0) else 1.0
-        self.motion.head(HeadPosture())
+        self.motion.head(HeadPosture(tilt2_rad=self.config.head_nod_up_rad))
         self.motion.legs(TurnInPlace(sign * self.config.find_turn_rate_rad_s))
 
     def _enter_walk(self, v) -> None:
@@ -259,7 +264,7 @@ class GaitTrials:
             turn = max(-c.max_heading_turn_deg,
                        min(c.max_heading_turn_deg, c.heading_gain * math.degrees(s.bearing_rad)))
         # Head level and centred: seed 004's image measures assume a steady forward camera.
-        self.motion.head(HeadPosture())
+        self.motion.head(HeadPosture(tilt2_rad=self.config.head_nod_up_rad))
         self.motion.legs(Walk(speed_fraction=c.speed_fraction, turn_deg=turn))
 
     def _arrive(self, v) -> None:
@@ -296,7 +301,7 @@ class GaitTrials:
 
     def _stand(self, v) -> None:
         self.motion.legs(Stand())
-        self.motion.head(HeadPosture())
+        self.motion.head(HeadPosture(tilt2_rad=self.config.head_nod_up_rad))
 
     # --- report ---------------------------------------------------------------------------
 

@@ -1,0 +1,58 @@
+"""Acquisition and gait trials through the whole stack: camera, vision, behaviour, gait, body."""
+
+from __future__ import annotations
+
+import pytest
+
+from ers7.errors import ConfigError
+from ers7.launcher import run_scenario
+from ers7.scenario import load_scenario
+
+from .conftest import ROOT
+
+
+def shortened(tmp_path, name, **replace):
+    text = (ROOT / "scenarios" / name).read_text()
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_acquisition_trials_report_every_trial_with_a_reason(tmp_path, channel_name):
+    sc = shortened(tmp_path, "acquire.toml", **{"trials = 12": "trials = 3"})
+    a = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=3)
+    b = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=3)
+    assert a["finished"] and a["trials"] == 3
+    assert sum(a["outcomes"].values()) == 3 and a["captures"] == a["outcomes"]["captured"]
+    assert set(a["outcomes"]) >= {"captured", "knocked_by_head", "bumped_by_body", "missed", "lost_ball",
+                                  "timeout", "fell"}
+    assert a["perception"]["frames_processed"] > 100 and a["perception"]["ball_seen"] > 0
+    for key in ("robot_time_s", "wall_time_s"):
+        assert a[key] > 0
+    # the same seed gives the same trials
+    assert a["outcomes"] == b["outcomes"] and a["robot_time_s"] == b["robot_time_s"]
+
+
+def test_gait_trial_times_traversals_from_vision_with_stability_measures(tmp_path, channel_name):
+    sc = shortened(tmp_path, "gait-trial.toml", **{"traversals = 3": "traversals = 1"})
+    r = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=1)
+    assert r["traversals"] == 1
+    # perceived course / time: a trot of the learned gait (no-slip bound 181 mm/s)
+    assert 80.0 < r["speed_mm_s"] < 200.0
+    for key in ("accel_std_m_s2", "centroid_offset_px", "slope_error_deg", "m_d", "m_theta"):
+        assert r[key] is not None and r[key] >= 0.0, key
+
+
+def test_trials_need_the_camera(tmp_path):
+    sc = shortened(tmp_path, "acquire.toml", **{"camera = true": "camera = false"})
+    with pytest.raises(ConfigError, match="camera = true"):
+        load_scenario(sc)
+
+
+def test_a_bad_policy_is_refused_naming_the_parameter(tmp_path):
+    sc = shortened(tmp_path, "acquire.toml", **{"slowdown_factor = 0.8": "slowdown_factor = 1.8"})
+    with pytest.raises(ConfigError, match="slowdown_factor"):
+        load_scenario(sc)
