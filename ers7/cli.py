@@ -92,6 +92,13 @@ def cmd_bench_motion(a) -> int:
     return 0
 
 
+def cmd_bench_trial(a) -> int:
+    from ers7.benchmarks import bench_trial
+
+    _emit(bench_trial(trials=a.trials, seed=a.seed, profile=not a.no_profile), a.json)
+    return 0
+
+
 def cmd_bench_landscape(a) -> int:
     from ers7.landscape import bench_landscape
 
@@ -158,6 +165,13 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ticks", type=int, default=3000)
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_motion)
+
+    q = bench.add_parser("trial", help="robot seconds per wall second of acquisition trials, whole stack")
+    q.add_argument("--trials", type=int, default=4)
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--no-profile", action="store_true", help="skip the profiled run that gives cost shares")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_trial)
 
     q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
     q.add_argument("--seed", type=int, default=0)
