@@ -230,6 +230,12 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
 
             # its own stream, so the world's noise is the same with and without faults
             body_bus = FaultyBus(body_bus, faults, np.random.default_rng([seed, 1]))
+        if faults.camera:
+            if camera is None:
+                raise ConfigError(f"{sc.path} [faults]: camera faults need [world] camera = true")
+            from fieldsim.faults import FaultyCamera
+
+            camera = FaultyCamera(camera, faults, np.random.default_rng([seed, 5]))
         node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver, camera=camera,
                                                clock="realtime" if realtime else "lockstep",
                                                initial_rad=start_pose(sc, gait)))
@@ -272,8 +278,10 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         report["finished"] = bool(controller.finished or driver.finished)
         report.update(driver.report())
         report["falls"] = world.ground_truth().get("falls", 0)
-        if faults.any:
-            report["faults"] = body_bus.stats.as_dict()
+        if faults.any or faults.camera:
+            report["faults"] = body_bus.stats.as_dict() if faults.any else {}
+            if faults.camera:
+                report["faults"].update(camera.as_dict())
         if perception is not None:
             ps = perception.stats
             report["perception"] = {"frames_announced": ps.announced, "frames_processed": ps.processed,

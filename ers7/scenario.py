@@ -147,7 +147,8 @@ def experimenter_settings(sc: Scenario) -> dict:
     return e
 
 
-FAULT_KEYS = {"drop_rate", "corrupt_rate", "latency_ticks", "jitter_ticks", "silences"}
+FAULT_KEYS = {"drop_rate", "corrupt_rate", "latency_ticks", "jitter_ticks", "silences", "camera_loss_rate",
+              "camera_corrupt_rate"}
 
 
 def bus_faults(sc: Scenario):

@@ -11,6 +11,10 @@ as a clean one.  It counts what it did, for the run report.
 * ``latency_ticks`` / ``jitter_ticks``: frames the body sends arrive this many ticks late
   (plus a uniform 0..jitter extra), in order per frame.
 * ``silences``: ``(start_s, duration_s)`` windows of sim time in which the bus carries nothing.
+
+Camera faults (:class:`FaultyCamera`): ``camera_loss_rate`` -- a due frame is never captured
+(nothing written, nothing announced); ``camera_corrupt_rate`` -- a frame's pixels are damaged in
+shared memory after it was written, which the reader's CRC must catch.
 """
 
 from __future__ import annotations
@@ -33,9 +37,11 @@ class BusFaults:
     latency_ticks: int = 0
     jitter_ticks: int = 0
     silences: tuple[tuple[float, float], ...] = ()
+    camera_loss_rate: float = 0.0
+    camera_corrupt_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("drop_rate", "corrupt_rate"):
+        for name in ("drop_rate", "corrupt_rate", "camera_loss_rate", "camera_corrupt_rate"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
                 raise ConfigError(f"bus fault {name} = {v!r} must be a probability in [0, 1]")
@@ -51,6 +57,10 @@ class BusFaults:
     def any(self) -> bool:
         return bool(self.drop_rate or self.corrupt_rate or self.latency_ticks or self.jitter_ticks
                     or self.silences)
+
+    @property
+    def camera(self) -> bool:
+        return bool(self.camera_loss_rate or self.camera_corrupt_rate)
 
 
 @dataclass
@@ -153,3 +163,35 @@ class FaultyBus:
 
     def shutdown(self) -> None:
         self.bus.shutdown()
+
+
+class FaultyCamera:
+    """Wraps a :class:`fieldsim.camera_node.CameraNode`: loses or damages frames (see module doc)."""
+
+    def __init__(self, camera, faults: BusFaults, rng: np.random.Generator) -> None:
+        self.camera = camera
+        self.faults = faults
+        self.rng = rng
+        self.lost = 0
+        self.corrupted = 0
+
+    def __getattr__(self, name):  # ring, frames, last, ... of the real camera
+        return getattr(self.camera, name)
+
+    def on_tick(self, tick, sim_time_us, world, measured_rad, truth: bool = False) -> list[tuple]:
+        f = self.faults
+        out = self.camera.on_tick(tick, sim_time_us, world, measured_rad, truth)
+        kept = []
+        for seq, slot, t_us in out:
+            if f.camera_loss_rate and self.rng.random() < f.camera_loss_rate:
+                self.lost += 1  # as if never captured: the runtime sees a gap in the sequence
+                continue
+            if f.camera_corrupt_rate and self.rng.random() < f.camera_corrupt_rate:
+                self.camera.ring.corrupt_payload(slot, int(self.rng.integers(0, 1 << 30)),
+                                                 int(self.rng.integers(1, 256)))
+                self.corrupted += 1
+            kept.append((seq, slot, t_us))
+        return kept
+
+    def as_dict(self) -> dict:
+        return {"camera_frames_lost": self.lost, "camera_frames_corrupted": self.corrupted}

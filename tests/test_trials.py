@@ -56,3 +56,24 @@ def test_a_bad_policy_is_refused_naming_the_parameter(tmp_path):
     sc = shortened(tmp_path, "acquire.toml", **{"slowdown_factor = 0.8": "slowdown_factor = 1.8"})
     with pytest.raises(ConfigError, match="slowdown_factor"):
         load_scenario(sc)
+
+
+def test_faults_a_flat_battery_and_a_bus_silence_lose_no_finished_trial(tmp_path, channel_name):
+    sc = shortened(tmp_path, "acquire.toml", **{
+        "trials = 12": "trials = 3",
+        'camera = true                      # the robot finds the ball by vision':
+            'camera = true\nbattery_s = 25.0',
+    })
+    sc.write_text(sc.read_text() + "\n[faults]\ncamera_loss_rate = 0.1\ncamera_corrupt_rate = 0.05\n"
+                  "drop_rate = 0.005\nsilences = [[8.0, 0.8]]\n")
+    r = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=3)
+    assert r["finished"] and r["trials"] == 3 and len(r["results"]) == 3
+    f = r["faults"]
+    assert f["camera_frames_lost"] > 0 and f["camera_frames_corrupted"] > 0 and f["silence_ticks"] == 100
+    # damaged frames never reach vision: the ring's checksum drops every one that is read (a few
+    # are never read: their FrameReady was lost on the bus)
+    assert 0 < r["camera"]["ring"]["dropped"]["bad_checksum"] <= f["camera_frames_corrupted"]
+    assert r["perception"]["errors"] == 0
+    assert r["link_losses"] >= 1 and r["link_restores"] == r["link_losses"]
+    # the battery ran flat, the robot stopped, the experimenter swapped it, the robot went on
+    assert r["battery_swaps"] >= 1 and r["supervision"]["battery_changes"] >= 1

@@ -194,6 +194,11 @@ class FrameRing:
         self.stats.written += 1
         return seq, slot
 
+    def corrupt_payload(self, slot: int, index: int, xor: int) -> None:
+        """Flip bits of one payload byte in place (fault injection only: the CRC must catch it)."""
+        p = self._payload(slot)
+        p[index % len(p)] ^= xor & 0xFF
+
     def write_raw_header(self, slot: int, **fields) -> None:
         """Overwrite fields of a slot header (tests and fault injection only)."""
         o = self._slot_off(slot)
