@@ -162,6 +162,7 @@ def body_report(node) -> dict:
         "rejected_frames": node.validator.rejected_total,
         "rejected_by_reason": dict(node.validator.rejected),
         "tx_errors": st.tx_errors,
+        **st.latency_summary(),
     }
 
 
@@ -180,15 +181,35 @@ def robot_report(link, controller) -> dict:
     return out
 
 
-def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack):
-    """The head camera and its shared-memory ring, if the scenario's robot has one."""
+def ring_name(bus_url: str) -> str:
+    """The camera ring's shared-memory name for a bus, so ``ers7 robot`` finds ``ers7 sim``'s."""
+    u = parse_bus_url(bus_url)
+    return f"ers7-{u.interface}-{u.channel}"
+
+
+def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack, name: str | None = None):
+    """The head camera and its shared-memory ring, if the scenario's robot has one.
+
+    ``name`` names the ring for a runtime in another process; a stale ring of that name (left by
+    a crashed run) is removed first.
+    """
     if not sc.world.get("camera", False):
         return None
+    from multiprocessing import shared_memory
+
     from ers7.contract.frame_ring import FrameRing
     from fieldsim.camera import CameraRenderer
     from fieldsim.camera_node import CameraNode
 
-    ring = stack.enter_context(FrameRing.create(n_slots=4))
+    if name is not None:
+        try:
+            stale = shared_memory.SharedMemory(name=name, create=False)
+        except FileNotFoundError:
+            pass
+        else:
+            stale.close()
+            stale.unlink()
+    ring = stack.enter_context(FrameRing.create(name=name, n_slots=4))
     renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
     return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))
 
@@ -315,6 +336,26 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
     return report
 
 
+class _RingWhenAnnounced:
+    """The camera ring of another process, attached by name on the first frame announced (the
+    robot may start before the simulator has created it)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._ring = None
+
+    def read(self, seq: int, slot: int, capture_time_us=None):
+        if self._ring is None:
+            from ers7.contract.frame_ring import FrameRing
+
+            self._ring = FrameRing.attach(self.name)
+        return self._ring.read(seq, slot, capture_time_us)
+
+    def close(self) -> None:
+        if self._ring is not None:
+            self._ring.close()
+
+
 def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: bool,
              max_ticks: int | None, wait_s: float) -> dict:
     """``ers7 sim``: the body node alone; waits up to ``wait_s`` for the runtime to appear."""
@@ -326,15 +367,20 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
     start = start_pose(sc) if sc else None
     limit = max_ticks if max_ticks is not None else (sc.max_ticks if sc else None)
     wall0 = time.perf_counter()
-    with open_bus(bus_url) as bus, VirtualERS7(bus, rng, world, driver=driver,
+    with ExitStack() as stack:
+        camera = make_camera(sc, world, seed, stack, name=ring_name(bus_url)) if sc else None
+        bus = stack.enter_context(open_bus(bus_url))
+        node = stack.enter_context(VirtualERS7(bus, rng, world, driver=driver, camera=camera,
                                                clock="realtime" if realtime else "lockstep",
-                                               initial_rad=start) as node:
+                                               initial_rad=start))
         if not node.wait_for_runtime(wait_s):
             raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
         node.run(max_ticks=limit)
         out = body_report(node)
         out.update(node.driver.report())
         out["falls"] = node.world.ground_truth().get("falls", 0)
+        if camera is not None:
+            out["camera_frames"] = camera.frames
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3),
                 "clock": "realtime" if realtime else "lockstep", "runtime_done": node.peer_done})
     return out
@@ -346,11 +392,21 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
     from runtime.link import Link
 
     sc = scenario_mod.load_scenario(scenario)
-    controller = make_controller(sc, gait)
+    ring = _RingWhenAnnounced(ring_name(bus_url)) if sc.world.get("camera", False) else None
+    controller = make_controller(sc, gait, ring=ring)
+    perception = getattr(controller, "perception", None)
     wall0 = time.perf_counter()
-    with open_bus(bus_url) as bus, Link(bus, controller) as link:
-        link.run(max_wall_s=max_wall_s)
+    with open_bus(bus_url) as bus, Link(bus, controller,
+                                        on_frame_ready=perception.on_frame_ready if perception else None) as link:
+        try:
+            link.run(max_wall_s=max_wall_s)
+        finally:
+            if ring is not None:
+                ring.close()
         out = robot_report(link, controller)
         out["finished"] = bool(controller.finished or link.body_done)
+        if perception is not None:
+            out["perception"] = {"frames_processed": perception.stats.processed,
+                                 "frames_dropped": perception.stats.dropped}
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3)})
     return out

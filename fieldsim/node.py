@@ -57,6 +57,18 @@ class BodyStats:
     overruns: int = 0  # real time: the node itself finished a tick after its deadline
     tx_errors: int = 0
     rejected: dict = field(default_factory=dict)
+    #: real time only: wall ms from this tick's Sync to its JointCommand, per answered tick
+    command_latency_ms: list = field(default_factory=list)
+
+    def latency_summary(self) -> dict:
+        """Command latency and jitter (ms) over the answered ticks; empty in lockstep."""
+        lat = np.array(self.command_latency_ms)
+        if lat.size == 0:
+            return {}
+        return {"command_latency_ms_mean": round(float(lat.mean()), 3),
+                "command_latency_ms_p99": round(float(np.percentile(lat, 99)), 3),
+                "command_latency_ms_max": round(float(lat.max()), 3),
+                "command_jitter_ms_sd": round(float(lat.std()), 3)}
 
 
 class VirtualERS7:
@@ -92,6 +104,7 @@ class VirtualERS7:
         self._have_command = False
         self._tick_done = False
         self._heartbeats = 0
+        self._published_wall = 0.0
         self._m_sync = self.codec.message("Sync")
         self._m_state = self.codec.message("JointState")
         self._m_sensors = self.codec.message("Sensors")
@@ -138,6 +151,7 @@ class VirtualERS7:
         """Send this tick's Sync, JointState and Sensors (and a heartbeat every second)."""
         self._have_command = False
         self._tick_done = False
+        self._published_wall = time.monotonic() if self.clock == "realtime" else 0.0
         if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
             self.bus.set_tick(self.tick)
         s = self.servos
@@ -181,6 +195,8 @@ class VirtualERS7:
                 self.servos.command(values[1:])
                 self._have_command = True
                 self.stats.commands += 1
+                if self.clock == "realtime":
+                    self.stats.command_latency_ms.append((time.monotonic() - self._published_wall) * 1e3)
             elif self.clock == "realtime" and tick < self.tick:
                 # real time uses the latest command even if it is late; count it
                 self.servos.command(values[1:])
