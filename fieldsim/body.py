@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ers7 import kinematics, spec
+from ers7.kinematics import head_point, head_pose  # noqa: F401 -- the world and camera use them from here
 from ers7.errors import ConfigError
 
 from . import ers7_shape as shape
@@ -474,44 +475,3 @@ class BodyModel:
         return self.last
 
 
-# --- head kinematics -------------------------------------------------------------------------
-
-def head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float):
-    """Head frame in the body frame: (origin_mm, (x_axis, y_axis, z_axis)) as 3-tuples.
-
-    Origin on the tilt2 (nod) axis; x along the camera axis.  Conventions (ours, matching the
-    joint limits): tilt1 negative lowers the neck forward and down about the body's y axis at
-    ``spec.NECK_TILT1_AXIS_MM``; pan turns about the neck's own axis (coincident with tilt1);
-    the neck is ``spec.NECK_LENGTH_MM`` long, straight up at zero tilt; tilt2 positive raises
-    the nose.
-
-    >>> o, (x, y, z) = head_pose(0.0, 0.0, 0.0)
-    >>> [round(v, 1) for v in o], [round(v, 3) for v in x]
-    ([67.5, 0.0, 99.5], [1.0, 0.0, 0.0])
-    """
-    # A = Ry_nosedown(-tilt1) * Rz(pan);  head = A * Ry_nosedown(-tilt2)
-    c1, s1 = math.cos(-tilt1_rad), math.sin(-tilt1_rad)
-    cp, sp = math.cos(pan_rad), math.sin(pan_rad)
-    c2, s2 = math.cos(-tilt2_rad), math.sin(-tilt2_rad)
-    # Ry_nd(t) = [[c,0,s],[0,1,0],[-s,0,c]]; Rz(p) = [[cp,-sp,0],[sp,cp,0],[0,0,1]]
-    A = ((c1 * cp, -c1 * sp, s1), (sp, cp, 0.0), (-s1 * cp, s1 * sp, c1))
-    # columns of Ry_nd(t2): x=(c2,0,-s2), y=(0,1,0), z=(s2,0,c2)
-    def col(v):
-        return (A[0][0] * v[0] + A[0][1] * v[1] + A[0][2] * v[2],
-                A[1][0] * v[0] + A[1][1] * v[1] + A[1][2] * v[2],
-                A[2][0] * v[0] + A[2][1] * v[1] + A[2][2] * v[2])
-    x_ax = col((c2, 0.0, -s2))
-    y_ax = col((0.0, 1.0, 0.0))
-    z_ax = col((s2, 0.0, c2))
-    L = spec.NECK_LENGTH_MM
-    t1x, t1y, t1z = spec.NECK_TILT1_AXIS_MM
-    o = (t1x + A[0][2] * L, t1y + A[1][2] * L, t1z + A[2][2] * L)
-    return o, (x_ax, y_ax, z_ax)
-
-
-def head_point(pose, p_head) -> tuple[float, float, float]:
-    """A head-frame point (mm) in the body frame, given :func:`head_pose`'s result."""
-    o, (x, y, z) = pose
-    return (o[0] + x[0] * p_head[0] + y[0] * p_head[1] + z[0] * p_head[2],
-            o[1] + x[1] * p_head[0] + y[1] * p_head[1] + z[1] * p_head[2],
-            o[2] + x[2] * p_head[0] + y[2] * p_head[1] + z[2] * p_head[2])

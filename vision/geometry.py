@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ers7 import kinematics, spec
+from ers7.kinematics import head_pose
 
 _TILT1 = spec.joint_index("neck_tilt1")
 
@@ -77,25 +78,6 @@ class CameraIntrinsics:
         return d
 
 
-def head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float):
-    """Head frame in the body frame: (origin_mm, (x_axis, y_axis, z_axis)), as fieldsim's model.
-
-    tilt1 negative lowers the neck forward about the body y axis at the tilt1 axis; pan turns
-    about the neck's own axis; the neck is 80 mm; tilt2 positive raises the nose.
-    """
-    c1, s1 = math.cos(-tilt1_rad), math.sin(-tilt1_rad)
-    cp, sp = math.cos(pan_rad), math.sin(pan_rad)
-    c2, s2 = math.cos(-tilt2_rad), math.sin(-tilt2_rad)
-    A = ((c1 * cp, -c1 * sp, s1), (sp, cp, 0.0), (-s1 * cp, s1 * sp, c1))
-
-    def col(v):
-        return (A[0][0] * v[0] + A[0][1] * v[1] + A[0][2] * v[2],
-                A[1][0] * v[0] + A[1][1] * v[1] + A[1][2] * v[2],
-                A[2][0] * v[0] + A[2][1] * v[1] + A[2][2] * v[2])
-    L = spec.NECK_LENGTH_MM
-    t1x, t1y, t1z = spec.NECK_TILT1_AXIS_MM
-    o = (t1x + A[0][2] * L, t1y + A[1][2] * L, t1z + A[2][2] * L)
-    return o, (col((c2, 0.0, -s2)), col((0.0, 1.0, 0.0)), col((s2, 0.0, c2)))
 
 
 def camera_in_body(joints_rad) -> tuple[np.ndarray, np.ndarray]:

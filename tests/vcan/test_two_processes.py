@@ -90,3 +90,22 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     assert len(errors) == 1 and "Wrong data size: 2 instead of 24" in errors[0], errors[:3]
     decoded = r.stdout.count("Sync(")
     assert decoded == len([ln for ln in lines if " 010##" in ln])
+
+
+def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
+    # the seeing robot: camera frames in a named shared-memory ring, announced over vcan0
+    one = ROOT / "scenarios" / "acquire-one.toml"
+    robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
+                                     "--max-wall-s", "1500"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
+                                   "--seed", "1", "--wait-s", "120"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    sim_out, sim_err = sim.communicate(timeout=1500)
+    robot_out, robot_err = robot.communicate(timeout=120)
+    assert sim.returncode == 0, sim_err
+    assert robot.returncode == 0, robot_err
+    body, rt = _last_json(sim_out), _last_json(robot_out)
+    assert rt["finished"] and rt["trials"] == 1 and body["runtime_done"]
+    assert body["missing_commands"] == 0
+    assert rt["perception"]["frames_processed"] == body["camera_frames"] > 50

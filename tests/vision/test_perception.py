@@ -58,10 +58,18 @@ def rec():
     return Recogniser(default_table())
 
 
-def test_onboard_head_kinematics_match_the_simulator():
+def test_the_runtime_and_the_simulator_share_one_head_model_and_it_is_a_rotation():
+    # one function (ers7.kinematics.head_pose) serves both sides, so camera and percepts agree
+    assert head_pose is sim_head_pose
     for t1, p, t2 in [(0, 0, 0), (-0.7, 0.5, 0.3), (-1.2, -1.4, -0.2)]:
-        a, b = head_pose(t1, p, t2), sim_head_pose(t1, p, t2)
-        assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])
+        o, axes = head_pose(t1, p, t2)
+        R = np.array(axes)
+        assert np.allclose(R @ R.T, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)
+        # the nod axis sits one neck length from the tilt1 axis
+        assert np.linalg.norm(np.subtract(o, spec.NECK_TILT1_AXIS_MM)) == pytest.approx(spec.NECK_LENGTH_MM)
+    # tilt2 positive raises the nose; tilt1 negative lowers the neck forward
+    assert head_pose(0.0, 0.0, 0.3)[1][0][2] > 0 > head_pose(0.0, 0.0, -0.2)[1][0][2]
+    assert head_pose(-0.5, 0.0, 0.0)[0][0] > head_pose(0.0, 0.0, 0.0)[0][0]
 
 
 @pytest.mark.parametrize("ball,head", [((-600.0, 0.0), (-0.5, 0.0, 0.0)),
