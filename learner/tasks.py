@@ -53,6 +53,16 @@ _BUILTIN: dict[str, tuple[str, str]] = {
         "learner.bbob:BbobNoisyTask",
         "COCO bbob-noisy function (function=101..130, dimension, instance); needs the coco extra",
     ),
+    # The simulated robot (the whole stack per evaluation); the factories live beside the
+    # launcher, which may import the simulator -- the learner only names them.
+    "gait-speed": (
+        "ers7.tasks:GaitSpeedTask",
+        "Forward speed (mm/s) of the seed 002 trot on the simulated ERS-7 (traversals, start/finish lines)",
+    ),
+    "acquisition": (
+        "ers7.tasks:AcquisitionTask",
+        "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 (trials, capture_sensor, gait)",
+    ),
 }
 _REGISTRY: dict[str, tuple[str, str]] = dict(_BUILTIN)
 
