@@ -69,7 +69,7 @@ def test_robots_with_the_process_pool_match_inline(tmp_path):
     "args, needle",
     [
         (["--task", "abstract", "--optimiser", "annealing"], "unknown optimiser 'annealing'; valid optimisers: amoeba, cma"),
-        (["--task", "walk", "--optimiser", "amoeba"], "unknown task 'walk'; valid tasks: abstract, bbob-noisy"),
+        (["--task", "walk", "--optimiser", "amoeba"], "unknown task 'walk'; valid tasks: abstract, acquisition, bbob-noisy, gait-speed"),
         (["--task", "abstract", "--optimiser", "amoeba", "--task-option", "speed=3"], "task.speed = 3: unknown parameter"),
         (["--task", "abstract", "--optimiser", "amoeba", "--optimiser-option", "eta=2"], "optimiser.eta = 2: unknown option for amoeba"),
         (["--task", "abstract", "--optimiser", "amoeba", "--robots", "0"], "--robots = 0"),
