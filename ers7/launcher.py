@@ -214,6 +214,31 @@ def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack, n
     return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))
 
 
+class _FrameRecorder:
+    """Keeps every frame the camera writes, for ``--record`` (``LOG.frames.npz``, used by replay)."""
+
+    def __init__(self, camera) -> None:
+        self.camera = camera
+        self.seqs: list[int] = []
+        self.times_us: list[int] = []
+        self.images: list[np.ndarray] = []
+
+    def __getattr__(self, name):
+        return getattr(self.camera, name)
+
+    def on_tick(self, tick, sim_time_us, world, measured_rad, truth: bool = False):
+        out = self.camera.on_tick(tick, sim_time_us, world, measured_rad, truth)
+        for seq, _slot, t_us in out:
+            self.seqs.append(int(seq))
+            self.times_us.append(int(t_us))
+            self.images.append(self.camera.last.yuv.copy())
+        return out
+
+    def save(self, path: Path) -> None:
+        np.savez_compressed(path, seq=np.array(self.seqs, np.int64), capture_time_us=np.array(self.times_us, np.int64),
+                            images=np.array(self.images, np.uint8))
+
+
 def _truth_labeller(world):
     """Ground truth's verdict on a finished acquisition trial: was the ball really held?"""
     def label(trial_index: int, robot_outcome: str) -> str | None:
@@ -245,6 +270,9 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         camera = make_camera(sc, world, seed, stack)
         controller = make_controller(sc, gait, ring=camera.ring if camera else None, seed=seed,
                                      truth=_truth_labeller(world) if sc.kind == "acquire" else None)
+        frame_recorder = None
+        if record and camera is not None:
+            camera = frame_recorder = _FrameRecorder(camera)
         faults = scenario_mod.bus_faults(sc)
         if faults.any:
             from fieldsim.faults import FaultyBus
@@ -327,6 +355,11 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if rec:
             report["recorded_frames"] = rec[2][0]
             report["record"] = str(record)
+        if frame_recorder is not None:
+            from ers7.replay import frames_path
+
+            frame_recorder.save(frames_path(record))
+            report["recorded_camera_frames"] = len(frame_recorder.seqs)
     if record:
         from ers7.replay import write_meta
 

@@ -6,8 +6,11 @@ the runtime frames recorded at that point.  Because nothing in the runtime reads
 or unseeded randomness, a lockstep recording replays exactly; the first difference is reported.
 
 ``ers7 run --record FILE`` writes ``FILE.meta.json`` beside the log (scenario, seed, gait), so
-``ers7 replay FILE`` needs no other arguments.  Limitation: camera frames live in shared memory
-and are not in the log, so runs whose runtime reads camera frames cannot be replayed yet.
+``ers7 replay FILE`` needs no other arguments.  Camera frames live in shared memory, not on the
+bus, so for a seeing robot ``--record`` also keeps every frame the camera wrote in
+``FILE.frames.npz``; the replay writes each one into its own ring just before the log's
+``FrameReady`` announces it.  Limitation: frames damaged by an injected camera fault are kept as
+rendered, so such runs do not replay exactly.
 """
 
 from __future__ import annotations
@@ -17,12 +20,45 @@ import json
 import time
 from pathlib import Path
 
-from ers7.contract import BODY_NODE, CAMERA_NODE, RUNTIME_NODE, default_codec
+from ers7.contract import BODY_NODE, CAMERA_NODE, FRAME_READY_ID, RUNTIME_NODE, default_codec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
 
 
 _channels = itertools.count()
+
+
+def frames_path(log: str | Path) -> Path:
+    return Path(str(log) + ".frames.npz")
+
+
+class _ReplayRing:
+    """A frame ring fed from ``LOG.frames.npz``: frame ``seq`` is written when it is announced."""
+
+    def __init__(self, path: Path) -> None:
+        import numpy as np
+
+        from ers7.contract.frame_ring import FrameRing
+
+        data = np.load(path)
+        self._seq = [int(v) for v in data["seq"]]
+        self._t_us = [int(v) for v in data["capture_time_us"]]
+        self._images = data["images"]
+        self.ring = FrameRing.create(n_slots=4)
+        self._next = 0
+
+    def announce(self, seq: int) -> None:
+        while self._next < len(self._seq) and self._seq[self._next] <= seq:
+            got, _ = self.ring.write(self._images[self._next], self._t_us[self._next])
+            if got != self._seq[self._next]:
+                raise ConfigError(f"recorded camera frames are not consecutive at seq {self._seq[self._next]}")
+            self._next += 1
+
+    def read(self, seq: int, slot: int, capture_time_us=None):
+        return self.ring.read(seq, slot, capture_time_us)
+
+    def close(self) -> None:
+        self.ring.close()
 
 
 def meta_path(log: str | Path) -> Path:
@@ -73,12 +109,20 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
         raise ConfigError(f"cannot read bus log {str(log)!r}: {e}") from e
 
     wall0 = time.perf_counter()
-    controller = make_controller(sc, gait)
+    replay_ring = None
+    if sc.world.get("camera", False):
+        if not frames_path(log).exists():
+            raise ConfigError(f"{log} is a seeing robot's run but {frames_path(log).name} (its camera frames) "
+                              f"is missing")
+        replay_ring = _ReplayRing(frames_path(log))
+    controller = make_controller(sc, gait, ring=replay_ring, seed=int(meta.get("seed", 0)))
+    perception = getattr(controller, "perception", None)
     produced: list = []
     recorded: list = []
     channel = f"replay{next(_channels)}"  # a private in-process bus per replay
     with open_bus(f"virtual:{channel}") as feeder, open_bus(f"virtual:{channel}") as robot_bus:
-        link = Link(robot_bus, controller, clock=_FrozenClock())
+        link = Link(robot_bus, controller, clock=_FrozenClock(),
+                    on_frame_ready=perception.on_frame_ready if perception else None)
         for m in msgs:
             who = _sender(codec, m.arbitration_id)
             if who == RUNTIME_NODE:
@@ -86,11 +130,15 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
                 continue
             if who not in (BODY_NODE, CAMERA_NODE) and who is not None:
                 continue
+            if replay_ring is not None and m.arbitration_id == FRAME_READY_ID and len(m.data) == 16:
+                replay_ring.announce(int.from_bytes(bytes(m.data[:4]), "little"))
             feeder.send(can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data), is_fd=m.is_fd,
                                     is_extended_id=m.is_extended_id, timestamp=m.timestamp))
             link.drain()
             while (out := feeder.recv(0.0)) is not None:
                 produced.append((out.arbitration_id, bytes(out.data)))
+    if replay_ring is not None:
+        replay_ring.close()
     mismatch = next((i for i, (a, b) in enumerate(zip(produced, recorded)) if a != b), None)
     reproduced = mismatch is None and len(produced) == len(recorded)
     report = {

@@ -62,3 +62,14 @@ def test_cli_replay_exit_code(recorded):
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["reproduced"] is True
+
+
+def test_a_seeing_robot_s_run_replays_exactly_from_its_recorded_camera_frames(tmp_path, channel_name):
+    log = tmp_path / "seeing.log"
+    r = run_scenario(ROOT / "scenarios" / "acquire-one.toml", bus_url=f"virtual:{channel_name}", seed=2, record=log)
+    assert r["recorded_camera_frames"] == r["camera"]["frames"] > 50
+    rep = replay(log)
+    assert rep["reproduced"] and rep["replayed_runtime_frames"] > 1000
+    (tmp_path / "seeing.log.frames.npz").unlink()
+    with pytest.raises(ConfigError, match="frames.npz"):
+        replay(log)
