@@ -108,4 +108,7 @@ def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
     body, rt = _last_json(sim_out), _last_json(robot_out)
     assert rt["finished"] and rt["trials"] == 1 and body["runtime_done"]
     assert body["missing_commands"] == 0
-    assert rt["perception"]["frames_processed"] == body["camera_frames"] > 50
+    # every announced frame was read from the named ring, but for one the body may still have
+    # announced on the tick after the robot said it was done
+    assert body["camera_frames"] - 1 <= rt["perception"]["frames_processed"] <= body["camera_frames"]
+    assert body["camera_frames"] > 50 and rt["perception"]["frames_dropped"] == 0
