@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from ers7 import spec
+from fieldsim.drivers import line_crossing_s
 from fieldsim.field import CarpetFriction
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
@@ -142,10 +143,9 @@ def traverse(gait: GaitParams, seed: int, spacing_mm: float = 1500.0, run_up_mm:
             servos.step(TICK_S)
             world.step(TICK_S, servos)
             x = world.robot.position.x
-            if t1 is None and x_prev < x1 <= x:
-                t1 = t - TICK_S * (x - x1) / (x - x_prev)
-            elif t1 is not None and x_prev < x2 <= x:
-                t2 = t - TICK_S * (x - x2) / (x - x_prev)
+            if t1 is None:
+                t1 = line_crossing_s(x1, t, x, x_prev, TICK_S)
+            elif (t2 := line_crossing_s(x2, t, x, x_prev, TICK_S)) is not None:
                 return Traversal(spacing_mm / (t2 - t1), t2 - t1, world.body.falls, True)
             x_prev = x
         falls = world.body.falls

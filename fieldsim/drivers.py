@@ -23,6 +23,14 @@ from ers7 import spec
 from ers7.errors import ConfigError
 
 
+def line_crossing_s(line_x_mm: float, t_s: float, x_mm: float, x_prev_mm: float, dt_s: float) -> float | None:
+    """When, within the last step of ``dt_s``, a robot moving from ``x_prev`` to ``x`` crossed
+    the line ``x = line_x`` going forward (linear interpolation), or None if it did not."""
+    if x_prev_mm < line_x_mm <= x_mm:
+        return t_s - dt_s * (x_mm - line_x_mm) / (x_mm - x_prev_mm)
+    return None
+
+
 class WorldDriver:
     """No-op driver: the scenario ends when the runtime says so."""
 
@@ -131,10 +139,10 @@ class TraversalDriver(WorldDriver):
         px = self._prev_x
         self._prev_x = x
         if px is not None:
-            if c.start_s is None and px < self.start_line_x_mm <= x:
-                c.start_s = t - dt * (x - self.start_line_x_mm) / (x - px)
-            elif c.start_s is not None and px < self.finish_line_x_mm <= x:
-                c.end_s = t - dt * (x - self.finish_line_x_mm) / (x - px)
+            if c.start_s is None:
+                c.start_s = line_crossing_s(self.start_line_x_mm, t, x, px, dt)
+            elif (end := line_crossing_s(self.finish_line_x_mm, t, x, px, dt)) is not None:
+                c.end_s = end
                 c.speed_mm_s = (self.finish_line_x_mm - self.start_line_x_mm) / (c.end_s - c.start_s)
                 self._end("done")
                 return
