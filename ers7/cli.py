@@ -2,7 +2,7 @@
 
     ers7 run SCENARIO [--bus URL] [--seed N] [--realtime] [--record FILE] [--json]
     ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--json]
-    ers7 robot --bus URL --scenario S [--json]
+    ers7 robot --bus URL [--scenario S] [--json]
     ers7 bus dbc
     ers7 bench bus [--json]
     ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
@@ -16,10 +16,13 @@ import argparse
 import json
 import logging
 import sys
+from pathlib import Path
 
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.errors import ConfigError, Ers7Error
 
+#: The shipped posture scenario: what ``ers7 sim`` and ``ers7 robot`` run when given none.
+DEFAULT_SCENARIO = str(Path(__file__).resolve().parents[1] / "scenarios" / "posture.toml")
 BUS_HELP = f"bus URL (default {DEFAULT_BUS_URL}); valid forms: {'; '.join(VALID_FORMS)}"
 
 
@@ -125,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sim", help="the body node (fieldsim) alone, e.g. over socketcan:vcan0")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
-    p.add_argument("--scenario", help="scenario TOML for the world side (start posture, world)")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                   help="scenario TOML for the world side (default: the shipped posture scenario)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--ticks", type=int, help="stop after this many ticks (default: the scenario's limit)")
@@ -135,7 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("robot", help="the onboard runtime alone, serving a body over the bus")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
-    p.add_argument("--scenario", required=True, help="scenario TOML for the robot side")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                   help="scenario TOML for the robot side (default: the shipped posture scenario)")
     p.add_argument("--max-wall-s", type=float, default=None, help="give up after this many wall seconds")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
