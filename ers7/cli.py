@@ -52,7 +52,8 @@ def cmd_sim(a) -> int:
     from ers7.launcher import run_body
 
     report = run_body(bus_url=a.bus, scenario=a.scenario, seed=a.seed, realtime=a.realtime,
-                      max_ticks=a.ticks, wait_s=a.wait_s)
+                      max_ticks=a.ticks, wait_s=a.wait_s,
+                      lockstep_timeout_s=a.lockstep_timeout_s)
     _emit(report, a.json)
     return 0
 
@@ -134,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--ticks", type=int, help="stop after this many ticks (default: the scenario's limit)")
     p.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the runtime (s)")
+    p.add_argument("--lockstep-timeout-s", type=float, default=2.0,
+                   help="lockstep: wall seconds to wait for a tick's TickDone before counting it missing "
+                        "(default 2; raise it on slow or emulated machines)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sim)
 

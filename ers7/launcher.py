@@ -158,6 +158,7 @@ def body_report(node) -> dict:
         "late_commands": st.late_commands,
         "missing_commands": st.missing_commands,
         "overruns": st.overruns,
+        "lockstep_timeouts": st.lockstep_timeouts,
         "servo_clamped_commands": node.servos.clamped_commands,
         "rejected_frames": node.validator.rejected_total,
         "rejected_by_reason": dict(node.validator.rejected),
@@ -390,7 +391,7 @@ class _RingWhenAnnounced:
 
 
 def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: bool,
-             max_ticks: int | None, wait_s: float) -> dict:
+             max_ticks: int | None, wait_s: float, lockstep_timeout_s: float = 2.0) -> dict:
     """``ers7 sim``: the body node alone; waits up to ``wait_s`` for the runtime to appear."""
     from fieldsim.node import VirtualERS7
 
@@ -405,7 +406,7 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
         bus = stack.enter_context(open_bus(bus_url))
         node = stack.enter_context(VirtualERS7(bus, rng, world, driver=driver, camera=camera,
                                                clock="realtime" if realtime else "lockstep",
-                                               initial_rad=start))
+                                               initial_rad=start, lockstep_timeout_s=lockstep_timeout_s))
         if not node.wait_for_runtime(wait_s):
             raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
         node.run(max_ticks=limit)

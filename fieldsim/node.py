@@ -55,6 +55,7 @@ class BodyStats:
     late_commands: int = 0  # a command for an earlier tick (real time), or after TickDone
     missing_commands: int = 0  # a tick that ended with no command for it
     overruns: int = 0  # real time: the node itself finished a tick after its deadline
+    lockstep_timeouts: int = 0  # lockstep: no TickDone within lockstep_timeout_s of wall time
     tx_errors: int = 0
     rejected: dict = field(default_factory=dict)
     #: real time only: wall ms from this tick's Sync to its JointCommand, per answered tick
@@ -84,6 +85,8 @@ class VirtualERS7:
                  driver: WorldDriver | None = None, camera=None) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
+        if not lockstep_timeout_s > 0:
+            raise ConfigError(f"lockstep_timeout_s {lockstep_timeout_s!r} must be a positive number of seconds")
         self.bus = bus
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()
@@ -253,6 +256,7 @@ class VirtualERS7:
             if left <= 0:
                 _log.warning("body: no TickDone for tick %d within %.2f s", self.tick,
                              self.lockstep_timeout_s)
+                self.stats.lockstep_timeouts += 1
                 return False
             self.poll(left)
         return self._tick_done

@@ -16,6 +16,7 @@ import pytest
 from ers7 import spec
 from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, NODE_RUNNING, SENSORS_ID, default_codec
 from ers7.contract.bus import open_bus
+from ers7.errors import ConfigError
 from ers7.launcher import lockstep_tick, run_scenario
 from fieldsim.node import VirtualERS7
 from runtime.link import Link
@@ -152,6 +153,19 @@ class BackToBack:
                 lockstep_tick(node, link, self.poll_s)
             assert ctl.faults[0] == 0 and ctl.faults[1] == 1 << spec.joint_index("neck_tilt1")
             assert node.servos.angle_rad[spec.joint_index("neck_tilt1")] <= 0.0
+
+    def test_a_silent_runtime_in_lockstep_is_counted_per_tick_and_the_body_goes_on(self):
+        with open_bus(self.bus_url) as b1:
+            node = VirtualERS7(b1, np.random.default_rng(3), lockstep_timeout_s=0.05)
+            node.run(max_ticks=3)
+            assert node.stats.ticks == 3
+            assert node.stats.lockstep_timeouts == 3 and node.stats.missing_commands == 3
+
+
+def test_a_lockstep_timeout_must_be_positive():
+    with open_bus("virtual:timeout-check") as b1:
+        with pytest.raises(ConfigError, match="lockstep_timeout_s 0"):
+            VirtualERS7(b1, np.random.default_rng(0), lockstep_timeout_s=0)
 
 
 class TestVirtual(BackToBack):

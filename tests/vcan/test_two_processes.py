@@ -98,8 +98,10 @@ def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
     robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
                                      "--max-wall-s", "1500"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    # the VM emulates its CPU (~10x slower, and the host may be busy): a robot tick that takes over
+    # the default 2 s of wall time is the emulator's pause, not a lost command
     sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
-                                   "--seed", "1", "--wait-s", "120"],
+                                   "--seed", "1", "--wait-s", "120", "--lockstep-timeout-s", "60"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     sim_out, sim_err = sim.communicate(timeout=1500)
     robot_out, robot_err = robot.communicate(timeout=120)
@@ -107,7 +109,7 @@ def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
     assert robot.returncode == 0, robot_err
     body, rt = _last_json(sim_out), _last_json(robot_out)
     assert rt["finished"] and rt["trials"] == 1 and body["runtime_done"]
-    assert body["missing_commands"] == 0
+    assert body["missing_commands"] == 0 and body["lockstep_timeouts"] == 0, (body, sim_err[-2000:])
     # every announced frame was read from the named ring, but for one the body may still have
     # announced on the tick after the robot said it was done
     assert body["camera_frames"] - 1 <= rt["perception"]["frames_processed"] <= body["camera_frames"]
