@@ -70,11 +70,11 @@ def machine() -> dict:
 
 
 def _lockstep_ticks_per_s(bus_url: str, ticks: int, world) -> float:
-    from ers7.contract.bus import open_bus
+    from ers7.contract.bus import is_in_process, open_bus
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
 
-    virtual = bus_url.startswith("virtual:")
+    virtual = is_in_process(bus_url)
     with open_bus(bus_url) as b1, open_bus(bus_url) as b2:
         node = VirtualERS7(b1, np.random.default_rng(0), world)
         link = Link(b2, _Hold())
@@ -102,6 +102,8 @@ def bench_bus(ticks: int = 5000, vcan: str = "auto") -> dict:
     out["virtual_us_per_tick"] = round(1e6 / out["virtual_ticks_per_s"], 1)
     out["virtual_with_empty_world_ticks_per_s"] = round(
         _lockstep_ticks_per_s("virtual:bench", ticks, EmptyWorld()), 1)
+    out["local_ticks_per_s"] = round(_lockstep_ticks_per_s("local:bench", ticks, _StillWorld()), 1)
+    out["local_us_per_tick"] = round(1e6 / out["local_ticks_per_s"], 1)
     out["target_ticks_per_s"] = 5000
     if vcan == "yes" or (vcan == "auto" and vcan_available()):
         out["vcan_ticks_per_s"] = round(_lockstep_ticks_per_s("socketcan:vcan0", max(ticks // 5, 200),
@@ -206,12 +208,14 @@ _TRIAL_PARTS = {
 }
 
 
-def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True) -> dict:
+def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: str = "local:bench-trial") -> dict:
     """Robot-time seconds per wall second of acquisition trials with the whole stack in the loop.
 
-    Runs ``scenarios/acquire.toml`` (shortened to ``trials``) in lockstep on the in-process bus:
-    camera frames rendered into the shared-memory ring, vision, world model, the Fig 3 behaviour,
-    gait engine, servos, body model and pymunk.  A second, profiled run gives each part's share.
+    Runs ``scenarios/acquire.toml`` (shortened to ``trials``) in lockstep on an in-process bus
+    (``local:``, ers7's python-can bus without per-receiver deep copies; ``bus_url`` may name
+    another): camera frames rendered into the shared-memory ring, vision, world model, the Fig 3
+    behaviour, gait engine, servos, body model and pymunk.  A second, profiled run gives each
+    part's share.
     """
     import cProfile
     import pstats
@@ -225,14 +229,14 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as d:
         sc = Path(d) / "acquire.toml"
         sc.write_text(text)
-        r = run_scenario(sc, bus_url="virtual:bench-trial", seed=seed)
-        out = {"trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
+        r = run_scenario(sc, bus_url=bus_url, seed=seed)
+        out = {"bus": bus_url, "trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
                "wall_time_s": r["wall_time_s"], "realtime_factor": r["realtime_factor"], "target_realtime_factor": 30,
                "camera_frames": r["camera"]["frames"], "machine": machine()}
         if profile:
             prof = cProfile.Profile()
             prof.enable()
-            run_scenario(sc, bus_url="virtual:bench-trial", seed=seed)
+            run_scenario(sc, bus_url=bus_url, seed=seed)
             prof.disable()
             st = pstats.Stats(prof)
             total = max(v[3] for v in st.stats.values())  # the outermost call's cumulative time

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ers7 import scenario as scenario_mod
-from ers7.contract.bus import DEFAULT_BUS_URL, open_bus, parse_bus_url
+from ers7.contract.bus import DEFAULT_BUS_URL, is_in_process, open_bus, parse_bus_url
 from ers7.errors import ConfigError, LinkTimeout
 
 RECORD_SUFFIXES = (".log", ".asc", ".blf")
@@ -310,7 +310,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             if rec:
                 _drain_to(*rec)
         else:
-            poll_s = 0.0 if bus_url.startswith("virtual:") else 0.05
+            poll_s = 0.0 if is_in_process(bus_url) else 0.05
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
                 tick = node.tick
                 lockstep_tick(node, link, poll_s, recorder=rec)

@@ -1,23 +1,34 @@
-"""Bus URLs: ``virtual:NAME`` (python-can's in-process bus) and ``socketcan:IFACE``.
+"""Bus URLs: ``virtual:NAME`` (python-can's in-process bus), ``local:NAME`` (ers7's faster
+in-process bus, :class:`LocalBus`) and ``socketcan:IFACE``.
 
 >>> parse_bus_url("virtual:ers7")
 BusUrl(interface='virtual', channel='ers7')
 >>> parse_bus_url("tcp:1.2.3.4")
 Traceback (most recent call last):
 ...
-ers7.errors.BusUrlError: bus URL 'tcp:1.2.3.4' is not valid; valid forms: virtual:NAME (in-process, the embedded default), socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)
+ers7.errors.BusUrlError: bus URL 'tcp:1.2.3.4' is not valid; valid forms: virtual:NAME (in-process, the embedded default), local:NAME (in-process like virtual, without its per-receiver deep copy), socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)
+
+python-can is imported only when a bus is opened (or :class:`LocalBus` is first named), so
+importing this module -- and the CLI, the runtime's launcher, the learner -- stays light.
 """
 
 from __future__ import annotations
 
 import re
+import threading
+from collections import deque
 from dataclasses import dataclass
+from functools import lru_cache
 
 from ers7.errors import BusUrlError, LinkError
 
 DEFAULT_BUS_URL = "virtual:ers7"
 VALID_FORMS = ("virtual:NAME (in-process, the embedded default)",
+               "local:NAME (in-process like virtual, without its per-receiver deep copy)",
                "socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)")
+INTERFACES = ("virtual", "local", "socketcan")
+#: Interfaces whose delivery is immediate: a frame is in every receiver's queue when send returns.
+IN_PROCESS = ("virtual", "local")
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # IFNAMSIZ is 16 including the NUL
 
 
@@ -33,9 +44,111 @@ class BusUrl:
 def parse_bus_url(url: str) -> BusUrl:
     """Parse a bus URL; raises :class:`BusUrlError` listing the valid forms."""
     kind, sep, channel = str(url).partition(":")
-    if sep and kind in ("virtual", "socketcan") and _NAME.match(channel):
+    if sep and kind in INTERFACES and _NAME.match(channel):
         return BusUrl(kind, channel)
     raise BusUrlError(f"bus URL {url!r} is not valid; valid forms: {', '.join(VALID_FORMS)}")
+
+
+def is_in_process(url: str | BusUrl) -> bool:
+    """True for an in-process bus URL (lockstep needs no receive timeout there).  Raises
+    :class:`BusUrlError` for a bad URL."""
+    u = url if isinstance(url, BusUrl) else parse_bus_url(url)
+    return u.interface in IN_PROCESS
+
+
+#: Open :class:`LocalBus` connections by channel name (process-wide, like python-can's virtual).
+local_channels: dict[str, list] = {}
+_local_lock = threading.Lock()
+
+
+@lru_cache(maxsize=None)
+def _local_bus_class():
+    import can
+    from can.bus import BusABC, CanProtocol
+
+    class LocalBus(BusABC):
+        """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
+
+        Every connection to a channel receives each frame another connection sends (its own too
+        with ``receive_own_messages``), in order, as its own :class:`can.Message`: data copied,
+        ``is_rx`` set, ``channel`` the channel name, the timestamp as sent (``virtual`` with
+        ``preserve_timestamps=True``: sim time in a lockstep run).  ``virtual`` deep-copies each
+        frame per receiver through ``copy.deepcopy`` and a ``queue.Queue``; this builds the
+        receiver's copy directly and queues it on a ``deque``.  Timeouts and filtering are the
+        base class's; queues are unbounded, as ``virtual``'s default.  Sending or receiving on
+        a closed bus raises :class:`can.CanOperationError`; ``shutdown()`` is idempotent.
+
+        >>> with LocalBus("doc") as a, LocalBus("doc") as b:
+        ...     a.send(can.Message(arbitration_id=0x10, data=b"\\x01", is_fd=True, is_extended_id=False))
+        ...     m = b.recv(0.0)
+        ...     (hex(m.arbitration_id), bytes(m.data), m.is_rx, a.recv(0.0))
+        ('0x10', b'\\x01', True, None)
+        """
+
+        def __init__(self, channel: str, receive_own_messages: bool = False, **kwargs) -> None:
+            super().__init__(channel=channel, **kwargs)
+            self.channel_id = channel
+            self.channel_info = f"ers7 local bus channel {channel}"
+            self.receive_own_messages = bool(receive_own_messages)
+            self._can_protocol = CanProtocol.CAN_FD
+            self._queue = deque()
+            self._arrived = threading.Condition(threading.Lock())
+            self._open = True
+            with _local_lock:
+                self._peers = local_channels.setdefault(channel, [])
+                self._peers.append(self)
+
+        def _check_if_open(self) -> None:
+            if not self._open:
+                raise can.CanOperationError("Cannot operate on a closed bus")
+
+        def send(self, msg, timeout: float | None = None) -> None:
+            self._check_if_open()
+            for peer in tuple(self._peers):
+                if peer is self and not self.receive_own_messages:
+                    continue
+                rx = can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
+                                 is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
+                                 is_error_frame=msg.is_error_frame, channel=self.channel_id, dlc=msg.dlc,
+                                 data=bytearray(msg.data), is_fd=msg.is_fd, is_rx=peer is not self,
+                                 bitrate_switch=msg.bitrate_switch,
+                                 error_state_indicator=msg.error_state_indicator)
+                with peer._arrived:
+                    peer._queue.append(rx)
+                    peer._arrived.notify()
+
+        def _recv_internal(self, timeout: float | None):
+            self._check_if_open()
+            q = self._queue
+            if q:  # the lockstep path: what is already there needs no lock (one reader per bus)
+                return q.popleft(), False
+            if timeout is not None and timeout <= 0:
+                return None, False
+            with self._arrived:
+                if not self._arrived.wait_for(lambda: q or not self._open, timeout):
+                    return None, False
+            self._check_if_open()
+            return q.popleft(), False
+
+        def shutdown(self) -> None:
+            super().shutdown()
+            if not self._open:
+                return
+            self._open = False
+            with self._arrived:
+                self._arrived.notify_all()  # a receiver blocked in another thread wakes and raises
+            with _local_lock:
+                self._peers.remove(self)
+                if not self._peers:
+                    del local_channels[self.channel_id]
+
+    return LocalBus
+
+
+def __getattr__(name: str):
+    if name == "LocalBus":  # built on first use, so that importing this module loads no python-can
+        return _local_bus_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def open_bus(url: str | BusUrl, *, receive_own_messages: bool = False):
@@ -44,9 +157,11 @@ def open_bus(url: str | BusUrl, *, receive_own_messages: bool = False):
     Raises :class:`BusUrlError` for a bad URL and :class:`LinkError` when the interface cannot
     be opened (for example ``socketcan:vcan0`` on a kernel without CAN).
     """
+    u = url if isinstance(url, BusUrl) else parse_bus_url(url)
+    if u.interface == "local":
+        return _local_bus_class()(u.channel, receive_own_messages=receive_own_messages)
     import can
 
-    u = url if isinstance(url, BusUrl) else parse_bus_url(url)
     extra = {}
     if u.interface == "virtual":
         # keep the sender's timestamp (sim time) so recorded logs are deterministic

@@ -1,0 +1,174 @@
+"""``local:NAME``, the fast in-process bus: it must behave like python-can's ``virtual`` for all we use.
+
+The semantic tests run on both back ends side by side (send/recv, timeouts, CAN FD frames,
+several receivers, no self-receive unless asked, independent copies, filters, closed buses,
+a receiver blocked in another thread); the back-to-back suite of ``tests/test_back2back.py``
+runs again on ``local``; and a whole seeing scenario gives the same report on both.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import can
+import pytest
+
+from ers7.contract import bus as bus_mod
+from ers7.contract.bus import is_in_process, open_bus, parse_bus_url
+from ers7.errors import BusUrlError
+from ers7.launcher import run_scenario
+
+from .conftest import ROOT
+from .test_back2back import BackToBack
+
+BACKENDS = ("virtual", "local")
+
+
+@pytest.fixture(autouse=True)
+def _no_leaked_local_buses():
+    """Fail a test that leaves a local bus open (the suite's fixture watches virtual ones)."""
+    before = {k: len(v) for k, v in bus_mod.local_channels.items()}
+    yield
+    leaked = {k: len(v) - before.get(k, 0) for k, v in bus_mod.local_channels.items()
+              if len(v) > before.get(k, 0)}
+    if leaked:
+        pytest.fail(f"test leaked open local buses: {leaked}")
+
+
+def fd_frame(fid=0x20, data=bytes(range(48)), ts=1.25):
+    return can.Message(arbitration_id=fid, data=data, is_fd=True, is_extended_id=False, timestamp=ts,
+                       bitrate_switch=True)
+
+
+@pytest.fixture(params=BACKENDS)
+def url(request, channel_name):
+    return f"{request.param}:{channel_name}"
+
+
+def test_url_forms():
+    assert parse_bus_url("local:ers7") == bus_mod.BusUrl("local", "ers7")
+    assert is_in_process("local:x") and is_in_process("virtual:x") and not is_in_process("socketcan:vcan0")
+    with pytest.raises(BusUrlError, match="local:NAME"):
+        parse_bus_url("local:")
+    with open_bus("local:urlcheck") as b:
+        assert isinstance(b, bus_mod.LocalBus) and isinstance(b, can.BusABC)
+        assert b.protocol == can.CanProtocol.CAN_FD
+
+
+def test_send_reaches_the_other_connections_as_independent_fd_copies(url):
+    with open_bus(url) as a, open_bus(url) as b, open_bus(url) as c:
+        sent = fd_frame()
+        a.send(sent)
+        sent.data[0] = 0xFF  # the sender reusing its buffer must not change what was delivered
+        got_b, got_c = b.recv(0.0), c.recv(0.0)
+        for m in (got_b, got_c):
+            assert m.arbitration_id == 0x20 and m.is_fd and not m.is_extended_id and m.bitrate_switch
+            assert bytes(m.data) == bytes(range(48)) and m.dlc == 48
+            assert m.timestamp == 1.25  # sim time kept (virtual: preserve_timestamps)
+            assert m.is_rx and m.channel == parse_bus_url(url).channel
+        assert got_b is not got_c and got_b.data is not got_c.data
+        got_b.data[1] = 0xEE
+        assert got_c.data[1] == 1
+        assert a.recv(0.0) is None  # no self-receive by default
+        assert b.recv(0.0) is None and c.recv(0.0) is None
+
+
+def test_order_is_kept_per_receiver(url):
+    with open_bus(url) as a, open_bus(url) as b:
+        for k in range(50):
+            a.send(fd_frame(fid=0x10 + k % 3, data=bytes([k]) * 12, ts=k * 0.008))
+        got = [b.recv(0.0) for _ in range(50)]
+        assert [m.data[0] for m in got] == list(range(50))
+        assert [m.timestamp for m in got] == [k * 0.008 for k in range(50)]
+        assert b.recv(0.0) is None
+
+
+def test_receive_own_messages_when_asked(url):
+    with open_bus(url, receive_own_messages=True) as a, open_bus(url) as b:
+        a.send(fd_frame())
+        own = a.recv(0.0)
+        assert own is not None and bytes(own.data) == bytes(range(48)) and not own.is_rx
+        assert b.recv(0.0) is not None
+
+
+def test_recv_timeout_returns_none_after_waiting(url):
+    with open_bus(url) as a:
+        assert a.recv(0.0) is None
+        assert a.recv(0.02) is None  # waits, then gives up (no frame will come)
+
+
+def test_a_blocked_receiver_wakes_on_send_from_another_thread(url):
+    with open_bus(url) as a, open_bus(url) as b:
+        got = []
+        t = threading.Thread(target=lambda: got.append(b.recv(5.0)))
+        t.start()
+        a.send(fd_frame(fid=0x30))
+        t.join(5.0)
+        assert not t.is_alive() and got and got[0].arbitration_id == 0x30
+
+
+def test_filters_are_applied_by_the_base_class(url):
+    with open_bus(url) as a, open_bus(url) as b:
+        b.set_filters([{"can_id": 0x40, "can_mask": 0x7FF, "extended": False}])
+        a.send(fd_frame(fid=0x20))
+        a.send(fd_frame(fid=0x40))
+        m = b.recv(0.05)
+        assert m is not None and m.arbitration_id == 0x40
+        assert b.recv(0.0) is None
+
+
+def test_classic_error_and_remote_frames_pass_unchanged(url):
+    with open_bus(url) as a, open_bus(url) as b:
+        a.send(can.Message(arbitration_id=0x10, data=bytes(8), is_fd=False, is_extended_id=False))
+        a.send(can.Message(arbitration_id=0x1ABCDE, data=bytes(4), is_fd=True, is_extended_id=True))
+        a.send(can.Message(arbitration_id=0x10, is_remote_frame=True, dlc=2, is_extended_id=False))
+        a.send(can.Message(is_error_frame=True))
+        m1, m2, m3, m4 = (b.recv(0.0) for _ in range(4))
+        assert not m1.is_fd and m1.dlc == 8
+        assert m2.is_extended_id and m2.arbitration_id == 0x1ABCDE and m2.is_fd
+        assert m3.is_remote_frame and m3.dlc == 2 and bytes(m3.data) == b""
+        assert m4.is_error_frame
+
+
+def test_a_closed_bus_raises_and_leaves_the_channel(url):
+    a = open_bus(url)
+    b = open_bus(url)
+    b.shutdown()
+    b.shutdown()  # idempotent
+    a.send(fd_frame())  # nobody else listens: fine
+    with pytest.raises(can.CanOperationError):
+        b.send(fd_frame())
+    with pytest.raises(can.CanOperationError):
+        b.recv(0.0)
+    a.shutdown()
+    if url.startswith("local:"):
+        assert parse_bus_url(url).channel not in bus_mod.local_channels
+
+
+def test_channels_are_separate(channel_name):
+    with open_bus(f"local:{channel_name}a") as a, open_bus(f"local:{channel_name}b") as b:
+        a.send(fd_frame())
+        assert b.recv(0.0) is None
+
+
+class TestLocal(BackToBack):
+    """The back-to-back suite (body node and runtime link, lockstep) on the local bus."""
+
+    @pytest.fixture(autouse=True)
+    def _bus(self, channel_name):
+        self.bus_url = f"local:{channel_name}"
+
+
+def test_a_seeing_scenario_reports_the_same_on_local_and_virtual(channel_name, tmp_path):
+    """Same seed, same scenario: the bus back end changes nothing but the speed."""
+    src = (ROOT / "scenarios" / "acquire.toml").read_text()
+    sc = tmp_path / "acquire.toml"
+    sc.write_text(src.replace("trials = 12", "trials = 1"))
+    reports = []
+    for kind in BACKENDS:
+        r = run_scenario(sc, bus_url=f"{kind}:{channel_name}", seed=2, max_ticks=600)
+        for k in ("bus", "wall_time_s", "realtime_factor"):
+            r.pop(k)
+        reports.append(r)
+    assert reports[0]["camera"]["frames"] > 100
+    assert reports[0] == reports[1]
