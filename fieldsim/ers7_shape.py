@@ -43,3 +43,8 @@ POCKET_GAP_MAX_MM = 30.0
 POCKET_HALF_WIDTH_MM = 25.0
 #: The chin holds the ball when it lands within this angle of the ball's top (deg from vertical).
 POCKET_TOP_CONE_DEG = 45.0
+#: The pinch: a chin that lands on the ball's top *beyond* its centre presses it down and back
+#: towards the chest.  Up to this far in front of the chest face (gap, as for the pocket) the
+#: ball is dragged back into the pocket, wedged between chin, floor and chest, instead of
+#: squirting; farther out the chin cannot reach behind it and it squirts back free.
+PINCH_REACH_MM = 70.0

@@ -330,6 +330,8 @@ class FieldWorld(World):
                 in_pocket = math.hypot(vbx - rvx, vby - rvy) <= self.hold_params.capture_speed_mm_s
             if in_pocket and on_top:
                 self._capture(servos, float(q[_TILT1]))
+            elif on_top and self._pinches(n, gap, fy):
+                self._pinch(n, reach - d_head, gap)
             else:
                 pa, pb = prev[0], prev[1]
                 qp = tuple(pa[i] + t * (pb[i] - pa[i]) for i in range(3))
@@ -341,6 +343,27 @@ class FieldWorld(World):
             if 0 < d < rf:
                 n = ((bx - foot[0]) / d, (by - foot[1]) / d, (r - foot[2]) / d)
                 self._push(n, tuple((foot[i] - foot_prev[i]) / dt_s for i in range(3)), rf - d)
+
+    def _pinches(self, n, gap_mm: float, lateral_mm: float) -> bool:
+        """The chin on the ball's top beyond its centre, the ball between the legs: a pinch."""
+        c, s = math.cos(self.robot.angle), math.sin(self.robot.angle)
+        toward_chest = n[0] * c + n[1] * s < 0.0
+        return (toward_chest and shape.POCKET_GAP_MIN_MM <= gap_mm <= shape.PINCH_REACH_MM
+                and abs(lateral_mm) <= shape.POCKET_HALF_WIDTH_MM)
+
+    def _pinch(self, n, overlap_mm: float, gap_mm: float) -> None:
+        """The chin drags the ball back towards the chest: moved by the overlap, no bounce.
+
+        The ball is wedged between chin and floor, so it moves with the robot plus the chin's
+        backward slide, not off it with restitution; it stops at the pocket's near edge.
+        """
+        nh = math.hypot(n[0], n[1])
+        c, s = math.cos(self.robot.angle), math.sin(self.robot.angle)
+        k = 1.0 / max(nh, 0.5)
+        move = min(20.0, overlap_mm * k, max(0.0, gap_mm - shape.POCKET_GAP_MIN_MM))
+        bx, by = self.ball.body.position
+        self.ball.body.position = (bx - move * c, by - move * s)
+        self.ball.body.velocity = self.robot.velocity_at_world_point((bx, by))
 
     def _push(self, n, v_pusher, overlap_mm: float) -> None:
         """Push the ball (a sphere on the floor) along the horizontal part of contact normal n."""

@@ -46,6 +46,19 @@ def test_gait_trial_times_traversals_from_vision_with_stability_measures(tmp_pat
         assert r[key] is not None and r[key] >= 0.0, key
 
 
+def test_the_seed_000_learned_policy_pinches_a_ball_straight_ahead_at_full_speed(tmp_path, channel_name):
+    # capture begun at 155 mm without slowing down: the chin lands beyond the ball's centre while
+    # the robot walks on, and drags it back into the pocket (the pinch), rather than knocking it
+    learned = ("policy = { slowdown_dist_mm = 193.0, slowdown_factor = 1.0, capture_angle_deg = 32.0, "
+               "capture_dist_mm = 155.0, turn_cutoff_deg = 80.0 }")
+    sc = shortened(tmp_path, "acquire-one.toml", **{"ball = { x_mm = -100.0, y_mm = 0.0 }": "ball = { x_mm = 0.0, y_mm = 0.0 }"})
+    text = sc.read_text()
+    sc.write_text(text[:text.index("policy = {")] + learned + "\n")
+    r = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=0)
+    assert r["policy"]["capture_dist_mm"] == 155.0 and r["trials"] == 1
+    assert r["outcomes"]["captured"] == 1 and r["outcomes_truth"] == {"captured": 1}
+
+
 def test_trials_need_the_camera(tmp_path):
     sc = shortened(tmp_path, "acquire.toml", **{"camera = true": "camera = false"})
     with pytest.raises(ConfigError, match="camera = true"):

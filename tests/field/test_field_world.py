@@ -12,8 +12,8 @@ from ers7 import spec
 from fieldsim import ers7_shape as shape
 from fieldsim.body import head_point, head_pose
 from fieldsim.field import FieldSpec
-from fieldsim.field_world import FieldWorld, HoldParams
-from fieldsim.servo import ServoBank
+from fieldsim.field_world import FieldWorld, HoldParams, _closest_on_segment
+from fieldsim.servo import ServoBank, ServoParams
 
 from .helpers import HEAD_DOWN_RAD, STAND, Driver, approach
 from .trot import Trot, cycle_table
@@ -151,6 +151,63 @@ def _capture_then_turn(hold: HoldParams):
     for k in range(250):
         d.tick(turn[k % len(turn)])
     return d, d.world.ground_truth()["robot"]["heading_rad"] - h0
+
+
+def _head_over_ball(tilt1_deg: float, nod_deg: float, gap_mm: float, lateral_mm: float = 0.0,
+                    overlap: bool = True):
+    """A standing robot with its head held at (tilt1, nod); then the ball is put ``gap_mm``
+    ahead of the chest (under the head if ``overlap``).  Returns the world, the servos and the
+    normal from the head's nearest point to the ball's centre."""
+    q = STAND.copy()
+    q[12], q[14] = math.radians(tilt1_deg), math.radians(nod_deg)
+    w = FieldWorld()
+    w.place_robot(0.0, 0.0, 0.0)
+    w.place_ball(1500.0, 1000.0)
+    servos = ServoBank(np.random.default_rng(0), ServoParams(noise_rad=0.0), initial_rad=q)
+    servos.command(q)
+    for _ in range(10):
+        w.step(w.physics_dt_s, servos)
+    w.place_ball(shape.TORSO_FRONT_MM + w.ball.radius_mm + gap_mm, lateral_mm)
+    w._frame()
+    ha, hb, _, _, _ = w._pushers(servos.angle_rad)
+    centre = (*w.ball.body.position, w.ball.radius_mm)
+    _, qh = _closest_on_segment(ha, hb, centre)
+    d = math.dist(qh, centre)
+    assert (d < w.ball.radius_mm + shape.HEAD_RADIUS_MM) == overlap  # the head on the ball's top
+    return w, servos, [(centre[i] - qh[i]) / d for i in range(3)]
+
+
+def test_a_chin_coming_down_beyond_the_balls_centre_pins_it_in_the_pocket():
+    # the ball 40 mm ahead of the chest (outside the 30 mm pocket, inside the pinch reach); the
+    # head comes down from -60 deg onto its far top and drags it back under the chin
+    w, servos, _ = _head_over_ball(-60.0, 30.0, 40.0, overlap=False)
+    cmd = servos.setpoint_rad.copy()
+    cmd[12] = math.radians(-75.0)
+    servos.command(cmd)
+    for _ in range(60):
+        servos.step(w.physics_dt_s)
+        w.step(w.physics_dt_s, servos)
+    gt = w.ground_truth()
+    assert gt["ball_held"] and gt["captures"] == 1
+    fx, _ = w._ball_in_robot_frame()
+    gap = fx - w.ball.radius_mm - shape.TORSO_FRONT_MM
+    # pinned where the chin caught it, not shoved back against the chest
+    assert 15.0 <= gap <= shape.POCKET_GAP_MAX_MM
+    # and the tilt stopped short of its command on the ball
+    assert servos.angle_rad[12] > math.radians(-75.0) + math.radians(1.5)
+
+
+def test_a_chin_landing_short_of_the_balls_centre_or_beside_the_legs_pushes_it_away():
+    # (tilt1, nod, gap, lateral): the chin meets the ball's near top; the ball sits outside the legs
+    for args in ((-75.0, 0.0, 45.0, 0.0), (-75.0, 30.0, 35.0, 30.0)):
+        w, servos, n = _head_over_ball(*args)
+        x0, y0 = w._ball_in_robot_frame()
+        for _ in range(40):
+            w.step(w.physics_dt_s, servos)
+        gt = w.ground_truth()
+        assert not gt["ball_held"] and gt["captures"] == 0, args
+        x, y = w._ball_in_robot_frame()
+        assert x > x0 + 5.0 or abs(y) > abs(y0) + 5.0, (args, x0, y0, x, y)
 
 
 def test_held_ball_turns_with_the_robot():
