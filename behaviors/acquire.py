@@ -78,9 +78,12 @@ def _number(owner: str, name: str, v, lo: float, hi: float, lo_open: bool = Fals
         raise ValueError(f"{owner}.{name} = {v} is outside {'(' if lo_open else '['}{lo}, {hi}]")
 
 
-#: How far the neck may lower while tracking the ball on the approach (rad below level).
-APPROACH_MAX_NECK_RAD = math.radians(5.0)
-_NOD_DOWN_RAD = -math.radians(15.0)  # tilt2's lowest (ers7.spec)
+#: How far the neck (tilt1) and the nod (tilt2) may look down at the ball on the approach (rad
+#: below the body's own level).  Level, both: the walks pitch the body 15-17 deg nose-down, which
+#: already aims the camera at a near ball, and a head that looks further down carries its nose at
+#: the ball's top height, where the trot's 10 mm bob knocks the ball away before the capture.
+APPROACH_MAX_NECK_RAD = 0.0
+APPROACH_MAX_NOD_RAD = 0.0
 
 
 @dataclass(frozen=True)
@@ -500,11 +503,11 @@ class AcquisitionTrials:
         # is about 200 mm up; ours, a heuristic until perception asks for something better).
         b = self.ball
         pan = max(-1.5, min(1.5, b.bearing_rad))
-        # Look down at the ball with the nod (tilt2) first and the neck (tilt1) only as far as
-        # APPROACH_MAX_NECK_RAD: a neck lowered to look at a near ball puts the head where the
+        # Look down at the ball with the nod (tilt2) first and the neck (tilt1) second, each only
+        # as far as its APPROACH_MAX_*: a head lowered to look at a near ball puts it where the
         # ball is, and the head would knock it away before the capture begins.
         want = max(0.0, math.atan2(200.0, max(b.distance_mm, 1.0)) - 0.2)
-        nod = min(want, -_NOD_DOWN_RAD)
+        nod = min(want, APPROACH_MAX_NOD_RAD)
         neck = min(want - nod, APPROACH_MAX_NECK_RAD)
         self.motion.head(HeadPosture(tilt1_rad=-neck, pan_rad=pan, tilt2_rad=-nod))
         if self.ball.valid:
