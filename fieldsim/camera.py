@@ -1,16 +1,21 @@
 """The ERS-7 head camera: 208x160 YUV frames of the RoboCup field from the camera's pose.
 
-Rendering is a per-pixel ray cast, vectorised with numpy over precomputed pixel directions:
+The scene is drawn back to front into an object-id image, each part by the cheapest exact-enough
+method for its shape (the camera is always inside the field's floor plan, which is what makes
+the order right):
 
-* every ray is tested against the carpet plane; a floor hit inside the field is carpet or a
-  painted line (axis-aligned segments and the centre circle, culled to the visible floor);
-* rays that leave the field's floor plan (the octagon of walls and corner triangles, convex)
-  hit the inner wall face where they leave it, or pass over it; rays through a goal mouth go on
-  into the goal box (coloured side and back walls, carpet floor);
-* beacons (two-band cylinders outside the side walls) and the ball (a sphere) are exact
-  ray-cylinder and ray-sphere tests inside their projected bounding boxes, kept only where they
-  are nearer than what the depth buffer already holds -- so occlusion is correct both ways
-  (walls hide the bands behind them, the ball hides the wall behind it).
+* beacons (two-band cylinders outside the side walls): an exact ray-cylinder test over the
+  pixels of their projected bounding boxes, farthest first;
+* the walls (the octagon of end, side and corner walls): eight vertical quads, clipped at the
+  camera plane, projected and filled as polygons (they hide the beacons' lower parts);
+* the carpet and its painted lines inside the walls: the floor is a plane, so image and floor
+  are related by a homography -- one ``warpPerspective`` of a precomputed 2 mm floor-plan
+  image (axis-aligned line segments and the centre circle), kept below the horizon;
+* goal mouths: an exact ray cast over the pixels of each mouth's box -- rays through the mouth
+  go on into the goal box (coloured side and back walls, carpet floor) or over it;
+* the ball (a sphere): an exact ray-sphere test in its box, in front of everything; when the
+  ball is near a wall or in a goal, against a per-pixel ray cast of floor, walls and goal box
+  (so occlusion is right both ways there too).
 
 Then an object-id image becomes YUV through a palette (with a per-frame lighting gain from the
 camera's position on the field and a fixed vignette), is smeared along the image motion of the
@@ -151,6 +156,38 @@ def camera_pose_of_world(world, joints_rad) -> CameraPoseField:
                                 world.body.height_mm, q[12:15])
 
 
+#: Floor-plan image resolution (mm per cell) of the carpet and its lines.
+FLOOR_CELL_MM = 2.0
+#: Nearest camera-frame depth (mm) kept when clipping polygons at the camera plane.
+NEAR_MM = 1.0
+_NOT_FLOOR = 255  # floor-plan cells outside the walls
+# walls reach this far below the carpet, so that no pixel between floor and wall stays unpainted
+# (the carpet, drawn after the walls, covers the part below it)
+_WALL_FOOT_MM = 50.0
+# image motion (px) up to which the blur is one direct filter2D; longer smears are halved first
+_DIRECT_BLUR_PX = 8.0
+
+
+# corner pairs of a box's 12 edges (corner index bits: x 4, y 2, z 1)
+_CUBOID_EDGES = tuple(np.array(e) for e in zip(*[(a, a | bit) for a in range(8) for bit in (1, 2, 4)
+                                                 if not a & bit]))
+
+
+def _clip_near(pts):
+    """Clip a convex polygon (camera-frame points, depth first) at depth ``NEAR_MM``."""
+    out = []
+    n = len(pts)
+    for i in range(n):
+        a, b = pts[i], pts[(i + 1) % n]
+        ina, inb = a[0] >= NEAR_MM, b[0] >= NEAR_MM
+        if ina:
+            out.append(a)
+        if ina != inb:
+            f = (NEAR_MM - a[0]) / (b[0] - a[0])
+            out.append((NEAR_MM, a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])))
+    return out
+
+
 class CameraRenderer:
     """Renders :class:`RenderedFrame` s of a field (see the module docstring).
 
@@ -172,13 +209,14 @@ class CameraRenderer:
         self.cx, self.cy = width_px / 2, height_px / 2
         u = np.arange(width_px) + 0.5
         v = np.arange(height_px) + 0.5
-        uu, vv = np.meshgrid(u, v)
-        d = np.empty((height_px * width_px, 3), dtype=np.float32)
-        d[:, 0] = 1.0
-        d[:, 1] = ((self.cx - uu) / self.fx).ravel()
-        d[:, 2] = ((self.cy - vv) / self.fy).ravel()
-        self._dirs = d
-        self._dirs_t = np.ascontiguousarray(d.T)
+        # camera-frame ray of pixel (v, u) is (1, a[u], b[v]): rays of any box by broadcasting
+        self._a = ((self.cx - u) / self.fx).astype(np.float32)
+        self._b = ((self.cy - v) / self.fy).astype(np.float32)
+        self._len2 = 1.0 + self._a[None, :] ** 2 + self._b[:, None] ** 2  # squared ray lengths
+        # image point (x, y) in OpenCV's convention (pixel centres at integers) -> camera ray
+        self._K_inv = np.array([[0.0, 0.0, 1.0],
+                                [-1.0 / self.fx, 0.0, (self.cx - 0.5) / self.fx],
+                                [0.0, -1.0 / self.fy, (self.cy - 0.5) / self.fy]])
         s = self.geometry.spec
         self._s = s
         hl, hw, cl = s.half_length_mm, s.half_width_mm, s.corner_leg_mm
@@ -187,6 +225,15 @@ class CameraRenderer:
         self._edge_n = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [k, k], [k, -k], [-k, k], [-k, -k]],
                                 dtype=np.float32)
         self._edge_d = np.array([hl, hl, hw, hw] + [(hl + hw - cl) * k] * 4, dtype=np.float32)
+        # its corners counter-clockwise, and the walls as vertical quads on its edges
+        octagon = [(hl, -(hw - cl)), (hl, hw - cl), (hl - cl, hw), (-(hl - cl), hw), (-hl, hw - cl),
+                   (-hl, -(hw - cl)), (-(hl - cl), -hw), (hl - cl, -hw)]
+        walls = []
+        for i in range(8):
+            (ax, ay), (bx, by) = octagon[i], octagon[(i + 1) % 8]
+            walls += [(ax, ay, -_WALL_FOOT_MM), (bx, by, -_WALL_FOOT_MM), (bx, by, s.wall_height_mm),
+                      (ax, ay, s.wall_height_mm)]
+        self._wall_pts = np.array(walls, dtype=np.float64)
         self.beacons = self.geometry.beacons
         self.n_ids = BEACON0 + 3 * len(self.beacons)
         self._material = ["room", "carpet", "white", "white", "yellow", "sky_blue", "orange"]
@@ -194,7 +241,28 @@ class CameraRenderer:
             self._material += [band.colour for band in b.bands]
         rgb = dict(COLOURS, room=ROOM_RGB)
         self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self._material], dtype=np.float32)
+        # boxes to project every frame, 8 corners each: per beacon its whole height and its
+        # coloured bands, then the two goal mouths
+        boxes = []
+        for b in self.beacons:
+            (bx, by), r = b.centre_mm, b.radius_mm
+            for z0, z1 in ((b.bands[0].z_min_mm, b.bands[-1].z_max_mm), (b.bands[1].z_min_mm, b.bands[2].z_max_mm)):
+                boxes.append([(bx + sx * r, by + sy * r, z) for sx in (-1, 1) for sy in (-1, 1) for z in (z0, z1)])
+        gw = s.goal_width_mm / 2
+        for sx in (1, -1):
+            boxes.append([(sx * hl, y, z) for y in (-gw, gw) for z in (0.0, s.wall_height_mm)] * 2)
+        self._box_pts = np.array(boxes, dtype=np.float64).reshape(-1, 3)
+        self._n_boxes = len(boxes)
+        bp = self._box_pts.reshape(-1, 8, 3)
+        self._box_centre = (bp.max(axis=1) + bp.min(axis=1)) / 2
+        self._box_radius = np.linalg.norm(bp.max(axis=1) - bp.min(axis=1), axis=1) / 2 + 1.0
+        # view frustum's side planes (a pixel beyond the image edge): sin, cos of the half angles
+        th = math.atan((self.cx + 2) / self.fx)
+        tv = math.atan((self.cy + 2) / self.fy)
+        self._frustum = (math.sin(th), math.cos(th), math.sin(tv), math.cos(tv))
+        self._floor_plan = self._build_floor_plan()
         # a fixed vignette, subtracted from Y (the camera's lens and sensor, not the scene)
+        uu, vv = np.meshgrid(u, v)
         r2 = (((uu - self.cx) / self.cx) ** 2 + ((vv - self.cy) / self.cy) ** 2) / 2.0
         vig = np.zeros((height_px, width_px, 3), dtype=np.uint8)
         vig[:, :, 0] = np.round(params.vignette * 200.0 * r2).astype(np.uint8)
@@ -208,52 +276,334 @@ class CameraRenderer:
         bank = np.round(bank).astype(np.int16).ravel()
         self._noise_pos = np.clip(bank, 0, 255).astype(np.uint8)
         self._noise_neg = np.clip(-bank, 0, 255).astype(np.uint8)
-        self._lines = [(ln.a_mm, ln.b_mm, ln.width_mm) for ln in self.geometry.lines]
-        for ln in self._lines:
-            (ax, ay), (bx, by), _ = ln
+
+    # --- the floor plan ----------------------------------------------------------------------
+    def _build_floor_plan(self) -> np.ndarray:
+        """Object ids of the carpet inside the walls on a ``FLOOR_CELL_MM`` grid (cell (i, j)
+        centred at x = -half_length + (j + 0.5) cell, y = -half_width + (i + 0.5) cell)."""
+        s, cell = self._s, FLOOR_CELL_MM
+        hl, hw = s.half_length_mm, s.half_width_mm
+        nx, ny = int(math.ceil(2 * hl / cell)), int(math.ceil(2 * hw / cell))
+        xs = -hl + (np.arange(nx) + 0.5) * cell
+        ys = -hw + (np.arange(ny) + 0.5) * cell
+        plan = np.full((ny, nx), CARPET, dtype=np.uint8)
+
+        def span(c, lo, hi):  # index range of cell centres c with lo <= c <= hi
+            return int(np.searchsorted(c, lo, "left")), int(np.searchsorted(c, hi, "right"))
+
+        for ln in self.geometry.lines:
+            (ax, ay), (bx, by), h = ln.a_mm, ln.b_mm, ln.width_mm / 2
             if ax != bx and ay != by:
                 raise ConfigError(f"camera renders axis-aligned lines only, got {ln!r}")
-
-    # --- pieces -------------------------------------------------------------------------------
-    def _floor(self, gx, gy):
-        """Object ids (CARPET or LINE) of floor points inside the field."""
-        ids = np.full(gx.shape, CARPET, dtype=np.uint8)
-        if gx.size == 0:
-            return ids
-        x0, x1, y0, y1 = gx.min(), gx.max(), gy.min(), gy.max()
-        paint = np.zeros(gx.shape, dtype=bool)
-        for (ax, ay), (bx, by), w in self._lines:
-            h = w / 2
-            lx0, lx1 = min(ax, bx) - h, max(ax, bx) + h
-            ly0, ly1 = min(ay, by) - h, max(ay, by) + h
-            if lx1 < x0 or lx0 > x1 or ly1 < y0 or ly0 > y1:
-                continue  # not in the visible floor
-            paint |= (gx >= lx0) & (gx <= lx1) & (gy >= ly0) & (gy <= ly1)
+            j0, j1 = span(xs, min(ax, bx) - h, max(ax, bx) + h)
+            i0, i1 = span(ys, min(ay, by) - h, max(ay, by) + h)
+            plan[i0:i1, j0:j1] = LINE
         for c in self.geometry.circles:
             (ccx, ccy), r, h = c.centre_mm, c.radius_mm, c.width_mm / 2
-            if ccx + r + h < x0 or ccx - r - h > x1 or ccy + r + h < y0 or ccy - r - h > y1:
-                continue
-            d2 = (gx - ccx) ** 2 + (gy - ccy) ** 2
-            paint |= (d2 >= (r - h) ** 2) & (d2 <= (r + h) ** 2)
-        ids[paint] = LINE
-        return ids
+            j0, j1 = span(xs, ccx - r - h, ccx + r + h)
+            i0, i1 = span(ys, ccy - r - h, ccy + r + h)
+            d2 = (xs[None, j0:j1] - ccx) ** 2 + (ys[i0:i1, None] - ccy) ** 2
+            sub = plan[i0:i1, j0:j1]
+            sub[(d2 >= (r - h) ** 2) & (d2 <= (r + h) ** 2)] = LINE
+        corner = np.abs(xs)[None, :] + np.abs(ys)[:, None] > hl + hw - s.corner_leg_mm
+        plan[corner] = _NOT_FLOOR
+        return plan
 
-    def _bbox(self, Rt, c, pts):
-        """Image bounding box (v0, v1, u0, u1) of world points, clipped; None when off-image."""
-        loc = (pts - c) @ Rt.T
-        if np.any(loc[:, 0] <= 1.0):
-            if np.all(loc[:, 0] <= 1.0):
-                return None
-            return 0, self.H, 0, self.W  # straddles the camera plane: test the whole image
-        u = self.cx - self.fx * loc[:, 1] / loc[:, 0]
-        v = self.cy - self.fy * loc[:, 2] / loc[:, 0]
-        u0, u1 = max(0, int(math.floor(u.min()))), min(self.W, int(math.ceil(u.max())) + 1)
-        v0, v1 = max(0, int(math.floor(v.min()))), min(self.H, int(math.ceil(v.max())) + 1)
-        if u0 >= u1 or v0 >= v1:
+    # --- pieces -------------------------------------------------------------------------------
+    def _rays(self, R, v0, v1, u0, u1):
+        """Field-frame ray directions (float32, three (v1-v0, u1-u0) arrays) of an image box."""
+        a, b = self._a[None, u0:u1], self._b[v0:v1, None]
+        R = R.astype(np.float32)
+        return tuple(R[i, 0] + R[i, 1] * a + R[i, 2] * b for i in range(3))
+
+    def _boxes(self, R, c):
+        """Image boxes (v0, v1, u0, u1), clipped to the image, or None when off it, of the
+        beacons (whole, bands) and the goal mouths; and per box whether it lies wholly inside
+        the image.  A box crossing the camera plane is bounded by its part in front of it."""
+        n = self._n_boxes
+        out, inside = [None] * n, [False] * n
+        # cull by bounding spheres first: most boxes are behind the camera or beside the view
+        cen = (self._box_centre - c) @ R
+        x, ay, az, rho = cen[:, 0], np.abs(cen[:, 1]), np.abs(cen[:, 2]), self._box_radius
+        sh, ch, sv, cv = self._frustum
+        live = (x > NEAR_MM - rho) & (ay * ch - x * sh < rho) & (az * cv - x * sv < rho)
+        if not live.any():
+            return out, inside
+        pts_all = self._box_pts.reshape(n, 8, 3)
+        for k in np.flatnonzero(live):
+            p = (pts_all[k] - c) @ R
+            d = p[:, 0]
+            front = d >= NEAR_MM
+            if front.all():
+                q = p
+            elif not front.any():
+                continue
+            else:
+                i, j = _CUBOID_EDGES
+                cross = front[i] != front[j]
+                i, j = i[cross], j[cross]
+                f = (NEAR_MM - d[i]) / (d[j] - d[i])
+                q = np.concatenate([p[front], p[i] + f[:, None] * (p[j] - p[i])])
+            u = self.cx - self.fx * q[:, 1] / q[:, 0]
+            v = self.cy - self.fy * q[:, 2] / q[:, 0]
+            umin, umax, vmin, vmax = float(u.min()), float(u.max()), float(v.min()), float(v.max())
+            u0, u1 = max(0, math.floor(max(umin, -1.0))), min(self.W, math.ceil(min(umax, self.W + 1.0)) + 1)
+            v0, v1 = max(0, math.floor(max(vmin, -1.0))), min(self.H, math.ceil(min(vmax, self.H + 1.0)) + 1)
+            if u0 < u1 and v0 < v1:
+                out[k] = (v0, v1, u0, u1)
+            # the box of the bounding square is a little larger than the cylinder's silhouette
+            inside[k] = bool(front.all() and umin >= -1 and umax <= self.W + 1
+                             and vmin >= -1 and vmax <= self.H + 1)
+        return out, inside
+
+    def _walls(self, R, c, ids) -> None:
+        """Fill the eight wall quads, clipped at the camera plane."""
+        loc = (self._wall_pts - c) @ R
+        d = loc[:, 0]
+        x = np.maximum(d, NEAR_MM)
+        # image coordinates with OpenCV's pixel centres at integers, 4 fractional bits
+        px = np.empty((32, 2))
+        px[:, 0] = (self.cx - 0.5) - self.fx * loc[:, 1] / x
+        px[:, 1] = (self.cy - 0.5) - self.fy * loc[:, 2] / x
+        px16 = np.round(px * 16.0).astype(np.int32)
+        dq = d.reshape(8, 4)
+        dmin, dmax = dq.min(axis=1), dq.max(axis=1)
+        for i in np.flatnonzero(dmax >= NEAR_MM):
+            if dmin[i] >= NEAR_MM:
+                poly = px16[4 * i:4 * i + 4]
+            else:
+                q = np.array(_clip_near(loc[4 * i:4 * i + 4].tolist()))
+                poly = np.empty((len(q), 2))
+                poly[:, 0] = (self.cx - 0.5) - self.fx * q[:, 1] / q[:, 0]
+                poly[:, 1] = (self.cy - 0.5) - self.fy * q[:, 2] / q[:, 0]
+                poly = np.round(poly * 16.0).astype(np.int32)
+            cv2.fillConvexPoly(ids, poly, WALL, cv2.LINE_8, 4)
+
+    def _floor(self, R, c, ids) -> None:
+        """Overwrite pixels whose ray meets the carpet inside the walls with carpet or line."""
+        s, cell = self._s, FLOOR_CELL_MM
+        B = R @ self._K_inv  # OpenCV image point -> field-frame ray
+        cx, cy, cz = (float(v) for v in c)
+        # (X, Y, 1) ~ (cx Dz - cz Dx, cy Dz - cz Dy, Dz): where the ray meets z = 0
+        Hf = np.array([cx * B[2] - cz * B[0], cy * B[2] - cz * B[1], B[2]])
+        T = np.array([[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],
+                      [0.0, 1.0 / cell, s.half_width_mm / cell - 0.5],
+                      [0.0, 0.0, 1.0]])
+        floor = cv2.warpPerspective(self._floor_plan, T @ Hf, (self.W, self.H),
+                                    flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=_NOT_FLOOR)
+        # the homography also maps rays that point up to the floor behind the camera: blank the
+        # image above the horizon (dz >= 0, a half-plane in the image)
+        b = B[2]
+        corners = [(-1.0, -1.0), (self.W + 1.0, -1.0), (self.W + 1.0, self.H + 1.0), (-1.0, self.H + 1.0)]
+        sky = []
+        for i in range(4):
+            (xa, ya), (xb, yb) = corners[i], corners[(i + 1) % 4]
+            za, zb = b[0] * xa + b[1] * ya + b[2], b[0] * xb + b[1] * yb + b[2]
+            if za >= -1e-6:
+                sky.append((xa, ya))
+            if (za >= -1e-6) != (zb >= -1e-6):
+                f = (-1e-6 - za) / (zb - za)
+                sky.append((xa + f * (xb - xa), ya + f * (yb - ya)))
+        if len(sky) >= 3:
+            cv2.fillConvexPoly(floor, np.round(np.array(sky) * 16.0).astype(np.int32), _NOT_FLOOR, cv2.LINE_8, 4)
+        cv2.copyTo(floor, cv2.compare(floor, _NOT_FLOOR, cv2.CMP_NE), ids)
+
+    def _scene(self, dx, dy, dz, c):
+        """Per-ray (ids, depth, through_a_mouth) of carpet, walls and goal boxes for flat
+        float32 ray arrays -- the exact ray cast (beacons and ball not included)."""
+        s = self._s
+        cx, cy, cz = (float(v) for v in c)
+        n = dx.size
+        oid = np.zeros(n, dtype=np.uint8)
+        depth = np.full(n, np.inf, dtype=np.float32)
+        t = np.full(n, np.inf, dtype=np.float32)
+        edge = np.zeros(n, dtype=np.int8)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for e in range(8):
+                nx, ny = (float(v) for v in self._edge_n[e])
+                nd = nx * dx + ny * dy
+                te = np.where(nd > 1e-9, (float(self._edge_d[e]) - (nx * cx + ny * cy)) / nd, np.inf)
+                better = te < t
+                t = np.where(better, te, t)
+                edge[better] = e
+            tg = np.where(dz < -1e-6, np.float32(-cz) / dz, np.inf)
+        floor = tg <= t  # meets the carpet before it leaves the floor plan
+        oid[floor] = CARPET
+        depth[floor] = tg[floor]
+        z = cz + t * dz
+        hy = cy + t * dy
+        low = ~floor & (z < s.wall_height_mm)
+        mouth = low & (edge <= 1) & (np.abs(hy) < s.goal_width_mm / 2)
+        wall = low & ~mouth
+        oid[wall] = WALL
+        depth[wall] = t[wall]
+        m = np.flatnonzero(mouth)
+        if m.size:
+            self._goal(m, edge[m], dx, dy, dz, c, oid, depth)
+        return oid, depth, mouth
+
+    def _goal(self, m, edge, dx, dy, dz, c, oid, depth) -> None:
+        """Rays ``m`` through a goal mouth: the goal's carpet floor, its coloured walls, or over them."""
+        s = self._s
+        cx, cy, cz = (float(v) for v in c)
+        sx = np.where(edge == 0, 1.0, -1.0).astype(np.float32)
+        dx, dy, dz = dx[m], dy[m], dz[m]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_back = np.where(np.abs(dx) > 1e-9, (sx * (s.half_length_mm + s.goal_depth_mm) - cx) / dx, np.inf)
+            t_side = np.where(np.abs(dy) > 1e-9, (np.sign(dy) * s.goal_width_mm / 2 - cy) / dy, np.inf)
+            t_floor = np.where(dz < -1e-9, -cz / dz, np.inf)
+        t2 = np.minimum(t_back, t_side)
+        z2 = cz + t2 * dz
+        floor = t_floor < t2
+        goal = ~floor & (z2 < s.goal_height_mm)
+        out = np.zeros(m.size, dtype=np.uint8)
+        d = np.full(m.size, np.inf, dtype=np.float32)
+        out[floor] = CARPET
+        d[floor] = t_floor[floor]
+        gid = np.where(sx > 0, GOAL_YELLOW, GOAL_SKY_BLUE).astype(np.uint8)
+        out[goal] = gid[goal]
+        d[goal] = t2[goal]
+        oid[m] = out
+        depth[m] = d
+
+    def _mouth(self, R, c, sx, box, ids) -> None:
+        """Pixels of a goal mouth's box whose rays go through the mouth: what they meet in the
+        goal box (exact ray cast).  ``sx`` is +1 for the yellow goal's end, -1 for the other."""
+        s = self._s
+        v0, v1, u0, u1 = box
+        dx, dy, dz = (r.ravel() for r in self._rays(R, v0, v1, u0, u1))
+        cx, cy, cz = (float(v) for v in c)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(sx * dx > 1e-9, (sx * s.half_length_mm - cx) / dx, np.inf)
+        y, z = cy + t * dy, cz + t * dz
+        # the end wall's line is part of the floor plan's edge, so a ray crossing it there leaves
+        # the field through the mouth (z >= 0: it has not met the carpet before)
+        m = np.flatnonzero((np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm))
+        if m.size == 0:
+            return
+        oid = np.zeros(dx.size, dtype=np.uint8)
+        depth = np.full(dx.size, np.inf, dtype=np.float32)
+        self._goal(m, np.full(m.size, 0 if sx > 0 else 1, dtype=np.int8), dx, dy, dz, c, oid, depth)
+        sub = ids[v0:v1, u0:u1]  # a view; reshaping it would copy
+        vv, uu = np.divmod(m, u1 - u0)
+        sub[vv, uu] = oid[m]
+
+    def _beacon(self, k, b, R, c, box, ids):
+        """Draw beacon k over what is there; returns (box, mask of its coloured-band pixels)."""
+        bx, by = b.centre_mm
+        r = b.radius_mm
+        top = b.bands[-1].z_max_mm
+        v0, v1, u0, u1 = box
+        dx, dy, dz = self._rays(R, v0, v1, u0, u1)
+        ox, oy = float(c[0]) - bx, float(c[1]) - by
+        a = dx * dx + dy * dy
+        bq = ox * dx + oy * dy
+        cq = ox * ox + oy * oy - r * r
+        disc = bq * bq - a * cq
+        hit = disc >= 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
+        z = float(c[2]) + t * dz
+        hit &= (t > 0) & (z >= b.bands[0].z_min_mm) & (z <= top)
+        base = BEACON0 + 3 * k
+        band = np.full(t.shape, base, dtype=np.uint8)
+        band[z >= b.bands[1].z_min_mm] = base + 1
+        band[z >= b.bands[2].z_min_mm] = base + 2
+        sub = ids[v0:v1, u0:u1]
+        sub[hit] = band[hit]
+        return hit & (band > base)
+
+    def _ball(self, ball_mm, R, c, ids) -> bool:
+        """Draw the ball where it is the nearest thing; True when wholly visible."""
+        r = self.ball_radius_mm
+        bx, by = ball_mm
+        box = self._sphere_box(R, c, (bx, by, r), r)
+        if box is None:
+            return False
+        v0, v1, u0, u1 = box
+        # in camera axes (rotation-free): rays (1, a[u], b[v]), o = camera minus sphere centre
+        ox, oy, oz = (np.asarray(c, dtype=float) - (bx, by, r)) @ R
+        a = self._len2[v0:v1, u0:u1]
+        bq = (np.float32(ox) + np.float32(oz) * self._b[v0:v1, None]) + np.float32(oy) * self._a[None, u0:u1]
+        cq = np.float32(ox * ox + oy * oy + oz * oz - r * r)
+        disc = bq * bq - a * cq
+        hit = disc >= 0
+        with np.errstate(invalid="ignore"):
+            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
+        hit &= t > 0
+        if self.geometry.inside(bx, by, r + 1.0):
+            vis = hit  # wholly inside the walls: nothing of the scene can be in front of it
+        else:
+            # at a wall or in a goal: the walls or the goal box may hide part of it
+            dx, dy, dz = self._rays(R, v0, v1, u0, u1)
+            _, depth, _ = self._scene(dx.ravel(), dy.ravel(), dz.ravel(), c)
+            vis = hit & (t < depth.reshape(t.shape))
+        ids[v0:v1, u0:u1][vis] = BALL
+        n_all = int(hit.sum())
+        clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
+        return n_all > 0 and not clipped and int(vis.sum()) == n_all
+
+    def _sphere_box(self, R, c, centre, r):
+        """Image box (v0, v1, u0, u1) of a sphere's silhouette, clipped; None when off-image.
+
+        The silhouette's extreme columns are the image lines whose planes through the camera
+        touch the sphere: plane w = k x at distance r from the centre (x, w) in camera axes.
+        """
+        x, y, z = (np.asarray(centre, dtype=float) - c) @ R
+        if x <= -r:
             return None
+        if x <= r + NEAR_MM:
+            return 0, self.H, 0, self.W  # reaches the camera plane: test the whole image
+        den = x * x - r * r
+        ext = []
+        for w, f, c0, n in ((y, self.fx, self.cx, self.W), (z, self.fy, self.cy, self.H)):
+            q = r * math.sqrt(x * x + w * w - r * r)
+            lo, hi = c0 - f * (x * w + q) / den, c0 - f * (x * w - q) / den
+            a0, a1 = max(0, int(math.floor(lo))), min(n, int(math.ceil(hi)) + 1)
+            if a0 >= a1:
+                return None
+            ext.append((a0, a1))
+        (u0, u1), (v0, v1) = ext
         return v0, v1, u0, u1
 
     # --- one frame ----------------------------------------------------------------------------
+    def object_ids(self, pose: CameraPoseField, ball_mm) -> tuple[np.ndarray, dict[str, bool], bool]:
+        """The (H, W) uint8 object-id image of a camera pose, whether each beacon's coloured
+        bands are wholly visible, and whether the ball is.  Raises ``ValueError`` for a
+        non-finite pose."""
+        c = np.asarray(pose.position_mm, dtype=np.float64)
+        R = np.asarray(pose.rotation, dtype=np.float64)
+        if c.shape != (3,) or R.shape != (3, 3) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(R))):
+            raise ValueError(f"camera pose must be a finite (3,) position and 3x3 rotation, got "
+                             f"{pose!r}")
+        ids = np.zeros((self.H, self.W), dtype=np.uint8)  # BACKGROUND
+        boxes, inside = self._boxes(R, c)
+        nb = len(self.beacons)
+        # beacons, farthest first (the walls drawn next hide their lower parts)
+        drawn = []
+        order = sorted(range(nb), key=lambda k: -math.hypot(self.beacons[k].centre_mm[0] - c[0],
+                                                             self.beacons[k].centre_mm[1] - c[1]))
+        for k in order:
+            box = boxes[2 * k]
+            if box is not None:
+                drawn.append((k, box, self._beacon(k, self.beacons[k], R, c, box, ids)))
+        self._walls(R, c, ids)
+        self._floor(R, c, ids)
+        for g, sx in enumerate((1, -1)):
+            box = boxes[2 * nb + g]
+            if box is not None:
+                self._mouth(R, c, sx, box, ids)
+        beacon_whole = {b.name: False for b in self.beacons}
+        for k, (v0, v1, u0, u1), coloured in drawn:
+            n_all = int(np.count_nonzero(coloured))
+            if n_all and inside[2 * k + 1]:
+                base = BEACON0 + 3 * k
+                shown = ids[v0:v1, u0:u1][coloured]
+                beacon_whole[self.beacons[k].name] = bool(np.all((shown == base + 1) | (shown == base + 2)))
+        ball_whole = self._ball(ball_mm, R, c, ids)
+        return ids, beacon_whole, ball_whole
+
     def render(self, pose: CameraPoseField, robot, ball_mm, rng: np.random.Generator,
                blur_px=(0.0, 0.0), truth: bool = False) -> RenderedFrame:
         """Render one frame.
@@ -262,69 +612,10 @@ class CameraRenderer:
         ``ball_mm`` = ball centre (x, y) on the carpet; ``blur_px`` = image motion (du, dv) in
         pixels over the exposure.  Raises ``ValueError`` for a non-finite pose.
         """
-        c = np.asarray(pose.position_mm, dtype=np.float64)
-        R = np.asarray(pose.rotation, dtype=np.float64)
-        if c.shape != (3,) or R.shape != (3, 3) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(R))):
-            raise ValueError(f"camera pose must be a finite (3,) position and 3x3 rotation, got "
-                             f"{pose!r}")
+        img_ids, beacon_whole, ball_whole = self.object_ids(pose, ball_mm)
         H, W, s = self.H, self.W, self._s
         N = H * W
-        # planar (3, N) directions: contiguous rows make every op below a fast ufunc pass
-        Dp = R.astype(np.float32) @ self._dirs_t
-        dx, dy, dz = Dp[0], Dp[1], Dp[2]
-        cx, cy, cz = (float(v) for v in c)
-        oid = np.zeros(N, dtype=np.uint8)
-        depth = np.full(N, np.inf, dtype=np.float32)
-
-        # floor inside the field
-        g = np.flatnonzero(dz < -1e-6)
-        tg = np.float32(-cz) / dz[g]
-        gx = cx + tg * dx[g]
-        gy = cy + tg * dy[g]
-        ax, ay = np.abs(gx), np.abs(gy)
-        inside = (ax <= s.half_length_mm) & (ay <= s.half_width_mm) & (
-            ax + ay <= s.half_length_mm + s.half_width_mm - s.corner_leg_mm)
-        gi = g[inside]
-        oid[gi] = self._floor(gx[inside], gy[inside])
-        depth[gi] = tg[inside]
-
-        # everything else leaves the floor plan through a wall face, a goal mouth or over a wall
-        rest = np.ones(N, dtype=bool)
-        rest[gi] = False
-        r_idx = np.flatnonzero(rest)
-        if r_idx.size:
-            rdx, rdy, rdz = dx[r_idx], dy[r_idx], dz[r_idx]
-            t = np.full(r_idx.size, np.inf, dtype=np.float32)
-            edge = np.zeros(r_idx.size, dtype=np.int8)
-            for e in range(8):
-                nx, ny = (float(v) for v in self._edge_n[e])
-                nd = nx * rdx + ny * rdy
-                num = float(self._edge_d[e]) - (nx * cx + ny * cy)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    te = np.where(nd > 1e-9, num / nd, np.inf)
-                better = te < t
-                t = np.where(better, te, t)
-                edge[better] = e
-            z = cz + t * rdz
-            hy = cy + t * rdy
-            low = z < s.wall_height_mm
-            mouth = low & (edge <= 1) & (np.abs(hy) < s.goal_width_mm / 2)
-            wall = low & ~mouth
-            oid[r_idx[wall]] = WALL
-            depth[r_idx[wall]] = t[wall]
-            m_idx = r_idx[mouth]
-            if m_idx.size:
-                self._goal(m_idx, edge[mouth], Dp, c, oid, depth)
-
-        D3 = np.moveaxis(Dp.reshape(3, H, W), 0, -1)
-        img_ids = oid.reshape(H, W)
-        depth2 = depth.reshape(H, W)
-        Rt = R.T
-        beacon_whole = {}
-        for k, b in enumerate(self.beacons):
-            beacon_whole[b.name] = self._beacon(k, b, Rt, c, D3, img_ids, depth2)
-        ball_whole = self._ball(ball_mm, Rt, c, D3, img_ids, depth2)
-
+        cx, cy = float(pose.position_mm[0]), float(pose.position_mm[1])
         # colour: palette with the field-position lighting gain, vignette, blur, noise
         p = self.params
         gain = 1.0 + p.light_gain * math.cos(math.pi * cx / s.length_mm * 2.0) * math.cos(
@@ -342,114 +633,29 @@ class CameraRenderer:
         yuv = cv2.subtract(yuv, self._noise_neg[off:off + N * 3].reshape(H, W, 3))
         if not truth:
             return RenderedFrame(yuv)
-        return RenderedFrame(yuv, img_ids.copy(),
+        return RenderedFrame(yuv, img_ids,
                              self._truth(img_ids, robot, ball_mm, beacon_whole, ball_whole))
 
-    def _goal(self, m_idx, edge, D, c, oid, depth) -> None:
-        """Rays through a goal mouth: the goal's carpet floor, its coloured walls, or over them."""
-        s = self._s
-        cx, cy, cz = (float(v) for v in c)
-        sx = np.where(edge == 0, 1.0, -1.0).astype(np.float32)
-        dx, dy, dz = D[0, m_idx], D[1, m_idx], D[2, m_idx]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_back = np.where(np.abs(dx) > 1e-9, (sx * (s.half_length_mm + s.goal_depth_mm) - cx) / dx, np.inf)
-            t_side = np.where(np.abs(dy) > 1e-9, (np.sign(dy) * s.goal_width_mm / 2 - cy) / dy, np.inf)
-            t_floor = np.where(dz < -1e-9, -cz / dz, np.inf)
-        t2 = np.minimum(t_back, t_side)
-        z2 = cz + t2 * dz
-        floor = t_floor < t2
-        goal = ~floor & (z2 < s.goal_height_mm)
-        oid[m_idx[floor]] = CARPET
-        depth[m_idx[floor]] = t_floor[floor]
-        gid = np.where(sx > 0, GOAL_YELLOW, GOAL_SKY_BLUE).astype(np.uint8)
-        oid[m_idx[goal]] = gid[goal]
-        depth[m_idx[goal]] = t2[goal]
-
-    def _beacon(self, k, b, Rt, c, D3, img_ids, depth2) -> bool:
-        """Draw beacon k where it is nearer than the depth buffer; True when both coloured bands
-        are wholly in the image and unoccluded."""
-        bx, by = b.centre_mm
-        r = b.radius_mm
-        top = b.bands[-1].z_max_mm
-        corners = np.array([(bx + sx * r, by + sy * r, z) for sx in (-1, 1) for sy in (-1, 1)
-                            for z in (b.bands[0].z_min_mm, top)])
-        box = self._bbox(Rt, c, corners)
-        if box is None:
-            return False
-        v0, v1, u0, u1 = box
-        d = D3[v0:v1, u0:u1]
-        dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
-        ox, oy = float(c[0]) - bx, float(c[1]) - by
-        a = dx * dx + dy * dy
-        bq = ox * dx + oy * dy
-        cq = ox * ox + oy * oy - r * r
-        disc = bq * bq - a * cq
-        hit = disc >= 0
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
-        z = float(c[2]) + t * dz
-        hit &= (t > 0) & (z >= b.bands[0].z_min_mm) & (z <= top)
-        vis = hit & (t < depth2[v0:v1, u0:u1])
-        base = BEACON0 + 3 * k
-        band = np.full(t.shape, base, dtype=np.uint8)
-        band[z >= b.bands[1].z_min_mm] = base + 1
-        band[z >= b.bands[2].z_min_mm] = base + 2
-        sub = img_ids[v0:v1, u0:u1]
-        sub[vis] = band[vis]
-        depth2[v0:v1, u0:u1][vis] = t[vis]
-        coloured = hit & (band > base)
-        n_all = int(coloured.sum())
-        in_image = self._bands_in_image(Rt, c, b)
-        return n_all > 0 and in_image and int((coloured & vis).sum()) == n_all
-
-    def _bands_in_image(self, Rt, c, b) -> bool:
-        """True when the coloured bands' projected box lies inside the image (not clipped)."""
-        bx, by = b.centre_mm
-        r = b.radius_mm
-        pts = np.array([(bx + sx * r, by + sy * r, z) for sx in (-1, 1) for sy in (-1, 1)
-                        for z in (b.bands[1].z_min_mm, b.bands[2].z_max_mm)])
-        loc = (pts - c) @ Rt.T
-        if np.any(loc[:, 0] <= 1.0):
-            return False
-        u = self.cx - self.fx * loc[:, 1] / loc[:, 0]
-        v = self.cy - self.fy * loc[:, 2] / loc[:, 0]
-        # the box of the bounding square is a little larger than the cylinder's silhouette
-        return bool(u.min() >= -1 and u.max() <= self.W + 1 and v.min() >= -1 and v.max() <= self.H + 1)
-
-    def _ball(self, ball_mm, Rt, c, D3, img_ids, depth2) -> bool:
-        """Draw the ball where nearer than the depth buffer; True when wholly visible."""
-        r = self.ball_radius_mm
-        bx, by = ball_mm
-        corners = np.array([(bx + sx * r, by + sy * r, r + sz * r) for sx in (-1, 1)
-                            for sy in (-1, 1) for sz in (-1, 1)])
-        box = self._bbox(Rt, c, corners)
-        if box is None:
-            return False
-        v0, v1, u0, u1 = box
-        d = D3[v0:v1, u0:u1]
-        o = c - np.array([bx, by, r])
-        a = (d * d).sum(axis=2)
-        bq = d @ o.astype(np.float32)
-        cq = float(o @ o) - r * r
-        disc = bq * bq - a * cq
-        hit = disc >= 0
-        with np.errstate(invalid="ignore"):
-            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
-        hit &= t > 0
-        vis = hit & (t < depth2[v0:v1, u0:u1])
-        img_ids[v0:v1, u0:u1][vis] = BALL
-        depth2[v0:v1, u0:u1][vis] = t[vis]
-        n_all = int(hit.sum())
-        clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
-        return n_all > 0 and not clipped and int(vis.sum()) == n_all
-
     def _blur(self, yuv, blur_px):
+        """Smear along the image motion (du, dv): a linear kernel of its length.  Longer than
+        ``_DIRECT_BLUR_PX``, the smear is split first -- a box of length L is a box of L/2 at
+        two places L/2 apart -- since OpenCV convolves large kernels through a DFT (~10x the
+        cost)."""
         du, dv = float(blur_px[0]), float(blur_px[1])
         L = math.hypot(du, dv)
         if not math.isfinite(L) or L < 0.75:
             return yuv
-        L = min(L, 40.0)  # a whip of the head: cap the kernel, the frame is a smear anyway
-        du, dv = du / math.hypot(du, dv) * L, dv / math.hypot(du, dv) * L
+        L2 = min(L, 40.0)  # a whip of the head: cap the kernel, the frame is a smear anyway
+        du, dv = du / L * L2, dv / L * L2
+        L = L2
+        while L > _DIRECT_BLUR_PX:
+            hu, hv = du / 4, dv / 4
+            a = cv2.warpAffine(yuv, np.float32([[1, 0, hu], [0, 1, hv]]), (self.W, self.H),
+                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            b = cv2.warpAffine(yuv, np.float32([[1, 0, -hu], [0, 1, -hv]]), (self.W, self.H),
+                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            yuv = cv2.addWeighted(a, 0.5, b, 0.5, 0.0)
+            du, dv, L = du / 2, dv / 2, L / 2
         half = int(math.ceil(L / 2)) + 1
         n = 2 * half + 1
         ker = np.zeros((n, n), dtype=np.float32)
