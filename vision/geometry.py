@@ -95,16 +95,43 @@ def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray
     The ground plane is the least-squares plane through the four feet (forward kinematics of
     the measured leg angles); the lowest foot is taken to touch the carpet.  During a trot only
     two feet bear weight, so this is an estimate -- the error it makes is part of what a shaking
-    gait does to vision.
+    gait does to vision.  Runs once per camera frame, so the small vector algebra is plain
+    float arithmetic (numpy's per-call cost would be most of it).
     """
     feet = kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12])
-    _, a, b = kinematics.ground_plane(feet)
-    up = kinematics.up_vector_in_body(a, b)
-    fwd = np.array([1.0, 0.0, 0.0]) - up[0] * up
-    fwd /= np.linalg.norm(fwd)
-    left = np.cross(up, fwd)
-    height = float(np.max(-(feet @ up)))
-    return up, fwd, left, height
+    a, b = _plane_slopes(feet)
+    n = math.sqrt(a * a + b * b + 1.0)
+    ux, uy, uz = -a / n, -b / n, 1.0 / n  # kinematics.up_vector_in_body(a, b)
+    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz  # body x, its part along up removed
+    m = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / m, fy / m, fz / m
+    left = (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)  # up x fwd
+    height = max(-(px * ux + py * uy + pz * uz) for px, py, pz in feet.tolist())
+    return np.array([ux, uy, uz]), np.array([fx, fy, fz]), np.array(left), float(height)
+
+
+def _plane_slopes(feet_mm: np.ndarray) -> tuple[float, float]:
+    """Slopes (a, b) of the least-squares plane z = c + a x + b y through the feet: the normal
+    equations in centred coordinates, the solution ``kinematics.ground_plane`` finds by SVD.
+    Feet in a line (no unique plane) fall back to that (minimum-norm) solution."""
+    pts = feet_mm.tolist()
+    k = len(pts)
+    xm = sum(p[0] for p in pts) / k
+    ym = sum(p[1] for p in pts) / k
+    zm = sum(p[2] for p in pts) / k
+    sxx = sxy = syy = sxz = syz = 0.0
+    for x, y, z in pts:
+        x, y, z = x - xm, y - ym, z - zm
+        sxx += x * x
+        sxy += x * y
+        syy += y * y
+        sxz += x * z
+        syz += y * z
+    det = sxx * syy - sxy * sxy
+    if not det > 1e-9 * (sxx + syy) ** 2:
+        _, a, b = kinematics.ground_plane(feet_mm)
+        return a, b
+    return (sxz * syy - syz * sxy) / det, (syz * sxx - sxz * sxy) / det
 
 
 @dataclass(frozen=True)
