@@ -52,13 +52,21 @@ class CameraNode:
         self._prev_us: int | None = None
         self.last: RenderedFrame | None = None
 
+    def _due(self, sim_time_us: int) -> bool:
+        # integer arithmetic: frame k is due at ceil(k * 1e6 / fps) us (floats drift at the edges)
+        return sim_time_us * self.fps >= self._next_k * 1_000_000
+
     def on_tick(self, tick: int, sim_time_us: int, world, measured_rad, truth: bool = False) -> list[tuple]:
         """Render and write a frame if one is due; returns the ``FrameReady`` values to send."""
+        due = self._due(sim_time_us)
+        # the pose is needed for a frame and, for its blur, on the tick before one
+        if not (due or self._due(sim_time_us + spec.TICK_US)):
+            self._prev_pose = self._prev_us = None
+            return []
         pose = camera_pose_of_world(world, measured_rad)
         prev, prev_us = self._prev_pose, self._prev_us
         self._prev_pose, self._prev_us = pose, sim_time_us
-        # integer arithmetic: frame k is due at ceil(k * 1e6 / fps) us (floats drift at the edges)
-        if sim_time_us * self.fps < self._next_k * 1_000_000:
+        if not due:
             return []
         self._next_k = sim_time_us * self.fps // 1_000_000 + 1
         dt_s = 0.0 if prev_us is None else (sim_time_us - prev_us) * 1e-6

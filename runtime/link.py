@@ -126,8 +126,8 @@ class Link:
     # --- receiving ---------------------------------------------------------------------------
     def handle(self, msg) -> None:
         ok = self.validator.check(msg)
-        self.stats.rejected = dict(self.validator.rejected)
         if ok is None:
+            self.stats.rejected = dict(self.validator.rejected)  # only a rejection changes it
             return
         fid, v = ok
         if fid == FRAME_READY_ID:

@@ -17,8 +17,8 @@ every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
 from __future__ import annotations
 
 import struct
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 from ers7.errors import CodecError, FrameLengthError, SignalRangeError, UnknownFrameError
 
@@ -28,7 +28,8 @@ _STRUCT_CHAR = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "
 
 @dataclass(frozen=True)
 class CompiledMessage:
-    """One message of the contract, compiled to a ``struct`` layout."""
+    """One message of the contract, compiled to a ``struct`` layout, with an encoder and a
+    decoder generated for it (straight-line code: no per-signal loop on the hot path)."""
 
     frame_id: int
     name: str
@@ -42,6 +43,70 @@ class CompiledMessage:
     raw_minimums: tuple[int, ...]
     raw_maximums: tuple[int, ...]
     layout: struct.Struct
+    encoder: Callable = field(default=None, repr=False, compare=False)
+    decoder: Callable = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "encoder", _generate_encoder(self))
+        object.__setattr__(self, "decoder", _generate_decoder(self))
+
+
+def _generate_encoder(m: CompiledMessage) -> Callable:
+    """``encode(values) -> bytes`` for one message: the checks and arithmetic of
+    :meth:`FrameCodec.encode_values` unrolled per signal, in the same order, same errors."""
+    n = len(m.signal_names)
+
+    def count(values):
+        raise CodecError(f"message {m.name}: {len(values)} values given, {n} signals expected")
+
+    def out_of_range(i, v):
+        raise SignalRangeError(f"message {m.name}: signal {m.signal_names[i]} = {v!r} is outside "
+                               f"[{m.minimums[i]}, {m.maximums[i]}]")
+
+    def out_of_raw(i, v):
+        raise SignalRangeError(f"message {m.name}: signal {m.signal_names[i]} = {v!r} does not fit its "
+                               f"raw range [{m.raw_minimums[i]}, {m.raw_maximums[i]}]")
+
+    env = {"pack": m.layout.pack, "count": count, "out_of_range": out_of_range, "out_of_raw": out_of_raw}
+    lines = ["def encode(values):", f"    if len(values) != {n}:", "        count(values)"]
+    if n:
+        lines.append(f"    {''.join(f'v{i}, ' for i in range(n))}= values")
+    for i in range(n):
+        env.update({f"lo{i}": m.minimums[i], f"hi{i}": m.maximums[i], f"o{i}": m.offsets[i],
+                    f"s{i}": m.scales[i], f"rlo{i}": m.raw_minimums[i], f"rhi{i}": m.raw_maximums[i]})
+        lines += [f"    if not (lo{i} <= v{i} <= hi{i}):  # also refuses NaN",
+                  f"        out_of_range({i}, v{i})",
+                  # cantools: round((value - offset) / scale) for integer signals (banker's rounding)
+                  f"    r{i} = round((v{i} - o{i}) / s{i})",
+                  f"    if not (rlo{i} <= r{i} <= rhi{i}):",
+                  f"        out_of_raw({i}, v{i})"]
+    lines.append(f"    return pack({', '.join(f'r{i}' for i in range(n))})")
+    exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
+    return env["encode"]
+
+
+def _generate_decoder(m: CompiledMessage) -> Callable:
+    """``decode(data, check_ranges) -> values`` for one message (length already checked)."""
+    n = len(m.signal_names)
+
+    def out_of_range(i, v):
+        raise SignalRangeError(f"message {m.name}: signal {m.signal_names[i]} = {v!r} is outside "
+                               f"[{m.minimums[i]}, {m.maximums[i]}]")
+
+    env = {"unpack": m.layout.unpack, "out_of_range": out_of_range}
+    raws = "".join(f"r{i}, " for i in range(n))
+    lines = ["def decode(data, check_ranges):",
+             f"    {raws}= unpack(data)" if n else "    unpack(data)",
+             f"    vals = ({''.join(f'r{i} * s{i} + o{i}, ' for i in range(n))})"]
+    if n:
+        lines += ["    if check_ranges:", f"        {''.join(f'v{i}, ' for i in range(n))}= vals"]
+    for i in range(n):
+        env.update({f"lo{i}": m.minimums[i], f"hi{i}": m.maximums[i], f"o{i}": m.offsets[i],
+                    f"s{i}": m.scales[i]})
+        lines += [f"        if not (lo{i} <= v{i} <= hi{i}):", f"            out_of_range({i}, v{i})"]
+    lines.append("    return vals")
+    exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
+    return env["decode"]
 
 
 def _compile(message) -> CompiledMessage:
@@ -128,26 +193,15 @@ class FrameCodec:
         return self.encode_values(m, ordered)
 
     def encode_values(self, m: CompiledMessage | str | int, values: Sequence[float]) -> bytes:
-        """Encode physical values given in payload order (the fast path)."""
+        """Encode physical values given in payload order (the fast path).
+
+        Every value is checked against its signal's [minimum, maximum] (NaN is refused) and
+        its raw value against the field's range; cantools rounds ``(value - offset) / scale``
+        half to even, and so does this.
+        """
         if not isinstance(m, CompiledMessage):
             m = self.message(m)
-        if len(values) != len(m.signal_names):
-            raise CodecError(f"message {m.name}: {len(values)} values given, "
-                             f"{len(m.signal_names)} signals expected")
-        raws = []
-        for v, name, scale, offset, lo, hi, rlo, rhi in zip(
-                values, m.signal_names, m.scales, m.offsets, m.minimums, m.maximums,
-                m.raw_minimums, m.raw_maximums):
-            if not (lo <= v <= hi):  # also refuses NaN
-                raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} is outside "
-                                       f"[{lo}, {hi}]")
-            # cantools: round((value - offset) / scale) for integer signals (banker's rounding)
-            raw = round((v - offset) / scale)
-            if not (rlo <= raw <= rhi):
-                raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} does not fit its "
-                                       f"raw range [{rlo}, {rhi}]")
-            raws.append(raw)
-        return m.layout.pack(*raws)
+        return m.encoder(values)
 
     # --- decoding --------------------------------------------------------------------------
     def decode_values(self, frame_id: int, data: bytes | bytearray | memoryview,
@@ -159,14 +213,7 @@ class FrameCodec:
         if len(data) != m.length:
             raise FrameLengthError(f"message {m.name} (0x{frame_id:03X}): payload of {len(data)} "
                                    f"bytes, the contract says {m.length}")
-        raws = m.layout.unpack(data)
-        vals = tuple(r * s + o for r, s, o in zip(raws, m.scales, m.offsets))
-        if check_ranges:
-            for v, name, lo, hi in zip(vals, m.signal_names, m.minimums, m.maximums):
-                if not (lo <= v <= hi):
-                    raise SignalRangeError(f"message {m.name}: signal {name} = {v!r} is outside "
-                                           f"[{lo}, {hi}]")
-        return vals
+        return m.decoder(data, check_ranges)
 
     def decode(self, frame_id: int, data: bytes | bytearray | memoryview,
                check_ranges: bool = False) -> dict[str, float]:
