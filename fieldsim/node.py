@@ -294,6 +294,9 @@ class VirtualERS7:
                 break
             deadline = start + (self.stats.ticks + 1) * spec.TICK_S
             self.publish_tick()
+            # what arrived while this node was busy: an overrunning body must still hear the
+            # runtime (without this, a body behind its deadline never read a command at all)
+            self.drain()
             while True:
                 left = deadline - time.monotonic()
                 if left <= 0:

@@ -8,6 +8,8 @@ One test class holds the suite; ``TestVirtual`` runs it on python-can's in-proce
 from __future__ import annotations
 
 import os
+import threading
+import time
 
 import can
 import numpy as np
@@ -18,7 +20,8 @@ from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, N
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
 from ers7.launcher import lockstep_tick, run_scenario
-from fieldsim.node import VirtualERS7
+from fieldsim.node import VirtualERS7, physics_substeps
+from fieldsim.world import EmptyWorld
 from runtime.link import Link
 from runtime.posture import Keyframe, PostureController, PostureScript
 
@@ -160,6 +163,30 @@ class BackToBack:
             node.run(max_ticks=3)
             assert node.stats.ticks == 3
             assert node.stats.lockstep_timeouts == 3 and node.stats.missing_commands == 3
+
+    def test_a_real_time_body_behind_its_deadline_still_hears_the_runtime(self):
+        class SlowWorld(EmptyWorld):
+            def step(self, dt_s, servos):  # a body that needs 12 ms of wall time per 8 ms tick
+                super().step(dt_s, servos)
+                time.sleep(0.012 / self.steps_per_tick)
+
+        with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2:
+            world = SlowWorld()
+            world.steps_per_tick = physics_substeps(world.physics_dt_s)
+            node = VirtualERS7(b1, np.random.default_rng(4), world, clock="realtime")
+            link = Link(b2, PostureController(short_script()))
+            done = threading.Event()
+            t = threading.Thread(target=lambda: link.run(max_wall_s=10.0, stop=done.is_set))
+            t.start()
+            try:
+                node.run(max_ticks=40)  # 0.32 s of sim time: the 0.6 s script is not finished
+            finally:
+                done.set()
+                t.join(timeout=10)
+            st = node.stats
+            assert st.overruns >= 30  # behind on (nearly) every tick
+            # and still it took the runtime's commands, late or not
+            assert st.commands + st.late_commands >= 30, (st.commands, st.late_commands)
 
 
 def test_a_lockstep_timeout_must_be_positive():
