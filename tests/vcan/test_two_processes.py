@@ -114,3 +114,31 @@ def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
     # announced on the tick after the robot said it was done
     assert body["camera_frames"] - 1 <= rt["perception"]["frames_processed"] <= body["camera_frames"]
     assert body["camera_frames"] > 50 and rt["perception"]["frames_dropped"] == 0
+
+
+def test_in_real_time_the_two_processes_complete_an_acquisition_trial_and_report_lateness():
+    # `ers7 sim --realtime`: 8 ms wall-clock ticks.  Inside the emulating VM the body cannot keep
+    # up (it overruns nearly every tick) and the runtime answers late; the trial must still
+    # finish, with the lateness, latency and jitter reported rather than hidden.
+    one = ROOT / "scenarios" / "acquire-one.toml"
+    robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
+                                     "--max-wall-s", "900"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
+                                   "--seed", "1", "--wait-s", "120", "--realtime"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    sim_out, sim_err = sim.communicate(timeout=900)
+    robot_out, robot_err = robot.communicate(timeout=120)
+    assert sim.returncode == 0, sim_err
+    assert robot.returncode == 0, robot_err
+    body, rt = _last_json(sim_out), _last_json(robot_out)
+    assert body["clock"] == "realtime" and body["runtime_done"]
+    assert rt["finished"] and rt["trials"] == 1 and sum(rt["outcomes"].values()) == 1
+    # the body heard the runtime on most ticks, on time or late
+    assert body["commands"] + body["late_commands"] >= 0.5 * body["ticks"], body
+    for key in ("command_latency_ms_mean", "command_latency_ms_p99", "command_jitter_ms_sd"):
+        assert body[key] >= 0.0, key
+    assert isinstance(body["overruns"], int) and isinstance(rt["perception"]["frames_dropped"], int)
+    assert rt["perception"]["frames_processed"] > 50
+    # a real-time run never runs ahead of the wall clock
+    assert body["wall_time_s"] >= 0.95 * body["robot_time_s"]
