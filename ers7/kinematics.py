@@ -52,23 +52,45 @@ def leg_plane_foot_mm(rotator_rad, knee_rad, pad_forward_mm, pad_down_mm):
     return u, z
 
 
+#: Per leg, as plain floats for :func:`foot_positions_list`: hip x, hip y, x sign, y sign, pad
+#: forward, pad down.
+_FK_LEGS = tuple((float(h[0]), float(h[1]), float(sx), float(sy), float(pv[0]), float(pv[1]))
+                 for h, sx, sy, pv in zip(HIP_POSITIONS_MM, LEG_X_SIGN, LEG_Y_SIGN, PAD_VECTORS_MM))
+
+
+def foot_positions_list(leg_angles_rad) -> list:
+    """:func:`foot_positions_mm` as a list of four ``[x, y, z]`` lists of floats (mm).
+
+    The physics step's fast path: plain float arithmetic, the same operations in the same order
+    as the vectorised form, so the values are identical.  Raises ``ValueError`` when the input
+    does not hold 12 finite angles.
+    """
+    q = np.asarray(leg_angles_rad, dtype=float)
+    if q.shape != (12,):
+        raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
+    v = q.tolist()
+    if not all(map(math.isfinite, v)):
+        raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
+    upper = spec.UPPER_LEG_MM
+    sin, cos = math.sin, math.cos
+    out = []
+    for i, (hx, hy, sx, sy, pf, pd) in enumerate(_FK_LEGS):
+        r, ab, k = v[3 * i], v[3 * i + 1], v[3 * i + 2]
+        th = r + k
+        ct, st = cos(th), sin(th)
+        u = upper * sin(r) + pf * ct + pd * st
+        z = -upper * cos(r) + pf * st - pd * ct
+        out.append([hx + sx * u, hy + sy * (-z * sin(ab)), z * cos(ab)])
+    return out
+
+
 def foot_positions_mm(leg_angles_rad) -> np.ndarray:
     """Foot pad centres in the body frame for 12 leg angles in :data:`ers7.spec.JOINT_NAMES` order.
 
     Returns a (4, 3) array, legs in :data:`ers7.spec.LEGS` order.  Raises ``ValueError`` when the
     input does not hold 12 finite angles.
     """
-    q = np.asarray(leg_angles_rad, dtype=float)
-    if q.shape != (12,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
-    q = q.reshape(4, 3)
-    u, z = leg_plane_foot_mm(q[:, 0], q[:, 2], PAD_VECTORS_MM[:, 0], PAD_VECTORS_MM[:, 1])
-    ab = q[:, 1]
-    out = np.empty((4, 3))
-    out[:, 0] = HIP_POSITIONS_MM[:, 0] + LEG_X_SIGN * u
-    out[:, 1] = HIP_POSITIONS_MM[:, 1] + LEG_Y_SIGN * (-z * np.sin(ab))
-    out[:, 2] = z * np.cos(ab)
-    return out
+    return np.array(foot_positions_list(leg_angles_rad))
 
 
 def ground_plane(feet_mm: np.ndarray) -> tuple[float, float, float]:

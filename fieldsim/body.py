@@ -2,7 +2,7 @@
 
 Each physics step :meth:`BodyModel.step` takes the servos' *true* leg angles and
 
-1. runs the leg forward kinematics (:func:`ers7.kinematics.foot_positions_mm`);
+1. runs the leg forward kinematics (:func:`ers7.kinematics.foot_positions_list`);
 2. finds the feet on the ground and the body's attitude from them: with three or more feet in
    contact the ground is the plane through them; with two (a trot's diagonal pair) the plane is
    the smallest change of the last one that puts both on the ground -- the rotation about the
@@ -262,7 +262,7 @@ class BodyModel:
         """
         if not dt_s > 0:
             raise ValueError(f"body step dt_s must be positive, got {dt_s!r}")
-        feet = kinematics.foot_positions_mm(leg_angles_rad[: spec.LEG_JOINT_COUNT]).tolist()
+        feet = kinematics.foot_positions_list(leg_angles_rad[: spec.LEG_JOINT_COUNT])
         p = self.params
         mu = p.mu if mu is None else mu
         if self.fallen:
