@@ -29,7 +29,7 @@ from ers7.contract import (BODY_NODE, HEARTBEAT_RUNTIME_ID, HEARTBEAT_PERIOD_TIC
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
 from fieldsim.drivers import WorldDriver
-from fieldsim.servo import ServoBank, ServoParams
+from fieldsim.servo import ServoBank, ServoParams, _clip
 from fieldsim.world import EmptyWorld, SensorFrame, World
 
 _log = logging.getLogger("ers7.body")
@@ -159,7 +159,7 @@ class VirtualERS7:
             self.bus.set_tick(self.tick)
         s = self.servos
         self._send(self._m_sync, (self.tick, self.sim_time_us))
-        measured = np.clip(s.measured_rad(), -2.3562, 2.3562)
+        measured = _clip(s.measured_rad(), -2.3562, 2.3562)
         self._send(self._m_state, (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated)))
         if self.camera is not None:
             # the camera node shares this node's bus connection; its frames are its own

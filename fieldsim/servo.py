@@ -42,6 +42,11 @@ import numpy as np
 
 from ers7 import spec
 
+try:  # np.clip's own ufunc: the np.clip wrapper costs ~1.7 us a call, four calls a tick
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover -- numpy < 2
+    _clip = np.clip
+
 
 @dataclass(frozen=True)
 class ServoParams:
@@ -103,15 +108,17 @@ class ServoBank:
         self.speed_down_rad_s = self.max_speed_rad_s.copy()
         self.load_nm = np.zeros(spec.JOINT_COUNT)
         self.supply_mv = params.reference_mv
+        self._alpha_key = None  # (dt_s, lag_s) of the cached lag factor
+        self._alpha = 0.0
 
     def command(self, setpoint_rad) -> None:
         """Take new setpoints; out-of-limit values are clamped and flagged as faults."""
         sp = np.asarray(setpoint_rad, dtype=float)
         if sp.shape != (spec.JOINT_COUNT,):
             raise ValueError(f"expected {spec.JOINT_COUNT} setpoints, got shape {sp.shape}")
-        clipped = np.clip(sp, self.min_rad, self.max_rad)
+        clipped = _clip(sp, self.min_rad, self.max_rad)
         self.fault = clipped != sp
-        self.clamped_commands += int(self.fault.sum())
+        self.clamped_commands += int(np.count_nonzero(self.fault))
         self.setpoint_rad = clipped
 
     def block(self, joint: int, lo_rad: float = -np.inf, hi_rad: float = np.inf) -> None:
@@ -164,19 +171,22 @@ class ServoBank:
     def step(self, dt_s: float) -> None:
         """Advance the servos by ``dt_s`` seconds (exact first-order response, then the caps)."""
         p = self.params
-        alpha = 1.0 - np.exp(-dt_s / p.lag_s)
+        if self._alpha_key != (dt_s, p.lag_s):  # the physics dt never changes: exp once
+            self._alpha_key = (dt_s, p.lag_s)
+            self._alpha = 1.0 - np.exp(-dt_s / p.lag_s)
+        alpha = self._alpha
         goal = self.setpoint_rad
         if p.tracking_noise_rad > 0:
             rho = math.exp(-dt_s / p.tracking_corr_s)
             self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
                                * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
-            goal = np.clip(goal + self._track_rad, self.min_rad, self.max_rad)
+            goal = _clip(goal + self._track_rad, self.min_rad, self.max_rad)
         want = (goal - self.angle_rad) * alpha
         lo = self.speed_down_rad_s * -dt_s
         hi = self.speed_up_rad_s * dt_s
-        move = np.clip(want, lo, hi)
+        move = _clip(want, lo, hi)
         new = self.angle_rad + move
-        blocked = np.clip(new, self._block_lo, self._block_hi)
+        blocked = _clip(new, self._block_lo, self._block_hi)
         self.saturated = (move != want) | (blocked != new)
         self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
         self.angle_rad = blocked
@@ -190,4 +200,4 @@ class ServoBank:
     @staticmethod
     def bits(mask: np.ndarray) -> int:
         """Pack a per-joint boolean mask into the bus's bit field (bit i = joint i)."""
-        return int(np.dot(mask.astype(np.int64), 1 << np.arange(spec.JOINT_COUNT)))
+        return int.from_bytes(np.packbits(np.asarray(mask, dtype=bool), bitorder="little").tobytes(), "little")

@@ -67,6 +67,8 @@ class BallFilter:
         self.t_s: float | None = None
         self.last_seen_s: float | None = None
         self.updates = 0
+        self._predict_key = None  # (dt, q) of the cached transition and process noise
+        self._F = self._Q = None
 
     def predict(self, t_s: float) -> None:
         """Advance to sim time ``t_s``; raises ``ValueError`` if time runs backward."""
@@ -78,12 +80,15 @@ class BallFilter:
             raise ValueError(f"ball filter time went backward: {self.t_s!r} -> {t_s!r} s")
         if dt <= 0:
             return
-        F = np.eye(4)
-        F[0, 2] = F[1, 3] = dt
         q = self.params.accel_noise_mm_s2 ** 2
-        G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+        if self._predict_key != (dt, q):  # dt is one tick nearly always: build F and Q once
+            F = np.eye(4)
+            F[0, 2] = F[1, 3] = dt
+            G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+            self._F, self._Q, self._predict_key = F, q * (G @ G.T), (dt, q)
+        F = self._F
         self.x = F @ self.x
-        self.P = F @ self.P @ F.T + q * (G @ G.T)
+        self.P = F @ self.P @ F.T + self._Q
         self.t_s = t_s
 
     def update(self, t_s: float, x_mm: float, y_mm: float) -> None:
