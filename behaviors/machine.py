@@ -238,9 +238,9 @@ class Machine:
                 raise MachineError(f"{self._prefix}{self._current}: more than {MAX_CHAIN} transitions "
                                    f"in one tick at t = {t_s:.3f} s (a loop?): {tail}")
             self._switch(taken.target, taken.reason_text(view))
-        s = self.states[self._current]
+        # no transition since ``view`` was taken (conditions only read it): the action sees it too
         if s.action is not None:
-            s.action(self.view())
+            s.action(view)
         if s.sub is not None:
             s.sub.tick(t_s)
 

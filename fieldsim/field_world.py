@@ -474,9 +474,9 @@ class FieldWorld(World):
                 else:
                     self._head_far = val
         ax, ay, az = bs.accel_m_s2
-        noise = rng.normal(0.0, p.accel_noise_m_s2, 3)
+        noise = rng.normal(0.0, p.accel_noise_m_s2, 3).tolist()
         lim = spec.ACCEL_RANGE_M_S2
-        accel = tuple(min(lim, max(-lim, float(v + e))) for v, e in zip((ax, ay, az), noise))
+        accel = tuple(min(lim, max(-lim, v + e)) for v, e in zip((ax, ay, az), noise))
         return SensorFrame(chest_ir_mm=self._chest_ir, head_near_ir_mm=self._head_near,
                            head_far_ir_mm=self._head_far, accel_m_s2=accel, paws=bs.contacts,
                            battery_pct=self.battery.pct, battery_mv=self.battery.mv)
