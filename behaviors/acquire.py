@@ -67,6 +67,9 @@ from .supervisor import StuckDetector, lost_for_s
 
 OUTCOMES = ("captured", "knocked_by_head", "bumped_by_body", "missed", "lost_ball", "timeout",
             "fell", "stuck")
+#: What ground truth may say besides an outcome: the capture sensor was wrong -- it said captured
+#: and the ball was not held (``not_held``: a noisy chest IR), or the reverse (``held_but_missed``).
+TRUTH_LABELS = OUTCOMES + ("not_held", "held_but_missed")
 CAPTURE_SENSORS = ("head_tilt", "chest_ir")
 _TILT1 = spec.joint_index("neck_tilt1")
 
@@ -452,8 +455,8 @@ class AcquisitionTrials:
     def _append_result(self, outcome: str, detail: str, t_s: float, kick: str | None = None) -> None:
         index = len(self.log.results)
         truth = self.truth_hook(index, outcome) if self.truth_hook is not None else None
-        if truth is not None and truth not in OUTCOMES:
-            raise ValueError(f"ground_truth_outcome returned {truth!r}; valid: {', '.join(OUTCOMES)}")
+        if truth is not None and truth not in TRUTH_LABELS:
+            raise ValueError(f"ground_truth_outcome returned {truth!r}; valid: {', '.join(TRUTH_LABELS)}")
         self.log.append(TrialResult(index, outcome, truth, detail, self._trial_start_s, t_s,
                                     self.config.capture_sensor, kick))
         self._trial_open = False

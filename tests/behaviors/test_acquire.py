@@ -248,6 +248,17 @@ def test_policies_and_config_validate_naming_the_bad_value():
         AcquisitionPolicy4.from_dict(p.to_dict())
 
 
+@pytest.mark.parametrize("label", ["not_held", "held_but_missed"])
+def test_ground_truth_may_say_the_capture_sensor_was_wrong(label):
+    # the launcher's labeller says so when a noisy chest IR reads a capture that is not held
+    w = FakeWorld(body_mm=100.0)
+    c, _, _ = acquisition(LEARNED, w.percepts, trials=1)
+    c.behavior.truth_hook = lambda i, o: label
+    w.run(c, 20000)
+    assert c.finished and [r.truth for r in c.results.results] == [label]
+    assert c.report_dict()["outcomes_truth"] == {label: 1}
+
+
 def test_a_ground_truth_hook_returning_an_unknown_label_is_refused():
     w = FakeWorld(body_mm=100.0)
     c, _, _ = acquisition(LEARNED, w.percepts)
