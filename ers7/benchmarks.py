@@ -137,15 +137,18 @@ def bench_motion(ticks: int = 3000) -> dict:
         return w
 
     stand = MotionEngine(gait).step(0.0)
-    with open_bus("virtual:bench-motion") as b1, open_bus("virtual:bench-motion") as b2:
-        node = VirtualERS7(b1, np.random.default_rng(0), fresh_world(), initial_rad=stand)
-        link = Link(b2, WalkController(gait, stand_s=0.0))
-        t0 = time.perf_counter()
-        for _ in range(ticks):
-            lockstep_tick(node, link)
-        out["full_tick_us"] = round((time.perf_counter() - t0) / ticks * 1e6, 1)
-        out["falls"] = node.world.ground_truth()["falls"]
-        node.close()
+    # the whole tick on python-can's virtual bus (the documented default) and on our local one
+    for key, url in (("virtual_full_tick_us", "virtual:bench-motion"), ("full_tick_us", "local:bench-motion")):
+        with open_bus(url) as b1, open_bus(url) as b2:
+            node = VirtualERS7(b1, np.random.default_rng(0), fresh_world(), initial_rad=stand)
+            link = Link(b2, WalkController(gait, stand_s=0.0))
+            t0 = time.perf_counter()
+            for _ in range(ticks):
+                lockstep_tick(node, link)
+            out[key] = round((time.perf_counter() - t0) / ticks * 1e6, 1)
+            out["falls"] = node.world.ground_truth()["falls"]
+            node.close()
+    out["bus"] = "local"
 
     eng = MotionEngine(gait)
     eng.request(Walk())
