@@ -57,13 +57,32 @@ from runtime.frames import TickInput
 from runtime.motion import Capture, HeadPosture, Kick, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.motion.scripts import CAPTURE_POSE_RAD
-from ers7 import spec
+from ers7 import kinematics, spec
 
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
 from .percepts import PerceptSource, Pose2D
 from .results import Event, ResultLog
 from .supervisor import StuckDetector, lost_for_s
+
+def chest_ir_floor_mm(leg_angles_rad) -> float | None:
+    """Where the chest IR's ray meets the floor (mm along the ray), from the measured leg angles.
+
+    The robot's own estimate: the feet (forward kinematics) define the floor; the sensor sits at
+    ``spec.CHEST_IR_X_MM`` ahead of the body centre, at the centre's height (an assumption, as in
+    the simulator: ``ers7.spec`` gives no height), aimed ``CHEST_IR_DOWN_RAD`` below the body's
+    x axis.  None when the ray does not reach the floor.
+    """
+    feet = kinematics.foot_positions_mm(leg_angles_rad)
+    c, a, _ = kinematics.ground_plane(feet)
+    floor_c = c - spec.FOOT_DIAMETER_MM / 2  # pad centres sit a pad radius above the floor
+    dx, dz = math.cos(spec.CHEST_IR_DOWN_RAD), -math.sin(spec.CHEST_IR_DOWN_RAD)
+    den = dz - a * dx
+    if den >= 0:
+        return None
+    t = (floor_c + a * spec.CHEST_IR_X_MM) / den
+    return t if t > 0 else None
+
 
 OUTCOMES = ("captured", "knocked_by_head", "bumped_by_body", "missed", "lost_ball", "timeout",
             "fell", "stuck")
@@ -308,6 +327,7 @@ class AcquisitionTrials:
         self._captured: bool | None = None
         self._capture_start_dist = math.inf
         self._chest: list[tuple[float, float | None]] = []
+        self._chest_blind_checks = 0  # capture checks where the floor itself reads near
         self._min_dist = math.inf
         self._scan_sign = 1.0
         self._settled_at: float | None = None
@@ -577,8 +597,15 @@ class AcquisitionTrials:
         reads = [r for (ts, r) in self._chest if t - ts <= c.chest_window_s]
         near = [r for r in reads if r is not None and r < c.chest_ir_capture_mm]
         held = bool(reads) and 2 * len(near) >= len(reads) and len(near) > 0
-        return held, (f"chest IR near (< {c.chest_ir_capture_mm} mm) in {len(near)} of "
-                      f"{len(reads)} ticks of the last {c.chest_window_s} s")
+        detail = (f"chest IR near (< {c.chest_ir_capture_mm} mm) in {len(near)} of "
+                  f"{len(reads)} ticks of the last {c.chest_window_s} s")
+        # The seeds' rule, kept as is; but say when the floor itself reads near from this stance
+        floor = chest_ir_floor_mm(self.inp.joints.angles_rad[:12])
+        if floor is not None and floor < c.chest_ir_capture_mm:
+            self._chest_blind_checks += 1
+            detail += (f"; but the floor is {floor:.0f} mm along the ray from this stance, nearer "
+                       f"than {c.chest_ir_capture_mm} mm: the chest IR cannot tell")
+        return held, detail
 
     # --- not captured: where did it go? ---------------------------------------------------
 
@@ -638,6 +665,13 @@ class AcquisitionTrials:
             if r.truth is not None:
                 truth[r.truth] = truth.get(r.truth, 0) + 1
         captures = outcomes["captured"]
+        warnings = []
+        if self._chest_blind_checks:
+            warnings.append(
+                f"{self._chest_blind_checks} chest-IR capture checks were made from a stance whose "
+                f"floor lies nearer than chest_ir_capture_mm along the sensor's ray: there the "
+                "chest IR reads near with or without a ball, and its captures are no evidence "
+                "(use capture_sensor = \"head_tilt\", or a gait that stands higher in front)")
         return {
             "policy": self.policy.to_dict(), "capture_sensor": self.config.capture_sensor,
             "trials": len(rs), "captures": captures,
@@ -645,4 +679,6 @@ class AcquisitionTrials:
             "outcomes": outcomes, "outcomes_truth": truth or None,
             "captures_truth": truth.get("captured") if truth else None,
             "kicks": {s: sum(1 for r in rs if r.kick == s) for s in ("left", "right")},
+            "chest_ir_blind_checks": self._chest_blind_checks,
+            "warnings": warnings,
         }

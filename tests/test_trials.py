@@ -59,6 +59,18 @@ def test_the_seed_000_learned_policy_pinches_a_ball_straight_ahead_at_full_speed
     assert r["outcomes"]["captured"] == 1 and r["outcomes_truth"] == {"captured": 1}
 
 
+def test_a_chest_ir_run_from_a_low_stance_warns_that_the_sensor_cannot_tell(tmp_path, channel_name):
+    # the Fig 7 learned gait stands 75 mm high in front: the chest IR's ray meets the floor nearer
+    # than the 110 mm "ball" threshold, so the seeds' chest-IR rule reads near with or without a ball
+    sc = shortened(tmp_path, "acquire-one.toml", **{"trials = 1": 'trials = 1\ncapture_sensor = "chest_ir"'})
+    r = run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=0)
+    assert r["capture_sensor"] == "chest_ir" and r["trials"] == 1
+    assert r["chest_ir_blind_checks"] == 1
+    assert len(r["warnings"]) == 1 and "no evidence" in r["warnings"][0]
+    blind = [x for x in r["results"] if "the chest IR cannot tell" in x["detail"]]
+    assert len(blind) == 1
+
+
 def test_trials_need_the_camera(tmp_path):
     sc = shortened(tmp_path, "acquire.toml", **{"camera = true": "camera = false"})
     with pytest.raises(ConfigError, match="camera = true"):

@@ -265,3 +265,18 @@ def test_a_ground_truth_hook_returning_an_unknown_label_is_refused():
     c.behavior.truth_hook = lambda i, o: "teleported"
     with pytest.raises(ValueError, match="'teleported'; valid: captured"):
         w.run(c, 20000)
+
+
+def test_the_chest_ir_floor_estimate_grows_as_the_front_rises():
+    import dataclasses
+
+    import numpy as np
+
+    from behaviors.acquire import chest_ir_floor_mm
+    from runtime.motion import GaitParams, MotionEngine
+
+    low = np.array(MotionEngine(GaitParams.kohl_stone_learned()).step(0.0))[:12]
+    floor_low = chest_ir_floor_mm(low)
+    assert 60.0 < floor_low < 110.0  # under the 110 mm capture threshold: the sensor cannot tell
+    high = MotionEngine(dataclasses.replace(GaitParams.kohl_stone_learned(), front_height_mm=105.0)).step(0.0)
+    assert chest_ir_floor_mm(np.array(high)[:12]) > floor_low + 20.0
