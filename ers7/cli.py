@@ -103,6 +103,40 @@ def cmd_bench_trial(a) -> int:
     return 0
 
 
+def _seed_list(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise SystemExit(f"ers7 bench landing: --seeds {text!r} must be integers separated by commas") from None
+    if not seeds:
+        raise SystemExit(f"ers7 bench landing: --seeds {text!r} names no seed")
+    return seeds
+
+
+def cmd_bench_landing(a) -> int:
+    from ers7.benchmarks import bench_landing
+
+    trials, seeds = (4, (1,)) if a.quick else (a.trials, _seed_list(a.seeds))
+    r = bench_landing(trials=trials, seeds=seeds, capture_sensor=a.sensor, gait=a.gait, robots=a.robots,
+                      progress=not a.json)
+    if a.json:
+        _emit(r, True)
+        return 0
+    print(f"gait {r['gait']}, capture sensor {r['capture_sensor']}, {r['trials_per_seed']} trials x "
+          f"seeds {', '.join(map(str, r['seeds']))}")
+    print(f"{'policy':<24} {'per seed':<18} {'captures':>10} {'rate':>6}  {'Wilson 95 %':<13} {'truth':>6}")
+    for label, p in r["policies"].items():
+        per = " / ".join(map(str, p["per_seed"]))
+        lo, hi = p["wilson95"]
+        print(f"{label:<24} {per:<18} {p['captures']:>4}/{p['trials']:<5} {p['rate']:>6.0%}  "
+              f"{lo:.0%}-{hi:.0%}{'':<5} {p['captures_truth']:>6}")
+    print(f"expected: {r['expected']}")
+    for w in r["warnings"]:
+        print(f"warning: {w}")
+    print(f"wall_time_s: {r['wall_time_s']}")
+    return 0
+
+
 def cmd_bench_landscape(a) -> int:
     from ers7.landscape import bench_landscape
 
@@ -181,6 +215,17 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--no-profile", action="store_true", help="skip the profiled run that gives cost shares")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_trial)
+
+    q = bench.add_parser("landing", help="where acquisition lands: the seeds' initial vs learned policies")
+    q.add_argument("--trials", type=int, default=24, help="trials per policy and seed (default 24)")
+    q.add_argument("--seeds", default="1,2,3,4", help="trial seeds, comma-separated (default 1,2,3,4)")
+    q.add_argument("--sensor", default="head_tilt", choices=("head_tilt", "chest_ir"),
+                   help="capture sensor: head_tilt compares seed 000's policies, chest_ir seed 001's")
+    q.add_argument("--gait", default="kohl_stone_learned", help="gait TOML or shipped name")
+    q.add_argument("--robots", type=int, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_landing)
 
     q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
     q.add_argument("--seed", type=int, default=0)

@@ -131,10 +131,17 @@ class AcquisitionTask(_ScenarioTask):
         self._experimenter = "[experimenter]" + base.split("[experimenter]")[1]
         self.trials, self.capture_sensor, self.gait, self.timeout = int(trials), capture_sensor, gait, trial_timeout_s
 
-    def __call__(self, policy: Mapping[str, float], seed: int) -> float:
+    def report(self, policy: Mapping[str, float], seed: int) -> dict:
+        """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""
         pol = ", ".join(f"{k} = {float(policy[k])!r}" for k in self.space.names)
-        text = (self._head + f'[acquire]\ngait = "{self.gait}"\ncapture_sensor = "{self.capture_sensor}"\n'
+        # room for every trial to run to its timeout, so the time limit never cuts a trial short
+        head = self._head.replace("max_robot_time_s = 1200.0",
+                                  f"max_robot_time_s = {max(1200.0, self.trials * (self.timeout + 10.0) + 60.0)}")
+        text = (head + f'[acquire]\ngait = "{self.gait}"\ncapture_sensor = "{self.capture_sensor}"\n'
                 f"trials = {self.trials}\ntrial_timeout_s = {self.timeout}\npolicy = {{ {pol} }}\n\n"
                 + self._experimenter)
-        r = self._run(text, seed)
+        return self._run(text, seed)
+
+    def __call__(self, policy: Mapping[str, float], seed: int) -> float:
+        r = self.report(policy, seed)
         return float(r["captures"]) / float(r["trials"])
