@@ -283,7 +283,8 @@ def _landing_run(job: tuple) -> dict:
     return {"policy": label, "seed": seed, "trials": r["trials"], "captures": r["captures"],
             "captures_truth": truth.get("captured", 0),
             "outcomes": {k: v for k, v in r["outcomes"].items() if v},
-            "outcomes_truth": truth, "warnings": r.get("warnings", []), "robot_time_s": r["robot_time_s"]}
+            "outcomes_truth": truth, "chest_ir_blind_checks": r.get("chest_ir_blind_checks", 0),
+            "robot_time_s": r["robot_time_s"]}
 
 
 def bench_landing(trials: int = 24, seeds=(1, 2, 3, 4), capture_sensor: str = "head_tilt",
@@ -336,7 +337,12 @@ def bench_landing(trials: int = 24, seeds=(1, 2, 3, 4), capture_sensor: str = "h
         policies[label] = {"policy": pol, "trials": n, "captures": k, "rate": round(k / n, 3),
                            "wilson95": [round(lo, 3), round(hi, 3)], "captures_truth": kt,
                            "per_seed": [c["captures"] for c in mine]}
-    warnings = sorted({w for c in cells for w in c["warnings"]})
+    warnings = []
+    blind = sum(c["chest_ir_blind_checks"] for c in cells)
+    if blind:
+        warnings.append(f"{blind} chest-IR capture checks in {sum(c['trials'] for c in cells)} trials were made "
+                        "from a stance whose floor lies nearer than chest_ir_capture_mm along the sensor's "
+                        "ray: the robot's counts are no evidence there (docs/behaviors.md)")
     return {"gait": gait, "capture_sensor": capture_sensor, "trials_per_seed": trials, "seeds": list(seeds),
             "policies": policies, "cells": cells, "warnings": warnings,
             "expected": ("initial roughly 15-45 %; the learned policy clearly better (seed 000 Table 3, "
