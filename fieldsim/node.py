@@ -58,7 +58,8 @@ class BodyStats:
     lockstep_timeouts: int = 0  # lockstep: no TickDone within lockstep_timeout_s of wall time
     tx_errors: int = 0
     rejected: dict = field(default_factory=dict)
-    #: real time only: wall ms from this tick's Sync to its JointCommand, per answered tick
+    #: real time only: wall ms from a tick's Sync to its JointCommand, per answered tick -- on
+    #: time or late (a late one is timed from its own tick's Sync, up to _LATENCY_HISTORY ticks back)
     command_latency_ms: list = field(default_factory=list)
 
     def latency_summary(self) -> dict:
@@ -70,6 +71,10 @@ class BodyStats:
                 "command_latency_ms_p99": round(float(np.percentile(lat, 99)), 3),
                 "command_latency_ms_max": round(float(lat.max()), 3),
                 "command_jitter_ms_sd": round(float(lat.std()), 3)}
+
+
+#: Real time: how many ticks back a late command is still timed from its own Sync.
+_LATENCY_HISTORY = 64
 
 
 class VirtualERS7:
@@ -108,6 +113,7 @@ class VirtualERS7:
         self._tick_done = False
         self._heartbeats = 0
         self._published_wall = 0.0
+        self._published_walls: dict[int, float] = {}  # real time: tick -> wall time of its Sync
         self._m_sync = self.codec.message("Sync")
         self._m_state = self.codec.message("JointState")
         self._m_sensors = self.codec.message("Sensors")
@@ -155,6 +161,9 @@ class VirtualERS7:
         self._have_command = False
         self._tick_done = False
         self._published_wall = time.monotonic() if self.clock == "realtime" else 0.0
+        if self.clock == "realtime":
+            self._published_walls[self.tick] = self._published_wall
+            self._published_walls.pop(self.tick - _LATENCY_HISTORY, None)
         if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
             self.bus.set_tick(self.tick)
         s = self.servos
@@ -201,9 +210,12 @@ class VirtualERS7:
                 if self.clock == "realtime":
                     self.stats.command_latency_ms.append((time.monotonic() - self._published_wall) * 1e3)
             elif self.clock == "realtime" and tick < self.tick:
-                # real time uses the latest command even if it is late; count it
+                # real time uses the latest command even if it is late; count it, and time it
                 self.servos.command(values[1:])
                 self.stats.late_commands += 1
+                sent = self._published_walls.get(tick)
+                if sent is not None:
+                    self.stats.command_latency_ms.append((time.monotonic() - sent) * 1e3)
             else:
                 self.stats.late_commands += 1
         elif fid == TICK_DONE_ID:

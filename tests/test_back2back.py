@@ -187,6 +187,8 @@ class BackToBack:
             assert st.overruns >= 30  # behind on (nearly) every tick
             # and still it took the runtime's commands, late or not
             assert st.commands + st.late_commands >= 30, (st.commands, st.late_commands)
+            # and each answered tick, late ones too, is timed from its own Sync
+            assert len(st.command_latency_ms) >= 30 and st.latency_summary()["command_latency_ms_mean"] > 0
 
 
 def test_a_lockstep_timeout_must_be_positive():
