@@ -19,13 +19,17 @@ def channel_name() -> str:
 
 
 @pytest.fixture(autouse=True)
-def _no_leaked_virtual_buses():
-    """Fail a test that leaves a python-can virtual bus open (every bus is a context manager)."""
+def _no_leaked_in_process_buses():
+    """Fail a test that leaves a python-can virtual or a local bus open (every bus is a context
+    manager)."""
     from can.interfaces import virtual
 
-    before = {k: len(v) for k, v in virtual.channels.items()}
+    from ers7.contract import bus as bus_mod
+
+    registries = {"virtual": virtual.channels, "local": bus_mod.local_channels}
+    before = {kind: {k: len(v) for k, v in reg.items()} for kind, reg in registries.items()}
     yield
-    leaked = {k: len(v) - before.get(k, 0) for k, v in virtual.channels.items()
-              if len(v) > before.get(k, 0)}
+    leaked = {f"{kind}:{k}": len(v) - before[kind].get(k, 0)
+              for kind, reg in registries.items() for k, v in reg.items() if len(v) > before[kind].get(k, 0)}
     if leaked:
-        pytest.fail(f"test leaked open virtual buses: {leaked}")
+        pytest.fail(f"test leaked open in-process buses: {leaked}")

@@ -24,17 +24,6 @@ from .test_back2back import BackToBack
 BACKENDS = ("virtual", "local")
 
 
-@pytest.fixture(autouse=True)
-def _no_leaked_local_buses():
-    """Fail a test that leaves a local bus open (the suite's fixture watches virtual ones)."""
-    before = {k: len(v) for k, v in bus_mod.local_channels.items()}
-    yield
-    leaked = {k: len(v) - before.get(k, 0) for k, v in bus_mod.local_channels.items()
-              if len(v) > before.get(k, 0)}
-    if leaked:
-        pytest.fail(f"test leaked open local buses: {leaked}")
-
-
 def fd_frame(fid=0x20, data=bytes(range(48)), ts=1.25):
     return can.Message(arbitration_id=fid, data=data, is_fd=True, is_extended_id=False, timestamp=ts,
                        bitrate_switch=True)
