@@ -102,7 +102,10 @@ def mutate(
     """Each gene of vector ``x`` moves, with probability ``rate``, by ε·clip(z, −3, 3)/3."""
     hit = rng.random(x.shape) < rate
     z = np.clip(rng.standard_normal(x.shape), -3.0, 3.0) / 3.0
-    return x + hit * z * epsilon
+    m = x + hit * z * epsilon
+    # a draw clipped at 3 sigma moves exactly epsilon, and rounding x + epsilon can land one ulp
+    # beyond it: step those back so the move, as stored, stays within epsilon
+    return np.where(np.abs(m - x) > epsilon, np.nextafter(m, x), m)
 
 
 def crossover(rng: np.random.Generator, a: np.ndarray, b: np.ndarray, points: int) -> np.ndarray:
