@@ -103,6 +103,31 @@ def ground_plane(feet_mm: np.ndarray) -> tuple[float, float, float]:
     return float(c), float(a), float(b)
 
 
+def plane_slopes(pts) -> tuple[float, float] | None:
+    """Slopes (a, b) of the least-squares plane z = c + a x + b y through 3-D points (plain floats).
+
+    The normal equations in centred coordinates -- the solution :func:`ground_plane` finds by
+    SVD, without numpy on a few points.  None when the points are (nearly) in a line:
+    det <= 1e-9 (sxx + syy)^2, so the test does not depend on the units.
+    """
+    n = len(pts)
+    sx = sum(p[0] for p in pts) / n
+    sy = sum(p[1] for p in pts) / n
+    sz = sum(p[2] for p in pts) / n
+    xx = xy = yy = xz = yz = 0.0
+    for x, y, z in pts:
+        dx, dy, dz = x - sx, y - sy, z - sz
+        xx += dx * dx
+        xy += dx * dy
+        yy += dy * dy
+        xz += dx * dz
+        yz += dy * dz
+    det = xx * yy - xy * xy
+    if not det > 1e-9 * (xx + yy) ** 2:
+        return None
+    return (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
+
+
 def up_vector_in_body(a: float, b: float) -> np.ndarray:
     """Unit 'up' (the ground normal) in the body frame for a ground plane with slopes a, b."""
     n = np.array([-a, -b, 1.0])

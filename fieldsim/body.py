@@ -130,26 +130,6 @@ def _plane3(p, q, r):
     return a, b
 
 
-def _plane_lsq(pts):
-    """Least-squares plane slopes (a, b) through 4 points (z = c + a x + b y); None if degenerate."""
-    n = len(pts)
-    sx = sum(p[0] for p in pts) / n
-    sy = sum(p[1] for p in pts) / n
-    sz = sum(p[2] for p in pts) / n
-    xx = xy = yy = xz = yz = 0.0
-    for x, y, z in pts:
-        dx, dy, dz = x - sx, y - sy, z - sz
-        xx += dx * dx
-        xy += dx * dy
-        yy += dy * dy
-        xz += dx * dz
-        yz += dy * dz
-    det = xx * yy - xy * xy
-    if abs(det) < 1e-9:
-        return None
-    return (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
-
-
 #: Feet in counter-clockwise order around the body (LF, LH, RH, RF): any subset of a convex
 #: quadrilateral taken in this order stays in convex order, so no hull sort is needed.
 _CCW = (0, 2, 3, 1)
@@ -235,7 +215,7 @@ class BodyModel:
     def _fit_attitude(self, feet, cand):
         pts = [feet[i] for i in cand]
         if len(pts) >= 3:
-            ab = _plane3(*pts) if len(pts) == 3 else _plane_lsq(pts)
+            ab = _plane3(*pts) if len(pts) == 3 else kinematics.plane_slopes(pts)
             if ab is not None:
                 self._a, self._b = ab
         elif len(pts) == 2:
@@ -269,7 +249,7 @@ class BodyModel:
             self.joint_load_nm = _NO_LOAD
             return self._lying(feet, dt_s)
         if not self._settled:
-            ab = _plane_lsq(feet)
+            ab = kinematics.plane_slopes(feet)
             self._a, self._b = ab if ab is not None else (0.0, 0.0)
             c = self._lowest_c(feet)
             self.height_mm = -c / math.sqrt(1 + self._a ** 2 + self._b ** 2)

@@ -111,27 +111,13 @@ def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def _plane_slopes(feet_mm: np.ndarray) -> tuple[float, float]:
-    """Slopes (a, b) of the least-squares plane z = c + a x + b y through the feet: the normal
-    equations in centred coordinates, the solution ``kinematics.ground_plane`` finds by SVD.
-    Feet in a line (no unique plane) fall back to that (minimum-norm) solution."""
-    pts = feet_mm.tolist()
-    k = len(pts)
-    xm = sum(p[0] for p in pts) / k
-    ym = sum(p[1] for p in pts) / k
-    zm = sum(p[2] for p in pts) / k
-    sxx = sxy = syy = sxz = syz = 0.0
-    for x, y, z in pts:
-        x, y, z = x - xm, y - ym, z - zm
-        sxx += x * x
-        sxy += x * y
-        syy += y * y
-        sxz += x * z
-        syz += y * z
-    det = sxx * syy - sxy * sxy
-    if not det > 1e-9 * (sxx + syy) ** 2:
+    """Slopes (a, b) of the least-squares plane through the feet; feet in a line (no unique
+    plane) fall back to ``kinematics.ground_plane``'s minimum-norm solution."""
+    ab = kinematics.plane_slopes(feet_mm.tolist())
+    if ab is None:
         _, a, b = kinematics.ground_plane(feet_mm)
         return a, b
-    return (sxz * syy - syz * sxy) / det, (syz * sxx - sxz * sxy) / det
+    return ab
 
 
 @dataclass(frozen=True)
