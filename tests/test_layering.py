@@ -1,51 +1,174 @@
-"""The architecture's one hard rule: the runtime never imports fieldsim (and vice versa)."""
+"""The house's floors: which package may import which, and no import cycles between modules.
+
+The graph is read from the source (``ast``), every import counted wherever it is written --
+module level, inside a function, under ``TYPE_CHECKING`` -- because a function-level import is
+still a dependency, only a hidden one.  ``from pkg import name`` is an edge to ``pkg.name`` when
+that is a module, else to ``pkg``.
+"""
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
-
-import pytest
+from pathlib import Path
 
 from .conftest import ROOT
 
+#: the floors, bottom up; a package may import itself and the packages listed for it, nothing else
+ALLOWED = {
+    "ers7": set(),                                   # the ground: what an ERS-7 is, and its bus contract
+    "vision": {"ers7"},
+    "fieldsim": {"ers7", "vision"},                  # the world and the hardware
+    "runtime": {"ers7", "vision"},                   # the onboard software
+    "behaviors": {"ers7", "vision", "runtime"},
+    "learner": {"ers7"},
+    "lab": {"ers7", "vision", "fieldsim", "runtime", "behaviors", "learner"},   # the experimenter's bench
+}
+PACKAGES = tuple(ALLOWED)
+FACTORY_PATH = re.compile(r"^[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*$")
 
-def imported_modules(package: str) -> dict[str, set[str]]:
-    out = {}
-    for path in (ROOT / package).rglob("*.py"):
-        names = set()
+
+def module_name(path: Path, root: Path = ROOT) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def project_modules(root: Path = ROOT) -> dict[str, Path]:
+    return {module_name(p, root): p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py"))}
+
+
+def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
+    """Module -> the project modules it imports (anywhere in its source)."""
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        is_pkg = path.name == "__init__.py"
+        here = name.split(".") if is_pkg else name.split(".")[:-1]
+        targets: set[str] = set()
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.Import):
-                names |= {a.name for a in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names.add(node.module)
-        out[str(path.relative_to(ROOT))] = names
+                targets |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = here[: len(here) - (node.level - 1)]
+                    base = ".".join(anchor + ([base] if base else []))
+                for a in node.names:
+                    sub = f"{base}.{a.name}" if base else a.name
+                    targets.add(sub if sub in modules else base)
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and FACTORY_PATH.match(node.value):
+                # "module:attr" names a factory to import later (a registry entry): still an edge
+                targets.add(node.value.split(":")[0])
+        graph[name] = {t for t in targets if t in modules and t != name}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    sys.setrecursionlimit(max(10_000, sys.getrecursionlimit()))
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
     return out
 
 
-@pytest.mark.parametrize("package,forbidden", [("runtime", "fieldsim"), ("behaviors", "fieldsim"),
-                                                ("vision", "fieldsim"), ("learner", "fieldsim"),
-                                                ("fieldsim", "runtime")])
-def test_no_source_file_imports_the_other_side(package, forbidden):
-    bad = {f: sorted(n for n in names if n == forbidden or n.startswith(forbidden + "."))
-           for f, names in imported_modules(package).items()}
-    bad = {f: n for f, n in bad.items() if n}
-    assert not bad, f"{package} must not import {forbidden}: {bad}"
+def forbidden_edges(graph: dict[str, set[str]]) -> list[str]:
+    bad = []
+    for src, targets in sorted(graph.items()):
+        a = src.split(".")[0]
+        for dst in sorted(targets):
+            b = dst.split(".")[0]
+            if b != a and b not in ALLOWED[a]:
+                bad.append(f"{src} -> {dst}")
+    return bad
+
+
+GRAPH = import_graph(project_modules())
+
+
+def test_every_package_imports_only_the_floors_below_it():
+    bad = forbidden_edges(GRAPH)
+    assert not bad, "imports that point up or sideways:\n" + "\n".join(bad)
+
+
+def test_no_import_cycle_between_modules():
+    found = cycles(GRAPH)
+    assert not found, "import cycles (function-level imports included):\n" + "\n".join(" <-> ".join(c) for c in found)
+
+
+def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
+    # the checker itself: a hidden function-level import and a relative import both make edges,
+    # and a two-module cycle through them is found
+    pkg = tmp_path / "lab"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from lab.b import g\n    return g\n")
+    (pkg / "b.py").write_text("from . import a\n\ndef g():\n    return a\n")
+    (pkg / "c.py").write_text('REGISTRY = {"x": "lab.a:f"}\n')
+    graph = import_graph({module_name(p, tmp_path): p for p in sorted(pkg.rglob("*.py"))})
+    assert graph["lab.a"] == {"lab.b"} and graph["lab.b"] == {"lab.a"}
+    assert graph["lab.c"] == {"lab.a"}  # a factory named by its import path
+    assert cycles(graph) == [["lab.a", "lab.b"]]
+
+
+def test_ground_modules_are_only_the_robot_and_its_contract():
+    ground = sorted(m for m in GRAPH if m.split(".")[0] == "ers7")
+    allowed = {"ers7", "ers7.errors", "ers7.spec", "ers7.kinematics", "ers7.validation"}
+    extra = [m for m in ground if m not in allowed and not m.startswith("ers7.contract")]
+    assert not extra, f"ers7/ is the ground (errors, spec, kinematics, contract); these belong above: {extra}"
 
 
 def test_importing_every_runtime_module_loads_no_fieldsim_opencv_or_ray():
     code = (
-        "import importlib, pkgutil, sys, runtime\n"
-        "for m in pkgutil.walk_packages(runtime.__path__, 'runtime.'):\n"
-        "    importlib.import_module(m.name)\n"
-        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('fieldsim', 'cv2', 'ray'))\n"
+        "import importlib, pkgutil, sys, runtime, behaviors\n"
+        "for pkg in (runtime, behaviors):\n"
+        "    for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
+        "        importlib.import_module(m.name)\n"
+        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('fieldsim', 'lab', 'cv2', 'ray'))\n"
         "print(bad); sys.exit(1 if bad else 0)\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_the_launcher_is_where_both_sides_meet():
-    names = imported_modules("ers7")["ers7/launcher.py"]
-    assert any(n.startswith("fieldsim") for n in names) and any(n.startswith("runtime") for n in names)
+def test_importing_the_learner_loads_no_simulator():
+    code = (
+        "import importlib, pkgutil, sys, learner\n"
+        "for m in pkgutil.walk_packages(learner.__path__, 'learner.'):\n"
+        "    if m.name not in ('learner.__main__',):\n"
+        "        importlib.import_module(m.name)\n"
+        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('fieldsim', 'runtime', 'behaviors', 'lab', 'ray'))\n"
+        "print(bad); sys.exit(1 if bad else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
