@@ -6,13 +6,10 @@ have a ``close()``. It must draw all trial randomness from the seed, so every ev
 gives the same numbers. A task is built by a **factory** called with the task's parameters
 (keyword arguments from the ``[task]`` table of an experiment config).
 
-Registering a task is one line. Either add it to ``_BUILTIN`` below (so ``ers7 learn`` and the
-worker processes find it without importing anything first)::
-
-    "gait-speed": ("fieldsim.learning:make_gait_task", "Forward speed of the 12-D trot (mm/s)"),
-
-or call :func:`register_task` from code that runs before the learner does. The factory is
-referred to by its import path, so process-pool and Ray workers can import it themselves.
+The learner's own tasks (abstract functions, COCO) are built in below. Tasks from above -- the
+simulated robot's, in ``lab.tasks`` -- are registered by the code that wires them, with
+:func:`register_task`, before the learner runs; the learner never names them. A factory is
+recorded by its import path, so process-pool and Ray workers import it themselves.
 
 >>> spec = TaskSpec("abstract", {"function": 3, "noise": 0.1})
 >>> task = spec.build()
@@ -52,16 +49,6 @@ _BUILTIN: dict[str, tuple[str, str]] = {
     "bbob-noisy": (
         "learner.bbob:BbobNoisyTask",
         "COCO bbob-noisy function (function=101..130, dimension, instance); needs the coco extra",
-    ),
-    # The simulated robot (the whole stack per evaluation); the factories live beside the
-    # launcher, which may import the simulator -- the learner only names them.
-    "gait-speed": (
-        "ers7.tasks:GaitSpeedTask",
-        "Forward speed (mm/s) of the seed 002 trot on the simulated ERS-7 (traversals, start/finish lines)",
-    ),
-    "acquisition": (
-        "ers7.tasks:AcquisitionTask",
-        "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 (trials, capture_sensor, gait)",
     ),
 }
 _REGISTRY: dict[str, tuple[str, str]] = dict(_BUILTIN)

@@ -70,7 +70,8 @@ def learn(name: str, task_args: list[str]) -> str:
         if out.returncode != 0:
             raise SystemExit(f"ers7 learn {' '.join(task_args)} failed:\n{out.stderr}")
         evals = [json.loads(x) for x in (run_dir / "evaluations.jsonl").read_text().splitlines() if x.strip()]
-        return line(name, evals)
+        # a pool of robots appends evaluations as they finish; the run's content is their set
+        return line(name, sorted(evals, key=lambda e: (e["iteration"], e["candidate"])))
 
 
 def main() -> None:
@@ -79,10 +80,10 @@ def main() -> None:
         if not only or name in only:
             print(line(name, run_json(args)), flush=True)
     if not only or "learn-gait" in only:
-        print(learn("learn-gait", ["--task", "gait-speed", "--optimiser", "policy_gradient", "--budget", "6",
+        print(learn("learn-gait", ["--task", "gait-speed", "--optimiser", "policy_gradient", "--budget", "8", "--optimiser-option", "t=4",
                                    "--seed", "5", "--robots", "2"]), flush=True)
     if not only or "learn-acquire" in only:
-        print(learn("learn-acquire", ["--task", "acquisition", "--optimiser", "hill_climbing", "--budget", "3",
+        print(learn("learn-acquire", ["--task", "acquisition", "--optimiser", "policy_gradient", "--optimiser-option", "t=2", "--budget", "4",
                                       "--seed", "2", "--task-option", "trials=2"]), flush=True)
 
 

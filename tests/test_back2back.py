@@ -19,7 +19,7 @@ from ers7 import spec
 from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, NODE_RUNNING, SENSORS_ID, default_codec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
-from ers7.launcher import lockstep_tick, run_scenario
+from lab.run import lockstep_tick, run_scenario
 from fieldsim.node import VirtualERS7, physics_substeps
 from fieldsim.world import EmptyWorld
 from runtime.link import Link

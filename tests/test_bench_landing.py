@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ers7.benchmarks import LANDING_POLICIES, bench_landing
+from lab.bench.landing import LANDING_POLICIES, bench_landing
 from ers7.errors import ConfigError
 
 

@@ -73,7 +73,7 @@ def test_senders_are_the_three_nodes():
 
 
 def test_cli_prints_the_dbc_path():
-    r = subprocess.run([sys.executable, "-m", "ers7.cli", "bus", "dbc"], capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "bus", "dbc"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0
     assert r.stdout.strip() == str(DBC_PATH)
     assert DBC_PATH.is_file()

@@ -1,9 +1,11 @@
 """The house's floors: which package may import which, and no import cycles between modules.
 
 The graph is read from the source (``ast``), every import counted wherever it is written --
-module level, inside a function, under ``TYPE_CHECKING`` -- because a function-level import is
-still a dependency, only a hidden one.  ``from pkg import name`` is an edge to ``pkg.name`` when
-that is a module, else to ``pkg``.
+module level or inside a function -- because a function-level import is still a dependency,
+only a hidden one.  ``from pkg import name`` is an edge to ``pkg.name`` when that is a module,
+else to ``pkg``.  Two more kinds of reference count for the floors but not for cycles, because
+neither runs at import time: a ``"module:attr"`` string (a factory a registry imports later,
+like the optimisers' lazy registry) and an import under ``if TYPE_CHECKING:``.
 """
 
 from __future__ import annotations
@@ -41,14 +43,28 @@ def project_modules(root: Path = ROOT) -> dict[str, Path]:
     return {module_name(p, root): p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py"))}
 
 
-def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
-    """Module -> the project modules it imports (anywhere in its source)."""
+def _type_checking_only(tree: ast.AST) -> set[int]:
+    """ids of the nodes inside ``if TYPE_CHECKING:`` blocks."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return out
+
+
+def import_graph(modules: dict[str, Path], *, references: bool = True) -> dict[str, set[str]]:
+    """Module -> the project modules it imports (anywhere in its source); with ``references``,
+    also those it names by factory path or imports only for type checking."""
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         is_pkg = path.name == "__init__.py"
         here = name.split(".") if is_pkg else name.split(".")[:-1]
         targets: set[str] = set()
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        tree = ast.parse(path.read_text(), str(path))
+        typing_only = set() if references else _type_checking_only(tree)
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
             if isinstance(node, ast.Import):
                 targets |= {a.name for a in node.names}
             elif isinstance(node, ast.ImportFrom):
@@ -59,7 +75,8 @@ def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
                 for a in node.names:
                     sub = f"{base}.{a.name}" if base else a.name
                     targets.add(sub if sub in modules else base)
-            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and FACTORY_PATH.match(node.value):
+            elif (references and isinstance(node, ast.Constant) and isinstance(node.value, str)
+                  and FACTORY_PATH.match(node.value)):
                 # "module:attr" names a factory to import later (a registry entry): still an edge
                 targets.add(node.value.split(":")[0])
         graph[name] = {t for t in targets if t in modules and t != name}
@@ -113,7 +130,9 @@ def forbidden_edges(graph: dict[str, set[str]]) -> list[str]:
     return bad
 
 
-GRAPH = import_graph(project_modules())
+MODULES = project_modules()
+GRAPH = import_graph(MODULES)                       # every reference: for the floors
+IMPORTS = import_graph(MODULES, references=False)   # what runs at import time: for cycles
 
 
 def test_every_package_imports_only_the_floors_below_it():
@@ -122,7 +141,7 @@ def test_every_package_imports_only_the_floors_below_it():
 
 
 def test_no_import_cycle_between_modules():
-    found = cycles(GRAPH)
+    found = cycles(IMPORTS)
     assert not found, "import cycles (function-level imports included):\n" + "\n".join(" <-> ".join(c) for c in found)
 
 
@@ -135,10 +154,15 @@ def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
     (pkg / "a.py").write_text("def f():\n    from lab.b import g\n    return g\n")
     (pkg / "b.py").write_text("from . import a\n\ndef g():\n    return a\n")
     (pkg / "c.py").write_text('REGISTRY = {"x": "lab.a:f"}\n')
-    graph = import_graph({module_name(p, tmp_path): p for p in sorted(pkg.rglob("*.py"))})
+    (pkg / "d.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from lab.c import REGISTRY\n")
+    mods = {module_name(p, tmp_path): p for p in sorted(pkg.rglob("*.py"))}
+    graph = import_graph(mods)
     assert graph["lab.a"] == {"lab.b"} and graph["lab.b"] == {"lab.a"}
     assert graph["lab.c"] == {"lab.a"}  # a factory named by its import path
+    assert graph["lab.d"] == {"lab.c"}  # a type-checking import
     assert cycles(graph) == [["lab.a", "lab.b"]]
+    imports = import_graph(mods, references=False)
+    assert imports["lab.c"] == set() and imports["lab.d"] == set()
 
 
 def test_ground_modules_are_only_the_robot_and_its_contract():

@@ -16,7 +16,7 @@ import pytest
 from ers7.contract import bus as bus_mod
 from ers7.contract.bus import is_in_process, open_bus, parse_bus_url
 from ers7.errors import BusUrlError
-from ers7.launcher import run_scenario
+from lab.run import run_scenario
 
 from .conftest import ROOT
 from .test_back2back import BackToBack

@@ -10,8 +10,8 @@ import can
 import pytest
 
 from ers7.errors import ConfigError
-from ers7.launcher import run_scenario
-from ers7.replay import replay
+from lab.run import run_scenario
+from lab.replay import replay
 
 from .conftest import ROOT
 from .test_run import SHORT
@@ -58,7 +58,7 @@ def test_replay_without_a_scenario_is_refused(tmp_path, recorded):
 
 
 def test_cli_replay_exit_code(recorded):
-    r = subprocess.run([sys.executable, "-m", "ers7.cli", "replay", str(recorded), "--json"],
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "replay", str(recorded), "--json"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["reproduced"] is True

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from ers7.errors import ConfigError
-from ers7.tasks import AcquisitionTask, GaitSpeedTask, gait_toml
+from lab.tasks import AcquisitionTask, GaitSpeedTask, gait_toml
 from learner.tasks import TaskSpec
 
 from .conftest import ROOT
@@ -57,7 +57,7 @@ def test_acquisition_scores_captures_per_trial_from_the_robot_s_own_sensor():
 
 def test_ers7_learn_runs_on_the_robot(tmp_path):
     run = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "ers7.cli", "learn", "--task", "gait-speed", "--optimiser",
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "learn", "--task", "gait-speed", "--optimiser",
                         "hill_climbing", "--optimiser-option", "t=3", "--budget", "3", "--seed", "2", "--run-dir", str(run), "--no-progress"],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr

@@ -10,8 +10,8 @@ import can
 import pytest
 
 from ers7.errors import BusUrlError, ConfigError
-from ers7.launcher import run_scenario
-from ers7.scenario import load_scenario
+from lab.run import run_scenario
+from lab.scenario import load_scenario
 
 from .conftest import ROOT
 
@@ -106,7 +106,7 @@ def test_bad_scenarios_are_refused_naming_the_problem(tmp_path, text, needle):
 
 
 def test_cli_json_is_the_last_line_with_the_required_keys(short_scenario):
-    r = subprocess.run([sys.executable, "-m", "ers7.cli", "run", str(short_scenario), "--json", "--seed", "2"],
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "run", str(short_scenario), "--json", "--seed", "2"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout.strip().splitlines()[-1])
@@ -116,7 +116,7 @@ def test_cli_json_is_the_last_line_with_the_required_keys(short_scenario):
 
 
 def test_cli_bad_input_exits_2_with_a_message(short_scenario):
-    r = subprocess.run([sys.executable, "-m", "ers7.cli", "run", str(short_scenario), "--bus", "serial:x"],
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "run", str(short_scenario), "--bus", "serial:x"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2
     assert "socketcan:IFACE" in r.stderr and "Traceback" not in r.stderr

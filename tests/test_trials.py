@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ers7.errors import ConfigError
-from ers7.launcher import run_scenario
-from ers7.scenario import load_scenario
+from lab.run import run_scenario
+from lab.scenario import load_scenario
 
 from .conftest import ROOT
 

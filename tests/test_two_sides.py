@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import threading
 
-from ers7.launcher import run_body, run_robot
+from lab.run import run_body, run_robot
 
 from .conftest import ROOT
 

@@ -6,7 +6,7 @@ import cv2
 import pytest
 
 from ers7.errors import ConfigError
-from ers7.launcher import run_scenario
+from lab.run import run_scenario
 
 from .test_run import SHORT
 from .test_walk import write

@@ -9,7 +9,7 @@ Traceback (most recent call last):
 ers7.errors.BusUrlError: bus URL 'tcp:1.2.3.4' is not valid; valid forms: virtual:NAME (in-process, the embedded default), local:NAME (in-process like virtual, without its per-receiver deep copy), socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)
 
 python-can is imported only when a bus is opened (or :class:`LocalBus` is first named), so
-importing this module -- and the CLI, the runtime's launcher, the learner -- stays light.
+importing this module -- and the CLI, the run loops, the learner -- stays light.
 """
 
 from __future__ import annotations

@@ -250,7 +250,7 @@ def test_policies_and_config_validate_naming_the_bad_value():
 
 @pytest.mark.parametrize("label", ["not_held", "held_but_missed"])
 def test_ground_truth_may_say_the_capture_sensor_was_wrong(label):
-    # the launcher's labeller says so when a noisy chest IR reads a capture that is not held
+    # the lab's ground-truth labeller says so when a noisy chest IR reads a capture that is not held
     w = FakeWorld(body_mm=100.0)
     c, _, _ = acquisition(LEARNED, w.percepts, trials=1)
     c.behavior.truth_hook = lambda i, o: label

@@ -1,7 +1,7 @@
 """Trend tests of the locomotion landscape (issue 3 item 5), on short landmark-timed traversals.
 
 Short lines (600 mm apart) and one to three traversals keep this suite fast; the benchmark
-(``ers7.landscape.bench_landscape``) measures the same things with 1.5 m and more seeds.
+(``lab.bench.landscape.bench_landscape``) measures the same things with 1.5 m and more seeds.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ers7.landscape import evaluate, random_gaits, sweep, traverse
+from lab.bench.landscape import evaluate, random_gaits, sweep, traverse
 from runtime.motion.gait import GaitParams
 
 SHORT = {"spacing_mm": 600.0}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ers7.landscape import evaluate
+from lab.bench.landscape import evaluate
 from runtime.motion import GAITS_DIR, GaitParams, load_gait
 
 

@@ -24,7 +24,7 @@ from ..conftest import ROOT
 pytestmark = pytest.mark.vcan
 
 POSTURE = ROOT / "scenarios" / "posture.toml"
-ERS7 = [sys.executable, "-m", "ers7.cli"]
+ERS7 = [sys.executable, "-m", "lab.cli"]
 
 
 @pytest.fixture(autouse=True)

@@ -1,4 +1,4 @@
-"""Test-side glue that meets both sides (as ers7/cli.py will): the bench's frame source."""
+"""Test-side glue that meets both sides (as lab/cli.py does): the bench's frame source."""
 
 from __future__ import annotations
 

@@ -3,8 +3,9 @@
 Each evaluation is a whole scenario run through the stack -- bus, servos, body, field, and for
 acquisition the camera, vision and the Fig 3 behaviour -- with the trial seed the learner derives
 from (run seed, iteration, candidate, trial), so every evaluator back end gets the same numbers.
-This module meets both sides (like :mod:`ers7.launcher`); the learner refers to it only by
-import path (``learner/tasks.py``), so importing ``learner`` still needs no simulator.
+The learner knows nothing of the robot: importing this module registers both tasks with
+:func:`learner.tasks.register_task` (the ``ers7`` CLI imports it before ``ers7 learn`` runs), and
+worker processes find them again by the factory's import path, which the registry records.
 
 * ``gait-speed`` (space ``gait12``, seed 002): mean forward speed in mm/s over ``traversals``
   walks between two lines, timed on ground truth (the experimenter's stopwatch); a fall or a
@@ -23,8 +24,12 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ers7.errors import ConfigError
+from lab.paths import SCENARIOS_DIR
+from lab.run import run_scenario
+from learner.space import get_space
+from learner.tasks import register_task, task_names
+from runtime.motion import PARAM_BOUNDS
 
-_ROOT = Path(__file__).resolve().parents[1]
 _channels = itertools.count()
 
 #: learner gait12 name -> gait engine (runtime.motion.GaitParams) name
@@ -46,9 +51,7 @@ GAIT_NAMES = {
 
 def gait_toml(policy: Mapping[str, float]) -> str:
     """A gait file for a learner gait12 policy, clamped to the gait engine's bounds."""
-    from runtime.motion import PARAM_BOUNDS
-
-    lines = ["# written by ers7.tasks for one learner evaluation", "[gait]"]
+    lines = ["# written by lab.tasks for one learner evaluation", "[gait]"]
     for ours, theirs in GAIT_NAMES.items():
         if ours not in policy:
             raise ConfigError(f"gait policy has no {ours!r}")
@@ -69,8 +72,6 @@ class _ScenarioTask:
         self.dir = Path(self._dir.name)
 
     def _run(self, scenario_text: str, seed: int, **kw) -> dict:
-        from ers7.launcher import run_scenario
-
         path = self.dir / "scenario.toml"
         path.write_text(scenario_text)
         return run_scenario(path, bus_url=f"local:task{next(_channels)}", seed=int(seed), **kw)
@@ -84,8 +85,6 @@ class GaitSpeedTask(_ScenarioTask):
 
     def __init__(self, traversals: int = 1, start_line_x_mm: float = -1200.0, finish_line_x_mm: float = 300.0,
                  max_traversal_s: float = 25.0) -> None:
-        from learner.space import get_space
-
         super().__init__()
         self.space = get_space("gait12")
         self.scenario = f"""
@@ -120,13 +119,11 @@ class AcquisitionTask(_ScenarioTask):
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
                  trial_timeout_s: float = 60.0) -> None:
-        from learner.space import get_space
-
         if capture_sensor not in ("head_tilt", "chest_ir"):
             raise ConfigError(f"capture_sensor {capture_sensor!r} is not valid; valid: head_tilt, chest_ir")
         super().__init__()
         self.space = get_space("acquisition5" if capture_sensor == "head_tilt" else "acquisition4")
-        base = (_ROOT / "scenarios" / "acquire.toml").read_text()
+        base = (SCENARIOS_DIR / "acquire.toml").read_text()
         self._head = base.split("[acquire]")[0]
         self._experimenter = "[experimenter]" + base.split("[experimenter]")[1]
         self.trials, self.capture_sensor, self.gait, self.timeout = int(trials), capture_sensor, gait, trial_timeout_s
@@ -145,3 +142,15 @@ class AcquisitionTask(_ScenarioTask):
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)
         return float(r["captures"]) / float(r["trials"])
+
+
+#: the robot tasks, registered with the learner from up here (it never names them itself)
+ROBOT_TASKS = {
+    "gait-speed": (GaitSpeedTask, "Forward speed (mm/s) of the seed 002 trot on the simulated ERS-7 "
+                                  "(traversals, start/finish lines)"),
+    "acquisition": (AcquisitionTask, "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 "
+                                     "(trials, capture_sensor, gait)"),
+}
+for _name, (_factory, _description) in ROBOT_TASKS.items():
+    if _name not in task_names():
+        register_task(_name, _factory, _description)

@@ -1,15 +1,14 @@
-"""Wiring both sides of the robot together: the only module that imports fieldsim *and* runtime.
+"""The run loops: both sides in one process (``ers7 run``), or each alone (``ers7 sim``, ``ers7 robot``).
 
 ``run_scenario`` puts the body node (fieldsim) and the runtime link on one bus in one process:
 in lockstep it interleaves them on one thread (body publishes a tick, the runtime answers, the
 body advances), which is deterministic; in real time the body ticks on its own thread against
 the wall clock.  ``run_body`` and ``run_robot`` are the two halves for ``ers7 sim`` and
-``ers7 robot`` as separate processes.
+``ers7 robot`` as separate processes.  What they run is built by :mod:`lab.assembly`.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from contextlib import ExitStack
@@ -17,112 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ers7 import scenario as scenario_mod
 from ers7.contract.bus import DEFAULT_BUS_URL, is_in_process, open_bus, parse_bus_url
 from ers7.errors import ConfigError, LinkTimeout
-
-RECORD_SUFFIXES = (".log", ".asc", ".blf")
-
-
-def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
-    """The world side of a scenario: (world, driver)."""
-    from fieldsim.drivers import TraversalDriver, WorldDriver
-    from fieldsim.world import EmptyWorld
-
-    if sc.world.get("type", "empty") == "empty":
-        return EmptyWorld(), WorldDriver()
-    from fieldsim.field_world import FieldWorld
-
-    from fieldsim.world import Battery
-
-    world = FieldWorld(battery=Battery(capacity_s=float(sc.world.get("battery_s", 3600.0))))
-    r = sc.world.get("robot", {})
-    world.place_robot(float(r.get("x_mm", -1500.0)), float(r.get("y_mm", 0.0)),
-                      math.radians(float(r.get("heading_deg", 0.0))))
-    if "ball" in sc.world:
-        world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
-    if sc.kind == "walk":
-        return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
-    if sc.kind in ("acquire", "gait-trial"):
-        from fieldsim.drivers import ExperimenterDriver
-
-        return world, ExperimenterDriver(world, rng, **scenario_mod.experimenter_settings(sc))
-    return world, WorldDriver()
-
-
-def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *, ring=None, seed: int = 0,
-                    truth=None):
-    """The robot side of a scenario; ``gait`` overrides its gait file.
-
-    ``ring`` is the camera's frame ring (in process) for the robots that see; ``truth`` an
-    optional ground-truth labeller of trial outcomes (recorded beside the robot's own labels).
-    """
-    from runtime.posture import PostureController
-    from runtime.walk import WalkController
-
-    if sc.kind in ("acquire", "gait-trial"):
-        from behaviors.acquire import AcquisitionConfig
-        from behaviors.controllers import AcquisitionController, GaitTrialController
-        from behaviors.gait_trial import GaitTrialConfig
-        from runtime.percept_source import WorldModelPercepts
-        from runtime.perception import Perception
-
-        if ring is None:
-            raise ConfigError(f"a {sc.kind} scenario needs the camera's frame ring")
-        t = scenario_mod.trial_settings(sc, gait)
-        percepts = WorldModelPercepts(Perception(ring))
-        if sc.kind == "acquire":
-            cfg = {k: t[k] for k in ("capture_sensor", "trials", "trial_timeout_s", "default_kick") if k in t}
-            ctl = AcquisitionController(t["gait"], t["policy"], percepts, rng=np.random.default_rng([seed, 4]),
-                                        config=AcquisitionConfig(**cfg), ground_truth_outcome=truth)
-        else:
-            cfg = {k: t[k] for k in ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm")
-                   if k in t}
-            ctl = GaitTrialController(t["gait"], percepts, config=GaitTrialConfig(**cfg))
-        ctl.perception = percepts.perception
-        return ctl
-
-    if sc.kind == "posture":
-        if gait is not None:
-            raise ConfigError(f"--gait applies to walk scenarios; {sc.path} is a {sc.kind} scenario")
-        return PostureController(scenario_mod.posture_script(sc))
-    if sc.kind == "walk":
-        w = scenario_mod.walk_settings(sc, gait)
-        return WalkController(w["gait"], speed_fraction=w["speed_fraction"], turn_deg=w["turn_deg"],
-                              stand_s=w["stand_s"])
-    raise ConfigError(f"scenario kind {sc.kind!r} has no robot behaviour")
-
-
-def start_pose(sc: scenario_mod.Scenario, gait: str | Path | None = None):
-    """Joint angles at tick 0: the scenario's start pose, or for a walk the gait's stance."""
-    pose = scenario_mod.start_pose_rad(sc)
-    if pose is None and sc.kind in ("walk", "acquire", "gait-trial"):
-        from runtime.motion import MotionEngine
-
-        settings = scenario_mod.walk_settings if sc.kind == "walk" else scenario_mod.trial_settings
-        return MotionEngine(settings(sc, gait)["gait"]).step(0.0)
-    return pose
-
-
-def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
-    """A bus that hears all traffic and a python-can writer chosen by the file's extension."""
-    import can
-
-    p = Path(path)
-    if p.suffix not in RECORD_SUFFIXES:
-        raise ConfigError(f"record file {str(p)!r}: extension {p.suffix!r} is not valid; "
-                          f"valid: {', '.join(RECORD_SUFFIXES)}")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    bus = stack.enter_context(open_bus(bus_url))
-    writer = can.Logger(str(p))
-    stack.callback(writer.stop)
-    return bus, writer, [0]
-
-
-def _drain_to(bus, writer, count: list[int]) -> None:
-    while (m := bus.recv(0.0)) is not None:
-        writer(m)
-        count[0] += 1
+from lab import scenario as scenario_mod
+from lab.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
+                          truth_labeller)
+from lab.recording import FrameRecorder, drain_to, frames_path, open_recorder, write_meta
+from lab.reports import body_report, robot_report
 
 
 def lockstep_tick(node, link, poll_s: float = 0.0, recorder=None) -> None:
@@ -145,109 +45,8 @@ def lockstep_tick(node, link, poll_s: float = 0.0, recorder=None) -> None:
             link.poll(poll_s)
         node.wait_tick_done()
     if recorder:
-        _drain_to(*recorder)
+        drain_to(*recorder)
     node.advance()
-
-
-def body_report(node) -> dict:
-    st = node.stats
-    return {
-        "ticks": st.ticks,
-        "robot_time_s": round(node.sim_time_s, 3),
-        "commands": st.commands,
-        "late_commands": st.late_commands,
-        "missing_commands": st.missing_commands,
-        "overruns": st.overruns,
-        "lockstep_timeouts": st.lockstep_timeouts,
-        "servo_clamped_commands": node.servos.clamped_commands,
-        "rejected_frames": node.validator.rejected_total,
-        "rejected_by_reason": dict(node.validator.rejected),
-        "tx_errors": st.tx_errors,
-        **st.latency_summary(),
-    }
-
-
-def robot_report(link, controller) -> dict:
-    out = dict(controller.report_dict()) if hasattr(controller, "report_dict") else {}
-    st = link.stats
-    out.update({
-        "finished": bool(controller.finished),
-        "rejected_frames": link.validator.rejected_total,
-        "rejected_by_reason": dict(link.validator.rejected),
-        "link_losses": st.link_losses,
-        "link_restores": st.link_restores,
-        "incomplete_ticks": st.incomplete_ticks,
-        "tx_errors": st.tx_errors,
-    })
-    return out
-
-
-def ring_name(bus_url: str) -> str:
-    """The camera ring's shared-memory name for a bus, so ``ers7 robot`` finds ``ers7 sim``'s."""
-    u = parse_bus_url(bus_url)
-    return f"ers7-{u.interface}-{u.channel}"
-
-
-def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack, name: str | None = None):
-    """The head camera and its shared-memory ring, if the scenario's robot has one.
-
-    ``name`` names the ring for a runtime in another process; a stale ring of that name (left by
-    a crashed run) is removed first.
-    """
-    if not sc.world.get("camera", False):
-        return None
-    from multiprocessing import shared_memory
-
-    from ers7.contract.frame_ring import FrameRing
-    from fieldsim.camera import CameraRenderer
-    from fieldsim.camera_node import CameraNode
-
-    if name is not None:
-        try:
-            stale = shared_memory.SharedMemory(name=name, create=False)
-        except FileNotFoundError:
-            pass
-        else:
-            stale.close()
-            stale.unlink()
-    ring = stack.enter_context(FrameRing.create(name=name, n_slots=4))
-    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
-    return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))
-
-
-class _FrameRecorder:
-    """Keeps every frame the camera writes, for ``--record`` (``LOG.frames.npz``, used by replay)."""
-
-    def __init__(self, camera) -> None:
-        self.camera = camera
-        self.seqs: list[int] = []
-        self.times_us: list[int] = []
-        self.images: list[np.ndarray] = []
-
-    def __getattr__(self, name):
-        return getattr(self.camera, name)
-
-    def on_tick(self, tick, sim_time_us, world, measured_rad, truth: bool = False):
-        out = self.camera.on_tick(tick, sim_time_us, world, measured_rad, truth)
-        for seq, _slot, t_us in out:
-            self.seqs.append(int(seq))
-            self.times_us.append(int(t_us))
-            self.images.append(self.camera.last.yuv.copy())
-        return out
-
-    def save(self, path: Path) -> None:
-        np.savez_compressed(path, seq=np.array(self.seqs, np.int64), capture_time_us=np.array(self.times_us, np.int64),
-                            images=np.array(self.images, np.uint8))
-
-
-def _truth_labeller(world):
-    """Ground truth's verdict on a finished acquisition trial: was the ball really held?"""
-    def label(trial_index: int, robot_outcome: str) -> str | None:
-        gt = world.ground_truth()
-        if robot_outcome == "captured":
-            return "captured" if gt["ball_held"] else "not_held"
-        return "held_but_missed" if gt["ball_held"] else None
-    return label
 
 
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
@@ -270,10 +69,10 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         world, driver = make_world(sc, rng)
         camera = make_camera(sc, world, seed, stack)
         controller = make_controller(sc, gait, ring=camera.ring if camera else None, seed=seed,
-                                     truth=_truth_labeller(world) if sc.kind == "acquire" else None)
+                                     truth=truth_labeller(world) if sc.kind == "acquire" else None)
         frame_recorder = None
         if record and camera is not None:
-            camera = frame_recorder = _FrameRecorder(camera)
+            camera = frame_recorder = FrameRecorder(camera)
         faults = scenario_mod.bus_faults(sc)
         if faults.any:
             from fieldsim.faults import FaultyBus
@@ -293,7 +92,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if video or snapshot:
             if not hasattr(world, "field"):
                 raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
-            from ers7.video import OwnCamera, RunRecorder
+            from lab.video import OwnCamera, RunRecorder
 
             viewer = RunRecorder(world.field.geometry, video=video, snapshot=snapshot)
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
@@ -308,7 +107,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             link.run(max_wall_s=limit * 0.008 * 3 + 5)
             body.join(timeout=5)
             if rec:
-                _drain_to(*rec)
+                drain_to(*rec)
         else:
             poll_s = 0.0 if is_in_process(bus_url) else 0.05
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
@@ -357,37 +156,13 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             report["recorded_frames"] = rec[2][0]
             report["record"] = str(record)
         if frame_recorder is not None:
-            from ers7.replay import frames_path
-
             frame_recorder.save(frames_path(record))
             report["recorded_camera_frames"] = len(frame_recorder.seqs)
     if record:
-        from ers7.replay import write_meta
-
         write_meta(record, scenario=str(Path(path).resolve()), seed=seed,
                    gait=str(gait) if gait is not None else None, bus=bus_url,
                    clock="realtime" if realtime else "lockstep")
     return report
-
-
-class _RingWhenAnnounced:
-    """The camera ring of another process, attached by name on the first frame announced (the
-    robot may start before the simulator has created it)."""
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self._ring = None
-
-    def read(self, seq: int, slot: int, capture_time_us=None):
-        if self._ring is None:
-            from ers7.contract.frame_ring import FrameRing
-
-            self._ring = FrameRing.attach(self.name)
-        return self._ring.read(seq, slot, capture_time_us)
-
-    def close(self) -> None:
-        if self._ring is not None:
-            self._ring.close()
 
 
 def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: bool,
@@ -426,7 +201,7 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
     from runtime.link import Link
 
     sc = scenario_mod.load_scenario(scenario)
-    ring = _RingWhenAnnounced(ring_name(bus_url)) if sc.world.get("camera", False) else None
+    ring = RingWhenAnnounced(ring_name(bus_url)) if sc.world.get("camera", False) else None
     controller = make_controller(sc, gait, ring=ring)
     perception = getattr(controller, "perception", None)
     wall0 = time.perf_counter()

@@ -26,8 +26,7 @@ from the base seed and the traversal index with ``numpy.random.SeedSequence``):
   runs the servos faster (``fieldsim.servo``: no-load speed proportional to the voltage).
 
 The loop is the one the bus node runs, without the bus: ``MotionEngine.step`` -> ``ServoBank``
--> ``FieldWorld.step`` every 8 ms, deterministic given the seed.  This module is the only place,
-besides ``ers7.launcher``, that imports both ``runtime`` and ``fieldsim``.
+-> ``FieldWorld.step`` every 8 ms, deterministic given the seed.
 
 >>> from runtime.motion import GaitParams
 >>> t = traverse(GaitParams.kohl_stone_initial(), seed=0, spacing_mm=300.0)
@@ -39,8 +38,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +49,7 @@ from fieldsim.drivers import line_crossing_s
 from fieldsim.field import CarpetFriction
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
+from lab.bench.machine import machine
 from runtime.motion import MotionEngine, Walk
 from runtime.motion.gait import (GAIT_PARAM_NAMES, PARAM_BOUNDS, GaitParams,
                                  expected_speed_mm_s)
@@ -304,16 +302,5 @@ def bench_landscape(seed: int = 0, seeds: int = 5, spacing_mm: float = 1500.0,
     rep = landscape_report(seed=seed, seeds=seeds, spacing_mm=spacing_mm, random_n=random_n,
                            png_path=png_path)
     rep["wall_s"] = round(time.perf_counter() - t0, 1)
-    rep["machine"] = {"nproc": os.cpu_count(), "cpu": _cpu_model(),
-                      "python": platform.python_version()}
+    rep["machine"] = machine()
     return rep
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"

@@ -18,11 +18,25 @@ import logging
 import sys
 from pathlib import Path
 
+import learner.cli as learner_cli
+import lab.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
+from ers7.contract import DBC_PATH
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.errors import ConfigError, Ers7Error
+from lab.bench.bus import bench_bus
+from lab.bench.landing import bench_landing
+from lab.bench.landscape import bench_landscape
+from lab.bench.motion import bench_motion
+from lab.bench.trial import bench_trial
+from lab.bench.vision import make_vision_sampler
+from lab.paths import SCENARIOS_DIR
+from lab.replay import replay
+from lab.run import run_body, run_robot, run_scenario
+from vision.bench import add_bench_command as add_vision_bench
+from vision.cli import add_vision_command
 
 #: The shipped posture scenario: what ``ers7 sim`` and ``ers7 robot`` run when given none.
-DEFAULT_SCENARIO = str(Path(__file__).resolve().parents[1] / "scenarios" / "posture.toml")
+DEFAULT_SCENARIO = str(SCENARIOS_DIR / "posture.toml")
 BUS_HELP = f"bus URL (default {DEFAULT_BUS_URL}); valid forms: {'; '.join(VALID_FORMS)}"
 
 
@@ -40,8 +54,6 @@ def _emit(report: dict, as_json: bool) -> None:
 
 
 def cmd_run(a) -> int:
-    from ers7.launcher import run_scenario
-
     report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record,
                           gait=a.gait, video=a.video, snapshot=a.snapshot)
     _emit(report, a.json)
@@ -49,8 +61,6 @@ def cmd_run(a) -> int:
 
 
 def cmd_sim(a) -> int:
-    from ers7.launcher import run_body
-
     report = run_body(bus_url=a.bus, scenario=a.scenario, seed=a.seed, realtime=a.realtime,
                       max_ticks=a.ticks, wait_s=a.wait_s,
                       lockstep_timeout_s=a.lockstep_timeout_s)
@@ -59,46 +69,34 @@ def cmd_sim(a) -> int:
 
 
 def cmd_robot(a) -> int:
-    from ers7.launcher import run_robot
-
     report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
     _emit(report, a.json)
     return 0 if report.get("finished") else 1
 
 
 def cmd_replay(a) -> int:
-    from ers7.replay import replay
-
     report = replay(a.log, scenario=a.scenario, gait=a.gait)
     _emit(report, a.json)
     return 0 if report["reproduced"] else 1
 
 
 def cmd_bus_dbc(a) -> int:
-    from ers7.contract import DBC_PATH
-
     print(DBC_PATH)
     return 0
 
 
 def cmd_bench_bus(a) -> int:
-    from ers7.benchmarks import bench_bus
-
     report = bench_bus(ticks=a.ticks, vcan=a.vcan)
     _emit(report, a.json)
     return 0
 
 
 def cmd_bench_motion(a) -> int:
-    from ers7.benchmarks import bench_motion
-
     _emit(bench_motion(ticks=a.ticks), a.json)
     return 0
 
 
 def cmd_bench_trial(a) -> int:
-    from ers7.benchmarks import bench_trial
-
     _emit(bench_trial(trials=a.trials, seed=a.seed, profile=not a.no_profile), a.json)
     return 0
 
@@ -114,8 +112,6 @@ def _seed_list(text: str) -> tuple[int, ...]:
 
 
 def cmd_bench_landing(a) -> int:
-    from ers7.benchmarks import bench_landing
-
     trials, seeds = (4, (1,)) if a.quick else (a.trials, _seed_list(a.seeds))
     r = bench_landing(trials=trials, seeds=seeds, capture_sensor=a.sensor, gait=a.gait, robots=a.robots,
                       progress=not a.json)
@@ -138,8 +134,6 @@ def cmd_bench_landing(a) -> int:
 
 
 def cmd_bench_landscape(a) -> int:
-    from ers7.landscape import bench_landscape
-
     _emit(bench_landscape(seed=a.seed, seeds=a.seeds, random_n=a.random, png_path=a.png, quick=a.quick), a.json)
     return 0
 
@@ -236,23 +230,11 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landscape)
 
-    from ers7.benchmarks import make_vision_sampler
-    from vision.bench import add_bench_command as add_vision_bench
-    from vision.cli import add_vision_command
-
     add_vision_bench(bench, make_vision_sampler)
     add_vision_command(sub)
 
-    import importlib
-    import importlib.util
-
-    # the learner's commands join when its CLI module exists (it is optional at import time)
-    if importlib.util.find_spec("learner.cli") is not None:
-        learner_cli = importlib.import_module("learner.cli")
-        if hasattr(learner_cli, "add_learn_command"):
-            learner_cli.add_learn_command(sub)
-        if hasattr(learner_cli, "add_bench_commands"):
-            learner_cli.add_bench_commands(bench)
+    learner_cli.add_learn_command(sub)
+    learner_cli.add_bench_commands(bench)
     return ap
 
 

@@ -23,13 +23,10 @@ from pathlib import Path
 from ers7.contract import BODY_NODE, CAMERA_NODE, FRAME_READY_ID, RUNTIME_NODE, default_codec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
+from lab.recording import frames_path, meta_path
 
 
 _channels = itertools.count()
-
-
-def frames_path(log: str | Path) -> Path:
-    return Path(str(log) + ".frames.npz")
 
 
 class _ReplayRing:
@@ -61,14 +58,6 @@ class _ReplayRing:
         self.ring.close()
 
 
-def meta_path(log: str | Path) -> Path:
-    return Path(str(log) + ".meta.json")
-
-
-def write_meta(log: str | Path, **fields) -> None:
-    meta_path(log).write_text(json.dumps(fields, indent=2, sort_keys=True) + "\n")
-
-
 def _sender(codec, frame_id: int) -> str | None:
     if not codec.knows(frame_id):
         return None
@@ -87,8 +76,8 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
     """Replay ``log``; returns a report with ``reproduced`` (bool) and the first mismatch."""
     import can
 
-    from ers7 import scenario as scenario_mod
-    from ers7.launcher import make_controller
+    from lab import scenario as scenario_mod
+    from lab.assembly import make_controller
     from runtime.link import Link
 
     log = Path(log)

@@ -1,0 +1,56 @@
+"""``ers7 bench trial``: robot seconds per wall second of acquisition trials, the whole stack in the loop."""
+
+from __future__ import annotations
+
+import cProfile
+import pstats
+import tempfile
+from pathlib import Path
+
+from lab.bench.machine import machine
+from lab.paths import SCENARIOS_DIR
+from lab.run import run_scenario
+
+#: Functions whose cumulative time ``bench_trial`` reports as cost shares.
+_TRIAL_PARTS = {
+    "camera_render": ("fieldsim/camera.py", "render"),
+    "vision": ("vision/recognise.py", "process"),
+    "body_and_physics": ("fieldsim/field_world.py", "step"),
+    "sensors": ("fieldsim/field_world.py", "sense"),
+    "gait_engine": ("runtime/motion/engine.py", "step"),
+    "servos": ("fieldsim/servo.py", "step"),
+    "behaviour": ("behaviors/controllers.py", "update"),
+}
+
+
+def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: str = "local:bench-trial") -> dict:
+    """Robot-time seconds per wall second of acquisition trials with the whole stack in the loop.
+
+    Runs ``scenarios/acquire.toml`` (shortened to ``trials``) in lockstep on an in-process bus
+    (``local:``, ers7's python-can bus without per-receiver deep copies; ``bus_url`` may name
+    another): camera frames rendered into the shared-memory ring, vision, world model, the Fig 3
+    behaviour, gait engine, servos, body model and pymunk.  A second, profiled run gives each
+    part's share.
+    """
+    src = SCENARIOS_DIR / "acquire.toml"
+    text = src.read_text().replace("trials = 12", f"trials = {int(trials)}")
+    with tempfile.TemporaryDirectory() as d:
+        sc = Path(d) / "acquire.toml"
+        sc.write_text(text)
+        r = run_scenario(sc, bus_url=bus_url, seed=seed)
+        out = {"bus": bus_url, "trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
+               "wall_time_s": r["wall_time_s"], "realtime_factor": r["realtime_factor"], "target_realtime_factor": 30,
+               "camera_frames": r["camera"]["frames"], "machine": machine()}
+        if profile:
+            prof = cProfile.Profile()
+            prof.enable()
+            run_scenario(sc, bus_url=bus_url, seed=seed)
+            prof.disable()
+            st = pstats.Stats(prof)
+            total = max(v[3] for v in st.stats.values())  # the outermost call's cumulative time
+            shares = {}
+            for name, (file, func) in _TRIAL_PARTS.items():
+                cum = sum(v[3] for (f, _, fn), v in st.stats.items() if f.endswith(file) and fn == func)
+                shares[name] = round(cum / total, 3)
+            out["cost_shares"] = shares
+    return out

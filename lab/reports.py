@@ -1,0 +1,38 @@
+"""The reports of a run: what the body node and the robot's link counted, as JSON-ready dicts."""
+
+from __future__ import annotations
+
+
+def body_report(node) -> dict:
+    st = node.stats
+    return {
+        "ticks": st.ticks,
+        "robot_time_s": round(node.sim_time_s, 3),
+        "commands": st.commands,
+        "late_commands": st.late_commands,
+        "missing_commands": st.missing_commands,
+        "overruns": st.overruns,
+        "lockstep_timeouts": st.lockstep_timeouts,
+        "servo_clamped_commands": node.servos.clamped_commands,
+        "rejected_frames": node.validator.rejected_total,
+        "rejected_by_reason": dict(node.validator.rejected),
+        "tx_errors": st.tx_errors,
+        **st.latency_summary(),
+    }
+
+
+def robot_report(link, controller) -> dict:
+    out = dict(controller.report_dict()) if hasattr(controller, "report_dict") else {}
+    st = link.stats
+    out.update({
+        "finished": bool(controller.finished),
+        "rejected_frames": link.validator.rejected_total,
+        "rejected_by_reason": dict(link.validator.rejected),
+        "link_losses": st.link_losses,
+        "link_restores": st.link_restores,
+        "incomplete_ticks": st.incomplete_ticks,
+        "tx_errors": st.tx_errors,
+    })
+    return out
+
+
