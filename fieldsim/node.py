@@ -20,15 +20,16 @@ import logging
 import time
 from dataclasses import dataclass, field
 
-import can
 import numpy as np
 
 from ers7 import spec
 from ers7.contract import (BODY_NODE, HEARTBEAT_RUNTIME_ID, HEARTBEAT_PERIOD_TICKS, JOINT_COMMAND_ID,
                            NODE_DONE, NODE_RUNNING, TICK_DONE_ID, default_codec)
+from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
 from fieldsim.drivers import WorldDriver
+from fieldsim.field import check_physics_dt
 from fieldsim.servo import ServoBank, ServoParams, _clip
 from fieldsim.world import EmptyWorld, SensorFrame, World
 
@@ -36,14 +37,7 @@ _log = logging.getLogger("ers7.body")
 
 CLOCK_MODES = ("lockstep", "realtime")
 _U16_MAX = 65535
-
-
-def physics_substeps(physics_dt_s: float) -> int:
-    """Physics steps per 8 ms tick; raises ``ConfigError`` unless ``physics_dt_s`` divides 8 ms."""
-    n = round(spec.TICK_S / physics_dt_s) if physics_dt_s > 0 else 0
-    if n < 1 or abs(n * physics_dt_s - spec.TICK_S) > 1e-12:
-        raise ConfigError(f"physics dt {physics_dt_s!r} s must divide the {spec.TICK_S} s motion tick")
-    return n
+_MEASURED_LO_RAD, _MEASURED_HI_RAD = joint_bounds_rad("JointState")
 
 
 @dataclass
@@ -97,13 +91,14 @@ class VirtualERS7:
         self.world = world if world is not None else EmptyWorld()
         self.driver = driver if driver is not None else WorldDriver()
         self.camera = camera  # a fieldsim.camera_node.CameraNode, or None for a blind robot
-        self.substeps = physics_substeps(self.world.physics_dt_s)
+        self.substeps = check_physics_dt(self.world.physics_dt_s)
         self.clock = clock
         self.servos = ServoBank(rng, servo_params, initial_rad)
         self.lockstep_timeout_s = lockstep_timeout_s
         self.codec = default_codec()
         self.validator = FrameValidator(self.codec, BODY_NODE)
         self.stats = BodyStats()
+        self.endpoint = Endpoint(bus, self.stats, _log, "body")
         self.tick = 0
         self.peer_done = False  # the runtime said its job is finished
         self.peer_seen = False  # any valid frame from the runtime yet
@@ -111,7 +106,6 @@ class VirtualERS7:
         self._closed = False
         self._have_command = False
         self._tick_done = False
-        self._heartbeats = 0
         self._published_wall = 0.0
         self._published_walls: dict[int, float] = {}  # real time: tick -> wall time of its Sync
         self._m_sync = self.codec.message("Sync")
@@ -148,13 +142,7 @@ class VirtualERS7:
 
     # --- sending -----------------------------------------------------------------------------
     def _send(self, m, values) -> None:
-        msg = can.Message(arbitration_id=m.frame_id, data=self.codec.encode_values(m, values),
-                          is_fd=True, is_extended_id=False, timestamp=self.sim_time_s)
-        try:
-            self.bus.send(msg)
-        except can.CanError as e:
-            self.stats.tx_errors += 1
-            _log.warning("body: send of %s failed: %s", m.name, e)
+        self.endpoint.send(m, values, self.sim_time_s)
 
     def publish_tick(self) -> None:
         """Send this tick's Sync, JointState and Sensors (and a heartbeat every second)."""
@@ -168,7 +156,7 @@ class VirtualERS7:
             self.bus.set_tick(self.tick)
         s = self.servos
         self._send(self._m_sync, (self.tick, self.sim_time_us))
-        measured = _clip(s.measured_rad(), -2.3562, 2.3562)
+        measured = _clip(s.measured_rad(), _MEASURED_LO_RAD, _MEASURED_HI_RAD)
         self._send(self._m_state, (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated)))
         if self.camera is not None:
             # the camera node shares this node's bus connection; its frames are its own
@@ -183,15 +171,11 @@ class VirtualERS7:
     def _heartbeat(self) -> None:
         if self.camera is not None:
             ring = self.camera.ring.stats
-            self._send(self._m_hb_cam, (self._heartbeats, NODE_RUNNING, 0, 0,
+            self._send(self._m_hb_cam, (self.endpoint.heartbeats, NODE_RUNNING, 0, 0,
                                         min(ring.dropped_total, _U16_MAX), 0))
         st = self.stats
-        state = NODE_DONE if self.driver.finished else NODE_RUNNING
-        self._send(self._m_hb, (self._heartbeats, state, min(self.validator.accepted, 2**32 - 1),
-                                min(self.validator.rejected_total, _U16_MAX),
-                                min(st.late_commands + st.missing_commands, _U16_MAX),
-                                min(st.tx_errors, _U16_MAX)))
-        self._heartbeats += 1
+        self.endpoint.heartbeat(self._m_hb, NODE_DONE if self.driver.finished else NODE_RUNNING, self.validator,
+                                st.late_commands + st.missing_commands, self.sim_time_s)
 
     # --- receiving ---------------------------------------------------------------------------
     def handle(self, msg) -> None:

@@ -19,18 +19,18 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
-import can
 import numpy as np
 
 from ers7 import spec
 from ers7.contract import (FRAME_READY_ID, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_TICKS, JOINT_STATE_ID,
                            NODE_DONE, NODE_LINK_LOST, NODE_RUNNING, NODE_STARTING, RUNTIME_NODE, SENSORS_ID,
                            SYNC_ID, default_codec)
+from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from runtime.frames import JointState, Sensors, TickInput
 
 _log = logging.getLogger("ers7.link")
-_U16_MAX = 65535
+_COMMAND_LO_RAD, _COMMAND_HI_RAD = joint_bounds_rad("JointCommand")
 
 
 class Controller(Protocol):
@@ -77,6 +77,7 @@ class Link:
         self.codec = default_codec()
         self.validator = FrameValidator(self.codec, RUNTIME_NODE)
         self.stats = LinkStats()
+        self.endpoint = Endpoint(bus, self.stats, _log, "runtime")
         self.state = NODE_STARTING
         self.on_frame_ready = on_frame_ready
         self._own_bus = own_bus
@@ -87,7 +88,6 @@ class Link:
         self._sensors: Sensors | None = None
         self.last_done_tick = -1
         self.body_done = False
-        self._heartbeats = 0
         self._m_cmd = self.codec.message("JointCommand")
         self._m_done = self.codec.message("TickDone")
         self._m_hb = self.codec.message("HeartbeatRuntime")
@@ -106,22 +106,9 @@ class Link:
             self.bus.shutdown()
 
     # --- sending -----------------------------------------------------------------------------
-    def _send(self, m, values, t_s: float) -> None:
-        msg = can.Message(arbitration_id=m.frame_id, data=self.codec.encode_values(m, values),
-                          is_fd=True, is_extended_id=False, timestamp=t_s)
-        try:
-            self.bus.send(msg)
-        except can.CanError as e:
-            self.stats.tx_errors += 1
-            _log.warning("runtime: send of %s failed: %s", m.name, e)
-
     def send_heartbeat(self, t_s: float = 0.0) -> None:
-        st = self.stats
-        state = NODE_DONE if self.controller.finished else self.state
-        self._send(self._m_hb, (self._heartbeats, state, min(self.validator.accepted, 2**32 - 1),
-                                min(self.validator.rejected_total, _U16_MAX),
-                                min(st.incomplete_ticks, _U16_MAX), min(st.tx_errors, _U16_MAX)), t_s)
-        self._heartbeats += 1
+        self.endpoint.heartbeat(self._m_hb, NODE_DONE if self.controller.finished else self.state,
+                                self.validator, self.stats.incomplete_ticks, t_s)
 
     # --- receiving ---------------------------------------------------------------------------
     def handle(self, msg) -> None:
@@ -167,9 +154,9 @@ class Link:
         tick, t_s = s
         targets = self.controller.update(TickInput(tick, t_s, j, se))
         if targets is not None:
-            self._send(self._m_cmd, (tick, *np.clip(targets, -2.3562, 2.3562).tolist()), t_s)
+            self.endpoint.send(self._m_cmd, (tick, *np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD).tolist()), t_s)
             self.stats.commands += 1
-        self._send(self._m_done, (tick,), t_s)
+        self.endpoint.send(self._m_done, (tick,), t_s)
         self.last_done_tick = tick
         self.stats.ticks += 1
         if tick % HEARTBEAT_PERIOD_TICKS == 0:

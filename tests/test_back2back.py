@@ -20,7 +20,8 @@ from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, N
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
 from lab.run import lockstep_tick, run_scenario
-from fieldsim.node import VirtualERS7, physics_substeps
+from fieldsim.field import check_physics_dt
+from fieldsim.node import VirtualERS7
 from fieldsim.world import EmptyWorld
 from runtime.link import Link
 from runtime.posture import Keyframe, PostureController, PostureScript
@@ -172,7 +173,7 @@ class BackToBack:
 
         with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2:
             world = SlowWorld()
-            world.steps_per_tick = physics_substeps(world.physics_dt_s)
+            world.steps_per_tick = check_physics_dt(world.physics_dt_s)
             node = VirtualERS7(b1, np.random.default_rng(4), world, clock="realtime")
             link = Link(b2, PostureController(short_script()))
             done = threading.Event()
