@@ -104,12 +104,19 @@ def test_corrupt_checkpoint_is_refused_and_the_previous_used(tmp_path):
 
 def test_tampered_checkpoint_fails_its_digest(tmp_path):
     d = _interrupted_run(tmp_path)
+    good = _final(d)
     doc = json.loads((d / "checkpoint.json").read_text())
     doc["iteration"] = 3
     (d / "checkpoint.json").write_text(json.dumps(doc))
     messages: list[str] = []
     run_learning(_config(), d, resume=True, progress=False, log=messages.append)
     assert any("digest mismatch" in m for m in messages), messages
+    # the edited iteration was not believed: the run resumed from the previous good checkpoint
+    # and ended exactly where it had, with no evaluation run twice
+    assert any("using the previous good checkpoint checkpoint.prev.json" in m for m in messages), messages
+    assert _final(d) == good
+    state, evs = _final(d)
+    assert len({(e.iteration, e.candidate) for e in evs}) == len(evs) == 60
 
 
 def test_foreign_checkpoint_is_refused(tmp_path):
