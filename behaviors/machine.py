@@ -36,6 +36,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+from ers7.errors import Ers7Error
+
 _log = logging.getLogger("behaviors.machine")
 
 #: Transitions one machine may take in a single tick; more means two states hand the tick back
@@ -43,8 +45,8 @@ _log = logging.getLogger("behaviors.machine")
 MAX_CHAIN = 8
 
 
-class BehaviorError(Exception):
-    """Base of the behaviours package's errors."""
+class BehaviorError(Ers7Error):
+    """Base of the behaviours package's errors (an ``Ers7Error``, so the CLI reports them)."""
 
 
 class MachineError(BehaviorError):

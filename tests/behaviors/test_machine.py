@@ -7,8 +7,9 @@ import logging
 
 import pytest
 
-from behaviors.machine import (MAX_CHAIN, Machine, MachineError, NoTransitionError, State,
-                               Transition, UnknownStateError)
+from behaviors.machine import (MAX_CHAIN, BehaviorError, Machine, MachineError, NoTransitionError,
+                               State, Transition, UnknownStateError)
+from ers7.errors import Ers7Error
 
 
 def _door(calls):
@@ -88,6 +89,12 @@ def test_a_transition_loop_within_one_tick_is_an_error_not_a_hang():
                       State("b", [Transition("a", lambda v: True, "pong")])], "a")
     with pytest.raises(MachineError, match=f"more than {MAX_CHAIN} transitions in one tick"):
         m.tick(0.0)
+
+
+def test_behaviour_errors_are_ers7_errors_so_the_cli_reports_them():
+    assert issubclass(BehaviorError, Ers7Error)
+    with pytest.raises(Ers7Error):
+        Machine("door", [State("closed")], "open")
 
 
 def test_nested_machines_have_an_inspectable_path_share_the_log_and_report_done():
