@@ -107,6 +107,7 @@ BODY_MASS_KG = 1.6
 
 # --- sensors -------------------------------------------------------------------------------
 GRAVITY_M_S2 = 9.80665
+GRAVITY_MM_S2 = GRAVITY_M_S2 * 1000.0  # the field world's unit system (mm, s)
 ACCEL_RANGE_M_S2 = 2.0 * GRAVITY_M_S2  # +-2 g (Sony)
 HEAD_NEAR_IR_RANGE_MM = (50.0, 500.0)
 HEAD_FAR_IR_RANGE_MM = (200.0, 1500.0)

@@ -46,7 +46,6 @@ from ers7.errors import ConfigError
 
 from . import ers7_shape as shape
 
-_G_MM_S2 = spec.GRAVITY_M_S2 * 1000.0
 _WEIGHT_N = spec.BODY_MASS_KG * spec.GRAVITY_M_S2
 _NO_LOAD = (0.0,) * spec.LEG_JOINT_COUNT
 #: Per leg (spec.LEGS order): the kinematics' fore/aft and left/right mirror signs and the
@@ -288,11 +287,11 @@ class BodyModel:
         # the feet unload at once and the body falls onto whichever feet come down next, keeping
         # its forward momentum (a retracting pair must not drag it down, nor brake it).
         vz_prev = self._vz
-        h_free = self.height_mm + vz_prev * dt_s - 0.5 * _G_MM_S2 * dt_s * dt_s
+        h_free = self.height_mm + vz_prev * dt_s - 0.5 * spec.GRAVITY_MM_S2 * dt_s * dt_s
         if h_free > h_kin:
             airborne = True
             h = h_free
-            self._vz = vz_prev - _G_MM_S2 * dt_s
+            self._vz = vz_prev - spec.GRAVITY_MM_S2 * dt_s
             contacts = (False, False, False, False)
         else:
             airborne = False
@@ -332,8 +331,8 @@ class BodyModel:
             # the vertical motion needs, m (g + z''): an unloading body (sinking as the legs
             # retract) has little traction, a landing (an upward velocity jump) has more -- the
             # friction impulse is at most mu times the normal impulse.
-            load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * _G_MM_S2))
-            amax = mu * _G_MM_S2 * load_g * dt_s
+            load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * spec.GRAVITY_MM_S2))
+            amax = mu * spec.GRAVITY_MM_S2 * load_g * dt_s
             dv = math.hypot(ddx, ddy)
             if dv > amax:
                 ddx, ddy = ddx * amax / dv, ddy * amax / dv
@@ -363,7 +362,7 @@ class BodyModel:
         # accelerometer: specific force (acceleration minus gravity) in the body frame, m/s^2
         ax = (tx - vx0) / dt_s
         ay = (ty - vy0) / dt_s
-        az = (self._vz - vz_prev) / dt_s + _G_MM_S2
+        az = (self._vz - vz_prev) / dt_s + spec.GRAVITY_MM_S2
         acc = ((ax * fx + ay * lx + az * up[0]) * 1e-3, (ax * fy + ay * ly + az * up[1]) * 1e-3,
                (ax * fz + ay * lz + az * up[2]) * 1e-3)
         self.last = BodyStep(feet, contacts, h, pitch, roll, (tx, ty), tw, acc, airborne, False,

@@ -45,7 +45,6 @@ from .field import (CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL, BallParams, CarpetF
 from .world import Battery, SensorFrame, World
 
 _TILT1 = spec.joint_index("neck_tilt1")
-_G_MM_S2 = spec.GRAVITY_M_S2 * 1000.0
 _WALLS_ONLY = pymunk.ShapeFilter(mask=CAT_WALL)
 #: Beyond this distance (mm) neither the head nor the front feet can reach the ball or a wall
 #: (the head reaches ~250 mm from the body centre), so the 3-D contact checks are skipped.
@@ -159,7 +158,7 @@ class FieldWorld(World):
         self.head_shape.friction = 0.3
         self.head_shape.filter = pymunk.ShapeFilter(categories=CAT_HEAD, mask=CAT_WALL)
         self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        traction_mN = body.mu * m * _G_MM_S2  # kg*mm/s^2
+        traction_mN = body.mu * m * spec.GRAVITY_MM_S2  # kg*mm/s^2
         self._pivot = pymunk.PivotJoint(self.control, self.robot, (0.0, 0.0), (0.0, 0.0))
         self._pivot.max_bias = 0.0  # match velocity only: position comes from the simulation
         self._pivot.max_force = traction_mN
