@@ -57,11 +57,11 @@ from runtime.frames import TickInput
 from runtime.motion import Capture, HeadPosture, Kick, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.motion.scripts import CAPTURE_POSE_RAD
+from runtime.percept_source import PerceptSource, Pose2D
 from ers7 import kinematics, spec
 
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
-from .percepts import PerceptSource, Pose2D
 from .results import Event, ResultLog
 from .supervisor import StuckDetector, lost_for_s
 

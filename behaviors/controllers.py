@@ -21,11 +21,11 @@ import numpy as np
 
 from runtime.frames import TickInput
 from runtime.motion import GaitParams, MotionEngine
+from runtime.percept_source import PerceptSource
 
 from .acquire import AcquisitionConfig, AcquisitionPolicy, AcquisitionTrials, GroundTruthHook
 from .gait_trial import GaitTrialConfig, GaitTrials
 from .motion_port import MotionPort
-from .percepts import PerceptSource
 from .results import ResultLog
 from .supervisor import SupervisionConfig, Supervisor
 
@@ -88,7 +88,7 @@ class AcquisitionController(_SupervisedController):
 
     ``gait``: the walk to approach with (the layered-learning h1); ``policy``: an
     :class:`~behaviors.acquire.AcquisitionPolicy4` or ``5``; ``percepts``: a
-    :class:`~behaviors.percepts.PerceptSource`; ``rng``: the only randomness (search directions);
+    :class:`~runtime.percept_source.PerceptSource`; ``rng``: the only randomness (search directions);
     ``ground_truth_outcome``: optional scenario hook ``(trial index, robot outcome) -> world
     outcome | None``, recorded beside the robot's label, never used for decisions.
     """

@@ -32,11 +32,12 @@ import numpy as np
 
 from runtime.frames import TickInput
 from runtime.motion import HeadPosture, Stand, TurnInPlace, Walk
+from runtime.percept_source import PerceptSource
+from runtime.world_model import LandmarkObservation
 
 from .acquire import _number
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
-from .percepts import LandmarkPercept, PerceptSource
 from .results import Event, ResultLog
 
 
@@ -135,7 +136,7 @@ class GaitTrials:
         self.log = log if log is not None else ResultLog()
         self.target = config.landmark_b
         self.inp: TickInput | None = None
-        self.seen: LandmarkPercept | None = None   # latest sighting of the target
+        self.seen: LandmarkObservation | None = None   # latest sighting of the target
         self._new_frame = False
         self._prev: tuple[float, float] | None = None
         self._clock_s: float | None = None

@@ -16,19 +16,20 @@ import numpy as np
 
 from ers7 import spec
 from runtime.frames import JointState, Sensors, TickInput
+from runtime.percept_source import BallSighting, Pose2D
+from runtime.world_model import LandmarkObservation
 
-from .percepts import BallSighting, LandmarkSighting, Pose2D
 
 TICK_S = 0.008
 STANDING_ACCEL_M_S2 = (0.0, 0.0, 9.81)
 
 
 class StaticPercepts:
-    """A :class:`~behaviors.percepts.PerceptSource` whose answers a test sets directly."""
+    """A :class:`~runtime.percept_source.PerceptSource` whose answers a test sets directly."""
 
     def __init__(self) -> None:
         self._ball = BallSighting()
-        self._landmarks: dict[str, LandmarkSighting] = {}
+        self._landmarks: dict[str, LandmarkObservation] = {}
         self._pose: Pose2D | None = None
         self.updates = 0
 
@@ -38,7 +39,7 @@ class StaticPercepts:
     def ball(self) -> BallSighting:
         return self._ball
 
-    def landmark(self, name: str) -> LandmarkSighting | None:
+    def landmark(self, name: str) -> LandmarkObservation | None:
         return self._landmarks.get(name)
 
     def pose(self) -> Pose2D | None:
@@ -52,7 +53,7 @@ class StaticPercepts:
         self._ball = BallSighting(False, self._ball.distance_mm, self._ball.bearing_rad,
                                   self._ball.last_seen_s)
 
-    def set_landmark(self, sighting: LandmarkSighting | None, name: str | None = None) -> None:
+    def set_landmark(self, sighting: LandmarkObservation | None, name: str | None = None) -> None:
         if sighting is None:
             self._landmarks.pop(name, None)
         else:

@@ -1,31 +1,103 @@
-"""The runtime's percepts as the behaviours want them (``behaviors.percepts.PerceptSource``).
+"""What the behaviours read of perception (:class:`PerceptSource`, B-Human "requires"), and the
+runtime's source of it over the world model (:class:`WorldModelPercepts`).
 
-An adapter over :class:`runtime.perception.Perception`: it runs the perception loop on every tick
-with that tick's measured joints, and hands out the ball filter's state and the latest landmark
-observations.
+The behaviours never see images or the world model's internals, only these representations;
+whoever wires a controller hands it a :class:`PerceptSource`.  ``runtime.world_model``'s
+``BallState`` already is a :class:`BallEstimate`, and its
+:class:`~runtime.world_model.LandmarkObservation` is the one landmark value, so the adapter is a
+few lines.
 
-Ball distances are measured from the neck (the head's tilt1/pan axis, ``ers7.spec.NECK_TILT1_AXIS_MM``,
-67.5 mm ahead of the body centre), not from the body centre.  Interpretation: the seeds' capture
-distances (110 mm in the seed 000 and 001 initial policies) would lie inside the chest if taken
-from the body centre; from the neck, 110 mm puts the ball just ahead of the chest, where lowering
-the head can still trap it.  (Taken from the chest front, every capture began so early that the
-descending head met the ball's back and knocked it away.)
-``pose()`` is None: there is no localisation yet, so the acquisition trial kicks to its default
-side (it logs ``kick_side_unknown``).
+Frames: robot frame, x ahead, y left; bearings in radians, positive to the left; distances in
+millimetres; times are sim seconds.
+
+Ball distances from :class:`WorldModelPercepts` are measured from the neck (the head's tilt1/pan
+axis, ``ers7.spec.NECK_TILT1_AXIS_MM``, 67.5 mm ahead of the body centre), not from the body
+centre.  Interpretation: the seeds' capture distances (110 mm in the seed 000 and 001 initial
+policies) would lie inside the chest if taken from the body centre; from the neck, 110 mm puts
+the ball just ahead of the chest, where lowering the head can still trap it.  (Taken from the
+chest front, every capture began so early that the descending head met the ball's back and
+knocked it away.)  ``pose()`` is None: there is no localisation yet, so the acquisition trial
+kicks to its default side (it logs ``kick_side_unknown``).
+
+>>> b = BallSighting(valid=True, distance_mm=500.0, bearing_rad=0.1, last_seen_s=2.0)
+>>> isinstance(b, BallEstimate)
+True
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ers7 import spec
+from ers7.validation import check_fields
 from runtime.frames import TickInput
+from runtime.world_model import LandmarkObservation
+
+if TYPE_CHECKING:
+    from runtime.perception import Perception
+
+
+@runtime_checkable
+class BallEstimate(Protocol):
+    """The ball as the world model believes it now.  ``valid`` is False when it has not been seen
+    recently enough to act on (then distance and bearing are stale and must not be used)."""
+
+    valid: bool
+    distance_mm: float
+    bearing_rad: float
+    last_seen_s: float | None
 
 
 @dataclass(frozen=True)
-class BallFromFront:
-    """The ball filter's estimate with the distance taken from the neck (mm, rad, s)."""
+class Pose2D:
+    """The robot's pose estimate on the field (field frame, centre at the origin): mm, rad.
+    Raises ``ConfigError`` for a value that is not a finite number."""
+
+    x_mm: float
+    y_mm: float
+    heading_rad: float
+
+    def __post_init__(self) -> None:
+        check_fields(self, ("x_mm", "y_mm", "heading_rad"))
+
+    def bearing_to_rad(self, x_mm: float, y_mm: float) -> float:
+        """Bearing (rad, + left, in (-pi, pi]) from this pose to the field point (x, y) mm."""
+        a = math.atan2(y_mm - self.y_mm, x_mm - self.x_mm) - self.heading_rad
+        return math.atan2(math.sin(a), math.cos(a))
+
+
+@runtime_checkable
+class PerceptSource(Protocol):
+    """The percepts a behaviour reads.  ``update`` is called once per tick, first, with that
+    tick's input (so an adapter can run perception on the measured joints); the getters then
+    answer for that tick.  ``pose`` may return None: there is no localisation yet (see
+    ``docs/behaviors.md`` on where the kick direction comes from)."""
+
+    def update(self, inp: TickInput) -> None: ...
+
+    def ball(self) -> BallEstimate: ...
+
+    def landmark(self, name: str) -> LandmarkObservation | None: ...
+
+    def pose(self) -> Pose2D | None: ...
+
+
+@dataclass(frozen=True)
+class BallSighting:
+    """A plain :class:`BallEstimate` value, for fakes and adapters."""
+
+    valid: bool = False
+    distance_mm: float = math.inf
+    bearing_rad: float = 0.0
+    last_seen_s: float | None = None
+
+
+@dataclass(frozen=True)
+class BallFromNeck:
+    """The ball filter's estimate with ``distance_mm`` taken from the neck (mm, rad, s); ``x_mm``,
+    ``y_mm`` are the filter's position, from the body centre."""
 
     valid: bool
     distance_mm: float
@@ -36,22 +108,23 @@ class BallFromFront:
 
 
 class WorldModelPercepts:
-    """``PerceptSource`` over a :class:`runtime.perception.Perception`."""
+    """:class:`PerceptSource` over a :class:`runtime.perception.Perception` (module docstring);
+    ``neck_x_mm`` is how far ahead of the body centre ball distances are measured from."""
 
-    def __init__(self, perception, front_offset_mm: float = spec.NECK_TILT1_AXIS_MM[0]) -> None:
+    def __init__(self, perception: Perception, neck_x_mm: float = spec.NECK_TILT1_AXIS_MM[0]) -> None:
         self.perception = perception
-        self.front_offset_mm = front_offset_mm
+        self.neck_x_mm = neck_x_mm
 
     def update(self, inp: TickInput) -> None:
         self.perception.update(inp.sim_time_s, inp.joints.angles_rad)
 
-    def ball(self) -> BallFromFront:
+    def ball(self) -> BallFromNeck:
         s = self.perception.world.ball.state
-        return BallFromFront(s.valid, max(0.0, math.hypot(s.x_mm, s.y_mm) - self.front_offset_mm),
-                             math.atan2(s.y_mm, s.x_mm), s.last_seen_s, s.x_mm, s.y_mm)
+        return BallFromNeck(s.valid, max(0.0, math.hypot(s.x_mm, s.y_mm) - self.neck_x_mm),
+                            math.atan2(s.y_mm, s.x_mm), s.last_seen_s, s.x_mm, s.y_mm)
 
-    def landmark(self, name: str):
+    def landmark(self, name: str) -> LandmarkObservation | None:
         return self.perception.world.landmarks.latest.get(name)
 
-    def pose(self):
+    def pose(self) -> Pose2D | None:
         return None

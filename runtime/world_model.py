@@ -120,6 +120,14 @@ class BallFilter:
 
 @dataclass(frozen=True)
 class LandmarkObservation:
+    """The latest sighting of one landmark (beacon or goal), robot frame: mm, rad.
+
+    ``t_s`` is the capture time of the frame it came from: a new frame gives a new ``t_s``, which
+    is how the gait trial counts each frame once.  ``centroid_offset_px`` is (dx, dy) of the
+    landmark's centroid from the image centre; ``slope_deg`` the angle of its vertical axis in the
+    image (90 = upright).  Either is None when the recogniser could not measure it.
+    """
+
     name: str
     t_s: float
     distance_mm: float | None

@@ -7,9 +7,10 @@ import math
 
 import numpy as np
 
-from behaviors.percepts import BallSighting, LandmarkSighting, Pose2D
 from behaviors.testing import tick_input
 from runtime.motion import Stand, TurnInPlace, Walk
+from runtime.percept_source import BallSighting, Pose2D
+from runtime.world_model import LandmarkObservation
 
 TILT_BLOCKED_RAD = math.radians(-50.0)
 
@@ -134,7 +135,7 @@ class FakePercepts:
     def __init__(self, world: FakeWorld):
         self.w = world
         self._ball = BallSighting()
-        self._marks: dict[str, LandmarkSighting] = {}
+        self._marks: dict[str, LandmarkObservation] = {}
         self.blind = False
         self.landmark_slope_deg = 90.0
         self.landmark_offset_px = (0.0, 0.0)
@@ -157,8 +158,8 @@ class FakePercepts:
             x, y = dx * c + dy * s, -dx * s + dy * c
             bearing = math.atan2(y, x)
             if abs(bearing) < math.radians(30.0) and not self.blind:
-                self._marks[name] = LandmarkSighting(name, t_s, math.hypot(x, y), bearing,
-                                                     self.landmark_offset_px, self.landmark_slope_deg)
+                self._marks[name] = LandmarkObservation(name, t_s, math.hypot(x, y), bearing,
+                                                        self.landmark_offset_px, self.landmark_slope_deg)
 
     def update(self, inp):
         self.updates += 1

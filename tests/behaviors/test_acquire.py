@@ -9,9 +9,9 @@ import pytest
 
 from behaviors.acquire import (OUTCOMES, AcquisitionConfig, AcquisitionPolicy4,
                                AcquisitionPolicy5, field_centre_side)
-from behaviors.percepts import Pose2D
 from runtime.motion import Capture, Kick, TurnInPlace, Walk
 from runtime.motion.scripts import CAPTURE_POSE_RAD
+from runtime.percept_source import Pose2D
 
 from .fakeworld import FakeWorld
 from .helpers import acquisition

@@ -9,9 +9,9 @@ import pytest
 
 from behaviors.controllers import GaitTrialController
 from behaviors.gait_trial import GaitTrialConfig, _crossing_s
-from behaviors.percepts import LandmarkSighting
 from behaviors.testing import StaticPercepts
 from runtime.motion import TurnInPlace, Walk
+from runtime.world_model import LandmarkObservation
 
 from .fakeworld import FakeWorld
 from .helpers import GAIT, Driver
@@ -68,7 +68,7 @@ def _walk_with_measures(accel_z, offset_px, slope_deg):
     k = 0
     while not c.finished and k < 5000:
         if k % 4 == 0:
-            p.set_landmark(LandmarkSighting("beacon_b", d.t_s, dist, 0.0, offset_px, slope_deg))
+            p.set_landmark(LandmarkObservation("beacon_b", d.t_s, dist, 0.0, offset_px, slope_deg))
             if c.state_path.endswith("walk"):
                 dist -= 10.0
         d.step(accel_m_s2=(0.0, 0.0, accel_z(k)))
@@ -97,11 +97,11 @@ def test_walk_heads_for_the_landmark_and_find_turns_toward_it():
     p = StaticPercepts()
     c = GaitTrialController(GAIT, p)
     d = Driver(c)
-    p.set_landmark(LandmarkSighting("beacon_b", 0.0, 3000.0, math.radians(-40.0)))
+    p.set_landmark(LandmarkObservation("beacon_b", 0.0, 3000.0, math.radians(-40.0)))
     d.step(3)
     assert c.state_path == "supervise/gait/find"
     assert isinstance(c.motion.leg_request, TurnInPlace) and c.motion.leg_request.rate_rad_s < 0
-    p.set_landmark(LandmarkSighting("beacon_b", d.t_s, 3000.0, math.radians(5.0)))
+    p.set_landmark(LandmarkObservation("beacon_b", d.t_s, 3000.0, math.radians(5.0)))
     d.step(2)
     assert c.state_path == "supervise/gait/walk"
     assert c.motion.leg_request == Walk(1.0, 5.0)
