@@ -17,6 +17,8 @@ supervisor and behaviour (transitions, then actions -> motion requests), ``engin
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from runtime.frames import TickInput
@@ -29,9 +31,12 @@ from .motion_port import MotionPort
 from .results import ResultLog
 from .supervisor import SupervisionConfig, Supervisor
 
+if TYPE_CHECKING:
+    from runtime.perception import Perception
+
 
 class _SupervisedController:
-    """Shared plumbing of the two controllers (the link's Controller protocol)."""
+    """Shared plumbing of the two controllers (a :class:`runtime.controller.RobotController`)."""
 
     def __init__(self, gait: GaitParams, percepts: PerceptSource) -> None:
         self.engine = MotionEngine(gait)
@@ -46,6 +51,11 @@ class _SupervisedController:
     @property
     def finished(self) -> bool:
         return self.supervisor.finished
+
+    @property
+    def perception(self) -> Perception | None:
+        """The perception loop feeding the percept source (None for a fake source)."""
+        return self.percepts.perception
 
     @property
     def state_path(self) -> str:

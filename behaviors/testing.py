@@ -27,6 +27,8 @@ STANDING_ACCEL_M_S2 = (0.0, 0.0, 9.81)
 class StaticPercepts:
     """A :class:`~runtime.percept_source.PerceptSource` whose answers a test sets directly."""
 
+    perception = None  # no camera frames feed a fake
+
     def __init__(self) -> None:
         self._ball = BallSighting()
         self._landmarks: dict[str, LandmarkObservation] = {}

@@ -11,12 +11,16 @@ from __future__ import annotations
 import math
 from contextlib import ExitStack
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ers7.contract.bus import parse_bus_url
 from ers7.errors import ConfigError
 from lab import scenario as scenario_mod
+
+if TYPE_CHECKING:
+    from runtime.controller import RobotController
 
 
 def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
@@ -46,7 +50,7 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
 
 
 def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *, ring=None, seed: int = 0,
-                    truth=None):
+                    truth=None) -> RobotController:
     """The robot side of a scenario; ``gait`` overrides its gait file.
 
     ``ring`` is the camera's frame ring (in process) for the robots that see; ``truth`` an
@@ -74,7 +78,6 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *
             cfg = {k: t[k] for k in ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm")
                    if k in t}
             ctl = GaitTrialController(t["gait"], percepts, config=GaitTrialConfig(**cfg))
-        ctl.perception = percepts.perception
         return ctl
 
     if sc.kind == "posture":

@@ -105,7 +105,7 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
                               f"is missing")
         replay_ring = _ReplayRing(frames_path(log))
     controller = make_controller(sc, gait, ring=replay_ring, seed=int(meta.get("seed", 0)))
-    perception = getattr(controller, "perception", None)
+    perception = controller.perception
     produced: list = []
     recorded: list = []
     channel = f"replay{next(_channels)}"  # a private in-process bus per replay

@@ -98,7 +98,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
         # in lockstep the whole system runs on sim time, so the link's supervision does too
         link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)
-        perception = getattr(controller, "perception", None)
+        perception = controller.perception
         link = stack.enter_context(Link(robot_bus, controller, clock=link_clock,
                                         on_frame_ready=perception.on_frame_ready if perception else None))
         if realtime:
@@ -114,12 +114,11 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                 tick = node.tick
                 lockstep_tick(node, link, poll_s, recorder=rec)
                 if viewer is not None:
-                    label = getattr(controller, "state_path", sc.kind)
                     if camera is not None:
                         yuv = camera.last.yuv if camera.last is not None and camera.frames else None
                     else:
                         yuv = own_camera.frame(node.servos.angle_rad) if tick % viewer.every_ticks == 0 else None
-                    viewer.on_tick(tick, world.ground_truth(), yuv, label() if callable(label) else str(label))
+                    viewer.on_tick(tick, world.ground_truth(), yuv, controller.state_path)
         wall = time.perf_counter() - wall0
         report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
                   "clock": "realtime" if realtime else "lockstep"}
@@ -203,7 +202,7 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
     sc = scenario_mod.load_scenario(scenario)
     ring = RingWhenAnnounced(ring_name(bus_url)) if sc.world.get("camera", False) else None
     controller = make_controller(sc, gait, ring=ring)
-    perception = getattr(controller, "perception", None)
+    perception = controller.perception
     wall0 = time.perf_counter()
     with open_bus(bus_url) as bus, Link(bus, controller,
                                         on_frame_ready=perception.on_frame_ready if perception else None) as link:

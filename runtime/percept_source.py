@@ -73,7 +73,11 @@ class PerceptSource(Protocol):
     """The percepts a behaviour reads.  ``update`` is called once per tick, first, with that
     tick's input (so an adapter can run perception on the measured joints); the getters then
     answer for that tick.  ``pose`` may return None: there is no localisation yet (see
-    ``docs/behaviors.md`` on where the kick direction comes from)."""
+    ``docs/behaviors.md`` on where the kick direction comes from).  ``perception`` is the
+    perception loop feeding the source, whose ``on_frame_ready`` the link must call; None when
+    no camera frames feed it (a fake)."""
+
+    perception: Perception | None
 
     def update(self, inp: TickInput) -> None: ...
 

@@ -99,6 +99,9 @@ class TrackingReport:
 class PostureController:
     """Plays a :class:`PostureScript`; see the module docstring.  ``finished`` after the last hold."""
 
+    perception = None  # a posture script is blind
+    state_path = "posture"
+
     def __init__(self, script: PostureScript) -> None:
         self.script = script
         self.report = TrackingReport()

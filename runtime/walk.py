@@ -21,6 +21,9 @@ class WalkController:
     a link loss it stands, and walks again once the link is back.
     """
 
+    perception = None  # a walk is blind
+    state_path = "walk"
+
     def __init__(self, gait: GaitParams, *, speed_fraction: float = 1.0, turn_deg: float = 0.0,
                  stand_s: float = 1.0) -> None:
         self.engine = MotionEngine(gait)

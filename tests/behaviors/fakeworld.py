@@ -132,6 +132,8 @@ class FakeWorld:
 class FakePercepts:
     """Ball and landmark percepts from the fake world's geometry, a frame every 4 ticks."""
 
+    perception = None  # no camera frames: the fake world senses by geometry
+
     def __init__(self, world: FakeWorld):
         self.w = world
         self._ball = BallSighting()
