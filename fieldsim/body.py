@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 from ers7 import kinematics, spec
 from ers7.kinematics import head_point, head_pose  # noqa: F401 -- the world and camera use them from here
-from ers7.errors import ConfigError
+from ers7.validation import check_fields
 
 from . import ers7_shape as shape
 
@@ -84,18 +84,10 @@ class BodyParams:
     air_damping_per_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", "fall_after_s",
-                     "max_tilt_rad", "get_up_after_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"body {name} must be positive, got {v!r}")
-        for name in ("stability_margin_mm", "air_damping_per_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"body {name} must be >= 0, got {v!r}")
-        if not 0 <= self.single_foot_traction <= 1:
-            raise ConfigError(f"body single_foot_traction must be in [0, 1], "
-                              f"got {self.single_foot_traction!r}")
+        check_fields(self, ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", "fall_after_s",
+                            "max_tilt_rad", "get_up_after_s"), lo=0.0, lo_open=True)
+        check_fields(self, ("stability_margin_mm", "air_damping_per_s"), lo=0.0)
+        check_fields(self, ("single_foot_traction",), lo=0.0, hi=1.0)
 
 
 class BodyStep(NamedTuple):

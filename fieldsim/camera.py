@@ -48,6 +48,7 @@ import numpy as np
 
 from ers7 import spec
 from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_number
 
 from .body import head_point, head_pose
 from .field import COLOURS, FieldGeometry, FieldSpec
@@ -86,13 +87,9 @@ class CameraParams:
     exposure_s: float = EXPOSURE_S
 
     def __post_init__(self) -> None:
-        for name in ("noise_y", "noise_uv", "light_gain", "vignette", "exposure_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"camera {name} must be >= 0, got {v!r}")
-        if self.light_gain >= 0.5 or self.vignette >= 0.5:
-            raise ConfigError(f"camera light_gain {self.light_gain!r} and vignette "
-                              f"{self.vignette!r} must be below 0.5 (mild)")
+        check_fields(self, ("noise_y", "noise_uv", "exposure_s"), lo=0.0)
+        # mild effects: neither takes away half the brightness
+        check_fields(self, ("light_gain", "vignette"), lo=0.0, hi=0.5, hi_open=True)
 
 
 @dataclass(frozen=True)
@@ -198,9 +195,8 @@ class CameraRenderer:
     def __init__(self, geometry: FieldGeometry | None = None, params: CameraParams = CameraParams(),
                  width_px: int = spec.CAMERA_WIDTH_PX, height_px: int = spec.CAMERA_HEIGHT_PX,
                  noise_seed: int = 12345, ball_radius_mm: float = 42.0) -> None:
-        if not (math.isfinite(ball_radius_mm) and ball_radius_mm > 0):
-            raise ConfigError(f"camera ball_radius_mm must be positive, got {ball_radius_mm!r}")
-        self.ball_radius_mm = float(ball_radius_mm)
+        self.ball_radius_mm = check_number("CameraRenderer", "ball_radius_mm", ball_radius_mm, lo=0.0,
+                                           lo_open=True)
         self.geometry = geometry if geometry is not None else FieldGeometry.build(FieldSpec())
         self.params = params
         self.W, self.H = width_px, height_px

@@ -28,6 +28,7 @@ import numpy as np
 
 from ers7 import spec
 from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer
 
 
 @dataclass(frozen=True)
@@ -41,14 +42,9 @@ class BusFaults:
     camera_corrupt_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("drop_rate", "corrupt_rate", "camera_loss_rate", "camera_corrupt_rate"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
-                raise ConfigError(f"bus fault {name} = {v!r} must be a probability in [0, 1]")
+        check_fields(self, ("drop_rate", "corrupt_rate", "camera_loss_rate", "camera_corrupt_rate"), lo=0.0, hi=1.0)
         for name in ("latency_ticks", "jitter_ticks"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and 0 <= v <= 1000):
-                raise ConfigError(f"bus fault {name} = {v!r} must be a whole number of ticks in [0, 1000]")
+            check_integer("BusFaults", name, getattr(self, name), lo=0, hi=1000)
         for s in self.silences:
             if len(s) != 2 or not all(math.isfinite(x) and x >= 0 for x in s):
                 raise ConfigError(f"bus silence {s!r} must be (start_s, duration_s), both >= 0")

@@ -21,6 +21,7 @@ import pymunk
 
 from ers7 import spec
 from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer, check_number
 
 #: RGB colours (0-255) of the field's colour classes, for the renderer.
 COLOURS: dict[str, tuple[int, int, int]] = {
@@ -39,13 +40,16 @@ CAT_ROBOT = 0b0100
 CAT_HEAD = 0b1000
 
 
+#: How far (s) a physics step may be off the rate it names and still be that rate (float rounding).
+DT_TOLERANCE_S = 1e-9
+
+
 def check_physics_dt(dt_s: float, tick_s: float = spec.TICK_S) -> int:
-    """Physics steps per motion tick; raises ``ConfigError`` unless ``dt_s`` divides the tick."""
-    if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
-        raise ConfigError(f"physics dt_s must be a positive number, got {dt_s!r}")
+    """Physics steps per motion tick (s); raises ``ConfigError`` naming ``dt_s`` unless it divides the tick."""
+    check_number("physics", "dt_s", dt_s, lo=0.0, lo_open=True)
     n = round(tick_s / dt_s)
-    if n < 1 or abs(n * dt_s - tick_s) > 1e-9:
-        raise ConfigError(f"physics dt_s={dt_s!r} must divide the {tick_s} s motion tick exactly")
+    if n < 1 or abs(n * dt_s - tick_s) > DT_TOLERANCE_S:
+        raise ConfigError(f"physics.dt_s = {dt_s!r}: must divide the {tick_s} s motion tick exactly")
     return n
 
 
@@ -132,19 +136,18 @@ class FieldSpec:
     beacon_top_mm: float = 400.0
 
     def __post_init__(self) -> None:
-        for name in ("length_mm", "width_mm", "wall_thickness_mm", "wall_height_mm",
-                     "goal_width_mm", "goal_depth_mm", "goal_height_mm", "goal_wall_mm",
-                     "line_width_mm", "centre_circle_diameter_mm", "beacon_radius_mm",
-                     "beacon_band_mm", "beacon_top_mm"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"field {name} must be positive, got {v!r}")
-        if not 0 <= self.corner_leg_mm < min(self.length_mm, self.width_mm) / 2:
-            raise ConfigError(f"field corner_leg_mm={self.corner_leg_mm!r} out of range")
+        check_fields(self, ("length_mm", "width_mm", "wall_thickness_mm", "wall_height_mm",
+                            "goal_width_mm", "goal_depth_mm", "goal_height_mm", "goal_wall_mm",
+                            "line_width_mm", "centre_circle_diameter_mm", "beacon_radius_mm",
+                            "beacon_band_mm", "beacon_top_mm"), lo=0.0, lo_open=True)
+        # two corners' legs must fit along the shorter wall
+        check_fields(self, ("corner_leg_mm",), lo=0.0, hi=min(self.length_mm, self.width_mm) / 2, hi_open=True)
         if self.goal_width_mm >= self.width_mm - 2 * self.corner_leg_mm:
-            raise ConfigError(f"goal_width_mm={self.goal_width_mm!r} does not fit the end wall")
+            raise ConfigError(f"FieldSpec.goal_width_mm = {self.goal_width_mm!r}: does not fit the end wall "
+                              f"(must be < {self.width_mm - 2 * self.corner_leg_mm:g})")
         if 2 * self.beacon_band_mm > self.beacon_top_mm:
-            raise ConfigError(f"beacon bands {self.beacon_band_mm!r} do not fit under the top")
+            raise ConfigError(f"FieldSpec.beacon_band_mm = {self.beacon_band_mm!r}: two bands do not fit "
+                              f"under beacon_top_mm = {self.beacon_top_mm!r}")
 
     @property
     def half_length_mm(self) -> float:
@@ -259,18 +262,9 @@ class BallParams:
     robot_restitution: float = 0.8
 
     def __post_init__(self) -> None:
-        for name in ("diameter_mm", "mass_kg"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"ball {name} must be positive, got {v!r}")
-        for name in ("rolling_decel_mm_s2", "drag_per_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"ball {name} must be >= 0, got {v!r}")
-        for name in ("wall_restitution", "robot_restitution"):
-            v = getattr(self, name)
-            if not 0 <= v <= 1:
-                raise ConfigError(f"ball {name} must be in [0, 1], got {v!r}")
+        check_fields(self, ("diameter_mm", "mass_kg"), lo=0.0, lo_open=True)
+        check_fields(self, ("rolling_decel_mm_s2", "drag_per_s"), lo=0.0)
+        check_fields(self, ("wall_restitution", "robot_restitution"), lo=0.0, hi=1.0)
 
 
 class Ball:
@@ -327,11 +321,10 @@ class CarpetFriction:
 
     def __init__(self, rng: np.random.Generator, mean: float = 0.7, sd: float = 0.07,
                  corr_mm: float = 400.0, modes: int = 16) -> None:
-        if not (math.isfinite(mean) and mean > 0 and math.isfinite(sd) and sd >= 0):
-            raise ConfigError(f"carpet friction needs mean > 0 and sd >= 0, got {mean!r}, {sd!r}")
-        if not (math.isfinite(corr_mm) and corr_mm > 0) or not (isinstance(modes, int) and modes >= 1):
-            raise ConfigError(f"carpet friction needs corr_mm > 0 and modes >= 1, got "
-                              f"{corr_mm!r}, {modes!r}")
+        check_number("CarpetFriction", "mean", mean, lo=0.0, lo_open=True)
+        check_number("CarpetFriction", "sd", sd, lo=0.0)
+        check_number("CarpetFriction", "corr_mm", corr_mm, lo=0.0, lo_open=True)
+        check_integer("CarpetFriction", "modes", modes, lo=1)
         self.mean, self.sd, self.corr_mm = float(mean), float(sd), float(corr_mm)
         k = rng.normal(0.0, 1.0 / corr_mm, (modes, 2))
         phi = rng.uniform(0.0, 2.0 * math.pi, modes)

@@ -36,12 +36,12 @@ import numpy as np
 import pymunk
 
 from ers7 import spec
-from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer
 
 from . import ers7_shape as shape
 from .body import BodyModel, BodyParams, head_point, head_pose
-from .field import (CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL, BallParams, CarpetFriction, Field,
-                    FieldSpec)
+from .field import (CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL, DT_TOLERANCE_S, BallParams, CarpetFriction,
+                    Field, FieldSpec)
 from .world import Battery, SensorFrame, World
 
 _TILT1 = spec.joint_index("neck_tilt1")
@@ -71,14 +71,9 @@ class SensorParams:
 
     def __post_init__(self) -> None:
         for name in ("chest_period_ticks", "head_period_ticks"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ConfigError(f"sensor {name} must be an integer >= 1, got {v!r}")
-        for name in ("chest_noise_mm", "chest_noise_frac", "head_noise_mm", "head_noise_frac",
-                     "accel_noise_m_s2"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"sensor {name} must be >= 0, got {v!r}")
+            check_integer("SensorParams", name, getattr(self, name), lo=1)
+        check_fields(self, ("chest_noise_mm", "chest_noise_frac", "head_noise_mm", "head_noise_frac",
+                            "accel_noise_m_s2"), lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -99,10 +94,7 @@ class HoldParams:
     capture_speed_mm_s: float = 300.0
 
     def __post_init__(self) -> None:
-        for name in ("force_n", "release_mm", "lift_mm", "capture_speed_mm_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"hold {name} must be positive, got {v!r}")
+        check_fields(self, ("force_n", "release_mm", "lift_mm", "capture_speed_mm_s"), lo=0.0, lo_open=True)
 
 
 def _closest_on_segment(a, b, p):
@@ -243,7 +235,7 @@ class FieldWorld(World):
 
         Raises ``ValueError`` when ``dt_s`` is not this world's physics dt.
         """
-        if abs(dt_s - self.physics_dt_s) > 1e-12:
+        if abs(dt_s - self.physics_dt_s) > DT_TOLERANCE_S:
             raise ValueError(f"step dt_s={dt_s!r} differs from the world's physics dt "
                              f"{self.physics_dt_s!r}")
         if self._unblock_pending:

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ers7 import spec
+from ers7.validation import check_fields
 
 try:  # np.clip's own ufunc: the np.clip wrapper costs ~1.7 us a call, four calls a tick
     from numpy._core.umath import clip as _clip
@@ -50,7 +51,7 @@ except ImportError:  # pragma: no cover -- numpy < 2
 
 @dataclass(frozen=True)
 class ServoParams:
-    """Servo dynamics shared by all joints (seconds, radians)."""
+    """Servo dynamics shared by all joints (seconds, radians); raises ``ConfigError`` for a bad value."""
 
     lag_s: float = 0.024
     noise_rad: float = 0.0003
@@ -68,18 +69,8 @@ class ServoParams:
     reference_mv: float = 7400.0
 
     def __post_init__(self) -> None:
-        if not self.tracking_noise_rad >= 0:
-            raise ValueError(f"servo tracking_noise_rad must be >= 0, got {self.tracking_noise_rad!r}")
-        if not self.tracking_corr_s > 0:
-            raise ValueError(f"servo tracking_corr_s must be positive, got {self.tracking_corr_s!r}")
-        if not self.lag_s > 0:
-            raise ValueError(f"servo lag_s must be positive, got {self.lag_s!r}")
-        if not self.noise_rad >= 0:
-            raise ValueError(f"servo noise_rad must be >= 0, got {self.noise_rad!r}")
-        if not (math.isfinite(self.stall_torque_nm) and self.stall_torque_nm > 0):
-            raise ValueError(f"servo stall_torque_nm must be positive, got {self.stall_torque_nm!r}")
-        if not (math.isfinite(self.reference_mv) and self.reference_mv > 0):
-            raise ValueError(f"servo reference_mv must be positive, got {self.reference_mv!r}")
+        check_fields(self, ("lag_s", "tracking_corr_s", "stall_torque_nm", "reference_mv"), lo=0.0, lo_open=True)
+        check_fields(self, ("noise_rad", "tracking_noise_rad"), lo=0.0)
 
 
 class ServoBank:

@@ -73,7 +73,7 @@ def test_faulty_runs_are_reproducible(tmp_path, channel_name):
 
 
 @pytest.mark.parametrize("text,needle", [
-    ("drop_rate = 1.5\n", "drop_rate = 1.5 must be a probability"),
+    ("drop_rate = 1.5\n", "BusFaults.drop_rate = 1.5: must be a finite number in \\[0, 1\\]"),
     ("latency_ticks = -2\n", "latency_ticks = -2"),
     ("silences = [[1.0]]\n", "must be \\[start_s, duration_s\\]"),
     ("lightning = true\n", "unknown key 'lightning'"),
