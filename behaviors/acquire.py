@@ -48,41 +48,26 @@ beside it); the ~180 deg turn is timed from the commanded rate (the ERS-7 has no
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
 
+from ers7 import spec
+from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer
 from runtime.frames import TickInput
 from runtime.motion import Capture, HeadPosture, Kick, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.motion.scripts import CAPTURE_POSE_RAD
 from runtime.percept_source import PerceptSource, Pose2D
-from ers7 import kinematics, spec
 
+from .acquisition_policy import AcquisitionPolicy, AcquisitionPolicy4, AcquisitionPolicy5
+from .chest_ir import chest_ir_floor_mm
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
 from .results import Event, ResultLog
 from .supervisor import StuckDetector, lost_for_s
-
-def chest_ir_floor_mm(leg_angles_rad) -> float | None:
-    """Where the chest IR's ray meets the floor (mm along the ray), from the measured leg angles.
-
-    The robot's own estimate: the feet (forward kinematics) define the floor; the sensor sits at
-    ``spec.CHEST_IR_X_MM`` ahead of the body centre, at the centre's height (an assumption, as in
-    the simulator: ``ers7.spec`` gives no height), aimed ``CHEST_IR_DOWN_RAD`` below the body's
-    x axis.  None when the ray does not reach the floor.
-    """
-    feet = kinematics.foot_positions_mm(leg_angles_rad)
-    c, a, _ = kinematics.ground_plane(feet)
-    floor_c = c - spec.FOOT_DIAMETER_MM / 2  # pad centres sit a pad radius above the floor
-    dx, dz = math.cos(spec.CHEST_IR_DOWN_RAD), -math.sin(spec.CHEST_IR_DOWN_RAD)
-    den = dz - a * dx
-    if den >= 0:
-        return None
-    t = (floor_c + a * spec.CHEST_IR_X_MM) / den
-    return t if t > 0 else None
-
 
 OUTCOMES = ("captured", "knocked_by_head", "bumped_by_body", "missed", "lost_ball", "timeout",
             "fell", "stuck")
@@ -91,13 +76,6 @@ OUTCOMES = ("captured", "knocked_by_head", "bumped_by_body", "missed", "lost_bal
 TRUTH_LABELS = OUTCOMES + ("not_held", "held_but_missed")
 CAPTURE_SENSORS = ("head_tilt", "chest_ir")
 _TILT1 = spec.joint_index("neck_tilt1")
-
-
-def _number(owner: str, name: str, v, lo: float, hi: float, lo_open: bool = False) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} = {v!r} must be a finite number")
-    if v < lo or v > hi or (lo_open and v == lo):
-        raise ValueError(f"{owner}.{name} = {v} is outside {'(' if lo_open else '['}{lo}, {hi}]")
 
 
 #: How far the neck (tilt1) and the nod (tilt2) may look down at the ball on the approach (rad
@@ -109,86 +87,9 @@ APPROACH_MAX_NOD_RAD = 0.0
 
 
 @dataclass(frozen=True)
-class AcquisitionPolicy4:
-    """Seed 001's four acquisition parameters (no ``turn_cutoff``).
-
-    ``slowdown_dist_mm``: ball distance where slowing down begins; ``slowdown_factor`` in [0, 1]
-    multiplies the max speed inside it; ``capture_angle_deg``: largest |ball bearing| at which the
-    capture may begin; ``capture_dist_mm``: ball distance at which it begins.  Bounds are ours
-    (wide enough for every value in the seeds' tables).  Raises ``ValueError`` naming a bad value.
-    """
-
-    slowdown_dist_mm: float
-    slowdown_factor: float
-    capture_angle_deg: float
-    capture_dist_mm: float
-
-    def __post_init__(self) -> None:
-        n = type(self).__name__
-        _number(n, "slowdown_dist_mm", self.slowdown_dist_mm, 0.0, 2000.0)
-        _number(n, "slowdown_factor", self.slowdown_factor, 0.0, 1.0, lo_open=True)
-        _number(n, "capture_angle_deg", self.capture_angle_deg, 0.0, 90.0, lo_open=True)
-        _number(n, "capture_dist_mm", self.capture_dist_mm, 0.0, 1000.0, lo_open=True)
-
-    @classmethod
-    def seed001_initial(cls) -> "AcquisitionPolicy4":
-        """Seed 001 Table II, "Initial": 200 mm, 0.7, 15 deg, 110 mm."""
-        return cls(200.0, 0.7, 15.0, 110.0)
-
-    def turn_cutoff_or(self, default_deg: float) -> float:
-        return default_deg
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "AcquisitionPolicy4":
-        names = [f.name for f in fields(cls)]
-        if set(d) != set(names):
-            raise ValueError(f"{cls.__name__}.from_dict: keys {sorted(d)}; expected {names}")
-        return cls(**d)
-
-
-@dataclass(frozen=True)
-class AcquisitionPolicy5:
-    """Seed 000's five acquisition parameters: seed 001's four plus ``turn_cutoff_deg``, the
-    |ball bearing| above which the robot turns in place instead of walking to the ball."""
-
-    slowdown_dist_mm: float
-    slowdown_factor: float
-    capture_angle_deg: float
-    capture_dist_mm: float
-    turn_cutoff_deg: float
-
-    def __post_init__(self) -> None:
-        AcquisitionPolicy4.__post_init__(self)
-        _number(type(self).__name__, "turn_cutoff_deg", self.turn_cutoff_deg, 0.0, 180.0,
-                lo_open=True)
-
-    @classmethod
-    def seed000_initial(cls) -> "AcquisitionPolicy5":
-        """Seed 000 Table 3, "Initial": 200 mm, 0.8, 15 deg, 110 mm, 90 deg."""
-        return cls(200.0, 0.8, 15.0, 110.0, 90.0)
-
-    @classmethod
-    def seed000_learned_gait_a(cls) -> "AcquisitionPolicy5":
-        """A seed 000 Table 3 learned policy (the one issue 5 quotes): 193, 1, 32, 155, 80."""
-        return cls(193.0, 1.0, 32.0, 155.0, 80.0)
-
-    def turn_cutoff_or(self, default_deg: float) -> float:
-        return self.turn_cutoff_deg
-
-    to_dict = AcquisitionPolicy4.to_dict
-    from_dict = classmethod(AcquisitionPolicy4.from_dict.__func__)
-
-
-AcquisitionPolicy = AcquisitionPolicy4 | AcquisitionPolicy5
-
-
-@dataclass(frozen=True)
 class AcquisitionConfig:
     """Everything about the trial that is not the learned policy (units in the names; the
-    values are ours unless a seed is named).  Raises ``ValueError`` naming a bad value.
+    values are ours unless a seed is named).  Raises ``ConfigError`` naming a bad value.
 
     Sensor thresholds: ``tilt_block_margin_deg`` -- measured tilt1 this far above its command
     means blocked (the body model stops > 8 deg short when it holds the ball);
@@ -230,32 +131,28 @@ class AcquisitionConfig:
     def __post_init__(self) -> None:
         n = "AcquisitionConfig"
         if self.capture_sensor not in CAPTURE_SENSORS:
-            raise ValueError(f"{n}.capture_sensor = {self.capture_sensor!r}; valid: "
-                             f"{', '.join(CAPTURE_SENSORS)}")
+            raise ConfigError(f"{n}.capture_sensor = {self.capture_sensor!r}; valid: "
+                              f"{', '.join(CAPTURE_SENSORS)}")
         if self.default_kick not in ("left", "right"):
-            raise ValueError(f"{n}.default_kick = {self.default_kick!r}; valid: left, right")
-        if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
-            raise ValueError(f"{n}.trials = {self.trials!r} must be a positive integer")
+            raise ConfigError(f"{n}.default_kick = {self.default_kick!r}; valid: left, right")
+        check_integer(n, "trials", self.trials, lo=1)
         if not isinstance(self.end_on_bump, bool):
-            raise ValueError(f"{n}.end_on_bump = {self.end_on_bump!r} must be a bool")
-        _number(n, "max_speed_fraction", self.max_speed_fraction, 0.0, 1.0, lo_open=True)
-        _number(n, "fixed_turn_cutoff_deg", self.fixed_turn_cutoff_deg, 0.0, 180.0, lo_open=True)
-        for name in ("min_turn_rate_rad_s", "max_turn_rate_rad_s", "search_turn_rate_rad_s",
-                     "turn_around_rate_rad_s"):
-            _number(n, name, getattr(self, name), 0.0, MAX_TURN_RATE_RAD_S, lo_open=True)
+            raise ConfigError(f"{n}.end_on_bump = {self.end_on_bump!r}: must be a bool")
+        check_fields(self, ("max_speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
+        check_fields(self, ("fixed_turn_cutoff_deg",), lo=0.0, hi=180.0, lo_open=True)
+        check_fields(self, ("min_turn_rate_rad_s", "max_turn_rate_rad_s", "search_turn_rate_rad_s",
+                            "turn_around_rate_rad_s"), lo=0.0, hi=MAX_TURN_RATE_RAD_S, lo_open=True)
         if self.min_turn_rate_rad_s > self.max_turn_rate_rad_s:
-            raise ValueError(f"{n}: min_turn_rate_rad_s = {self.min_turn_rate_rad_s} exceeds "
-                             f"max_turn_rate_rad_s = {self.max_turn_rate_rad_s}")
-        _number(n, "scan_pan_deg", self.scan_pan_deg, 0.0, 88.0)
-        _number(n, "scan_tilt1_deg", self.scan_tilt1_deg, -75.0, 0.0)
-        for name in ("turn_gain_per_s", "scan_s", "lost_ball_limit_s", "trial_timeout_s",
-                     "stuck_window_s", "stuck_progress_mm", "capture_check_max_s",
-                     "tilt_block_margin_deg", "chest_ir_capture_mm", "chest_window_s", "look_s",
-                     "knock_jump_mm", "bump_near_mm", "bump_jump_mm", "kick_timeout_s",
-                     "turn_around_deg"):
-            _number(n, name, getattr(self, name), 0.0, 1e6, lo_open=True)
-        for name in ("capture_walk_s", "capture_settle_s"):
-            _number(n, name, getattr(self, name), 0.0, 1e6)
+            raise ConfigError(f"{n}.min_turn_rate_rad_s = {self.min_turn_rate_rad_s}: exceeds "
+                              f"max_turn_rate_rad_s = {self.max_turn_rate_rad_s}")
+        check_fields(self, ("scan_pan_deg",), lo=0.0, hi=88.0)
+        check_fields(self, ("scan_tilt1_deg",), lo=-75.0, hi=0.0)
+        check_fields(self, ("turn_gain_per_s", "scan_s", "lost_ball_limit_s", "trial_timeout_s",
+                            "stuck_window_s", "stuck_progress_mm", "capture_check_max_s",
+                            "tilt_block_margin_deg", "chest_ir_capture_mm", "chest_window_s", "look_s",
+                            "knock_jump_mm", "bump_near_mm", "bump_jump_mm", "kick_timeout_s",
+                            "turn_around_deg"), lo=0.0, hi=1e6, lo_open=True)
+        check_fields(self, ("capture_walk_s", "capture_settle_s"), lo=0.0, hi=1e6)
 
 
 @dataclass(frozen=True)
@@ -307,9 +204,9 @@ class AcquisitionTrials:
                  ground_truth_outcome: GroundTruthHook | None = None,
                  log: ResultLog | None = None) -> None:
         if not isinstance(policy, (AcquisitionPolicy4, AcquisitionPolicy5)):
-            raise ValueError(f"policy must be an AcquisitionPolicy4 or 5, got {policy!r}")
+            raise ConfigError(f"policy must be an AcquisitionPolicy4 or 5, got {policy!r}")
         if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+            raise ConfigError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.policy = policy
         self.config = config
         self.percepts = percepts

@@ -7,7 +7,7 @@ supervisor and behaviour (transitions, then actions -> motion requests), ``engin
 
 >>> import numpy as np
 >>> from runtime.motion import GaitParams
->>> from behaviors.acquire import AcquisitionPolicy5
+>>> from behaviors.acquisition_policy import AcquisitionPolicy5
 >>> from behaviors.testing import StaticPercepts
 >>> c = AcquisitionController(GaitParams.kohl_stone_learned(), AcquisitionPolicy5.seed000_initial(),
 ...                           StaticPercepts(), rng=np.random.default_rng(0))
@@ -25,7 +25,8 @@ from runtime.frames import TickInput
 from runtime.motion import GaitParams, MotionEngine
 from runtime.percept_source import PerceptSource
 
-from .acquire import AcquisitionConfig, AcquisitionPolicy, AcquisitionTrials, GroundTruthHook
+from .acquire import AcquisitionConfig, AcquisitionTrials, GroundTruthHook
+from .acquisition_policy import AcquisitionPolicy
 from .gait_trial import GaitTrialConfig, GaitTrials
 from .motion_port import MotionPort
 from .results import ResultLog
@@ -97,7 +98,7 @@ class AcquisitionController(_SupervisedController):
     """The seed 000 / 001 Fig 3 acquisition trials (see :mod:`behaviors.acquire`).
 
     ``gait``: the walk to approach with (the layered-learning h1); ``policy``: an
-    :class:`~behaviors.acquire.AcquisitionPolicy4` or ``5``; ``percepts``: a
+    :class:`~behaviors.acquisition_policy.AcquisitionPolicy4` or ``5``; ``percepts``: a
     :class:`~runtime.percept_source.PerceptSource`; ``rng``: the only randomness (search directions);
     ``ground_truth_outcome``: optional scenario hook ``(trial index, robot outcome) -> world
     outcome | None``, recorded beside the robot's label, never used for decisions.

@@ -30,12 +30,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer
 from runtime.frames import TickInput
 from runtime.motion import HeadPosture, Stand, TurnInPlace, Walk
+from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.percept_source import PerceptSource
 from runtime.world_model import LandmarkObservation
 
-from .acquire import _number
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
 from .results import Event, ResultLog
@@ -43,7 +45,8 @@ from .results import Event, ResultLog
 
 @dataclass(frozen=True)
 class GaitTrialConfig:
-    """The course and the trial (units in the names; values ours).  Raises ``ValueError``."""
+    """The course and the trial (units in the names; values ours).  Raises ``ConfigError``
+    naming a bad value."""
 
     landmark_a: str = "beacon_a"
     landmark_b: str = "beacon_b"
@@ -68,20 +71,18 @@ class GaitTrialConfig:
         for name in ("landmark_a", "landmark_b"):
             v = getattr(self, name)
             if not isinstance(v, str) or not v:
-                raise ValueError(f"{n}.{name} = {v!r} must be a landmark name")
+                raise ConfigError(f"{n}.{name} = {v!r}: must be a landmark name")
         if self.landmark_a == self.landmark_b:
-            raise ValueError(f"{n}: landmark_a and landmark_b are both {self.landmark_a!r}")
-        if isinstance(self.traversals, bool) or not isinstance(self.traversals, int) or self.traversals < 1:
-            raise ValueError(f"{n}.traversals = {self.traversals!r} must be a positive integer")
-        for name in ("start_dist_mm", "finish_dist_mm", "heading_gain", "max_heading_turn_deg",
-                     "align_tol_deg", "find_timeout_s", "landmark_lost_s", "traversal_timeout_s",
-                     "image_half_diagonal_px"):
-            _number(n, name, getattr(self, name), 0.0, 1e6, lo_open=True)
+            raise ConfigError(f"{n}: landmark_a and landmark_b are both {self.landmark_a!r}")
+        check_integer(n, "traversals", self.traversals, lo=1)
+        check_fields(self, ("start_dist_mm", "finish_dist_mm", "heading_gain", "max_heading_turn_deg",
+                            "align_tol_deg", "find_timeout_s", "landmark_lost_s", "traversal_timeout_s",
+                            "image_half_diagonal_px"), lo=0.0, hi=1e6, lo_open=True)
         if not self.start_dist_mm > self.finish_dist_mm:
-            raise ValueError(f"{n}: start_dist_mm = {self.start_dist_mm} must exceed "
-                             f"finish_dist_mm = {self.finish_dist_mm}")
-        _number(n, "speed_fraction", self.speed_fraction, 0.0, 1.0, lo_open=True)
-        _number(n, "find_turn_rate_rad_s", self.find_turn_rate_rad_s, 0.0, 6.0, lo_open=True)
+            raise ConfigError(f"{n}.start_dist_mm = {self.start_dist_mm}: must exceed "
+                              f"finish_dist_mm = {self.finish_dist_mm}")
+        check_fields(self, ("speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
+        check_fields(self, ("find_turn_rate_rad_s",), lo=0.0, hi=MAX_TURN_RATE_RAD_S, lo_open=True)
 
     @property
     def course_mm(self) -> float:

@@ -30,6 +30,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Protocol
 
+from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_number
 from runtime.frames import TickInput
 from runtime.motion import HeadPosture, Stand
 
@@ -40,16 +42,9 @@ from .results import Event, ResultLog
 GRAVITY_M_S2 = 9.81
 
 
-def _check_positive(owner: str, obj, names) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ValueError(f"{owner}.{name} = {v!r} must be a positive finite number")
-
-
 @dataclass(frozen=True)
 class SupervisionConfig:
-    """Thresholds of the supervisor (units in the names).  Raises ``ValueError`` naming a bad one.
+    """Thresholds of the supervisor (units in the names).  Raises ``ConfigError`` naming a bad one.
 
     * ``fall_tilt_deg``: low-passed gravity this far from the body's z axis is a fall (the body
       model lies on its side, ~90 deg; walking pitches by under 20 deg).
@@ -71,12 +66,11 @@ class SupervisionConfig:
     resume_settle_s: float = 0.5
 
     def __post_init__(self) -> None:
-        _check_positive("SupervisionConfig", self, [f.name for f in fields(self)])
-        if not self.fall_tilt_deg < 90.0:
-            raise ValueError(f"SupervisionConfig.fall_tilt_deg = {self.fall_tilt_deg} must be < 90")
+        check_fields(self, [f.name for f in fields(self)], lo=0.0, lo_open=True)
+        check_fields(self, ("fall_tilt_deg",), hi=90.0, hi_open=True)
         if not self.battery_low_pct < self.battery_resume_pct <= 100.0:
-            raise ValueError(f"SupervisionConfig: battery_low_pct = {self.battery_low_pct} must be "
-                             f"below battery_resume_pct = {self.battery_resume_pct} (<= 100)")
+            raise ConfigError(f"SupervisionConfig.battery_low_pct = {self.battery_low_pct}: must be "
+                              f"below battery_resume_pct = {self.battery_resume_pct} (<= 100)")
 
 
 class FallDetector:
@@ -156,9 +150,8 @@ class StuckDetector:
     (the ball rolling away ahead -- which the approach then simply keeps chasing)."""
 
     def __init__(self, window_s: float = 4.0, progress_mm: float = 40.0) -> None:
-        if not (window_s > 0 and progress_mm > 0):
-            raise ValueError(f"StuckDetector: window_s = {window_s!r} and progress_mm = "
-                             f"{progress_mm!r} must be positive")
+        check_number("StuckDetector", "window_s", window_s, lo=0.0, lo_open=True)
+        check_number("StuckDetector", "progress_mm", progress_mm, lo=0.0, lo_open=True)
         self.window_s = window_s
         self.progress_mm = progress_mm
         self._start: tuple[float, float] | None = None

@@ -124,7 +124,7 @@ def trial_settings(sc: Scenario, gait_override=None) -> dict:
     out = {"gait": _gait(sc, gait_override if gait_override is not None else t.pop("gait", "kohl_stone_learned"))}
     t.pop("gait", None)
     if sc.kind == "acquire":
-        from behaviors.acquire import AcquisitionPolicy4, AcquisitionPolicy5
+        from behaviors.acquisition_policy import AcquisitionPolicy4, AcquisitionPolicy5
 
         pol = dict(t.pop("policy", {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
                                      "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}))

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from behaviors.acquire import AcquisitionConfig, AcquisitionPolicy5
+from behaviors.acquire import AcquisitionConfig
+from behaviors.acquisition_policy import AcquisitionPolicy5
 from behaviors.controllers import AcquisitionController
 from behaviors.testing import StaticPercepts, tick_input
 from runtime.motion import GaitParams

@@ -7,8 +7,9 @@ import math
 
 import pytest
 
-from behaviors.acquire import (OUTCOMES, AcquisitionConfig, AcquisitionPolicy4,
-                               AcquisitionPolicy5, field_centre_side)
+from behaviors.acquire import OUTCOMES, AcquisitionConfig, field_centre_side
+from behaviors.acquisition_policy import AcquisitionPolicy4, AcquisitionPolicy5
+from ers7.errors import ConfigError
 from runtime.motion import Capture, Kick, TurnInPlace, Walk
 from runtime.motion.scripts import CAPTURE_POSE_RAD
 from runtime.percept_source import Pose2D
@@ -232,19 +233,21 @@ def test_score_is_captures_over_trials_and_every_outcome_is_counted():
 # --- validation -------------------------------------------------------------------------
 
 def test_policies_and_config_validate_naming_the_bad_value():
-    with pytest.raises(ValueError, match="slowdown_factor = 1.5 is outside"):
+    with pytest.raises(ConfigError, match=r"AcquisitionPolicy4\.slowdown_factor = 1\.5: must be a finite number in \(0, 1\]"):
         AcquisitionPolicy4(200.0, 1.5, 15.0, 110.0)
-    with pytest.raises(ValueError, match="turn_cutoff_deg = 0.0 is outside"):
+    with pytest.raises(ConfigError, match=r"AcquisitionPolicy5\.turn_cutoff_deg = 0\.0: must be a finite number in \(0, 180\]"):
         AcquisitionPolicy5(200.0, 0.8, 15.0, 110.0, 0.0)
-    with pytest.raises(ValueError, match="capture_dist_mm = nan must be a finite number"):
+    with pytest.raises(ConfigError, match="capture_dist_mm = nan: must be a finite number"):
         AcquisitionPolicy5(200.0, 0.8, 15.0, float("nan"), 90.0)
-    with pytest.raises(ValueError, match="capture_sensor = 'nose'; valid: head_tilt, chest_ir"):
+    with pytest.raises(ConfigError, match="capture_sensor = 'nose'; valid: head_tilt, chest_ir"):
         AcquisitionConfig(capture_sensor="nose")
-    with pytest.raises(ValueError, match="trials = 0"):
+    with pytest.raises(ConfigError, match=r"AcquisitionConfig\.trials = 0: must be an integer >= 1"):
         AcquisitionConfig(trials=0)
+    with pytest.raises(ConfigError, match=r"AcquisitionConfig\.scan_tilt1_deg = 5\.0: must be a finite number in \[-75, 0\]"):
+        AcquisitionConfig(scan_tilt1_deg=5.0)
     p = AcquisitionPolicy5.seed000_initial()
     assert AcquisitionPolicy5.from_dict(p.to_dict()) == p
-    with pytest.raises(ValueError, match="expected"):
+    with pytest.raises(ConfigError, match="expected"):
         AcquisitionPolicy4.from_dict(p.to_dict())
 
 
@@ -272,7 +275,7 @@ def test_the_chest_ir_floor_estimate_grows_as_the_front_rises():
 
     import numpy as np
 
-    from behaviors.acquire import chest_ir_floor_mm
+    from behaviors.chest_ir import chest_ir_floor_mm
     from runtime.motion import GaitParams, MotionEngine
 
     low = np.array(MotionEngine(GaitParams.kohl_stone_learned()).step(0.0))[:12]

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from behaviors.acquire import AcquisitionPolicy5
+from behaviors.acquisition_policy import AcquisitionPolicy5
 from behaviors.controllers import GaitTrialController
 
 from ..conftest import ROOT

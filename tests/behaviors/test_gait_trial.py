@@ -10,6 +10,7 @@ import pytest
 from behaviors.controllers import GaitTrialController
 from behaviors.gait_trial import GaitTrialConfig, _crossing_s
 from behaviors.testing import StaticPercepts
+from ers7.errors import ConfigError
 from runtime.motion import TurnInPlace, Walk
 from runtime.world_model import LandmarkObservation
 
@@ -129,7 +130,9 @@ def test_a_fall_discards_the_traversal_in_progress():
 
 
 def test_gait_config_validation():
-    with pytest.raises(ValueError, match="start_dist_mm = 500.0 must exceed finish_dist_mm"):
+    with pytest.raises(ConfigError, match="start_dist_mm = 500.0: must exceed finish_dist_mm"):
         GaitTrialConfig(start_dist_mm=500.0)
-    with pytest.raises(ValueError, match="both 'x'"):
+    with pytest.raises(ConfigError, match=r"GaitTrialConfig\.traversals = 0: must be an integer >= 1"):
+        GaitTrialConfig(traversals=0)
+    with pytest.raises(ConfigError, match="both 'x'"):
         GaitTrialConfig(landmark_a="x", landmark_b="x")

@@ -7,11 +7,12 @@ import math
 
 import pytest
 
-from behaviors.acquire import AcquisitionPolicy5
+from behaviors.acquisition_policy import AcquisitionPolicy5
 from behaviors.results import Event, ResultLog
 from behaviors.supervisor import (BatteryWatch, FallDetector, StuckDetector, SupervisionConfig,
                                   lost_for_s)
 from behaviors.testing import lying_accel_m_s2
+from ers7.errors import ConfigError
 
 from .fakeworld import FakeWorld
 from .helpers import acquisition
@@ -47,10 +48,14 @@ def test_battery_watch_and_stuck_detector_and_lost_time():
 
 
 def test_config_validation_names_the_bad_value():
-    with pytest.raises(ValueError, match="fall_confirm_s = -1"):
+    with pytest.raises(ConfigError, match=r"SupervisionConfig\.fall_confirm_s = -1: must be a finite number > 0"):
         SupervisionConfig(fall_confirm_s=-1)
-    with pytest.raises(ValueError, match="battery_low_pct = 95.0 must be below battery_resume_pct"):
+    with pytest.raises(ConfigError, match=r"fall_tilt_deg = 90\.0: must be a finite number < 90"):
+        SupervisionConfig(fall_tilt_deg=90.0)
+    with pytest.raises(ConfigError, match="battery_low_pct = 95.0: must be below battery_resume_pct"):
         SupervisionConfig(battery_low_pct=95.0)
+    with pytest.raises(ConfigError, match=r"StuckDetector\.progress_mm = 0\.0: must be a finite number > 0"):
+        StuckDetector(window_s=1.0, progress_mm=0.0)
 
 
 def test_battery_low_stops_reports_battery_change_and_resumes_after_the_swap_keeping_results():

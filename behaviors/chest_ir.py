@@ -1,0 +1,31 @@
+"""Where the chest IR's ray meets the floor, from the robot's own leg angles.
+
+The acquisition trial's ``chest_ir`` capture sensor reads "near" below a threshold; from some
+stances the floor itself lies nearer than that along the ray, and then a near reading is no
+evidence of a ball.  :func:`chest_ir_floor_mm` is the robot's estimate of that floor distance.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ers7 import kinematics, spec
+
+
+def chest_ir_floor_mm(leg_angles_rad) -> float | None:
+    """Where the chest IR's ray meets the floor (mm along the ray), from the measured leg angles.
+
+    The robot's own estimate: the feet (forward kinematics) define the floor; the sensor sits at
+    ``spec.CHEST_IR_X_MM`` ahead of the body centre, at the centre's height (an assumption, as in
+    the simulator: ``ers7.spec`` gives no height), aimed ``CHEST_IR_DOWN_RAD`` below the body's
+    x axis.  None when the ray does not reach the floor.
+    """
+    feet = kinematics.foot_positions_mm(leg_angles_rad)
+    c, a, _ = kinematics.ground_plane(feet)
+    floor_c = c - spec.FOOT_DIAMETER_MM / 2  # pad centres sit a pad radius above the floor
+    dx, dz = math.cos(spec.CHEST_IR_DOWN_RAD), -math.sin(spec.CHEST_IR_DOWN_RAD)
+    den = dz - a * dx
+    if den >= 0:
+        return None
+    t = (floor_c + a * spec.CHEST_IR_X_MM) / den
+    return t if t > 0 else None
