@@ -1,15 +1,19 @@
 """The perception loop: frames from the camera ring -> percepts -> the world model, at 30 Hz of
 sim time (one pass per ``FrameReady``).
 
-Hook-up in the runtime::
+Hook-up in the runtime (``lab.assembly`` and ``lab.run`` do this)::
 
     ring = FrameRing.attach(name)                 # or the body's own FrameRing in process
     perception = Perception(ring)
-    link = RuntimeLink(bus, controller, on_frame_ready=perception.on_frame_ready)
+    controller = GaitTrialController(gait, WorldModelPercepts(perception))
+    link = Link(bus, controller, on_frame_ready=controller.perception.on_frame_ready)
     ...
-    # in the controller, every tick, with that tick's measured joints:
+    # the percept source, every tick, with that tick's measured joints:
     percepts = perception.update(sim_time_s, joints_rad)   # None unless a frame was processed
     perception.world.ball.state, perception.world.landmarks.m_d, ...
+
+(``Link`` is :class:`runtime.link.Link`, ``WorldModelPercepts`` :mod:`runtime.percept_source`,
+the controller any :class:`runtime.controller.RobotController` that sees.)
 
 ``on_frame_ready`` only queues the announcement (it runs inside the link's receive path);
 ``update`` reads the newest queued frame from the ring, computes the camera pose from the
@@ -70,7 +74,8 @@ class Perception:
         self.last_capture_s: float | None = None
 
     def on_frame_ready(self, values) -> None:
-        """``RuntimeLink`` callback: ``values`` = (seq, slot, capture_time_us)."""
+        """The :class:`runtime.link.Link`'s ``FrameReady`` callback: ``values`` = (seq, slot,
+        capture_time_us); only queues it (it runs inside the link's receive path)."""
         seq, slot, t_us = (int(v) for v in values)
         self.stats.announced += 1
         self._pending.append((seq, slot, t_us))
