@@ -11,7 +11,6 @@ a :class:`~runtime.frames.TickInput` builder.  Plain data, no randomness, no clo
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ers7 import spec
@@ -19,8 +18,6 @@ from runtime.frames import JointState, Sensors, TickInput
 from runtime.percept_source import BallSighting, Pose2D
 from runtime.world_model import LandmarkObservation
 
-
-TICK_S = 0.008
 STANDING_ACCEL_M_S2 = (0.0, 0.0, 9.81)
 
 
@@ -74,7 +71,7 @@ def tick_input(tick: int, *, angles_rad=None, chest_ir_mm: float | None = None,
     joints = JointState(tick, angles, 0, 0)
     sensors = Sensors(tick, chest_ir_mm, None, None, tuple(accel_m_s2), tuple(paws), False, False,
                       battery_pct, 7000.0 + 14.0 * battery_pct)
-    return TickInput(tick, round(tick * TICK_S, 9), joints, sensors)
+    return TickInput(tick, round(tick * spec.TICK_S, 9), joints, sensors)
 
 
 def lying_accel_m_s2() -> tuple[float, float, float]:

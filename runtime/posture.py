@@ -16,6 +16,7 @@ import numpy as np
 
 from ers7 import spec
 from ers7.errors import ConfigError
+from ers7.validation import check_number
 from runtime.frames import TickInput
 from runtime.link import hold_targets
 
@@ -31,9 +32,7 @@ class Keyframe:
         if len(self.pose_rad) != spec.JOINT_COUNT:
             raise ConfigError(f"keyframe {self.name!r}: {len(self.pose_rad)} angles, expected {spec.JOINT_COUNT}")
         for key in ("move_s", "hold_s"):
-            v = getattr(self, key)
-            if not (v >= 0 and math.isfinite(v)):
-                raise ConfigError(f"keyframe {self.name!r}: {key} = {v!r} must be a finite number >= 0")
+            check_number(f"Keyframe({self.name!r})", key, getattr(self, key), lo=0.0)
 
 
 def pose_from_degrees(name: str, joints_deg: dict, base_rad=None) -> tuple[float, ...]:
@@ -44,8 +43,7 @@ def pose_from_degrees(name: str, joints_deg: dict, base_rad=None) -> tuple[float
     """
     pose = list(np.zeros(spec.JOINT_COUNT) if base_rad is None else base_rad)
     for key, deg in joints_deg.items():
-        if not isinstance(deg, (int, float)) or not math.isfinite(deg):
-            raise ConfigError(f"pose {name!r}: {key} = {deg!r} is not a number of degrees")
+        check_number(f"pose {name!r}", key, deg)
         if key in spec.JOINT_NAMES:
             targets = [key]
         else:

@@ -22,10 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ers7.validation import check_fields, check_number
+
 
 @dataclass(frozen=True)
 class BallFilterParams:
-    """Process and measurement noise (mm, s).  Raises ``ValueError`` unless positive."""
+    """Process and measurement noise (mm, s).  Raises ``ConfigError`` unless positive."""
 
     accel_noise_mm_s2: float = 800.0
     meas_noise_mm: float = 20.0
@@ -33,10 +35,8 @@ class BallFilterParams:
     lost_after_s: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("accel_noise_mm_s2", "meas_noise_mm", "meas_noise_frac", "lost_after_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"ball filter {name} must be positive, got {v!r}")
+        check_fields(self, ("accel_noise_mm_s2", "meas_noise_mm", "meas_noise_frac", "lost_after_s"),
+                     lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -140,8 +140,7 @@ class LandmarkTracker:
     """Latest landmark observations and seed 004's M_d / M_theta accumulators."""
 
     def __init__(self, image_half_diagonal_px: float = math.hypot(104.0, 80.0)) -> None:
-        if not image_half_diagonal_px > 0:
-            raise ValueError(f"image_half_diagonal_px must be positive, got {image_half_diagonal_px!r}")
+        check_number("LandmarkTracker", "image_half_diagonal_px", image_half_diagonal_px, lo=0.0, lo_open=True)
         self.half_diag_px = image_half_diagonal_px
         self.latest: dict[str, LandmarkObservation] = {}
         self.reset()

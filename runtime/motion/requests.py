@@ -3,29 +3,19 @@
 Leg requests (:class:`Stand`, :class:`Walk`, :class:`TurnInPlace`) replace each other; head
 requests (:class:`HeadPosture`, :class:`Capture`) replace each other; a :class:`Kick` takes legs
 and head until it ends, and requests made meanwhile take effect after it.  Angles in radians
-unless the name says otherwise; each request validates itself and raises ``ValueError`` naming
-the bad value.
+unless the name says otherwise; each request validates itself (:mod:`ers7.validation`) and
+raises ``ConfigError``, a ``ValueError``, naming the bad value.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from ers7 import spec
+from ers7.errors import ConfigError
+from ers7.validation import check_fields
 
 _TILT1, _PAN, _TILT2 = (spec.joint_index(n) for n in spec.HEAD_JOINTS)
-
-
-def _finite(owner: str, name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} = {value!r} must be a finite number")
-
-
-def _within(owner: str, name: str, value: float, lo: float, hi: float, unit: str) -> None:
-    _finite(owner, name, value)
-    if not lo <= value <= hi:
-        raise ValueError(f"{owner}.{name} = {value} {unit} is outside [{lo}, {hi}]")
 
 
 @dataclass(frozen=True)
@@ -47,8 +37,8 @@ class Walk:
     turn_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        _within("Walk", "speed_fraction", self.speed_fraction, -1.0, 1.0, "")
-        _within("Walk", "turn_deg", self.turn_deg, -90.0, 90.0, "deg")
+        check_fields(self, ("speed_fraction",), lo=-1.0, hi=1.0)
+        check_fields(self, ("turn_deg",), lo=-90.0, hi=90.0)
 
 
 #: Fastest turn in place we accept (rad/s); the engine may further cap it by the stroke it can make.
@@ -62,15 +52,14 @@ class TurnInPlace:
     rate_rad_s: float
 
     def __post_init__(self) -> None:
-        _within("TurnInPlace", "rate_rad_s", self.rate_rad_s,
-                -MAX_TURN_RATE_RAD_S, MAX_TURN_RATE_RAD_S, "rad/s")
+        check_fields(self, ("rate_rad_s",), lo=-MAX_TURN_RATE_RAD_S, hi=MAX_TURN_RATE_RAD_S)
 
 
 @dataclass(frozen=True)
 class HeadPosture:
     """Move the head to (tilt1, pan, tilt2) rad, rate-limited to ``speed_fraction`` of Sony's
     maximum joint speeds.  Conventions (ours, stated in ``docs/gait.md``): tilt1 negative lowers
-    the neck, pan positive turns left, tilt2 positive nods the head up.  Raises ``ValueError`` for
+    the neck, pan positive turns left, tilt2 positive nods the head up.  Raises ``ConfigError`` for
     angles outside the :mod:`ers7.spec` limits or a speed fraction outside (0, 1].
     """
 
@@ -81,11 +70,8 @@ class HeadPosture:
 
     def __post_init__(self) -> None:
         for name, j in (("tilt1_rad", _TILT1), ("pan_rad", _PAN), ("tilt2_rad", _TILT2)):
-            _within("HeadPosture", name, getattr(self, name),
-                    spec.JOINT_MIN_RAD[j], spec.JOINT_MAX_RAD[j], "rad")
-        _finite("HeadPosture", "speed_fraction", self.speed_fraction)
-        if not 0.0 < self.speed_fraction <= 1.0:
-            raise ValueError(f"HeadPosture.speed_fraction = {self.speed_fraction} must be in (0, 1]")
+            check_fields(self, (name,), lo=spec.JOINT_MIN_RAD[j], hi=spec.JOINT_MAX_RAD[j])
+        check_fields(self, ("speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -103,7 +89,7 @@ class Kick:
 
     def __post_init__(self) -> None:
         if self.direction not in ("left", "right"):
-            raise ValueError(f"Kick.direction = {self.direction!r}; valid: 'left', 'right'")
+            raise ConfigError(f"Kick.direction = {self.direction!r}; valid: 'left', 'right'")
 
 
 LegRequest = Stand | Walk | TurnInPlace

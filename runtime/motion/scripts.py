@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ers7.validation import check_number
+
 _D = math.radians
 
 
@@ -31,8 +33,7 @@ class Segment:
     foot_offset_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ground frame X, Y, Z
 
     def __post_init__(self) -> None:
-        if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
-            raise ValueError(f"segment {self.name!r}: duration_s = {self.duration_s!r} must be > 0")
+        check_number(f"Segment({self.name!r})", "duration_s", self.duration_s, lo=0.0, lo_open=True)
 
 
 CAPTURE_POSE_RAD = (_D(-75.0), 0.0, _D(10.0))
