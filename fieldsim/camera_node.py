@@ -31,7 +31,8 @@ import numpy as np
 from ers7 import spec
 from ers7.contract.frame_ring import FrameRing
 
-from .camera import CameraPoseField, CameraRenderer, RenderedFrame, blur_from_poses, camera_pose_of_world
+from .camera import CameraRenderer, RenderedFrame
+from .camera_pose import CameraPoseField, blur_from_poses, camera_pose_of_world
 
 
 

@@ -102,7 +102,7 @@ class OwnCamera:
         self.renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
 
     def frame(self, measured_rad) -> np.ndarray:
-        from fieldsim.camera import camera_pose_of_world
+        from fieldsim.camera_pose import camera_pose_of_world
 
         pose = camera_pose_of_world(self.world, measured_rad)
         X, Y = self.world.robot.position

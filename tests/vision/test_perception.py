@@ -11,7 +11,8 @@ import pytest
 from ers7 import spec
 from ers7.contract.frame_ring import FrameRing
 from fieldsim.body import head_pose as sim_head_pose
-from fieldsim.camera import CameraRenderer, camera_pose_of_world
+from fieldsim.camera import CameraRenderer
+from fieldsim.camera_pose import camera_pose_of_world
 from fieldsim.camera_node import CameraNode
 from fieldsim.field import FieldSpec
 from fieldsim.field_world import FieldWorld

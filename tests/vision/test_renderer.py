@@ -14,9 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from fieldsim.camera import (BALL, BEACON0, CARPET, LINE, WALL, CameraPoseField, CameraRenderer,
-                             camera_pose_in_field)
+from fieldsim.camera import CameraRenderer
+from fieldsim.camera_pose import CameraPoseField, camera_pose_in_field
 from fieldsim.field import FieldGeometry, FieldSpec
+from fieldsim.raster import BALL, BEACON0, CARPET, LINE, WALL
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +28,9 @@ def renderer():
 def reference_ids(r: CameraRenderer, pose: CameraPoseField, ball_mm) -> np.ndarray:
     """Object ids by casting every pixel's ray (lines painted as carpet)."""
     R, c = np.asarray(pose.rotation, float), np.asarray(pose.position_mm, float)
-    dx, dy, dz = (a.ravel() for a in r._rays(R, 0, r.H, 0, r.W))
-    oid, depth, _ = r._scene(dx, dy, dz, c)
-    for k, b in enumerate(r.beacons):
+    dx, dy, dz = (a.ravel() for a in r.raster._rays(R, 0, r.H, 0, r.W))
+    oid, depth, _ = r.raster._scene(dx, dy, dz, c)
+    for k, b in enumerate(r.raster.beacons):
         (bx, by), rad = b.centre_mm, b.radius_mm
         ox, oy = c[0] - bx, c[1] - by
         a = dx * dx + dy * dy
@@ -42,7 +43,7 @@ def reference_ids(r: CameraRenderer, pose: CameraPoseField, ball_mm) -> np.ndarr
         band = np.where(z >= b.bands[2].z_min_mm, 2, np.where(z >= b.bands[1].z_min_mm, 1, 0))
         oid[hit] = (BEACON0 + 3 * k + band[hit]).astype(np.uint8)
         depth[hit] = t[hit]
-    rad = r.ball_radius_mm
+    rad = r.raster.ball_radius_mm
     o = c - np.array([ball_mm[0], ball_mm[1], rad])
     a = dx * dx + dy * dy + dz * dz
     bq = dx * o[0] + dy * o[1] + dz * o[2]
@@ -68,7 +69,7 @@ def pose_looking(from_xyz, at_xyz, roll_rad=0.0) -> CameraPoseField:
 
 
 def compare(r, pose, ball):
-    got, _, _ = r.object_ids(pose, ball)
+    got, _, _ = r.raster.object_ids(pose, ball)
     want = reference_ids(r, pose, ball)
     got = np.where(got == LINE, CARPET, got)
     return got, want, float(np.mean(got == want))
@@ -90,15 +91,15 @@ AWKWARD = {
 def floor_cells_at_a_wall(r: CameraRenderer, pose: CameraPoseField, pixels: np.ndarray) -> bool:
     """True when every given pixel's ray meets the carpet within half a floor-plan cell's
     diagonal of the walls' foot."""
-    from fieldsim.camera import FLOOR_CELL_MM
+    from fieldsim.raster import FLOOR_CELL_MM
 
     R, c = np.asarray(pose.rotation, float), np.asarray(pose.position_mm, float)
-    dx, dy, dz = (a[pixels].astype(float) for a in r._rays(R, 0, r.H, 0, r.W))
+    dx, dy, dz = (a[pixels].astype(float) for a in r.raster._rays(R, 0, r.H, 0, r.W))
     if np.any(dz >= 0):
         return False
     t = -c[2] / dz
     x, y = c[0] + t * dx, c[1] + t * dy
-    gap = np.min([d - (n[0] * x + n[1] * y) for n, d in zip(r._edge_n, r._edge_d)], axis=0)
+    gap = np.min([d - (n[0] * x + n[1] * y) for n, d in zip(r.raster._edge_n, r.raster._edge_d)], axis=0)
     return bool(np.all(np.abs(gap) <= FLOOR_CELL_MM * math.sqrt(0.5) + 0.1))
 
 
@@ -124,7 +125,7 @@ def test_painters_order_matches_the_exact_ray_cast(renderer, name):
     assert not off.any() or floor_cells_at_a_wall(renderer, pose_looking(cam, at, roll_rad=0.1), off), name
     # the exact parts (ball, beacons) are the cast's, pixel for pixel, but where a wall's edge
     # covers them
-    for oid in (BALL, *range(BEACON0, renderer.n_ids)):
+    for oid in (BALL, *range(BEACON0, renderer.raster.n_ids)):
         n_want, n_got = int((want == oid).sum()), int((got == oid).sum())
         assert n_got <= n_want and n_want - n_got <= max(3, 0.05 * n_want), (name, oid, n_got, n_want)
 
@@ -169,8 +170,9 @@ def test_sphere_box_holds_every_ball_pixel(renderer):
                             (rng.uniform(-200, 200), rng.uniform(-200, 200), 0.0), rng.uniform(-0.5, 0.5))
         ball = (float(rng.uniform(-300, 300)), float(rng.uniform(-300, 300)))
         want = reference_ids(renderer, pose, ball) == BALL
-        box = renderer._sphere_box(np.asarray(pose.rotation), np.asarray(pose.position_mm),
-                                   (ball[0], ball[1], renderer.ball_radius_mm), renderer.ball_radius_mm)
+        box = renderer.raster._sphere_box(np.asarray(pose.rotation), np.asarray(pose.position_mm),
+                                          (ball[0], ball[1], renderer.raster.ball_radius_mm),
+                                          renderer.raster.ball_radius_mm)
         if box is None:
             assert not want.any()
             continue

@@ -1,0 +1,83 @@
+"""Where the head camera is: its pose in the field frame, and how far the image moves between two.
+
+The pose composes the robot's field pose (pymunk), its body attitude and height (the body model)
+and the *measured* head angles, so the camera and the runtime agree on where it looks.
+:func:`blur_from_poses` turns two poses a time apart into the image motion over an exposure,
+which the renderer smears the frame along.
+
+>>> import numpy as np
+>>> up, fwd, left = np.eye(3)[2], np.eye(3)[0], np.eye(3)[1]
+>>> pose = camera_pose_in_field((0.0, 0.0), 0.0, (up, fwd, left), 100.0, (0.0, 0.0, 0.0))
+>>> pose.position_mm.shape, pose.rotation.shape
+((3,), (3, 3))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ers7 import spec
+
+from .body import head_point, head_pose
+
+
+@dataclass(frozen=True)
+class CameraPoseField:
+    """The camera in the field frame: position (mm) and rotation (columns = camera x, y, z)."""
+
+    position_mm: np.ndarray
+    rotation: np.ndarray
+
+
+def camera_pose_in_field(robot_xy_mm, heading_rad: float, basis, height_mm: float,
+                         head_rad) -> CameraPoseField:
+    """Compose the camera's field pose from the robot's field pose, its body attitude (the body
+    model's ``basis`` = up, forward, left in the body frame, and height) and the head angles
+    (tilt1, pan, tilt2 -- the *measured* ones, so camera and runtime agree)."""
+    pose = head_pose(float(head_rad[0]), float(head_rad[1]), float(head_rad[2]))
+    cam = head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1]))
+    up, fwd, left = (np.asarray(v, dtype=float) for v in basis)
+    M = np.array([fwd, left, up])  # body -> robot ground frame
+    c, s = math.cos(heading_rad), math.sin(heading_rad)
+    H = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    p = H @ (M @ np.asarray(cam))
+    p += (robot_xy_mm[0], robot_xy_mm[1], height_mm)
+    R = H @ M @ np.array(pose[1]).T
+    return CameraPoseField(p, R)
+
+
+def camera_pose_of_world(world, joints_rad) -> CameraPoseField:
+    """The camera pose of a :class:`~fieldsim.field_world.FieldWorld` with measured joints."""
+    up, fwd, left = world.body.basis
+    X, Y = world.robot.position
+    q = np.asarray(joints_rad, dtype=float)
+    return camera_pose_in_field((X, Y), world.robot.angle, (up, fwd, left),
+                                world.body.height_mm, q[12:15])
+
+
+def blur_from_poses(prev: CameraPoseField | None, cur: CameraPoseField, dt_s: float,
+                    exposure_s: float, width_px: int = spec.CAMERA_WIDTH_PX,
+                    height_px: int = spec.CAMERA_HEIGHT_PX) -> tuple[float, float]:
+    """Image motion (du, dv) in pixels over an exposure of ``exposure_s``, from two camera poses
+    ``dt_s`` apart (s).
+
+    Measured at the image centre: where the world direction now seen at the centre appeared
+    in the earlier frame.  Returns (0, 0) without an earlier pose.
+    """
+    if prev is None or dt_s <= 0:
+        return (0.0, 0.0)
+    fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)
+    fy = (height_px / 2) / math.tan(spec.CAMERA_FOV_V_RAD / 2)
+    # a point 1 m along the current optical axis, seen from the earlier pose
+    p = cur.position_mm + 1000.0 * cur.rotation[:, 0]
+    loc = prev.rotation.T @ (p - prev.position_mm)
+    if loc[0] <= 1.0:
+        return (0.0, 0.0)
+    u_prev = -fx * loc[1] / loc[0]
+    v_prev = -fy * loc[2] / loc[0]
+    k = exposure_s / dt_s
+    # content at the centre now was at (u_prev, v_prev): it moved by minus that
+    return (-u_prev * k, -v_prev * k)

@@ -1,0 +1,473 @@
+"""The head camera's scene drawing: an object-id image of the RoboCup field from a camera pose.
+
+The scene is drawn back to front into an object-id image, each part by the cheapest exact-enough
+method for its shape (the camera is always inside the field's floor plan, which is what makes
+the order right):
+
+* beacons (two-band cylinders outside the side walls): an exact ray-cylinder test over the
+  pixels of their projected bounding boxes, farthest first;
+* the walls (the octagon of end, side and corner walls): eight vertical quads, clipped at the
+  camera plane, projected and filled as polygons (they hide the beacons' lower parts);
+* the carpet and its painted lines inside the walls: the floor is a plane, so image and floor
+  are related by a homography -- one ``warpPerspective`` of a precomputed 2 mm floor-plan
+  image (axis-aligned line segments and the centre circle), kept below the horizon;
+* goal mouths: an exact ray cast over the pixels of each mouth's box -- rays through the mouth
+  go on into the goal box (coloured side and back walls, carpet floor) or over it;
+* the ball (a sphere): an exact ray-sphere test in its box, in front of everything; when the
+  ball is near a wall or in a goal, against a per-pixel ray cast of floor, walls and goal box
+  (so occlusion is right both ways there too).
+
+Departures from the real scene (modelling choices): the robot's own body, other robots and the
+top faces of walls (never seen from below 300 mm) are not drawn.
+
+>>> import numpy as np
+>>> from fieldsim.camera_pose import CameraPoseField
+>>> from fieldsim.field import FieldGeometry
+>>> r = Rasteriser(FieldGeometry.build())
+>>> ids, beacons_whole, ball_whole = r.object_ids(
+...     CameraPoseField(np.array([-1000.0, 0.0, 200.0]), np.eye(3)), (0.0, 0.0))
+>>> ids.shape, r.materials[ids[159, 104]]
+((160, 208), 'carpet')
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from ers7 import spec
+from ers7.errors import ConfigError
+from ers7.validation import check_number
+
+from .camera_pose import CameraPoseField
+from .field import FieldGeometry
+
+# object ids of the id image; beacons follow at BEACON0 + 3 * k + band (0 white base, 1, 2)
+BACKGROUND, CARPET, LINE, WALL, GOAL_YELLOW, GOAL_SKY_BLUE, BALL, BEACON0 = range(8)
+
+#: Floor-plan image resolution (mm per cell) of the carpet and its lines.
+FLOOR_CELL_MM = 2.0
+#: Nearest camera-frame depth (mm) kept when clipping polygons at the camera plane.
+NEAR_MM = 1.0
+_NOT_FLOOR = 255  # floor-plan cells outside the walls
+# walls reach this far below the carpet, so that no pixel between floor and wall stays unpainted
+# (the carpet, drawn after the walls, covers the part below it)
+_WALL_FOOT_MM = 50.0
+
+# corner pairs of a box's 12 edges (corner index bits: x 4, y 2, z 1)
+_CUBOID_EDGES = tuple(np.array(e) for e in zip(*[(a, a | bit) for a in range(8) for bit in (1, 2, 4)
+                                                 if not a & bit]))
+
+
+def _clip_near(pts):
+    """Clip a convex polygon (camera-frame points, depth first) at depth ``NEAR_MM``."""
+    out = []
+    n = len(pts)
+    for i in range(n):
+        a, b = pts[i], pts[(i + 1) % n]
+        ina, inb = a[0] >= NEAR_MM, b[0] >= NEAR_MM
+        if ina:
+            out.append(a)
+        if ina != inb:
+            f = (NEAR_MM - a[0]) / (b[0] - a[0])
+            out.append((NEAR_MM, a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])))
+    return out
+
+
+class Rasteriser:
+    """Draws object-id images of a field's scene (see the module docstring).
+
+    ``materials[i]`` is the colour class of object id ``i`` (``room`` for the background).
+    Raises ``ConfigError`` for a bad ball radius or a painted line that is not axis-aligned.
+    """
+
+    def __init__(self, geometry: FieldGeometry, width_px: int = spec.CAMERA_WIDTH_PX,
+                 height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0) -> None:
+        self.ball_radius_mm = check_number("Rasteriser", "ball_radius_mm", ball_radius_mm, lo=0.0, lo_open=True)
+        self.geometry = geometry
+        self.W, self.H = width_px, height_px
+        self.fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)
+        self.fy = (height_px / 2) / math.tan(spec.CAMERA_FOV_V_RAD / 2)
+        self.cx, self.cy = width_px / 2, height_px / 2
+        u = np.arange(width_px) + 0.5
+        v = np.arange(height_px) + 0.5
+        # camera-frame ray of pixel (v, u) is (1, a[u], b[v]): rays of any box by broadcasting
+        self._a = ((self.cx - u) / self.fx).astype(np.float32)
+        self._b = ((self.cy - v) / self.fy).astype(np.float32)
+        self._len2 = 1.0 + self._a[None, :] ** 2 + self._b[:, None] ** 2  # squared ray lengths
+        # image point (x, y) in OpenCV's convention (pixel centres at integers) -> camera ray
+        self._K_inv = np.array([[0.0, 0.0, 1.0],
+                                [-1.0 / self.fx, 0.0, (self.cx - 0.5) / self.fx],
+                                [0.0, -1.0 / self.fy, (self.cy - 0.5) / self.fy]])
+        s = self.geometry.spec
+        self._s = s
+        hl, hw, cl = s.half_length_mm, s.half_width_mm, s.corner_leg_mm
+        k = 1.0 / math.sqrt(2.0)
+        # floor-plan octagon as half-planes n.p <= d (edges 0, 1 are the end walls)
+        self._edge_n = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [k, k], [k, -k], [-k, k], [-k, -k]],
+                                dtype=np.float32)
+        self._edge_d = np.array([hl, hl, hw, hw] + [(hl + hw - cl) * k] * 4, dtype=np.float32)
+        # its corners counter-clockwise, and the walls as vertical quads on its edges
+        octagon = [(hl, -(hw - cl)), (hl, hw - cl), (hl - cl, hw), (-(hl - cl), hw), (-hl, hw - cl),
+                   (-hl, -(hw - cl)), (-(hl - cl), -hw), (hl - cl, -hw)]
+        walls = []
+        for i in range(8):
+            (ax, ay), (bx, by) = octagon[i], octagon[(i + 1) % 8]
+            walls += [(ax, ay, -_WALL_FOOT_MM), (bx, by, -_WALL_FOOT_MM), (bx, by, s.wall_height_mm),
+                      (ax, ay, s.wall_height_mm)]
+        self._wall_pts = np.array(walls, dtype=np.float64)
+        self.beacons = self.geometry.beacons
+        self.n_ids = BEACON0 + 3 * len(self.beacons)
+        materials = ["room", "carpet", "white", "white", "yellow", "sky_blue", "orange"]
+        for b in self.beacons:
+            materials += [band.colour for band in b.bands]
+        self.materials = tuple(materials)
+        # boxes to project every frame, 8 corners each: per beacon its whole height and its
+        # coloured bands, then the two goal mouths
+        boxes = []
+        for b in self.beacons:
+            (bx, by), r = b.centre_mm, b.radius_mm
+            for z0, z1 in ((b.bands[0].z_min_mm, b.bands[-1].z_max_mm), (b.bands[1].z_min_mm, b.bands[2].z_max_mm)):
+                boxes.append([(bx + sx * r, by + sy * r, z) for sx in (-1, 1) for sy in (-1, 1) for z in (z0, z1)])
+        gw = s.goal_width_mm / 2
+        for sx in (1, -1):
+            boxes.append([(sx * hl, y, z) for y in (-gw, gw) for z in (0.0, s.wall_height_mm)] * 2)
+        self._box_pts = np.array(boxes, dtype=np.float64).reshape(-1, 3)
+        self._n_boxes = len(boxes)
+        bp = self._box_pts.reshape(-1, 8, 3)
+        self._box_centre = (bp.max(axis=1) + bp.min(axis=1)) / 2
+        self._box_radius = np.linalg.norm(bp.max(axis=1) - bp.min(axis=1), axis=1) / 2 + 1.0
+        # view frustum's side planes (a pixel beyond the image edge): sin, cos of the half angles
+        th = math.atan((self.cx + 2) / self.fx)
+        tv = math.atan((self.cy + 2) / self.fy)
+        self._frustum = (math.sin(th), math.cos(th), math.sin(tv), math.cos(tv))
+        self._floor_plan = self._build_floor_plan()
+
+    # --- the floor plan ----------------------------------------------------------------------
+    def _build_floor_plan(self) -> np.ndarray:
+        """Object ids of the carpet inside the walls on a ``FLOOR_CELL_MM`` grid (cell (i, j)
+        centred at x = -half_length + (j + 0.5) cell, y = -half_width + (i + 0.5) cell)."""
+        s, cell = self._s, FLOOR_CELL_MM
+        hl, hw = s.half_length_mm, s.half_width_mm
+        nx, ny = int(math.ceil(2 * hl / cell)), int(math.ceil(2 * hw / cell))
+        xs = -hl + (np.arange(nx) + 0.5) * cell
+        ys = -hw + (np.arange(ny) + 0.5) * cell
+        plan = np.full((ny, nx), CARPET, dtype=np.uint8)
+
+        def span(c, lo, hi):  # index range of cell centres c with lo <= c <= hi
+            return int(np.searchsorted(c, lo, "left")), int(np.searchsorted(c, hi, "right"))
+
+        for ln in self.geometry.lines:
+            (ax, ay), (bx, by), h = ln.a_mm, ln.b_mm, ln.width_mm / 2
+            if ax != bx and ay != by:
+                raise ConfigError(f"camera renders axis-aligned lines only, got {ln!r}")
+            j0, j1 = span(xs, min(ax, bx) - h, max(ax, bx) + h)
+            i0, i1 = span(ys, min(ay, by) - h, max(ay, by) + h)
+            plan[i0:i1, j0:j1] = LINE
+        for c in self.geometry.circles:
+            (ccx, ccy), r, h = c.centre_mm, c.radius_mm, c.width_mm / 2
+            j0, j1 = span(xs, ccx - r - h, ccx + r + h)
+            i0, i1 = span(ys, ccy - r - h, ccy + r + h)
+            d2 = (xs[None, j0:j1] - ccx) ** 2 + (ys[i0:i1, None] - ccy) ** 2
+            sub = plan[i0:i1, j0:j1]
+            sub[(d2 >= (r - h) ** 2) & (d2 <= (r + h) ** 2)] = LINE
+        corner = np.abs(xs)[None, :] + np.abs(ys)[:, None] > hl + hw - s.corner_leg_mm
+        plan[corner] = _NOT_FLOOR
+        return plan
+
+    # --- pieces -------------------------------------------------------------------------------
+    def _rays(self, R, v0, v1, u0, u1):
+        """Field-frame ray directions (float32, three (v1-v0, u1-u0) arrays) of an image box."""
+        a, b = self._a[None, u0:u1], self._b[v0:v1, None]
+        R = R.astype(np.float32)
+        return tuple(R[i, 0] + R[i, 1] * a + R[i, 2] * b for i in range(3))
+
+    def _boxes(self, R, c):
+        """Image boxes (v0, v1, u0, u1), clipped to the image, or None when off it, of the
+        beacons (whole, bands) and the goal mouths; and per box whether it lies wholly inside
+        the image.  A box crossing the camera plane is bounded by its part in front of it."""
+        n = self._n_boxes
+        out, inside = [None] * n, [False] * n
+        # cull by bounding spheres first: most boxes are behind the camera or beside the view
+        cen = (self._box_centre - c) @ R
+        x, ay, az, rho = cen[:, 0], np.abs(cen[:, 1]), np.abs(cen[:, 2]), self._box_radius
+        sh, ch, sv, cv = self._frustum
+        live = (x > NEAR_MM - rho) & (ay * ch - x * sh < rho) & (az * cv - x * sv < rho)
+        if not live.any():
+            return out, inside
+        pts_all = self._box_pts.reshape(n, 8, 3)
+        for k in np.flatnonzero(live):
+            p = (pts_all[k] - c) @ R
+            d = p[:, 0]
+            front = d >= NEAR_MM
+            if front.all():
+                q = p
+            elif not front.any():
+                continue
+            else:
+                i, j = _CUBOID_EDGES
+                cross = front[i] != front[j]
+                i, j = i[cross], j[cross]
+                f = (NEAR_MM - d[i]) / (d[j] - d[i])
+                q = np.concatenate([p[front], p[i] + f[:, None] * (p[j] - p[i])])
+            u = self.cx - self.fx * q[:, 1] / q[:, 0]
+            v = self.cy - self.fy * q[:, 2] / q[:, 0]
+            umin, umax, vmin, vmax = float(u.min()), float(u.max()), float(v.min()), float(v.max())
+            u0, u1 = max(0, math.floor(max(umin, -1.0))), min(self.W, math.ceil(min(umax, self.W + 1.0)) + 1)
+            v0, v1 = max(0, math.floor(max(vmin, -1.0))), min(self.H, math.ceil(min(vmax, self.H + 1.0)) + 1)
+            if u0 < u1 and v0 < v1:
+                out[k] = (v0, v1, u0, u1)
+            # the box of the bounding square is a little larger than the cylinder's silhouette
+            inside[k] = bool(front.all() and umin >= -1 and umax <= self.W + 1
+                             and vmin >= -1 and vmax <= self.H + 1)
+        return out, inside
+
+    def _walls(self, R, c, ids) -> None:
+        """Fill the eight wall quads, clipped at the camera plane."""
+        loc = (self._wall_pts - c) @ R
+        d = loc[:, 0]
+        x = np.maximum(d, NEAR_MM)
+        # image coordinates with OpenCV's pixel centres at integers, 4 fractional bits
+        px = np.empty((32, 2))
+        px[:, 0] = (self.cx - 0.5) - self.fx * loc[:, 1] / x
+        px[:, 1] = (self.cy - 0.5) - self.fy * loc[:, 2] / x
+        px16 = np.round(px * 16.0).astype(np.int32)
+        dq = d.reshape(8, 4)
+        dmin, dmax = dq.min(axis=1), dq.max(axis=1)
+        for i in np.flatnonzero(dmax >= NEAR_MM):
+            if dmin[i] >= NEAR_MM:
+                poly = px16[4 * i:4 * i + 4]
+            else:
+                q = np.array(_clip_near(loc[4 * i:4 * i + 4].tolist()))
+                poly = np.empty((len(q), 2))
+                poly[:, 0] = (self.cx - 0.5) - self.fx * q[:, 1] / q[:, 0]
+                poly[:, 1] = (self.cy - 0.5) - self.fy * q[:, 2] / q[:, 0]
+                poly = np.round(poly * 16.0).astype(np.int32)
+            cv2.fillConvexPoly(ids, poly, WALL, cv2.LINE_8, 4)
+
+    def _floor(self, R, c, ids) -> None:
+        """Overwrite pixels whose ray meets the carpet inside the walls with carpet or line."""
+        s, cell = self._s, FLOOR_CELL_MM
+        B = R @ self._K_inv  # OpenCV image point -> field-frame ray
+        cx, cy, cz = (float(v) for v in c)
+        # (X, Y, 1) ~ (cx Dz - cz Dx, cy Dz - cz Dy, Dz): where the ray meets z = 0
+        Hf = np.array([cx * B[2] - cz * B[0], cy * B[2] - cz * B[1], B[2]])
+        T = np.array([[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],
+                      [0.0, 1.0 / cell, s.half_width_mm / cell - 0.5],
+                      [0.0, 0.0, 1.0]])
+        floor = cv2.warpPerspective(self._floor_plan, T @ Hf, (self.W, self.H),
+                                    flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=_NOT_FLOOR)
+        # the homography also maps rays that point up to the floor behind the camera: blank the
+        # image above the horizon (dz >= 0, a half-plane in the image)
+        b = B[2]
+        corners = [(-1.0, -1.0), (self.W + 1.0, -1.0), (self.W + 1.0, self.H + 1.0), (-1.0, self.H + 1.0)]
+        sky = []
+        for i in range(4):
+            (xa, ya), (xb, yb) = corners[i], corners[(i + 1) % 4]
+            za, zb = b[0] * xa + b[1] * ya + b[2], b[0] * xb + b[1] * yb + b[2]
+            if za >= -1e-6:
+                sky.append((xa, ya))
+            if (za >= -1e-6) != (zb >= -1e-6):
+                f = (-1e-6 - za) / (zb - za)
+                sky.append((xa + f * (xb - xa), ya + f * (yb - ya)))
+        if len(sky) >= 3:
+            cv2.fillConvexPoly(floor, np.round(np.array(sky) * 16.0).astype(np.int32), _NOT_FLOOR, cv2.LINE_8, 4)
+        cv2.copyTo(floor, cv2.compare(floor, _NOT_FLOOR, cv2.CMP_NE), ids)
+
+    def _scene(self, dx, dy, dz, c):
+        """Per-ray (ids, depth, through_a_mouth) of carpet, walls and goal boxes for flat
+        float32 ray arrays -- the exact ray cast (beacons and ball not included)."""
+        s = self._s
+        cx, cy, cz = (float(v) for v in c)
+        n = dx.size
+        oid = np.zeros(n, dtype=np.uint8)
+        depth = np.full(n, np.inf, dtype=np.float32)
+        t = np.full(n, np.inf, dtype=np.float32)
+        edge = np.zeros(n, dtype=np.int8)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for e in range(8):
+                nx, ny = (float(v) for v in self._edge_n[e])
+                nd = nx * dx + ny * dy
+                te = np.where(nd > 1e-9, (float(self._edge_d[e]) - (nx * cx + ny * cy)) / nd, np.inf)
+                better = te < t
+                t = np.where(better, te, t)
+                edge[better] = e
+            tg = np.where(dz < -1e-6, np.float32(-cz) / dz, np.inf)
+        floor = tg <= t  # meets the carpet before it leaves the floor plan
+        oid[floor] = CARPET
+        depth[floor] = tg[floor]
+        z = cz + t * dz
+        hy = cy + t * dy
+        low = ~floor & (z < s.wall_height_mm)
+        mouth = low & (edge <= 1) & (np.abs(hy) < s.goal_width_mm / 2)
+        wall = low & ~mouth
+        oid[wall] = WALL
+        depth[wall] = t[wall]
+        m = np.flatnonzero(mouth)
+        if m.size:
+            self._goal(m, edge[m], dx, dy, dz, c, oid, depth)
+        return oid, depth, mouth
+
+    def _goal(self, m, edge, dx, dy, dz, c, oid, depth) -> None:
+        """Rays ``m`` through a goal mouth: the goal's carpet floor, its coloured walls, or over them."""
+        s = self._s
+        cx, cy, cz = (float(v) for v in c)
+        sx = np.where(edge == 0, 1.0, -1.0).astype(np.float32)
+        dx, dy, dz = dx[m], dy[m], dz[m]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_back = np.where(np.abs(dx) > 1e-9, (sx * (s.half_length_mm + s.goal_depth_mm) - cx) / dx, np.inf)
+            t_side = np.where(np.abs(dy) > 1e-9, (np.sign(dy) * s.goal_width_mm / 2 - cy) / dy, np.inf)
+            t_floor = np.where(dz < -1e-9, -cz / dz, np.inf)
+        t2 = np.minimum(t_back, t_side)
+        z2 = cz + t2 * dz
+        floor = t_floor < t2
+        goal = ~floor & (z2 < s.goal_height_mm)
+        out = np.zeros(m.size, dtype=np.uint8)
+        d = np.full(m.size, np.inf, dtype=np.float32)
+        out[floor] = CARPET
+        d[floor] = t_floor[floor]
+        gid = np.where(sx > 0, GOAL_YELLOW, GOAL_SKY_BLUE).astype(np.uint8)
+        out[goal] = gid[goal]
+        d[goal] = t2[goal]
+        oid[m] = out
+        depth[m] = d
+
+    def _mouth(self, R, c, sx, box, ids) -> None:
+        """Pixels of a goal mouth's box whose rays go through the mouth: what they meet in the
+        goal box (exact ray cast).  ``sx`` is +1 for the yellow goal's end, -1 for the other."""
+        s = self._s
+        v0, v1, u0, u1 = box
+        dx, dy, dz = (r.ravel() for r in self._rays(R, v0, v1, u0, u1))
+        cx, cy, cz = (float(v) for v in c)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(sx * dx > 1e-9, (sx * s.half_length_mm - cx) / dx, np.inf)
+        y, z = cy + t * dy, cz + t * dz
+        # the end wall's line is part of the floor plan's edge, so a ray crossing it there leaves
+        # the field through the mouth (z >= 0: it has not met the carpet before)
+        m = np.flatnonzero((np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm))
+        if m.size == 0:
+            return
+        oid = np.zeros(dx.size, dtype=np.uint8)
+        depth = np.full(dx.size, np.inf, dtype=np.float32)
+        self._goal(m, np.full(m.size, 0 if sx > 0 else 1, dtype=np.int8), dx, dy, dz, c, oid, depth)
+        sub = ids[v0:v1, u0:u1]  # a view; reshaping it would copy
+        vv, uu = np.divmod(m, u1 - u0)
+        sub[vv, uu] = oid[m]
+
+    def _beacon(self, k, b, R, c, box, ids):
+        """Draw beacon k over what is there; returns (box, mask of its coloured-band pixels)."""
+        bx, by = b.centre_mm
+        r = b.radius_mm
+        top = b.bands[-1].z_max_mm
+        v0, v1, u0, u1 = box
+        dx, dy, dz = self._rays(R, v0, v1, u0, u1)
+        ox, oy = float(c[0]) - bx, float(c[1]) - by
+        a = dx * dx + dy * dy
+        bq = ox * dx + oy * dy
+        cq = ox * ox + oy * oy - r * r
+        disc = bq * bq - a * cq
+        hit = disc >= 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
+        z = float(c[2]) + t * dz
+        hit &= (t > 0) & (z >= b.bands[0].z_min_mm) & (z <= top)
+        base = BEACON0 + 3 * k
+        band = np.full(t.shape, base, dtype=np.uint8)
+        band[z >= b.bands[1].z_min_mm] = base + 1
+        band[z >= b.bands[2].z_min_mm] = base + 2
+        sub = ids[v0:v1, u0:u1]
+        sub[hit] = band[hit]
+        return hit & (band > base)
+
+    def _ball(self, ball_mm, R, c, ids) -> bool:
+        """Draw the ball where it is the nearest thing; True when wholly visible."""
+        r = self.ball_radius_mm
+        bx, by = ball_mm
+        box = self._sphere_box(R, c, (bx, by, r), r)
+        if box is None:
+            return False
+        v0, v1, u0, u1 = box
+        # in camera axes (rotation-free): rays (1, a[u], b[v]), o = camera minus sphere centre
+        ox, oy, oz = (np.asarray(c, dtype=float) - (bx, by, r)) @ R
+        a = self._len2[v0:v1, u0:u1]
+        bq = (np.float32(ox) + np.float32(oz) * self._b[v0:v1, None]) + np.float32(oy) * self._a[None, u0:u1]
+        cq = np.float32(ox * ox + oy * oy + oz * oz - r * r)
+        disc = bq * bq - a * cq
+        hit = disc >= 0
+        with np.errstate(invalid="ignore"):
+            t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
+        hit &= t > 0
+        if self.geometry.inside(bx, by, r + 1.0):
+            vis = hit  # wholly inside the walls: nothing of the scene can be in front of it
+        else:
+            # at a wall or in a goal: the walls or the goal box may hide part of it
+            dx, dy, dz = self._rays(R, v0, v1, u0, u1)
+            _, depth, _ = self._scene(dx.ravel(), dy.ravel(), dz.ravel(), c)
+            vis = hit & (t < depth.reshape(t.shape))
+        ids[v0:v1, u0:u1][vis] = BALL
+        n_all = int(hit.sum())
+        clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
+        return n_all > 0 and not clipped and int(vis.sum()) == n_all
+
+    def _sphere_box(self, R, c, centre, r):
+        """Image box (v0, v1, u0, u1) of a sphere's silhouette, clipped; None when off-image.
+
+        The silhouette's extreme columns are the image lines whose planes through the camera
+        touch the sphere: plane w = k x at distance r from the centre (x, w) in camera axes.
+        """
+        x, y, z = (np.asarray(centre, dtype=float) - c) @ R
+        if x <= -r:
+            return None
+        if x <= r + NEAR_MM:
+            return 0, self.H, 0, self.W  # reaches the camera plane: test the whole image
+        den = x * x - r * r
+        ext = []
+        for w, f, c0, n in ((y, self.fx, self.cx, self.W), (z, self.fy, self.cy, self.H)):
+            q = r * math.sqrt(x * x + w * w - r * r)
+            lo, hi = c0 - f * (x * w + q) / den, c0 - f * (x * w - q) / den
+            a0, a1 = max(0, int(math.floor(lo))), min(n, int(math.ceil(hi)) + 1)
+            if a0 >= a1:
+                return None
+            ext.append((a0, a1))
+        (u0, u1), (v0, v1) = ext
+        return v0, v1, u0, u1
+
+    # --- one frame ----------------------------------------------------------------------------
+    def object_ids(self, pose: CameraPoseField, ball_mm) -> tuple[np.ndarray, dict[str, bool], bool]:
+        """The (H, W) uint8 object-id image of a camera pose, whether each beacon's coloured
+        bands are wholly visible, and whether the ball is.  Raises ``ValueError`` for a
+        non-finite pose."""
+        c = np.asarray(pose.position_mm, dtype=np.float64)
+        R = np.asarray(pose.rotation, dtype=np.float64)
+        if c.shape != (3,) or R.shape != (3, 3) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(R))):
+            raise ValueError(f"camera pose must be a finite (3,) position and 3x3 rotation, got "
+                             f"{pose!r}")
+        ids = np.zeros((self.H, self.W), dtype=np.uint8)  # BACKGROUND
+        boxes, inside = self._boxes(R, c)
+        nb = len(self.beacons)
+        # beacons, farthest first (the walls drawn next hide their lower parts)
+        drawn = []
+        order = sorted(range(nb), key=lambda k: -math.hypot(self.beacons[k].centre_mm[0] - c[0],
+                                                             self.beacons[k].centre_mm[1] - c[1]))
+        for k in order:
+            box = boxes[2 * k]
+            if box is not None:
+                drawn.append((k, box, self._beacon(k, self.beacons[k], R, c, box, ids)))
+        self._walls(R, c, ids)
+        self._floor(R, c, ids)
+        for g, sx in enumerate((1, -1)):
+            box = boxes[2 * nb + g]
+            if box is not None:
+                self._mouth(R, c, sx, box, ids)
+        beacon_whole = {b.name: False for b in self.beacons}
+        for k, (v0, v1, u0, u1), coloured in drawn:
+            n_all = int(np.count_nonzero(coloured))
+            if n_all and inside[2 * k + 1]:
+                base = BEACON0 + 3 * k
+                shown = ids[v0:v1, u0:u1][coloured]
+                beacon_whole[self.beacons[k].name] = bool(np.all((shown == base + 1) | (shown == base + 2)))
+        ball_whole = self._ball(ball_mm, R, c, ids)
+        return ids, beacon_whole, ball_whole
