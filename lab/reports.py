@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from runtime.controller import RobotController
+
 
 def body_report(node) -> dict:
     st = node.stats
@@ -21,8 +26,8 @@ def body_report(node) -> dict:
     }
 
 
-def robot_report(link, controller) -> dict:
-    out = dict(controller.report_dict()) if hasattr(controller, "report_dict") else {}
+def robot_report(link, controller: RobotController) -> dict:
+    out = dict(controller.report_dict())
     st = link.stats
     out.update({
         "finished": bool(controller.finished),
