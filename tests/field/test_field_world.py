@@ -12,7 +12,8 @@ from ers7 import spec
 from fieldsim import ers7_shape as shape
 from fieldsim.body import head_point, head_pose
 from fieldsim.field import FieldSpec
-from fieldsim.field_world import FieldWorld, HoldParams, _closest_on_segment
+from fieldsim.ball_contact import HoldParams, _closest_on_segment, pusher_positions
+from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
 
 from .helpers import HEAD_DOWN_RAD, STAND, Driver, approach
@@ -81,9 +82,9 @@ def test_head_ir_reads_the_wall_ahead():
     d.stand(12)
     w = d.world
     pose = head_pose(*[float(v) for v in d.servos.angle_rad[12:15]])
-    cam = w._to_world(head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1])))
+    cam = w.frame().to_world(head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1])))
     assert cam[2] < 300.0  # below the wall top: the head IR sees the wall
-    axis = w._dir_to_world(pose[1][0])
+    axis = w.frame().dir_to_world(pose[1][0])
     expected = (2200.0 - cam[0]) / axis[0]  # along the (slightly pitched) camera axis
     far = [f.head_far_ir_mm for f in d.frames if f.head_far_ir_mm is not None]
     near = [f.head_near_ir_mm for f in d.frames if f.head_near_ir_mm is not None]
@@ -168,8 +169,8 @@ def _head_over_ball(tilt1_deg: float, nod_deg: float, gap_mm: float, lateral_mm:
     for _ in range(10):
         w.step(w.physics_dt_s, servos)
     w.place_ball(shape.TORSO_FRONT_MM + w.ball.radius_mm + gap_mm, lateral_mm)
-    w._frame()
-    ha, hb, _, _, _ = w._pushers(servos.angle_rad)
+    pose = head_pose(*[float(v) for v in servos.angle_rad[12:15]])
+    ha, hb, _, _ = pusher_positions(w.frame(), pose, w.body.last.feet_body_mm)
     centre = (*w.ball.body.position, w.ball.radius_mm)
     _, qh = _closest_on_segment(ha, hb, centre)
     d = math.dist(qh, centre)
@@ -189,7 +190,7 @@ def test_a_chin_coming_down_beyond_the_balls_centre_pins_it_in_the_pocket():
         w.step(w.physics_dt_s, servos)
     gt = w.ground_truth()
     assert gt["ball_held"] and gt["captures"] == 1
-    fx, _ = w._ball_in_robot_frame()
+    fx, _ = w.planar.to_robot_frame(*w.ball.position_mm)
     gap = fx - w.ball.radius_mm - shape.TORSO_FRONT_MM
     # pinned where the chin caught it, not shoved back against the chest
     assert 15.0 <= gap <= shape.POCKET_GAP_MAX_MM
@@ -201,12 +202,12 @@ def test_a_chin_landing_short_of_the_balls_centre_or_beside_the_legs_pushes_it_a
     # (tilt1, nod, gap, lateral): the chin meets the ball's near top; the ball sits outside the legs
     for args in ((-75.0, 0.0, 45.0, 0.0), (-75.0, 30.0, 35.0, 30.0)):
         w, servos, n = _head_over_ball(*args)
-        x0, y0 = w._ball_in_robot_frame()
+        x0, y0 = w.planar.to_robot_frame(*w.ball.position_mm)
         for _ in range(40):
             w.step(w.physics_dt_s, servos)
         gt = w.ground_truth()
         assert not gt["ball_held"] and gt["captures"] == 0, args
-        x, y = w._ball_in_robot_frame()
+        x, y = w.planar.to_robot_frame(*w.ball.position_mm)
         assert x > x0 + 5.0 or abs(y) > abs(y0) + 5.0, (args, x0, y0, x, y)
 
 
@@ -214,7 +215,7 @@ def test_held_ball_turns_with_the_robot():
     d, turned = _capture_then_turn(HoldParams())
     assert turned > 1.0
     assert d.world.ball_held
-    x, y = d.world._ball_in_robot_frame()
+    x, y = d.world.planar.to_robot_frame(*d.world.ball.position_mm)
     assert abs(y) < shape.POCKET_HALF_WIDTH_MM and x < shape.TORSO_FRONT_MM + 42.0 + 40.0
 
 
