@@ -42,7 +42,8 @@ class BusFaults:
     camera_corrupt_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        check_fields(self, ("drop_rate", "corrupt_rate", "camera_loss_rate", "camera_corrupt_rate"), lo=0.0, hi=1.0)
+        check_fields(self, ("drop_rate", "corrupt_rate", "camera_loss_rate", "camera_corrupt_rate"),
+                     lo=0.0, hi=1.0)
         for name in ("latency_ticks", "jitter_ticks"):
             check_integer("BusFaults", name, getattr(self, name), lo=0, hi=1000)
         for s in self.silences:

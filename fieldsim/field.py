@@ -45,7 +45,8 @@ DT_TOLERANCE_S = 1e-9
 
 
 def check_physics_dt(dt_s: float, tick_s: float = spec.TICK_S) -> int:
-    """Physics steps per motion tick (s); raises ``ConfigError`` naming ``dt_s`` unless it divides the tick."""
+    """Physics steps per motion tick (both in s); raises ``ConfigError`` naming ``dt_s`` unless
+    it divides the tick to within ``DT_TOLERANCE_S``."""
     check_number("physics", "dt_s", dt_s, lo=0.0, lo_open=True)
     n = round(tick_s / dt_s)
     if n < 1 or abs(n * dt_s - tick_s) > DT_TOLERANCE_S:
@@ -141,7 +142,8 @@ class FieldSpec:
                             "line_width_mm", "centre_circle_diameter_mm", "beacon_radius_mm",
                             "beacon_band_mm", "beacon_top_mm"), lo=0.0, lo_open=True)
         # two corners' legs must fit along the shorter wall
-        check_fields(self, ("corner_leg_mm",), lo=0.0, hi=min(self.length_mm, self.width_mm) / 2, hi_open=True)
+        check_fields(self, ("corner_leg_mm",), lo=0.0, hi=min(self.length_mm, self.width_mm) / 2,
+                     hi_open=True)
         if self.goal_width_mm >= self.width_mm - 2 * self.corner_leg_mm:
             raise ConfigError(f"FieldSpec.goal_width_mm = {self.goal_width_mm!r}: does not fit the end wall "
                               f"(must be < {self.width_mm - 2 * self.corner_leg_mm:g})")

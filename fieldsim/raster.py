@@ -85,7 +85,8 @@ class Rasteriser:
 
     def __init__(self, geometry: FieldGeometry, width_px: int = spec.CAMERA_WIDTH_PX,
                  height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0) -> None:
-        self.ball_radius_mm = check_number("Rasteriser", "ball_radius_mm", ball_radius_mm, lo=0.0, lo_open=True)
+        self.ball_radius_mm = check_number("Rasteriser", "ball_radius_mm", ball_radius_mm, lo=0.0,
+                                           lo_open=True)
         self.geometry = geometry
         self.W, self.H = width_px, height_px
         self.fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)

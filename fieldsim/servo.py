@@ -69,7 +69,8 @@ class ServoParams:
     reference_mv: float = 7400.0
 
     def __post_init__(self) -> None:
-        check_fields(self, ("lag_s", "tracking_corr_s", "stall_torque_nm", "reference_mv"), lo=0.0, lo_open=True)
+        check_fields(self, ("lag_s", "tracking_corr_s", "stall_torque_nm", "reference_mv"), lo=0.0,
+                     lo_open=True)
         check_fields(self, ("noise_rad", "tracking_noise_rad"), lo=0.0)
 
 
