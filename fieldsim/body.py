@@ -234,29 +234,71 @@ class BodyModel:
         if not dt_s > 0:
             raise ValueError(f"body step dt_s must be positive, got {dt_s!r}")
         feet = kinematics.foot_positions_list(leg_angles_rad[: spec.LEG_JOINT_COUNT])
-        p = self.params
-        mu = p.mu if mu is None else mu
+        mu = self.params.mu if mu is None else mu
         if self.fallen:
             self.joint_load_nm = _NO_LOAD
             return self._lying(feet, dt_s)
         if not self._settled:
-            ab = kinematics.plane_slopes(feet)
-            self._a, self._b = ab if ab is not None else (0.0, 0.0)
-            c = self._lowest_c(feet)
-            self.height_mm = -c / math.sqrt(1 + self._a ** 2 + self._b ** 2)
-            self._settled = True
-        band = p.contact_band_mm
+            self._settle(feet)
+        gaps, c = self._attitude(feet)
+        vz_prev = self._vz
+        airborne, contacts = self._vertical(gaps, c, dt_s)
+        h = self.height_mm
 
+        up, fwd, left = self.basis = self._basis()
+        fx, fy, fz = fwd
+        lx, ly, lz = left
+        horiz = [(x * fx + y * fy + z * fz, x * lx + y * ly + z * lz) for x, y, z in feet]
+
+        vx0, vy0 = self._vx, self._vy
+        tx, ty, tw = self._planar_velocity(horiz, contacts, airborne, vz_prev, dt_s, mu)
+        self._vx, self._vy, self._wz = tx, ty, tw
+        self._prev_h = [horiz[i] if contacts[i] else None for i in range(4)]
+        self.joint_load_nm = self._joint_loads(leg_angles_rad, contacts, up)
+
+        pitch = math.atan2(-up[0], up[2])  # nose-down positive: up tilts back in the body frame
+        roll = math.atan2(up[1], up[2])  # right side down positive
+        outside, fell = self._balance(horiz, contacts, airborne, fwd, left, pitch, roll, dt_s)
+        if fell:
+            return self._lying(feet, 0.0)
+        acc = self._accelerometer(tx - vx0, ty - vy0, vz_prev, up, fwd, left, dt_s)
+        self.last = BodyStep(feet, contacts, h, pitch, roll, (tx, ty), tw, acc, airborne, False,
+                             outside)
+        return self.last
+
+    def _settle(self, feet) -> None:
+        """After a reset or a get-up: the ground is the plane through the feet, the lowest on it."""
+        ab = kinematics.plane_slopes(feet)
+        self._a, self._b = ab if ab is not None else (0.0, 0.0)
+        c = self._lowest_c(feet)
+        self.height_mm = -c / math.sqrt(1 + self._a ** 2 + self._b ** 2)
+        self._settled = True
+
+    def _attitude(self, feet):
+        """Fit the ground plane to the feet that bear the body; returns each foot's gap above the
+        plane (along the body's z, mm) and the smallest gap."""
         a, b = self._a, self._b
         gaps = [z - a * x - b * y for x, y, z in feet]
         c = min(gaps)
+        cand = self._attitude_feet(feet, gaps, c)
+        if len(cand) >= 2:
+            self._fit_attitude(feet, cand)
+            a, b = self._a, self._b
+            gaps = [z - a * x - b * y for x, y, z in feet]
+            c = min(gaps)
+        return gaps, c
+
+    def _attitude_feet(self, feet, gaps, c):
+        """Indices of the feet that set the attitude: those pressed onto the ground, or the ones
+        the body tips onto when they cannot carry it."""
+        p = self.params
         # only feet pressed onto the ground set the attitude; a foot lifting off (still inside the
         # contact band) must leave the ground, not tilt the body after it
         fit = p.attitude_band_mm
         cand = [i for i in range(4) if gaps[i] - c <= fit]
         # tipping (quasi-static): one foot cannot carry the body, and two carry it only while
         # the mass centre stays near their line -- otherwise the body tips onto the next-lowest
-        # foot.  Sustained loss of support is still caught by the fall timer below.
+        # foot.  Sustained loss of support is still caught by the fall timer (:meth:`_balance`).
         if len(cand) < 3:
             order = sorted(range(4), key=gaps.__getitem__)
             if len(cand) == 1:
@@ -266,18 +308,18 @@ class BodyModel:
                 cx, cy, _ = shape.COM_BODY_MM
                 if _outside_distance((cx, cy), [(x1, y1), (x2, y2)]) > p.stability_margin_mm:
                     cand = order[:3]
-        if len(cand) >= 2:
-            self._fit_attitude(feet, cand)
-            a, b = self._a, self._b
-            gaps = [z - a * x - b * y for x, y, z in feet]
-            c = min(gaps)
-        h_kin = -c / math.sqrt(1.0 + a * a + b * b)
+        return cand
 
-        # vertical: kinematic support, or ballistic when the legs pull away faster than gravity.
+    def _vertical(self, gaps, c, dt_s: float):
+        """Height and vertical speed: kinematic support, or ballistic when the legs pull away
+        faster than gravity.  Returns (airborne, the feet in contact)."""
         # Feet push on the floor but cannot pull on it, so the body never sinks faster than free
         # fall: when the stance legs retract faster than that (a trot's lift-off under servo lag)
         # the feet unload at once and the body falls onto whichever feet come down next, keeping
         # its forward momentum (a retracting pair must not drag it down, nor brake it).
+        a, b = self._a, self._b
+        h_kin = -c / math.sqrt(1.0 + a * a + b * b)
+        band = self.params.contact_band_mm
         vz_prev = self._vz
         h_free = self.height_mm + vz_prev * dt_s - 0.5 * spec.GRAVITY_MM_S2 * dt_s * dt_s
         if h_free > h_kin:
@@ -292,57 +334,61 @@ class BodyModel:
             contacts = (gaps[0] - c <= band, gaps[1] - c <= band, gaps[2] - c <= band,
                         gaps[3] - c <= band)
         self.height_mm = h
+        return airborne, contacts
 
-        up, fwd, left = self.basis = self._basis()
-        fx, fy, fz = fwd
-        lx, ly, lz = left
-        horiz = [(x * fx + y * fy + z * fz, x * lx + y * ly + z * lz) for x, y, z in feet]
-
-        # planar motion from the stance feet that stayed down over the step
+    def _planar_velocity(self, horiz, contacts, airborne: bool, vz_prev: float, dt_s: float, mu: float):
+        """This step's planar velocity and yaw rate (robot frame) from the stance feet that stayed
+        down over the step, as far as traction allows; in the air (or with no such foot) the
+        body coasts."""
+        p = self.params
         vx0, vy0, wz0 = self._vx, self._vy, self._wz
         prev = self._prev_h
         stance = [] if prev is None else [i for i in range(4) if contacts[i] and prev[i] is not None]
         if airborne or not stance:
             damp = math.exp(-p.air_damping_per_s * dt_s)
-            tx, ty, tw = vx0 * damp, vy0 * damp, wz0 * damp
+            return vx0 * damp, vy0 * damp, wz0 * damp
+        dx, dy, dth, resid = self._rigid_fit([horiz[i] for i in stance], [prev[i] for i in stance])
+        if len(stance) == 1:
+            traction = p.single_foot_traction
+            dth = 0.0
         else:
-            dx, dy, dth, resid = self._rigid_fit([horiz[i] for i in stance], [prev[i] for i in stance])
-            if len(stance) == 1:
-                traction = p.single_foot_traction
-                dth = 0.0
-            else:
-                # the pads' shear give before they slide is mu N / k: grippier carpet absorbs
-                # more disagreement between the stance feet
-                traction = 1.0 / (1.0 + (resid * p.mu / (p.slip_residual_mm * mu)) ** 2)
-            inv = traction / dt_s
-            keep = 1.0 - traction
-            ddx = dx * inv + keep * vx0 - vx0
-            ddy = dy * inv + keep * vy0 - vy0
-            dw = dth * inv + keep * wz0 - wz0
-            # Coulomb: the feet's friction is mu times their normal load, and the load is what
-            # the vertical motion needs, m (g + z''): an unloading body (sinking as the legs
-            # retract) has little traction, a landing (an upward velocity jump) has more -- the
-            # friction impulse is at most mu times the normal impulse.
-            load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * spec.GRAVITY_MM_S2))
-            amax = mu * spec.GRAVITY_MM_S2 * load_g * dt_s
-            dv = math.hypot(ddx, ddy)
-            if dv > amax:
-                ddx, ddy = ddx * amax / dv, ddy * amax / dv
-            # yaw acceleration cap: the same traction at a 100 mm lever (half the stance width)
-            wmax = amax / 100.0
-            dw = wmax if dw > wmax else (-wmax if dw < -wmax else dw)
-            tx, ty, tw = vx0 + ddx, vy0 + ddy, wz0 + dw
-        self._vx, self._vy, self._wz = tx, ty, tw
-        self._prev_h = [horiz[i] if contacts[i] else None for i in range(4)]
-        self.joint_load_nm = self._joint_loads(leg_angles_rad, contacts, up)
+            # the pads' shear give before they slide is mu N / k: grippier carpet absorbs
+            # more disagreement between the stance feet
+            traction = 1.0 / (1.0 + (resid * p.mu / (p.slip_residual_mm * mu)) ** 2)
+        inv = traction / dt_s
+        keep = 1.0 - traction
+        ddx = dx * inv + keep * vx0 - vx0
+        ddy = dy * inv + keep * vy0 - vy0
+        dw = dth * inv + keep * wz0 - wz0
+        ddx, ddy, dw = self._friction_cap(ddx, ddy, dw, vz_prev, dt_s, mu)
+        return vx0 + ddx, vy0 + ddy, wz0 + dw
 
-        # balance: the centre of mass projected along gravity against the support polygon
+    def _friction_cap(self, ddx: float, ddy: float, dw: float, vz_prev: float, dt_s: float, mu: float):
+        """The velocity changes (mm/s, rad/s) the feet's friction can deliver this step."""
+        # Coulomb: the feet's friction is mu times their normal load, and the load is what
+        # the vertical motion needs, m (g + z''): an unloading body (sinking as the legs
+        # retract) has little traction, a landing (an upward velocity jump) has more -- the
+        # friction impulse is at most mu times the normal impulse.
+        load_g = max(0.0, 1.0 + (self._vz - vz_prev) / (dt_s * spec.GRAVITY_MM_S2))
+        amax = mu * spec.GRAVITY_MM_S2 * load_g * dt_s
+        dv = math.hypot(ddx, ddy)
+        if dv > amax:
+            ddx, ddy = ddx * amax / dv, ddy * amax / dv
+        # yaw acceleration cap: the same traction at a 100 mm lever (half the stance width)
+        wmax = amax / 100.0
+        dw = wmax if dw > wmax else (-wmax if dw < -wmax else dw)
+        return ddx, ddy, dw
+
+    def _balance(self, horiz, contacts, airborne: bool, fwd, left, pitch: float, roll: float, dt_s: float):
+        """The centre of mass projected along gravity against the support polygon: returns its
+        distance outside (mm, 0 inside) and whether the body fell this step (then it lies)."""
+        p = self.params
+        fx, fy, fz = fwd
+        lx, ly, lz = left
         cx, cy, cz = shape.COM_BODY_MM
         com_h = (cx * fx + cy * fy + cz * fz, cx * lx + cy * ly + cz * lz)
         support = [horiz[i] for i in _CCW if contacts[i]]
         outside = 0.0 if airborne else _outside_distance(com_h, support)
-        pitch = math.atan2(-up[0], up[2])  # nose-down positive: up tilts back in the body frame
-        roll = math.atan2(up[1], up[2])  # right side down positive
         if outside > p.stability_margin_mm:
             self._unstable_s += dt_s
         else:
@@ -350,16 +396,19 @@ class BodyModel:
         if self._unstable_s > p.fall_after_s or max(abs(pitch), abs(roll)) > p.max_tilt_rad:
             side = com_h[1] - sum(q[1] for q in support) / len(support) if support else roll
             self._fall(side)
-            return self._lying(feet, 0.0)
-        # accelerometer: specific force (acceleration minus gravity) in the body frame, m/s^2
-        ax = (tx - vx0) / dt_s
-        ay = (ty - vy0) / dt_s
+            return outside, True
+        return outside, False
+
+    def _accelerometer(self, dvx: float, dvy: float, vz_prev: float, up, fwd, left, dt_s: float):
+        """Specific force (acceleration minus gravity) in the body frame, m/s^2, from this step's
+        planar velocity change (mm/s) and the vertical speed before it."""
+        fx, fy, fz = fwd
+        lx, ly, lz = left
+        ax = dvx / dt_s
+        ay = dvy / dt_s
         az = (self._vz - vz_prev) / dt_s + spec.GRAVITY_MM_S2
-        acc = ((ax * fx + ay * lx + az * up[0]) * 1e-3, (ax * fy + ay * ly + az * up[1]) * 1e-3,
-               (ax * fz + ay * lz + az * up[2]) * 1e-3)
-        self.last = BodyStep(feet, contacts, h, pitch, roll, (tx, ty), tw, acc, airborne, False,
-                             outside)
-        return self.last
+        return ((ax * fx + ay * lx + az * up[0]) * 1e-3, (ax * fy + ay * ly + az * up[1]) * 1e-3,
+                (ax * fz + ay * lz + az * up[2]) * 1e-3)
 
     @staticmethod
     def _joint_loads(q, contacts, up):
