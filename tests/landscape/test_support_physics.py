@@ -6,7 +6,6 @@ from ers7 import spec
 from fieldsim.body import BodyModel
 from tests.field.trot import Trot, stand_angles
 
-G_MM_S2 = spec.GRAVITY_M_S2 * 1000.0
 DT = spec.TICK_S
 
 
@@ -28,7 +27,7 @@ def test_retracting_legs_never_pull_the_body_down_faster_than_gravity_and_bear_n
         assert s.airborne and s.contacts == (False, False, False, False)
     # second differences of the height: never more downward than free fall
     for a, b, c in zip(h, h[1:], h[2:]):
-        assert (c - 2 * b + a) / DT ** 2 >= -G_MM_S2 * 1.001
+        assert (c - 2 * b + a) / DT ** 2 >= -spec.GRAVITY_MM_S2 * 1.001
     for _ in range(40):  # it falls onto the retracted legs and stands on all four again
         s = body.step(_retracted(15.0), DT)
     assert not s.airborne and all(s.contacts)
