@@ -87,14 +87,24 @@ def test_a_lost_link_stands_the_robot_drops_the_open_trial_and_resumes():
     w = FakeWorld(body_mm=100.0)
     c, _, _ = acquisition(LEARNED, w.percepts, trials=2)
     w.run(c, 30000, until=lambda: len(c.results.results) == 1)
-    w.run(c, 100)
+    # trial 2 under way: its approach has begun (100 ticks after trial 1 the robot is still
+    # turning round, between trials, with nothing open to drop)
+    w.run(c, 30000, until=lambda: "approach" in c.state_path)
+    first = c.results.results[0]
     c.on_link_lost()
     assert c.motion.leg_request.__class__.__name__ == "Stand"
     c.on_link_restored()
     w.run(c, 2)
     assert c.state_path == "supervise/link_lost"
+    # the open trial is dropped, not scored: no result for it, and an event that says so
+    dropped = [e for e in c.results.events if e.kind == "trial_interrupted"]
+    assert len(dropped) == 1 and "dropped (link_lost)" in dropped[0].detail, c.results.events
+    assert len(c.results.results) == 1 and c.results.results[0] == first
     w.run(c, 30000)
     assert c.finished and len(c.results.results) == 2
+    # ... and it ran again from the start, after the link came back
+    assert c.results.results[0] == first
+    assert c.results.results[1].index == 1 and c.results.results[1].start_s >= dropped[0].t_s
     assert c.report_dict()["supervision"]["link_losses"] == 1
 
 
