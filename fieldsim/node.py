@@ -28,6 +28,7 @@ from ers7.contract import (BODY_NODE, HEARTBEAT_RUNTIME_ID, HEARTBEAT_PERIOD_TIC
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
+from ers7.validation import check_number
 from fieldsim.drivers import WorldDriver
 from fieldsim.field import check_physics_dt
 from fieldsim.servo import ServoBank, ServoParams, _clip
@@ -84,8 +85,7 @@ class VirtualERS7:
                  driver: WorldDriver | None = None, camera=None) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
-        if not lockstep_timeout_s > 0:
-            raise ConfigError(f"lockstep_timeout_s {lockstep_timeout_s!r} must be a positive number of seconds")
+        check_number("VirtualERS7", "lockstep_timeout_s", lockstep_timeout_s, lo=0.0, lo_open=True)
         self.bus = bus
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()

@@ -27,6 +27,7 @@ from ers7.contract import (FRAME_READY_ID, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_T
                            SYNC_ID, default_codec)
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
+from ers7.validation import check_number
 from runtime.frames import JointState, Sensors, TickInput
 
 _log = logging.getLogger("ers7.link")
@@ -68,8 +69,7 @@ class Link:
     def __init__(self, bus, controller: Controller, *, link_timeout_s: float = 0.5,
                  clock: Callable[[], float] = time.monotonic, own_bus: bool = False,
                  on_frame_ready: Callable[[tuple], None] | None = None) -> None:
-        if not link_timeout_s > 0:
-            raise ValueError(f"link_timeout_s must be positive, got {link_timeout_s!r}")
+        check_number("Link", "link_timeout_s", link_timeout_s, lo=0.0, lo_open=True)
         self.bus = bus
         self.controller = controller
         self.link_timeout_s = link_timeout_s

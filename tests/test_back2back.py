@@ -194,7 +194,7 @@ class BackToBack:
 
 def test_a_lockstep_timeout_must_be_positive():
     with open_bus("virtual:timeout-check") as b1:
-        with pytest.raises(ConfigError, match="lockstep_timeout_s 0"):
+        with pytest.raises(ConfigError, match=r"VirtualERS7.lockstep_timeout_s = 0: must be a finite number > 0"):
             VirtualERS7(b1, np.random.default_rng(0), lockstep_timeout_s=0)
 
 
