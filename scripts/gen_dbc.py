@@ -1,7 +1,7 @@
 """Generate ``ers7/contract/ers7.dbc``, the bus contract, with cantools.
 
 The DBC file is the contract and is committed; this script is how it was written, so that the
-fifteen near-identical joint signals are not typed by hand.  ``tests/test_contract.py`` checks
+fifteen near-identical joint signals are not typed by hand.  ``tests/ers7/test_contract.py`` checks
 the committed file equals this script's output.
 
     python scripts/gen_dbc.py            # rewrite the DBC

@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 #: the floors, bottom up; a package may import itself and the packages listed for it, nothing else
 ALLOWED = {

@@ -4,7 +4,7 @@ cantools decodes a 48-byte frame in tens of microseconds; the motion loop needs 
 tick at 40x real time, so the hot path uses ``struct`` formats compiled once from the DBC.  Every
 signal in ``ers7.dbc`` is a byte-aligned little-endian integer, which is what makes a plain
 ``struct`` format exact; :class:`FrameCodec` refuses a database that breaks that rule.
-``tests/test_codec.py`` proves with hypothesis that encode and decode agree with cantools for
+``tests/ers7/test_codec.py`` proves with hypothesis that encode and decode agree with cantools for
 every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
 
 >>> from ers7.contract import load_database

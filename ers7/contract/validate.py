@@ -11,7 +11,7 @@ counted per reason and logged at most once per reason per second; they never rai
 >>> import can
 >>> v.check(can.Message(arbitration_id=0x123, data=b"", is_fd=True, is_extended_id=False)) is None
 True
->>> v.rejected
+>>> dict(v.rejected)
 {'unknown_id': 1}
 """
 

@@ -11,7 +11,7 @@ import numpy as np
 from behaviors.acquisition_policy import AcquisitionPolicy5
 from behaviors.controllers import GaitTrialController
 
-from ..conftest import ROOT
+from tests.conftest import ROOT
 from .fakeworld import FakeWorld
 from .helpers import GAIT, acquisition
 

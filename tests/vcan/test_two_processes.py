@@ -19,7 +19,7 @@ import pytest
 
 from ers7.contract import DBC_PATH
 
-from ..conftest import ROOT
+from tests.conftest import ROOT
 
 pytestmark = pytest.mark.vcan
 

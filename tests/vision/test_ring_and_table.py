@@ -12,7 +12,7 @@ import pytest
 from ers7.contract.frame_ring import WRITING, FrameRing, FrameRingError
 from vision.colour_table import ColourTable, ColourTableError, default_table
 
-from ..conftest import ROOT
+from tests.conftest import ROOT
 
 SHAPE = (4, 5, 3)
 

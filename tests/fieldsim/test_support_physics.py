@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ers7 import spec
 from fieldsim.body import BodyModel
-from tests.field.trot import Trot, stand_angles
+from tests.fieldsim.trot import Trot, stand_angles
 
 DT = spec.TICK_S
 

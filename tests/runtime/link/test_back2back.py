@@ -26,7 +26,7 @@ from fieldsim.world import EmptyWorld
 from runtime.link import Link
 from runtime.posture import Keyframe, PostureController, PostureScript
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 POSTURE = ROOT / "scenarios" / "posture.toml"
 CODEC = default_codec()

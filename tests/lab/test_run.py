@@ -13,7 +13,7 @@ from ers7.errors import BusUrlError, ConfigError
 from lab.run import run_scenario
 from lab.scenario import load_scenario
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 POSTURE = ROOT / "scenarios" / "posture.toml"
 

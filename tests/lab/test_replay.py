@@ -13,7 +13,7 @@ from ers7.errors import ConfigError
 from lab.run import run_scenario
 from lab.replay import replay
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 from .test_run import SHORT
 
 

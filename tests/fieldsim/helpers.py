@@ -1,4 +1,5 @@
-"""Scripted drivers for the field tests: a robot that trots, stands, lowers its head, turns."""
+"""Scripted drivers for the field tests: a robot that trots, stands, lowers its head, turns; and
+``settle``, which holds a head posture through the motion engine."""
 
 from __future__ import annotations
 
@@ -6,9 +7,11 @@ import math
 
 import numpy as np
 
+from ers7 import spec
 from fieldsim import ers7_shape as shape
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
+from runtime.motion import HeadPosture
 
 from .trot import Trot, cycle_table, stand_angles
 
@@ -77,3 +80,13 @@ def approach(lower_at_tick: int, gap_mm: float = 150.0, ticks: int = 250):
         if chest_tick is None and "ball" in d.world.ground_truth()["contacts"]:
             chest_tick = k
     return d, chest_tick
+
+
+def settle(world, servos, engine, head, ticks=40, t0=0.0):
+    """Hold the head at ``head`` (tilt1, pan, tilt2 rad) for ``ticks`` motion ticks of the engine."""
+    engine.request(HeadPosture(*head))
+    for k in range(ticks):
+        servos.command(engine.step(t0 + k * spec.TICK_S))
+        for _ in range(world.field.steps_per_tick):
+            servos.step(world.physics_dt_s)
+            world.step(world.physics_dt_s, servos)

@@ -10,7 +10,7 @@ from lab.assembly import make_controller
 from lab.scenario import load_scenario
 from runtime.perception import Perception
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 SCENARIOS = sorted(p.name for p in (ROOT / "scenarios").glob("*.toml"))
 

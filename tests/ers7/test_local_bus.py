@@ -18,8 +18,8 @@ from ers7.contract.bus import is_in_process, open_bus, parse_bus_url
 from ers7.errors import BusUrlError
 from lab.run import run_scenario
 
-from .conftest import ROOT
-from .test_back2back import BackToBack
+from tests.conftest import ROOT
+from tests.runtime.link.test_back2back import BackToBack
 
 BACKENDS = ("virtual", "local")
 

@@ -13,7 +13,7 @@ from lab.scenario import load_scenario
 from fieldsim.drivers import TraversalDriver
 from fieldsim.field_world import FieldWorld
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 SHORT_WALK = """
 [scenario]

@@ -10,7 +10,7 @@ import threading
 
 from lab.run import run_body, run_robot
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 ONE = ROOT / "scenarios" / "acquire-one.toml"
 

@@ -12,7 +12,7 @@ from ers7.errors import ConfigError
 from lab.tasks import AcquisitionTask, GaitSpeedTask, gait_toml
 from learner.tasks import TaskSpec
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 
 def test_gait_speed_scores_the_fig7_initial_gait_like_the_walk_scenario_and_repeats_per_seed():

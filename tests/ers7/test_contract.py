@@ -10,7 +10,7 @@ import cantools
 from ers7 import contract, spec
 from ers7.contract import DBC_PATH
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 DB = cantools.database.load_file(str(DBC_PATH))
 

@@ -8,7 +8,7 @@ from ers7.errors import ConfigError
 from lab.run import run_scenario
 from lab.scenario import load_scenario
 
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 
 def shortened(tmp_path, name, **replace):
