@@ -56,7 +56,7 @@ import numpy as np
 from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.motion import Capture, HeadPosture, Kick, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.motion.scripts import CAPTURE_POSE_RAD
@@ -216,7 +216,7 @@ class AcquisitionTrials:
         self.log = log if log is not None else ResultLog()
         self.turn_cutoff_rad = math.radians(policy.turn_cutoff_or(config.fixed_turn_cutoff_deg))
         self.stuck = StuckDetector(config.stuck_window_s, config.stuck_progress_mm)
-        self.inp: TickInput | None = None
+        self.inp: BufferInput | None = None
         self.ball = percepts.ball()
         self._trial_open = False
         self._trial_start_s = 0.0
@@ -293,7 +293,7 @@ class AcquisitionTrials:
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def observe(self, inp: TickInput) -> None:
+    def observe(self, inp: BufferInput) -> None:
         """This tick's input and percepts (the supervisor calls this before ticking)."""
         self.inp = inp
         self.ball = self.percepts.ball()

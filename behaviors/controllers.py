@@ -1,9 +1,9 @@
 """Controllers for :class:`runtime.link.Link`: the acquisition and gait trials, supervised.
 
 Each owns a :class:`~runtime.motion.MotionEngine` (behind a :class:`MotionPort`), a trial
-behaviour and a :class:`~behaviors.supervisor.Supervisor`.  Per tick: ``percepts.update(inp)``,
-supervisor and behaviour (transitions, then actions -> motion requests), ``engine.step`` ->
-15 joint targets.  ``finished`` goes True when all trials are done; the robot then stands.
+behaviour and a :class:`~behaviors.supervisor.Supervisor`.  Per 32 ms buffer: ``percepts.update(inp)``,
+supervisor and behaviour (transitions, then actions -> motion requests), then the engine fills
+the command buffer: four frames of 15 joint targets.  ``finished`` goes True when all trials are done; the robot then stands.
 
 >>> import numpy as np
 >>> from runtime.motion import GaitParams
@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.motion import GaitParams, MotionEngine
 from runtime.percept_source import PerceptSource
 
@@ -44,7 +44,7 @@ class _SupervisedController:
         self.motion = MotionPort(self.engine)
         self.percepts = percepts
         self.results = ResultLog()
-        self.ticks = 0
+        self.buffers = 0  # command buffers filled (decisions made)
         self.last_sim_time_s: float | None = None
         self.supervisor: Supervisor  # set by the subclass
         self.behavior = None
@@ -67,12 +67,13 @@ class _SupervisedController:
     def transitions(self):
         return self.supervisor.machine.log
 
-    def update(self, inp: TickInput) -> np.ndarray:
+    def update(self, inp: BufferInput) -> np.ndarray:
+        # decide once a buffer, on its newest sample; the gait engine fills the buffer's frames
         self.percepts.update(inp)
         self.supervisor.tick(inp)
-        self.ticks += 1
+        self.buffers += 1
         self.last_sim_time_s = inp.sim_time_s
-        return self.engine.step(inp.sim_time_s)
+        return self.engine.step_buffer(inp.frame_times_s)
 
     def on_link_lost(self) -> None:
         self.supervisor.on_link_lost()
@@ -85,7 +86,7 @@ class _SupervisedController:
         return self.results.to_json()
 
     def report_dict(self) -> dict:
-        d = {"ticks": self.ticks, "robot_time_s": self.last_sim_time_s, "state": self.state_path,
+        d = {"buffers": self.buffers, "robot_time_s": self.last_sim_time_s, "state": self.state_path,
              "transitions": len(self.transitions), "finished": self.finished,
              "ik_clamped_total": self.engine.status.ik_clamped_total}
         d.update(self.behavior.report_dict())

@@ -32,7 +32,7 @@ import numpy as np
 
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.motion import HeadPosture, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.percept_source import PerceptSource
@@ -136,7 +136,7 @@ class GaitTrials:
         self.motion = motion
         self.log = log if log is not None else ResultLog()
         self.target = config.landmark_b
-        self.inp: TickInput | None = None
+        self.inp: BufferInput | None = None
         self.seen: LandmarkObservation | None = None   # latest sighting of the target
         self._new_frame = False
         self._prev: tuple[float, float] | None = None
@@ -179,14 +179,16 @@ class GaitTrials:
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def observe(self, inp: TickInput) -> None:
+    def observe(self, inp: BufferInput) -> None:
         self.inp = inp
         self._refresh()
         if self.machine.state != "walk":
             return
         obs = self.seen
         if self._clock_s is not None and self._finish_s is None:
-            self._accel.append(tuple(inp.sensors.accel_m_s2))
+            # every 8 ms sample of the buffer, as seed 004 measured: not only the newest
+            for _, sensors in (inp.samples or ((inp.joints, inp.sensors),)):
+                self._accel.append(tuple(sensors.accel_m_s2))
         if self._new_frame and obs.distance_mm is not None:
             now = (obs.t_s, obs.distance_mm)
             if self._prev is not None:

@@ -32,7 +32,7 @@ from typing import Protocol
 
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_number
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.motion import HeadPosture, Stand
 
 from .machine import Machine, State, Transition
@@ -192,7 +192,7 @@ class TrialBehavior(Protocol):
 
     def interrupt(self, kind: str, t_s: float) -> None: ...
 
-    def observe(self, inp: TickInput) -> None: ...
+    def observe(self, inp: BufferInput) -> None: ...
 
 
 class Supervisor:
@@ -242,7 +242,7 @@ class Supervisor:
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def tick(self, inp: TickInput) -> None:
+    def tick(self, inp: BufferInput) -> None:
         t = inp.sim_time_s
         s = inp.sensors
         self.falls.update(t, s.accel_m_s2, s.paws)

@@ -1,5 +1,5 @@
 """Fakes for exercising behaviours without perception or a body: a settable percept source and
-a :class:`~runtime.frames.TickInput` builder.  Plain data, no randomness, no clock.
+a :class:`~runtime.frames.BufferInput` builder.  Plain data, no randomness, no clock.
 
 >>> p = StaticPercepts()
 >>> p.set_ball(400.0, 0.2, t_s=1.0)
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ers7 import spec
-from runtime.frames import JointState, Sensors, TickInput
+from runtime.frames import JointState, Sensors, BufferInput
 from runtime.percept_source import BallSighting, Pose2D
 from runtime.world_model import LandmarkObservation
 
@@ -32,7 +32,7 @@ class StaticPercepts:
         self._pose: Pose2D | None = None
         self.updates = 0
 
-    def update(self, inp: TickInput) -> None:
+    def update(self, inp: BufferInput) -> None:
         self.updates += 1
 
     def ball(self) -> BallSighting:
@@ -65,13 +65,24 @@ class StaticPercepts:
 def tick_input(tick: int, *, angles_rad=None, chest_ir_mm: float | None = None,
                accel_m_s2: tuple[float, float, float] = STANDING_ACCEL_M_S2,
                paws: tuple[bool, bool, bool, bool] = (True, True, True, True),
-               battery_pct: float = 100.0) -> TickInput:
-    """A TickInput for ``tick`` (sim time = tick x 8 ms) with the given sensor values."""
+               battery_pct: float = 100.0, earlier=()) -> BufferInput:
+    """A BufferInput at ``tick`` (sim time = tick x 8 ms) with the given sensor values, to fill the
+    buffer starting at ``tick``; ``earlier`` are the buffer's older (JointState, Sensors) samples."""
+    joints, sensors = tick_sample(tick, angles_rad=angles_rad, chest_ir_mm=chest_ir_mm,
+                                  accel_m_s2=accel_m_s2, paws=paws, battery_pct=battery_pct)
+    return BufferInput(tick, round(tick * spec.TICK_S, 9), joints, sensors, tick,
+                       (*earlier, (joints, sensors)))
+
+
+def tick_sample(tick: int, *, angles_rad=None, chest_ir_mm: float | None = None,
+                accel_m_s2: tuple[float, float, float] = STANDING_ACCEL_M_S2,
+                paws: tuple[bool, bool, bool, bool] = (True, True, True, True),
+                battery_pct: float = 100.0) -> tuple[JointState, Sensors]:
+    """One 8 ms sample (JointState, Sensors) with the given values."""
     angles = np.zeros(spec.JOINT_COUNT) if angles_rad is None else np.asarray(angles_rad, float)
-    joints = JointState(tick, angles, 0, 0)
-    sensors = Sensors(tick, chest_ir_mm, None, None, tuple(accel_m_s2), tuple(paws), False, False,
-                      battery_pct, 7000.0 + 14.0 * battery_pct)
-    return TickInput(tick, round(tick * spec.TICK_S, 9), joints, sensors)
+    return (JointState(tick, angles, 0, 0),
+            Sensors(tick, chest_ir_mm, None, None, tuple(accel_m_s2), tuple(paws), False, False,
+                    battery_pct, 7000.0 + 14.0 * battery_pct))
 
 
 def lying_accel_m_s2() -> tuple[float, float, float]:

@@ -19,6 +19,13 @@ from dataclasses import dataclass
 TICK_S = 0.008
 TICK_US = 8000
 TICKS_PER_S = 125
+#: OPEN-R hands the motion software a command buffer of 4 frames (32 ms), double-buffered, and
+#: returns joint and sensor readings batched the same way (Sony, Tekkotsu, rUNSWift).
+FRAMES_PER_BUFFER = 4
+BUFFER_S = FRAMES_PER_BUFFER * TICK_S
+#: Double buffering: while one buffer plays, the runtime fills the next, so the commands it
+#: computes at a buffer boundary start playing one buffer (32 ms) later.
+COMMAND_LEAD_BUFFERS = 1
 
 LEGS = ("lf", "rf", "lh", "rh")  # left front, right front, left hind, right hind
 LEG_JOINTS = ("rotator", "abductor", "knee")  # J1, J2, J3

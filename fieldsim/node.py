@@ -1,14 +1,22 @@
 """The VirtualERS7 bus node: the robot's hardware on the far side of the bus, and the clock master.
 
-Every 8 ms tick the node sends ``Sync(tick, sim_time)``, ``JointState`` (measured angles, fault
-and saturated bits) and ``Sensors``, then takes the runtime's ``JointCommand`` for that tick and
-its ``TickDone``, and advances servos and world to the next tick.
+As OPEN-R does, the node exchanges joint data in command buffers of four 8 ms frames (32 ms).
+It samples every frame -- measured angles with fault and saturated bits (``JointState``) and the
+body sensors (``Sensors``) -- and at each buffer boundary sends ``Sync(tick, sim_time,
+fill_tick)`` followed by the samples taken since the previous boundary, the newest taken at
+``tick``.  The runtime answers with four ``JointCommand(frame)`` for the buffer starting at
+``fill_tick`` and ``BufferDone(tick)``.  Double buffering: ``fill_tick = tick + 4``, so a
+command computed at a boundary plays one buffer later, while the buffer sent at the previous
+boundary plays now (``command_lead_buffers``; 0 plays it at once).  The node applies the
+commands frame by frame and steps servos and world at the physics rate.
 
-* **lockstep**: the node waits for ``TickDone(tick)`` (up to ``lockstep_timeout_s`` of wall time,
-  then it counts the command as missing and goes on) -- deterministic, as fast as the CPU allows.
-* **real time**: ticks follow the wall clock every 8 ms; the latest command is used, and
-  commands that arrive for an old tick or not at all are counted (``late_commands``,
-  ``missing_commands``), as are ticks the node itself overran.
+* **lockstep**: the node waits for ``BufferDone(tick)`` (up to ``lockstep_timeout_s`` of wall
+  time, then it counts the buffer's frames as missing and goes on) -- deterministic, as fast as
+  the CPU allows.
+* **real time**: frames follow the wall clock every 8 ms; a command that arrives after its frame
+  began is counted (``late_commands``, and its buffer in ``late_buffers``), a frame with no
+  command keeps the last setpoint and is counted (``missing_commands``), as are frames the node
+  itself overran.
 
 The node never raises on a bad frame: it is counted (see :mod:`ers7.contract.validate`) and
 dropped.  Physics always advances in sim time; the wall clock only paces real-time mode.
@@ -23,12 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ers7 import spec
-from ers7.contract import (BODY_NODE, HEARTBEAT_RUNTIME_ID, HEARTBEAT_PERIOD_TICKS, JOINT_COMMAND_ID,
-                           NODE_DONE, NODE_RUNNING, TICK_DONE_ID, default_codec)
+from ers7.contract import (BODY_NODE, BUFFER_DONE_ID, HEARTBEAT_PERIOD_TICKS, HEARTBEAT_RUNTIME_ID,
+                           JOINT_COMMAND_ID, NODE_DONE, NODE_RUNNING, default_codec)
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
-from ers7.validation import check_number
+from ers7.validation import check_integer, check_number
 from fieldsim.drivers import WorldDriver
 from fieldsim.field import check_physics_dt
 from fieldsim.servo import ServoBank, ServoParams, _clip
@@ -45,20 +53,22 @@ _MEASURED_LO_RAD, _MEASURED_HI_RAD = joint_bounds_rad("JointState")
 class BodyStats:
     """What the body node counted (reported by ``ers7 sim`` and ``ers7 run``)."""
 
-    ticks: int = 0
-    commands: int = 0
-    late_commands: int = 0  # a command for an earlier tick (real time), or after TickDone
-    missing_commands: int = 0  # a tick that ended with no command for it
-    overruns: int = 0  # real time: the node itself finished a tick after its deadline
-    lockstep_timeouts: int = 0  # lockstep: no TickDone within lockstep_timeout_s of wall time
+    ticks: int = 0  # 8 ms frames played
+    buffers: int = 0  # command buffers begun (a Sync sent)
+    commands: int = 0  # frames that got their command in time
+    late_commands: int = 0  # a frame's command that came after the frame began playing
+    late_buffers: int = 0  # buffers with at least one late command
+    missing_commands: int = 0  # a frame that played with no command for it (after the startup buffer)
+    overruns: int = 0  # real time: the node itself finished a frame after its deadline
+    lockstep_timeouts: int = 0  # lockstep: no BufferDone within lockstep_timeout_s of wall time
     tx_errors: int = 0
     rejected: dict = field(default_factory=dict)
-    #: real time only: wall ms from a tick's Sync to its JointCommand, per answered tick -- on
-    #: time or late (a late one is timed from its own tick's Sync, up to _LATENCY_HISTORY ticks back)
+    #: real time only: wall ms from a buffer's Sync to its BufferDone, per answered buffer -- on
+    #: time or late (timed from its own Sync, up to _LATENCY_HISTORY buffers back)
     command_latency_ms: list = field(default_factory=list)
 
     def latency_summary(self) -> dict:
-        """Command latency and jitter (ms) over the answered ticks; empty in lockstep."""
+        """Buffer latency and jitter (ms) over the answered buffers; empty in lockstep."""
         lat = np.array(self.command_latency_ms)
         if lat.size == 0:
             return {}
@@ -68,7 +78,7 @@ class BodyStats:
                 "command_jitter_ms_sd": round(float(lat.std()), 3)}
 
 
-#: Real time: how many ticks back a late command is still timed from its own Sync.
+#: Real time: how many buffers back a late answer is still timed from its own Sync.
 _LATENCY_HISTORY = 64
 
 
@@ -76,16 +86,20 @@ class VirtualERS7:
     """The simulated ERS-7's hardware as a bus node.  A context manager; ``close()`` is idempotent.
 
     ``bus`` is a python-can bus (the node does not own it unless ``own_bus``); ``world`` defaults
-    to :class:`~fieldsim.world.EmptyWorld`; ``rng`` drives servo and sensor noise.
+    to :class:`~fieldsim.world.EmptyWorld`; ``rng`` drives servo and sensor noise;
+    ``command_lead_buffers`` is how many buffers after its Sync a command buffer plays (1:
+    OPEN-R's double buffering; until the first commanded buffer the servos hold ``initial_rad``).
     """
 
     def __init__(self, bus, rng: np.random.Generator, world: World | None = None, *,
                  clock: str = "lockstep", servo_params: ServoParams = ServoParams(),
                  initial_rad=None, lockstep_timeout_s: float = 2.0, own_bus: bool = False,
-                 driver: WorldDriver | None = None, camera=None) -> None:
+                 driver: WorldDriver | None = None, camera=None,
+                 command_lead_buffers: int = spec.COMMAND_LEAD_BUFFERS) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
         check_number("VirtualERS7", "lockstep_timeout_s", lockstep_timeout_s, lo=0.0, lo_open=True)
+        check_integer("VirtualERS7", "command_lead_buffers", command_lead_buffers, lo=0, hi=2)
         self.bus = bus
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()
@@ -99,15 +113,18 @@ class VirtualERS7:
         self.validator = FrameValidator(self.codec, BODY_NODE)
         self.stats = BodyStats()
         self.endpoint = Endpoint(bus, self.stats, _log, "body")
-        self.tick = 0
+        self.tick = 0  # the 8 ms frame playing next
+        self.buffer_tick = 0  # the first frame of the current command buffer
+        self.lead_frames = command_lead_buffers * spec.FRAMES_PER_BUFFER
         self.peer_done = False  # the runtime said its job is finished
         self.peer_seen = False  # any valid frame from the runtime yet
         self._own_bus = own_bus
         self._closed = False
-        self._have_command = False
-        self._tick_done = False
-        self._published_wall = 0.0
-        self._published_walls: dict[int, float] = {}  # real time: tick -> wall time of its Sync
+        self._commands: dict[int, tuple] = {}  # frame tick -> setpoints received for it
+        self._late_buffer_seen: set[int] = set()  # fill ticks of buffers already counted late
+        self._samples: list[tuple[tuple, tuple]] = []  # (JointState, Sensors) values since the last Sync
+        self._buffer_done = False
+        self._published_walls: dict[int, float] = {}  # real time: Sync tick -> wall time it was sent
         self._m_sync = self.codec.message("Sync")
         self._m_state = self.codec.message("JointState")
         self._m_sensors = self.codec.message("Sensors")
@@ -144,27 +161,39 @@ class VirtualERS7:
     def _send(self, m, values) -> None:
         self.endpoint.send(m, values, self.sim_time_s)
 
-    def publish_tick(self) -> None:
-        """Send this tick's Sync, JointState and Sensors (and a heartbeat every second)."""
-        self._have_command = False
-        self._tick_done = False
-        self._published_wall = time.monotonic() if self.clock == "realtime" else 0.0
-        if self.clock == "realtime":
-            self._published_walls[self.tick] = self._published_wall
-            self._published_walls.pop(self.tick - _LATENCY_HISTORY, None)
+    def _sample(self) -> None:
+        """Sample this frame: measured joints and status bits, the camera, the body sensors."""
         if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
             self.bus.set_tick(self.tick)
         s = self.servos
-        self._send(self._m_sync, (self.tick, self.sim_time_us))
         measured = _clip(s.measured_rad(), _MEASURED_LO_RAD, _MEASURED_HI_RAD)
-        self._send(self._m_state, (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated)))
+        state = (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated))
         if self.camera is not None:
-            # the camera node shares this node's bus connection; its frames are its own
+            # the camera node shares this node's bus connection; its frames are its own, at 30 Hz
             for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, measured):
                 self._send(self._m_frame, values)
         sf = self.world.sense(s, self.rng)
         self.last_sensors = sf
-        self._send(self._m_sensors, encode_sensor_values(self.tick, sf))
+        self._samples.append((state, encode_sensor_values(self.tick, sf)))
+
+    def publish_buffer(self) -> None:
+        """At a buffer boundary: sample this frame, then send Sync and the samples since the last
+        one (and a heartbeat every 32 buffers)."""
+        if self.tick % spec.FRAMES_PER_BUFFER:
+            raise RuntimeError(f"publish_buffer at frame {self.tick}: buffers start every "
+                               f"{spec.FRAMES_PER_BUFFER} frames")
+        self.buffer_tick = self.tick
+        self._buffer_done = False
+        self._sample()
+        if self.clock == "realtime":
+            self._published_walls[self.tick] = time.monotonic()
+            self._published_walls.pop(self.tick - _LATENCY_HISTORY * spec.FRAMES_PER_BUFFER, None)
+        self._send(self._m_sync, (self.tick, self.sim_time_us, self.tick + self.lead_frames))
+        for state, sensors in self._samples:
+            self._send(self._m_state, state)
+            self._send(self._m_sensors, sensors)
+        self._samples = []
+        self.stats.buffers += 1
         if self.tick % HEARTBEAT_PERIOD_TICKS == 0:
             self._heartbeat()
 
@@ -186,25 +215,27 @@ class VirtualERS7:
         fid, values = ok
         self.peer_seen = True
         if fid == JOINT_COMMAND_ID:
-            tick = int(values[0])
-            if tick == self.tick and not self._tick_done:
-                self.servos.command(values[1:])
-                self._have_command = True
-                self.stats.commands += 1
-                if self.clock == "realtime":
-                    self.stats.command_latency_ms.append((time.monotonic() - self._published_wall) * 1e3)
-            elif self.clock == "realtime" and tick < self.tick:
-                # real time uses the latest command even if it is late; count it, and time it
-                self.servos.command(values[1:])
+            frame = int(values[0])
+            if frame >= self.tick:
+                self._commands[frame] = values[1:]
+            else:
+                # its frame has played: count it (and its buffer once); real time still uses the
+                # newest setpoint if the frame playing now has none of its own
                 self.stats.late_commands += 1
-                sent = self._published_walls.get(tick)
+                first = frame - frame % spec.FRAMES_PER_BUFFER
+                if first not in self._late_buffer_seen:
+                    self._late_buffer_seen.add(first)
+                    self.stats.late_buffers += 1
+                if self.clock == "realtime" and self.tick not in self._commands:
+                    self._commands[self.tick] = values[1:]
+        elif fid == BUFFER_DONE_ID:
+            tick = int(values[0])
+            if tick == self.buffer_tick:
+                self._buffer_done = True
+            if self.clock == "realtime":
+                sent = self._published_walls.pop(tick, None)
                 if sent is not None:
                     self.stats.command_latency_ms.append((time.monotonic() - sent) * 1e3)
-            else:
-                self.stats.late_commands += 1
-        elif fid == TICK_DONE_ID:
-            if int(values[0]) == self.tick:
-                self._tick_done = True
         elif fid == HEARTBEAT_RUNTIME_ID:
             if int(values[1]) == NODE_DONE:
                 self.peer_done = True
@@ -222,13 +253,17 @@ class VirtualERS7:
             pass
 
     @property
-    def tick_done(self) -> bool:
-        return self._tick_done
+    def buffer_done(self) -> bool:
+        return self._buffer_done
 
     # --- advancing ---------------------------------------------------------------------------
-    def advance(self) -> None:
-        """End the tick: count a missing command, step servos and world to the next tick."""
-        if not self._have_command:
+    def play_frame(self) -> None:
+        """Play one 8 ms frame: apply its command (or count it missing), step servos and world."""
+        cmd = self._commands.pop(self.tick, None)
+        if cmd is not None:
+            self.servos.command(cmd)
+            self.stats.commands += 1
+        elif self.tick >= self.lead_frames:  # before that, the startup buffer holds initial_rad
             self.stats.missing_commands += 1
         dt = self.world.physics_dt_s
         for _ in range(self.substeps):
@@ -239,23 +274,30 @@ class VirtualERS7:
         self.stats.ticks += 1
         self.stats.rejected = dict(self.validator.rejected)
 
+    def advance_buffer(self) -> None:
+        """Play the buffer's four frames, sampling each after the first (its sample went with Sync)."""
+        for k in range(spec.FRAMES_PER_BUFFER):
+            if k:
+                self._sample()
+            self.play_frame()
+
     @property
     def finished(self) -> bool:
         """The runtime or the world-side driver has declared the job done."""
         return self.peer_done or self.driver.finished
 
-    def wait_tick_done(self) -> bool:
-        """Lockstep: handle frames until ``TickDone(tick)`` or the timeout; False on timeout."""
+    def wait_buffer_done(self) -> bool:
+        """Lockstep: handle frames until ``BufferDone(tick)`` or the timeout; False on timeout."""
         deadline = time.monotonic() + self.lockstep_timeout_s
-        while not (self._tick_done or self.peer_done):
+        while not (self._buffer_done or self.peer_done):
             left = deadline - time.monotonic()
             if left <= 0:
-                _log.warning("body: no TickDone for tick %d within %.2f s", self.tick,
+                _log.warning("body: no BufferDone for the buffer at frame %d within %.2f s", self.tick,
                              self.lockstep_timeout_s)
                 self.stats.lockstep_timeouts += 1
                 return False
             self.poll(left)
-        return self._tick_done
+        return self._buffer_done
 
     def wait_for_runtime(self, timeout_s: float) -> bool:
         """Before tick 0: wait until any valid frame (its heartbeat) arrives from the runtime."""
@@ -268,15 +310,16 @@ class VirtualERS7:
         return True
 
     def run(self, max_ticks: int | None = None, stop=None) -> BodyStats:
-        """Tick until the runtime reports done, ``max_ticks`` ticks, or ``stop()`` is true."""
+        """Play buffers until the runtime reports done, ``max_ticks`` frames (rounded up to whole
+        buffers), or ``stop()`` is true."""
         if self.clock == "lockstep":
             while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks):
                 if stop is not None and stop():
                     break
-                self.publish_tick()
-                if not self.wait_tick_done() and self.peer_done:
-                    break  # the runtime finished before this tick: it never happened
-                self.advance()
+                self.publish_buffer()
+                if not self.wait_buffer_done() and self.peer_done:
+                    break  # the runtime finished before this buffer: it never happened
+                self.advance_buffer()
         else:
             self._run_realtime(max_ticks, stop)
         for _ in range(3 if self.driver.finished else 1):  # a frame may be lost; say it thrice
@@ -285,11 +328,15 @@ class VirtualERS7:
 
     def _run_realtime(self, max_ticks, stop) -> None:
         start = time.monotonic()
-        while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks):
+        while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks
+                                     or self.tick % spec.FRAMES_PER_BUFFER):
             if stop is not None and stop():
                 break
             deadline = start + (self.stats.ticks + 1) * spec.TICK_S
-            self.publish_tick()
+            if self.tick % spec.FRAMES_PER_BUFFER == 0:
+                self.publish_buffer()
+            else:
+                self._sample()
             # what arrived while this node was busy: an overrunning body must still hear the
             # runtime (without this, a body behind its deadline never read a command at all)
             self.drain()
@@ -300,9 +347,9 @@ class VirtualERS7:
                 self.poll(left)
             if time.monotonic() - deadline > spec.TICK_S:
                 self.stats.overruns += 1
-            if self.peer_done and not self._have_command:
-                break  # the runtime finished before this tick
-            self.advance()
+            if self.peer_done and self.tick not in self._commands:
+                break  # the runtime finished before this frame
+            self.play_frame()
 
 
 def encode_sensor_values(tick: int, sf: SensorFrame) -> tuple:

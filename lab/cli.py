@@ -164,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ticks", type=int, help="stop after this many ticks (default: the scenario's limit)")
     p.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the runtime (s)")
     p.add_argument("--lockstep-timeout-s", type=float, default=2.0,
-                   help="lockstep: wall seconds to wait for a tick's TickDone before counting it missing "
+                   help="lockstep: wall seconds to wait for a buffer's BufferDone before counting its frames missing "
                         "(default 2; raise it on slow or emulated machines)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sim)

@@ -12,9 +12,11 @@ def body_report(node) -> dict:
     st = node.stats
     return {
         "ticks": st.ticks,
+        "buffers": st.buffers,
         "robot_time_s": round(node.sim_time_s, 3),
         "commands": st.commands,
         "late_commands": st.late_commands,
+        "late_buffers": st.late_buffers,
         "missing_commands": st.missing_commands,
         "overruns": st.overruns,
         "lockstep_timeouts": st.lockstep_timeouts,
@@ -35,7 +37,7 @@ def robot_report(link, controller: RobotController) -> dict:
         "rejected_by_reason": dict(link.validator.rejected),
         "link_losses": st.link_losses,
         "link_restores": st.link_restores,
-        "incomplete_ticks": st.incomplete_ticks,
+        "incomplete_buffers": st.incomplete_buffers,
         "tx_errors": st.tx_errors,
     })
     return out

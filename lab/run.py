@@ -25,28 +25,27 @@ from lab.recording import FrameRecorder, drain_to, frames_path, open_recorder, w
 from lab.reports import body_report, robot_report
 
 
-def lockstep_tick(node, link, poll_s: float = 0.0, recorder=None) -> None:
-    """One deterministic lockstep tick with both sides on this thread.
+def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
+    """One deterministic lockstep command buffer (four 8 ms frames) with both sides on this thread.
 
-    The body publishes, the runtime answers (``poll_s`` is how long one receive may wait: 0 on
-    the in-process bus, where delivery is immediate), the body takes the answer and advances.
-    A tick the runtime could not answer (frames lost) ends without a command, which the body
-    counts as missing.
+    The body publishes its Sync and samples, the runtime answers with a buffer of commands
+    (``poll_s`` is how long one receive may wait: 0 on the in-process bus, where delivery is
+    immediate), the body takes the answer and plays the buffer's frames.  Frames a fault lost
+    simply leave their commands missing, which the body counts.
     """
-    node.publish_tick()
+    node.publish_buffer()
     if poll_s == 0.0:
-        # in process, delivery is immediate: one pass each way settles the tick, and a frame that
-        # a fault lost is simply missing (the body counts the missing command)
+        # in process, delivery is immediate: one pass each way settles the buffer
         link.drain()
         node.drain()
     else:
         deadline = time.monotonic() + node.lockstep_timeout_s
-        while link.last_done_tick != node.tick and time.monotonic() < deadline:
+        while link.last_done_tick != node.buffer_tick and time.monotonic() < deadline:
             link.poll(poll_s)
-        node.wait_tick_done()
+        node.wait_buffer_done()
     if recorder:
         drain_to(*recorder)
-    node.advance()
+    node.advance_buffer()
 
 
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
@@ -112,7 +111,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             poll_s = 0.0 if is_in_process(bus_url) else 0.05
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
                 tick = node.tick
-                lockstep_tick(node, link, poll_s, recorder=rec)
+                lockstep_buffer(node, link, poll_s, recorder=rec)
                 if viewer is not None:
                     if camera is not None:
                         yuv = camera.last.yuv if camera.last is not None and camera.frames else None
@@ -133,7 +132,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if perception is not None:
             ps = perception.stats
             report["perception"] = {"frames_announced": ps.announced, "frames_processed": ps.processed,
-                                    "frames_skipped": ps.skipped, "frames_dropped": ps.dropped,
+                                    "frames_dropped": ps.dropped,
                                     "errors": ps.errors, "ball_seen": ps.ball_seen}
         if camera is not None:
             report["camera"] = {"frames": camera.frames, "ring": {"written": camera.ring.stats.written,
@@ -214,7 +213,8 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
         out = robot_report(link, controller)
         out["finished"] = bool(controller.finished or link.body_done)
         if perception is not None:
-            out["perception"] = {"frames_processed": perception.stats.processed,
+            out["perception"] = {"frames_announced": perception.stats.announced,
+                                 "frames_processed": perception.stats.processed,
                                  "frames_dropped": perception.stats.dropped}
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3)})
     return out

@@ -1,4 +1,4 @@
-"""What the onboard software receives each tick, as plain data (B-Human style representations).
+"""What the onboard software receives each command buffer, as plain data (B-Human style representations).
 
 Built from validated frame values (payload order of ``ers7.dbc``); units are in the names.
 """
@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ers7 import spec
 
 
 @dataclass(frozen=True)
@@ -60,11 +61,30 @@ class Sensors:
 
 
 @dataclass(frozen=True)
-class TickInput:
-    """Everything the runtime knows at the start of a tick."""
+class BufferInput:
+    """Everything the runtime knows at a command-buffer boundary (every 32 ms).
+
+    ``tick``/``sim_time_s``/``joints``/``sensors`` are the newest sample, taken at the Sync
+    tick; ``samples`` are all (joints, sensors) taken since the previous buffer, oldest first,
+    ending with the newest.  The runtime answers with one setpoint for each of the frames
+    ``fill_tick .. fill_tick + 3`` (at ``frame_times_s``).
+    """
 
     tick: int
     sim_time_s: float
     joints: JointState
     sensors: Sensors
+    fill_tick: int = -1  # -1: the buffer starting at ``tick`` (a caller that builds one by hand)
+    samples: tuple[tuple[JointState, Sensors], ...] = ()
 
+    @property
+    def frame_ticks(self) -> range:
+        """The 8 ms frames this buffer's answer fills."""
+        first = self.tick if self.fill_tick < 0 else self.fill_tick
+        return range(first, first + spec.FRAMES_PER_BUFFER)
+
+    @property
+    def frame_times_s(self) -> tuple[float, ...]:
+        """Sim time (s) at the start of each frame to fill, counted from the Sync's time (the
+        body is the clock master)."""
+        return tuple(self.sim_time_s + (k - self.tick) * spec.TICK_S for k in self.frame_ticks)

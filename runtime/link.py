@@ -1,12 +1,15 @@
-"""The runtime's link to the body: read -> update -> write, once per 8 ms tick.
+"""The runtime's link to the body: read -> update -> write, once per 32 ms command buffer.
 
-Per tick the body sends ``Sync``, ``JointState`` and ``Sensors``; once both of the latter have
-arrived for the current Sync tick, the link asks its :class:`Controller` for joint targets and
-answers with ``JointCommand(tick)`` and ``TickDone(tick)``.  Every received frame is validated
-(:mod:`ers7.contract.validate`); bad ones are counted per reason and dropped.
+As OPEN-R does, the body exchanges joint data in buffers of four 8 ms frames: each buffer it
+sends ``Sync(tick, fill_tick)`` and then the ``JointState`` and ``Sensors`` samples taken since
+the previous buffer, ending with the one taken at ``tick``.  Once that newest pair has arrived,
+the link asks its :class:`Controller` for one buffer of joint targets -- four frames, for the
+ticks ``fill_tick .. fill_tick + 3`` -- and answers with four ``JointCommand(frame)`` and
+``BufferDone(tick)``.  Every received frame is validated (:mod:`ers7.contract.validate`); bad
+ones are counted per reason and dropped.
 
 Heartbeat supervision: if nothing valid arrives from the body for ``link_timeout_s`` of wall time
-(default 0.5 s; the body sends at 125 Hz and a heartbeat every second), the link reports link
+(default 0.5 s; the body sends every 32 ms and a heartbeat every second), the link reports link
 loss, tells the controller, and stops commanding motion; the first valid body frame afterwards
 restores the link and the controller resumes from the measured posture.  Wall time is used here
 only because a silent peer has no sim time; nothing in motion or behaviour reads it.
@@ -28,7 +31,7 @@ from ers7.contract import (FRAME_READY_ID, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_T
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.validation import check_number
-from runtime.frames import JointState, Sensors, TickInput
+from runtime.frames import JointState, Sensors, BufferInput
 
 _log = logging.getLogger("ers7.link")
 _COMMAND_LO_RAD, _COMMAND_HI_RAD = joint_bounds_rad("JointCommand")
@@ -39,8 +42,9 @@ class Controller(Protocol):
 
     finished: bool
 
-    def update(self, inp: TickInput) -> np.ndarray | None:
-        """Joint targets (15 rad, JOINT_NAMES order) for this tick, or None to send none."""
+    def update(self, inp: BufferInput) -> np.ndarray | None:
+        """One command buffer: joint targets of shape (4, 15) (rad, JOINT_NAMES order), one row
+        per frame of ``inp.frame_ticks``, or None to send none."""
 
     def on_link_lost(self) -> None: ...
 
@@ -49,9 +53,9 @@ class Controller(Protocol):
 
 @dataclass
 class LinkStats:
-    ticks: int = 0  # ticks answered with TickDone
-    commands: int = 0
-    incomplete_ticks: int = 0  # a Sync came before the previous tick's state and sensors did
+    buffers: int = 0  # command buffers answered with BufferDone
+    commands: int = 0  # frames commanded (four a buffer)
+    incomplete_buffers: int = 0  # a Sync came before the previous buffer's newest samples did
     link_losses: int = 0
     link_restores: int = 0
     tx_errors: int = 0
@@ -83,13 +87,13 @@ class Link:
         self._own_bus = own_bus
         self._closed = False
         self._last_body_rx = clock()
-        self._sync: tuple[int, float] | None = None
-        self._joints: JointState | None = None
-        self._sensors: Sensors | None = None
+        self._sync: tuple[int, float, int] | None = None  # (tick, sim time s, fill tick)
+        self._joints: dict[int, JointState] = {}  # this buffer's samples, by tick
+        self._sensors: dict[int, Sensors] = {}
         self.last_done_tick = -1
         self.body_done = False
         self._m_cmd = self.codec.message("JointCommand")
-        self._m_done = self.codec.message("TickDone")
+        self._m_done = self.codec.message("BufferDone")
         self._m_hb = self.codec.message("HeartbeatRuntime")
 
     def __enter__(self):
@@ -108,7 +112,7 @@ class Link:
     # --- sending -----------------------------------------------------------------------------
     def send_heartbeat(self, t_s: float = 0.0) -> None:
         self.endpoint.heartbeat(self._m_hb, NODE_DONE if self.controller.finished else self.state,
-                                self.validator, self.stats.incomplete_ticks, t_s)
+                                self.validator, self.stats.incomplete_buffers, t_s)
 
     # --- receiving ---------------------------------------------------------------------------
     def handle(self, msg) -> None:
@@ -132,13 +136,16 @@ class Link:
             self.state = NODE_RUNNING
         if fid == SYNC_ID:
             if self._sync is not None and self.last_done_tick != self._sync[0]:
-                self.stats.incomplete_ticks += 1
-            self._sync = (int(v[0]), v[1] * 1e-6)
-            self._joints = self._sensors = None
+                self.stats.incomplete_buffers += 1
+            self._sync = (int(v[0]), v[1] * 1e-6, int(v[2]))
+            self._joints = {}
+            self._sensors = {}
         elif fid == JOINT_STATE_ID:
-            self._joints = JointState.from_values(v)
+            j = JointState.from_values(v)
+            self._joints[j.tick] = j
         elif fid == SENSORS_ID:
-            self._sensors = Sensors.from_values(v)
+            se = Sensors.from_values(v)
+            self._sensors[se.tick] = se
         elif fid == HEARTBEAT_BODY_ID:
             self.stats.body_heartbeats += 1
             if int(v[1]) == NODE_DONE:
@@ -146,19 +153,23 @@ class Link:
         self._maybe_update()
 
     def _maybe_update(self) -> None:
-        s, j, se = self._sync, self._joints, self._sensors
-        if s is None or j is None or se is None or not (s[0] == j.tick == se.tick):
+        s = self._sync
+        if s is None or self.last_done_tick == s[0]:
             return
-        if self.last_done_tick == s[0]:
-            return
-        tick, t_s = s
-        targets = self.controller.update(TickInput(tick, t_s, j, se))
+        tick, t_s, fill_tick = s
+        j, se = self._joints.get(tick), self._sensors.get(tick)
+        if j is None or se is None:
+            return  # the buffer is complete with its newest sample, the one taken at its Sync tick
+        samples = tuple((self._joints[k], self._sensors[k]) for k in sorted(self._joints) if k in self._sensors)
+        targets = self.controller.update(BufferInput(tick, t_s, j, se, fill_tick, samples))
         if targets is not None:
-            self.endpoint.send(self._m_cmd, (tick, *np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD).tolist()), t_s)
-            self.stats.commands += 1
+            clipped = np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)
+            for k, row in zip(range(fill_tick, fill_tick + len(clipped)), clipped.tolist()):
+                self.endpoint.send(self._m_cmd, (k, *row), t_s)
+            self.stats.commands += len(clipped)
         self.endpoint.send(self._m_done, (tick,), t_s)
         self.last_done_tick = tick
-        self.stats.ticks += 1
+        self.stats.buffers += 1
         if tick % HEARTBEAT_PERIOD_TICKS == 0:
             self.send_heartbeat(t_s)
 

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ers7 import spec
 from ers7.validation import check_fields
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.world_model import LandmarkObservation
 
 if TYPE_CHECKING:
@@ -79,7 +79,7 @@ class PerceptSource(Protocol):
 
     perception: Perception | None
 
-    def update(self, inp: TickInput) -> None: ...
+    def update(self, inp: BufferInput) -> None: ...
 
     def ball(self) -> BallEstimate: ...
 
@@ -119,8 +119,10 @@ class WorldModelPercepts:
         self.perception = perception
         self.neck_x_mm = neck_x_mm
 
-    def update(self, inp: TickInput) -> None:
-        self.perception.update(inp.sim_time_s, inp.joints.angles_rad)
+    def update(self, inp: BufferInput) -> None:
+        # each 8 ms sample's time, from the buffer's Sync time (the body is the clock master)
+        samples = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S, j.angles_rad) for j, _ in inp.samples)
+        self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples)
 
     def ball(self) -> BallFromNeck:
         s = self.perception.world.ball.state

@@ -8,18 +8,19 @@ Hook-up in the runtime (``lab.assembly`` and ``lab.run`` do this)::
     controller = GaitTrialController(gait, WorldModelPercepts(perception))
     link = Link(bus, controller, on_frame_ready=controller.perception.on_frame_ready)
     ...
-    # the percept source, every tick, with that tick's measured joints:
-    percepts = perception.update(sim_time_s, joints_rad)   # None unless a frame was processed
+    # the percept source, every command buffer, with the buffer's measured joints:
+    percepts = perception.update(sim_time_s, joints_rad, samples)   # None unless a frame was processed
     perception.world.ball.state, perception.world.landmarks.m_d, ...
 
 (``Link`` is :class:`runtime.link.Link`, ``WorldModelPercepts`` :mod:`runtime.percept_source`,
 the controller any :class:`runtime.controller.RobotController` that sees.)
 
 ``on_frame_ready`` only queues the announcement (it runs inside the link's receive path);
-``update`` reads the newest queued frame from the ring, computes the camera pose from the
-measured joints (``vision.geometry.CameraPose.from_joints``), recognises, and feeds the world
-model at the frame's *capture* time.  Older announcements still queued are skipped and
-counted (``stats.skipped``); dropped ring frames are counted by the ring.  A frame whose
+``update`` (once a 32 ms command buffer) reads every queued frame from the ring, oldest first,
+computes each one's camera pose from the joints measured when it was captured (the buffer's
+8 ms samples; ``vision.geometry.CameraPose.from_joints``), recognises, and feeds the world model
+at the frame's *capture* time.  Frames the ring overwrote before they were read are counted
+(``stats.dropped``; the ring counts them too).  A frame whose
 processing raises is counted (``stats.errors``) and the loop goes on.  No wall clock, no
 fieldsim; OpenCV is loaded on the first frame only.
 """
@@ -45,7 +46,6 @@ _log = logging.getLogger(__name__)
 class PerceptionStats:
     announced: int = 0
     processed: int = 0
-    skipped: int = 0
     dropped: int = 0
     errors: int = 0
     ball_seen: int = 0
@@ -80,15 +80,29 @@ class Perception:
         self.stats.announced += 1
         self._pending.append((seq, slot, t_us))
 
-    def update(self, sim_time_s: float, joints_rad) -> Percepts | None:
-        """Process the newest announced frame (if any) with this tick's measured joints."""
+    def update(self, sim_time_s: float, joints_rad, samples=()) -> Percepts | None:
+        """Process every announced frame, oldest first, each with the measured joints of the
+        newest sample taken at or before its capture (``samples``: (t_s, joints_rad) pairs,
+        oldest first; without them, ``joints_rad``).  Returns the last frame's percepts, or None."""
         if not self._pending:
             if self.world.ball.t_s is not None:
                 self.world.ball.predict(sim_time_s)
             return None
-        *older, (seq, slot, t_us) = self._pending
-        self._pending.clear()
-        self.stats.skipped += len(older)
+        pending, self._pending = self._pending, []
+        out = None
+        for seq, slot, t_us in pending:
+            joints = joints_rad
+            for t_s, q in samples:
+                if t_s <= t_us * 1e-6 + 1e-9:
+                    joints = q
+            p = self._process(seq, slot, t_us, joints)
+            if p is not None:
+                out = p
+        if self.world.ball.t_s is not None and self.world.ball.t_s < sim_time_s:
+            self.world.ball.predict(sim_time_s)  # the decision is made now, up to a buffer after capture
+        return out
+
+    def _process(self, seq: int, slot: int, t_us: int, joints_rad) -> Percepts | None:
         frame = self.ring.read(seq, slot, t_us)
         if frame is None:
             self.stats.dropped += 1

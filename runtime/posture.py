@@ -17,7 +17,7 @@ import numpy as np
 from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_number
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.link import hold_targets
 
 
@@ -109,7 +109,7 @@ class PostureController:
         self._from = np.zeros(spec.JOINT_COUNT)
         self._seg_start_s: float | None = None
         self._seg_move_s = 0.0
-        self._last_cmd: np.ndarray | None = None
+        self._sent: dict[int, np.ndarray] = {}  # frame tick -> setpoint sent for it, until scored
         self._resume = False
 
     def _begin_segment(self, t_s: float, from_rad: np.ndarray) -> None:
@@ -122,21 +122,38 @@ class PostureController:
         need = float(np.max(delta / np.array(spec.JOINT_MAX_SPEED_RAD_S))) * math.pi / 2 * 1.2
         self._seg_move_s = max(kf.move_s, need)
 
-    def update(self, inp: TickInput) -> np.ndarray | None:
+    def update(self, inp: BufferInput) -> np.ndarray | None:
         if self.finished:
             return None
+        self._score(inp)
         measured = inp.joints.angles_rad
+        rows = []
+        for k, t in zip(inp.frame_ticks, inp.frame_times_s):
+            cmd = self._frame_target(t, measured) if not self.finished else rows[-1]
+            self._sent[k] = cmd
+            rows.append(cmd)
+        return np.array(rows)
+
+    def _score(self, inp: BufferInput) -> None:
+        """Tracking error of each sample against the setpoint of the frame before it (the one
+        the servos were following when the sample was taken)."""
         rep = self.report
-        rep.ticks += 1
-        if inp.joints.fault_bits:
-            rep.servo_fault_ticks += 1
-        if self._last_cmd is not None:
-            err = np.abs(measured - self._last_cmd)
-            rep.max_error_rad = max(rep.max_error_rad, float(err.max()))
-            rep.sum_sq_error += float(err @ err)
-            rep.samples += err.size
-            np.maximum(rep.per_joint_max_rad, err, out=rep.per_joint_max_rad)
-        t = inp.sim_time_s
+        for joints, _ in inp.samples:
+            rep.ticks += 1
+            if joints.fault_bits:
+                rep.servo_fault_ticks += 1
+            cmd = self._sent.pop(joints.tick - 1, None)
+            if cmd is not None:
+                err = np.abs(joints.angles_rad - cmd)
+                rep.max_error_rad = max(rep.max_error_rad, float(err.max()))
+                rep.sum_sq_error += float(err @ err)
+                rep.samples += err.size
+                np.maximum(rep.per_joint_max_rad, err, out=rep.per_joint_max_rad)
+        for k in [k for k in self._sent if k < inp.tick]:  # played before any sample saw them
+            del self._sent[k]
+
+    def _frame_target(self, t: float, measured: np.ndarray) -> np.ndarray:
+        """The script's setpoint at sim time ``t`` (s); sets ``finished`` after the last hold."""
         if self._seg_start_s is None or self._resume:
             # start, or resume after a link loss: blend from where the joints really are
             self._begin_segment(t, hold_targets(measured))
@@ -144,27 +161,24 @@ class PostureController:
         kf = self.script.keyframes[self._k]
         elapsed = t - self._seg_start_s
         if elapsed >= self._seg_move_s + kf.hold_s:
-            rep.keyframes_done.append(kf.name)
+            self.report.keyframes_done.append(kf.name)
             self._k += 1
             if self._k == len(self.script.keyframes):
                 self.finished = True
-                self._last_cmd = np.array(kf.pose_rad)
-                return self._last_cmd
+                return np.array(kf.pose_rad)
             self._begin_segment(t, np.array(kf.pose_rad))
             kf = self.script.keyframes[self._k]
             elapsed = 0.0
         s = 1.0 if self._seg_move_s == 0 else min(1.0, elapsed / self._seg_move_s)
         w = 0.5 - 0.5 * math.cos(math.pi * s)
-        cmd = self._from + w * (np.array(kf.pose_rad) - self._from)
-        self._last_cmd = cmd
-        return cmd
+        return self._from + w * (np.array(kf.pose_rad) - self._from)
 
     def report_dict(self) -> dict:
         return self.report.as_dict()
 
     def on_link_lost(self) -> None:
         self.link_lost = True
-        self._last_cmd = None  # no command is in force; do not score tracking across the gap
+        self._sent.clear()  # no command is in force; do not score tracking across the gap
 
     def on_link_restored(self) -> None:
         self.link_lost = False

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.frames import TickInput
+from runtime.frames import BufferInput
 from runtime.motion import GaitParams, MotionEngine, Stand, Walk
 
 
@@ -32,18 +32,18 @@ class WalkController:
         self.finished = False
         self.walking = False
         self.ik_clamped_total = 0
-        self.ticks = 0
+        self.buffers = 0  # command buffers filled (decisions made)
         self._t0: float | None = None
 
-    def update(self, inp: TickInput) -> np.ndarray:
+    def update(self, inp: BufferInput) -> np.ndarray:
         t = inp.sim_time_s
         if self._t0 is None:
             self._t0 = t
         if not self.walking and t - self._t0 >= self.stand_s:
             self.engine.request(self.walk)
             self.walking = True
-        self.ticks += 1
-        return self.engine.step(t)
+        self.buffers += 1
+        return self.engine.step_buffer(inp.frame_times_s)
 
     def on_link_lost(self) -> None:
         self.engine.request(Stand())
@@ -54,4 +54,4 @@ class WalkController:
 
     def report_dict(self) -> dict:
         st = self.engine.status
-        return {"ticks": self.ticks, "ik_clamped_total": st.ik_clamped_total, "walking": self.walking}
+        return {"buffers": self.buffers, "ik_clamped_total": st.ik_clamped_total, "walking": self.walking}

@@ -82,23 +82,28 @@ def joint_signals(prefix_byte, receivers, what):
 
 def build():
     msgs = [
-        msg(0x010, "Sync", 12, BODY, [
+        msg(0x010, "Sync", 16, BODY, [
             sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME, CAMERA],
-                comment="motion tick number, 8 ms each"),
+                comment="first 8 ms motion frame of the command buffer starting now (a multiple of 4)"),
             sig("sim_time_us", 32, 64, lo=0, hi=MAX_TIME_US, unit="us", receivers=[RUNTIME],
-                comment="simulated time at the start of this tick (< 2^53 us, 285 years)"),
-        ], "Start of a motion tick; the body node is the clock master."),
+                comment="simulated time at the start of this buffer (< 2^53 us, 285 years)"),
+            sig("fill_tick", 96, 32, lo=0, hi=4294967295, receivers=[RUNTIME],
+                comment="first frame of the buffer the runtime is to fill now (double-buffered: tick + 4)"),
+        ], f"Start of a {spec.FRAMES_PER_BUFFER}-frame ({spec.BUFFER_S * 1e3:g} ms) command buffer; "
+           "the body node is the clock master."),
         msg(0x020, "JointCommand", 48, RUNTIME, [
             sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[BODY],
-                comment="the Sync tick this command answers"),
+                comment="the 8 ms frame this setpoint is for; a buffer is four consecutive frames"),
             *joint_signals(4, [BODY], "commanded angle"),
-        ], "Joint setpoints for the 12 leg and 3 head joints, radians, 0.1 mrad per bit."),
-        msg(0x028, "TickDone", 4, RUNTIME, [
+        ], "Joint setpoints of one 8 ms frame for the 12 leg and 3 head joints, radians, 0.1 mrad per bit; "
+           "sent four at a time, one command buffer."),
+        msg(0x028, "BufferDone", 4, RUNTIME, [
             sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[BODY],
-                comment="the runtime has finished this tick"),
-        ], "The runtime finished a tick; in lockstep the body waits for it."),
+                comment="the Sync tick whose buffer the runtime has finished filling"),
+        ], "The runtime finished a command buffer; in lockstep the body waits for it."),
         msg(0x030, "JointState", 48, BODY, [
-            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME]),
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME],
+                comment="the 8 ms frame this sample was taken at; sent batched with each Sync"),
             *joint_signals(4, [RUNTIME], "measured angle"),
             sig("fault_bits", 34 * 8, 16, lo=0, hi=32767, receivers=[RUNTIME],
                 comment="bit i set: joint i received a command outside its limits (clamped)"),
@@ -106,7 +111,8 @@ def build():
                 comment="bit i set: joint i is moving at its maximum speed or is blocked"),
         ], "Measured joint angles (radians, 0.1 mrad per bit) and servo status bits."),
         msg(0x040, "Sensors", 24, BODY, [
-            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME]),
+            sig("tick", 0, 32, lo=0, hi=4294967295, receivers=[RUNTIME],
+                comment="the 8 ms frame this sample was taken at; sent batched with each Sync"),
             sig("chest_ir_mm", 32, 16, lo=0, hi=2000, unit="mm", receivers=[RUNTIME],
                 comment="chest IR distance, valid range 100-900 mm; see range_flags"),
             sig("head_near_ir_mm", 48, 16, lo=0, hi=2000, unit="mm", receivers=[RUNTIME],
@@ -149,14 +155,14 @@ def build():
             sig("rx_rejected", 72, 16, lo=0, hi=65535, receivers=receivers,
                 comment="received frames rejected by validation (saturates)"),
             sig("late_commands", 88, 16, lo=0, hi=65535, receivers=receivers,
-                comment="body: ticks whose command came late or never; runtime: incomplete ticks; camera: ring frames dropped"),
+                comment="body: frames whose command came late or never; runtime: incomplete buffers; camera: ring frames dropped"),
             sig("tx_errors", 104, 16, lo=0, hi=65535, receivers=receivers,
                 comment="frames that failed to send"),
-        ], f"Status of the {short.lower()} node, sent every 125 ticks (1 s)."))
+        ], f"Status of the {short.lower()} node, sent every 128 frames (32 buffers, 1.024 s)."))
     nodes = [Node(BODY, comment="fieldsim VirtualERS7: servos, sensors, clock master"),
              Node(RUNTIME, comment="onboard software: motion, perception, behaviour"),
              Node(CAMERA, comment="fieldsim head camera: announces shared-memory frames")]
-    draft = cantools.database.can.Database(messages=msgs, nodes=nodes, version="ers7-1").as_dbc_string()
+    draft = cantools.database.can.Database(messages=msgs, nodes=nodes, version="ers7-2").as_dbc_string()
     # cantools marks frames FD through the BusType and VFrameFormat attributes; declaring them in
     # the text and loading it back lets cantools write the canonical form itself.
     fd_attrs = "\n".join([

@@ -2,7 +2,7 @@
 
 ``ers7.dbc`` (CAN FD frames) is the contract; ``candump vcan0 | cantools decode ers7.dbc``
 reads live traffic.  Frame IDs are ordered so the time-critical frames win arbitration:
-Sync 0x010 < JointCommand 0x020 < TickDone 0x028 < JointState 0x030 < Sensors 0x040 <
+Sync 0x010 < JointCommand 0x020 < BufferDone 0x028 < JointState 0x030 < Sensors 0x040 <
 FrameReady 0x060 < heartbeats 0x701-0x703.
 """
 
@@ -16,7 +16,7 @@ DBC_PATH = Path(__file__).with_name("ers7.dbc")
 # Frame IDs, duplicated from the DBC as constants for the hot path; tests check they agree.
 SYNC_ID = 0x010
 JOINT_COMMAND_ID = 0x020
-TICK_DONE_ID = 0x028
+BUFFER_DONE_ID = 0x028
 JOINT_STATE_ID = 0x030
 SENSORS_ID = 0x040
 FRAME_READY_ID = 0x060
@@ -30,8 +30,8 @@ CAMERA_NODE = "ERS7_CAMERA"
 
 #: Heartbeat ``state`` values.
 NODE_STARTING, NODE_RUNNING, NODE_LINK_LOST, NODE_FAULT, NODE_DONE = 0, 1, 2, 3, 4
-#: Heartbeats go out every this many ticks (1 s of robot time).
-HEARTBEAT_PERIOD_TICKS = 125
+#: Heartbeats go out every this many 8 ms frames: 32 command buffers (1.024 s of robot time).
+HEARTBEAT_PERIOD_TICKS = 128
 
 
 @lru_cache(maxsize=1)

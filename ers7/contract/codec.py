@@ -9,8 +9,8 @@ every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
 
 >>> from ers7.contract import load_database
 >>> codec = FrameCodec(load_database())
->>> data = codec.encode("TickDone", {"tick": 7})
->>> codec.decode(codec.frame_id("TickDone"), data)
+>>> data = codec.encode("BufferDone", {"tick": 7})
+>>> codec.decode(codec.frame_id("BufferDone"), data)
 {'tick': 7}
 """
 

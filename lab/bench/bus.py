@@ -1,9 +1,9 @@
-"""``ers7 bench bus``: lockstep ticks per second over the bus.
+"""``ers7 bench bus``: lockstep 8 ms frames per second over the bus.
 
-The real body node and runtime link run in lockstep -- Sync, JointState, Sensors, JointCommand,
-TickDone every tick, all encoded, sent, received and validated -- with a controller that holds a
-posture and a world whose sensors never change, so the figure is the cost of the bus protocol,
-not of physics.
+The real body node and runtime link run in lockstep -- per 32 ms command buffer a Sync, four
+JointState and Sensors samples, four JointCommands and a BufferDone, all encoded, sent, received
+and validated -- with a controller that holds a posture and a world whose sensors never change,
+so the figure is the cost of the bus protocol, not of physics.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ class _Hold:
     finished = False
 
     def update(self, inp):
-        return inp.joints.angles_rad
+        return np.tile(inp.joints.angles_rad, (spec.FRAMES_PER_BUFFER, 1))
 
     def on_link_lost(self):
         pass
@@ -63,14 +63,16 @@ def _lockstep_ticks_per_s(bus_url: str, ticks: int, world) -> float:
     with open_bus(bus_url) as b1, open_bus(bus_url) as b2:
         node = VirtualERS7(b1, np.random.default_rng(0), world)
         link = Link(b2, _Hold())
+        buffers = -(-ticks // spec.FRAMES_PER_BUFFER)
         t0 = time.perf_counter()
-        for _ in range(ticks):
-            node.publish_tick()
-            while link.last_done_tick != node.tick:
+        for _ in range(buffers):
+            node.publish_buffer()
+            while link.last_done_tick != node.buffer_tick:
                 link.poll(0.0 if virtual else 0.05)
-            node.wait_tick_done()
-            node.advance()
+            node.wait_buffer_done()
+            node.advance_buffer()
         dt = time.perf_counter() - t0
+        ticks = node.stats.ticks
         assert node.stats.missing_commands == 0, "benchmark lost commands"
     return ticks / dt
 

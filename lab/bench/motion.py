@@ -12,7 +12,7 @@ from fieldsim.field_world import FieldWorld
 from fieldsim.node import VirtualERS7
 from fieldsim.servo import ServoBank
 from lab.bench.machine import machine
-from lab.run import lockstep_tick
+from lab.run import lockstep_buffer
 from runtime.link import Link
 from runtime.motion import GaitParams, MotionEngine, Walk
 from runtime.walk import WalkController
@@ -39,9 +39,9 @@ def bench_motion(ticks: int = 3000) -> dict:
             node = VirtualERS7(b1, np.random.default_rng(0), fresh_world(), initial_rad=stand)
             link = Link(b2, WalkController(gait, stand_s=0.0))
             t0 = time.perf_counter()
-            for _ in range(ticks):
-                lockstep_tick(node, link)
-            out[key] = round((time.perf_counter() - t0) / ticks * 1e6, 1)
+            while node.stats.ticks < ticks:
+                lockstep_buffer(node, link)
+            out[key] = round((time.perf_counter() - t0) / node.stats.ticks * 1e6, 1)
             out["falls"] = node.world.ground_truth()["falls"]
             node.close()
     out["bus"] = "local"

@@ -165,6 +165,10 @@ class MotionEngine:
 
     # --- the tick -------------------------------------------------------------------------
 
+    def step_buffer(self, frame_times_s) -> np.ndarray:
+        """One command buffer: :meth:`step` at each frame's sim time, as a (frames, 15) array."""
+        return np.array([self.step(t) for t in frame_times_s])
+
     def step(self, sim_time_s: float) -> np.ndarray:
         """Joint targets (15, rad, :data:`ers7.spec.JOINT_NAMES` order) for sim time ``sim_time_s``.
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from behaviors.testing import tick_input
+from ers7 import spec
 from runtime.motion import Stand, TurnInPlace, Walk
 from runtime.percept_source import BallSighting, Pose2D
 from runtime.world_model import LandmarkObservation
@@ -17,7 +18,8 @@ TILT_BLOCKED_RAD = math.radians(-50.0)
 
 class FakeWorld:
     """Robot pose (mm, rad, field frame, centre at the origin) and a ball.  ``step(controller)``
-    runs one 8 ms tick: sensors -> controller.update -> move the robot by its leg request."""
+    runs one 8 ms tick: sensors -> (every fourth tick) controller.update, a command buffer for the
+    four ticks starting then -> move the robot by its leg request."""
 
     def __init__(self, robot=(-1000.0, 0.0, 0.0), ball=(0.0, 0.0), *, max_speed_mm_s=300.0,
                  yaw_per_turn_deg_rad_s=0.02, pocket_mm=170.0, knock_mm=260.0, body_mm=150.0,
@@ -31,6 +33,7 @@ class FakeWorld:
         self.held = False
         self.tick = 0
         self.targets = np.zeros(15)
+        self._buffer = np.zeros((spec.FRAMES_PER_BUFFER, 15))
         self.events: list[tuple[int, str]] = []   # ground truth, per trial
         self.last_truth: str | None = None
         self._head_mode = "posture"
@@ -69,7 +72,10 @@ class FakeWorld:
         inp = tick_input(self.tick, angles_rad=angles, chest_ir_mm=chest, accel_m_s2=self.accel,
                          paws=self.paws, battery_pct=self.battery_pct)
         self.percepts.sense(inp.sim_time_s)
-        self.targets = controller.update(inp)
+        frame = self.tick % spec.FRAMES_PER_BUFFER
+        if frame == 0:  # a command buffer for this tick and the next three
+            self._buffer = controller.update(inp)
+        self.targets = self._buffer[frame]
         self._physics(controller, 0.008)
         self.tick += 1
         return inp

@@ -7,29 +7,46 @@ import numpy as np
 from behaviors.acquire import AcquisitionConfig
 from behaviors.acquisition_policy import AcquisitionPolicy5
 from behaviors.controllers import AcquisitionController
-from behaviors.testing import StaticPercepts, tick_input
+from behaviors.testing import StaticPercepts, tick_input, tick_sample
+from ers7 import spec
 from runtime.motion import GaitParams
 
 GAIT = GaitParams.kohl_stone_learned()
 
 
 class Driver:
-    """Feeds a controller ticks whose measured joints are its own last targets (a perfect
-    servo), optionally overridden per joint, with the given sensor values."""
+    """Plays 8 ms ticks to a controller whose measured joints are its own last targets (a perfect
+    servo), optionally overridden per joint, with the given sensor values.  The controller is
+    asked for a command buffer at every fourth tick, for the four frames starting then."""
 
     def __init__(self, controller):
         self.c = controller
         self.tick = 0
         self.targets = np.zeros(15)
+        self._buffer = np.zeros((spec.FRAMES_PER_BUFFER, 15))
+        self._samples: list = []  # this buffer's samples before its boundary
 
     def step(self, n=1, *, joint_override=None, **sensors):
+        """Play ``n`` ticks; every fourth is a buffer boundary, where the controller decides on the
+        samples taken since the last one."""
         for _ in range(n):
+            frame = self.tick % spec.FRAMES_PER_BUFFER
             angles = self.targets.copy()
             if joint_override:
                 for j, v in joint_override.items():
                     angles[j] = v
-            self.targets = self.c.update(tick_input(self.tick, angles_rad=angles, **sensors))
+            if frame == 0:
+                self._buffer = self.c.update(tick_input(self.tick, angles_rad=angles, earlier=self._samples,
+                                                        **sensors))
+                self._samples = []
+            else:
+                self._samples.append(tick_sample(self.tick, angles_rad=angles, **sensors))
+            self.targets = self._buffer[frame]
             self.tick += 1
+
+    def buffers(self, n=1, **kw):
+        """Play ``n`` whole command buffers from the next boundary: ``n`` decisions."""
+        self.step((-self.tick) % spec.FRAMES_PER_BUFFER + n * spec.FRAMES_PER_BUFFER, **kw)
 
     @property
     def t_s(self):

@@ -9,6 +9,7 @@ import pytest
 
 from behaviors.acquire import OUTCOMES, AcquisitionConfig, field_centre_side
 from behaviors.acquisition_policy import AcquisitionPolicy4, AcquisitionPolicy5
+from ers7 import spec
 from ers7.errors import ConfigError
 from runtime.motion import Capture, Kick, TurnInPlace, Walk
 from runtime.motion.scripts import CAPTURE_POSE_RAD
@@ -22,9 +23,10 @@ TILT1 = 12
 
 
 def _ball_at(p, d, t, distance_mm, bearing_deg, n=1):
+    """The ball seen at (distance, bearing) in ``n`` consecutive decisions (command buffers)."""
     for _ in range(n):
         p.set_ball(distance_mm, D(bearing_deg), t_s=d.t_s)
-        d.step()
+        d.buffers()
 
 
 # --- approach branches ----------------------------------------------------------------------
@@ -163,8 +165,8 @@ def test_after_every_trial_the_robot_turns_about_180_degrees_in_place():
     p.lose_ball()
     d.step(400)
     end = next(r.t_s for r in c.transitions if r.from_path.endswith("turn_around"))
-    # 180 deg at 1.5 rad/s, to the 8 ms tick
-    assert end - start == pytest.approx(math.pi / 1.5, abs=0.009)
+    # 180 deg at 1.5 rad/s, to the 32 ms command buffer (the behaviour decides once a buffer)
+    assert end - start == pytest.approx(math.pi / 1.5, abs=spec.BUFFER_S + 1e-9)
     assert c.results.results[0].index == 0 and len(c.results.results) == 1
 
 
@@ -203,7 +205,8 @@ def test_a_ball_never_seen_ends_the_trial_as_lost_ball():
     w.percepts.blind = True
     c = _world_run(LEARNED, w, lost_ball_limit_s=5.0)
     r = c.results.results[0]
-    assert r.outcome == "lost_ball" and r.end_s - r.start_s == pytest.approx(5.0, abs=0.01)
+    # to the 32 ms command buffer: the behaviour decides once a buffer
+    assert r.outcome == "lost_ball" and r.end_s - r.start_s == pytest.approx(5.0, abs=spec.BUFFER_S + 1e-9)
 
 
 def test_a_fall_during_a_trial_is_recorded_as_fell_and_trials_go_on_after_getting_up():

@@ -99,11 +99,11 @@ def test_walk_heads_for_the_landmark_and_find_turns_toward_it():
     c = GaitTrialController(GAIT, p)
     d = Driver(c)
     p.set_landmark(LandmarkObservation("beacon_b", 0.0, 3000.0, math.radians(-40.0)))
-    d.step(3)
+    d.buffers(3)
     assert c.state_path == "supervise/gait/find"
     assert isinstance(c.motion.leg_request, TurnInPlace) and c.motion.leg_request.rate_rad_s < 0
     p.set_landmark(LandmarkObservation("beacon_b", d.t_s, 3000.0, math.radians(5.0)))
-    d.step(2)
+    d.buffers(2)
     assert c.state_path == "supervise/gait/walk"
     assert c.motion.leg_request == Walk(1.0, 5.0)
 

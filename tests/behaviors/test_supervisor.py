@@ -94,7 +94,7 @@ def test_a_lost_link_stands_the_robot_drops_the_open_trial_and_resumes():
     c.on_link_lost()
     assert c.motion.leg_request.__class__.__name__ == "Stand"
     c.on_link_restored()
-    w.run(c, 2)
+    w.run(c, 4)  # one command buffer: one decision
     assert c.state_path == "supervise/link_lost"
     # the open trial is dropped, not scored: no result for it, and an event that says so
     dropped = [e for e in c.results.events if e.kind == "trial_interrupted"]

@@ -96,7 +96,7 @@ def test_out_of_range_value_is_refused_naming_signal_and_bound(name, data):
 
 def test_missing_signal_is_refused_by_name():
     with pytest.raises(CodecError, match="missing signal 'tick'"):
-        CODEC.encode("TickDone", {})
+        CODEC.encode("BufferDone", {})
 
 
 def test_decode_range_check_names_the_signal():

@@ -29,14 +29,14 @@ def test_every_frame_is_can_fd_with_a_standard_id_and_a_valid_fd_length():
 
 
 def test_time_critical_frames_win_arbitration():
-    order = ["Sync", "JointCommand", "TickDone", "JointState", "Sensors", "FrameReady",
+    order = ["Sync", "JointCommand", "BufferDone", "JointState", "Sensors", "FrameReady",
              "HeartbeatBody", "HeartbeatRuntime", "HeartbeatCamera"]
     ids = [DB.get_message_by_name(n).frame_id for n in order]
     assert ids == sorted(ids)
 
 
 def test_id_constants_agree_with_the_dbc():
-    for const, name in [("SYNC_ID", "Sync"), ("JOINT_COMMAND_ID", "JointCommand"), ("TICK_DONE_ID", "TickDone"),
+    for const, name in [("SYNC_ID", "Sync"), ("JOINT_COMMAND_ID", "JointCommand"), ("BUFFER_DONE_ID", "BufferDone"),
                         ("JOINT_STATE_ID", "JointState"), ("SENSORS_ID", "Sensors"),
                         ("FRAME_READY_ID", "FrameReady"), ("HEARTBEAT_BODY_ID", "HeartbeatBody"),
                         ("HEARTBEAT_RUNTIME_ID", "HeartbeatRuntime"), ("HEARTBEAT_CAMERA_ID", "HeartbeatCamera")]:

@@ -58,10 +58,18 @@ def test_dropped_and_corrupted_frames_are_counted_and_the_run_completes(tmp_path
 
 
 def test_latency_delays_frames_and_the_body_counts_late_commands(tmp_path, channel_name):
-    r = run_scenario(scenario(tmp_path, "latency_ticks = 1\n"), bus_url=f"virtual:{channel_name}")
-    # every body frame arrives a tick late: the runtime answers ticks the body has left behind
+    # every body frame arrives 5 frames late, more than a command buffer: the runtime answers
+    # buffers the body has already played
+    r = run_scenario(scenario(tmp_path, "latency_ticks = 5\n"), bus_url=f"virtual:{channel_name}")
     assert r["faults"]["delayed"] > 0
-    assert r["late_commands"] > 0 and r["finished"]
+    assert r["late_commands"] > 0 and r["body"]["late_buffers"] > 0 and r["finished"]
+
+
+def test_double_buffering_absorbs_a_delay_shorter_than_a_buffer(tmp_path, channel_name):
+    # OPEN-R's reason for double buffering: a command computed a frame late still plays on time
+    r = run_scenario(scenario(tmp_path, "latency_ticks = 1\n"), bus_url=f"virtual:{channel_name}")
+    assert r["faults"]["delayed"] > 0
+    assert r["late_commands"] == 0 and r["missing_commands"] == 0 and r["finished"]
 
 
 def test_faulty_runs_are_reproducible(tmp_path, channel_name):

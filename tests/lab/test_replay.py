@@ -28,14 +28,17 @@ def recorded(tmp_path, channel_name):
 
 def test_a_lockstep_recording_replays_exactly(recorded):
     r = replay(recorded)
-    assert r["reproduced"] and r["recorded_runtime_frames"] == r["replayed_runtime_frames"] > 100
+    syncs = sum(1 for m in can.LogReader(str(recorded)) if m.arbitration_id == 0x010)
+    # each Sync is answered with a buffer: four JointCommands and a BufferDone
+    assert r["reproduced"] and r["recorded_runtime_frames"] == r["replayed_runtime_frames"] >= 5 * syncs - 5
+    assert syncs > 15
     assert "first_mismatch" not in r
 
 
 def test_a_changed_body_frame_is_found_as_the_first_mismatch(recorded, tmp_path):
     msgs = list(can.LogReader(str(recorded)))
-    # the posture script follows sim time: shift one Sync's sim_time_us by a tick
-    idx = [i for i, m in enumerate(msgs) if m.arbitration_id == 0x010][10]  # mid-move
+    # the posture script follows sim time, as the Sync states it: shift one Sync's by a frame
+    idx = [i for i, m in enumerate(msgs) if m.arbitration_id == 0x010][3]  # tick 12, mid-move
     data = bytearray(msgs[idx].data)
     t_us = int.from_bytes(data[4:12], "little")
     data[4:12] = (t_us + 8000).to_bytes(8, "little")
@@ -69,7 +72,7 @@ def test_a_seeing_robot_s_run_replays_exactly_from_its_recorded_camera_frames(tm
     r = run_scenario(ROOT / "scenarios" / "acquire-one.toml", bus_url=f"virtual:{channel_name}", seed=2, record=log)
     assert r["recorded_camera_frames"] == r["camera"]["frames"] > 50
     rep = replay(log)
-    assert rep["reproduced"] and rep["replayed_runtime_frames"] > 1000
+    assert rep["reproduced"] and rep["replayed_runtime_frames"] == rep["recorded_runtime_frames"] > 700
     (tmp_path / "seeing.log.frames.npz").unlink()
     with pytest.raises(ConfigError, match="frames.npz"):
         replay(log)

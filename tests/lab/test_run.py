@@ -9,6 +9,7 @@ import sys
 import can
 import pytest
 
+from ers7 import spec
 from ers7.errors import BusUrlError, ConfigError
 from lab.run import run_scenario
 from lab.scenario import load_scenario
@@ -45,7 +46,8 @@ def test_same_seed_records_identical_bus_logs_and_another_seed_does_not(tmp_path
     for i, seed in enumerate((7, 7, 8)):
         path = tmp_path / f"run{i}.log"
         r = run_scenario(POSTURE, bus_url=f"virtual:{channel_name}", seed=seed, record=path)
-        assert r["finished"] and r["recorded_frames"] > 5 * r["ticks"]
+        # per 4-frame buffer: Sync, 4 JointState + 4 Sensors, 4 JointCommand, BufferDone
+        assert r["finished"] and r["recorded_frames"] >= 14 * (r["ticks"] // spec.FRAMES_PER_BUFFER)
         logs.append(path.read_bytes())
     assert logs[0] == logs[1]
     assert logs[0] != logs[2]  # the servo and sensor noise follow the seed
@@ -63,10 +65,12 @@ def test_recorded_log_replays_with_sim_time_stamps_and_decodes(tmp_path, channel
         msgs = list(can.LogReader(str(path)))
         assert len(msgs) == r["recorded_frames"], suffix
         syncs = [db.decode_message(m.arbitration_id, m.data) for m in msgs if m.arbitration_id == 0x010]
-        assert [s["tick"] for s in syncs] == list(range(len(syncs)))
+        # one Sync a command buffer, four frames apart, each naming the buffer after it to fill
+        assert [s["tick"] for s in syncs] == list(range(0, 4 * len(syncs), 4))
+        assert all(s["fill_tick"] == s["tick"] + 4 for s in syncs)
         # timestamps are sim time: Sync(tick n) is stamped n * 8 ms
         stamps = [m.timestamp for m in msgs if m.arbitration_id == 0x010]
-        assert stamps[5] == pytest.approx(0.040, abs=1e-6), suffix
+        assert stamps[5] == pytest.approx(0.160, abs=1e-6), suffix
         assert all(m.is_fd for m in msgs), suffix
 
 
@@ -82,7 +86,8 @@ def test_real_time_run_keeps_to_the_wall_clock_and_counts_lateness(channel_name,
     assert r["wall_time_s"] >= 0.95 * r["robot_time_s"]
     for key in ("late_commands", "missing_commands"):
         assert isinstance(r[key], int) and r[key] >= 0
-    assert r["body"]["commands"] + r["missing_commands"] >= r["body"]["ticks"] - 1
+    # every frame after the startup buffer (the initial pose) was commanded or counted missing
+    assert r["body"]["commands"] + r["missing_commands"] >= r["body"]["ticks"] - spec.FRAMES_PER_BUFFER
 
 
 def test_bad_bus_url_lists_the_valid_forms(short_scenario):

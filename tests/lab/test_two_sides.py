@@ -29,9 +29,11 @@ def test_the_two_halves_complete_an_acquisition_trial_in_lockstep(channel_name):
     body, robot = _both(f"virtual:{channel_name}", realtime=False)
     assert robot["finished"] and robot["trials"] == 1 and body["runtime_done"]
     assert body["missing_commands"] == 0 and body["late_commands"] == 0
-    # every camera frame the body announced was read from the named ring
-    assert robot["perception"]["frames_processed"] == body["camera_frames"] > 50
-    assert robot["perception"]["frames_dropped"] == 0
+    # every camera frame the runtime heard announced was read from the named ring; the body may
+    # announce one more while it plays the last buffer, after the runtime's final decision
+    per = robot["perception"]
+    assert per["frames_processed"] == per["frames_announced"] > 50 and per["frames_dropped"] == 0
+    assert body["camera_frames"] - 1 <= per["frames_announced"] <= body["camera_frames"]
 
 
 def test_in_real_time_late_commands_and_jitter_are_reported(channel_name):

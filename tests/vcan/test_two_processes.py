@@ -84,7 +84,7 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     lines = dump.read_text().splitlines()
     ticks = body["ticks"]
     assert len(lines) >= 5 * ticks
-    assert "Sync(" in r.stdout and "JointCommand(" in r.stdout and "TickDone(" in r.stdout
+    assert "Sync(" in r.stdout and "JointCommand(" in r.stdout and "BufferDone(" in r.stdout
     # cantools prints "<frame> :: <error>" for a frame it cannot decode: only the injected one
     errors = [ln for ln in r.stdout.splitlines() if re.search(r"::\s+\S", ln)]
     assert len(errors) == 1 and "Wrong data size: 2 instead of 24" in errors[0], errors[:3]

@@ -19,7 +19,7 @@ from ers7 import spec
 from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, NODE_RUNNING, SENSORS_ID, default_codec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
-from lab.run import lockstep_tick, run_scenario
+from lab.run import lockstep_buffer, run_scenario
 from fieldsim.field import check_physics_dt
 from fieldsim.node import VirtualERS7
 from fieldsim.world import EmptyWorld
@@ -65,7 +65,8 @@ class BackToBack:
         assert r["rejected_frames"] == 0 and r["missing_commands"] == 0 and r["late_commands"] == 0
         # lag and speed caps make the servos trail the commands, but never by more than ~5 deg
         assert 0.001 < r["max_tracking_error_rad"] < 0.09
-        assert r["ticks"] == r["body"]["ticks"]
+        # the runtime saw every sample the body sent: all but the last buffer's three later frames
+        assert r["ticks"] == r["body"]["ticks"] - (spec.FRAMES_PER_BUFFER - 1)
 
     def test_malformed_frames_are_counted_per_reason_and_dropped(self):
         with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2, open_bus(self.bus_url) as evil:
@@ -83,13 +84,13 @@ class BackToBack:
                 "not_fd": frame(0x010, bytes(8), fd=False),
                 "extended_id": frame(0x010, bytes(12), extended=True),
             }
-            ticks = 0
+            buffers = 0
             while not ctl.finished:
-                if ticks == 20:
+                if buffers == 5:
                     for m in bad.values():
                         evil.send(m)
-                lockstep_tick(node, link, self.poll_s)
-                ticks += 1
+                lockstep_buffer(node, link, self.poll_s)
+                buffers += 1
             for _ in range(3):
                 link.poll(self.poll_s)  # anything still in flight
             assert ctl.finished and node.stats.missing_commands == 0
@@ -106,9 +107,9 @@ class BackToBack:
             node = VirtualERS7(b1, np.random.default_rng(1))
             ctl = PostureController(short_script())
             link = Link(b2, ctl, link_timeout_s=0.5, clock=clock)
-            for _ in range(20):
-                lockstep_tick(node, link, self.poll_s)
-                clock.t += 0.008
+            for _ in range(5):
+                lockstep_buffer(node, link, self.poll_s)
+                clock.t += spec.BUFFER_S
             while spy.recv(0.05 if self.poll_s else 0.0) is not None:
                 pass
             # the body goes silent for longer than the timeout
@@ -119,17 +120,22 @@ class BackToBack:
             while (m := spy.recv(0.05 if self.poll_s else 0.0)) is not None:
                 seen.append(m.arbitration_id)
             assert JOINT_COMMAND_ID not in seen  # no motion commanded while the link is down
-            # the body returns where its servos are; the first command holds that posture
-            node.publish_tick()
-            for _ in range(5):
+            # the body returns where its servos are; the first command buffer holds that posture
+            node.publish_buffer()
+            for _ in range(50):  # the Sync and its batch of samples
+                if link.last_done_tick == node.buffer_tick:
+                    break
                 link.poll(self.poll_s)
             assert link.state == NODE_RUNNING and link.stats.link_restores == 1 and not ctl.link_lost
-            node.wait_tick_done()
-            first = node.servos.setpoint_rad.copy()
-            assert np.allclose(first, node.servos.angle_rad, atol=0.01)
-            node.advance()
+            node.wait_buffer_done()
+            first = None
+            while (m := spy.recv(0.05 if self.poll_s else 0.0)) is not None:
+                if m.arbitration_id == JOINT_COMMAND_ID and first is None:
+                    first = np.array(CODEC.decode_values(JOINT_COMMAND_ID, bytes(m.data))[1:])
+            assert first is not None and np.allclose(first, node.servos.angle_rad, atol=0.01)
+            node.advance_buffer()
             while not ctl.finished:
-                lockstep_tick(node, link, self.poll_s)
+                lockstep_buffer(node, link, self.poll_s)
             assert node.stats.missing_commands == 0
 
     def test_out_of_limit_command_sets_the_fault_bit_the_runtime_sees(self):
@@ -141,7 +147,7 @@ class BackToBack:
                 self.faults.append(inp.joints.fault_bits)
                 cmd = np.zeros(spec.JOINT_COUNT)
                 cmd[spec.joint_index("neck_tilt1")] = 0.5  # tilt1 may not go above 0
-                return cmd
+                return np.tile(cmd, (spec.FRAMES_PER_BUFFER, 1))
 
             def on_link_lost(self):
                 pass
@@ -154,16 +160,55 @@ class BackToBack:
             ctl = Greedy()
             link = Link(b2, ctl)
             for _ in range(3):
-                lockstep_tick(node, link, self.poll_s)
-            assert ctl.faults[0] == 0 and ctl.faults[1] == 1 << spec.joint_index("neck_tilt1")
+                lockstep_buffer(node, link, self.poll_s)
+            # double-buffered: the first commands play from frame 4; the sample that shows the clamp
+            # (frame 5) reaches the runtime with the buffer at frame 8
+            assert ctl.faults[0] == ctl.faults[1] == 0 and ctl.faults[2] == 1 << spec.joint_index("neck_tilt1")
             assert node.servos.angle_rad[spec.joint_index("neck_tilt1")] <= 0.0
 
-    def test_a_silent_runtime_in_lockstep_is_counted_per_tick_and_the_body_goes_on(self):
+    @pytest.mark.parametrize("lead", [1, 0])
+    def test_a_command_buffer_plays_frame_by_frame_one_buffer_after_its_sync(self, lead):
+        pan = spec.joint_index("neck_pan")
+
+        class Ramp:
+            """Commands neck pan = 1 mrad x frame number; records what each buffer was asked."""
+            finished = False
+            asked = []
+
+            def update(self, inp):
+                self.asked.append((inp.tick, tuple(inp.frame_ticks), len(inp.samples)))
+                rows = np.zeros((spec.FRAMES_PER_BUFFER, spec.JOINT_COUNT))
+                rows[:, pan] = [0.001 * k for k in inp.frame_ticks]
+                return rows
+
+            def on_link_lost(self):
+                pass
+
+            def on_link_restored(self):
+                pass
+
+        with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2:
+            node = VirtualERS7(b1, np.random.default_rng(5), command_lead_buffers=lead)
+            ctl = Ramp()
+            link = Link(b2, ctl)
+            for _ in range(4):
+                lockstep_buffer(node, link, self.poll_s)
+            # Sync(t) asks for the buffer `lead` buffers on; the first batch is one sample, later four
+            assert ctl.asked == [(4 * b, tuple(range(4 * (b + lead), 4 * (b + lead) + 4)), 1 if b == 0 else 4)
+                                 for b in range(4)]
+            # frame by frame: the setpoint in force is the last played frame's own command (frame 15)
+            assert node.tick == 16
+            assert node.servos.setpoint_rad[pan] == pytest.approx(0.001 * 15, abs=1e-4)
+            # with double buffering the first buffer plays the initial pose, with no command
+            assert node.stats.commands == 16 - 4 * lead and node.stats.missing_commands == 0
+
+    def test_a_silent_runtime_in_lockstep_is_counted_per_frame_and_the_body_goes_on(self):
         with open_bus(self.bus_url) as b1:
             node = VirtualERS7(b1, np.random.default_rng(3), lockstep_timeout_s=0.05)
-            node.run(max_ticks=3)
-            assert node.stats.ticks == 3
-            assert node.stats.lockstep_timeouts == 3 and node.stats.missing_commands == 3
+            node.run(max_ticks=12)
+            assert node.stats.ticks == 12 and node.stats.buffers == 3
+            # every buffer timed out; every frame after the startup buffer played without a command
+            assert node.stats.lockstep_timeouts == 3 and node.stats.missing_commands == 8
 
     def test_a_real_time_body_behind_its_deadline_still_hears_the_runtime(self):
         class SlowWorld(EmptyWorld):
@@ -188,8 +233,8 @@ class BackToBack:
             assert st.overruns >= 30  # behind on (nearly) every tick
             # and still it took the runtime's commands, late or not
             assert st.commands + st.late_commands >= 30, (st.commands, st.late_commands)
-            # and each answered tick, late ones too, is timed from its own Sync
-            assert len(st.command_latency_ms) >= 30 and st.latency_summary()["command_latency_ms_mean"] > 0
+            # and each answered buffer, late ones too, is timed from its own Sync
+            assert len(st.command_latency_ms) >= 8 and st.latency_summary()["command_latency_ms_mean"] > 0
 
 
 def test_a_lockstep_timeout_must_be_positive():
