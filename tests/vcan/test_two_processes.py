@@ -82,8 +82,9 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
                        stdin=open(dump), capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     lines = dump.read_text().splitlines()
+    # per 32 ms buffer: Sync, 4 JointState + 4 Sensors, 4 JointCommand, BufferDone
     ticks = body["ticks"]
-    assert len(lines) >= 5 * ticks
+    assert len(lines) >= 14 * (ticks // 4)
     assert "Sync(" in r.stdout and "JointCommand(" in r.stdout and "BufferDone(" in r.stdout
     # cantools prints "<frame> :: <error>" for a frame it cannot decode: only the injected one
     errors = [ln for ln in r.stdout.splitlines() if re.search(r"::\s+\S", ln)]
