@@ -103,6 +103,11 @@ class CameraRenderer:
         self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm)
         rgb = dict(COLOURS, room=ROOM_RGB)
         self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float32)
+        # the palette as one 32-bit word per object id, bytes (y, u, v, 0) little-endian; u and v
+        # never change
+        self._uv_word = np.zeros(256, dtype=np.uint32)
+        self._uv_word[:len(self._yuv0)] = ((self._yuv0[:, 1].astype(np.uint32) << 8)
+                                           | (self._yuv0[:, 2].astype(np.uint32) << 16))
         # a fixed vignette, subtracted from Y (the camera's lens and sensor, not the scene)
         cx, cy = width_px / 2, height_px / 2
         uu, vv = np.meshgrid(np.arange(width_px) + 0.5, np.arange(height_px) + 0.5)
@@ -136,12 +141,11 @@ class CameraRenderer:
         p = self.params
         gain = 1.0 + p.light_gain * math.cos(math.pi * cx / s.length_mm * 2.0) * math.cos(
             math.pi * cy / s.width_mm)
-        pal = self._yuv0.copy()
-        pal[:, 0] *= gain
-        pal = np.clip(np.round(pal), 0, 255).astype(np.uint8)
-        lut = np.zeros((256, 3), dtype=np.uint8)
-        lut[:len(pal)] = pal
-        yuv = cv2.merge([cv2.LUT(img_ids, lut[:, i].copy()) for i in range(3)])
+        lut = self._uv_word.copy()
+        lut[:len(self._yuv0)] |= np.clip(np.round(self._yuv0[:, 0] * gain), 0, 255).astype(np.uint32)
+        # one lookup of the 32-bit palette, read as four bytes a pixel and the fourth dropped
+        words = cv2.LUT(img_ids, lut.view(np.int32))
+        yuv = cv2.cvtColor(words.view(np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
         yuv = cv2.subtract(yuv, self._vignette)
         yuv = self._blur(yuv, blur_px)
         off = int(rng.integers(0, self._noise_pos.size - N * 3 + 1) // 3 * 3)

@@ -6,8 +6,9 @@ the order right):
 
 * beacons (two-band cylinders outside the side walls): an exact ray-cylinder test over the
   pixels of their projected bounding boxes, farthest first;
-* the walls (the octagon of end, side and corner walls): eight vertical quads, clipped at the
-  camera plane, projected and filled as polygons (they hide the beacons' lower parts);
+* the walls (the octagon of end, side and corner walls): eight vertical quads, those in view
+  clipped at the camera plane, projected and filled as polygons (they hide the beacons' lower
+  parts);
 * the carpet and its painted lines inside the walls: the floor is a plane, so image and floor
   are related by a homography -- one ``warpPerspective`` of a precomputed 2 mm floor-plan
   image (axis-aligned line segments and the centre circle), kept below the horizon;
@@ -135,16 +136,27 @@ class Rasteriser:
         gw = s.goal_width_mm / 2
         for sx in (1, -1):
             boxes.append([(sx * hl, y, z) for y in (-gw, gw) for z in (0.0, s.wall_height_mm)] * 2)
-        self._box_pts = np.array(boxes, dtype=np.float64).reshape(-1, 3)
         self._n_boxes = len(boxes)
-        bp = self._box_pts.reshape(-1, 8, 3)
+        bp = np.array(boxes, dtype=np.float64)
+        self._box_corners = list(bp)  # (8, 3) each
         self._box_centre = (bp.max(axis=1) + bp.min(axis=1)) / 2
-        self._box_radius = np.linalg.norm(bp.max(axis=1) - bp.min(axis=1), axis=1) / 2 + 1.0
+        self._box_radius = (np.linalg.norm(bp.max(axis=1) - bp.min(axis=1), axis=1) / 2 + 1.0).tolist()
         # view frustum's side planes (a pixel beyond the image edge): sin, cos of the half angles
         th = math.atan((self.cx + 2) / self.fx)
         tv = math.atan((self.cy + 2) / self.fy)
         self._frustum = (math.sin(th), math.cos(th), math.sin(tv), math.cos(tv))
+        # camera-frame point p is beyond plane k when (p @ _view_planes)[k] > _view_bounds[k]:
+        # the left, right, top and bottom planes of that frustum, and behind the camera plane
+        sh, ch, sv, cv = self._frustum
+        self._view_planes = np.array([[-sh, -sh, -sv, -sv, -1.0], [ch, -ch, 0.0, 0.0, 0.0],
+                                      [0.0, 0.0, cv, -cv, 0.0]])
+        self._view_bounds = np.array([0.0, 0.0, 0.0, 0.0, -NEAR_MM])
         self._floor_plan = self._build_floor_plan()
+        # floor point (X, Y, 1) in mm -> floor-plan cell (column, row, 1)
+        cell = FLOOR_CELL_MM
+        self._plan_from_floor = np.array([[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],
+                                          [0.0, 1.0 / cell, s.half_width_mm / cell - 0.5],
+                                          [0.0, 0.0, 1.0]])
 
     # --- the floor plan ----------------------------------------------------------------------
     def _build_floor_plan(self) -> np.ndarray:
@@ -192,73 +204,67 @@ class Rasteriser:
         n = self._n_boxes
         out, inside = [None] * n, [False] * n
         # cull by bounding spheres first: most boxes are behind the camera or beside the view
-        cen = (self._box_centre - c) @ R
-        x, ay, az, rho = cen[:, 0], np.abs(cen[:, 1]), np.abs(cen[:, 2]), self._box_radius
+        # (a few boxes of eight corners: plain floats, where numpy's per-call cost would dominate)
         sh, ch, sv, cv = self._frustum
-        live = (x > NEAR_MM - rho) & (ay * ch - x * sh < rho) & (az * cv - x * sv < rho)
-        if not live.any():
-            return out, inside
-        pts_all = self._box_pts.reshape(n, 8, 3)
-        for k in np.flatnonzero(live):
-            p = (pts_all[k] - c) @ R
-            d = p[:, 0]
-            front = d >= NEAR_MM
-            if front.all():
-                q = p
-            elif not front.any():
+        centres = ((self._box_centre - c) @ R).tolist()
+        live = [k for k, ((x, y, z), rho) in enumerate(zip(centres, self._box_radius))
+                if x > NEAR_MM - rho and abs(y) * ch - x * sh < rho and abs(z) * cv - x * sv < rho]
+        cx, cy, fx, fy, W, H = self.cx, self.cy, self.fx, self.fy, self.W, self.H
+        for k in live:
+            p = (self._box_corners[k] - c) @ R
+            front = [d >= NEAR_MM for d in p[:, 0].tolist()]
+            whole = all(front)
+            if whole:
+                q = p.tolist()
+            elif not any(front):
                 continue
             else:
+                front = np.array(front)
+                d = p[:, 0]
                 i, j = _CUBOID_EDGES
                 cross = front[i] != front[j]
                 i, j = i[cross], j[cross]
                 f = (NEAR_MM - d[i]) / (d[j] - d[i])
-                q = np.concatenate([p[front], p[i] + f[:, None] * (p[j] - p[i])])
-            u = self.cx - self.fx * q[:, 1] / q[:, 0]
-            v = self.cy - self.fy * q[:, 2] / q[:, 0]
-            umin, umax, vmin, vmax = float(u.min()), float(u.max()), float(v.min()), float(v.max())
-            u0, u1 = max(0, math.floor(max(umin, -1.0))), min(self.W, math.ceil(min(umax, self.W + 1.0)) + 1)
-            v0, v1 = max(0, math.floor(max(vmin, -1.0))), min(self.H, math.ceil(min(vmax, self.H + 1.0)) + 1)
+                q = np.concatenate([p[front], p[i] + f[:, None] * (p[j] - p[i])]).tolist()
+            us = [cx - fx * y / x for x, y, _ in q]
+            vs = [cy - fy * z / x for x, _, z in q]
+            umin, umax, vmin, vmax = min(us), max(us), min(vs), max(vs)
+            u0, u1 = max(0, math.floor(max(umin, -1.0))), min(W, math.ceil(min(umax, W + 1.0)) + 1)
+            v0, v1 = max(0, math.floor(max(vmin, -1.0))), min(H, math.ceil(min(vmax, H + 1.0)) + 1)
             if u0 < u1 and v0 < v1:
                 out[k] = (v0, v1, u0, u1)
             # the box of the bounding square is a little larger than the cylinder's silhouette
-            inside[k] = bool(front.all() and umin >= -1 and umax <= self.W + 1
-                             and vmin >= -1 and vmax <= self.H + 1)
+            inside[k] = whole and umin >= -1 and umax <= W + 1 and vmin >= -1 and vmax <= H + 1
         return out, inside
 
     def _walls(self, R, c, ids) -> None:
         """Fill the eight wall quads, clipped at the camera plane."""
         loc = (self._wall_pts - c) @ R
-        d = loc[:, 0]
-        x = np.maximum(d, NEAR_MM)
+        # a quad with all four corners behind the camera plane, or beyond one side plane of the
+        # view (a pixel past the image edge), fills nothing: most walls, most frames
+        beyond = (loc @ self._view_planes > self._view_bounds).reshape(8, 4, 5).all(axis=1)
+        seen = [i for i, out in enumerate(beyond.any(axis=1).tolist()) if not out]
+        if not seen:
+            return
+        # plain floats from here: a few corners, where numpy's per-call cost would be most of it
+        pts = loc.tolist()
         # image coordinates with OpenCV's pixel centres at integers, 4 fractional bits
-        px = np.empty((32, 2))
-        px[:, 0] = (self.cx - 0.5) - self.fx * loc[:, 1] / x
-        px[:, 1] = (self.cy - 0.5) - self.fy * loc[:, 2] / x
-        px16 = np.round(px * 16.0).astype(np.int32)
-        dq = d.reshape(8, 4)
-        dmin, dmax = dq.min(axis=1), dq.max(axis=1)
-        for i in np.flatnonzero(dmax >= NEAR_MM):
-            if dmin[i] >= NEAR_MM:
-                poly = px16[4 * i:4 * i + 4]
-            else:
-                q = np.array(_clip_near(loc[4 * i:4 * i + 4].tolist()))
-                poly = np.empty((len(q), 2))
-                poly[:, 0] = (self.cx - 0.5) - self.fx * q[:, 1] / q[:, 0]
-                poly[:, 1] = (self.cy - 0.5) - self.fy * q[:, 2] / q[:, 0]
-                poly = np.round(poly * 16.0).astype(np.int32)
-            cv2.fillConvexPoly(ids, poly, WALL, cv2.LINE_8, 4)
+        ox, oy, fx, fy = self.cx - 0.5, self.cy - 0.5, self.fx, self.fy
+        for i in seen:
+            quad = pts[4 * i:4 * i + 4]
+            if min(q[0] for q in quad) < NEAR_MM:
+                quad = _clip_near(quad)
+            poly = [(round((ox - fx * y / d) * 16.0), round((oy - fy * z / d) * 16.0)) for d, y, z in quad]
+            cv2.fillConvexPoly(ids, np.array(poly, dtype=np.int32), WALL, cv2.LINE_8, 4)
 
     def _floor(self, R, c, ids) -> None:
         """Overwrite pixels whose ray meets the carpet inside the walls with carpet or line."""
-        s, cell = self._s, FLOOR_CELL_MM
-        B = R @ self._K_inv  # OpenCV image point -> field-frame ray
-        cx, cy, cz = (float(v) for v in c)
+        B = (R @ self._K_inv).tolist()  # OpenCV image point -> field-frame ray
+        cx, cy, cz = c.tolist()
         # (X, Y, 1) ~ (cx Dz - cz Dx, cy Dz - cz Dy, Dz): where the ray meets z = 0
-        Hf = np.array([cx * B[2] - cz * B[0], cy * B[2] - cz * B[1], B[2]])
-        T = np.array([[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],
-                      [0.0, 1.0 / cell, s.half_width_mm / cell - 0.5],
-                      [0.0, 0.0, 1.0]])
-        floor = cv2.warpPerspective(self._floor_plan, T @ Hf, (self.W, self.H),
+        Hf = np.array([[cx * b2 - cz * b0 for b0, b2 in zip(B[0], B[2])],
+                       [cy * b2 - cz * b1 for b1, b2 in zip(B[1], B[2])], B[2]])
+        floor = cv2.warpPerspective(self._floor_plan, self._plan_from_floor @ Hf, (self.W, self.H),
                                     flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=_NOT_FLOOR)
         # the homography also maps rays that point up to the floor behind the camera: blank the
@@ -275,7 +281,8 @@ class Rasteriser:
                 f = (-1e-6 - za) / (zb - za)
                 sky.append((xa + f * (xb - xa), ya + f * (yb - ya)))
         if len(sky) >= 3:
-            cv2.fillConvexPoly(floor, np.round(np.array(sky) * 16.0).astype(np.int32), _NOT_FLOOR, cv2.LINE_8, 4)
+            sky16 = np.array([(round(x * 16.0), round(y * 16.0)) for x, y in sky], dtype=np.int32)
+            cv2.fillConvexPoly(floor, sky16, _NOT_FLOOR, cv2.LINE_8, 4)
         cv2.copyTo(floor, cv2.compare(floor, _NOT_FLOOR, cv2.CMP_NE), ids)
 
     def _scene(self, dx, dy, dz, c):
@@ -309,15 +316,16 @@ class Rasteriser:
         depth[wall] = t[wall]
         m = np.flatnonzero(mouth)
         if m.size:
-            self._goal(m, edge[m], dx, dy, dz, c, oid, depth)
+            sx = np.where(edge[m] == 0, 1.0, -1.0).astype(np.float32)
+            oid[m], depth[m] = self._goal(sx, dx[m], dy[m], dz[m], c)
         return oid, depth, mouth
 
-    def _goal(self, m, edge, dx, dy, dz, c, oid, depth) -> None:
-        """Rays ``m`` through a goal mouth: the goal's carpet floor, its coloured walls, or over them."""
+    def _goal(self, sx, dx, dy, dz, c, depth: bool = True):
+        """What rays through a goal mouth meet in the goal box: (ids, depths, or None when not
+        ``depth``) of its carpet floor, its coloured walls, or nothing over them.  ``sx``
+        (float32, +1 at the yellow goal's end, -1 at the other) broadcasts against the rays."""
         s = self._s
-        cx, cy, cz = (float(v) for v in c)
-        sx = np.where(edge == 0, 1.0, -1.0).astype(np.float32)
-        dx, dy, dz = dx[m], dy[m], dz[m]
+        cx, cy, cz = c.tolist()
         with np.errstate(divide="ignore", invalid="ignore"):
             t_back = np.where(np.abs(dx) > 1e-9, (sx * (s.half_length_mm + s.goal_depth_mm) - cx) / dx, np.inf)
             t_side = np.where(np.abs(dy) > 1e-9, (np.sign(dy) * s.goal_width_mm / 2 - cy) / dy, np.inf)
@@ -326,37 +334,31 @@ class Rasteriser:
         z2 = cz + t2 * dz
         floor = t_floor < t2
         goal = ~floor & (z2 < s.goal_height_mm)
-        out = np.zeros(m.size, dtype=np.uint8)
-        d = np.full(m.size, np.inf, dtype=np.float32)
-        out[floor] = CARPET
-        d[floor] = t_floor[floor]
         gid = np.where(sx > 0, GOAL_YELLOW, GOAL_SKY_BLUE).astype(np.uint8)
-        out[goal] = gid[goal]
-        d[goal] = t2[goal]
-        oid[m] = out
-        depth[m] = d
+        out = np.where(floor, np.uint8(CARPET), np.where(goal, gid, np.uint8(BACKGROUND)))
+        if not depth:
+            return out, None
+        return out, np.where(floor, t_floor, np.where(goal, t2, np.float32(np.inf)))
 
     def _mouth(self, R, c, sx, box, ids) -> None:
         """Pixels of a goal mouth's box whose rays go through the mouth: what they meet in the
         goal box (exact ray cast).  ``sx`` is +1 for the yellow goal's end, -1 for the other."""
         s = self._s
         v0, v1, u0, u1 = box
-        dx, dy, dz = (r.ravel() for r in self._rays(R, v0, v1, u0, u1))
-        cx, cy, cz = (float(v) for v in c)
+        dx, dy, dz = self._rays(R, v0, v1, u0, u1)
+        cx, cy, cz = c.tolist()
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(sx * dx > 1e-9, (sx * s.half_length_mm - cx) / dx, np.inf)
         y, z = cy + t * dy, cz + t * dz
         # the end wall's line is part of the floor plan's edge, so a ray crossing it there leaves
         # the field through the mouth (z >= 0: it has not met the carpet before)
-        m = np.flatnonzero((np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm))
-        if m.size == 0:
+        through = (np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm)
+        if not through.any():
             return
-        oid = np.zeros(dx.size, dtype=np.uint8)
-        depth = np.full(dx.size, np.inf, dtype=np.float32)
-        self._goal(m, np.full(m.size, 0 if sx > 0 else 1, dtype=np.int8), dx, dy, dz, c, oid, depth)
-        sub = ids[v0:v1, u0:u1]  # a view; reshaping it would copy
-        vv, uu = np.divmod(m, u1 - u0)
-        sub[vv, uu] = oid[m]
+        # the goal box over the whole box (elementwise, so each ray as if alone), kept where
+        # the ray goes through the mouth
+        out, _ = self._goal(np.full((1, 1), sx, dtype=np.float32), dx, dy, dz, c, depth=False)
+        np.copyto(ids[v0:v1, u0:u1], out, where=through)
 
     def _beacon(self, k, b, R, c, box, ids):
         """Draw beacon k over what is there; returns (box, mask of its coloured-band pixels)."""
@@ -443,20 +445,20 @@ class Rasteriser:
         non-finite pose."""
         c = np.asarray(pose.position_mm, dtype=np.float64)
         R = np.asarray(pose.rotation, dtype=np.float64)
-        if c.shape != (3,) or R.shape != (3, 3) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(R))):
+        if c.shape != (3,) or R.shape != (3, 3) or not all(map(math.isfinite, c.tolist() + R.ravel().tolist())):
             raise ValueError(f"camera pose must be a finite (3,) position and 3x3 rotation, got "
                              f"{pose!r}")
         ids = np.zeros((self.H, self.W), dtype=np.uint8)  # BACKGROUND
         boxes, inside = self._boxes(R, c)
         nb = len(self.beacons)
-        # beacons, farthest first (the walls drawn next hide their lower parts)
+        # beacons in view, farthest first (the walls drawn next hide their lower parts)
         drawn = []
-        order = sorted(range(nb), key=lambda k: -math.hypot(self.beacons[k].centre_mm[0] - c[0],
-                                                             self.beacons[k].centre_mm[1] - c[1]))
+        x, y = float(c[0]), float(c[1])
+        order = sorted((k for k in range(nb) if boxes[2 * k] is not None),
+                       key=lambda k: -math.hypot(self.beacons[k].centre_mm[0] - x,
+                                                 self.beacons[k].centre_mm[1] - y))
         for k in order:
-            box = boxes[2 * k]
-            if box is not None:
-                drawn.append((k, box, self._beacon(k, self.beacons[k], R, c, box, ids)))
+            drawn.append((k, boxes[2 * k], self._beacon(k, self.beacons[k], R, c, boxes[2 * k], ids)))
         self._walls(R, c, ids)
         self._floor(R, c, ids)
         for g, sx in enumerate((1, -1)):

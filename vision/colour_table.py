@@ -9,8 +9,8 @@ practice: Tekkotsu 16x64x64, GermanTeam 64^3) to a class index; class 0 is ``non
     | table (2^(y+u+v) bytes, class indices) | crc32 u32 of everything before it
 
 A file of the wrong size, version, magic or checksum, or with a class index beyond its class
-list, is refused with :class:`ColourTableError` saying which.  Lookup is numpy only (importing
-this module loads no OpenCV).
+list, is refused with :class:`ColourTableError` saying which.  Importing this module loads no
+OpenCV; :meth:`ColourTable.classify` imports it on first use.
 
 >>> t = ColourTable.uniform(("none", "orange"), {"none": (0, 0, 0), "orange": (255, 128, 0)})
 >>> t.classify(np.zeros((2, 2, 3), np.uint8)).tolist()
@@ -70,6 +70,9 @@ class ColourTable:
                                    f"{len(self.classes)} classes are named")
         bits = tuple(n.bit_length() - 1 for n in t.shape)
         object.__setattr__(self, "_bits", bits)
+        # a colour word's bits that select its cell (see classify)
+        yb, ub, vb = ((0xFF << (8 - b)) & 0xFF for b in bits)
+        object.__setattr__(self, "_corner_mask", yb << 16 | ub << 8 | vb)
         object.__setattr__(self, "_flat", np.ascontiguousarray(t).ravel())
 
     @classmethod
@@ -101,10 +104,35 @@ class ColourTable:
         return idx
 
     def classify(self, yuv: np.ndarray) -> np.ndarray:
-        """(H, W) uint8 class image of an (H, W, 3) uint8 YUV image.  Raises ``ValueError``."""
+        """(H, W) uint8 class image of an (H, W, 3) uint8 YUV image.  Raises ``ValueError``.
+
+        The same classes as ``table`` at ``cell_index``, in one ``take`` from :meth:`lookup`
+        instead of six passes of index arithmetic: a pixel's bytes padded to four, read as one
+        word and masked to its cell's corner, are its index there.
+        """
+        import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
+
         if yuv.dtype != np.uint8 or yuv.ndim != 3 or yuv.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) uint8 YUV image, got {yuv.dtype} {yuv.shape}")
-        return self._flat.take(self.cell_index(yuv))
+        if yuv.size == 0:
+            return np.zeros(yuv.shape[:2], np.uint8)
+        # bytes (v, u, y, 255) read as a little-endian word: 255 << 24 | y << 16 | u << 8 | v
+        packed = cv2.cvtColor(np.ascontiguousarray(yuv), cv2.COLOR_RGB2BGRA).view("<u4")[..., 0]
+        return self.lookup().take(packed & self._corner_mask)
+
+    def lookup(self) -> np.ndarray:
+        """The classes by whole colour: 16 MB indexed by y << 16 | u << 8 | v with each
+        component's bits below the table's cleared (its cell's corner), built from ``table`` on
+        the first call (a few ms).  Only the corners are filled in; a frame's colours then share
+        few cache lines.
+        """
+        full = self.__dict__.get("_lookup")
+        if full is None:
+            ry, ru, rv = (1 << (8 - b) for b in self._bits)
+            full = np.zeros(1 << 24, dtype=np.uint8)
+            full.reshape(256, 256, 256)[::ry, ::ru, ::rv] = self.table
+            object.__setattr__(self, "_lookup", full)
+        return full
 
     # --- files ------------------------------------------------------------------------------
     def to_bytes(self) -> bytes:

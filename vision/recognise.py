@@ -114,6 +114,7 @@ class Recogniser:
     def __init__(self, table: ColourTable, intrinsics: CameraIntrinsics = CameraIntrinsics(),
                  params: RecogniserParams = RecogniserParams()) -> None:
         self.table = table
+        table.lookup()  # built now rather than on the first frame
         self.intr = intrinsics
         self.params = params
         self.c = {n: table.index(n) for n in ("orange", "pink", "yellow", "sky_blue")}
@@ -185,9 +186,11 @@ class Recogniser:
     # --- beacons ---------------------------------------------------------------------------------
     def beacons(self, regions, pose: CameraPose | None):
         p = self.params
+        pinks = [r for r in regions[self.c["pink"]] if r.area >= p.beacon_min_area_px]
+        if not pinks:
+            return (), set(), 0
         up = pose.image_up() if pose is not None else (0.0, -1.0)
         across = (-up[1], up[0])
-        pinks = [r for r in regions[self.c["pink"]] if r.area >= p.beacon_min_area_px]
         others = [r for k in ("yellow", "sky_blue") for r in regions[self.c[k]]
                   if r.area >= p.beacon_min_area_px]
         out, used = [], set()

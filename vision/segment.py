@@ -50,17 +50,18 @@ def segment(class_img: np.ndarray, colours, min_area: int = 4,
     for c in colours:
         mask = (class_img == c).view(np.uint8)
         regions: list[Region] = []
-        # label only the colour's bounding box (most colours cover a small part of the image)
-        u0, v0, bw, bh = cv2.boundingRect(mask)
-        if bw:
+        # fewer pixels than min_area make no region (most frames show most colours not at all);
+        # then label only the colour's bounding box (most colours cover a small part of the image)
+        if cv2.countNonZero(mask) >= max(min_area, 1):
+            u0, v0, bw, bh = cv2.boundingRect(mask)
             n, _, stats, cents = cv2.connectedComponentsWithStats(mask[v0:v0 + bh, u0:u0 + bw], connectivity=8)
             areas = stats[1:, cv2.CC_STAT_AREA]
-            order = np.argsort(-areas, kind="stable")
+            order = np.argsort(-areas, kind="stable") if n > 2 else range(n - 1)
             for i in order[:max_regions]:
                 a = int(areas[i])
                 if a < min_area:
                     break
-                x, y, w, h = (int(v) for v in stats[i + 1, :4])
+                x, y, w, h = stats[i + 1, :4].tolist()
                 x, y = x + u0, y + v0
                 regions.append(Region(int(c), a, (x, y, x + w - 1, y + h - 1),
                                       (float(cents[i + 1, 0]) + u0 + 0.5, float(cents[i + 1, 1]) + v0 + 0.5),

@@ -1,11 +1,17 @@
 """The simulator's and runtime's plain-float hot paths give exactly what their numpy forms give.
 
 * ``kinematics.foot_positions_list`` against the vectorised leg forward kinematics;
-* ``ServoBank.bits`` (packbits) against the weighted sum of the mask.
+* ``ServoBank.bits`` (packbits) against the weighted sum of the mask;
+* the camera's rasteriser (walls culled by the view, boxes in plain floats, a goal mouth cast
+  over its whole box) and palette (one 32-bit lookup) against their plain forms, pixel for
+  pixel, over random camera poses anywhere on the field.
 """
 
 from __future__ import annotations
 
+import math
+
+import cv2
 import numpy as np
 import pytest
 
@@ -44,3 +50,139 @@ def test_servo_bits_equals_the_weighted_sum():
     for _ in range(500):
         mask = rng.random(15) < rng.random()
         assert ServoBank.bits(mask) == int(np.dot(mask.astype(np.int64), 1 << np.arange(15)))
+
+
+# --- the camera ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def renderer():
+    from fieldsim.camera import CameraRenderer
+    return CameraRenderer()
+
+
+def random_poses(renderer, n, seed):
+    """(position, rotation, ball) anywhere on the carpet, looking anywhere, the ball anywhere
+    (in the goals and at the walls too)."""
+    rng = np.random.default_rng(seed)
+    g = renderer.geometry
+    s = g.spec
+    out = []
+    while len(out) < n:
+        x, y = rng.uniform(-s.half_length_mm, s.half_length_mm), rng.uniform(-s.half_width_mm, s.half_width_mm)
+        if not g.inside(x, y, 5.0):
+            continue
+        yaw, pitch, roll = rng.uniform(-math.pi, math.pi), rng.uniform(-1.4, 0.6), rng.uniform(-0.6, 0.6)
+        cz, sz, cp, sp, cr, sr = (f(a) for a in (yaw, pitch, roll) for f in (math.cos, math.sin))
+        R = (np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]) @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+             @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]]))
+        ball = (float(rng.uniform(-s.half_length_mm - s.goal_depth_mm, s.half_length_mm + s.goal_depth_mm)),
+                float(rng.uniform(-s.half_width_mm, s.half_width_mm)))
+        out.append((np.array([x, y, rng.uniform(30, 320)]), R, ball))
+    return out
+
+
+def walls_plain(r, R, c, ids):
+    """Every wall quad in front of the camera plane clipped and filled, none culled."""
+    from fieldsim.raster import NEAR_MM, WALL, _clip_near
+    loc = (r._wall_pts - c) @ R
+    for i in range(8):
+        q = loc[4 * i:4 * i + 4]
+        if q[:, 0].max() < NEAR_MM:
+            continue
+        if q[:, 0].min() < NEAR_MM:
+            q = np.array(_clip_near(q.tolist()))
+        poly = np.empty((len(q), 2))
+        poly[:, 0] = (r.cx - 0.5) - r.fx * q[:, 1] / q[:, 0]
+        poly[:, 1] = (r.cy - 0.5) - r.fy * q[:, 2] / q[:, 0]
+        cv2.fillConvexPoly(ids, np.round(poly * 16.0).astype(np.int32), WALL, cv2.LINE_8, 4)
+
+
+def boxes_plain(r, R, c):
+    """The image boxes of beacons and goal mouths, every box projected with numpy."""
+    from fieldsim.raster import _CUBOID_EDGES, NEAR_MM
+    out, inside = [None] * r._n_boxes, [False] * r._n_boxes
+    for k in range(r._n_boxes):
+        p = (r._box_corners[k] - c) @ R
+        front = p[:, 0] >= NEAR_MM
+        if not front.any():
+            continue
+        q = p
+        if not front.all():
+            i, j = _CUBOID_EDGES
+            cross = front[i] != front[j]
+            i, j = i[cross], j[cross]
+            f = (NEAR_MM - p[i, 0]) / (p[j, 0] - p[i, 0])
+            q = np.concatenate([p[front], p[i] + f[:, None] * (p[j] - p[i])])
+        u, v = r.cx - r.fx * q[:, 1] / q[:, 0], r.cy - r.fy * q[:, 2] / q[:, 0]
+        u0, u1 = max(0, math.floor(max(u.min(), -1.0))), min(r.W, math.ceil(min(u.max(), r.W + 1.0)) + 1)
+        v0, v1 = max(0, math.floor(max(v.min(), -1.0))), min(r.H, math.ceil(min(v.max(), r.H + 1.0)) + 1)
+        if u0 < u1 and v0 < v1:
+            out[k] = (v0, v1, u0, u1)
+        inside[k] = bool(front.all() and u.min() >= -1 and u.max() <= r.W + 1 and v.min() >= -1
+                         and v.max() <= r.H + 1)
+    return out, inside
+
+
+def mouth_plain(r, R, c, sx, box, ids):
+    """A goal mouth cast ray by ray: only the rays through it, gathered and scattered back."""
+    s = r._s
+    v0, v1, u0, u1 = box
+    dx, dy, dz = (a.ravel() for a in r._rays(R, v0, v1, u0, u1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(sx * dx > 1e-9, (sx * s.half_length_mm - c[0]) / dx, np.inf)
+    y, z = c[1] + t * dy, c[2] + t * dz
+    m = np.flatnonzero((np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm))
+    oid, _ = r._goal(np.full(m.size, sx, dtype=np.float32), dx[m], dy[m], dz[m], c)
+    vv, uu = np.divmod(m, u1 - u0)
+    ids[v0:v1, u0:u1][vv, uu] = oid
+
+
+def test_culled_walls_and_plain_float_boxes_draw_what_the_plain_forms_draw(renderer):
+    r = renderer.raster
+    culled = 0
+    for c, R, _ in random_poses(renderer, 400, seed=11):
+        got, want = np.zeros((r.H, r.W), np.uint8), np.zeros((r.H, r.W), np.uint8)
+        r._walls(R, c, got)
+        walls_plain(r, R, c, want)
+        assert np.array_equal(got, want)
+        assert r._boxes(R, c) == boxes_plain(r, R, c)
+        culled += int((((r._wall_pts - c) @ R)[:, 0].reshape(8, 4).max(axis=1) >= 1.0).sum())
+    assert culled > 400  # walls in front of the camera were there to cull
+
+
+def test_a_goal_mouth_cast_over_its_box_equals_the_ray_by_ray_cast(renderer):
+    r = renderer.raster
+    before = np.random.default_rng(12).integers(0, r.n_ids, (r.H, r.W)).astype(np.uint8)
+    seen = 0
+    for c, R, _ in random_poses(renderer, 600, seed=12):
+        boxes, _ = r._boxes(R, c)
+        for g, sx in enumerate((1, -1)):
+            box = boxes[2 * len(r.beacons) + g]
+            if box is None:
+                continue
+            got, want = before.copy(), before.copy()
+            r._mouth(R, c, sx, box, got)
+            mouth_plain(r, R, c, sx, box, want)
+            assert np.array_equal(got, want)
+            seen += int((got != before).any())
+    assert seen > 20  # views into a goal were there to cast
+
+
+def test_the_palette_word_lookup_equals_a_lookup_per_channel(renderer):
+    from fieldsim.camera_pose import CameraPoseField
+    r = renderer
+    for c, R, ball in random_poses(renderer, 30, seed=13):
+        got = r.render(CameraPoseField(c, R), (0.0, 0.0, 0.0), ball, np.random.default_rng(1), truth=True)
+        s, p = r.geometry.spec, r.params
+        gain = 1.0 + p.light_gain * math.cos(math.pi * c[0] / s.length_mm * 2.0) * math.cos(
+            math.pi * c[1] / s.width_mm)
+        pal = r._yuv0.copy()
+        pal[:, 0] *= gain
+        lut = np.zeros((256, 3), np.uint8)
+        lut[:len(pal)] = np.clip(np.round(pal), 0, 255).astype(np.uint8)
+        want = cv2.subtract(cv2.merge([cv2.LUT(got.object_ids, lut[:, i].copy()) for i in range(3)]), r._vignette)
+        n = r.H * r.W * 3
+        off = int(np.random.default_rng(1).integers(0, r._noise_pos.size - n + 1) // 3 * 3)
+        want = cv2.add(want, r._noise_pos[off:off + n].reshape(r.H, r.W, 3))
+        want = cv2.subtract(want, r._noise_neg[off:off + n].reshape(r.H, r.W, 3))
+        assert np.array_equal(got.yuv, want)

@@ -1,6 +1,9 @@
 """The vision hot paths give exactly what their plain versions give.
 
-* ``segment`` (labelling only each colour's bounding box) against labelling the whole image;
+* ``ColourTable.classify`` (one lookup by the pixel's whole colour) against the table at
+  ``cell_index``, for every one of the 2^24 colours;
+* ``segment`` (skipping colours with fewer pixels than a region needs, then labelling only each
+  colour's bounding box) against labelling the whole image;
 * ``body_basis_from_legs`` (normal equations in plain floats) against ``kinematics.ground_plane``.
 """
 
@@ -11,6 +14,7 @@ import numpy as np
 import pytest
 
 from ers7 import kinematics, spec
+from vision.colour_table import ColourTable, default_table
 from vision.geometry import body_basis_from_legs
 from vision.segment import Region, segment
 
@@ -34,7 +38,28 @@ def segment_whole_image(class_img, colours, min_area=4, max_regions=16):
     return out
 
 
-@pytest.mark.parametrize("density", [0.02, 0.2, 0.6])
+def every_colour() -> np.ndarray:
+    """A 4096 x 4096 YUV image holding each 8-bit colour once."""
+    c = np.arange(1 << 24, dtype=np.uint32)
+    return np.stack([c >> 16, (c >> 8) & 255, c & 255], axis=-1).astype(np.uint8).reshape(4096, 4096, 3)
+
+
+@pytest.mark.parametrize("bits", [None, (4, 5, 7), (8, 8, 8), (1, 3, 2)])
+def test_classify_equals_the_table_at_every_colour(bits):
+    if bits is None:
+        table = default_table()
+    else:
+        rng = np.random.default_rng(sum(bits))
+        cells = rng.integers(0, 4, tuple(1 << b for b in bits)).astype(np.uint8)
+        table = ColourTable(("none", "a", "b", "c"), ((0, 0, 0),) * 4, cells)
+    img = every_colour()
+    want = table.table.ravel().take(table.cell_index(img))
+    assert np.array_equal(table.classify(img), want)
+    # and for an image that is a strided view, not a contiguous array
+    assert np.array_equal(table.classify(img[::7, 3::5]), want[::7, 3::5])
+
+
+@pytest.mark.parametrize("density", [0.0005, 0.02, 0.2, 0.6])
 def test_segment_equals_labelling_the_whole_image(density):
     rng = np.random.default_rng(int(density * 100))
     for _ in range(10):
