@@ -27,6 +27,7 @@ from lab.bench.bus import bench_bus
 from lab.bench.landing import bench_landing
 from lab.bench.landscape import bench_landscape
 from lab.bench.motion import bench_motion
+from lab.bench.pool import bench_pool
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
 from lab.paths import SCENARIOS_DIR
@@ -133,6 +134,20 @@ def cmd_bench_landing(a) -> int:
     return 0
 
 
+def cmd_bench_pool(a) -> int:
+    r = bench_pool(evaluations=a.evaluations, trials=a.trials, robots=a.robots, seed=a.seed, ray=a.ray)
+    if a.json:
+        _emit(r, True)
+        return 0
+    print(f"{r['evaluations']} acquisition evaluations x {r['trials_per_evaluation']} trials")
+    print(f"{'backend':<8} {'robots':>6} {'startup s':>10} {'1st batch s':>12} {'wall s':>8} {'efficiency':>10}"
+          "  same scores")
+    for run in r["runs"]:
+        print(f"{run['backend']:<8} {run['robots']:>6} {run['startup_s']:>10} {run['first_batch_s']:>12} "
+              f"{run['wall_s']:>8} {run['efficiency']:>10}  {run['same_scores_as_inline']}")
+    return 0
+
+
 def cmd_bench_landscape(a) -> int:
     _emit(bench_landscape(seed=a.seed, seeds=a.seeds, random_n=a.random, png_path=a.png, quick=a.quick), a.json)
     return 0
@@ -220,6 +235,15 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landing)
+
+    q = bench.add_parser("pool", help="parallel efficiency of a pool of robots: processes and Ray vs one robot")
+    q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")
+    q.add_argument("--trials", type=int, default=3, help="acquisition trials per evaluation (default 3)")
+    q.add_argument("--robots", type=int, default=2, help="robots in the pool (default 2)")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--ray", default="auto", choices=("auto", "yes", "no"), help="also on a local Ray cluster")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_pool)
 
     q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
     q.add_argument("--seed", type=int, default=0)
