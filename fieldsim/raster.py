@@ -353,12 +353,15 @@ class Rasteriser:
         # the end wall's line is part of the floor plan's edge, so a ray crossing it there leaves
         # the field through the mouth (z >= 0: it has not met the carpet before)
         through = (np.abs(y) < s.goal_width_mm / 2) & (z >= 0.0) & (z < s.wall_height_mm)
-        if not through.any():
+        a0, b0, w, h = cv2.boundingRect(through.view(np.uint8))
+        if not w:
             return
-        # the goal box over the whole box (elementwise, so each ray as if alone), kept where
-        # the ray goes through the mouth
-        out, _ = self._goal(np.full((1, 1), sx, dtype=np.float32), dx, dy, dz, c, depth=False)
-        np.copyto(ids[v0:v1, u0:u1], out, where=through)
+        # the goal box over the rays' bounding box (elementwise, so each ray as if alone), kept
+        # where the ray goes through the mouth
+        rows, cols = slice(b0, b0 + h), slice(a0, a0 + w)
+        out, _ = self._goal(np.full((1, 1), sx, dtype=np.float32), dx[rows, cols], dy[rows, cols],
+                            dz[rows, cols], c, depth=False)
+        np.copyto(ids[v0 + b0:v0 + b0 + h, u0 + a0:u0 + a0 + w], out, where=through[rows, cols])
 
     def _beacon(self, k, b, R, c, box, ids):
         """Draw beacon k over what is there; returns (box, mask of its coloured-band pixels)."""
@@ -406,14 +409,16 @@ class Rasteriser:
         if self.geometry.inside(bx, by, r + 1.0):
             vis = hit  # wholly inside the walls: nothing of the scene can be in front of it
         else:
-            # at a wall or in a goal: the walls or the goal box may hide part of it
+            # at a wall or in a goal: the walls or the goal box may hide part of it (cast only
+            # the rays that meet the ball)
             dx, dy, dz = self._rays(R, v0, v1, u0, u1)
-            _, depth, _ = self._scene(dx.ravel(), dy.ravel(), dz.ravel(), c)
-            vis = hit & (t < depth.reshape(t.shape))
+            _, depth, _ = self._scene(dx[hit], dy[hit], dz[hit], c)
+            vis = hit.copy()
+            vis[hit] = t[hit] < depth
         ids[v0:v1, u0:u1][vis] = BALL
-        n_all = int(hit.sum())
+        n_all = int(np.count_nonzero(hit))
         clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
-        return n_all > 0 and not clipped and int(vis.sum()) == n_all
+        return n_all > 0 and not clipped and (vis is hit or int(np.count_nonzero(vis)) == n_all)
 
     def _sphere_box(self, R, c, centre, r):
         """Image box (v0, v1, u0, u1) of a sphere's silhouette, clipped; None when off-image.
