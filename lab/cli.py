@@ -31,6 +31,7 @@ from lab.bench.pool import bench_pool
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
 from lab.paths import SCENARIOS_DIR
+from lab.process import one_core_per_robot
 from lab.replay import replay
 from lab.run import run_body, run_robot, run_scenario
 from vision.bench import add_bench_command as add_vision_bench
@@ -267,6 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING if a.verbose else logging.ERROR,
                         format="%(levelname)s %(name)s: %(message)s")
+    one_core_per_robot()
     try:
         return a.func(a)
     except ConfigError as e:

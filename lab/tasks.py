@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ers7.errors import ConfigError
 from lab.paths import SCENARIOS_DIR
+from lab.process import one_core_per_robot
 from lab.run import run_scenario
 from learner.space import get_space
 from learner.tasks import register_task, task_names
@@ -68,6 +69,7 @@ class _ScenarioTask:
     the project's copy-light in-process bus: the same frames as ``virtual:``, ~35 % more ticks/s)."""
 
     def __init__(self) -> None:
+        one_core_per_robot()  # a worker process is one robot on one core
         self._dir = tempfile.TemporaryDirectory(prefix="ers7-task-")
         self.dir = Path(self._dir.name)
 
