@@ -23,7 +23,7 @@ from ers7.validation import check_fields
 class AcquisitionPolicy4:
     """Seed 001's four acquisition parameters (no ``turn_cutoff``).
 
-    ``slowdown_dist_mm``: ball distance where slowing down begins; ``slowdown_factor`` in (0, 1]
+    ``slowdown_dist_mm``: ball distance where slowing down begins; ``slowdown_factor`` in [0, 1]
     multiplies the max speed inside it; ``capture_angle_deg``: largest |ball bearing| at which the
     capture may begin; ``capture_dist_mm``: ball distance at which it begins.  Bounds are ours
     (wide enough for every value in the seeds' tables).  Raises ``ConfigError`` naming a bad value.
@@ -35,10 +35,12 @@ class AcquisitionPolicy4:
     capture_dist_mm: float
 
     def __post_init__(self) -> None:
+        # 0 is a valid (if useless) value of each: never slow down to a crawl, never capture, ...;
+        # the learner's spaces include it, and a learning run may try it (it scores 0)
         check_fields(self, ("slowdown_dist_mm",), lo=0.0, hi=2000.0)
-        check_fields(self, ("slowdown_factor",), lo=0.0, hi=1.0, lo_open=True)
-        check_fields(self, ("capture_angle_deg",), lo=0.0, hi=90.0, lo_open=True)
-        check_fields(self, ("capture_dist_mm",), lo=0.0, hi=1000.0, lo_open=True)
+        check_fields(self, ("slowdown_factor",), lo=0.0, hi=1.0)
+        check_fields(self, ("capture_angle_deg",), lo=0.0, hi=90.0)
+        check_fields(self, ("capture_dist_mm",), lo=0.0, hi=1000.0)
 
     @classmethod
     def seed001_initial(cls) -> "AcquisitionPolicy4":
@@ -72,7 +74,7 @@ class AcquisitionPolicy5:
 
     def __post_init__(self) -> None:
         AcquisitionPolicy4.__post_init__(self)
-        check_fields(self, ("turn_cutoff_deg",), lo=0.0, hi=180.0, lo_open=True)
+        check_fields(self, ("turn_cutoff_deg",), lo=0.0, hi=180.0)
 
     @classmethod
     def seed000_initial(cls) -> "AcquisitionPolicy5":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from behaviors.acquire import OUTCOMES, AcquisitionConfig, field_centre_side
@@ -235,11 +236,23 @@ def test_score_is_captures_over_trials_and_every_outcome_is_counted():
 
 # --- validation -------------------------------------------------------------------------
 
+@pytest.mark.parametrize("space_name,cls", [("acquisition4", AcquisitionPolicy4), ("acquisition5", AcquisitionPolicy5)])
+def test_every_corner_of_the_learners_space_is_a_policy_the_robot_accepts(space_name, cls):
+    # a learning run refused a policy at the space's bound (capture_angle_deg = 0) after 3 minutes
+    import itertools
+
+    from learner.space import get_space
+
+    space = get_space(space_name)
+    for corner in itertools.product(*((p.lower, p.upper) for p in space.params)):
+        cls(**space.to_dict(np.array(corner)))
+
+
 def test_policies_and_config_validate_naming_the_bad_value():
-    with pytest.raises(ConfigError, match=r"AcquisitionPolicy4\.slowdown_factor = 1\.5: must be a finite number in \(0, 1\]"):
+    with pytest.raises(ConfigError, match=r"AcquisitionPolicy4\.slowdown_factor = 1\.5: must be a finite number in \[0, 1\]"):
         AcquisitionPolicy4(200.0, 1.5, 15.0, 110.0)
-    with pytest.raises(ConfigError, match=r"AcquisitionPolicy5\.turn_cutoff_deg = 0\.0: must be a finite number in \(0, 180\]"):
-        AcquisitionPolicy5(200.0, 0.8, 15.0, 110.0, 0.0)
+    with pytest.raises(ConfigError, match=r"AcquisitionPolicy5\.turn_cutoff_deg = -1\.0: must be a finite number in \[0, 180\]"):
+        AcquisitionPolicy5(200.0, 0.8, 15.0, 110.0, -1.0)
     with pytest.raises(ConfigError, match="capture_dist_mm = nan: must be a finite number"):
         AcquisitionPolicy5(200.0, 0.8, 15.0, float("nan"), 90.0)
     with pytest.raises(ConfigError, match="capture_sensor = 'nose'; valid: head_tilt, chest_ir"):
