@@ -14,6 +14,8 @@ import ast
 import re
 import subprocess
 import sys
+
+import pytest
 from pathlib import Path
 
 from tests.conftest import ROOT
@@ -172,26 +174,19 @@ def test_ground_modules_are_only_the_robot_and_its_contract():
     assert not extra, f"ers7/ is the ground (errors, spec, kinematics, contract); these belong above: {extra}"
 
 
-def test_importing_every_runtime_module_loads_no_fieldsim_opencv_or_ray():
+@pytest.mark.parametrize("packages,forbidden", [
+    (("runtime", "behaviors"), ("fieldsim", "lab", "cv2", "ray")),   # onboard software: no simulator
+    (("learner",), ("fieldsim", "runtime", "behaviors", "lab", "ray")),  # the learner knows no robot
+])
+def test_importing_every_module_of_a_floor_loads_nothing_above_or_beside_it(packages, forbidden):
     code = (
-        "import importlib, pkgutil, sys, runtime, behaviors\n"
-        "for pkg in (runtime, behaviors):\n"
-        "    for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
-        "        importlib.import_module(m.name)\n"
-        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('fieldsim', 'lab', 'cv2', 'ray'))\n"
-        "print(bad); sys.exit(1 if bad else 0)\n"
-    )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stdout + r.stderr
-
-
-def test_importing_the_learner_loads_no_simulator():
-    code = (
-        "import importlib, pkgutil, sys, learner\n"
-        "for m in pkgutil.walk_packages(learner.__path__, 'learner.'):\n"
-        "    if m.name not in ('learner.__main__',):\n"
-        "        importlib.import_module(m.name)\n"
-        "bad = sorted(k for k in sys.modules if k.split('.')[0] in ('fieldsim', 'runtime', 'behaviors', 'lab', 'ray'))\n"
+        "import importlib, pkgutil, sys\n"
+        f"for name in {packages!r}:\n"
+        "    pkg = importlib.import_module(name)\n"
+        "    for m in pkgutil.walk_packages(pkg.__path__, name + '.'):\n"
+        "        if not m.name.endswith('__main__'):\n"
+        "            importlib.import_module(m.name)\n"
+        f"bad = sorted(k for k in sys.modules if k.split('.')[0] in {forbidden!r})\n"
         "print(bad); sys.exit(1 if bad else 0)\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
