@@ -93,7 +93,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                 raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
             from lab.video import OwnCamera, RunRecorder
 
-            viewer = RunRecorder(world.field.geometry, video=video, snapshot=snapshot)
+            viewer = stack.enter_context(RunRecorder(world.field.geometry, video=video, snapshot=snapshot))
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
         # in lockstep the whole system runs on sim time, so the link's supervision does too
         link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)

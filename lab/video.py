@@ -3,33 +3,53 @@
 The left panel is the robot's camera (the last 208x160 YUV frame it was sent, x2); the right
 panel is the field from above with the robot, the ball, their trajectories and the current
 behaviour state.  It is drawn from ground truth, for people: nothing here reaches the runtime.
-MP4 (OpenCV's ``mp4v``) or GIF (Pillow), chosen by extension; a frame every ``every_ticks``
-ticks (default 4: 31.25 fps of robot time).
+A frame every ``every_ticks`` ticks (default 4: 31.25 fps of robot time), written as it is drawn,
+so memory stays flat however long the run.  ``.mp4`` is H.264 (``yuv420p``, plays in a browser)
+through the ffmpeg that the ``imageio-ffmpeg`` wheel bundles; without it, OpenCV's ``mp4v``
+with a warning (browsers do not play that).  ``.gif`` is streamed through Pillow at half rate.
 """
 
 from __future__ import annotations
 
 import math
+import subprocess
+import tempfile
+import warnings
+from collections import deque
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 
 from ers7 import spec
-from ers7.errors import ConfigError
+from ers7.errors import ConfigError, Ers7Error
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+GIF_EVERY_FRAMES = 2  # GIFs get heavy (every frame whole, ~100 kB after LZW): half rate
+TRACK_POINTS = 2000  # trajectory points drawn (one every 8 ticks: the last 128 s)
 _PANEL_H = 320
+NO_H264 = ("no ffmpeg from imageio-ffmpeg: writing OpenCV's mp4v, which browsers do not play "
+           "(pip install imageio-ffmpeg for H.264)")
+
+
+class VideoError(Ers7Error):
+    """The video encoder failed (ffmpeg exited, OpenCV or Pillow could not write); the message
+    names the file."""
 
 
 def yuv_to_bgr(yuv: np.ndarray) -> np.ndarray:
-    """BT.601 full-range YUV (H, W, 3) uint8, as the camera renders it, to BGR for OpenCV."""
-    y = yuv[..., 0].astype(np.float32)
-    u = yuv[..., 1].astype(np.float32) - 128.0
-    v = yuv[..., 2].astype(np.float32) - 128.0
-    r = y + 1.402 * v
-    g = y - 0.344136 * u - 0.714136 * v
-    b = y + 1.772 * u
-    return np.clip(np.stack([b, g, r], axis=-1), 0, 255).astype(np.uint8)
+    """BT.601 full-range YUV (H, W, 3) uint8, as the camera renders it, to BGR for OpenCV.
+
+    OpenCV's YCrCb is the same full-range BT.601 in (Y, V, U) order.  It is within 1 level of the
+    rounded float formula (R = Y + 1.402 V', G = Y - 0.344136 U' - 0.714136 V', B = Y + 1.772 U')
+    over a grid of Y, U, V, and within 1 of the float code it replaced (which truncated) on 960
+    camera frames of the acquire scenario; 45 us a 208x160 frame instead of 170 us.
+    """
+    import cv2
+
+    ycrcb = np.empty_like(yuv)
+    cv2.mixChannels([yuv], [ycrcb], [0, 0, 1, 2, 2, 1])
+    return cv2.cvtColor(ycrcb, cv2.COLOR_YCrCb2BGR)
 
 
 class FieldView:
@@ -42,9 +62,10 @@ class FieldView:
         hl = geometry.spec.half_length_mm + geometry.spec.wall_thickness_mm + 250.0
         hw = geometry.spec.half_width_mm + geometry.spec.wall_thickness_mm + 250.0
         self.scale = (_PANEL_H - 20) / (2 * hw)
-        self.w_px = int(2 * hl * self.scale) + 20
+        w_px = int(2 * hl * self.scale) + 20
+        self.w_px = w_px + w_px % 2  # H.264 in yuv420p needs an even width: a column on the right
         self.h_px = _PANEL_H
-        self.cx, self.cy = self.w_px / 2, self.h_px / 2
+        self.cx, self.cy = w_px / 2, self.h_px / 2
         img = np.zeros((self.h_px, self.w_px, 3), np.uint8)
         img[:] = (40, 40, 40)
         col = geometry.colours
@@ -69,14 +90,21 @@ class FieldView:
     def px(self, p_mm) -> tuple[int, int]:
         return int(round(self.cx + p_mm[0] * self.scale)), int(round(self.cy - p_mm[1] * self.scale))
 
+    def px_array(self, points_mm) -> np.ndarray:
+        """``px`` of every point, as an (N, 2) int32 array (``np.rint`` rounds half to even, as
+        ``round`` does): 2,000 track points in 0.2 ms instead of 3.5 ms."""
+        p = np.asarray(points_mm, np.float64).reshape(-1, 2)
+        xy = np.column_stack([self.cx + p[:, 0] * self.scale, self.cy - p[:, 1] * self.scale])
+        return np.rint(xy).astype(np.int32)
+
     def draw(self, robot, ball, robot_track, ball_track, label: str) -> np.ndarray:
         import cv2
 
         img = self.background.copy()
         if len(ball_track) > 1:
-            cv2.polylines(img, [np.array([self.px(p) for p in ball_track], np.int32)], False, (0, 140, 255), 1)
+            cv2.polylines(img, [self.px_array(ball_track)], False, (0, 140, 255), 1)
         if len(robot_track) > 1:
-            cv2.polylines(img, [np.array([self.px(p) for p in robot_track], np.int32)], False, (255, 255, 0), 1)
+            cv2.polylines(img, [self.px_array(robot_track)], False, (255, 255, 0), 1)
         if ball is not None:
             cv2.circle(img, self.px(ball), max(2, int(42 * self.scale)), (0, 120, 255), -1)
         if robot is not None:
@@ -110,32 +138,233 @@ class OwnCamera:
                                     self.rng).yuv
 
 
+class VideoWriter:
+    """Writes equal-sized BGR uint8 frames to one file as they come; ``close()`` (idempotent)
+    finishes it.  Back ends fill ``_write`` and ``_finish``; ``frames`` counts frames in the file."""
+
+    codec = ""
+
+    def __init__(self, path: Path, width_px: int, height_px: int, fps: float) -> None:
+        self.path, self.width_px, self.height_px, self.fps = path, width_px, height_px, fps
+        self.frames = 0  # frames in the file so far
+        self.closed = False
+
+    def write(self, frame_bgr: np.ndarray) -> None:
+        """Append one frame; raises ``ValueError`` for a frame of another size, ``VideoError``
+        when the encoder fails."""
+        if self.closed:
+            raise VideoError(f"video {str(self.path)!r} is closed")
+        if frame_bgr.shape != (self.height_px, self.width_px, 3) or frame_bgr.dtype != np.uint8:
+            raise ValueError(f"video frame {frame_bgr.shape} {frame_bgr.dtype}: the video {str(self.path)!r} "
+                             f"is ({self.height_px}, {self.width_px}, 3) uint8")
+        if self._write(np.ascontiguousarray(frame_bgr)):
+            self.frames += 1
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self._finish()
+
+    def __enter__(self) -> "VideoWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _write(self, frame_bgr: np.ndarray) -> bool:  # True: the frame went into the file
+        raise NotImplementedError
+
+    def _finish(self) -> None:
+        raise NotImplementedError
+
+
+class FfmpegH264Writer(VideoWriter):
+    """H.264 MP4 (``libx264``, ``yuv420p``, ``+faststart``: plays in a browser): raw BGR frames piped
+    to the ffmpeg binary that ``imageio-ffmpeg`` ships.  The pipe blocks when ffmpeg is behind, so
+    at most a pipe buffer and x264's lookahead are held."""
+
+    codec = "h264"
+
+    def __init__(self, path: Path, width_px: int, height_px: int, fps: float, ffmpeg_exe: str) -> None:
+        super().__init__(path, width_px, height_px, fps)
+        if width_px % 2 or height_px % 2:
+            raise ValueError(f"H.264 video {str(path)!r}: {width_px}x{height_px} px, both must be even")
+        rate = Fraction(fps).limit_denominator(1000)
+        self._log = tempfile.TemporaryFile()  # a file, not a pipe: ffmpeg never blocks on its stderr
+        cmd = [ffmpeg_exe, "-hide_banner", "-loglevel", "error", "-y",
+               "-f", "rawvideo", "-pix_fmt", "bgr24", "-s", f"{width_px}x{height_px}",
+               "-r", f"{rate.numerator}/{rate.denominator}", "-i", "-",
+               # ultrafast at crf 28: 1.9 ms of CPU a frame and 2.4 kB (veryfast crf 23: 5.1 ms, 4.1 kB),
+               # 37 dB PSNR against veryfast crf 23; the encoder shares the 2 cores with the run
+               "-an", "-c:v", "libx264", "-preset", "ultrafast", "-crf", "28", "-pix_fmt", "yuv420p",
+               "-movflags", "+faststart", str(path)]
+        try:
+            self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
+        except OSError as e:
+            self._log.close()
+            raise VideoError(f"cannot start ffmpeg ({ffmpeg_exe}) for {str(path)!r}: {e}") from e
+        self._grow_pipe(width_px * height_px * 3)
+
+    def _grow_pipe(self, frame_bytes: int) -> None:
+        """Let the pipe hold a whole frame, up to Linux's default ceiling of 1 MiB (the pipe is
+        64 kB): a write then returns at once while ffmpeg keeps up, instead of waiting for ffmpeg
+        to be scheduled a dozen times a frame (the acquire video: 35 s -> 25 s)."""
+        import fcntl
+
+        try:
+            fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, min(frame_bytes, 1 << 20))
+        except (AttributeError, OSError):
+            pass  # not Linux, or a lower ceiling: the default pipe works, only with more waits
+
+    def _write(self, frame_bgr: np.ndarray) -> bool:
+        try:
+            self._proc.stdin.write(frame_bgr.data)
+        except (BrokenPipeError, ValueError) as e:
+            self.closed = True
+            self._stop()
+            raise VideoError(f"ffmpeg stopped writing {str(self.path)!r}: {self._stderr()}") from e
+        return True
+
+    def _finish(self) -> None:
+        if self._stop() != 0:
+            raise VideoError(f"ffmpeg failed to write {str(self.path)!r} (exit {self._proc.returncode}): "
+                             f"{self._stderr()}")
+        self._log.close()
+
+    def _stop(self) -> int:
+        try:
+            self._proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        try:
+            return self._proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            return self._proc.wait()
+
+    def _stderr(self) -> str:
+        self._log.seek(0)
+        text = self._log.read().decode(errors="replace").strip()
+        return text[-500:] or "no message"
+
+
+class OpenCvMp4vWriter(VideoWriter):
+    """OpenCV's MPEG-4 Part 2 (``mp4v``) MP4: the fallback without ``imageio-ffmpeg`` (this
+    opencv-python-headless has no H.264 encoder); desktop players show it, browsers do not."""
+
+    codec = "mp4v"
+
+    def __init__(self, path: Path, width_px: int, height_px: int, fps: float) -> None:
+        import cv2
+
+        super().__init__(path, width_px, height_px, fps)
+        self._vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width_px, height_px))
+        if not self._vw.isOpened():
+            raise VideoError(f"OpenCV cannot write MP4 to {str(path)!r}; try a .gif")
+
+    def _write(self, frame_bgr: np.ndarray) -> bool:
+        self._vw.write(frame_bgr)
+        return True
+
+    def _finish(self) -> None:
+        self._vw.release()
+
+
+class GifWriter(VideoWriter):
+    """Animated GIF, looping, every ``GIF_EVERY_FRAMES``-th frame, each quantised to its own
+    256-colour palette and written at once with Pillow's frame-by-frame GIF helpers
+    (``GifImagePlugin.getheader``/``getdata``); ``Image.save(save_all=True)`` would hold them all."""
+
+    codec = "gif"
+
+    def __init__(self, path: Path, width_px: int, height_px: int, fps: float) -> None:
+        super().__init__(path, width_px, height_px, fps)
+        self.duration_ms = int(1000 * GIF_EVERY_FRAMES / fps)
+        self._offered = 0
+        try:
+            self._fp = open(path, "wb")
+        except OSError as e:
+            raise VideoError(f"cannot write GIF {str(path)!r}: {e}") from e
+
+    def _write(self, frame_bgr: np.ndarray) -> bool:
+        import cv2
+        from PIL import GifImagePlugin, Image
+
+        self._offered += 1
+        if (self._offered - 1) % GIF_EVERY_FRAMES:
+            return False
+        im = Image.fromarray(cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2RGB)).quantize(256)
+        if self.frames == 0:  # its palette is the global one; later frames carry their own
+            header, _ = GifImagePlugin.getheader(im, info={"loop": 0, "duration": self.duration_ms})
+            chunks = header + GifImagePlugin.getdata(im, duration=self.duration_ms)
+        else:
+            chunks = GifImagePlugin.getdata(im, duration=self.duration_ms, include_color_table=True)
+        for c in chunks:
+            self._fp.write(c)
+        return True
+
+    def _finish(self) -> None:
+        self._fp.write(b";")  # the GIF trailer
+        self._fp.close()
+
+
+def check_video_path(path: str | Path) -> Path:
+    """``path`` as a ``Path``; raises ``ConfigError`` unless its extension is one of ``VIDEO_SUFFIXES``."""
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ConfigError(f"video file {str(path)!r}: extension must be one of {', '.join(VIDEO_SUFFIXES)}")
+    return path
+
+
+def open_video(path: str | Path, width_px: int, height_px: int, fps: float) -> VideoWriter:
+    """The writer for ``path``'s extension (``VIDEO_SUFFIXES``); raises ``ConfigError`` for another.
+    An ``.mp4`` without ``imageio-ffmpeg`` falls back to ``mp4v`` with a ``RuntimeWarning``."""
+    path = check_video_path(path)
+    suffix = path.suffix.lower()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".gif":
+        return GifWriter(path, width_px, height_px, fps)
+    try:
+        import imageio_ffmpeg
+
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError) as e:
+        warnings.warn(f"{NO_H264} ({e})", RuntimeWarning, stacklevel=2)
+        return OpenCvMp4vWriter(path, width_px, height_px, fps)
+    return FfmpegH264Writer(path, width_px, height_px, fps, exe)
+
+
 class RunRecorder:
-    """Collects side-by-side frames during a run and writes the video and/or snapshot."""
+    """Draws side-by-side frames during a run, writes each to the video as it is drawn, and keeps
+    the last for the snapshot; a context manager, ``close()`` (idempotent) finishes both."""
 
     def __init__(self, geometry, *, video: str | Path | None = None, snapshot: str | Path | None = None,
                  every_ticks: int = 4) -> None:
-        if video is not None and Path(video).suffix.lower() not in VIDEO_SUFFIXES:
-            raise ConfigError(f"video file {str(video)!r}: extension must be one of {', '.join(VIDEO_SUFFIXES)}")
+        if video is not None:
+            check_video_path(video)
         if snapshot is not None and Path(snapshot).suffix.lower() != ".png":
             raise ConfigError(f"snapshot file {str(snapshot)!r} must end in .png")
         self.view = FieldView(geometry)
         self.video = Path(video) if video else None
         self.snapshot = Path(snapshot) if snapshot else None
         self.every_ticks = every_ticks
-        self.frames: list[np.ndarray] = []
+        self.fps = 1.0 / (spec.TICK_S * every_ticks)
+        self.writer: VideoWriter | None = None  # opened on the first frame, when its size is known
+        self.frames_drawn = 0  # side-by-side frames drawn (and offered to the video)
         self.last: np.ndarray | None = None
-        self._robot_track: list = []
-        self._ball_track: list = []
+        self._robot_track: deque = deque(maxlen=TRACK_POINTS)
+        self._ball_track: deque = deque(maxlen=TRACK_POINTS)
         self._camera = np.zeros((spec.CAMERA_HEIGHT_PX * 2, spec.CAMERA_WIDTH_PX * 2, 3), np.uint8)
+        self._camera_yuv: np.ndarray | None = None  # newest frame, converted only when a frame is drawn
+        self._closed = False
 
     def on_tick(self, tick: int, ground_truth: dict, camera_yuv: np.ndarray | None, label: str) -> None:
-        """Note this tick; ``camera_yuv`` is the newest camera frame (None: keep the last)."""
+        """Note this tick; ``camera_yuv`` is the newest camera frame (None: keep the last), held as
+        it is and converted when the next frame is drawn."""
         import cv2
 
         if camera_yuv is not None:
-            self._camera = cv2.resize(yuv_to_bgr(camera_yuv), (spec.CAMERA_WIDTH_PX * 2, spec.CAMERA_HEIGHT_PX * 2),
-                                      interpolation=cv2.INTER_NEAREST)
+            self._camera_yuv = camera_yuv
         r, b = ground_truth.get("robot"), ground_truth.get("ball")
         robot = (r["x_mm"], r["y_mm"], r["heading_rad"]) if r else None
         ball = (b["x_mm"], b["y_mm"]) if b else None
@@ -146,37 +375,43 @@ class RunRecorder:
                 self._ball_track.append(ball)
         if tick % self.every_ticks:
             return
-        top = self.view.draw(robot, ball, self._robot_track[-2000:], self._ball_track[-2000:],
+        if self._camera_yuv is not None:
+            self._camera = cv2.resize(yuv_to_bgr(self._camera_yuv),
+                                      (spec.CAMERA_WIDTH_PX * 2, spec.CAMERA_HEIGHT_PX * 2),
+                                      interpolation=cv2.INTER_NEAREST)
+            self._camera_yuv = None
+        top = self.view.draw(robot, ball, self._robot_track, self._ball_track,
                              f"t={tick * spec.TICK_S:6.2f} s  {label}")
         frame = np.concatenate([self._camera, top], axis=1)
         self.last = frame
+        self.frames_drawn += 1
         if self.video is not None:
-            self.frames.append(frame)
+            if self.writer is None:
+                self.writer = open_video(self.video, frame.shape[1], frame.shape[0], self.fps)
+            self.writer.write(frame)
 
     def close(self) -> dict:
+        """Finish the video and write the snapshot; returns the report's video keys (``{}`` when
+        called again)."""
         import cv2
 
+        if self._closed:
+            return {}
+        self._closed = True
         out = {}
+        if self.writer is not None:
+            self.writer.close()
+            out.update(video=str(self.video), video_frames=self.writer.frames, video_codec=self.writer.codec)
+            if self.writer.codec == "mp4v":
+                out["video_warning"] = NO_H264
         if self.snapshot is not None and self.last is not None:
             self.snapshot.parent.mkdir(parents=True, exist_ok=True)
             cv2.imwrite(str(self.snapshot), self.last)
             out["snapshot"] = str(self.snapshot)
-        if self.video is not None and self.frames:
-            self.video.parent.mkdir(parents=True, exist_ok=True)
-            fps = 1.0 / (spec.TICK_S * self.every_ticks)
-            if self.video.suffix.lower() == ".mp4":
-                h, w = self.frames[0].shape[:2]
-                vw = cv2.VideoWriter(str(self.video), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-                if not vw.isOpened():
-                    raise ConfigError(f"OpenCV cannot write MP4 to {str(self.video)!r}; try a .gif")
-                for f in self.frames:
-                    vw.write(f)
-                vw.release()
-            else:
-                from PIL import Image
-
-                imgs = [Image.fromarray(f[..., ::-1]) for f in self.frames[::2]]  # GIFs get heavy: half rate
-                imgs[0].save(self.video, save_all=True, append_images=imgs[1:], duration=int(2000 / fps), loop=0)
-            out["video"] = str(self.video)
-            out["video_frames"] = len(self.frames)
         return out
+
+    def __enter__(self) -> "RunRecorder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
