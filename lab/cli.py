@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
+import os
 import sys
 from pathlib import Path
 
@@ -40,6 +42,36 @@ from vision.cli import add_vision_command
 #: The shipped posture scenario: what ``ers7 sim`` and ``ers7 robot`` run when given none.
 DEFAULT_SCENARIO = str(SCENARIOS_DIR / "posture.toml")
 BUS_HELP = f"bus URL (default {DEFAULT_BUS_URL}); valid forms: {'; '.join(VALID_FORMS)}"
+
+
+def _count(text: str) -> int:
+    """An argparse type: an integer >= 0 (a seed, a count); the error names the value."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return v
+
+
+def _positive_count(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    v = _count(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return v
+
+
+def _seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds > 0 (``nan`` would wait for ever)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of seconds > 0")
+    return v
 
 
 def _emit(report: dict, as_json: bool) -> None:
@@ -162,7 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario with body and runtime in this process")
     p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/posture.toml")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
-    p.add_argument("--seed", type=int, default=0, help="seed of every random generator (default 0)")
+    p.add_argument("--seed", type=_count, default=0, help="seed of every random generator (default 0)")
     p.add_argument("--realtime", action="store_true", help="tick on the wall clock instead of lockstep")
     p.add_argument("--record", metavar="FILE", help="write the bus traffic as a python-can log (.log, .asc, .blf)")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
@@ -175,11 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help="scenario TOML for the world side (default: the shipped posture scenario)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_count, default=0)
     p.add_argument("--realtime", action="store_true")
-    p.add_argument("--ticks", type=int, help="stop after this many ticks (default: the scenario's limit)")
-    p.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the runtime (s)")
-    p.add_argument("--lockstep-timeout-s", type=float, default=2.0,
+    p.add_argument("--ticks", type=_positive_count, help="stop after this many ticks (default: the scenario's limit)")
+    p.add_argument("--wait-s", type=_seconds, default=30.0, help="how long to wait for the runtime (s)")
+    p.add_argument("--lockstep-timeout-s", type=_seconds, default=2.0,
                    help="lockstep: wall seconds to wait for a buffer's BufferDone before counting its frames missing "
                         "(default 2; raise it on slow or emulated machines)")
     p.add_argument("--json", action="store_true")
@@ -189,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help="scenario TOML for the robot side (default: the shipped posture scenario)")
-    p.add_argument("--max-wall-s", type=float, default=None, help="give up after this many wall seconds")
+    p.add_argument("--max-wall-s", type=_seconds, default=None, help="give up after this many wall seconds")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_robot)
@@ -209,30 +241,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed and quality benchmarks (results: benchmarks/RESULTS.md)")
     bench = p.add_subparsers(dest="bench_command", required=True)
     q = bench.add_parser("bus", help="lockstep ticks per second over the bus")
-    q.add_argument("--ticks", type=int, default=5000)
+    q.add_argument("--ticks", type=_positive_count, default=5000)
     q.add_argument("--vcan", default="auto", choices=("auto", "yes", "no"),
                    help="also measure over socketcan:vcan0 (auto: if it exists)")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_bus)
     q = bench.add_parser("motion", help="cost per 8 ms tick: gait + bus + servos + body + physics")
-    q.add_argument("--ticks", type=int, default=3000)
+    q.add_argument("--ticks", type=_positive_count, default=3000)
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_motion)
 
     q = bench.add_parser("trial", help="robot seconds per wall second of acquisition trials, whole stack")
-    q.add_argument("--trials", type=int, default=4)
-    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--trials", type=_positive_count, default=4)
+    q.add_argument("--seed", type=_count, default=0)
     q.add_argument("--no-profile", action="store_true", help="skip the profiled run that gives cost shares")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_trial)
 
     q = bench.add_parser("landing", help="where acquisition lands: the seeds' initial vs learned policies")
-    q.add_argument("--trials", type=int, default=24, help="trials per policy and seed (default 24)")
+    q.add_argument("--trials", type=_positive_count, default=24, help="trials per policy and seed (default 24)")
     q.add_argument("--seeds", default="1,2,3,4", help="trial seeds, comma-separated (default 1,2,3,4)")
     q.add_argument("--sensor", default="head_tilt", choices=("head_tilt", "chest_ir"),
                    help="capture sensor: head_tilt compares seed 000's policies, chest_ir seed 001's")
     q.add_argument("--gait", default="kohl_stone_learned", help="gait TOML or shipped name")
-    q.add_argument("--robots", type=int, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--robots", type=_positive_count, default=2, help="simulated robots (processes) in parallel")
     q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landing)
@@ -241,15 +273,15 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")
     q.add_argument("--trials", type=int, default=3, help="acquisition trials per evaluation (default 3)")
     q.add_argument("--robots", type=int, default=2, help="robots in the pool (default 2)")
-    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--seed", type=_count, default=0)
     q.add_argument("--ray", default="auto", choices=("auto", "yes", "no"), help="also on a local Ray cluster")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_pool)
 
     q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
-    q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--seeds", type=int, default=5, help="seeds per speed figure")
-    q.add_argument("--random", type=int, default=30, help="random gaits from the policy bounds")
+    q.add_argument("--seed", type=_count, default=0)
+    q.add_argument("--seeds", type=_positive_count, default=5, help="seeds per speed figure")
+    q.add_argument("--random", type=_count, default=30, help="random gaits from the policy bounds")
     q.add_argument("--png", default="benchmarks/landscape.png", help="where to write the sweep plot")
     q.add_argument("--quick", action="store_true", help="a small smoke version")
     q.add_argument("--json", action="store_true")
@@ -270,7 +302,9 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     one_core_per_robot()
     try:
-        return a.func(a)
+        rc = a.func(a)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at interpreter exit
+        return rc
     except ConfigError as e:
         print(f"ers7: error: {e}", file=sys.stderr)
         return 2
@@ -280,6 +314,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ers7: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`ers7 run ... | head`): not an error of ours; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":
