@@ -121,7 +121,7 @@ class VirtualERS7:
         self._own_bus = own_bus
         self._closed = False
         self._commands: dict[int, tuple] = {}  # frame tick -> setpoints received for it
-        self._late_buffer_seen: set[int] = set()  # fill ticks of buffers already counted late
+        self._last_late_buffer = -1  # first frame of the last buffer counted late (frames come in order)
         self._samples: list[tuple[tuple, tuple]] = []  # (JointState, Sensors) values since the last Sync
         self._buffer_done = False
         self._published_walls: dict[int, float] = {}  # real time: Sync tick -> wall time it was sent
@@ -223,8 +223,8 @@ class VirtualERS7:
                 # newest setpoint if the frame playing now has none of its own
                 self.stats.late_commands += 1
                 first = frame - frame % spec.FRAMES_PER_BUFFER
-                if first not in self._late_buffer_seen:
-                    self._late_buffer_seen.add(first)
+                if first != self._last_late_buffer:
+                    self._last_late_buffer = first
                     self.stats.late_buffers += 1
                 if self.clock == "realtime" and self.tick not in self._commands:
                     self._commands[self.tick] = values[1:]

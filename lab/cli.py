@@ -18,7 +18,6 @@ import logging
 import math
 import os
 import sys
-from pathlib import Path
 
 import learner.cli as learner_cli
 import lab.tasks  # noqa: F401  (registers the robot learning tasks with the learner)

@@ -17,7 +17,7 @@ import time
 
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
-from lab.tasks import AcquisitionTask
+import lab.tasks  # noqa: F401  (registers the robot tasks, among them "acquisition")
 from learner.evaluate import make_evaluator
 from learner.tasks import TaskSpec
 
@@ -61,5 +61,5 @@ def bench_pool(evaluations: int = 8, trials: int = 3, robots: int = 2, seed: int
         r["efficiency"] = round(one / (r["robots"] * r["wall_s"]), 3) if r["wall_s"] > 0 else None
         r["same_scores_as_inline"] = r["scores"] == runs[0]["scores"]
     return {"evaluations": evaluations, "trials_per_evaluation": trials, "robots": robots,
-            "task": AcquisitionTask.__name__, "runs": runs, "target_efficiency": 0.8,
+            "task": spec.name, "runs": runs, "target_efficiency": 0.8,
             "machine": machine()}
