@@ -10,7 +10,10 @@ Scores (JSON keys): ``ball_recall`` (ball recognised in frames where >= 30 of it
 visible), ``ball_false_positive_rate`` (a ball reported in frames where none of it is visible),
 ``ball_distance_median_rel_error`` (true distance <= 2 m), ``ball_bearing_median_error_deg``,
 ``beacon_id_accuracy`` (frames where a whole beacon is visible: every such beacon named and no
-wrong name), ``ms_per_frame`` (render + classify + segment + recognise, one core), each also
+wrong name), ``beacon_distance_median_rel_error`` and ``beacon_distance_median_signed_rel_error``
+(each whole beacon that was named: perceived distance against the true one from the body
+centre to the beacon's axis; signed < 0 reads short), ``beacon_bearing_median_error_deg``,
+``ms_per_frame`` (render + classify + segment + recognise, one core), each also
 split into ``standing`` and ``walking``.
 """
 
@@ -46,6 +49,10 @@ def score(records) -> dict:
     bea = [r for r in records if r["whole_beacons"]]
     ok = [r for r in bea if set(r["whole_beacons"]) <= set(r["beacon_names"])
           and set(r["beacon_names"]) <= set(r["visible_beacons"])]
+    # (perceived, true) distance and bearing of each whole beacon the recogniser named
+    bd = [(r["beacons"][k], r["beacon_truth"][k]) for r in bea for k in r["whole_beacons"] if k in r["beacons"]]
+    signed = [(p[0] - t[0]) / t[0] for p, t in bd]
+    bbrg = [abs(math.degrees(math.remainder(p[1] - t[1], 2 * math.pi))) for p, t in bd]
     return {
         "frames": len(records),
         "ball_frames_visible": len(seen),
@@ -57,6 +64,10 @@ def score(records) -> dict:
         "ball_bearing_median_error_deg": _median(brg),
         "beacon_frames_whole": len(bea),
         "beacon_id_accuracy": len(ok) / len(bea) if bea else None,
+        "beacon_distances_scored": len(bd),
+        "beacon_distance_median_rel_error": _median([abs(e) for e in signed]),
+        "beacon_distance_median_signed_rel_error": _median(signed),
+        "beacon_bearing_median_error_deg": _median(bbrg),
     }
 
 
@@ -86,6 +97,8 @@ def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = 
             "whole_beacons": [k for k in beacons if t[k].whole],
             "visible_beacons": [k for k in beacons if t[k].visible_px > 0],
             "beacon_names": [b.name for b in p.beacons],
+            "beacons": {b.name: (b.distance_mm, b.bearing_rad) for b in p.beacons},
+            "beacon_truth": {k: (t[k].distance_mm, t[k].bearing_rad) for k in beacons},
         })
         if len(timing) < timing_frames:
             timing.append((sampler.last_render_args, q))
@@ -124,7 +137,8 @@ def _cpu_model() -> str:
 
 TARGETS = {"ball_recall": (">=", 0.95), "ball_false_positive_rate": ("<=", 0.01),
            "ball_distance_median_rel_error": ("<=", 0.10), "ball_bearing_median_error_deg": ("<=", 2.0),
-           "beacon_id_accuracy": (">=", 0.95), "ms_per_frame": ("<=", 1.0)}
+           "beacon_id_accuracy": (">=", 0.95), "beacon_distance_median_rel_error": ("<=", 0.10),
+           "ms_per_frame": ("<=", 1.0)}
 
 
 def format_report(res: dict) -> str:

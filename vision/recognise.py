@@ -12,7 +12,8 @@
   world up from the camera pose when one is given (our addition; the 2004 code assumed the image
   vertical, which is what a rotated image from a shaking gait breaks), else the image vertical.
   Each beacon also reports its centroid offset from the image centre and its slope (seed 004's
-  M_d and M_theta: 90 degrees is upright).
+  M_d and M_theta: 90 degrees is upright).  Distance and bearing are of the beacon's axis from
+  the body centre (:func:`beacon_range`: the two bands' elevation angles and the camera pose).
 * **Goals**: large, dense yellow or sky-blue regions not used by a beacon; bearing from the
   centroid, distance from where the region's bottom meets the carpet.
 
@@ -31,7 +32,9 @@ from .geometry import CameraIntrinsics, CameraPose
 from .segment import Region, segment
 
 BALL_RADIUS_MM = 42.0
+#: What a beacon looks like (docs/field.md): two 100 mm colour bands on a 50 mm-radius cylinder.
 BEACON_BAND_MM = 100.0
+BEACON_RADIUS_MM = 50.0
 #: (upper colour, lower colour) -> beacon name: the field map (docs/field.md; pink on top on
 #: the left side of the field, +y).
 BEACON_IDS = {("pink", "yellow"): "beacon_yellow_left", ("yellow", "pink"): "beacon_yellow_right",
@@ -101,6 +104,37 @@ class Percepts:
     goals: tuple[GoalPercept, ...] = ()
     unpaired_beacon_bands: int = 0
     regions: dict = field(default_factory=dict, repr=False, compare=False)
+
+
+def beacon_range(pose: CameraPose, intr: CameraIntrinsics, upper_px, lower_px, centre_px) -> tuple[float, float]:
+    """(distance mm, bearing rad) of a beacon's axis from the body centre (robot frame), from its
+    band centroids' image points.
+
+    The band centres stand ``BEACON_BAND_MM`` apart, one above the other, so at horizontal range
+    rho from the camera their rays' elevation tangents differ by band / rho, whatever the
+    camera's height: rho = band / (tan e_upper - tan e_lower), each elevation from the camera
+    pose (head and body pitch included), so the camera's tilt cancels to first order.  The
+    centroids lie on the cylinder's visible face, whose depth averaged over the silhouette
+    (weighted by each column's projected width, cos theta) is the axis's less r pi / 4; the axis is
+    that much farther along the ray.  Then the point is moved from the camera to the body centre
+    -- the camera rides 150-230 mm ahead of it on the neck, which is what made the range read
+    8-25 % short when it was reported from the camera.  Raises nothing: rays that do not
+    diverge upward (a degenerate pair) fall back to the range from the image separation.
+    """
+    hi = pose.ray_robot(intr, *upper_px)
+    lo = pose.ray_robot(intr, *lower_px)
+    c = pose.ray_robot(intr, *centre_px)
+    t_hi = hi[2] / math.hypot(hi[0], hi[1])
+    t_lo = lo[2] / math.hypot(lo[0], lo[1])
+    ch = math.hypot(c[0], c[1])
+    if t_hi - t_lo > 1e-4:
+        rho = BEACON_BAND_MM / (t_hi - t_lo) + BEACON_RADIUS_MM * math.pi / 4
+    else:
+        f = 0.5 * (intr.fx_px + intr.fy_px)
+        rho = f * BEACON_BAND_MM / max(math.hypot(upper_px[0] - lower_px[0], upper_px[1] - lower_px[1]), 0.5)
+    x = float(pose.position_mm[0]) + rho * c[0] / ch
+    y = float(pose.position_mm[1]) + rho * c[1] / ch
+    return math.hypot(x, y), math.atan2(y, x)
 
 
 def _bearing_of(pose: CameraPose, intr: CameraIntrinsics, u: float, v: float) -> float:
@@ -237,11 +271,14 @@ class Recogniser:
         du = upper.centroid[0] - lower.centroid[0]
         dv = upper.centroid[1] - lower.centroid[1]
         slope = math.degrees(math.atan2(-dv, du))
-        # the two band centroids are one band height apart: range from their image separation
-        sep = math.hypot(du, dv)
-        f = 0.5 * (intr.fx_px + intr.fy_px)
-        dist = f * BEACON_BAND_MM / max(sep, 0.5)
-        bearing = _bearing_of(pose, intr, cu, cv) if pose is not None else math.atan2(intr.cx_px - cu, intr.fx_px)
+        if pose is None:
+            # no camera pose: the two band centroids are one band height apart, range from
+            # their image separation, from the camera
+            f = 0.5 * (intr.fx_px + intr.fy_px)
+            dist = f * BEACON_BAND_MM / max(math.hypot(du, dv), 0.5)
+            bearing = math.atan2(intr.cx_px - cu, intr.fx_px)
+        else:
+            dist, bearing = beacon_range(pose, intr, upper.centroid, lower.centroid, (cu, cv))
         return BeaconPercept(name, float(conf), dist, bearing, (cu, cv),
                              (cu - intr.cx_px, cv - intr.cy_px), slope)
 

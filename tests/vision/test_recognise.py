@@ -108,7 +108,32 @@ def test_beacon_identity_from_which_colour_is_on_top(rec, robot, pan, name):
     assert [b.name for b in p.beacons] == [name]
     b = p.beacons[0]
     assert abs(b.slope_deg - 90.0) < 5.0
-    assert abs(b.distance_mm - truth[name].distance_mm) / truth[name].distance_mm < 0.25
+    # from the body centre to the beacon's axis (it read 8-25 % short from the camera before)
+    assert abs(b.distance_mm - truth[name].distance_mm) / truth[name].distance_mm < 0.03
+    assert abs(math.remainder(b.bearing_rad - truth[name].bearing_rad, math.tau)) < math.radians(1.0)
+
+
+@pytest.mark.parametrize("axis,cam_z,pitch", [((1500.0, 300.0), 200.0, 0.25), ((2500.0, -900.0), 260.0, -0.1),
+                                              ((700.0, 100.0), 150.0, 0.0)])
+def test_beacon_range_recovers_the_axis_from_exact_band_points(axis, cam_z, pitch):
+    # a camera ahead of the body centre, pitched; the band centroids drawn where beacon_range
+    # says they lie (on the visible face, r pi / 4 in front of the axis, at 250 and 350 mm)
+    from vision.geometry import CameraIntrinsics
+    from vision.recognise import BEACON_RADIUS_MM, beacon_range
+
+    intr = CameraIntrinsics()
+    c, s = math.cos(pitch), math.sin(pitch)
+    R = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])  # columns: camera x, y, z (pitched down)
+    pose = CameraPose(np.array([170.0, 10.0, cam_z]), R)
+    cx, cy = pose.position_mm[:2]
+    d = np.array(axis) - (cx, cy)
+    face = np.array(axis) - BEACON_RADIUS_MM * math.pi / 4 * d / np.linalg.norm(d)
+    up = pose.project(intr, (*face, 350.0))
+    lo = pose.project(intr, (*face, 250.0))
+    mid = pose.project(intr, (*face, 300.0))
+    dist, brg = beacon_range(pose, intr, up[:2], lo[:2], mid[:2])
+    assert dist == pytest.approx(math.hypot(*axis), rel=1e-9)
+    assert brg == pytest.approx(math.atan2(axis[1], axis[0]), abs=1e-9)
 
 
 def test_the_shipped_field_shows_whole_beacons_and_30_cm_walls_would_hide_the_lower_band(rec):
