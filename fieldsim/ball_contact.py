@@ -11,6 +11,10 @@ hard turn or a kick tears it loose) and the head-tilt servo is blocked at the co
 seed 000 capture sensor).  A chin that comes down on the ball's top beyond its centre, the ball
 between the legs but short of the pocket, drags it back into the pocket: the pinch.  A ball that
 reaches the chest first is bumped away by pymunk (the torso is a pymunk shape).
+
+With ``journal`` on, :class:`BallContact` notes each contact as it begins (a
+:class:`ContactEvent`: which part, where the ball was relative to chest and midline, the head's
+angle and speed, the robot's speed) -- for tracing why trials fail; it changes nothing.
 """
 
 from __future__ import annotations
@@ -52,6 +56,38 @@ class HoldParams:
         check_fields(self, ("force_n", "release_mm", "lift_mm", "capture_speed_mm_s"), lo=0.0, lo_open=True)
 
 
+#: The parts a :class:`ContactEvent` names.  ``chin_capture``/``chin_pinch``/``head_push``: the
+#: head's first touch held, pinched or pushed the ball; ``foot``: a front foot pushed it;
+#: ``chest``: the ball reached the chest face (pymunk bounces it).
+CONTACT_PARTS = ("chin_capture", "chin_pinch", "head_push", "foot", "chest")
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """The ball's first touch of one robot part after a step without that touch (a trace record).
+
+    ``gap_mm``: the ball's surface ahead of the chest face (0 = touching it), ``lateral_mm``: its
+    centre left of the midline, both in the robot's horizontal frame; ``normal_z``: the upward
+    part of the contact normal from the part to the ball's centre (-1 = pressed straight down on
+    its top); ``tilt1_deg``/``tilt1_rate_deg_s``: the true neck tilt and its rate (negative =
+    coming down); ``robot_speed_mm_s``: the body's forward speed; ``ball_speed_mm_s``: the ball's
+    speed relative to the robot there.
+    """
+
+    time_s: float
+    part: str
+    gap_mm: float
+    lateral_mm: float
+    normal_z: float
+    tilt1_deg: float
+    tilt1_rate_deg_s: float
+    robot_speed_mm_s: float
+    ball_speed_mm_s: float
+
+    def to_dict(self) -> dict:
+        return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
 def _closest_on_segment(a, b, p):
     """Parameter t in [0, 1] and point on segment a-b closest to p (3-D tuples)."""
     ex, ey, ez = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -70,10 +106,11 @@ def pusher_positions(frame: BodyFrame, head_pose, feet_body_mm):
 
 class BallContact:
     """The ball against the robot's head and front feet, and the chin's hold on it (see the
-    module docstring).  ``captures`` and ``releases`` count the holds made and lost."""
+    module docstring).  ``captures`` and ``releases`` count the holds made and lost; with
+    ``journal`` on, ``events`` lists the :class:`ContactEvent` s (the world sets ``time_s``)."""
 
     def __init__(self, space: pymunk.Space, ball: Ball, robot: PlanarBody,
-                 params: HoldParams = HoldParams()) -> None:
+                 params: HoldParams = HoldParams(), journal: bool = False) -> None:
         self.params = params
         self._space = space
         self._ball = ball
@@ -85,6 +122,11 @@ class BallContact:
         self._prev_pushers = None
         self.captures = 0
         self.releases = 0
+        self.journal = journal
+        self.events: list[ContactEvent] = []
+        self.time_s = 0.0
+        self._touching: set[str] = set()
+        self._prev_tilt1: float | None = None
 
     @property
     def held(self) -> bool:
@@ -120,7 +162,14 @@ class BallContact:
                     or d_head > reach + self.params.lift_mm):
                 self.release(servos)
         if prev is None:
+            self._prev_tilt1 = tilt1_rad
             return
+        touching: set[str] = set()
+        if self.journal:
+            fx, fy = self._robot.to_robot_frame(bx, by)
+            if (fx - r - shape.TORSO_FRONT_MM <= 0.5
+                    and abs(fy) <= shape.TORSO_HALF_WIDTH_MM + r):
+                touching.add("chest")
         if self._hold_joint is None and d_head < reach:
             n = ((centre[0] - qh[0]) / d_head, (centre[1] - qh[1]) / d_head, (centre[2] - qh[2]) / d_head)
             fx, fy = self._robot.to_robot_frame(*self._ball.body.position)
@@ -132,9 +181,15 @@ class BallContact:
                 rvx, rvy = self._body.velocity_at_world_point((bx, by))
                 vbx, vby = self._ball.body.velocity
                 in_pocket = math.hypot(vbx - rvx, vby - rvy) <= self.params.capture_speed_mm_s
+            pinches = not (in_pocket and on_top) and on_top and self._pinches(n, gap, fy)
+            if self.journal:  # noted before the contact acts, so the record is of its start
+                touching.add("head")
+                if "head" not in self._touching:
+                    part = "chin_capture" if in_pocket and on_top else "chin_pinch" if pinches else "head_push"
+                    self._note(part, n[2], tilt1_rad, dt_s)
             if in_pocket and on_top:
                 self._capture(servos, tilt1_rad)
-            elif on_top and self._pinches(n, gap, fy):
+            elif pinches:
                 self._pinch(n, reach - d_head, gap)
             else:
                 pa, pb = prev[0], prev[1]
@@ -146,7 +201,30 @@ class BallContact:
             d = math.dist(foot, (bx, by, r))
             if 0 < d < rf:
                 n = ((bx - foot[0]) / d, (by - foot[1]) / d, (r - foot[2]) / d)
+                if self.journal:
+                    touching.add("foot")
+                    if "foot" not in self._touching:
+                        self._note("foot", n[2], tilt1_rad, dt_s)
                 self._push(n, tuple((foot[i] - foot_prev[i]) / dt_s for i in range(3)), rf - d)
+        if self.journal:
+            if "chest" in touching and "chest" not in self._touching:
+                self._note("chest", 0.0, tilt1_rad, dt_s)
+            self._touching = touching
+        self._prev_tilt1 = tilt1_rad
+
+    def _note(self, part: str, normal_z: float, tilt1_rad: float, dt_s: float) -> None:
+        """Journal the start of a contact (see :class:`ContactEvent`)."""
+        bx, by = self._ball.body.position
+        fx, fy = self._robot.to_robot_frame(bx, by)
+        c, s = math.cos(self._body.angle), math.sin(self._body.angle)
+        vx, vy = self._body.velocity
+        rvx, rvy = self._body.velocity_at_world_point((bx, by))
+        vbx, vby = self._ball.body.velocity
+        rate = 0.0 if self._prev_tilt1 is None else (tilt1_rad - self._prev_tilt1) / dt_s
+        self.events.append(ContactEvent(
+            self.time_s, part, fx - self._ball.radius_mm - shape.TORSO_FRONT_MM, fy, normal_z,
+            math.degrees(tilt1_rad), math.degrees(rate), vx * c + vy * s,
+            math.hypot(vbx - rvx, vby - rvy)))
 
     def _pinches(self, n, gap_mm: float, lateral_mm: float) -> bool:
         """The chin on the ball's top beyond its centre, the ball between the legs: a pinch."""

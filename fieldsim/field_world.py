@@ -145,6 +145,7 @@ class FieldWorld(World):
         self.field.step(dt_s)
         self.battery.drain(dt_s)
         self._time_s += dt_s
+        self.contact.time_s = self._time_s
 
     # --- sensing -----------------------------------------------------------------------------
     def ray_mm(self, origin_body, dir_body, max_mm: float) -> float | None:

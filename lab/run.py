@@ -51,8 +51,11 @@ def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
                  record: str | Path | None = None, max_ticks: int | None = None,
                  gait: str | Path | None = None, video: str | Path | None = None,
-                 snapshot: str | Path | None = None) -> dict:
-    """Run a scenario with both sides in this process; returns the JSON-ready report."""
+                 snapshot: str | Path | None = None, observer=None) -> dict:
+    """Run a scenario with both sides in this process; returns the JSON-ready report.
+
+    ``observer(node, world, controller)``, if given, is called after every lockstep command
+    buffer (a lab-side tracer; it may read ground truth, the robot never does)."""
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
 
@@ -112,6 +115,8 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
                 tick = node.tick
                 lockstep_buffer(node, link, poll_s, recorder=rec)
+                if observer is not None:
+                    observer(node, world, controller)
                 if viewer is not None:
                     if camera is not None:
                         yuv = camera.last.yuv if camera.last is not None and camera.frames else None
