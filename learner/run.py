@@ -34,9 +34,12 @@ from typing import Any
 
 import numpy as np
 
+from ers7.files import atomic_write
+
 from .errors import CheckpointError, ConfigError
 from .evaluate import Evaluation, make_evaluator
 from .optimiser import Optimiser, make_optimiser, optimiser_class, restore_optimiser
+from .records import QUARANTINE_NAME, EvaluationLog, Entry, read_evaluations
 from .space import PolicySpace
 from .tasks import TaskSpec
 
@@ -155,34 +158,58 @@ class RunResult:
 
 # --- files -------------------------------------------------------------------------------------
 
+# Every name the run writes; each must be a regular file when present (a folder there is refused).
+_RUN_FILES = ("config.json", "evaluations.jsonl", QUARANTINE_NAME, "checkpoint.json", "checkpoint.prev.json",
+              "curve.png", "summary.md")
+
+
+def _check_folder(run_dir: Path) -> None:
+    """Refuse a run folder whose file names are taken by something that is not a file."""
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ConfigError(f"run folder {run_dir} is not a folder")
+    for name in _RUN_FILES:
+        p = run_dir / name
+        if (p.exists() or p.is_symlink()) and not p.is_file():
+            kind = "a folder" if p.is_dir() else "not a regular file"
+            raise ConfigError(f"{p} is {kind}; move it away and run again")
+
 
 def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    # fsync the directory so the rename itself survives a power cut.
-    fd = os.open(path.parent, os.O_RDONLY)
     try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+        atomic_write(path, text)
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot write ({e.strerror})") from e
 
 
 def _digest(payload: Mapping[str, Any]) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-def _write_checkpoint(run_dir: Path, run_id: str, iteration: int, opt: Optimiser) -> None:
-    payload = {"format": CHECKPOINT_FORMAT, "version": 1, "run_id": run_id, "iteration": iteration,
-               "optimiser": opt.state()}
+# What the optimiser was told, by iteration: [{"policy": {...}, "score": s}, ...] per candidate.
+Told = dict[int, list[dict[str, Any]]]
+
+
+def _write_checkpoint(run_dir: Path, run_id: str, iteration: int, opt: Optimiser, told: Told) -> None:
+    payload = {"format": CHECKPOINT_FORMAT, "version": 2, "run_id": run_id, "iteration": iteration,
+               "optimiser": opt.state(), "told": {str(k): v for k, v in sorted(told.items())}}
     doc = {**payload, "sha256": _digest(payload)}
     cur = run_dir / "checkpoint.json"
     if cur.exists():
         os.replace(cur, run_dir / "checkpoint.prev.json")
     _atomic_write(cur, json.dumps(doc))
+
+
+def _read_told(doc: Mapping[str, Any], name: str) -> Told | None:
+    """The checkpoint's ledger of told batches; None for a version-1 checkpoint (none kept)."""
+    raw = doc.get("told")
+    if raw is None:
+        return None
+    try:
+        told = {int(k): [{"policy": {str(p): float(x) for p, x in c["policy"].items()}, "score": float(c["score"])}
+                         for c in v] for k, v in raw.items()}
+    except (AttributeError, KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"{name}: malformed ledger of told evaluations ({e})") from e
+    return told
 
 
 def _read_checkpoint(path: Path, run_id: str) -> dict[str, Any]:
@@ -200,10 +227,14 @@ def _read_checkpoint(path: Path, run_id: str) -> dict[str, Any]:
         raise CheckpointError(f"{path.name}: corrupt (content digest mismatch)")
     if doc.get("run_id") != run_id:
         raise CheckpointError(f"{path.name}: foreign (run {doc.get('run_id')!r}, this run is {run_id!r})")
+    it = doc.get("iteration")
+    if isinstance(it, bool) or not isinstance(it, int) or it < 0:
+        raise CheckpointError(f"{path.name}: iteration = {it!r} is not an integer ≥ 0")
     return doc
 
 
-def _load_checkpoint(run_dir: Path, run_id: str, log: Callable[[str], None]) -> tuple[int, Optimiser] | None:
+def _load_checkpoint(run_dir: Path, run_id: str,
+                     log: Callable[[str], None]) -> tuple[int, Optimiser, Told | None] | None:
     found = False
     errors = []
     for name in ("checkpoint.json", "checkpoint.prev.json"):
@@ -213,6 +244,7 @@ def _load_checkpoint(run_dir: Path, run_id: str, log: Callable[[str], None]) -> 
         found = True
         try:
             doc = _read_checkpoint(path, run_id)
+            told = _read_told(doc, name)
             opt = restore_optimiser(doc["optimiser"])
         except (CheckpointError, ConfigError) as e:
             log(f"refused {e}")
@@ -220,32 +252,61 @@ def _load_checkpoint(run_dir: Path, run_id: str, log: Callable[[str], None]) -> 
             continue
         if errors:
             log(f"using the previous good checkpoint {name} (iteration {doc['iteration']})")
-        return int(doc["iteration"]), opt
+        return int(doc["iteration"]), opt, told
     if found:
         raise CheckpointError("no usable checkpoint in " + str(run_dir) + ": " + "; ".join(errors))
     return None
 
 
-def read_evaluations(path: Path, *, repair: bool = False) -> list[Evaluation]:
-    """All complete records of an ``evaluations.jsonl``. A damaged tail (a line cut by a crash)
-    is dropped, and with ``repair`` cut from the file."""
-    if not path.exists():
-        return []
-    out: list[Evaluation] = []
-    good_bytes = 0
-    with open(path, "rb") as f:
-        for raw in f:
-            if not raw.endswith(b"\n"):
-                break
-            try:
-                out.append(Evaluation.from_json(json.loads(raw)))
-            except (ValueError, KeyError, TypeError):
-                break
-            good_bytes += len(raw)
-    if repair and good_bytes != path.stat().st_size:
-        with open(path, "r+b") as f:
-            f.truncate(good_bytes)
-    return out
+def _reconcile(evlog: EvaluationLog, told: Told, seeds: Callable[[int, int], tuple[int, ...]],
+               trials: int) -> tuple[dict[int, dict[int, list[Entry]]], list[tuple[int, int]]]:
+    """Check every good record against the run: its trial seeds must be this run's, and a record
+    of an iteration the optimiser was already told must carry the very policy and score it was
+    told. Quarantines the rest (and duplicates), and returns (records of the iterations still to
+    tell, by iteration and candidate; the told evaluations no record holds)."""
+    bad: dict[Entry, str] = {}
+    kept: dict[tuple[int, int], Entry] = {}
+    pending: dict[int, dict[int, list[Entry]]] = {}
+    for e in evlog.entries:
+        ev = e.ev
+        if len(ev.trial_seeds) != trials or ev.trial_seeds != seeds(ev.iteration, ev.candidate):
+            bad[e] = (f"trial seeds {list(ev.trial_seeds)} are not this run's for iteration {ev.iteration} "
+                      f"candidate {ev.candidate}")
+            continue
+        key = (ev.iteration, ev.candidate)
+        if ev.iteration in told:
+            batch = told[ev.iteration]
+            if ev.candidate >= len(batch) or dict(ev.policy) != batch[ev.candidate]["policy"] \
+                    or ev.score != batch[ev.candidate]["score"]:
+                bad[e] = "policy or score differs from what the optimiser was told (edited?)"
+            elif key in kept:
+                bad[e] = f"duplicate of line {kept[key].line}"
+            else:
+                kept[key] = e
+            continue
+        pending.setdefault(ev.iteration, {}).setdefault(ev.candidate, []).append(e)
+    evlog.quarantine(bad)
+    missing = [(i, c) for i, batch in sorted(told.items()) for c in range(len(batch))
+               if (i, c) not in kept]
+    return pending, missing
+
+
+def _match_batch(evlog: EvaluationLog, entries: Mapping[int, list[Entry]],
+                 batch: list[Mapping[str, float]]) -> dict[int, Evaluation]:
+    """The records of this iteration that hold the asked policy (one per candidate); the others
+    are quarantined, so no candidate is left with two records."""
+    done: dict[int, Evaluation] = {}
+    bad: dict[Entry, str] = {}
+    for c, es in entries.items():
+        for e in es:
+            if c >= len(batch) or dict(e.ev.policy) != dict(batch[c]):
+                bad[e] = f"policy is not the one the optimiser asked for iteration {e.ev.iteration} candidate {c}"
+            elif c in done:
+                bad[e] = "duplicate of an earlier record of this candidate"
+            else:
+                done[c] = e.ev
+    evlog.quarantine(bad)
+    return done
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -253,6 +314,26 @@ def read_evaluations(path: Path, *, repair: bool = False) -> list[Evaluation]:
 
 def _stderr(msg: str) -> None:
     print(f"ers7 learn: {msg}", file=sys.stderr)
+
+
+def _refill(evaluator, evlog: EvaluationLog, told: Told, missing: list[tuple[int, int]],
+            log: Callable[[str], None]) -> None:
+    """Re-evaluate the told evaluations that no good record holds (cut, damaged or edited), with
+    their own policy and trial seeds, so the folder again holds every one."""
+    by_iter: dict[int, set[int]] = {}
+    for i, c in missing:
+        by_iter.setdefault(i, set()).add(c)
+    log(f"re-evaluating {len(missing)} told evaluation(s) that no good record holds: "
+        + ", ".join(f"iteration {i} candidate {c}" for i, c in missing))
+    for i, cands in sorted(by_iter.items()):
+        batch = [b["policy"] for b in told[i]]
+        # the candidates that have a record are not run again: the evaluator reuses a placeholder
+        done = {c: Evaluation(i, c, batch[c], (), (), told[i][c]["score"]) for c in range(len(batch)) if c not in cands}
+        for ev in evaluator.evaluate(batch, i, done=done, on_result=evlog.append):
+            if ev.candidate in cands and ev.score != told[i][ev.candidate]["score"]:
+                log(f"iteration {i} candidate {ev.candidate} re-evaluated to {ev.score!r}, but the optimiser was "
+                    f"told {told[i][ev.candidate]['score']!r}: the task is not deterministic")
+    evlog.sync()
 
 
 def run_learning(
@@ -274,12 +355,16 @@ def run_learning(
     run_id = config.run_id()
     space = config.resolved_space()
     cfg_path = run_dir / "config.json"
+    _check_folder(run_dir)
     if resume:
         if not cfg_path.exists():
             raise ConfigError(f"--resume {run_dir}: no config.json there")
     elif cfg_path.exists():
         raise ConfigError(f"run folder {run_dir} already holds a run; use --resume {run_dir}")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"run folder {run_dir}: cannot create ({e.strerror})") from e
     if not resume:
         _atomic_write(cfg_path, json.dumps(
             {"format": RUN_FORMAT, "run_id": run_id, "config": config.to_json(), "space": space.to_json()},
@@ -287,21 +372,21 @@ def run_learning(
 
     loaded = _load_checkpoint(run_dir, run_id, log) if resume else None
     if loaded is None:
-        iteration = 0
+        iteration, told = 0, {}
         options = dict(config.optimiser_options)
         # nevergrad plans for a budget: default it to the run's, unless the config sets one.
         if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
             options.setdefault("budget", config.budget_evaluations)
         opt = make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), options)
-        _write_checkpoint(run_dir, run_id, iteration, opt)
+        _write_checkpoint(run_dir, run_id, iteration, opt, told)
     else:
-        iteration, opt = loaded
+        iteration, opt, told = loaded
         log(f"resumed at iteration {iteration} ({opt.evaluations} evaluations)")
+        if told is None:
+            log("the checkpoint predates the ledger of told evaluations: records of earlier iterations "
+                "are not checked and a missing one is not re-evaluated")
+            told = {}
     jsonl = run_dir / "evaluations.jsonl"
-    cache: dict[int, dict[int, Evaluation]] = {}
-    for ev in read_evaluations(jsonl, repair=True):
-        if ev.iteration >= iteration:
-            cache.setdefault(ev.iteration, {})[ev.candidate] = ev
 
     from tqdm import tqdm
 
@@ -310,11 +395,13 @@ def run_learning(
                disable=not progress, file=sys.stderr, dynamic_ncols=True)
     current = math.nan
     with make_evaluator(backend, config.task, trials=config.trials_per_policy, run_seed=config.seed,
-                        robots=robots) as evaluator, open(jsonl, "a", encoding="utf-8") as out:
+                        robots=robots) as evaluator, EvaluationLog(jsonl, log=log) as evlog:
+        pending, missing = _reconcile(evlog, told, evaluator.seeds, config.trials_per_policy)
+        if missing:
+            _refill(evaluator, evlog, told, missing, log)
 
         def record(ev: Evaluation) -> None:
-            out.write(json.dumps(ev.to_json()) + "\n")
-            out.flush()
+            evlog.append(ev)
             bar.update(1)
 
         try:
@@ -322,22 +409,22 @@ def run_learning(
                 batch = opt.ask()
                 if opt.evaluations + len(batch) > config.budget_evaluations:
                     break
-                done = cache.pop(iteration, {})
-                bar.update(sum(1 for c in done if c < len(batch)))
+                done = _match_batch(evlog, pending.pop(iteration, {}), batch)
+                bar.update(len(done))
                 evs = evaluator.evaluate(batch, iteration, done=done, on_result=record)
                 scores = [e.score for e in evs]
                 opt.tell(batch, scores)
-                out.flush()
-                os.fsync(out.fileno())
+                evlog.sync()
+                told[iteration] = [{"policy": dict(p), "score": float(x)} for p, x in zip(batch, scores)]
                 iteration += 1
-                _write_checkpoint(run_dir, run_id, iteration, opt)
+                _write_checkpoint(run_dir, run_id, iteration, opt, told)
                 current = float(np.mean(scores))
                 best = opt.best()
                 bar.set_postfix(iter=iteration, best=f"{best[1]:.4g}" if best else "-", current=f"{current:.4g}")
         finally:
             bar.close()
 
-    evaluations = read_evaluations(jsonl)
+    evaluations = [e.ev for e in evlog.entries]
     best = opt.best()
     if best is None:
         raise ConfigError(f"budget_evaluations = {config.budget_evaluations}: smaller than one batch")

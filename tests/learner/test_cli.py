@@ -37,7 +37,7 @@ def test_learn_writes_the_run_folder(tmp_path, capsys):
         assert (run_dir / name).stat().st_size > 0, name
     lines = (run_dir / "evaluations.jsonl").read_text().splitlines()
     assert len(lines) == 40 and set(json.loads(lines[0])) == {
-        "iteration", "candidate", "policy", "trial_seeds", "trial_scores", "score"}
+        "iteration", "candidate", "policy", "trial_seeds", "trial_scores", "score", "sha256"}
     assert (run_dir / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| x00 | 1 |" in (run_dir / "summary.md").read_text()
     # Resuming a finished run changes nothing and succeeds.
