@@ -58,10 +58,6 @@ def encode_record(ev: Evaluation) -> str:
     return json.dumps({**payload, DIGEST_KEY: record_digest(payload)}, allow_nan=False) + "\n"
 
 
-def _no_constants(name: str) -> float:
-    raise RecordError(f"{name} is not a finite number")
-
-
 def _int(d: Mapping[str, Any], key: str) -> int:
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
@@ -84,7 +80,7 @@ def parse_record(raw: bytes) -> tuple[Evaluation, bool]:
     except UnicodeDecodeError as e:
         raise RecordError(f"not UTF-8 ({e.reason} at byte {e.start})") from e
     try:
-        d = json.loads(text, parse_constant=_no_constants)
+        d = json.loads(text)  # NaN and Infinity parse here; the field checks name and refuse them
     except json.JSONDecodeError as e:
         raise RecordError(f"not JSON ({e.msg} at column {e.colno})") from e
     if not isinstance(d, dict):
@@ -95,8 +91,6 @@ def parse_record(raw: bytes) -> tuple[Evaluation, bool]:
         raise RecordError("; ".join(([f"unknown keys {extra}"] if extra else [])
                                     + ([f"missing keys {missing}"] if missing else [])))
     digest = d.pop(DIGEST_KEY, None)
-    if digest is not None and (not isinstance(digest, str) or digest != record_digest(d)):
-        raise RecordError("digest mismatch: the record was edited or damaged")
     iteration, candidate = _int(d, "iteration"), _int(d, "candidate")
     policy = d["policy"]
     if not isinstance(policy, dict) or not policy:
@@ -112,6 +106,8 @@ def parse_record(raw: bytes) -> tuple[Evaluation, bool]:
     score = _number(d["score"], "score")
     if score != sum(scores) / len(scores):
         raise RecordError(f"score = {score!r} is not the mean of trial_scores {scores!r}")
+    if digest is not None and (not isinstance(digest, str) or digest != record_digest(d)):
+        raise RecordError("digest mismatch: the record was edited or damaged")
     return Evaluation(iteration, candidate, policy, tuple(seeds), tuple(scores), score), digest is not None
 
 
