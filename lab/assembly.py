@@ -42,6 +42,10 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
         world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
     if sc.kind == "walk":
         return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
+    if sc.kind == "steer-walk":
+        from lab import steer
+
+        return world, steer.make_driver(sc, world, rng)
     if sc.kind in ("acquire", "gait-trial"):
         from fieldsim.drivers import ExperimenterDriver
 
@@ -80,6 +84,10 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *
             ctl = GaitTrialController(t["gait"], percepts, config=GaitTrialConfig(**cfg))
         return ctl
 
+    if sc.kind == "steer-walk":
+        from lab import steer
+
+        return steer.make_controller(sc, gait, ring)
     if sc.kind == "posture":
         if gait is not None:
             raise ConfigError(f"--gait applies to walk scenarios; {sc.path} is a {sc.kind} scenario")
@@ -94,10 +102,12 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *
 def start_pose(sc: scenario_mod.Scenario, gait: str | Path | None = None):
     """Joint angles at tick 0: the scenario's start pose, or for a walk the gait's stance."""
     pose = scenario_mod.start_pose_rad(sc)
-    if pose is None and sc.kind in ("walk", "acquire", "gait-trial"):
+    if pose is None and sc.kind in ("walk", "acquire", "gait-trial", "steer-walk"):
+        from lab import steer
         from runtime.motion import MotionEngine
 
-        settings = scenario_mod.walk_settings if sc.kind == "walk" else scenario_mod.trial_settings
+        settings = {"walk": scenario_mod.walk_settings, "steer-walk": steer.steer_settings}.get(
+            sc.kind, scenario_mod.trial_settings)
         return MotionEngine(settings(sc, gait)["gait"]).step(0.0)
     return pose
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ers7.errors import ConfigError
 
-KINDS = ("posture", "walk", "acquire", "gait-trial")
+KINDS = ("posture", "walk", "acquire", "gait-trial", "steer-walk")
 WORLD_TYPES = ("empty", "field")
 WALK_KEYS = {"gait", "speed_fraction", "turn_deg", "stand_s"}
 TIMING_KEYS = {"start_line_x_mm", "finish_line_x_mm", "lane_y_mm", "traversals", "run_up_mm",
@@ -55,7 +55,7 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"scenario file {str(p)!r} is not valid TOML: {e}") from e
     _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing", "faults", "acquire",
-                       "gait_trial", "experimenter"}, str(p))
+                       "gait_trial", "experimenter", "steer", "steer_timing", "approach"}, str(p))
     sc = data.get("scenario")
     if not isinstance(sc, dict):
         raise ConfigError(f"{p}: missing [scenario] table")
@@ -94,6 +94,10 @@ def load_scenario(path: str | Path) -> Scenario:
                               f"(the robot finds its way by vision)")
         trial_settings(scenario)
         experimenter_settings(scenario)
+    elif kind == "steer-walk":
+        from lab import steer
+
+        steer.check(scenario)
     start_pose_rad(scenario)
     bus_faults(scenario)
     return scenario

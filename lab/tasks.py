@@ -1,39 +1,59 @@
 """Learning tasks on the simulated robot: what ``ers7 learn --task gait-speed|acquisition`` scores.
 
-Each evaluation is a whole scenario run through the stack -- bus, servos, body, field, and for
-acquisition the camera, vision and the Fig 3 behaviour -- with the trial seed the learner derives
-from (run seed, iteration, candidate, trial), so every evaluator back end gets the same numbers.
-The learner knows nothing of the robot: importing this module registers both tasks with
+Each evaluation is a whole scenario run through the stack -- bus, servos, body, field, and where
+the robot sees, the camera and vision -- with the trial seed the learner derives from (run seed,
+iteration, candidate, trial), so every evaluator back end gets the same numbers.  The learner
+knows nothing of the robot: importing this module registers both tasks with
 :func:`learner.tasks.register_task` (the ``ers7`` CLI imports it before ``ers7 learn`` runs), and
 worker processes find them again by the factory's import path, which the registry records.
 
-* ``gait-speed`` (space ``gait12``, seed 002): mean forward speed in mm/s over ``traversals``
-  walks between two lines, timed on ground truth (the experimenter's stopwatch); a fall or a
-  timeout scores 0 for that traversal.  The learner's gait12 names map onto the gait engine's;
-  values outside the gait engine's bounds are clamped to them (the engine refuses them otherwise).
+* ``gait-speed`` (space ``gait12``, seed 002), in mm/s, timed on ground truth (the
+  experimenter's stopwatch); a fall, a timeout or a missed gate scores 0 for that traversal.
+
+  - ``steer = true`` (the default, the L1 task of issue 11): each traversal starts with the
+    robot put down on the start line turned ``heading_offset_deg`` off the course axis (left and
+    right in turn); it steers itself back at ``target`` by vision with the acquisition walk's
+    law (``Walk.turn_deg`` = target bearing), and the watch stops at the finish line if it
+    passes the gate.  Score: course / time.  Why: ``docs/learner.md``, "how L1 keeps the gait
+    steerable" (scenario kind ``steer-walk``, :mod:`lab.steer`).
+  - ``steer = false``: seed 002's plain straight-line speed between two lines, blind (kind
+    ``walk``), exactly the task the seed 002 reproduction used.
+
+  The learner's gait12 space has the gait engine's units and bounds (a test checks), so a policy
+  becomes a :class:`runtime.motion.GaitParams` unchanged (:func:`gait_params`); values outside
+  the engine's bounds (possible only with ``[space.bounds]`` overrides) are clamped to them.
 * ``acquisition`` (space ``acquisition5`` for the head-tilt sensor, ``acquisition4`` for the chest
   IR; seeds 000/001): captures / trials, as the robot counts them from its own capture sensor.
+
+:func:`export_gait_file` writes a gait-speed run's incumbent as a gait file that ``--gait``
+accepts (``ers7 learn export RUN_DIR --gait out.toml``).
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import math
+import os
 import tempfile
-from collections.abc import Mapping
+import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 from ers7.errors import ConfigError
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
 from lab.run import run_scenario
+from lab.scenario import load_scenario
+from learner.cli import register_exporter
 from learner.space import get_space
 from learner.tasks import register_task, task_names
-from runtime.motion import PARAM_BOUNDS
+from runtime.motion import PARAM_BOUNDS, GaitParams
 
 _channels = itertools.count()
 
-#: learner gait12 name -> gait engine (runtime.motion.GaitParams) name
+#: learner gait12 name -> gait engine (runtime.motion.GaitParams) name; units are the same
 GAIT_NAMES = {
     "front_locus_height_mm": "front_locus_height_mm",
     "front_locus_x_mm": "front_locus_x_mm",
@@ -50,80 +70,200 @@ GAIT_NAMES = {
 }
 
 
-def gait_toml(policy: Mapping[str, float]) -> str:
-    """A gait file for a learner gait12 policy, clamped to the gait engine's bounds."""
-    lines = ["# written by lab.tasks for one learner evaluation", "[gait]"]
+# --- policies, gaits and gait files ----------------------------------------------------------
+
+
+def gait_params(policy: Mapping[str, float]) -> GaitParams:
+    """The gait of a learner gait12 policy (same units), clamped to the gait engine's bounds.
+
+    Raises ``ConfigError`` naming a missing or non-finite parameter.
+    """
+    values = {}
     for ours, theirs in GAIT_NAMES.items():
         if ours not in policy:
             raise ConfigError(f"gait policy has no {ours!r}")
-        b = PARAM_BOUNDS[theirs]
         v = float(policy[ours])
         if not math.isfinite(v):
             raise ConfigError(f"gait policy {ours} = {v!r} is not finite")
-        lines.append(f"{theirs} = {min(max(v, b.lo), b.hi)!r}")
-    return "\n".join(lines) + "\n"
+        b = PARAM_BOUNDS[theirs]
+        values[theirs] = min(max(v, b.lo), b.hi)
+    return GaitParams(**values)
+
+
+def gait_policy(gait: GaitParams) -> dict[str, float]:
+    """The learner gait12 policy of a gait (the inverse of :func:`gait_params` inside the bounds)."""
+    return {ours: float(getattr(gait, theirs)) for ours, theirs in GAIT_NAMES.items()}
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ConfigError(f"TOML value {v!r} is not finite")
+        return repr(v)  # shortest repr: reads back as the same float
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string (JSON's escapes are TOML's)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ConfigError(f"TOML value {v!r}: not a bool, number, string or list")
+
+
+def toml_text(doc: Mapping[str, Any], comments: Iterable[str] = ()) -> str:
+    """A TOML document from nested mappings of scalars (tables as ``[a.b]``), with ``comments``
+    as ``#`` lines at the top.  Raises ``ConfigError`` for a value TOML cannot hold."""
+    out = [f"# {c}".rstrip() for c in comments]
+
+    def table(prefix: str, d: Mapping[str, Any]) -> None:
+        scalars = [(k, v) for k, v in d.items() if not isinstance(v, Mapping)]
+        if prefix:
+            out.append(f"\n[{prefix}]")
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in scalars)
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                table(f"{prefix}.{k}" if prefix else k, v)
+
+    table("", doc)
+    return "\n".join(out).lstrip("\n") + "\n"
+
+
+def gait_file_text(gait: GaitParams, *, name: str, source: str = "", description: str = "",
+                   comments: Iterable[str] = ()) -> str:
+    """A gait file (``runtime.motion.load_gait`` reads it back to an equal ``GaitParams``)."""
+    meta = {"name": name}
+    if source:
+        meta["source"] = source
+    if description:
+        meta["description"] = description
+    meta["units"] = "mm, mm/deg (skew_multiplier), s, fraction"
+    return toml_text({**meta, "gait": gait.as_dict()}, comments)
+
+
+# --- the tasks ---------------------------------------------------------------------------------
 
 
 class _ScenarioTask:
     """Shared plumbing: a private temp folder and a fresh in-process bus channel per run (``local:``,
-    the project's copy-light in-process bus: the same frames as ``virtual:``, ~35 % more ticks/s)."""
+    the project's copy-light in-process bus: the same frames as ``virtual:``, ~35 % more ticks/s).
 
-    def __init__(self) -> None:
+    ``trial_log``, if given, is a JSON-lines file each trial appends ``{seed, score, robot_time_s,
+    wall_time_s}`` to -- the run's cost, for its report; it never reaches a score.
+    """
+
+    def __init__(self, trial_log: str = "") -> None:
         one_core_per_robot()  # a worker process is one robot on one core
         self._dir = tempfile.TemporaryDirectory(prefix="ers7-task-")
         self.dir = Path(self._dir.name)
+        self.trial_log = str(trial_log)
 
-    def _run(self, scenario_text: str, seed: int, **kw) -> dict:
+    def _run(self, scenario: Mapping[str, Any] | str, seed: int, **kw) -> dict:
         path = self.dir / "scenario.toml"
-        path.write_text(scenario_text)
+        path.write_text(scenario if isinstance(scenario, str) else toml_text(scenario))
         return run_scenario(path, bus_url=f"local:task{next(_channels)}", seed=int(seed), **kw)
+
+    def _log(self, seed: int, score: float, report: Mapping[str, Any]) -> None:
+        if not self.trial_log:
+            return
+        line = json.dumps({"seed": int(seed), "score": score, "robot_time_s": report.get("robot_time_s"),
+                           "wall_time_s": report.get("wall_time_s")}) + "\n"
+        # one short O_APPEND write per trial: lines from several robots do not interleave
+        fd = os.open(self.trial_log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line.encode())
+        finally:
+            os.close(fd)
 
     def close(self) -> None:
         self._dir.cleanup()
 
 
 class GaitSpeedTask(_ScenarioTask):
-    """Forward speed (mm/s) of a 12-D trot; see the module docstring."""
+    """Speed (mm/s) of a 12-D trot, steered (default) or straight; see the module docstring.
+
+    Options (units in the names): ``traversals`` per trial; ``start_line_x_mm`` /
+    ``finish_line_x_mm`` (the course); ``max_traversal_s``; with ``steer``: ``heading_offset_deg``
+    (the put-down's turn off the axis), ``gate_half_width_mm``, ``target`` (what the robot steers
+    at).  Raises ``ConfigError`` naming a bad option.
+    """
 
     def __init__(self, traversals: int = 1, start_line_x_mm: float = -1200.0, finish_line_x_mm: float = 300.0,
-                 max_traversal_s: float = 25.0) -> None:
-        super().__init__()
+                 max_traversal_s: float = 25.0, steer: bool = True, heading_offset_deg: float = 45.0,
+                 gate_half_width_mm: float = 400.0, target: str = "goal_yellow", trial_log: str = "") -> None:
+        if not isinstance(steer, bool):
+            raise ConfigError(f"task.steer = {steer!r}: must be true or false")
+        if isinstance(traversals, bool) or not isinstance(traversals, int) or traversals < 1:
+            raise ConfigError(f"task.traversals = {traversals!r}: must be a whole number >= 1")
+        super().__init__(trial_log)
         self.space = get_space("gait12")
-        self.scenario = f"""
-[scenario]
-name = "gait-speed-task"
-kind = "walk"
-max_robot_time_s = {traversals * (max_traversal_s + 5.0) + 10.0}
-[world]
-type = "field"
-robot = {{ x_mm = {start_line_x_mm - 300.0}, y_mm = 0.0, heading_deg = 0.0 }}
-[walk]
-stand_s = 0.5
-[timing]
-start_line_x_mm = {start_line_x_mm}
-finish_line_x_mm = {finish_line_x_mm}
-traversals = {int(traversals)}
-max_traversal_s = {max_traversal_s}
-max_attempts = {int(traversals)}
-"""
+        self.steer = steer
+        n = int(traversals)
+        if not steer:
+            # seed 002's straight walk, value for value the task the seed 002 reproduction ran
+            self.scenario = {
+                "scenario": {"name": "gait-speed-task", "kind": "walk",
+                             "max_robot_time_s": n * (max_traversal_s + 5.0) + 10.0},
+                "world": {"type": "field", "robot": {"x_mm": start_line_x_mm - 300.0, "y_mm": 0.0,
+                                                     "heading_deg": 0.0}},
+                "walk": {"stand_s": 0.5},
+                "timing": {"start_line_x_mm": start_line_x_mm, "finish_line_x_mm": finish_line_x_mm,
+                           "traversals": n, "max_traversal_s": max_traversal_s, "max_attempts": n},
+            }
+        else:
+            # room for the warm-up, every traversal to its timeout and a get-up after a fall
+            self.scenario = {
+                "scenario": {"name": "gait-speed-steer-task", "kind": "steer-walk",
+                             "max_robot_time_s": (n + 1) * (max_traversal_s + 20.0) + 10.0},
+                "world": {"type": "field", "camera": True},
+                "steer": {"target": target, "stand_s": 0.5},
+                "steer_timing": {"start_line_x_mm": start_line_x_mm, "finish_line_x_mm": finish_line_x_mm,
+                                 "heading_offset_deg": heading_offset_deg,
+                                 "gate_half_width_mm": gate_half_width_mm, "traversals": n,
+                                 "max_traversal_s": max_traversal_s, "max_attempts": n},
+            }
+        # Fail now, not on the first robot trial: the scenario's tables and numbers.
+        path = self.dir / "check.toml"
+        path.write_text(toml_text(self.scenario))
+        load_scenario(path)
+        if steer:
+            from fieldsim.steering import SteeredTraversalDriver
+
+            class _Field:  # the driver's checks need no field; it only places the robot
+                def place_robot(self, *pose) -> None:
+                    pass
+
+            import numpy as np
+
+            SteeredTraversalDriver(_Field(), np.random.default_rng(0), **self.scenario["steer_timing"])
+
+    def report(self, policy: Mapping[str, float], seed: int) -> dict:
+        """The whole ``ers7 run`` report of one trial of ``policy`` (trial seed ``seed``)."""
+        gait = self.dir / "gait.toml"
+        gait.write_text(gait_file_text(gait_params(policy), name="learner-policy",
+                                       source="lab.tasks, one learner evaluation"))
+        t0 = time.perf_counter()  # cost bookkeeping only; never reaches a score
+        r = self._run(self.scenario, seed, gait=gait)
+        r.setdefault("wall_time_s", round(time.perf_counter() - t0, 3))
+        return r
 
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
-        gait = self.dir / "gait.toml"
-        gait.write_text(gait_toml(policy))
-        r = self._run(self.scenario, seed, gait=gait)
+        r = self.report(policy, seed)
         speeds = r["traversal_speeds_mm_s"]
         n = len(r["traversal_outcomes"]) or 1
-        return float(sum(speeds) / n)  # failed traversals count as 0 mm/s
+        score = float(sum(speeds) / n)  # failed traversals count as 0 mm/s
+        self._log(seed, score, r)
+        return score
 
 
 class AcquisitionTask(_ScenarioTask):
     """Captures / trials of an acquisition policy (seed 000 Fig 3); see the module docstring."""
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
-                 trial_timeout_s: float = 60.0) -> None:
+                 trial_timeout_s: float = 60.0, trial_log: str = "") -> None:
         if capture_sensor not in ("head_tilt", "chest_ir"):
             raise ConfigError(f"capture_sensor {capture_sensor!r} is not valid; valid: head_tilt, chest_ir")
-        super().__init__()
+        super().__init__(trial_log)
         self.space = get_space("acquisition5" if capture_sensor == "head_tilt" else "acquisition4")
         base = (SCENARIOS_DIR / "acquire.toml").read_text()
         self._head = base.split("[acquire]")[0]
@@ -143,16 +283,74 @@ class AcquisitionTask(_ScenarioTask):
 
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)
-        return float(r["captures"]) / float(r["trials"])
+        score = float(r["captures"]) / float(r["trials"])
+        self._log(seed, score, r)
+        return score
+
+
+# --- export ------------------------------------------------------------------------------------
+
+
+def _command(config: Mapping[str, Any]) -> str:
+    """The ``ers7 learn`` command line that makes a run with this ``config.json`` configuration."""
+    task, opt = dict(config["task"]), dict(config["optimiser"])
+    parts = ["ers7 learn", "--task", str(task.pop("name"))]
+    for k, v in task.items():
+        parts += ["--task-option", f"{k}={json.dumps(v)}"]
+    parts += ["--optimiser", str(opt.pop("name"))]
+    for k, v in opt.items():
+        parts += ["--optimiser-option", f"{k}={json.dumps(v)}"]
+    parts += ["--budget", str(config["budget_evaluations"]), "--seed", str(config["seed"]),
+              "--trials", str(config["trials_per_policy"])]
+    return " ".join(parts)
+
+
+def export_gait_file(out: Path, policy: Mapping[str, float], run: Mapping[str, Any]) -> str:
+    """Write ``policy`` (a gait12 policy of the run described by ``run``) to the gait file ``out``.
+
+    ``run`` is what :func:`learner.cli.load_run_policy` returns beside the policy: the run folder,
+    its ``config.json``, which policy (``which``), evaluations, iterations, score and the
+    user's ``comments``.  Raises ``ConfigError`` when the run's space is not gait12 or ``out`` is
+    not a ``.toml`` path.  Returns a one-line message.
+    """
+    from runtime.motion import expected_speed_mm_s, load_gait
+
+    out = Path(out)
+    if out.suffix != ".toml":
+        raise ConfigError(f"--gait {out}: a gait file must end in .toml (--gait takes a path to one)")
+    space = run["space"]
+    if space.get("name") != "gait12":
+        raise ConfigError(f"run {run['run_dir']}: its policy space is {space.get('name')!r}, not 'gait12'; "
+                          f"only gait runs export as a gait file")
+    gait = gait_params(policy)
+    cfg = run["config"]
+    lines = [f"Exported by `ers7 learn export {run['run_dir']} --gait {out}`: the run's {run['which']} policy.",
+             f"  {_command(cfg)}",
+             f"seed {cfg['seed']}; {run['evaluations']} evaluations in {run['iterations']} iterations",
+             ]
+    if run.get("robot_time_s") is not None:
+        lines.append(f"robot time {run['robot_time_s']:.0f} s; wall time (sum over trials) {run['wall_time_s']:.0f} s")
+    if run.get("score") is not None:
+        lines.append(f"score in the run (noisy): {run['score']:.1f}")
+    lines.append(f"no-slip speed of the straight trot: {expected_speed_mm_s(gait):.0f} mm/s")
+    lines += list(run.get("comments") or ())
+    text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {run['run_dir']}", comments=lines)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text)
+    load_gait(tmp)  # what --gait will read: refuse to leave a file it cannot
+    os.replace(tmp, out)
+    return f"wrote {out} ({run['which']} of {run['run_dir']})"
 
 
 #: the robot tasks, registered with the learner from up here (it never names them itself)
 ROBOT_TASKS = {
-    "gait-speed": (GaitSpeedTask, "Forward speed (mm/s) of the seed 002 trot on the simulated ERS-7 "
-                                  "(traversals, start/finish lines)"),
+    "gait-speed": (GaitSpeedTask, "Speed (mm/s) of the seed 002 trot on the simulated ERS-7, steered from a "
+                                  "45 deg off-axis start (steer=false: straight; traversals, start/finish lines)"),
     "acquisition": (AcquisitionTask, "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 "
                                      "(trials, capture_sensor, gait)"),
 }
 for _name, (_factory, _description) in ROBOT_TASKS.items():
     if _name not in task_names():
         register_task(_name, _factory, _description)
+register_exporter("gait", export_gait_file, "write the policy as a gait file that --gait accepts (gait12 runs)")

@@ -4,6 +4,10 @@ The top-level ``ers7`` parser calls :func:`add_learn_command` and :func:`add_ben
 ``python -m learner`` builds the same commands on its own parser. Each command's ``func`` takes
 the parsed arguments and returns an exit code: 0 success, 2 bad input (the message names it),
 1 another failure (e.g. no usable checkpoint).
+
+``learn export RUN_DIR --FORMAT FILE`` writes a run's incumbent (or ``--which best``) in a
+registered format: ``--policy out.json`` is the learner's own; code above the learner registers
+more with :func:`register_exporter` before the parser is built (``lab.tasks`` adds ``--gait``).
 """
 
 from __future__ import annotations
@@ -11,12 +15,88 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError, Ers7Error
 
-__all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main"]
+__all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main", "register_exporter",
+           "load_run_policy"]
+
+#: export format name -> (writer(out_path, policy, run) -> message, help text)
+_EXPORTERS: dict[str, tuple[Callable[..., str], str]] = {}
+
+
+def register_exporter(name: str, writer: Callable[..., str], help_text: str) -> None:
+    """Register ``learn export --NAME FILE``: ``writer(out, policy, run)`` writes ``policy`` (a
+    dict) for the run described by ``run`` (see :func:`load_run_policy`) and returns a message.
+    Raises :class:`ConfigError` when the name is taken or not an identifier."""
+    if not name.isidentifier() or name in _EXPORTERS or name in ("which", "comment"):
+        raise ConfigError(f"exporter {name!r}: taken or not an identifier")
+    _EXPORTERS[name] = (writer, help_text)
+
+
+def _write_policy_json(out: Path, policy: dict[str, float], run: dict[str, Any]) -> str:
+    out = Path(out)
+    doc = {"run_dir": str(run["run_dir"]), "which": run["which"], "evaluations": run["evaluations"],
+           "iterations": run["iterations"], "score": run.get("score"), "space": run["space"], "policy": policy}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return f"wrote {out} ({run['which']} of {run['run_dir']})"
+
+
+register_exporter("policy", _write_policy_json, "write the policy and its space as JSON")
+
+
+def load_run_policy(run_dir: Path, which: str = "incumbent") -> tuple[dict[str, float], dict[str, Any]]:
+    """The ``incumbent`` (what the optimiser recommends: π for policy gradient) or ``best``
+    (highest observed score) policy of the run in ``run_dir``, from its newest valid checkpoint,
+    and a description of the run: ``run_dir``, ``config`` (``config.json``'s), ``space``,
+    ``which``, ``evaluations``, ``iterations``, ``score`` (the best's; None for the incumbent),
+    and ``robot_time_s`` / ``wall_time_s`` summed from the task's ``trial_log`` when it kept one.
+
+    Raises :class:`ConfigError` for a folder without a readable run, a bad ``which``, or a run
+    with no checkpoint yet.
+    """
+    from .run import _load_checkpoint, read_evaluations
+
+    if which not in ("incumbent", "best"):
+        raise ConfigError(f"--which {which!r}: valid: incumbent, best")
+    run_dir = Path(run_dir)
+    try:
+        doc = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
+        config, space, run_id = doc["config"], doc["space"], doc["run_id"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(f"{run_dir}: no readable run (config.json: {e})") from e
+    loaded = _load_checkpoint(run_dir, run_id, lambda msg: print(f"ers7 learn export: {msg}", file=sys.stderr))
+    if loaded is None:
+        raise ConfigError(f"{run_dir}: no checkpoint yet")
+    iteration, opt = loaded[0], loaded[1]
+    score = None
+    if which == "best":
+        best = opt.best()
+        if best is None:
+            raise ConfigError(f"{run_dir}: nothing evaluated yet, so no best policy")
+        policy, score = best
+    else:
+        policy = opt.incumbent()
+    run: dict[str, Any] = {"run_dir": str(run_dir), "config": config, "space": space, "which": which,
+                           "evaluations": len(read_evaluations(run_dir / "evaluations.jsonl")),
+                           "iterations": iteration, "score": score, "robot_time_s": None, "wall_time_s": None}
+    log = (config.get("task") or {}).get("trial_log")
+    if log and Path(log).exists():
+        rows = {}
+        for line in Path(log).read_text(encoding="utf-8").splitlines():
+            try:
+                r = json.loads(line)
+                rows[r["seed"]] = r  # a trial re-run after a crash counts once
+            except (ValueError, KeyError, TypeError):
+                continue  # a line cut by a crash
+        run["trials_logged"] = len(rows)
+        run["robot_time_s"] = sum(float(r.get("robot_time_s") or 0.0) for r in rows.values())
+        run["wall_time_s"] = sum(float(r.get("wall_time_s") or 0.0) for r in rows.values())
+    return dict(policy), run
 
 
 def _kv(text: str) -> tuple[str, Any]:
@@ -39,6 +119,9 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
         description="Run any optimiser on any registered task. Writes config.json, evaluations.jsonl, "
         "checkpoints, curve.png and summary.md into the run folder; --resume continues after a crash.",
     )
+    p.add_argument("action", nargs="?", choices=("export",),
+                   help="export RUN_DIR --FORMAT FILE: write a run's incumbent policy (formats below)")
+    p.add_argument("export_dir", nargs="?", type=Path, metavar="RUN_DIR", help="the run to export")
     p.add_argument("--config", type=Path, help="TOML experiment config (see experiments/)")
     p.add_argument("--task", help="task name (overrides the config's)")
     p.add_argument("--optimiser", "--optimizer", dest="optimiser", help="optimiser name (overrides the config's)")
@@ -54,6 +137,13 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
                    help="evaluator back end (default: inline for 1 robot, process for more)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="list optimisers and tasks, then exit")
+    for name, (_, help_text) in _EXPORTERS.items():
+        p.add_argument(f"--{name}", type=Path, metavar="FILE", dest=f"export_{name}",
+                       help=f"with export: {help_text}")
+    p.add_argument("--which", choices=("incumbent", "best"), default="incumbent",
+                   help="with export: the optimiser's incumbent (default) or the best observed policy")
+    p.add_argument("--comment", action="append", default=[], metavar="TEXT",
+                   help="with export: a line for the exported file's header (repeatable)")
     p.set_defaults(func=_learn)
     return p
 
@@ -63,6 +153,12 @@ def _learn(args: argparse.Namespace) -> int:
     from .run import RunConfig, load_config, run_learning
     from .tasks import task_description, task_names
 
+    formats = [n for n in _EXPORTERS if getattr(args, f"export_{n}", None) is not None]
+    if getattr(args, "action", None) == "export":
+        return _export(args, formats)
+    if formats:
+        print(f"ers7 learn: --{formats[0]} goes with `learn export RUN_DIR`", file=sys.stderr)
+        return 2
     if args.list:
         print("optimisers: " + ", ".join(sorted(OPTIMISERS)))
         for name in task_names():
@@ -111,6 +207,25 @@ def _learn(args: argparse.Namespace) -> int:
         return 1
     print(f"run folder: {result.run_dir}")
     print(f"evaluations: {result.evaluations}  iterations: {result.iterations}  best score: {result.best_score:.6g}")
+    return 0
+
+
+def _export(args: argparse.Namespace, formats: list[str]) -> int:
+    try:
+        if args.export_dir is None:
+            raise ConfigError("learn export needs RUN_DIR")
+        if not formats:
+            raise ConfigError("learn export needs a format: " + ", ".join(f"--{n} FILE" for n in _EXPORTERS))
+        policy, run = load_run_policy(args.export_dir, args.which)
+        run["comments"] = list(args.comment)
+        for name in formats:
+            print(_EXPORTERS[name][0](getattr(args, f"export_{name}"), policy, run))
+    except ConfigError as e:
+        print(f"ers7 learn export: {e}", file=sys.stderr)
+        return 2
+    except Ers7Error as e:
+        print(f"ers7 learn export: {e}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -9,8 +9,9 @@ on vectors in the space's parameter order and convert at the edge. The seeds' sp
 * :data:`STABLE_GAIT_15D` — seed 004 §3.1 (stable gait with compensatory head motion).
 
 Departures from the papers: the seeds give no bounds, so every bound here is ours (chosen wide
-enough to contain every learned value the seeds report); seed 002 gives lengths in cm, we store
-mm (values ×10) because the project's gait layer is in mm.
+enough to contain every learned value the seeds report); seed 002 gives its lengths and the skew
+multiplier in cm, we store mm (values ×10) because the project's gait layer is in mm, and
+``gait12`` has exactly the gait engine's units, bounds and ε.
 
 >>> s = ACQUISITION_4D
 >>> s.to_dict(s.clamp(s.initial + 10 * s.epsilon))["slowdown_factor"]
@@ -242,24 +243,28 @@ def _space(name: str, description: str, rows: Sequence[tuple]) -> PolicySpace:
     return PolicySpace(name, tuple(Param(*r) for r in rows), description)
 
 
-#: Seed 002 Fig 7: initial values and ε (cm there, mm here), bounds ours.
+#: Seed 002 Fig 7: initial values and ε; the cm values (lengths, heights and the skew multiplier)
+#: ×10 in mm, the times and the fraction as printed.  Units, bounds and ε are the gait engine's
+#: (``runtime.motion.PARAM_BOUNDS``: bounds ours), so a policy is a gait as it stands; a test in
+#: ``tests/lab`` checks they agree (the learner does not import the robot).
 GAIT_12D = _space(
     "gait12",
-    "Fast trot, 12 parameters (seed 002 Fig 7; lengths in mm, time in s)",
+    "Fast trot, 12 parameters (seed 002 Fig 7; lengths in mm, skew in mm/deg, time in s)",
     [
         # name, unit, lower, upper, epsilon, initial
-        ("front_locus_height_mm", "mm", 5.0, 100.0, 3.5, 42.0),
-        ("front_locus_x_mm", "mm", -50.0, 60.0, 3.5, 28.0),
-        ("front_locus_y_mm", "mm", 0.0, 100.0, 3.5, 49.0),
-        ("rear_locus_height_mm", "mm", 5.0, 120.0, 3.5, 56.0),
-        ("rear_locus_x_mm", "mm", -50.0, 50.0, 3.5, 0.0),
-        ("rear_locus_y_mm", "mm", -80.0, 20.0, 3.5, -28.0),
-        ("locus_length_mm", "mm", 0.0, 100.0, 3.5, 48.93),
-        ("locus_skew_multiplier", "1", -1.0, 1.0, 0.175, 0.035),
-        ("front_body_height_mm", "mm", 40.0, 130.0, 3.5, 77.0),
-        ("rear_body_height_mm", "mm", 60.0, 150.0, 3.5, 112.0),
-        ("locus_time_s", "s", 0.2, 1.5, 0.016, 0.704),
-        ("ground_fraction", "1", 0.05, 0.95, 0.05, 0.5),
+        ("front_locus_height_mm", "mm", 0.0, 80.0, 3.5, 42.0),
+        ("front_locus_x_mm", "mm", -30.0, 60.0, 3.5, 28.0),
+        ("front_locus_y_mm", "mm", -20.0, 100.0, 3.5, 49.0),
+        ("rear_locus_height_mm", "mm", 0.0, 90.0, 3.5, 56.0),
+        ("rear_locus_x_mm", "mm", -30.0, 60.0, 3.5, 0.0),
+        ("rear_locus_y_mm", "mm", -90.0, 30.0, 3.5, -28.0),
+        ("locus_length_mm", "mm", 0.0, 120.0, 3.5, 48.93),
+        # mm of sideways stroke per degree of requested heading: Fig 7's 0.035 cm (ε 0.175 cm) ×10
+        ("locus_skew_multiplier", "mm/deg", -3.5, 3.5, 1.75, 0.35),
+        ("front_body_height_mm", "mm", 40.0, 145.0, 3.5, 77.0),
+        ("rear_body_height_mm", "mm", 40.0, 148.0, 3.5, 112.0),
+        ("locus_time_s", "s", 0.2, 2.0, 0.016, 0.704),
+        ("ground_fraction", "fraction", 0.1, 0.9, 0.05, 0.5),
     ],
 )
 

@@ -9,14 +9,14 @@ import sys
 import pytest
 
 from ers7.errors import ConfigError
-from lab.tasks import AcquisitionTask, GaitSpeedTask, gait_toml
+from lab.tasks import AcquisitionTask, GaitSpeedTask, gait_params
 from learner.tasks import TaskSpec
 
 from tests.conftest import ROOT
 
 
 def test_gait_speed_scores_the_fig7_initial_gait_like_the_walk_scenario_and_repeats_per_seed():
-    task = TaskSpec("gait-speed", {}).build()
+    task = TaskSpec("gait-speed", {"steer": False}).build()
     try:
         p = task.space.to_dict(task.space.initial)
         a, b = task(p, 5), task(p, 5)
@@ -35,11 +35,11 @@ def test_gait_policies_are_mapped_and_clamped_to_the_gait_engine():
         p = task.space.to_dict(task.space.initial)
     finally:
         task.close()
-    text = gait_toml({**p, "locus_time_s": 9.0})
-    assert "skew_multiplier = 0.035" in text and "front_height_mm = 77.0" in text
-    assert f"locus_time_s = {PARAM_BOUNDS['locus_time_s'].hi!r}" in text
+    gait = gait_params({**p, "locus_time_s": 9.0})
+    assert gait.skew_multiplier == 0.35 and gait.front_height_mm == 77.0
+    assert gait.locus_time_s == PARAM_BOUNDS["locus_time_s"].hi
     with pytest.raises(ConfigError, match="'front_locus_x_mm'"):
-        gait_toml({"front_locus_height_mm": 1.0})
+        gait_params({"front_locus_height_mm": 1.0})
 
 
 def test_acquisition_scores_captures_per_trial_from_the_robot_s_own_sensor():
@@ -57,7 +57,8 @@ def test_acquisition_scores_captures_per_trial_from_the_robot_s_own_sensor():
 
 def test_ers7_learn_runs_on_the_robot(tmp_path):
     run = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "lab.cli", "learn", "--task", "gait-speed", "--optimiser",
+    r = subprocess.run([sys.executable, "-m", "lab.cli", "learn", "--task", "gait-speed", "--task-option", "steer=false",
+                        "--optimiser",
                         "hill_climbing", "--optimiser-option", "t=3", "--budget", "3", "--seed", "2", "--run-dir", str(run), "--no-progress"],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr

@@ -22,10 +22,12 @@ from learner.space import (
 
 def test_seed_spaces_have_the_papers_dimensions_and_values():
     assert (GAIT_12D.dim, ACQUISITION_4D.dim, ACQUISITION_5D.dim, STABLE_GAIT_15D.dim) == (12, 4, 5, 15)
-    # Seed 002 Fig 7 in mm: initial front locus height 4.2 cm, ε 0.35 cm; time 0.704 s, ε 0.016 s.
+    # Seed 002 Fig 7 in mm: initial front locus height 4.2 cm, ε 0.35 cm; skew 0.035 cm/deg, ε
+    # 0.175 (mm/deg here, ×10 like every cm value); time 0.704 s, ε 0.016 s, as printed.
     g = GAIT_12D.to_dict(GAIT_12D.initial)
     assert g["front_locus_height_mm"] == 42.0 and g["locus_time_s"] == 0.704
-    assert GAIT_12D.epsilon.tolist() == [3.5] * 7 + [0.175] + [3.5, 3.5, 0.016, 0.05]
+    assert g["locus_skew_multiplier"] == 0.35 and GAIT_12D.params[7].unit == "mm/deg"
+    assert GAIT_12D.epsilon.tolist() == [3.5] * 7 + [1.75] + [3.5, 3.5, 0.016, 0.05]
     # Seed 001 Table I and seed 000 Tables 2-3.
     assert ACQUISITION_4D.initial.tolist() == [200.0, 0.7, 15.0, 110.0]
     assert ACQUISITION_4D.epsilon.tolist() == [20.0, 0.5, 5.0, 20.0]
@@ -37,7 +39,7 @@ def test_seed_spaces_have_the_papers_dimensions_and_values():
 
 def test_seed_002_learned_gait_lies_within_our_bounds():
     best_cm = [4.081, 0.574, 5.152, 6.02, 0.217, -2.982, 5.285]
-    best = np.array([v * 10 for v in best_cm] + [0.049, 74.83, 108.43, 0.679, 0.430])
+    best = np.array([v * 10 for v in best_cm] + [0.49, 74.83, 108.43, 0.679, 0.430])
     assert GAIT_12D.contains(best)
 
 
