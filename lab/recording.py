@@ -3,11 +3,23 @@
 ``ers7 run --record FILE`` writes ``FILE`` (``.log``, ``.asc`` or ``.blf``, python-can's writers),
 ``FILE.frames.npz`` (every frame a seeing robot's camera wrote, for replay) and ``FILE.meta.json``
 (scenario, seed, gait, bus, clock), so ``ers7 replay FILE`` needs nothing else.
+
+The meta file also vouches for the other two: ``log`` holds the log's frame count, a SHA-256 over
+its frames (ID, flags, data and timestamp in µs, so it is the same whichever format python-can
+wrote) and one digest per block of :data:`BLOCK_FRAMES` frames, so a replay can name the first
+block that differs; ``frames_file`` holds the frames file's frame count and SHA-256; and
+``sha256`` covers the meta file's own content, so an edited seed is seen. These are checksums
+against damage and careless edits, not signatures.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import struct
+import tempfile
+from collections.abc import Iterable
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -15,8 +27,11 @@ import numpy as np
 
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
+from ers7.files import atomic_write, fsync_dir
 
 RECORD_SUFFIXES = (".log", ".asc", ".blf")
+BLOCK_FRAMES = 256  # frames per block digest in meta.json
+_FRAME_HEAD = struct.Struct("<IBBBq")  # id, extended, fd, length, timestamp µs
 
 
 def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
@@ -61,8 +76,25 @@ class FrameRecorder:
         return out
 
     def save(self, path: Path) -> None:
-        np.savez_compressed(path, seq=np.array(self.seqs, np.int64), capture_time_us=np.array(self.times_us, np.int64),
-                            images=np.array(self.images, np.uint8))
+        """Write ``LOG.frames.npz`` atomically (an exclusive temporary file in its folder)."""
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez_compressed(f, seq=np.array(self.seqs, np.int64),
+                                    capture_time_us=np.array(self.times_us, np.int64),
+                                    images=np.array(self.images, np.uint8))
+                f.flush()
+                os.fchmod(f.fileno(), 0o644)
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        fsync_dir(path.parent)
 
 
 def frames_path(log: str | Path) -> Path:
@@ -73,7 +105,70 @@ def meta_path(log: str | Path) -> Path:
     return Path(str(log) + ".meta.json")
 
 
+class LogDigest:
+    """Frame count, SHA-256 and per-block digests of a bus log's frames, fed one frame at a time."""
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self._all = hashlib.sha256()
+        self._block = hashlib.sha256()
+        self.blocks: list[str] = []
+
+    def add(self, msg) -> None:
+        data = bytes(msg.data or b"")
+        blob = _FRAME_HEAD.pack(int(msg.arbitration_id), bool(msg.is_extended_id), bool(msg.is_fd), len(data),
+                                round(float(msg.timestamp) * 1e6)) + data
+        self._all.update(blob)
+        self._block.update(blob)
+        self.frames += 1
+        if self.frames % BLOCK_FRAMES == 0:
+            self.blocks.append(self._block.hexdigest()[:16])
+            self._block = hashlib.sha256()
+
+    def as_dict(self) -> dict:
+        blocks = list(self.blocks)
+        if self.frames % BLOCK_FRAMES:
+            blocks.append(self._block.hexdigest()[:16])
+        return {"frames": self.frames, "sha256": self._all.hexdigest(), "block_frames": BLOCK_FRAMES,
+                "blocks": blocks}
+
+
+def digest_frames(msgs: Iterable) -> dict:
+    """:class:`LogDigest` of all ``msgs``, as meta.json stores it."""
+    d = LogDigest()
+    for m in msgs:
+        d.add(m)
+    return d.as_dict()
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def meta_digest(meta: dict) -> str:
+    """SHA-256 of a meta document without its own ``sha256``."""
+    body = {k: v for k, v in meta.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 def write_meta(log: str | Path, **fields) -> None:
-    meta_path(log).write_text(json.dumps(fields, indent=2, sort_keys=True) + "\n")
+    """Write ``LOG.meta.json``: ``fields`` plus the log's and the frames file's counts and digests
+    (read back from the finished files) and the meta file's own digest."""
+    import can
+
+    meta = dict(fields)
+    with can.LogReader(str(log)) as reader:
+        meta["log"] = digest_frames(reader)
+    fp = frames_path(log)
+    if fp.exists():
+        with np.load(fp) as data:
+            n = int(len(data["seq"]))
+        meta["frames_file"] = {"frames": n, "sha256": file_sha256(fp)}
+    meta["sha256"] = meta_digest(meta)
+    atomic_write(meta_path(log), json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 
