@@ -73,7 +73,9 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *
         if ring is None:
             raise ConfigError(f"a {sc.kind} scenario needs the camera's frame ring")
         t = scenario_mod.trial_settings(sc, gait)
-        percepts = WorldModelPercepts(Perception(ring))
+        from runtime.localisation import Localiser
+
+        percepts = WorldModelPercepts(Perception(ring), localiser=Localiser(np.random.default_rng([seed, 6])))
         if sc.kind == "acquire":
             cfg = {k: t[k] for k in ("capture_sensor", "trials", "trial_timeout_s", "default_kick") if k in t}
             ctl = AcquisitionController(t["gait"], t["policy"], percepts, rng=np.random.default_rng([seed, 4]),

@@ -29,6 +29,7 @@ from lab.bench.landing import bench_landing
 from lab.bench.landscape import bench_landscape
 from lab.bench.motion import bench_motion
 from lab.bench.pool import bench_pool
+from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
 from lab.paths import SCENARIOS_DIR
@@ -287,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_bench_landscape)
 
     add_vision_bench(bench, make_vision_sampler)
+    add_pose_bench(bench, _count, _positive_count)
     add_vision_command(sub)
 
     learner_cli.add_learn_command(sub)

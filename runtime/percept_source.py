@@ -16,8 +16,11 @@ centre.  Interpretation: the seeds' capture distances (110 mm in the seed 000 an
 policies) would lie inside the chest if taken from the body centre; from the neck, 110 mm puts
 the ball just ahead of the chest, where lowering the head can still trap it.  (Taken from the
 chest front, every capture began so early that the descending head met the ball's back and
-knocked it away.)  ``pose()`` is None: there is no localisation yet, so the acquisition trial
-kicks to its default side (it logs ``kick_side_unknown``).
+knocked it away.)  ``pose()`` is the :class:`~runtime.localisation.Localiser`'s estimate (Monte
+Carlo localisation from leg odometry and beacon and goal sightings) when one is given and it is
+confident -- particles within 300 mm and 20 degrees -- else None; then the acquisition trial
+kicks to its default side (it logs ``kick_side_unknown``).  ``Pose2D`` lives in
+:mod:`runtime.localisation` and is re-exported here.
 
 >>> b = BallSighting(valid=True, distance_mm=500.0, bearing_rad=0.1, last_seen_s=2.0)
 >>> isinstance(b, BallEstimate)
@@ -31,8 +34,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ers7 import spec
-from ers7.validation import check_fields
+from ers7.errors import ConfigError
+from runtime.field_map import GOALS
 from runtime.frames import BufferInput
+from runtime.localisation import LegOdometry, Localiser, Pose2D, compose
 from runtime.world_model import LandmarkObservation
 
 if TYPE_CHECKING:
@@ -50,30 +55,12 @@ class BallEstimate(Protocol):
     last_seen_s: float | None
 
 
-@dataclass(frozen=True)
-class Pose2D:
-    """The robot's pose estimate on the field (field frame, centre at the origin): mm, rad.
-    Raises ``ConfigError`` for a value that is not a finite number."""
-
-    x_mm: float
-    y_mm: float
-    heading_rad: float
-
-    def __post_init__(self) -> None:
-        check_fields(self, ("x_mm", "y_mm", "heading_rad"))
-
-    def bearing_to_rad(self, x_mm: float, y_mm: float) -> float:
-        """Bearing (rad, + left, in (-pi, pi]) from this pose to the field point (x, y) mm."""
-        a = math.atan2(y_mm - self.y_mm, x_mm - self.x_mm) - self.heading_rad
-        return math.atan2(math.sin(a), math.cos(a))
-
-
 @runtime_checkable
 class PerceptSource(Protocol):
     """The percepts a behaviour reads.  ``update`` is called once per tick, first, with that
     tick's input (so an adapter can run perception on the measured joints); the getters then
-    answer for that tick.  ``pose`` may return None: there is no localisation yet (see
-    ``docs/behaviors.md`` on where the kick direction comes from).  ``perception`` is the
+    answer for that tick.  ``pose`` may return None: the robot does not know where it is
+    (see ``docs/behaviors.md`` on where the kick direction comes from).  ``perception`` is the
     perception loop feeding the source, whose ``on_frame_ready`` the link must call; None when
     no camera frames feed it (a fake)."""
 
@@ -113,16 +100,42 @@ class BallFromNeck:
 
 class WorldModelPercepts:
     """:class:`PerceptSource` over a :class:`runtime.perception.Perception` (module docstring);
-    ``neck_x_mm`` is how far ahead of the body centre ball distances are measured from."""
+    ``neck_x_mm`` is how far ahead of the body centre ball distances are measured from.
+    ``localiser``, if given, is fed leg odometry from every 8 ms sample and each new beacon and
+    goal sighting, and answers :meth:`pose`; without one ``pose()`` is None."""
 
-    def __init__(self, perception: Perception, neck_x_mm: float = spec.NECK_TILT1_AXIS_MM[0]) -> None:
+    def __init__(self, perception: Perception, neck_x_mm: float = spec.NECK_TILT1_AXIS_MM[0],
+                 localiser: Localiser | None = None) -> None:
+        if localiser is not None and not isinstance(localiser, Localiser):
+            raise ConfigError(f"WorldModelPercepts localiser must be a Localiser, got {type(localiser).__name__}")
         self.perception = perception
         self.neck_x_mm = neck_x_mm
+        self.localiser = localiser
+        self.odometry = LegOdometry()
+        self._odo_t_s: float | None = None
+        self._fused: dict[str, float] = {}  # landmark -> capture time of the sighting last fused
 
     def update(self, inp: BufferInput) -> None:
         # each 8 ms sample's time, from the buffer's Sync time (the body is the clock master)
         samples = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S, j.angles_rad) for j, _ in inp.samples)
         self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples)
+        if self.localiser is not None:
+            self._localise(inp)
+
+    def _localise(self, inp: BufferInput) -> None:
+        loc = self.localiser
+        pose = (0.0, 0.0, 0.0)
+        for j, s in inp.samples or ((inp.joints, inp.sensors),):
+            pose = compose(pose, self.odometry.step(j.angles_rad, s.paws))
+        dt = 0.0 if self._odo_t_s is None else max(0.0, inp.sim_time_s - self._odo_t_s)
+        self._odo_t_s = inp.sim_time_s
+        loc.predict(*pose, dt_s=dt)
+        for name, obs in self.perception.world.landmarks.latest.items():
+            if self._fused.get(name) == obs.t_s:
+                continue
+            self._fused[name] = obs.t_s
+            if name in GOALS or (obs.distance_mm is not None and obs.distance_mm > 0):
+                loc.observe(name, obs.distance_mm, obs.bearing_rad)
 
     def ball(self) -> BallFromNeck:
         s = self.perception.world.ball.state
@@ -133,4 +146,6 @@ class WorldModelPercepts:
         return self.perception.world.landmarks.latest.get(name)
 
     def pose(self) -> Pose2D | None:
-        return None
+        """The localiser's pose when it is confident (:meth:`runtime.localisation.Localiser.pose`),
+        else None; None without a localiser."""
+        return None if self.localiser is None else self.localiser.pose()

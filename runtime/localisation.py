@@ -1,0 +1,415 @@
+"""Where the robot is on the field: Monte Carlo localisation from leg odometry and landmark sightings.
+
+A particle filter over the robot's field pose (x, y mm, heading rad; field frame of
+:mod:`runtime.field_map`), as UT Austin Villa ran on the ERS-7 (Sridharan, Kuhlmann & Stone,
+"Practical vision-based Monte Carlo localization on a legged robot", ICRA 2005): particles move
+with odometry plus noise, are weighted by how well each beacon or goal sighting fits the map,
+and resampled when their weights grow uneven; when a beacon sighting fits the belief badly, a
+share of the particles is redrawn from the sighting itself (sensor resetting, Lenser & Veloso's
+method from the same league, 2000), which is how the filter finds itself from nothing and
+recovers from a wrong belief.
+
+* **Odometry** (:class:`LegOdometry`): from the *measured* leg joints and paw switches, never
+  ground truth.  Each 8 ms sample, the feet (forward kinematics) are put in the ground-aligned
+  frame (the body's attitude from the plane through the feet); the feet whose paws are pressed
+  in both samples are taken to stay put on the carpet, so the body moved by the rigid motion
+  that carries them back (least squares; one foot gives translation only).  When no foot stayed
+  down over a sample (the trot's change of diagonal) the body coasts: it keeps its last motion.
+  Slip and a wall that stops the body are what the odometry noise is for.
+* **Sightings**: beacons by distance and bearing, goals by bearing only (a goal's distance is
+  measured where its colour meets the carpet, which the end wall often hides).  Each likelihood
+  has a floor (``outlier_floor``) so one misread percept cannot wipe out the belief, and while
+  the filter is confident a sighting far outside what the belief predicts (beyond ``gate_sd``
+  standard deviations of sighting and belief together) is not fused at all: a fast turn blurs a
+  beacon so that its band reads as a goal, or its bands pair wrongly, frame after frame, and the
+  floor alone would let a run of such frames drag the belief away.  ``gate_patience``
+  consecutive rejected beacon sightings say the belief itself is wrong (the robot was moved,
+  or slipped): the next one is fused and may reset it.  Sensor resetting (below) redraws
+  particles only while the filter is not confident or after such a run, so one odd sighting
+  that passes the gate moves a confident belief only as far as its weight does.
+* **Confidence**: :meth:`Localiser.pose` returns the weighted mean pose when the particles'
+  position spread (the root of the summed x and y variances) is at most
+  ``confident_position_sd_mm`` *and* their heading spread (circular standard deviation) is at
+  most ``confident_heading_sd_rad``; otherwise None.  With no sighting yet the particles are
+  spread over the whole field, so the answer is None; without sightings, odometry noise widens
+  the spread until it is None again.
+
+All randomness comes from the ``numpy.random.Generator`` passed in; no wall clock.
+
+>>> import math, numpy as np
+>>> loc = Localiser(np.random.default_rng(0))
+>>> loc.pose() is None          # nothing seen yet
+True
+>>> for k in range(30):         # standing at (0, 0) facing +x, seeing two beacons
+...     loc.observe_beacon("beacon_yellow_left", math.hypot(1350, 1600), math.atan2(1600, 1350))
+...     loc.observe_beacon("beacon_yellow_right", math.hypot(1350, 1600), -math.atan2(1600, 1350))
+>>> p = loc.pose(); abs(p.x_mm) < 150 and abs(p.y_mm) < 150 and abs(p.heading_rad) < 0.1
+True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ers7 import kinematics, spec
+from ers7.errors import ConfigError
+from ers7.validation import check_fields, check_integer
+
+from . import field_map
+from .field_map import BEACONS, GOALS
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """The robot's pose estimate on the field (field frame, centre at the origin): mm, rad.
+    Raises ``ConfigError`` for a value that is not a finite number."""
+
+    x_mm: float
+    y_mm: float
+    heading_rad: float
+
+    def __post_init__(self) -> None:
+        check_fields(self, ("x_mm", "y_mm", "heading_rad"))
+
+    def bearing_to_rad(self, x_mm: float, y_mm: float) -> float:
+        """Bearing (rad, + left, in (-pi, pi]) from this pose to the field point (x, y) mm."""
+        a = math.atan2(y_mm - self.y_mm, x_mm - self.x_mm) - self.heading_rad
+        return math.atan2(math.sin(a), math.cos(a))
+
+
+@dataclass(frozen=True)
+class LocalisationParams:
+    """The filter's settings (mm, rad, fractions).  Raises ``ConfigError`` naming a bad value.
+
+    Noise figures are stated assumptions, not fits: odometry is taken good to 25 % of each
+    motion (the body model's traction limit and a wall make the feet's motion an over-estimate),
+    with a small diffusion per second so a robot that stands still for long still loses
+    certainty slowly; a beacon's distance to 10 % + 50 mm and its bearing to 5 degrees (the
+    vision bench's medians are 0.5 % and 0.03-0.4 degrees, but a walking frame's camera pose and
+    a band cut by the image edge give tails); a goal's bearing to 10 degrees (the centroid of
+    what is visible of the goal, not of the goal).  Sensor resetting redraws a share
+    1 - L / ``reset_threshold`` (at most ``reset_max_fraction``) of the particles from a beacon
+    sighting whose mean likelihood L over the particles is below the threshold: a belief that
+    agrees with a sighting scores about 0.5 (each error within its sd), one that does not, about
+    the floor.  After each resampling every particle is jittered by ``roughen_mm`` and
+    ``roughen_rad`` (Gordon et al.'s roughening): a robot standing still gets no odometry noise,
+    and without it the set would collapse onto copies of the few first draws that fitted.
+    """
+
+    particles: int = 300
+    odo_trans_frac: float = 0.25
+    odo_rot_frac: float = 0.25
+    odo_trans_mm_per_s: float = 5.0
+    odo_rot_rad_per_s: float = 0.01
+    beacon_dist_sd_frac: float = 0.10
+    beacon_dist_sd_mm: float = 50.0
+    beacon_bearing_sd_rad: float = math.radians(5.0)
+    goal_bearing_sd_rad: float = math.radians(10.0)
+    outlier_floor: float = 0.02
+    reset_threshold: float = 0.1
+    reset_max_fraction: float = 0.5
+    gate_sd: float = 3.0
+    gate_patience: int = 10
+    roughen_mm: float = 10.0
+    roughen_rad: float = math.radians(0.5)
+    confident_position_sd_mm: float = 300.0
+    confident_heading_sd_rad: float = math.radians(20.0)
+
+    def __post_init__(self) -> None:
+        check_integer("LocalisationParams", "particles", self.particles, lo=10)
+        check_fields(self, ("odo_trans_frac", "odo_rot_frac", "odo_trans_mm_per_s", "odo_rot_rad_per_s"),
+                     lo=0.0)
+        check_fields(self, ("beacon_dist_sd_frac", "beacon_dist_sd_mm", "beacon_bearing_sd_rad",
+                            "goal_bearing_sd_rad", "confident_position_sd_mm", "confident_heading_sd_rad"),
+                     lo=0.0, lo_open=True)
+        check_fields(self, ("outlier_floor", "reset_max_fraction"), lo=0.0, hi=1.0)
+        check_fields(self, ("reset_threshold",), lo=0.0, hi=1.0, lo_open=True)
+        check_fields(self, ("gate_sd",), lo=0.0, lo_open=True)
+        check_integer("LocalisationParams", "gate_patience", self.gate_patience, lo=0)
+        check_fields(self, ("roughen_mm", "roughen_rad"), lo=0.0)
+
+
+def _wrap(a):
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def ground_feet(leg_angles_rad) -> list[tuple[float, float]]:
+    """The four feet's (forward, left) positions (mm) in the ground-aligned body frame: the body
+    frame turned by the attitude of the plane through the feet (as ``vision.geometry`` does)."""
+    feet = kinematics.foot_positions_list(leg_angles_rad)
+    ab = kinematics.plane_slopes(feet)
+    a, b = ab if ab is not None else (0.0, 0.0)
+    n = math.sqrt(a * a + b * b + 1.0)
+    ux, uy, uz = -a / n, -b / n, 1.0 / n
+    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
+    m = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / m, fy / m, fz / m
+    lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx
+    return [(px * fx + py * fy + pz * fz, px * lx + py * ly + pz * lz) for px, py, pz in feet]
+
+
+class LegOdometry:
+    """The body's planar motion from the measured legs and paws (module docstring).
+
+    :meth:`step` takes one 8 ms sample and returns the motion since the previous one as
+    (dx mm, dy mm, dtheta rad) in the previous sample's robot frame (x ahead, y left).
+    """
+
+    def __init__(self) -> None:
+        self._feet: list[tuple[float, float]] | None = None
+        self._paws: tuple[bool, ...] = ()
+        self._last = (0.0, 0.0, 0.0)
+        self.coasted = 0  # samples with no foot down in both: the body kept its last motion
+
+    def reset(self) -> None:
+        self._feet = None
+        self._last = (0.0, 0.0, 0.0)
+
+    def step(self, joints_rad, paws) -> tuple[float, float, float]:
+        feet = ground_feet(np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT])
+        prev, prev_paws = self._feet, self._paws
+        self._feet, self._paws = feet, tuple(bool(p) for p in paws)
+        if prev is None:
+            return (0.0, 0.0, 0.0)
+        stance = [i for i in range(4) if self._paws[i] and prev_paws[i]]
+        if not stance:
+            # no foot stayed down (a trot's change of diagonal, a hop): nothing pushes or holds
+            # the body, so it carries on as it was moving
+            self.coasted += 1
+            return self._last
+        # stance feet fixed on the carpet: find the body motion (R, t) with R b + t = a, where a
+        # is a foot in the previous frame and b the same foot now
+        a = [prev[i] for i in stance]
+        b = [feet[i] for i in stance]
+        k = len(stance)
+        ax, ay = sum(p[0] for p in a) / k, sum(p[1] for p in a) / k
+        bx, by = sum(p[0] for p in b) / k, sum(p[1] for p in b) / k
+        th = 0.0
+        if k >= 2:
+            s = sum((q[0] - bx) * (p[1] - ay) - (q[1] - by) * (p[0] - ax) for p, q in zip(a, b))
+            c = sum((q[0] - bx) * (p[0] - ax) + (q[1] - by) * (p[1] - ay) for p, q in zip(a, b))
+            th = math.atan2(s, c) if (s or c) else 0.0
+        co, si = math.cos(th), math.sin(th)
+        self._last = (ax - (co * bx - si * by), ay - (si * bx + co * by), th)
+        return self._last
+
+
+def compose(pose: tuple[float, float, float], delta: tuple[float, float, float]) -> tuple[float, float, float]:
+    """``pose`` moved by ``delta`` given in its own frame (mm, rad).
+
+    >>> [round(v, 6) for v in compose((0.0, 0.0, math.pi / 2), (10.0, 0.0, 0.0))]
+    [0.0, 10.0, 1.570796]
+    """
+    x, y, h = pose
+    dx, dy, dh = delta
+    c, s = math.cos(h), math.sin(h)
+    return (x + c * dx - s * dy, y + s * dx + c * dy, math.atan2(math.sin(h + dh), math.cos(h + dh)))
+
+
+class Localiser:
+    """The particle filter (module docstring).  ``rng`` is its only source of randomness.
+
+    Call :meth:`predict` with each odometry step, :meth:`observe_beacon` / :meth:`observe_goal`
+    with each sighting (robot frame: mm from the body centre, rad + left), then :meth:`pose`.
+    Raises ``ConfigError`` for an unknown landmark name or a non-finite sighting.
+    """
+
+    def __init__(self, rng: np.random.Generator, params: LocalisationParams = LocalisationParams()) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError(f"Localiser rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if not isinstance(params, LocalisationParams):
+            raise ConfigError(f"Localiser params must be LocalisationParams, got {type(params).__name__}")
+        self.rng = rng
+        self.params = params
+        self.sightings = 0  # observations fused
+        self.gated = 0  # observations not fused: far outside what a confident belief predicts
+        self._gated_run = 0  # consecutive gated beacon sightings
+        self.resets = 0  # particles redrawn from sightings or the whole field
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: particles spread uniformly over the field, any heading."""
+        n = self.params.particles
+        self.p = self._uniform(n)
+        self.w = np.full(n, 1.0 / n)
+
+    def _uniform(self, n: int) -> np.ndarray:
+        out = np.empty((0, 3))
+        hl, hw = field_map.HALF_LENGTH_MM, field_map.HALF_WIDTH_MM
+        while len(out) < n:
+            c = np.column_stack([self.rng.uniform(-hl, hl, 2 * n), self.rng.uniform(-hw, hw, 2 * n),
+                                 self.rng.uniform(-math.pi, math.pi, 2 * n)])
+            out = np.vstack([out, c[_inside(c[:, 0], c[:, 1])]])
+        return out[:n]
+
+    # --- motion -----------------------------------------------------------------------------
+    def predict(self, dx_mm: float, dy_mm: float, dtheta_rad: float, dt_s: float = 0.0) -> None:
+        """Move every particle by the odometry step (robot frame of the step's start) plus noise."""
+        for name, v in (("dx_mm", dx_mm), ("dy_mm", dy_mm), ("dtheta_rad", dtheta_rad), ("dt_s", dt_s)):
+            if not math.isfinite(v):
+                raise ConfigError(f"Localiser.predict {name} = {v!r}: must be finite")
+        q, n = self.params, len(self.p)
+        d = math.hypot(dx_mm, dy_mm)
+        sd_t = q.odo_trans_frac * d + q.odo_trans_mm_per_s * max(dt_s, 0.0)
+        sd_r = q.odo_rot_frac * abs(dtheta_rad) + q.odo_rot_rad_per_s * max(dt_s, 0.0)
+        if sd_t == 0.0 and sd_r == 0.0 and d == 0.0 and dtheta_rad == 0.0:
+            return
+        ex = dx_mm + self.rng.normal(0.0, 1.0, n) * sd_t
+        ey = dy_mm + self.rng.normal(0.0, 1.0, n) * sd_t
+        eh = dtheta_rad + self.rng.normal(0.0, 1.0, n) * sd_r
+        h = self.p[:, 2]
+        c, s = np.cos(h), np.sin(h)
+        self.p[:, 0] += c * ex - s * ey
+        self.p[:, 1] += s * ex + c * ey
+        self.p[:, 2] = _wrap(h + eh)
+        # the robot cannot be outside the walls: pull strays back to the carpet's edge
+        np.clip(self.p[:, 0], -field_map.HALF_LENGTH_MM, field_map.HALF_LENGTH_MM, out=self.p[:, 0])
+        np.clip(self.p[:, 1], -field_map.HALF_WIDTH_MM, field_map.HALF_WIDTH_MM, out=self.p[:, 1])
+
+    # --- sightings --------------------------------------------------------------------------
+    def observe_beacon(self, name: str, distance_mm: float | None, bearing_rad: float) -> None:
+        """Fuse a beacon sighting; ``distance_mm`` None uses the bearing only."""
+        if name not in BEACONS:
+            raise ConfigError(f"Localiser: unknown beacon {name!r} (known: {', '.join(sorted(BEACONS))})")
+        self._observe(BEACONS[name], distance_mm, bearing_rad, self.params.beacon_bearing_sd_rad)
+
+    def observe_goal(self, name: str, bearing_rad: float) -> None:
+        """Fuse a goal sighting, by its bearing (``name`` as the recognisers name it, ``goal_yellow``)."""
+        if name not in GOALS:
+            raise ConfigError(f"Localiser: unknown goal {name!r} (known: {', '.join(sorted(GOALS))})")
+        self._observe(GOALS[name], None, bearing_rad, self.params.goal_bearing_sd_rad)
+
+    def observe(self, name: str, distance_mm: float | None, bearing_rad: float) -> None:
+        """A :class:`runtime.world_model.LandmarkObservation`'s fields, by landmark kind."""
+        if name in GOALS:
+            self.observe_goal(name, bearing_rad)
+        else:
+            self.observe_beacon(name, distance_mm, bearing_rad)
+
+    def _observe(self, at, distance_mm, bearing_rad, bearing_sd) -> None:
+        if not math.isfinite(bearing_rad) or (distance_mm is not None and not (math.isfinite(distance_mm)
+                                                                               and distance_mm > 0)):
+            raise ConfigError(f"Localiser: sighting (distance {distance_mm!r} mm, bearing {bearing_rad!r} rad) "
+                              "must be finite, distance positive")
+        q = self.params
+        # a confident belief is reset only after gate_patience contradicting beacon sightings
+        may_reset = not self.confident() or self._gated_run >= q.gate_patience
+        if self._outside_gate(at, distance_mm, bearing_rad, bearing_sd):
+            self.gated += 1
+            if distance_mm is not None:
+                self._gated_run += 1
+            return
+        if distance_mm is not None:
+            self._gated_run = 0
+        dx, dy = at[0] - self.p[:, 0], at[1] - self.p[:, 1]
+        eb = _wrap(np.arctan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
+        z2 = eb * eb
+        if distance_mm is not None:
+            sd = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm
+            ed = (np.hypot(dx, dy) - distance_mm) / sd
+            z2 = z2 + ed * ed
+        lik = q.outlier_floor + (1.0 - q.outlier_floor) * np.exp(-0.5 * z2)
+        mean_lik = float(np.dot(self.w, lik))
+        w = self.w * lik
+        self.w = w / w.sum()
+        k = 0
+        if distance_mm is not None and may_reset:  # a bearing alone pins no place to redraw from
+            frac = min(max(0.0, 1.0 - mean_lik / q.reset_threshold), q.reset_max_fraction)
+            k = int(round(frac * len(self.p)))
+        if k or 1.0 / float(np.dot(self.w, self.w)) < 0.5 * len(self.p):  # effective sample size
+            self._resample(k, at, distance_mm, bearing_rad, bearing_sd)
+        self.sightings += 1
+
+    def _outside_gate(self, at, distance_mm, bearing_rad, bearing_sd) -> bool:
+        """True when a confident belief predicts the sighting so badly that it is not fused
+        (module docstring); never after ``gate_patience`` gated beacon sightings in a row."""
+        q = self.params
+        if distance_mm is not None and self._gated_run >= q.gate_patience:
+            return False
+        sd_pos, sd_h = self.spread()
+        if sd_pos > q.confident_position_sd_mm or sd_h > q.confident_heading_sd_rad:
+            return False
+        m = self.mean()
+        d = max(math.hypot(at[0] - m.x_mm, at[1] - m.y_mm), 1.0)
+        eb = abs(m.bearing_to_rad(*at) - bearing_rad)
+        eb = min(eb, 2 * math.pi - eb)
+        if eb > q.gate_sd * math.hypot(bearing_sd, sd_h + sd_pos / d):
+            return True
+        if distance_mm is None:
+            return False
+        sd_d = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm
+        return abs(d - distance_mm) > q.gate_sd * math.hypot(sd_d, sd_pos)
+
+    def _resample(self, k: int, at, distance_mm, bearing_rad, bearing_sd) -> None:
+        n = len(self.p)
+        m = n - k
+        # systematic resampling of m particles, then k drawn from the sighting
+        pos = (self.rng.random() + np.arange(m)) / m
+        idx = np.minimum(np.searchsorted(np.cumsum(self.w), pos), n - 1)
+        kept = self.p[idx]
+        if k:
+            self.resets += k
+            kept = np.vstack([kept, self._from_sighting(k, at, distance_mm, bearing_rad, bearing_sd)])
+        q = self.params
+        kept[:, :2] += self.rng.normal(0.0, q.roughen_mm, (n, 2))
+        kept[:, 2] = _wrap(kept[:, 2] + self.rng.normal(0.0, q.roughen_rad, n))
+        self.p = kept
+        self.w = np.full(n, 1.0 / n)
+
+    def _from_sighting(self, k: int, at, distance_mm, bearing_rad, bearing_sd) -> np.ndarray:
+        """k poses that would see the landmark as it was seen (sensor resetting): on the circle
+        of the sighted distance around it, facing so it lies at the sighted bearing; a bearing
+        alone puts them anywhere on the field."""
+        if distance_mm is None:
+            out = self._uniform(k)
+        else:
+            q = self.params
+            sd = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm
+            out = np.empty((0, 2))
+            for _ in range(8):
+                phi = self.rng.uniform(-math.pi, math.pi, 4 * k)
+                r = distance_mm + self.rng.normal(0.0, sd, 4 * k)
+                c = np.column_stack([at[0] + r * np.cos(phi), at[1] + r * np.sin(phi)])
+                out = np.vstack([out, c[_inside(c[:, 0], c[:, 1])]])
+                if len(out) >= k:
+                    break
+            if len(out) < k:  # the sighting fits (almost) nowhere on the field: anywhere, then
+                return self._uniform(k)
+            out = np.column_stack([out[:k], np.zeros(k)])
+        h = np.arctan2(at[1] - out[:, 1], at[0] - out[:, 0]) - bearing_rad
+        out[:, 2] = _wrap(h + self.rng.normal(0.0, bearing_sd, k))
+        return out
+
+    # --- the estimate -----------------------------------------------------------------------
+    def spread(self) -> tuple[float, float]:
+        """(position sd mm, heading circular sd rad) of the weighted particles."""
+        w, p = self.w, self.p
+        mx, my = float(np.dot(w, p[:, 0])), float(np.dot(w, p[:, 1]))
+        var = float(np.dot(w, (p[:, 0] - mx) ** 2 + (p[:, 1] - my) ** 2))
+        c, s = float(np.dot(w, np.cos(p[:, 2]))), float(np.dot(w, np.sin(p[:, 2])))
+        r = min(1.0, math.hypot(c, s))
+        return math.sqrt(max(var, 0.0)), (math.sqrt(-2.0 * math.log(r)) if r > 0 else math.inf)
+
+    def mean(self) -> Pose2D:
+        """The weighted mean pose, confident or not."""
+        w, p = self.w, self.p
+        return Pose2D(float(np.dot(w, p[:, 0])), float(np.dot(w, p[:, 1])),
+                      math.atan2(float(np.dot(w, np.sin(p[:, 2]))), float(np.dot(w, np.cos(p[:, 2])))))
+
+    def confident(self) -> bool:
+        sd_pos, sd_h = self.spread()
+        q = self.params
+        return sd_pos <= q.confident_position_sd_mm and sd_h <= q.confident_heading_sd_rad
+
+    def pose(self) -> Pose2D | None:
+        """The mean pose when the filter is confident (module docstring: the rule), else None."""
+        return self.mean() if self.confident() else None
+
+
+def _inside(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`runtime.field_map.inside` (margin 0)."""
+    hl, hw = field_map.HALF_LENGTH_MM, field_map.HALF_WIDTH_MM
+    return (np.abs(x) <= hl) & (np.abs(y) <= hw) & (np.abs(x) + np.abs(y) <= hl + hw - field_map.CORNER_LEG_MM)
