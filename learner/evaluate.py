@@ -16,7 +16,10 @@ is idempotent.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -66,12 +69,12 @@ class Evaluation:
 
 
 def run_trials(task: Any, policy: Mapping[str, float], seeds: Sequence[int]) -> tuple[float, ...]:
-    """Run one trial per seed on ``task``; raises :class:`LearnerError` on a non-number score."""
+    """Run one trial per seed on ``task``; raises :class:`LearnerError` on a NaN or infinite score."""
     out = []
     for s in seeds:
         v = float(task(policy, int(s)))
-        if math.isnan(v):
-            raise LearnerError(f"task returned NaN for trial seed {s}")
+        if not math.isfinite(v):
+            raise LearnerError(f"task returned {v} for trial seed {s}: a score must be a finite number")
         out.append(v)
     return tuple(out)
 
@@ -223,23 +226,30 @@ class ProcessEvaluator(Evaluator):
 class RayEvaluator(Evaluator):
     """One Ray actor per robot; each task sent to an actor is one whole policy evaluation.
 
-    Starts a local Ray runtime (``num_cpus=robots``) unless one is already initialised, and shuts
-    down only what it started. Raises :class:`ConfigError` when Ray is not installed.
+    With ``address`` (or Ray's ``RAY_ADDRESS``) it joins that cluster; otherwise it starts a local
+    Ray runtime (``num_cpus=robots``) bound to 127.0.0.1 only, unless one is already initialised,
+    and shuts down only what it started. Raises :class:`ConfigError` when Ray is not installed.
     """
 
     backend = "ray"
 
-    def __init__(self, task: TaskSpec, **kw: Any) -> None:
+    def __init__(self, task: TaskSpec, *, address: str | None = None, **kw: Any) -> None:
         super().__init__(task, **kw)
+        address = address or os.environ.get("RAY_ADDRESS") or None
         try:
-            import ray
+            with _ray_on_loopback(address is None):
+                import ray
         except ImportError as e:
             raise ConfigError("backend 'ray' needs the optional package ray: pip install 'ers7[ray]'") from e
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
-            ray.init(num_cpus=self.robots, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+            common = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+            if address is not None:
+                ray.init(address=address, **common)
+            else:
+                with _ray_on_loopback(True):
+                    ray.init(num_cpus=self.robots, **common)
             self._started = True
         actor = ray.remote(num_cpus=1)(_RayRobot)
         self._actors = [actor.remote(task) for _ in range(self.robots)]
@@ -264,6 +274,37 @@ class RayEvaluator(Evaluator):
         self._actors = []
         if self._started:
             self._ray.shutdown()
+
+
+# Ray's switch for a single-node runtime on the loopback interface: with it off, the node's IP is
+# 127.0.0.1 and the GCS, raylet and workers listen there only (Ray names it for Windows and macOS,
+# where it is off by default); its processes inherit it from the environment when they start.
+_RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+@contextlib.contextmanager
+def _ray_on_loopback(on: bool):
+    """While starting a local Ray runtime, keep it on 127.0.0.1 (restores the environment after)."""
+    if not on:
+        yield
+        return
+    old = os.environ.get(_RAY_LOOPBACK_ENV)
+    os.environ[_RAY_LOOPBACK_ENV] = "0"
+    constants = sys.modules.get("ray._private.ray_constants")
+    old_const = getattr(constants, "ENABLE_RAY_CLUSTER", None)
+    if constants is not None:  # ray was imported before: its constant was read then
+        constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(_RAY_LOOPBACK_ENV, None)
+        else:
+            os.environ[_RAY_LOOPBACK_ENV] = old
+        constants = sys.modules.get("ray._private.ray_constants")
+        if constants is not None:  # back to what this process's environment says
+            constants.ENABLE_RAY_CLUSTER = old_const if old_const is not None else (
+                old.lower() in ("1", "true") if old is not None else not constants.IS_WINDOWS_OR_OSX)
 
 
 class _RayRobot:
