@@ -8,6 +8,7 @@ records beside the robot's own labels and never decides by.
 
 from __future__ import annotations
 
+import logging
 import math
 from contextlib import ExitStack
 from pathlib import Path
@@ -124,24 +125,19 @@ def make_camera(sc: scenario_mod.Scenario, world, seed: int, stack: ExitStack, n
     """The head camera and its shared-memory ring, if the scenario's robot has one.
 
     ``name`` names the ring for a runtime in another process; a stale ring of that name (left by
-    a crashed run) is removed first.
+    a crashed run) is removed first, and a ring of that name that a live process owns is refused
+    (:class:`~ers7.contract.frame_ring.FrameRingError`).
     """
     if not sc.world.get("camera", False):
         return None
-    from multiprocessing import shared_memory
-
     from ers7.contract.frame_ring import FrameRing
     from fieldsim.camera import CameraRenderer
     from fieldsim.camera_node import CameraNode
 
     if name is not None:
-        try:
-            stale = shared_memory.SharedMemory(name=name, create=False)
-        except FileNotFoundError:
-            pass
-        else:
-            stale.close()
-            stale.unlink()
+        dead = FrameRing.remove_stale(name)  # refuses, touching nothing, when a live process owns it
+        if dead is not None:
+            logging.getLogger(__name__).warning("removed stale frame ring %r of process %d", name, dead)
     ring = stack.enter_context(FrameRing.create(name=name, n_slots=4))
     renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
     return CameraNode(ring, renderer, np.random.default_rng([seed, 2]))

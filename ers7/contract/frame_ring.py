@@ -18,6 +18,12 @@ behind), ``bad_seq`` (the slot holds another frame), ``bad_size``, ``bad_checksu
 ``bad_slot`` (the announced slot does not match seq), and ``missed`` (announced sequence numbers
 skipped).  x86 keeps stores in order, and the CRC catches what the seqlock alone could miss.
 
+**Owner.** The ring header names the process that created it (pid and, on Linux, its start
+time, so a reused pid is not mistaken for it).  :meth:`FrameRing.attach` refuses a block that
+another user owns or others may write, and a ring whose owner is no longer running (a stale ring
+left by a crash: its frames are not the camera's); :meth:`FrameRing.remove_stale` unlinks a stale
+ring of a name and refuses to touch one that a live process owns, or a block that is not a ring.
+
 >>> with FrameRing.create(n_slots=2, frame_shape=(2, 3, 3)) as ring:
 ...     seq, slot = ring.write(np.full((2, 3, 3), 7, np.uint8), capture_time_us=1000)
 ...     f = ring.read(seq, slot)
@@ -27,6 +33,7 @@ skipped).  x86 keeps stores in order, and the CRC catches what the seqlock alone
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -37,9 +44,10 @@ import numpy as np
 from ers7.errors import ConfigError, Ers7Error
 
 MAGIC = b"ERS7RING"
-VERSION = 1
+VERSION = 2
 WRITING = 0xFFFF_FFFF_FFFF_FFFF
-_RING_HEAD = struct.Struct("<8sHHIIII")  # magic, version, n_slots, slot_bytes, payload, h, w
+# magic, version, n_slots, slot_bytes, payload, h, w, owner pid, owner start (clock ticks since boot)
+_RING_HEAD = struct.Struct("<8sHHIIIIIQ")
 _RING_HEAD_BYTES = 64
 _SLOT_HEAD = struct.Struct("<QQIIQIIQ")
 _SLOT_HEAD_BYTES = 64
@@ -49,6 +57,64 @@ MAX_SLOTS = 64  # FrameReady.slot is 0..63 in the DBC
 
 class FrameRingError(Ers7Error):
     """The ring cannot be created or attached (bad name, size or foreign block)."""
+
+
+def _start_ticks(pid: int) -> int:
+    """The process's start time in clock ticks since boot (0 where /proc cannot tell)."""
+    try:
+        stat = open(f"/proc/{pid}/stat", "rb").read()
+    except OSError:
+        return 0
+    # the command name may hold spaces and parentheses: fields follow the last ')'
+    return int(stat[stat.rindex(b")") + 2:].split()[19])
+
+
+def process_alive(pid: int, start_ticks: int = 0) -> bool:
+    """Whether process ``pid`` runs (and, given ``start_ticks``, is the one that started then)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # it exists, as another user
+    return not start_ticks or _start_ticks(pid) in (0, start_ticks)
+
+
+_OWNER_OFFSET = 28  # the owner's pid in the ring header
+
+
+def _untrack(shm: shared_memory.SharedMemory) -> None:
+    """Python < 3.13 registers attached blocks with the resource tracker, which would unlink the
+    camera's block when this process exits; only the creator owns it."""
+    try:
+        from multiprocessing import resource_tracker
+        resource_tracker.unregister(shm._name, "shared_memory")  # noqa: SLF001
+    except Exception:  # noqa: BLE001 -- best effort: a tracker that never knew is fine
+        pass
+
+
+def _track(shm: shared_memory.SharedMemory) -> None:
+    try:
+        from multiprocessing import resource_tracker
+        resource_tracker.register(shm._name, "shared_memory")  # noqa: SLF001
+    except Exception:  # noqa: BLE001 -- best effort, as above
+        pass
+
+
+def _check_block_owner(shm: shared_memory.SharedMemory) -> None:
+    """Refuse a block that another user owns, or that others than its owner may write."""
+    fd = getattr(shm, "_fd", -1)  # POSIX shared memory keeps its descriptor here
+    if fd < 0:
+        return
+    st = os.fstat(fd)
+    if st.st_uid != os.geteuid():
+        raise FrameRingError(f"shared memory {shm.name!r} belongs to uid {st.st_uid}, not to this user "
+                             f"({os.geteuid()}): not attaching")
+    if st.st_mode & 0o022:
+        raise FrameRingError(f"shared memory {shm.name!r} is writable by others (mode {st.st_mode & 0o777:o}): "
+                             f"not attaching")
 
 
 @dataclass
@@ -84,13 +150,17 @@ class FrameRing:
         self.owner = owner
         self.checksum = checksum
         self._closed = False
-        magic, version, n, slot_bytes, payload, h, w = _RING_HEAD.unpack_from(shm.buf, 0)
+        if len(shm.buf) < _RING_HEAD_BYTES:
+            shm.close()
+            raise FrameRingError(f"shared memory {shm.name!r} is {len(shm.buf)} bytes: not a frame ring")
+        magic, version = struct.unpack_from("<8sH", shm.buf, 0)
         if magic != MAGIC:
             shm.close()
             raise FrameRingError(f"shared memory {shm.name!r} is not a frame ring (magic {magic!r})")
         if version != VERSION:
             shm.close()
             raise FrameRingError(f"frame ring {shm.name!r} has version {version}, expected {VERSION}")
+        _, _, n, slot_bytes, payload, h, w, self.owner_pid, self.owner_start = _RING_HEAD.unpack_from(shm.buf, 0)
         self.n_slots, self.slot_bytes, self.payload_bytes = n, slot_bytes, payload
         self.frame_shape = (h, w, payload // (h * w)) if h * w else (payload,)
         if len(shm.buf) < _RING_HEAD_BYTES + n * slot_bytes:
@@ -119,7 +189,8 @@ class FrameRing:
         except (FileExistsError, OSError, ValueError) as e:
             raise FrameRingError(f"cannot create frame ring {name!r}: {e}") from e
         shm.buf[:_RING_HEAD_BYTES] = bytes(_RING_HEAD_BYTES)
-        _RING_HEAD.pack_into(shm.buf, 0, MAGIC, VERSION, n_slots, slot_bytes, payload, h, w)
+        pid = os.getpid()
+        _RING_HEAD.pack_into(shm.buf, 0, MAGIC, VERSION, n_slots, slot_bytes, payload, h, w, pid, _start_ticks(pid))
         for k in range(n_slots):
             off = _RING_HEAD_BYTES + k * slot_bytes
             shm.buf[off:off + _SLOT_HEAD_BYTES] = bytes(_SLOT_HEAD_BYTES)
@@ -127,18 +198,60 @@ class FrameRing:
 
     @classmethod
     def attach(cls, name: str, checksum: bool = True) -> "FrameRing":
-        """Attach to an existing ring by name (the reader's side, in any process)."""
+        """Attach to an existing ring by name (the reader's side, in any process).  Raises
+        :class:`FrameRingError` when there is none, or it is not this user's, others may write
+        it, it is not a frame ring, or its owner is not running (a stale ring)."""
+        ring = cls._open(name, checksum)
+        if not ring.owner_alive():
+            ring.close()
+            raise FrameRingError(f"frame ring {name!r} was made by process {ring.owner_pid}, which is not running: "
+                                 f"a stale ring left by a crash (the simulator removes it when it starts)")
+        return ring
+
+    @classmethod
+    def remove_stale(cls, name: str) -> int | None:
+        """Unlink the ring ``name`` if its owner is gone; returns that owner's pid, or None when
+        there is no such block.  Raises :class:`FrameRingError`, touching nothing, when a live
+        process owns it, or the block is not a frame ring or not this user's."""
+        try:
+            ring = cls._open(name, True)
+        except FrameRingError as e:
+            if isinstance(e.__cause__, FileNotFoundError):
+                return None
+            raise FrameRingError(f"{e}; not removing it (remove /dev/shm/{name} by hand if it is yours "
+                                 f"and unused)") from e
+        try:
+            if ring.owner_alive():
+                raise FrameRingError(f"frame ring {name!r} is in use by process {ring.owner_pid} (another "
+                                     f"simulator on this bus?); not removing it")
+            pid = ring.owner_pid
+            _track(ring._shm)  # noqa: SLF001 -- unlink() untracks it again
+            try:
+                ring._shm.unlink()  # noqa: SLF001 -- the stale block of a dead owner
+            except FileNotFoundError:
+                pass
+            return pid
+        finally:
+            ring.close()
+
+    def owner_alive(self) -> bool:
+        """Whether the process that created this ring still runs."""
+        return process_alive(self.owner_pid, self.owner_start)
+
+    @classmethod
+    def _open(cls, name: str, checksum: bool) -> "FrameRing":
         try:
             shm = shared_memory.SharedMemory(name=name, create=False)
         except (FileNotFoundError, OSError, ValueError) as e:
             raise FrameRingError(f"cannot attach to frame ring {name!r}: {e}") from e
-        # Python < 3.13 registers attached blocks with the resource tracker, which would unlink
-        # the camera's block when this process exits; only the creator owns it.
         try:
-            from multiprocessing import resource_tracker
-            resource_tracker.unregister(shm._name, "shared_memory")  # noqa: SLF001
-        except Exception:  # noqa: BLE001 -- best effort: a tracker that never knew is fine
-            pass
+            owner = struct.unpack_from("<I", shm.buf, _OWNER_OFFSET)[0] if len(shm.buf) >= _RING_HEAD_BYTES else 0
+            if owner != os.getpid():
+                _untrack(shm)
+            _check_block_owner(shm)
+        except BaseException:
+            shm.close()
+            raise
         return cls(shm, owner=False, checksum=checksum)
 
     @property
