@@ -336,10 +336,18 @@ def export_gait_file(out: Path, policy: Mapping[str, float], run: Mapping[str, A
     lines += list(run.get("comments") or ())
     text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {run['run_dir']}", comments=lines)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text)
-    load_gait(tmp)  # what --gait will read: refuse to leave a file it cannot
-    os.replace(tmp, out)
+    # an exclusive temporary file beside the target, not a fixed <name>.tmp another writer could plant
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        load_gait(Path(tmp))  # what --gait will read: refuse to leave a file it cannot
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
     return f"wrote {out} ({run['which']} of {run['run_dir']})"
 
 

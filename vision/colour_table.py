@@ -143,10 +143,9 @@ class ColourTable:
 
     def save(self, path: str | Path) -> None:
         """Write atomically (a crash never leaves half a table under the name)."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(self.to_bytes())
-        tmp.replace(path)
+        from ers7.files import atomic_write
+
+        atomic_write(Path(path), self.to_bytes())
 
     @classmethod
     def from_bytes(cls, data: bytes, where: str = "colour table") -> "ColourTable":
