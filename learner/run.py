@@ -8,12 +8,15 @@ iteration), ``curve.png`` (learning curve with 95 % bands) and ``summary.md``.
 **Resume.** After a crash at any moment (``kill -9``, a battery change), :func:`run_learning` with
 ``resume=True`` loads the newest valid checkpoint, re-asks that iteration's batch (the optimiser
 state includes its generator, so the batch is the same) and reuses every evaluation already in
-``evaluations.jsonl`` for it, so no finished evaluation is lost. A truncated last line is cut.
+``evaluations.jsonl`` for it, so no finished evaluation is lost. Damaged lines are quarantined,
+not cut (:mod:`learner.records`); every record of a told iteration is checked against the
+checkpoint's ledger, and a told evaluation no good record holds is evaluated again.
 
-**Checkpoints** are JSON written to a temporary file, flushed, fsynced and renamed over the old
-one (atomic on POSIX); the previous one is kept as ``checkpoint.prev.json``. Each carries a
-format tag, the run's id (a digest of its configuration) and a SHA-256 digest of its content; a
-corrupt or foreign checkpoint is refused with a message and the previous good one is used.
+**Checkpoints** are JSON written to an exclusive temporary file, flushed, fsynced and renamed over
+the old one (atomic on POSIX); the previous one is kept as ``checkpoint.prev.json``. Each carries
+a format tag, the run's id (a digest of its configuration), the ledger of told evaluations
+(``told``: each iteration's policies and scores) and a SHA-256 digest of its content; a corrupt or
+foreign checkpoint is refused with a message and the previous good one is used.
 
 **Budget.** A run never exceeds ``budget_evaluations``: it stops before a batch that would.
 """

@@ -70,6 +70,8 @@ def learn(name: str, task_args: list[str]) -> str:
         if out.returncode != 0:
             raise SystemExit(f"ers7 learn {' '.join(task_args)} failed:\n{out.stderr}")
         evals = [json.loads(x) for x in (run_dir / "evaluations.jsonl").read_text().splitlines() if x.strip()]
+        # records carry their digest since #13; fingerprint the evaluations themselves, as before
+        evals = [{k: v for k, v in e.items() if k != "sha256"} for e in evals]
         # a pool of robots appends evaluations as they finish; the run's content is their set
         return line(name, sorted(evals, key=lambda e: (e["iteration"], e["candidate"])))
 
