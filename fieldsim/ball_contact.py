@@ -167,8 +167,8 @@ class BallContact:
         touching: set[str] = set()
         if self.journal:
             fx, fy = self._robot.to_robot_frame(bx, by)
-            if (fx - r - shape.TORSO_FRONT_MM <= 0.5
-                    and abs(fy) <= shape.TORSO_HALF_WIDTH_MM + r):
+            if (-r <= fx - r - shape.TORSO_FRONT_MM <= 0.5   # at the chest face, not beside the torso
+                    and abs(fy) <= shape.TORSO_HALF_WIDTH_MM + 0.5 * r):
                 touching.add("chest")
         if self._hold_joint is None and d_head < reach:
             n = ((centre[0] - qh[0]) / d_head, (centre[1] - qh[1]) / d_head, (centre[2] - qh[2]) / d_head)

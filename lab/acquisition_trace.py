@@ -31,19 +31,53 @@ from lab.run import run_scenario
 _TILT1 = spec.joint_index("neck_tilt1")
 
 
-class CaptureObserver:
-    """A ``run_scenario`` observer: turns the contact journal on and notes each capture start."""
+class OraclePercepts:
+    """A diagnostic :class:`~runtime.percept_source.PerceptSource`: the robot's own percepts,
+    except that the ball is where ground truth says (distance from the neck, bearing), always
+    valid.  It separates what the physics allows from what perception lets the robot do; no
+    experiment that reports a result uses it."""
 
-    def __init__(self) -> None:
+    def __init__(self, inner, world) -> None:
+        self._inner, self._world = inner, world
+        self.perception = inner.perception
+
+    def update(self, inp) -> None:
+        self._inner.update(inp)
+
+    def ball(self):
+        from runtime.percept_source import BallFromNeck
+
+        w = self._world
+        bx, by = w.ball.body.position
+        fx, fy = w.planar.to_robot_frame(bx, by)
+        t = w.ground_truth()["time_s"]
+        return BallFromNeck(True, max(0.0, math.hypot(fx, fy) - spec.NECK_TILT1_AXIS_MM[0]),
+                            math.atan2(fy, fx), t, fx, fy)
+
+    def landmark(self, name):
+        return self._inner.landmark(name)
+
+    def pose(self):
+        return self._inner.pose()
+
+
+class CaptureObserver:
+    """A ``run_scenario`` observer: turns the contact journal on and notes each capture start.
+    ``oracle``: the behaviour reads the true ball (:class:`OraclePercepts`), for diagnosis only."""
+
+    def __init__(self, oracle: bool = False) -> None:
         self.captures: list[dict] = []
         self.world = None
         self.controller = None
+        self.oracle = oracle
         self._in_capture = False
 
     def __call__(self, node, world, controller) -> None:
         if self.world is None:
             self.world, self.controller = world, controller
             world.contact.journal = True
+            if self.oracle:
+                controller.behavior.percepts = OraclePercepts(controller.behavior.percepts, world)
         entering = "/acquire/capture" in controller.state_path
         if entering and not self._in_capture:
             self.captures.append(self._snapshot(world, controller, float(node.servos.angle_rad[_TILT1])))
@@ -90,9 +124,11 @@ def _scenario_text(policy: Mapping[str, float], gait: str, trials: int, sensor: 
             f"trial_timeout_s = {timeout_s}\npolicy = {{ {pol} }}\n\n" + experimenter)
 
 
-def trace_acquisition(policy: Mapping[str, float], *, gait: str, trials: int, seed: int) -> list[dict]:
-    """Run ``trials`` acquisition trials and return one trace record per trial (module doc)."""
-    obs = CaptureObserver()
+def trace_acquisition(policy: Mapping[str, float], *, gait: str, trials: int, seed: int,
+                      oracle: bool = False) -> list[dict]:
+    """Run ``trials`` acquisition trials and return one trace record per trial (module doc);
+    ``oracle``: with the true ball in place of the robot's estimate (diagnosis only)."""
+    obs = CaptureObserver(oracle)
     with tempfile.TemporaryDirectory(prefix="ers7-trace-") as d:
         path = Path(d) / "trace.toml"
         path.write_text(_scenario_text(policy, gait, trials))

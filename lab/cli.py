@@ -18,6 +18,7 @@ import logging
 import math
 import os
 import sys
+from pathlib import Path
 
 import learner.cli as learner_cli
 import lab.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
@@ -145,6 +146,34 @@ def _seed_list(text: str) -> tuple[int, ...]:
     return seeds
 
 
+def cmd_bench_acquisition(a) -> int:
+    from lab.bench.acquisition import SWEEPS, bench_acquisition
+
+    sweeps = dict(SWEEPS)
+    if a.only:
+        names = [n.strip() for n in a.only.split(",") if n.strip()]
+        bad = [n for n in names if n not in SWEEPS]
+        if bad:
+            raise ConfigError(f"--only {a.only!r}: {', '.join(bad)} is not a policy parameter; "
+                              f"valid: {', '.join(SWEEPS)}")
+        sweeps = {n: SWEEPS[n] for n in names}
+    trials, grid = a.trials, ({} if a.no_grid or a.only else None)
+    if a.quick:
+        sweeps, grid, trials = {"capture_dist_mm": (100.0, 180.0)}, {}, 12
+    gaits = tuple(g.strip() for g in a.gaits.split(",") if g.strip())
+    r = bench_acquisition(gaits=gaits, trials=trials, robots=a.robots, out=a.out, oracle=a.oracle,
+                          sweeps=sweeps, grid=grid, progress=not a.json)
+    if a.json:
+        _emit({k: v for k, v in r.items()}, True)
+        return 0
+    from lab.bench.acquisition import markdown
+
+    print(markdown(r, sweeps), end="")
+    print(f"written: {a.out / 'summary.json'}, {a.out / 'sweeps.md'}, {a.out / 'sweeps.png'}; "
+          f"wall {r['wall_time_s']} s")
+    return 0
+
+
 def cmd_bench_landing(a) -> int:
     trials, seeds = (4, (1,)) if a.quick else (a.trials, _seed_list(a.seeds))
     r = bench_landing(trials=trials, seeds=seeds, capture_sensor=a.sensor, gait=a.gait, robots=a.robots,
@@ -268,6 +297,22 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landing)
+
+    q = bench.add_parser("acquisition", help="capture rate against each policy parameter, and ground truth's "
+                                             "account of why trials fail (issue 11)")
+    q.add_argument("--gaits", default="kohl_stone_learned",
+                   help="shipped gait names, comma-separated (default kohl_stone_learned)")
+    q.add_argument("--trials", type=_positive_count, default=36, help="trials per cell, a multiple of 12 (default 36)")
+    q.add_argument("--robots", type=_positive_count, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--out", type=Path, default=Path("benchmarks/acquisition"),
+                   help="folder for cells.jsonl (resumable), summary.json, sweeps.md, sweeps.png")
+    q.add_argument("--no-grid", action="store_true", help="the one-at-a-time sweeps only")
+    q.add_argument("--only", default=None, help="sweep only these parameters, comma-separated")
+    q.add_argument("--oracle", action="store_true",
+                   help="diagnosis: the behaviour reads the true ball instead of its own estimate")
+    q.add_argument("--quick", action="store_true", help="a smoke version: capture_dist at two values, 12 trials")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_acquisition)
 
     q = bench.add_parser("pool", help="parallel efficiency of a pool of robots: processes and Ray vs one robot")
     q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")
