@@ -39,6 +39,7 @@ from runtime.field_map import GOALS
 from runtime.frames import BufferInput
 from runtime.localisation import LegOdometry, Localiser, Pose2D, compose
 from runtime.world_model import LandmarkObservation
+from vision.geometry import GroundFeet
 
 if TYPE_CHECKING:
     from runtime.perception import Perception
@@ -112,21 +113,29 @@ class WorldModelPercepts:
         self.neck_x_mm = neck_x_mm
         self.localiser = localiser
         self.odometry = LegOdometry()
+        self.ground = GroundFeet()
         self._odo_t_s: float | None = None
         self._fused: dict[str, float] = {}  # landmark -> capture time of the sighting last fused
 
     def update(self, inp: BufferInput) -> None:
         # each 8 ms sample's time, from the buffer's Sync time (the body is the clock master)
-        samples = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S, j.angles_rad) for j, _ in inp.samples)
-        self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples)
+        # with where the carpet is under the feet (the paw switches), for the camera's pose
+        samples = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S, j.angles_rad,
+                         self.ground.update(j.angles_rad, s.paws)) for j, s in inp.samples)
+        # leg odometry per 8 ms sample, (t_s, dx, dy, dtheta): the ball filter carries the ball
+        # through the robot's own motion between sightings, the localiser its pose
+        steps = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S,
+                       *self.odometry.step(j.angles_rad, s.paws))
+                      for j, s in inp.samples or ((inp.joints, inp.sensors),))
+        self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples, odometry=steps)
         if self.localiser is not None:
-            self._localise(inp)
+            self._localise(inp, steps)
 
-    def _localise(self, inp: BufferInput) -> None:
+    def _localise(self, inp: BufferInput, steps) -> None:
         loc = self.localiser
         pose = (0.0, 0.0, 0.0)
-        for j, s in inp.samples or ((inp.joints, inp.sensors),):
-            pose = compose(pose, self.odometry.step(j.angles_rad, s.paws))
+        for _, dx, dy, dth in steps:
+            pose = compose(pose, (dx, dy, dth))
         dt = 0.0 if self._odo_t_s is None else max(0.0, inp.sim_time_s - self._odo_t_s)
         self._odo_t_s = inp.sim_time_s
         loc.predict(*pose, dt_s=dt)

@@ -80,36 +80,48 @@ class Perception:
         self.stats.announced += 1
         self._pending.append((seq, slot, t_us))
 
-    def update(self, sim_time_s: float, joints_rad, samples=()) -> Percepts | None:
+    def update(self, sim_time_s: float, joints_rad, samples=(), odometry=()) -> Percepts | None:
         """Process every announced frame, oldest first, each with the measured joints of the
-        newest sample taken at or before its capture (``samples``: (t_s, joints_rad) pairs,
-        oldest first; without them, ``joints_rad``).  Returns the last frame's percepts, or None."""
-        if not self._pending:
-            if self.world.ball.t_s is not None:
-                self.world.ball.predict(sim_time_s)
-            return None
+        newest sample taken at or before its capture (``samples``: (t_s, joints_rad) pairs or
+        (t_s, joints_rad, ground) triples, ``ground`` a :meth:`vision.geometry.GroundFeet.update`
+        answer, oldest first; without them, ``joints_rad``).  ``odometry``: the robot's motion since the
+        last update as (t_s, dx_mm, dy_mm, dtheta_rad) steps, oldest first, each applied to the
+        ball filter in time order between the frames.  Returns the last frame's percepts, or None."""
+        ball = self.world.ball
+        steps = iter(odometry)
+        step = next(steps, None)
         pending, self._pending = self._pending, []
         out = None
         for seq, slot, t_us in pending:
-            joints = joints_rad
-            for t_s, q in samples:
-                if t_s <= t_us * 1e-6 + 1e-9:
-                    joints = q
-            p = self._process(seq, slot, t_us, joints)
+            while step is not None and step[0] <= t_us * 1e-6 + 1e-9:
+                ball.move(*step)
+                step = next(steps, None)
+            joints, ground = joints_rad, None
+            for sample in samples:
+                if sample[0] <= t_us * 1e-6 + 1e-9:
+                    joints, ground = sample[1], (sample[2] if len(sample) > 2 else None)
+            p = self._process(seq, slot, t_us, joints, ground)
             if p is not None:
                 out = p
+        while step is not None:
+            ball.move(*step)
+            step = next(steps, None)
+        if not pending:
+            if ball.t_s is not None:
+                ball.predict(sim_time_s)
+            return None
         if self.world.ball.t_s is not None and self.world.ball.t_s < sim_time_s:
             self.world.ball.predict(sim_time_s)  # the decision is made now, up to a buffer after capture
         return out
 
-    def _process(self, seq: int, slot: int, t_us: int, joints_rad) -> Percepts | None:
+    def _process(self, seq: int, slot: int, t_us: int, joints_rad, ground=None) -> Percepts | None:
         frame = self.ring.read(seq, slot, t_us)
         if frame is None:
             self.stats.dropped += 1
             return None
         t_s = t_us * 1e-6
         try:
-            pose = CameraPose.from_joints(np.asarray(joints_rad, dtype=float))
+            pose = CameraPose.from_joints(np.asarray(joints_rad, dtype=float), ground)
             p = self.recogniser.process(frame.image, pose)
         except (ValueError, ArithmeticError) as e:
             self.stats.errors += 1

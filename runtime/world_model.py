@@ -1,9 +1,13 @@
 """The runtime's world model: a ball filter and landmark observations, in sim time only.
 
 * :class:`BallFilter` -- a constant-velocity Kalman filter of the ball's position relative to the
-  robot (robot frame: x ahead, y left, mm) and its relative velocity (mm/s; the robot's own
-  motion shows up in it, as there is no odometry input yet), with the sim time it was last seen.
-  Measurement noise grows with distance (percepts far away are less precise).
+  robot (robot frame: x ahead, y left, mm) and its velocity (mm/s), with the sim time it was
+  last seen.  Measurement noise grows with distance (percepts far away are less precise).  The
+  robot's own motion enters through :meth:`BallFilter.move` (odometry: each step's displacement
+  and turn), so the velocity is the ball's own, over the carpet; a robot that walks on with the
+  ball out of view (it is under the chin from ~200 mm on) still knows where it is.  Without
+  odometry the velocity is the ball's relative to the robot, and the robot's motion must be
+  inferred from the sightings.
 * :class:`LandmarkTracker` -- the latest observation of each beacon and goal, and running means
   of seed 004's stability measures: the beacon centroid's distance from the image centre (M_d,
   pixels; normalised by the image half-diagonal in ``m_d``) and the beacon axis's deviation from
@@ -33,10 +37,13 @@ class BallFilterParams:
     meas_noise_mm: float = 20.0
     meas_noise_frac: float = 0.08
     lost_after_s: float = 2.0
+    #: odometry's error, as a fraction of each displacement: leg odometry assumes no slip, and
+    #: the simulated trots walk 10-25 % slower than their no-slip speed (docs/behaviors.md)
+    odometry_noise_frac: float = 0.25
 
     def __post_init__(self) -> None:
-        check_fields(self, ("accel_noise_mm_s2", "meas_noise_mm", "meas_noise_frac", "lost_after_s"),
-                     lo=0.0, lo_open=True)
+        check_fields(self, ("accel_noise_mm_s2", "meas_noise_mm", "meas_noise_frac", "lost_after_s",
+                            "odometry_noise_frac"), lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -90,6 +97,25 @@ class BallFilter:
         self.x = F @ self.x
         self.P = F @ self.P @ F.T + self._Q
         self.t_s = t_s
+
+    def move(self, t_s: float, dx_mm: float, dy_mm: float, dtheta_rad: float) -> None:
+        """The robot moved by (dx, dy) mm and turned by ``dtheta_rad`` (in its frame before the
+        step), ending at sim time ``t_s``: carry the ball estimate into the new robot frame.
+
+        Odometry's own error (``odometry_noise_frac`` of the step) widens the position's
+        uncertainty.  Nothing to carry before the first sighting.
+        """
+        if self.t_s is None:
+            return
+        self.predict(t_s)
+        c, s = math.cos(dtheta_rad), math.sin(dtheta_rad)
+        x, y, vx, vy = self.x
+        px, py = x - dx_mm, y - dy_mm
+        # a point fixed in the old frame, seen from the new one: rotate by -dtheta
+        self.x = np.array([c * px + s * py, -s * px + c * py, c * vx + s * vy, -s * vx + c * vy])
+        T = np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, c, s], [0, 0, -s, c]])
+        q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
+        self.P = T @ self.P @ T.T + np.diag([q, q, 0.0, 0.0])
 
     def update(self, t_s: float, x_mm: float, y_mm: float) -> None:
         """Fuse a ball percept at (x, y) mm seen at sim time ``t_s``."""

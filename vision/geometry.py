@@ -93,12 +93,18 @@ def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray
     """Estimate (up, forward, left) unit vectors in the body frame and the body height (mm).
 
     The ground plane is the least-squares plane through the four feet (forward kinematics of
-    the measured leg angles); the lowest foot is taken to touch the carpet.  During a trot only
-    two feet bear weight, so this is an estimate -- the error it makes is part of what a shaking
-    gait does to vision.  Runs once per camera frame, so the small vector algebra is plain
-    float arithmetic (numpy's per-call cost would be most of it).
+    the measured leg angles); the lowest foot is taken to touch the carpet.  During a trot two
+    feet are lifted 40-60 mm, which tilts and raises this plane: :class:`GroundFeet` with the paw
+    switches is the estimate perception uses.  Runs once per camera frame, so the small vector
+    algebra is plain float arithmetic (numpy's per-call cost would be most of it).
     """
-    feet = kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12])
+    return body_basis_from_feet(kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12]))
+
+
+def body_basis_from_feet(feet_mm, touching=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(up, forward, left, height mm) from four ground points in the body frame (the plane through
+    them); the height is that of the feet in ``touching`` (indices), or of the lowest foot."""
+    feet = np.asarray(feet_mm, dtype=float)
     a, b = _plane_slopes(feet)
     n = math.sqrt(a * a + b * b + 1.0)
     ux, uy, uz = -a / n, -b / n, 1.0 / n  # kinematics.up_vector_in_body(a, b)
@@ -106,8 +112,38 @@ def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray
     m = math.sqrt(fx * fx + fy * fy + fz * fz)
     fx, fy, fz = fx / m, fy / m, fz / m
     left = (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)  # up x fwd
-    height = max(-(px * ux + py * uy + pz * uz) for px, py, pz in feet.tolist())
+    pts = feet.tolist() if not touching else [feet[i].tolist() for i in touching]
+    height = max(-(px * ux + py * uy + pz * uz) for px, py, pz in pts)
     return np.array([ux, uy, uz]), np.array([fx, fy, fz]), np.array(left), float(height)
+
+
+class GroundFeet:
+    """Where the carpet is under the robot, from the legs and the paw switches, per 8 ms sample.
+
+    A foot whose paw switch is down is on the carpet now (its forward kinematics); a lifted foot
+    is taken to be where it last touched down -- its position when its paw was last down.  A
+    trot always has a diagonal pair lifted, 40-60 mm up: a plane through all four feet pitches
+    the estimated camera ~1.4 deg up and lifts it ~6 mm on the Fig 7 gaits, which reads every
+    ball on the carpet ~35 mm (10 %) too far away; this keeps it to ~0.3 deg and ~1 mm (measured
+    against ground truth while walking, ``docs/vision.md``).  Before any paw has touched down it
+    falls back to all four feet, as :func:`body_basis_from_legs`.
+    """
+
+    def __init__(self) -> None:
+        self._feet: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._feet = None
+
+    def update(self, joints_rad, paws) -> tuple[np.ndarray, tuple[int, ...]]:
+        """(the four ground points (4, 3) mm in the body frame, indices of the feet down now)."""
+        fk = kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12])
+        down = tuple(i for i in range(4) if paws[i])
+        if self._feet is None:
+            self._feet = fk.copy()
+        for i in down:
+            self._feet[i] = fk[i]
+        return self._feet.copy(), down
 
 
 def _plane_slopes(feet_mm: np.ndarray) -> tuple[float, float]:
@@ -128,12 +164,15 @@ class CameraPose:
     rotation: np.ndarray
 
     @classmethod
-    def from_joints(cls, joints_rad) -> "CameraPose":
-        """The onboard estimate from 15 measured joint angles (legs give the body's attitude)."""
+    def from_joints(cls, joints_rad, ground=None) -> "CameraPose":
+        """The onboard estimate from 15 measured joint angles: the head's joints place the camera
+        on the body, and the legs give the body's attitude -- through ``ground``, a
+        :meth:`GroundFeet.update` answer, when the paw switches are at hand, else through all
+        four feet (:func:`body_basis_from_legs`)."""
         q = np.asarray(joints_rad, dtype=float)
         if q.shape != (spec.JOINT_COUNT,) or not np.all(np.isfinite(q)):
             raise ValueError(f"expected {spec.JOINT_COUNT} finite joint angles, got {q!r}")
-        up, fwd, left, h = body_basis_from_legs(q)
+        up, fwd, left, h = body_basis_from_legs(q) if ground is None else body_basis_from_feet(*ground)
         return cls.from_body(camera_in_body(q), (up, fwd, left), h)
 
     @classmethod
