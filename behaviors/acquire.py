@@ -440,8 +440,14 @@ class AcquisitionTrials:
         return math.copysign(r, self.ball.bearing_rad)
 
     def _walk_to_ball(self, speed: float) -> None:
-        turn_deg = max(-90.0, min(90.0, math.degrees(self.ball.bearing_rad)))
-        self.motion.legs(Walk(speed_fraction=speed, turn_deg=turn_deg))
+        # Fig 3's "walk to ball": along the circular arc from here through the ball (pure
+        # pursuit), whose yaw rate is 2 v sin(bearing) / distance -- the turn that keeps the ball
+        # on the path, so it arrives centred.  The gait's skew turns it (the engine's no-slip
+        # fit gives the skew for a yaw rate); distances here are from the body centre.
+        b, engine = self.ball, self.motion.engine
+        d_mm = max(b.distance_mm + spec.NECK_TILT1_AXIS_MM[0], 1.0)
+        w = 2.0 * engine.nominal_speed_mm_s(speed) * math.sin(b.bearing_rad) / d_mm
+        self.motion.legs(Walk(speed_fraction=speed, turn_deg=engine.turn_deg_for(w)))
 
     def _turn_action(self, v) -> None:
         self._track_head()

@@ -26,7 +26,7 @@ import numpy as np
 
 from ers7 import spec
 from ers7.kinematics import leg_ik_into
-from runtime.motion.gait import (LEG_PHASE, LEG_X_SIGN, GaitParams, body_pitch,
+from runtime.motion.gait import (LEG_PHASE, LEG_X_SIGN, GaitParams, body_pitch, expected_speed_mm_s,
                                  locus_centres_mm)
 from runtime.motion.requests import (Capture, HeadPosture, Kick, MotionRequest, Stand,
                                      TurnInPlace, Walk)
@@ -60,6 +60,21 @@ class MotionStatus:
     cycle_phase: float       # trot phase in [0, 1)
     ik_clamped_legs: int     # legs whose target was clamped on the last tick
     ik_clamped_total: int    # sum of ik_clamped_legs over all ticks
+
+
+def _rigid_fit(stroke, posture, stance_s: float) -> tuple[float, float, float]:
+    """(vx, vy, yaw rate) of the body centre whose rigid motion best fits the feet's strokes
+    (``stroke``: (sx, sy) x 4 in mm over ``stance_s``; ``posture``: the locus centres at [2:10])."""
+    ux = [stroke[2 * i] / stance_s for i in range(4)]
+    uy = [stroke[2 * i + 1] / stance_s for i in range(4)]
+    cx = [posture[2 + 2 * i] for i in range(4)]
+    cy = [posture[3 + 2 * i] for i in range(4)]
+    vx, vy = sum(ux) / 4.0, sum(uy) / 4.0
+    mx, my = sum(cx) / 4.0, sum(cy) / 4.0
+    num = sum((cx[i] - mx) * (uy[i] - vy) - (cy[i] - my) * (ux[i] - vx) for i in range(4))
+    den = sum((cx[i] - mx) ** 2 + (cy[i] - my) ** 2 for i in range(4))
+    w = num / den
+    return vx + w * my, vy - w * mx, w  # at the body centre, not the feet's centroid
 
 
 def _slew(cur: float, goal: float, max_step: float) -> float:
@@ -162,6 +177,38 @@ class MotionEngine:
             leg_mode=leg_mode, head_mode=head_mode, kick_active=self._kick is not None,
             head_settled=settled, cycle_phase=self._phase, ik_clamped_legs=self._clamped,
             ik_clamped_total=self._clamped_total)
+
+    @property
+    def odometry(self) -> tuple[float, float, float]:
+        """The walk's own estimate of the body's motion now: (forward mm/s, left mm/s, yaw rad/s).
+
+        Leg kinematics with no slip: a stance foot slides back by its stroke in
+        ``locus_time_s * ground_fraction`` seconds, so the body moves by the stroke over that
+        time; the rigid motion that best fits the four feet's strokes (least squares about the
+        locus centres) gives the yaw rate and the body centre's velocity.  Slip and servo lag
+        make the true motion differ (``docs/gait.md``); standing and kicking give 0.
+        """
+        if self._kick is not None or not any(self._stroke):
+            return 0.0, 0.0, 0.0
+        return _rigid_fit(self._stroke, self._posture, self._gait.locus_time_s * self._posture[12])
+
+    def turn_deg_for(self, yaw_rate_rad_s: float) -> float:
+        """The ``Walk.turn_deg`` whose skew turns the trot at ``yaw_rate_rad_s`` by the same
+        no-slip fit as :attr:`odometry`, clipped to what the skew cap and [-90, 90] allow."""
+        g = self._gait
+        p = self._posture_of(g)
+        unit = [0.0] * 8
+        for i in range(4):
+            unit[2 * i + 1] = LEG_X_SIGN[i]  # 1 mm of skew, front and hind feet opposite ways
+        per_mm = _rigid_fit(unit, p, g.locus_time_s * g.ground_fraction)[2]
+        if per_mm == 0.0 or g.skew_multiplier == 0.0:
+            return 0.0
+        skew = max(-MAX_SKEW_MM, min(MAX_SKEW_MM, yaw_rate_rad_s / per_mm))
+        return max(-90.0, min(90.0, skew / g.skew_multiplier))
+
+    def nominal_speed_mm_s(self, speed_fraction: float = 1.0) -> float:
+        """The straight trot's no-slip forward speed at ``speed_fraction`` (mm/s)."""
+        return speed_fraction * expected_speed_mm_s(self._gait)
 
     # --- the tick -------------------------------------------------------------------------
 

@@ -36,7 +36,7 @@ def _ball_at(p, d, t, distance_mm, bearing_deg, n=1):
     (1000.0, 0.0, "approach/walk", Walk(1.0, 0.0)),              # far, ahead: full speed
     (1000.0, 100.0, "approach/turn", "turn_left"),               # beyond turn_cutoff 90: turn
     (1000.0, -120.0, "approach/turn", "turn_right"),
-    (150.0, 17.0, "approach/slow", Walk(0.8, 17.0)),              # inside slowdown_dist 200
+    (150.0, 17.0, "approach/slow", ("pursuit", 0.8)),             # inside slowdown_dist 200
     (100.0, 10.0, "capture", Capture()),                          # < 110 mm and < 15 deg
 ])
 def test_each_approach_branch_of_fig3(distance_mm, bearing_deg, state, want):
@@ -50,8 +50,13 @@ def test_each_approach_branch_of_fig3(distance_mm, bearing_deg, state, want):
         assert isinstance(legs, TurnInPlace) and legs.rate_rad_s < 0
     elif isinstance(want, Walk):
         assert isinstance(legs, Walk)
-        assert (legs.speed_fraction, legs.turn_deg) == pytest.approx((want.speed_fraction,
-                                                                      want.turn_deg))
+        assert (legs.speed_fraction, legs.turn_deg) == pytest.approx((want.speed_fraction, want.turn_deg))
+    elif isinstance(want, tuple):  # the arc through the ball: yaw rate 2 v sin(bearing) / distance
+        assert isinstance(legs, Walk)
+        e = c.motion.engine
+        w = 2 * e.nominal_speed_mm_s(want[1]) * math.sin(D(bearing_deg)) / (distance_mm + spec.NECK_TILT1_AXIS_MM[0])
+        assert legs.turn_deg > bearing_deg  # this close, the arc turns harder than the bearing
+        assert (legs.speed_fraction, legs.turn_deg) == pytest.approx((want[1], e.turn_deg_for(w)))
     else:
         assert c.motion.head_request == want
 

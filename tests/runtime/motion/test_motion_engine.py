@@ -186,3 +186,51 @@ def test_gait_change_mid_walk_does_not_jump():
         feet.append(foot_positions_mm(engine.step(k * DT)[:12]))
     assert np.abs(np.diff(np.array(feet), axis=0)).max() < 6.0
     assert engine.gait == GaitParams.kohl_stone_learned()
+
+
+# --- the walk's own odometry and the skew for a yaw rate -------------------------------------
+
+def _walk(engine, req, seconds=2.0):
+    engine.request(req)
+    t = 0.0 if engine.status.time_s == 0.0 else engine.status.time_s
+    for _ in range(int(seconds / 0.008)):
+        t += 0.008
+        engine.step(t)
+
+
+def test_straight_walk_odometry_is_the_no_slip_speed_and_no_turn():
+    from runtime.motion import GaitParams, MotionEngine, expected_speed_mm_s
+
+    g = GaitParams.kohl_stone_learned()
+    e = MotionEngine(g)
+    assert e.odometry == (0.0, 0.0, 0.0)  # standing
+    _walk(e, Walk(speed_fraction=0.5))
+    vx, vy, w = e.odometry
+    assert vx == pytest.approx(0.5 * expected_speed_mm_s(g)) and vy == pytest.approx(0.0, abs=1e-9)
+    assert w == pytest.approx(0.0, abs=1e-12)
+
+
+def test_turn_in_place_odometry_is_the_requested_rate_about_the_body_centre():
+    from runtime.motion import GaitParams, MotionEngine, TurnInPlace
+
+    e = MotionEngine(GaitParams.kohl_stone_learned())
+    _walk(e, TurnInPlace(0.8))
+    vx, vy, w = e.odometry
+    assert w == pytest.approx(0.8) and math.hypot(vx, vy) == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("yaw_rate", [-0.6, -0.1, 0.05, 0.3])
+def test_turn_deg_for_a_yaw_rate_walks_at_that_rate(yaw_rate):
+    from runtime.motion import GaitParams, MotionEngine
+
+    e = MotionEngine(GaitParams.kohl_stone_learned())
+    _walk(e, Walk(speed_fraction=1.0, turn_deg=e.turn_deg_for(yaw_rate)))
+    assert e.odometry[2] == pytest.approx(yaw_rate, rel=1e-6)
+
+
+def test_turn_deg_for_is_clipped_by_the_skew_cap():
+    from runtime.motion import GaitParams, MotionEngine
+
+    e = MotionEngine(GaitParams.kohl_stone_learned())
+    hard = e.turn_deg_for(50.0)
+    assert 0.0 < hard <= 90.0 and e.turn_deg_for(-50.0) == pytest.approx(-hard)
