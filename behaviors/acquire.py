@@ -79,11 +79,14 @@ _TILT1 = spec.joint_index("neck_tilt1")
 
 
 #: How far the neck (tilt1) and the nod (tilt2) may look down at the ball on the approach (rad
-#: below the body's own level).  Level, both: the walks pitch the body 15-17 deg nose-down, which
-#: already aims the camera at a near ball, and a head that looks further down carries its nose at
-#: the ball's top height, where the trot's 10 mm bob knocks the ball away before the capture.
+#: below the body's own level).  The nod goes to its own limit (15 deg), the neck stays level:
+#: nodding turns the camera 15 deg down for an 18 mm drop of the nose, where lowering the neck
+#: drops it ~1.7 mm a degree.  On the Fig 7 learned walk the chin then clears the ball's top by
+#: ~17 mm (8 mm on the fast PG walk, which stands lower) -- more than the trot's +-4 mm bob -- and
+#: the ball's centre stays in view down to ~175 mm from the neck instead of ~260 with the head
+#: level, so the capture decision rests on sightings, not on dead reckoning (docs/behaviors.md).
 APPROACH_MAX_NECK_RAD = 0.0
-APPROACH_MAX_NOD_RAD = 0.0
+APPROACH_MAX_NOD_RAD = math.radians(15.0)
 
 
 @dataclass(frozen=True)
