@@ -36,6 +36,16 @@ def test_steering_is_the_default_and_scores_the_fig7_gait_in_mm_s_repeatably(tas
     assert a == task(p, 3) and 100.0 < a < 140.0   # a little under its 135 mm/s straight speed
 
 
+@pytest.mark.parametrize("name", ["l1_a", "l1_b", "l1_c"])
+def test_the_shipped_l1_gaits_beat_the_fig7_initial_gait_by_15_percent_steered(task, name):
+    from lab.tasks import gait_policy
+    from runtime.motion import GAITS_DIR, load_gait
+
+    initial = task(task.space.to_dict(task.space.initial), 11)
+    l1 = task(gait_policy(load_gait(GAITS_DIR / f"{name}.toml")), 11)
+    assert l1 >= 1.15 * initial
+
+
 def test_a_gait_that_cannot_turn_scores_zero_steered_but_not_straight(task):
     p = dict(task.space.to_dict(task.space.initial), locus_skew_multiplier=0.0)
     assert task(p, 3) == 0.0
@@ -75,7 +85,8 @@ def test_steer_walk_scenarios_validate_their_tables(tmp_path):
 
 
 @pytest.mark.parametrize("gait, facing", [("kohl_stone_initial", True), ("kohl_stone_learned", True),
-                                          ("sim_learned_pg", False)])
+                                          ("sim_learned_pg", False), ("l1_a", True), ("l1_b", True),
+                                          ("l1_c", True)])
 def test_turning_check_walks_at_a_ball_45_deg_off_axis(gait, facing):
     r = run_scenario(SCENARIOS / "steer-ball.toml", bus_url=f"local:ball{gait[-7:]}", seed=1, gait=gait)
     assert r["start_bearing_deg"] == pytest.approx(45.0, abs=0.1)
