@@ -6,6 +6,8 @@
     ers7 bus dbc
     ers7 bench bus [--json]
     ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
+    ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/layered.py)
+    ers7 report RUN_DIR                         (its tables and Fig 4 into RUN_DIR/report/)
 
 Exit codes: 0 success, 1 the job ran but failed (e.g. timeout), 2 bad input.
 """
@@ -21,6 +23,7 @@ import sys
 from pathlib import Path
 
 import learner.cli as learner_cli
+import lab.layered  # noqa: F401  (registers layered experiments with ``ers7 learn``)
 import lab.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
 from ers7.contract import DBC_PATH
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
@@ -215,6 +218,19 @@ def cmd_bench_landscape(a) -> int:
     return 0
 
 
+def cmd_report(a) -> int:
+    from lab.chinpinch_report import write_report
+    from lab.layered import collect_results
+
+    paths = write_report(a.run_dir, collect_results(a.run_dir))
+    print(f"tables: {paths['tables']}")
+    for key, fig in paths["figures"].items():
+        print(f"figure 4 (gait {key}): {fig}")
+    print(f"summary: {paths['summary']}")
+    print(f"json: {paths['json']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
     ap.add_argument("-v", "--verbose", action="store_true", help="log link and body warnings")
@@ -338,6 +354,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     learner_cli.add_learn_command(sub)
     learner_cli.add_bench_commands(bench)
+
+    p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4 "
+                                      "into RUN_DIR/report/")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
+    p.set_defaults(func=cmd_report)
     return ap
 
 

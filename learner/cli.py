@@ -8,6 +8,11 @@ the parsed arguments and returns an exit code: 0 success, 2 bad input (the messa
 ``learn export RUN_DIR --FORMAT FILE`` writes a run's incumbent (or ``--which best``) in a
 registered format: ``--policy out.json`` is the learner's own; code above the learner registers
 more with :func:`register_exporter` before the parser is built (``lab.tasks`` adds ``--gait``).
+
+``learn EXPERIMENT.toml`` (or ``--config``) runs one learner run; an experiment file with a
+top-level ``kind`` (e.g. ``kind = "layered"``) is handed to the runner code above the learner
+registered for that kind with :func:`register_experiment_kind` (``lab.layered``), and so is
+``--resume RUN_DIR`` of a folder whose ``experiment.json`` names one.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from typing import Any
 from ers7.errors import ConfigError, Ers7Error
 
 __all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main", "register_exporter",
-           "load_run_policy"]
+           "register_experiment_kind", "load_run_policy"]
 
 #: export format name -> (writer(out_path, policy, run) -> message, help text)
 _EXPORTERS: dict[str, tuple[Callable[..., str], str]] = {}
@@ -47,6 +52,49 @@ def _write_policy_json(out: Path, policy: dict[str, float], run: dict[str, Any])
 
 
 register_exporter("policy", _write_policy_json, "write the policy and its space as JSON")
+
+#: experiment kind -> runner(args, experiment file or None, resume folder or None) -> exit code
+_EXPERIMENT_KINDS: dict[str, Callable[..., int]] = {}
+
+
+def register_experiment_kind(kind: str, runner: Callable[..., int]) -> None:
+    """Register the runner of experiment files with top-level ``kind = KIND``: ``ers7 learn FILE``
+    calls ``runner(args, FILE, None)`` and ``--resume RUN_DIR`` (whose ``experiment.json`` names
+    the kind) ``runner(args, None, RUN_DIR)``. Raises :class:`ConfigError` when the kind is taken."""
+    if kind in _EXPERIMENT_KINDS:
+        raise ConfigError(f"experiment kind {kind!r} is already registered")
+    _EXPERIMENT_KINDS[kind] = runner
+
+
+def _experiment_kind(config: Path | None, resume: Path | None) -> str | None:
+    """The ``kind`` of an experiment file or of the run in a resume folder; None for a plain run."""
+    import tomllib
+
+    if resume is not None:
+        meta = resume / "experiment.json"
+        if not meta.exists():
+            return None
+        try:
+            kind = json.loads(meta.read_text(encoding="utf-8"))["kind"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"--resume {resume}: experiment.json is not readable ({e})") from e
+    elif config is not None:
+        try:
+            with open(config, "rb") as f:
+                kind = tomllib.load(f).get("kind")
+        except OSError as e:
+            raise ConfigError(f"config {config}: {e.strerror}") from e
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"config {config}: not valid TOML: {e}") from e
+        if kind is None:
+            return None
+    else:
+        return None
+    if kind not in _EXPERIMENT_KINDS:
+        where = f"{resume}/experiment.json" if resume is not None else str(config)
+        valid = ", ".join(sorted(_EXPERIMENT_KINDS)) or "none registered (run it with `ers7 learn`)"
+        raise ConfigError(f"{where}: kind = {kind!r}: unknown experiment kind; valid: {valid}")
+    return str(kind)
 
 
 def load_run_policy(run_dir: Path, which: str = "incumbent") -> tuple[dict[str, float], dict[str, Any]]:
@@ -119,8 +167,9 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
         description="Run any optimiser on any registered task. Writes config.json, evaluations.jsonl, "
         "checkpoints, curve.png and summary.md into the run folder; --resume continues after a crash.",
     )
-    p.add_argument("action", nargs="?", choices=("export",),
-                   help="export RUN_DIR --FORMAT FILE: write a run's incumbent policy (formats below)")
+    p.add_argument("action", nargs="?", metavar="EXPERIMENT|export",
+                   help="an experiment TOML (as --config; e.g. experiments/chin-pinch.toml), or "
+                        "export RUN_DIR --FORMAT FILE: write a run's incumbent policy (formats below)")
     p.add_argument("export_dir", nargs="?", type=Path, metavar="RUN_DIR", help="the run to export")
     p.add_argument("--config", type=Path, help="TOML experiment config (see experiments/)")
     p.add_argument("--task", help="task name (overrides the config's)")
@@ -159,6 +208,26 @@ def _learn(args: argparse.Namespace) -> int:
     if formats:
         print(f"ers7 learn: --{formats[0]} goes with `learn export RUN_DIR`", file=sys.stderr)
         return 2
+    action = getattr(args, "action", None)
+    if action is not None:
+        if args.export_dir is not None:
+            print(f"ers7 learn: {action} {args.export_dir}: expected one experiment file (or export RUN_DIR)",
+                  file=sys.stderr)
+            return 2
+        if args.config is not None:
+            print(f"ers7 learn: {action} and --config {args.config}: give the experiment once", file=sys.stderr)
+            return 2
+        args.config = Path(action)
+    try:
+        kind = _experiment_kind(args.config, args.resume)
+        if kind is not None:
+            return int(_EXPERIMENT_KINDS[kind](args, None if args.resume is not None else args.config, args.resume))
+    except ConfigError as e:
+        print(f"ers7 learn: {e}", file=sys.stderr)
+        return 2
+    except Ers7Error as e:
+        print(f"ers7 learn: {e}", file=sys.stderr)
+        return 1
     if args.list:
         print("optimisers: " + ", ".join(sorted(OPTIMISERS)))
         for name in task_names():

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import tomllib
 import json
 import subprocess
 import sys
@@ -16,7 +17,9 @@ from learner.errors import ConfigError, UnknownNameError
 from learner.run import RunConfig, load_config
 
 ROOT = Path(__file__).resolve().parents[2]
-EXPERIMENTS = sorted((ROOT / "experiments").glob("*.toml"))
+# learner run configs; files with a top-level `kind` are other runners' (tests/lab/test_layered*.py)
+EXPERIMENTS = sorted(p for p in (ROOT / "experiments").glob("*.toml")
+                     if "kind" not in tomllib.loads(p.read_text(encoding="utf-8")))
 
 
 def _write(tmp_path: Path, text: str) -> Path:
