@@ -9,6 +9,7 @@ The robot finds its way by vision, so ``[world]`` needs ``camera = true``.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from ers7.errors import ConfigError
@@ -22,17 +23,41 @@ APPROACH_KEYS = {"reach_mm", "max_time_s", "facing_deg"}
 TABLES = ("steer", "steer_timing", "approach")
 
 
+# lab.scenario imports this module to validate a steer-walk scenario, so its helpers are not
+# imported back (no cycle); these three are theirs in small.
+def _check_keys(table: dict, allowed: set[str], where: str) -> None:
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(allowed))}")
+
+
+def _number(v, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{where} = {v!r} is not a finite number")
+    return float(v)
+
+
+def _gait(sc, name):
+    """A shipped gait's name or a gait file's path (relative to the scenario if not found)."""
+    from runtime.motion import GAITS_DIR, load_gait
+
+    gp = Path(str(name))
+    if not gp.suffix:
+        gp = GAITS_DIR / f"{name}.toml"
+    elif not gp.is_absolute() and not gp.exists():
+        gp = sc.path.parent / gp
+    return load_gait(gp)
+
+
 def steer_settings(sc, gait_override: str | Path | None = None) -> dict:
     """``{"gait": GaitParams, "config": SteerWalkConfig}`` from ``[steer]``; raises ``ConfigError``."""
     from behaviors.steer_walk import SteerWalkConfig
-    from lab import scenario as scenario_mod
 
     t = dict(sc.data.get("steer", {}))
-    scenario_mod._check_keys(t, STEER_KEYS, f"{sc.path} [steer]")
-    gait = scenario_mod._gait(sc, gait_override if gait_override is not None
-                              else t.pop("gait", "kohl_stone_initial"))
+    _check_keys(t, STEER_KEYS, f"{sc.path} [steer]")
+    gait = _gait(sc, gait_override if gait_override is not None else t.pop("gait", "kohl_stone_initial"))
     t.pop("gait", None)
-    kw = {k: (v if k == "target" else scenario_mod._number(v, f"{sc.path} [steer] {k}")) for k, v in t.items()}
+    kw = {k: (v if k == "target" else _number(v, f"{sc.path} [steer] {k}")) for k, v in t.items()}
     try:
         return {"gait": gait, "config": SteerWalkConfig(**kw)}
     except ConfigError as e:
@@ -40,18 +65,16 @@ def steer_settings(sc, gait_override: str | Path | None = None) -> dict:
 
 
 def _world_table(sc) -> tuple[str, dict]:
-    from lab import scenario as scenario_mod
-
     have = [k for k in ("steer_timing", "approach") if k in sc.data]
     if len(have) != 1:
         raise ConfigError(f"{sc.path}: a steer-walk scenario needs exactly one of [steer_timing] or [approach]"
                           f" (has {', '.join(have) or 'neither'})")
     key = have[0]
     t = dict(sc.data[key])
-    scenario_mod._check_keys(t, STEER_TIMING_KEYS if key == "steer_timing" else APPROACH_KEYS, f"{sc.path} [{key}]")
+    _check_keys(t, STEER_TIMING_KEYS if key == "steer_timing" else APPROACH_KEYS, f"{sc.path} [{key}]")
     out = {}
     for k, v in t.items():
-        n = scenario_mod._number(v, f"{sc.path} [{key}] {k}")
+        n = _number(v, f"{sc.path} [{key}] {k}")
         if k in ("traversals", "max_attempts"):
             if n != int(n):
                 raise ConfigError(f"{sc.path} [{key}] {k} = {v!r} is not a whole number")
