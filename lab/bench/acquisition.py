@@ -40,7 +40,7 @@ SWEEPS = {
     "turn_cutoff_deg": (30.0, 60.0, 90.0),
 }
 #: the coarse grid (the other two parameters at BASE_POLICY)
-GRID = {"capture_dist_mm": (80.0, 130.0, 180.0), "slowdown_factor": (0.6, 1.0), "capture_angle_deg": (15.0, 30.0)}
+GRID = {"capture_dist_mm": (100.0, 160.0), "slowdown_factor": (0.6, 1.0), "capture_angle_deg": (15.0, 30.0)}
 RUN_TRIALS = 12  # trials per seeded run inside a cell (seed 000: n = 12 per policy)
 
 

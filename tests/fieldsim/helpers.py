@@ -64,10 +64,12 @@ class Driver:
         return math.hypot(gt["ball"]["x_mm"] - gt["robot"]["x_mm"], gt["ball"]["y_mm"] - gt["robot"]["y_mm"])
 
 
-def approach(lower_at_tick: int, gap_mm: float = 150.0, ticks: int = 250):
+def approach(lower_at_tick: int, gap_mm: float = 150.0, ticks: int = 250, journal: bool = False):
     """Walk two cycles, place the ball ``gap_mm`` ahead, keep walking and, at ``lower_at_tick``,
-    stop and lower the head fully.  Returns the driver and the first tick the chest touched."""
+    stop and lower the head fully.  Returns the driver and the first tick the chest touched.
+    ``journal``: the ball contact journals its contacts (``d.world.contact.events``)."""
     d = Driver()
+    d.world.contact.journal = journal
     d.world.place_robot(-1000.0, 0.0, 0.0)
     d.trot(2 * len(TABLE))
     d.ball_ahead(gap_mm)

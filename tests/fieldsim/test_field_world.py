@@ -139,6 +139,26 @@ def test_head_lowered_too_late_the_chest_bumps_the_ball_away():
     assert d.servos.angle_rad[12] == pytest.approx(HEAD_DOWN_RAD, abs=0.01)
 
 
+@pytest.mark.parametrize("lower_at_tick,first_part", [(110, "chin_capture"), (85, "head_push"),
+                                                      (150, "chest")])
+def test_the_contact_journal_names_what_touched_the_ball_first(lower_at_tick, first_part):
+    d, _ = approach(lower_at_tick=lower_at_tick, journal=True)
+    events = d.world.contact.events
+    assert events and events[0].part == first_part
+    assert all(e.time_s > 0 for e in events) and events == sorted(events, key=lambda e: e.time_s)
+    if first_part == "chin_capture":  # in the pocket, straight from above, the head coming down
+        e = events[0]
+        assert shape.POCKET_GAP_MIN_MM <= e.gap_mm <= shape.POCKET_GAP_MAX_MM and e.normal_z < -0.7
+        assert e.tilt1_rate_deg_s < -50.0
+
+
+def test_the_journal_is_off_by_default_and_changes_nothing():
+    on, _ = approach(lower_at_tick=110, journal=True)
+    off, _ = approach(lower_at_tick=110)
+    assert off.world.contact.events == []
+    assert on.world.ground_truth() == off.world.ground_truth()
+
+
 def _capture_then_turn(hold: HoldParams):
     d = Driver(FieldWorld(hold=hold))
     d.world.place_robot(0.0, 0.0, 0.0)
