@@ -1,9 +1,10 @@
 """Walk at a target under closed-loop heading control: the robot side of the L1 steering trial.
 
 The robot trots with its gait toward a target it sees -- a landmark (``goal_yellow``, a beacon)
-or the ball -- and steers every command buffer by the law the acquisition behaviour walks at the
-ball with (``behaviors.acquire``): ``Walk(turn_deg = clip(heading_gain x bearing_deg,
-±max_turn_deg))``, its head panned at the target to keep it in view.  The gait turns only through
+or the ball -- and steers every command buffer by the plain heading law the acquisition behaviour
+walked at the ball with until issue 11 item 1 (``behaviors.acquire`` now asks for a pure-pursuit
+yaw rate): ``Walk(turn_deg = clip(heading_gain x bearing_deg, ±max_turn_deg))``, its head panned
+at the target to keep it in view.  The gait turns only through
 its own skewed loci, so a gait that cannot turn cannot follow the target.  It never turns in
 place and never finishes: the experimenter (the world side) times it, moves it and ends the run::
 
@@ -40,8 +41,8 @@ PAN_LIMIT_RAD = 1.5
 
 @dataclass(frozen=True)
 class SteerWalkConfig:
-    """The steering law and the head (units in the names; defaults: the acquisition walk's law,
-    gain 1, clip 90 deg).  ``target`` is ``"ball"`` or a landmark name.  Raises ``ConfigError``
+    """The steering law and the head (units in the names; defaults: gain 1, clip 90 deg, the
+    acquisition walk's former law).  ``target`` is ``"ball"`` or a landmark name.  Raises ``ConfigError``
     naming a bad value."""
 
     target: str = "goal_yellow"

@@ -12,7 +12,7 @@ worker processes find them again by the factory's import path, which the registr
 
   - ``steer = true`` (the default, the L1 task of issue 11): each traversal starts with the
     robot put down on the start line turned ``heading_offset_deg`` off the course axis (left and
-    right in turn); it steers itself back at ``target`` by vision with the acquisition walk's
+    right in turn); it steers itself back at ``target`` by vision with a plain heading
     law (``Walk.turn_deg`` = target bearing), and the watch stops at the finish line if it
     passes the gate.  Score: course / time.  Why: ``docs/learner.md``, "how L1 keeps the gait
     steerable" (scenario kind ``steer-walk``, :mod:`lab.steer`).
