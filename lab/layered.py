@@ -67,7 +67,7 @@ from learner.stats import mean_ci, welch_t_test, wilson_interval
 from learner.tasks import TaskSpec, trial_seed
 
 __all__ = ["Layer", "GaitSource", "EvaluationPlan", "Experiment", "load_experiment", "open_run",
-           "run_experiment", "collect_results", "derived_seed", "EXPERIMENT_FORMAT"]
+           "run_experiment", "collect_results", "base_policies", "pick_best", "derived_seed", "EXPERIMENT_FORMAT"]
 
 EXPERIMENT_FORMAT = "ers7.experiment"
 KIND = "layered"
