@@ -354,11 +354,13 @@ def export_gait_file(out: Path, policy: Mapping[str, float], run: Mapping[str, A
 #: the robot tasks, registered with the learner from up here (it never names them itself)
 ROBOT_TASKS = {
     "gait-speed": (GaitSpeedTask, "Speed (mm/s) of the seed 002 trot on the simulated ERS-7, steered from a "
-                                  "45 deg off-axis start (steer=false: straight; traversals, start/finish lines)"),
+                                  "45 deg off-axis start (steer=false: straight; traversals, start/finish lines)",
+                   "mean traversal speed (mm/s)"),
     "acquisition": (AcquisitionTask, "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 "
-                                     "(trials, capture_sensor, gait)"),
+                                     "(trials, capture_sensor, gait)",
+                    "capture rate (captures / trials)"),
 }
-for _name, (_factory, _description) in ROBOT_TASKS.items():
+for _name, (_factory, _description, _unit) in ROBOT_TASKS.items():
     if _name not in task_names():
-        register_task(_name, _factory, _description)
+        register_task(_name, _factory, _description, unit=_unit)
 register_exporter("gait", export_gait_file, "write the policy as a gait file that --gait accepts (gait12 runs)")

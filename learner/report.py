@@ -65,8 +65,8 @@ def curve_blocks(evaluations: Sequence[Evaluation]) -> dict[str, np.ndarray]:
     return {k: np.array(v, dtype=float) for k, v in cols.items()}
 
 
-def write_curve(path: Path, evaluations: Sequence[Evaluation], *, title: str = "") -> None:
-    """Write the learning-curve PNG for one run."""
+def write_curve(path: Path, evaluations: Sequence[Evaluation], *, title: str = "", ylabel: str = "score") -> None:
+    """Write the learning-curve PNG for one run; ``ylabel`` names the score's unit."""
     c = curve_blocks(evaluations)
     fig = new_figure()
     ax = fig.add_subplot(1, 1, 1)
@@ -76,7 +76,7 @@ def write_curve(path: Path, evaluations: Sequence[Evaluation], *, title: str = "
         ax.plot(c["x"], c["block_best"], ".", label="block best")
         ax.plot(c["x"], c["best_so_far"], "-", lw=2, label="best so far")
     ax.set_xlabel("policy evaluations")
-    ax.set_ylabel("score")
+    ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)

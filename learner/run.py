@@ -434,6 +434,9 @@ def run_learning(
     result = RunResult(run_dir, opt.evaluations, iteration, best[0], best[1], opt.incumbent())
     from .report import write_curve, write_summary
 
-    write_curve(run_dir / "curve.png", evaluations, title=f"{config.optimiser} on {config.task.name}")
+    from .tasks import task_unit
+
+    write_curve(run_dir / "curve.png", evaluations, title=f"{config.optimiser} on {config.task.name}",
+                ylabel=task_unit(config.task.name))
     write_summary(run_dir / "summary.md", config, space, result, evaluations)
     return result

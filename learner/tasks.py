@@ -52,10 +52,14 @@ _BUILTIN: dict[str, tuple[str, str]] = {
     ),
 }
 _REGISTRY: dict[str, tuple[str, str]] = dict(_BUILTIN)
+#: what each task's score measures, for the axes of curves (``"score"`` when a task does not say)
+_UNITS: dict[str, str] = {}
 
 
-def register_task(name: str, factory: str | Callable[..., Any], description: str = "") -> None:
-    """Register ``factory`` (a ``"module:attr"`` path or an importable callable) as task ``name``.
+def register_task(name: str, factory: str | Callable[..., Any], description: str = "",
+                  unit: str = "score") -> None:
+    """Register ``factory`` (a ``"module:attr"`` path or an importable callable) as task ``name``;
+    ``unit`` names what its score measures (a curve's y axis, e.g. ``"speed (mm/s)"``).
 
     Raises :class:`ConfigError` when the name is taken or the callable has no import path.
     """
@@ -67,11 +71,17 @@ def register_task(name: str, factory: str | Callable[..., Any], description: str
             raise ConfigError(f"task factory {factory!r}: must be importable (module-level)")
         factory = f"{module}:{qual}"
     _REGISTRY[name] = (factory, description)
+    _UNITS[name] = str(unit)
 
 
 def task_names() -> list[str]:
     """Registered task names, sorted."""
     return sorted(_REGISTRY)
+
+
+def task_unit(name: str) -> str:
+    """What task ``name``'s score measures (``"score"`` when it was registered without a unit)."""
+    return _UNITS.get(name, "score")
 
 
 def task_description(name: str) -> str:
