@@ -81,3 +81,15 @@ def test_bad_arguments_are_refused_before_any_work(kw, match, tmp_path):
     args.update(kw)
     with pytest.raises(ConfigError, match=match):
         bench_acquisition(**args)
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--only", "capture_dist_mm,speed"], "--only 'capture_dist_mm,speed': speed is not a policy parameter"),
+    (["--gaits", "nope", "--no-grid"], "gait 'nope' is not a shipped gait"),
+    (["--trials", "13"], "trials = 13: must be a positive multiple of 12"),
+])
+def test_the_command_refuses_bad_flags_with_exit_2(argv, message, tmp_path, capsys):
+    from lab.cli import main
+
+    assert main(["bench", "acquisition", "--out", str(tmp_path), *argv]) == 2
+    assert message in capsys.readouterr().err
