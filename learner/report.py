@@ -79,7 +79,8 @@ def write_curve(path: Path, evaluations: Sequence[Evaluation], *, title: str = "
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    if c["x"].size:  # an empty run has nothing to name
+        ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
 
