@@ -1,0 +1,190 @@
+"""The Gymnasium environments (lab.envs): Gymnasium's own checker, seeded determinism, a capture
+by a scripted agent, close() leaving nothing open, and both under AsyncVectorEnv.
+
+Kept short (a few seconds of robot time, trials cut at 8 s): about 30 s on a loaded 2-core machine.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import subprocess
+import sys
+import threading
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import lab.envs
+from lab.envs import OBSERVATION_NAMES
+from tests.conftest import ROOT
+
+POLICY_KW = {"trial_timeout_s": 8.0, "trials_per_episode": 3}
+INITIAL = np.array([200.0, 0.8, 15.0, 110.0, 90.0], dtype=np.float32)  # seed 000's initial policy
+
+
+def fig3_agent(obs: np.ndarray) -> dict:
+    """A plain Fig 3 by hand: turn to find the ball, walk at it with the head on it, capture near."""
+    o = dict(zip(OBSERVATION_NAMES, obs))
+    a = {"legs": 2, "walk": np.zeros(2, np.float32), "turn_rate_rad_s": np.array([1.5], np.float32),
+         "head": np.array([-0.26, 0.0, 0.0], np.float32), "capture": 0}
+    if o["ball_valid"]:
+        b, d = float(o["ball_bearing_rad"]), float(o["ball_distance_mm"])
+        a["head"] = np.array([0.0, np.clip(b, -1.5, 1.5), -0.26], np.float32)
+        if abs(b) > math.radians(60):
+            a["turn_rate_rad_s"][0] = math.copysign(1.5, b)
+        else:
+            a["legs"] = 1
+            a["walk"] = np.array([0.8 if d > 200 else 0.5, np.clip(math.degrees(b), -90, 90)], np.float32)
+        a["capture"] = int(d < 130 and abs(b) < math.radians(20))
+    return a
+
+
+def rollout(env, seed: int, steps: int):
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        action = env.action_space.sample()
+        action["capture"] = 0  # a random capture would end the episode within a second
+        obs, r, term, trunc, info = env.step(action)
+        out.append((obs, r, term, trunc, info))
+        if term or trunc:
+            break
+    return out
+
+
+def same(a, b) -> bool:
+    return gym.utils.env_checker.data_equivalence(a, b, exact=True)
+
+
+def test_both_ids_are_registered_on_import():
+    assert "ers7/Acquisition-v0" in gym.registry and "ers7/AcquisitionPolicy-v0" in gym.registry
+    assert gym.spec("ers7/Acquisition-v0").entry_point == "lab.envs:AcquisitionEnv"
+    assert gym.spec("ers7/AcquisitionPolicy-v0").entry_point == "lab.envs:AcquisitionPolicyEnv"
+
+
+def test_acquisition_env_passes_gymnasiums_checker():
+    env = gym.make("ers7/Acquisition-v0", max_episode_s=2.0)
+    try:
+        check_env(env.unwrapped)
+    finally:
+        env.close()
+
+
+def test_acquisition_policy_env_passes_gymnasiums_checker():
+    env = gym.make("ers7/AcquisitionPolicy-v0", **POLICY_KW)
+    try:
+        check_env(env.unwrapped)
+    finally:
+        env.close()
+
+
+def test_two_seeded_acquisition_rollouts_are_equal_and_another_seed_differs():
+    a, b = gym.make("ers7/Acquisition-v0"), gym.make("ers7/Acquisition-v0")
+    try:
+        ra, rb = rollout(a, 7, 150), rollout(b, 7, 150)
+        assert same(ra, rb)
+        assert len(ra) == 151 and not same(rollout(a, 8, 150), ra)  # a random start elsewhere
+    finally:
+        a.close()
+        b.close()
+
+
+def test_two_seeded_policy_rollouts_are_equal():
+    a, b = (gym.make("ers7/AcquisitionPolicy-v0", **POLICY_KW) for _ in range(2))
+    try:
+        ra = [a.reset(seed=3)] + [a.step(INITIAL) for _ in range(2)]
+        rb = [b.reset(seed=3)] + [b.step(INITIAL) for _ in range(2)]
+        assert same(ra, rb)
+        assert ra[1][4]["trial_seed"] != ra[2][4]["trial_seed"]
+        assert ra[1][4]["policy"]["capture_dist_mm"] == 110.0
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_scripted_fig3_agent_captures_and_is_rewarded():
+    env = gym.make("ers7/Acquisition-v0")
+    try:
+        obs, _ = env.reset(seed=3)
+        total, steps = 0.0, 0
+        while True:
+            obs, r, term, trunc, info = env.step(fig3_agent(obs))
+            total, steps = total + r, steps + 1
+            if term or trunc:
+                break
+        assert term and total == 1.0 and info["captured"] and info["ball_held_truth"]
+        assert obs[OBSERVATION_NAMES.index("capturing")] == 1.0
+        assert info["robot_time_s"] == pytest.approx(steps * 0.032)  # one step, one 32 ms buffer
+        with pytest.raises(gym.error.ResetNeeded):
+            env.step(fig3_agent(obs))
+    finally:
+        env.close()
+
+
+def test_close_ends_the_thread_and_the_camera_ring_and_is_idempotent():
+    threads = threading.active_count()
+    env = lab.envs.AcquisitionEnv()
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    first = env._ep.node.camera.ring.name
+    env.reset(seed=2)  # the first episode's stack closes here
+    second = env._ep.node.camera.ring.name
+    assert threading.active_count() == threads + 1
+    assert not os.path.exists(f"/dev/shm/{first}") and os.path.exists(f"/dev/shm/{second}")
+    env.close()
+    env.close()
+    assert threading.active_count() == threads
+    assert not os.path.exists(f"/dev/shm/{second}")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(env.action_space.sample())
+
+
+def test_bad_arguments_are_refused_with_the_value():
+    from ers7.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="-1"):
+        lab.envs.AcquisitionEnv(max_episode_s=-1)
+    with pytest.raises(ConfigError, match="'can'"):
+        lab.envs.AcquisitionEnv(bus="can")
+    with pytest.raises(ConfigError, match="0"):
+        lab.envs.AcquisitionPolicyEnv(trials_per_episode=0)
+    env = lab.envs.AcquisitionPolicyEnv(**POLICY_KW)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(ValueError, match="5 finite values"):
+            env.step(np.zeros(3))
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id, kwargs, steps", [
+    ("lab.envs:ers7/Acquisition-v0", {"max_episode_s": 5.0}, 5),
+    ("lab.envs:ers7/AcquisitionPolicy-v0", POLICY_KW, 2),
+])
+def test_async_vector_env_of_two(env_id, kwargs, steps):
+    # spawned workers: "lab.envs:" makes gymnasium import (and so register) the module there
+    fns = [functools.partial(gym.make, env_id, **kwargs) for _ in range(2)]
+    envs = gym.vector.AsyncVectorEnv(fns, context="spawn")
+    try:
+        obs, _ = envs.reset(seed=[11, 12])
+        assert obs.shape[0] == 2
+        envs.action_space.seed(0)
+        for _ in range(steps):
+            obs, rew, term, trunc, _ = envs.step(envs.action_space.sample())
+            assert obs.shape[0] == 2 and rew.shape == (2,)
+    finally:
+        envs.close()
+
+
+def test_the_bandit_example_runs_quick_and_saves_its_curve(tmp_path):
+    png = tmp_path / "curve.png"
+    r = subprocess.run([sys.executable, str(ROOT / "examples" / "acquisition_bandit.py"), "--quick",
+                        "--out", str(png)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert png.stat().st_size > 1000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "best arm" in r.stdout
