@@ -128,6 +128,18 @@ def plane_slopes(pts) -> tuple[float, float] | None:
     return (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
 
 
+def ground_axes(a: float, b: float) -> tuple[tuple[float, float, float], ...]:
+    """(up, forward, left) unit vectors in the body frame for a ground plane with slopes a, b:
+    up is the plane's normal, forward the body x axis with its part along up removed, left
+    up x forward.  Plain floats: perception runs this on every 8 ms sample."""
+    n = math.sqrt(a * a + b * b + 1.0)
+    ux, uy, uz = -a / n, -b / n, 1.0 / n
+    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
+    m = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / m, fy / m, fz / m
+    return (ux, uy, uz), (fx, fy, fz), (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)
+
+
 def up_vector_in_body(a: float, b: float) -> np.ndarray:
     """Unit 'up' (the ground normal) in the body frame for a ground plane with slopes a, b."""
     n = np.array([-a, -b, 1.0])

@@ -272,7 +272,8 @@ class VirtualERS7:
         self.driver.after_tick(self.world, self.tick)
         self.tick += 1
         self.stats.ticks += 1
-        self.stats.rejected = dict(self.validator.rejected)
+        if self.validator.rejected != self.stats.rejected:  # only a rejection changes it
+            self.stats.rejected = dict(self.validator.rejected)
 
     def advance_buffer(self) -> None:
         """Play the buffer's four frames, sampling each after the first (its sample went with Sync)."""
@@ -352,19 +353,25 @@ class VirtualERS7:
             self.play_frame()
 
 
+_IR_RANGES_MM = (spec.CHEST_IR_RANGE_MM, spec.HEAD_NEAR_IR_RANGE_MM, spec.HEAD_FAR_IR_RANGE_MM)
+
+
 def encode_sensor_values(tick: int, sf: SensorFrame) -> tuple:
     """A :class:`SensorFrame` as the ``Sensors`` message's values in payload order."""
     flags = 0
-    ir = []
-    for bit, (v, (lo, hi)) in enumerate(((sf.chest_ir_mm, spec.CHEST_IR_RANGE_MM),
-                                         (sf.head_near_ir_mm, spec.HEAD_NEAR_IR_RANGE_MM),
-                                         (sf.head_far_ir_mm, spec.HEAD_FAR_IR_RANGE_MM))):
+    ir = [0, 0, 0]
+    for bit, v in enumerate((sf.chest_ir_mm, sf.head_near_ir_mm, sf.head_far_ir_mm)):
+        lo, hi = _IR_RANGES_MM[bit]
         if v is None:
             flags |= 1 << bit
-            ir.append(int(hi))  # nothing in range reads as the far end of the range
+            ir[bit] = int(hi)  # nothing in range reads as the far end of the range
         else:
-            ir.append(int(round(min(max(v, lo), hi))))
-    switches = sum(1 << i for i, p in enumerate(sf.paws) if p) | (16 if sf.chin else 0) | (32 if sf.back else 0)
-    ax, ay, az = (round(min(max(a, -spec.ACCEL_RANGE_M_S2), spec.ACCEL_RANGE_M_S2), 3) for a in sf.accel_m_s2)
+            ir[bit] = int(round(min(max(v, lo), hi)))
+    p = sf.paws
+    switches = ((1 if p[0] else 0) | (2 if p[1] else 0) | (4 if p[2] else 0) | (8 if p[3] else 0)
+                | (16 if sf.chin else 0) | (32 if sf.back else 0))
+    r = spec.ACCEL_RANGE_M_S2
+    ax, ay, az = sf.accel_m_s2
     pct = round(min(max(sf.battery_pct, 0.0), 100.0) * 2) / 2
-    return (tick, ir[0], ir[1], ir[2], ax, ay, az, switches, flags, pct, int(round(sf.battery_mv)))
+    return (tick, ir[0], ir[1], ir[2], round(min(max(ax, -r), r), 3), round(min(max(ay, -r), r), 3),
+            round(min(max(az, -r), r), 3), switches, flags, pct, int(round(sf.battery_mv)))

@@ -136,18 +136,13 @@ def _wrap(a):
     return np.arctan2(np.sin(a), np.cos(a))
 
 
-def ground_feet(leg_angles_rad) -> list[tuple[float, float]]:
+def ground_feet(leg_angles_rad, feet_mm=None) -> list[tuple[float, float]]:
     """The four feet's (forward, left) positions (mm) in the ground-aligned body frame: the body
-    frame turned by the attitude of the plane through the feet (as ``vision.geometry`` does)."""
-    feet = kinematics.foot_positions_list(leg_angles_rad)
+    frame turned by the attitude of the plane through the feet (as ``vision.geometry`` does).
+    ``feet_mm``: the legs' forward kinematics, if the caller has it already."""
+    feet = kinematics.foot_positions_list(leg_angles_rad) if feet_mm is None else feet_mm
     ab = kinematics.plane_slopes(feet)
-    a, b = ab if ab is not None else (0.0, 0.0)
-    n = math.sqrt(a * a + b * b + 1.0)
-    ux, uy, uz = -a / n, -b / n, 1.0 / n
-    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
-    m = math.sqrt(fx * fx + fy * fy + fz * fz)
-    fx, fy, fz = fx / m, fy / m, fz / m
-    lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx
+    _, (fx, fy, fz), (lx, ly, lz) = kinematics.ground_axes(*(ab if ab is not None else (0.0, 0.0)))
     return [(px * fx + py * fy + pz * fz, px * lx + py * ly + pz * lz) for px, py, pz in feet]
 
 
@@ -168,8 +163,9 @@ class LegOdometry:
         self._feet = None
         self._last = (0.0, 0.0, 0.0)
 
-    def step(self, joints_rad, paws) -> tuple[float, float, float]:
-        feet = ground_feet(np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT])
+    def step(self, joints_rad, paws, feet_mm=None) -> tuple[float, float, float]:
+        """``feet_mm``: the legs' forward kinematics of ``joints_rad``, if the caller has it."""
+        feet = ground_feet(np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT], feet_mm)
         prev, prev_paws = self._feet, self._paws
         self._feet, self._paws = feet, tuple(bool(p) for p in paws)
         if prev is None:

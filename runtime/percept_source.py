@@ -33,7 +33,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from ers7 import spec
+from ers7 import kinematics, spec
 from ers7.errors import ConfigError
 from runtime.field_map import GOALS
 from runtime.frames import BufferInput
@@ -120,13 +120,17 @@ class WorldModelPercepts:
     def update(self, inp: BufferInput) -> None:
         # each 8 ms sample's time, from the buffer's Sync time (the body is the clock master)
         # with where the carpet is under the feet (the paw switches), for the camera's pose
-        samples = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S, j.angles_rad,
-                         self.ground.update(j.angles_rad, s.paws)) for j, s in inp.samples)
-        # leg odometry per 8 ms sample, (t_s, dx, dy, dtheta): the ball filter carries the ball
-        # through the robot's own motion between sightings, the localiser its pose
-        steps = tuple((inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S,
-                       *self.odometry.step(j.angles_rad, s.paws))
-                      for j, s in inp.samples or ((inp.joints, inp.sensors),))
+        # -- and leg odometry per 8 ms sample, (t_s, dx, dy, dtheta): the ball filter carries the
+        # ball through the robot's own motion between sightings, the localiser its pose; one
+        # forward kinematics a sample serves both
+        samples, steps = [], []
+        for j, s in inp.samples or ((inp.joints, inp.sensors),):
+            t_s = inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S
+            feet = kinematics.foot_positions_list(j.angles_rad[: spec.LEG_JOINT_COUNT])
+            if inp.samples:
+                samples.append((t_s, j.angles_rad, self.ground.update(j.angles_rad, s.paws, feet)))
+            steps.append((t_s, *self.odometry.step(j.angles_rad, s.paws, feet)))
+        samples, steps = tuple(samples), tuple(steps)
         self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples, odometry=steps)
         if self.localiser is not None:
             self._localise(inp, steps)

@@ -105,16 +105,11 @@ def body_basis_from_feet(feet_mm, touching=None) -> tuple[np.ndarray, np.ndarray
     """(up, forward, left, height mm) from four ground points in the body frame (the plane through
     them); the height is that of the feet in ``touching`` (indices), or of the lowest foot."""
     feet = np.asarray(feet_mm, dtype=float)
-    a, b = _plane_slopes(feet)
-    n = math.sqrt(a * a + b * b + 1.0)
-    ux, uy, uz = -a / n, -b / n, 1.0 / n  # kinematics.up_vector_in_body(a, b)
-    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz  # body x, its part along up removed
-    m = math.sqrt(fx * fx + fy * fy + fz * fz)
-    fx, fy, fz = fx / m, fy / m, fz / m
-    left = (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)  # up x fwd
+    up, fwd, left = kinematics.ground_axes(*_plane_slopes(feet))
+    ux, uy, uz = up
     pts = feet.tolist() if not touching else [feet[i].tolist() for i in touching]
     height = max(-(px * ux + py * uy + pz * uz) for px, py, pz in pts)
-    return np.array([ux, uy, uz]), np.array([fx, fy, fz]), np.array(left), float(height)
+    return np.array(up), np.array(fwd), np.array(left), float(height)
 
 
 class GroundFeet:
@@ -135,9 +130,12 @@ class GroundFeet:
     def reset(self) -> None:
         self._feet = None
 
-    def update(self, joints_rad, paws) -> tuple[np.ndarray, tuple[int, ...]]:
-        """(the four ground points (4, 3) mm in the body frame, indices of the feet down now)."""
-        fk = kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12])
+    def update(self, joints_rad, paws, feet_mm=None) -> tuple[np.ndarray, tuple[int, ...]]:
+        """(the four ground points (4, 3) mm in the body frame, indices of the feet down now).
+        ``feet_mm``: the legs' forward kinematics of ``joints_rad`` if the caller has it already
+        (:func:`ers7.kinematics.foot_positions_list`), so a sample costs one."""
+        fk = np.array(kinematics.foot_positions_list(np.asarray(joints_rad, dtype=float)[:12])
+                      if feet_mm is None else feet_mm)
         down = tuple(i for i in range(4) if paws[i])
         if self._feet is None:
             self._feet = fk.copy()

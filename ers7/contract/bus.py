@@ -64,7 +64,10 @@ _local_lock = threading.Lock()
 @lru_cache(maxsize=None)
 def _local_bus_class():
     import can
-    from can.bus import BusABC, CanProtocol
+    from can.bus import LOG as _CAN_LOG, BusABC, CanProtocol
+
+    def _recv_logged() -> bool:
+        return _CAN_LOG.isEnabledFor(BusABC.RECV_LOGGING_LEVEL)
 
     class LocalBus(BusABC):
         """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
@@ -116,6 +119,14 @@ def _local_bus_class():
                 with peer._arrived:
                     peer._queue.append(rx)
                     peer._arrived.notify()
+
+        def recv(self, timeout: float | None = None):
+            # the lockstep path: a frame already queued, no filters and receive logging off is
+            # what the base class would return, without its loop, clock and log call (~4 us a frame)
+            q = self._queue
+            if q and self._open and self._filters is None and not _recv_logged():
+                return q.popleft()
+            return super().recv(timeout)
 
         def _recv_internal(self, timeout: float | None):
             self._check_if_open()

@@ -61,3 +61,19 @@ def test_from_joints_without_ground_is_the_all_four_feet_estimate():
                              (up, fwd, left), h)
     np.testing.assert_allclose(a.rotation, b.rotation)
     assert a.position_mm[2] == pytest.approx(b.position_mm[2])
+
+
+def test_one_forward_kinematics_serves_the_ground_and_the_odometry_exactly():
+    # perception computes the legs' FK once a sample and hands it to both users: the answers
+    # must be the ones each computes alone, to the bit
+    from runtime.localisation import LegOdometry
+
+    frames = _trot_frames(40)
+    paws = [(True, k % 2 == 0, k % 2 == 0, True) for k in range(40)]
+    g_alone, g_shared = GroundFeet(), GroundFeet()
+    o_alone, o_shared = LegOdometry(), LegOdometry()
+    for q, p in zip(frames, paws):
+        feet = kinematics.foot_positions_list(np.asarray(q)[:12])
+        a, b = g_alone.update(q, p), g_shared.update(q, p, feet)
+        assert a[1] == b[1] and np.array_equal(a[0], b[0])
+        assert o_alone.step(q, p) == o_shared.step(q, p, feet)
