@@ -170,7 +170,9 @@ def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
 def test_ground_modules_are_only_the_robot_and_its_contract():
     ground = sorted(m for m in GRAPH if m.split(".")[0] == "ers7")
     # ers7.files: the atomic write every floor needs (vision, learner, lab); only the ground is shared
-    allowed = {"ers7", "ers7.errors", "ers7.spec", "ers7.kinematics", "ers7.validation", "ers7.files"}
+    # ers7.__main__: `python -m ers7`, which runs the installed console script by its entry point
+    allowed = {"ers7", "ers7.errors", "ers7.spec", "ers7.kinematics", "ers7.validation", "ers7.files",
+               "ers7.__main__"}
     extra = [m for m in ground if m not in allowed and not m.startswith("ers7.contract")]
     assert not extra, f"ers7/ is the ground (errors, spec, kinematics, contract); these belong above: {extra}"
 

@@ -2,7 +2,7 @@
 
 ``ers7 vision calibrate FRAMES.npz [...] --out TABLE.ctab`` builds a table from labelled frames
 (:mod:`vision.calibrate`); ``ers7 vision check TABLE.ctab`` loads one and prints its classes
-(a bad file is refused with the reason).  Until wired: ``python -m vision calibrate ...``.
+(a bad file is refused with the reason); ``python -m vision calibrate|check ...`` is the same.
 """
 
 from __future__ import annotations
@@ -40,8 +40,7 @@ def cmd_check(a) -> int:
     return 0
 
 
-def add_vision_command(subparsers) -> None:
-    p = subparsers.add_parser("vision", help="colour tables: calibrate, check")
+def _add_subcommands(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="vision_command", required=True)
     q = sub.add_parser("calibrate", help="build a colour table from labelled frames (.npz)")
     q.add_argument("frames", nargs="+", help=".npz files with yuv, labels, classes")
@@ -54,9 +53,14 @@ def add_vision_command(subparsers) -> None:
     q.set_defaults(func=cmd_check)
 
 
+def add_vision_command(subparsers) -> None:
+    """``ers7 vision calibrate|check``."""
+    _add_subcommands(subparsers.add_parser("vision", help="colour tables: calibrate, check"))
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vision")
-    sub = ap.add_subparsers(dest="command", required=True)
-    add_vision_command(sub)
-    a = ap.parse_args(["vision", *(argv if argv is not None else sys.argv[1:])])
+    """``python -m vision calibrate|check``: the same commands, with their own usage lines."""
+    ap = argparse.ArgumentParser(prog="python -m vision", description="ers7 colour tables: calibrate, check")
+    _add_subcommands(ap)
+    a = ap.parse_args(argv if argv is not None else sys.argv[1:])
     return a.func(a)
