@@ -45,6 +45,7 @@ from ers7.errors import ConfigError, Ers7Error
 from lab import scenario as scenario_mod
 from lab.assembly import make_camera, make_world, start_pose
 from lab.paths import SCENARIOS_DIR
+from lab.process import one_core_per_robot
 from lab.run import lockstep_buffer
 from lab.tasks import AcquisitionTask
 from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
@@ -240,13 +241,20 @@ class AcquisitionEnv(gym.Env):
     ``max_episode_s`` of robot time.  Each episode is a fresh world from ``scenario`` (default
     ``scenarios/acquire.toml``: random open-field starts).  ``info`` carries ``robot_time_s`` and,
     at the end, ``captured`` (the robot's count) and ``ball_held_truth`` (ground truth's).
-    Raises ``ConfigError`` for a bad argument, :class:`EnvError` if the simulation fails.
+    ``render_mode="rgb_array"``: :meth:`render` returns the robot's newest camera frame (RGB,
+    uint8, 160 x 208).  Raises ``ConfigError`` for a bad argument, :class:`EnvError` if the
+    simulation fails.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / spec.BUFFER_S}
 
     def __init__(self, gait: str | None = None, max_episode_s: float = 60.0, bus: str = "local",
-                 scenario: str | Path = SCENARIOS_DIR / "acquire.toml") -> None:
+                 scenario: str | Path = SCENARIOS_DIR / "acquire.toml", render_mode: str | None = None) -> None:
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ConfigError(f"render_mode {render_mode!r} is not valid; valid: None, "
+                              f"{', '.join(self.metadata['render_modes'])}")
+        one_core_per_robot()
+        self.render_mode = render_mode
         if isinstance(max_episode_s, bool) or not isinstance(max_episode_s, (int, float)) \
                 or not 0.0 < max_episode_s < 1e6:
             raise ConfigError(f"max_episode_s = {max_episode_s!r}: must be a positive number of seconds")
@@ -358,6 +366,20 @@ class AcquisitionEnv(gym.Env):
                         math.sqrt(max(0.0, float(j_r @ cov @ j_r))), math.sqrt(max(0.0, float(j_b @ cov @ j_b))),
                         inp.sim_time_s - seen, *head, float(self._capture_t0_s is not None)])
         return np.clip(obs, self.observation_space.low, self.observation_space.high).astype(np.float32)
+
+    def render(self):
+        """The robot's newest camera frame as RGB (H, W, 3) uint8 (black before the first frame);
+        None unless ``render_mode="rgb_array"``."""
+        if self.render_mode != "rgb_array":
+            return None
+        from ers7.contract.frame_ring import DEFAULT_SHAPE
+
+        last = self._ep.node.camera.last if self._ep is not None else None
+        if last is None:
+            return np.zeros(DEFAULT_SHAPE, dtype=np.uint8)
+        from lab.video import yuv_to_bgr
+
+        return np.ascontiguousarray(yuv_to_bgr(last.yuv)[..., ::-1])
 
     def _close_episode(self) -> None:
         if self._ep is not None:

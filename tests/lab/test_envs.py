@@ -126,6 +126,17 @@ def test_a_scripted_fig3_agent_captures_and_is_rewarded():
         env.close()
 
 
+def test_rgb_array_renders_the_robots_camera():
+    env = gym.make("ers7/Acquisition-v0", render_mode="rgb_array")
+    try:
+        env.reset(seed=3)
+        im = env.render()
+        assert im.shape == (160, 208, 3) and im.dtype == np.uint8 and im.max() > 0
+    finally:
+        env.close()
+    assert lab.envs.AcquisitionEnv().render() is None
+
+
 def test_close_ends_the_thread_and_the_camera_ring_and_is_idempotent():
     threads = threading.active_count()
     env = lab.envs.AcquisitionEnv()
