@@ -193,6 +193,17 @@ def field_centre_side(pose: Pose2D | None) -> str | None:
     return "left" if pose.bearing_to_rad(0.0, 0.0) >= 0.0 else "right"
 
 
+def head_tilt_says(measured_rad, margin_deg: float) -> tuple[bool, str]:
+    """Seed 000's capture sensor: is the measured tilt1 (in ``measured_rad``, the 15 joint angles)
+    more than ``margin_deg`` short of the capture command (the ball blocks the chin)?  Returns
+    (held, the evidence in words)."""
+    measured = float(measured_rad[_TILT1])
+    short_deg = math.degrees(measured - CAPTURE_POSE_RAD[0])
+    held = short_deg > margin_deg
+    return held, (f"head tilt1 measured {math.degrees(measured):.1f} deg, {short_deg:.1f} deg short of "
+                  f"its command ({'>' if held else '<='} {margin_deg} deg)")
+
+
 class AcquisitionTrials:
     """The acquisition trials as a behaviour (module docstring).  Driven by a
     :class:`~behaviors.supervisor.Supervisor`, which calls :meth:`observe` then ticks
@@ -493,12 +504,7 @@ class AcquisitionTrials:
     def _sensor_says(self) -> tuple[bool, str]:
         c = self.config
         if c.capture_sensor == "head_tilt":
-            measured = float(self.inp.joints.angles_rad[_TILT1])
-            short_deg = math.degrees(measured - CAPTURE_POSE_RAD[0])
-            held = short_deg > c.tilt_block_margin_deg
-            return held, (f"head tilt1 measured {math.degrees(measured):.1f} deg, "
-                          f"{short_deg:.1f} deg short of its command "
-                          f"({'>' if held else '<='} {c.tilt_block_margin_deg} deg)")
+            return head_tilt_says(self.inp.joints.angles_rad, c.tilt_block_margin_deg)
         t = self._t()
         reads = [r for (ts, r) in self._chest if t - ts <= c.chest_window_s]
         near = [r for r in reads if r is not None and r < c.chest_ir_capture_mm]

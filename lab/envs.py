@@ -37,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from behaviors.acquire import OUTCOMES, AcquisitionConfig
+from behaviors.acquire import OUTCOMES, AcquisitionConfig, head_tilt_says
 from behaviors.motion_port import MotionPort
 from ers7 import spec
 from ers7.contract.bus import open_bus
@@ -50,7 +50,6 @@ from lab.run import lockstep_buffer
 from lab.tasks import AcquisitionTask
 from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
-from runtime.motion.scripts import CAPTURE_POSE_RAD
 
 __all__ = ["AcquisitionEnv", "AcquisitionPolicyEnv", "OBSERVATION_NAMES", "EnvError"]
 
@@ -173,7 +172,11 @@ class _Episode:
             raise
         self._thread = threading.Thread(target=self._serve, name="ers7-gym-lockstep", daemon=True)
         self._thread.start()
-        self._wait()
+        try:
+            self._wait()
+        except BaseException:
+            self.close()
+            raise
 
     def _serve(self) -> None:
         try:
@@ -339,8 +342,8 @@ class AcquisitionEnv(gym.Env):
 
     def _capture_check(self, t_s: float) -> bool | None:
         """The behaviour's capture check (``AcquisitionTrials._capture_action``): once the commanded
-        head has arrived plus ``capture_settle_s``, or after ``capture_check_max_s``, is the measured
-        tilt1 more than ``tilt_block_margin_deg`` short of the capture command?  None: not yet."""
+        head has arrived plus ``capture_settle_s``, or after ``capture_check_max_s``, what does its
+        head-tilt sensor say (:func:`behaviors.acquire.head_tilt_says`)?  None: not yet."""
         c, ctl = self.config, self._ep.controller
         elapsed = t_s - self._capture_t0_s
         if self._settled_at_s is None and elapsed > 0.0 and ctl.motion.head_settled:
@@ -349,8 +352,7 @@ class AcquisitionEnv(gym.Env):
                  or elapsed >= c.capture_check_max_s)
         if not ready:
             return None
-        short_deg = math.degrees(float(ctl.inp.joints.angles_rad[_HEAD[0]]) - CAPTURE_POSE_RAD[0])
-        return short_deg > c.tilt_block_margin_deg
+        return head_tilt_says(ctl.inp.joints.angles_rad, c.tilt_block_margin_deg)[0]
 
     def _observe(self) -> np.ndarray:
         ctl = self._ep.controller
@@ -416,6 +418,9 @@ class AcquisitionPolicyEnv(gym.Env):
         if isinstance(trials_per_episode, bool) or not isinstance(trials_per_episode, int) \
                 or trials_per_episode < 1:
             raise ConfigError(f"trials_per_episode = {trials_per_episode!r}: must be a whole number >= 1")
+        if isinstance(trial_timeout_s, bool) or not isinstance(trial_timeout_s, (int, float)) \
+                or not 0.0 < trial_timeout_s < 1e5:
+            raise ConfigError(f"trial_timeout_s = {trial_timeout_s!r}: must be a positive number of seconds")
         self.task = AcquisitionTask(trials=1, capture_sensor=capture_sensor, gait=gait,
                                     trial_timeout_s=trial_timeout_s)
         space = self.task.space

@@ -164,6 +164,8 @@ def test_bad_arguments_are_refused_with_the_value():
         lab.envs.AcquisitionEnv(bus="can")
     with pytest.raises(ConfigError, match="0"):
         lab.envs.AcquisitionPolicyEnv(trials_per_episode=0)
+    with pytest.raises(ConfigError, match="'60'"):
+        lab.envs.AcquisitionPolicyEnv(trial_timeout_s="60")
     env = lab.envs.AcquisitionPolicyEnv(**POLICY_KW)
     try:
         env.reset(seed=0)
@@ -171,6 +173,33 @@ def test_bad_arguments_are_refused_with_the_value():
             env.step(np.zeros(3))
     finally:
         env.close()
+
+
+def test_a_failure_in_the_simulation_reaches_the_caller_and_leaks_nothing(monkeypatch):
+    calls = []
+
+    def failing(node, link):
+        calls.append(1)
+        if len(calls) > 3:
+            raise RuntimeError("servo on fire")
+        lockstep_buffer(node, link)
+
+    from lab.run import lockstep_buffer
+
+    monkeypatch.setattr(lab.envs, "lockstep_buffer", failing)
+    threads = threading.active_count()
+    env = lab.envs.AcquisitionEnv()
+    env.reset(seed=0)
+    action = env.action_space.sample()
+    action["capture"] = 0
+    env.step(action)
+    env.step(action)
+    with pytest.raises(lab.envs.EnvError, match="servo on fire"):
+        env.step(action)
+    with pytest.raises(lab.envs.EnvError, match="not running"):
+        env.step(action)
+    env.close()
+    assert threading.active_count() == threads
 
 
 @pytest.mark.parametrize("env_id, kwargs, steps", [
