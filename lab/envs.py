@@ -228,7 +228,7 @@ def _bus_url(bus: str) -> str:
 
 
 class AcquisitionEnv(gym.Env):
-    """``ers7/Acquisition-v0``: approach and capture the ball by hand of the agent, one 32 ms buffer a step.
+    """``ers7/Acquisition-v0``: the agent in the behaviour's place approaches and captures the ball, a buffer a step.
 
     The runtime decides once per 32 ms command buffer (the camera runs at 30 Hz, so nearly every
     step brings one new frame; about one in 25 brings none): a step fills one buffer with the
@@ -264,6 +264,10 @@ class AcquisitionEnv(gym.Env):
         self._scenario = scenario_mod.load_scenario(scenario)
         if self._scenario.kind != "acquire":
             raise ConfigError(f"scenario {scenario}: kind {self._scenario.kind!r}, need 'acquire'")
+        faults = scenario_mod.bus_faults(self._scenario)
+        if faults.any or faults.camera:
+            raise ConfigError(f"scenario {scenario}: a [faults] table is not supported by the environment "
+                              "(it would be silently ignored)")
         scenario_mod.trial_settings(self._scenario, gait)  # the gait loads now, not at the first reset
         self.gait, self.max_episode_s, self.bus = gait, float(max_episode_s), bus
         _bus_url(bus)

@@ -162,6 +162,8 @@ def test_bad_arguments_are_refused_with_the_value():
         lab.envs.AcquisitionEnv(max_episode_s=-1)
     with pytest.raises(ConfigError, match="'can'"):
         lab.envs.AcquisitionEnv(bus="can")
+    with pytest.raises(ConfigError, match="need 'acquire'"):
+        lab.envs.AcquisitionEnv(scenario=ROOT / "scenarios" / "posture.toml")
     with pytest.raises(ConfigError, match="0"):
         lab.envs.AcquisitionPolicyEnv(trials_per_episode=0)
     with pytest.raises(ConfigError, match="'60'"):
