@@ -1,12 +1,13 @@
 """Bus URLs: ``virtual:NAME`` (python-can's in-process bus), ``local:NAME`` (ers7's faster
-in-process bus, :class:`LocalBus`) and ``socketcan:IFACE``.
+in-process bus, :class:`LocalBus`), ``socketcan:IFACE`` and ``udp_multicast:GROUP`` (two
+processes on one host without vcan, :mod:`ers7.contract.udp_bus`).
 
 >>> parse_bus_url("virtual:ers7")
 BusUrl(interface='virtual', channel='ers7')
 >>> parse_bus_url("tcp:1.2.3.4")
 Traceback (most recent call last):
 ...
-ers7.errors.BusUrlError: bus URL 'tcp:1.2.3.4' is not valid; valid forms: virtual:NAME (in-process, the embedded default), local:NAME (in-process like virtual, without its per-receiver deep copy), socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)
+ers7.errors.BusUrlError: bus URL 'tcp:1.2.3.4' is not valid; valid forms: virtual:NAME (in-process, the embedded default), local:NAME (in-process like virtual, without its per-receiver deep copy), socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0), udp_multicast:GROUP (UDP multicast on this host only, e.g. udp_multicast:239.74.163.2)
 
 python-can is imported only when a bus is opened (or :class:`LocalBus` is first named), so
 importing this module -- and the CLI, the run loops, the learner -- stays light.
@@ -14,6 +15,7 @@ importing this module -- and the CLI, the run loops, the learner -- stays light.
 
 from __future__ import annotations
 
+import ipaddress
 import re
 import threading
 from collections import deque
@@ -25,8 +27,9 @@ from ers7.errors import BusUrlError, LinkError
 DEFAULT_BUS_URL = "virtual:ers7"
 VALID_FORMS = ("virtual:NAME (in-process, the embedded default)",
                "local:NAME (in-process like virtual, without its per-receiver deep copy)",
-               "socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)")
-INTERFACES = ("virtual", "local", "socketcan")
+               "socketcan:IFACE (Linux SocketCAN, e.g. socketcan:vcan0)",
+               "udp_multicast:GROUP (UDP multicast on this host only, e.g. udp_multicast:239.74.163.2)")
+INTERFACES = ("virtual", "local", "socketcan", "udp_multicast")
 #: Interfaces whose delivery is immediate: a frame is in every receiver's queue when send returns.
 IN_PROCESS = ("virtual", "local")
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # IFNAMSIZ is 16 including the NUL
@@ -41,10 +44,24 @@ class BusUrl:
         return f"{self.interface}:{self.channel}"
 
 
+def check_group(group: str) -> str:
+    """``group`` if it is an IPv4 multicast address (224.0.0.0/4); raises :class:`BusUrlError`."""
+    try:
+        ok = ipaddress.IPv4Address(group).is_multicast
+    except ValueError:
+        ok = False
+    if not ok:
+        raise BusUrlError(f"udp_multicast group {group!r} is not an IPv4 multicast address "
+                          f"(224.0.0.0 - 239.255.255.255; 239.x.y.z is for local use, e.g. 239.74.163.2)")
+    return group
+
+
 def parse_bus_url(url: str) -> BusUrl:
     """Parse a bus URL; raises :class:`BusUrlError` listing the valid forms."""
     kind, sep, channel = str(url).partition(":")
     if sep and kind in INTERFACES and _NAME.match(channel):
+        if kind == "udp_multicast":
+            check_group(channel)
         return BusUrl(kind, channel)
     raise BusUrlError(f"bus URL {url!r} is not valid; valid forms: {', '.join(VALID_FORMS)}")
 
@@ -172,6 +189,14 @@ def open_bus(url: str | BusUrl, *, receive_own_messages: bool = False):
     if u.interface == "local":
         return _local_bus_class()(u.channel, receive_own_messages=receive_own_messages)
     import can
+
+    if u.interface == "udp_multicast":
+        from ers7.contract.udp_bus import HostUdpBus
+
+        try:
+            return HostUdpBus(u.channel, receive_own_messages=receive_own_messages)
+        except OSError as e:
+            raise LinkError(f"cannot open bus {u}: {e}") from e
 
     extra = {}
     if u.interface == "virtual":
