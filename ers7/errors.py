@@ -12,7 +12,16 @@ class Ers7Error(Exception):
 
 
 class ConfigError(Ers7Error, ValueError):
-    """A scenario, gait, policy or other configuration value is invalid; the message names it."""
+    """A scenario, gait, policy or other configuration value is invalid; the message names it.
+
+    The checks of :mod:`ers7.validation` also set ``key``, ``value`` and ``rule`` (what the value
+    must be), so a caller that knows the file can name it (:func:`ers7.validation.located`);
+    elsewhere they are None.
+    """
+
+    def __init__(self, message: str, *, key: str | None = None, value=None, rule: str | None = None) -> None:
+        super().__init__(message)
+        self.key, self.value, self.rule = key, value, rule
 
 
 class BusUrlError(ConfigError):

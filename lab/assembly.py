@@ -18,6 +18,7 @@ import numpy as np
 
 from ers7.contract.bus import parse_bus_url
 from ers7.errors import ConfigError
+from ers7.validation import located
 from lab import scenario as scenario_mod
 
 if TYPE_CHECKING:
@@ -37,12 +38,19 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
 
     world = FieldWorld(battery=Battery(capacity_s=float(sc.world.get("battery_s", 3600.0))))
     r = sc.world.get("robot", {})
-    world.place_robot(float(r.get("x_mm", -1500.0)), float(r.get("y_mm", 0.0)),
-                      math.radians(float(r.get("heading_deg", 0.0))))
+    try:  # the field refuses a place off it (ValueError): name the file
+        world.place_robot(float(r.get("x_mm", -1500.0)), float(r.get("y_mm", 0.0)),
+                          math.radians(float(r.get("heading_deg", 0.0))))
+    except ValueError as e:
+        raise ConfigError(f"{sc.path}: [world] robot = {r!r}: {e}") from e
     if "ball" in sc.world:
-        world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
+        try:
+            world.place_ball(float(sc.world["ball"]["x_mm"]), float(sc.world["ball"]["y_mm"]))
+        except ValueError as e:
+            raise ConfigError(f"{sc.path}: [world] ball = {sc.world['ball']!r}: {e}") from e
     if sc.kind == "walk":
-        return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
+        with located(sc.where("timing")):
+            return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
     if sc.kind == "steer-walk":
         from lab import steer
 
@@ -50,7 +58,8 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
     if sc.kind in ("acquire", "gait-trial"):
         from fieldsim.drivers import ExperimenterDriver
 
-        return world, ExperimenterDriver(world, rng, **scenario_mod.experimenter_settings(sc))
+        with located(sc.where("experimenter")):
+            return world, ExperimenterDriver(world, rng, **scenario_mod.experimenter_settings(sc))
     return world, WorldDriver()
 
 

@@ -28,6 +28,7 @@ import lab.tasks  # noqa: F401  (registers the robot learning tasks with the lea
 from ers7.contract import DBC_PATH
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.errors import ConfigError, Ers7Error
+from ers7.validation import check_output_path
 from lab.bench.bus import bench_bus
 from lab.bench.landing import bench_landing
 from lab.bench.landscape import bench_landscape
@@ -92,6 +93,10 @@ def _emit(report: dict, as_json: bool) -> None:
 
 
 def cmd_run(a) -> int:
+    # outputs are checked before the run, not found unwritable after minutes of it
+    for flag in ("record", "video", "snapshot"):
+        if getattr(a, flag) is not None:
+            check_output_path(f"--{flag}", getattr(a, flag))
     report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record,
                           gait=a.gait, video=a.video, snapshot=a.snapshot)
     _emit(report, a.json)
@@ -151,6 +156,8 @@ def _seed_list(text: str) -> tuple[int, ...]:
 
 def cmd_bench_acquisition(a) -> int:
     from lab.bench.acquisition import SWEEPS, bench_acquisition
+
+    check_output_path("--out", a.out, folder=True)
 
     sweeps = dict(SWEEPS)
     if a.only:
@@ -214,6 +221,7 @@ def cmd_bench_pool(a) -> int:
 
 
 def cmd_bench_landscape(a) -> int:
+    check_output_path("--png", a.png)
     _emit(bench_landscape(seed=a.seed, seeds=a.seeds, random_n=a.random, png_path=a.png, quick=a.quick), a.json)
     return 0
 
@@ -231,8 +239,15 @@ def cmd_report(a) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (exit 2), like every other bad input: the usage is in --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
+    ap = _Parser(prog="ers7", description="Simulated Sony Aibo ERS-7: body, bus, runtime, learning")
     ap.add_argument("-v", "--verbose", action="store_true", help="log link and body warnings")
     sub = ap.add_subparsers(dest="command", required=True)
 

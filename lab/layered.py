@@ -48,7 +48,6 @@ import hashlib
 import json
 import math
 import sys
-import tomllib
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -59,6 +58,7 @@ import numpy as np
 
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
+from ers7.validation import read_toml
 from learner.cli import load_run_policy, register_experiment_kind
 from learner.evaluate import Evaluation, make_evaluator
 from learner.records import EvaluationLog
@@ -374,13 +374,7 @@ def _gait_path(name: str) -> Path:
 def load_experiment(path: str | Path) -> Experiment:
     """Read a layered experiment file; raises :class:`ConfigError` naming the file, key and value."""
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"experiment {path}: {e.strerror}") from e
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"experiment {path}: not valid TOML: {e}") from e
+    data = read_toml(path, "experiment")
     return Experiment.from_mapping(data, str(path), path.parent)
 
 

@@ -9,17 +9,55 @@ kind; later kinds add their own tables.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from ers7.errors import ConfigError
+from ers7.validation import (Bool, Integer, Items, Number, Table, Text, Where, check_number, check_table,
+                             check_text, located, read_toml)
 
 KINDS = ("posture", "walk", "acquire", "gait-trial", "steer-walk")
 WORLD_TYPES = ("empty", "field")
-WALK_KEYS = {"gait", "speed_fraction", "turn_deg", "stand_s"}
-TIMING_KEYS = {"start_line_x_mm", "finish_line_x_mm", "lane_y_mm", "traversals", "run_up_mm",
-               "heading_sd_deg", "max_traversal_s", "max_attempts"}
+CAPTURE_SENSORS = ("head_tilt", "chest_ir")
+
+_SECONDS = Number(lo=0.0, lo_open=True, hi=1e7)  # a duration that must pass: > 0, finite
+_POS_MM = Number(lo=-1e5, hi=1e5)                 # a place on (or near) the field, mm
+_RATE = Number(lo=0.0, hi=1.0)                    # a probability
+
+# One spec per table (ers7.validation): type and bounds of every key a scenario may hold; what
+# depends on several keys or on the field is checked by the value objects, inside located().
+SCENARIO_KEYS = {"name": Text(), "kind": Text(KINDS), "description": Text(empty=True), "max_robot_time_s": _SECONDS}
+WORLD_KEYS = {"type": Text(WORLD_TYPES), "start_pose": Text(), "camera": Bool(), "battery_s": _SECONDS,
+              "robot": Table({"x_mm": _POS_MM, "y_mm": _POS_MM, "heading_deg": Number(-360.0, 360.0)}),
+              "ball": Table({"x_mm": _POS_MM, "y_mm": _POS_MM}, required=("x_mm", "y_mm"))}
+WALK_KEYS = {"gait": Text(), "speed_fraction": Number(-1.0, 1.0), "turn_deg": Number(-90.0, 90.0),
+             "stand_s": Number(0.0, 1e6)}
+TIMING_KEYS = {"start_line_x_mm": _POS_MM, "finish_line_x_mm": _POS_MM, "lane_y_mm": _POS_MM,
+               "traversals": Integer(lo=1, hi=10_000), "run_up_mm": Number(0.0, 1e5),
+               "heading_sd_deg": Number(0.0, 45.0), "max_traversal_s": _SECONDS,
+               "max_attempts": Integer(lo=1, hi=10_000)}
+POLICY4_KEYS = {"slowdown_dist_mm", "slowdown_factor", "capture_angle_deg", "capture_dist_mm"}
+POLICY_SPEC = Table({k: Number() for k in POLICY4_KEYS | {"turn_cutoff_deg"}}, required=tuple(sorted(POLICY4_KEYS)))
+ACQUIRE_KEYS = {"gait": Text(), "policy": POLICY_SPEC, "capture_sensor": Text(CAPTURE_SENSORS),
+                "trials": Integer(lo=1, hi=100_000), "trial_timeout_s": _SECONDS,
+                "default_kick": Text(("left", "right"))}
+GAIT_TRIAL_KEYS = {"gait": Text(), "landmark_a": Text(), "landmark_b": Text(),
+                   "traversals": Integer(lo=1, hi=10_000), "start_dist_mm": Number(0.0, 1e5, lo_open=True),
+                   "finish_dist_mm": Number(0.0, 1e5, lo_open=True)}
+EXPERIMENTER_KEYS = {"random_start": Bool(), "margin_mm": Number(0.0, 1e4), "stuck_ball_s": _SECONDS,
+                     "swap_after_s": Number(0.0, 1e7)}
+FAULT_KEYS = {"drop_rate": _RATE, "corrupt_rate": _RATE, "camera_loss_rate": _RATE, "camera_corrupt_rate": _RATE,
+              "latency_ticks": Integer(lo=0, hi=1000), "jitter_ticks": Integer(lo=0, hi=1000),
+              "silences": Items(Items(Number(0.0, 1e7), length=2, what="[start_s, duration_s]"),
+                                what="a list of [start_s, duration_s]")}
+KEYFRAME_KEYS = {"pose": Text(), "move_s": Number(0.0, 1e6), "hold_s": Number(0.0, 1e6), "name": Text()}
+#: the tables a scenario may hold, by key; kind-specific ones are checked when their kind reads them
+TOP_KEYS = {"scenario": Table(SCENARIO_KEYS, required=("kind",)), "world": Table(WORLD_KEYS),
+            "poses": Table(), "keyframes": Items(Table(KEYFRAME_KEYS), what="a list of [[keyframes]] tables"),
+            "walk": Table(WALK_KEYS), "timing": Table(TIMING_KEYS), "faults": Table(FAULT_KEYS),
+            "acquire": Table(ACQUIRE_KEYS), "gait_trial": Table(GAIT_TRIAL_KEYS),
+            "experimenter": Table(EXPERIMENTER_KEYS), "steer": Table(), "steer_timing": Table(),
+            "approach": Table()}
 
 
 @dataclass(frozen=True)
@@ -38,47 +76,34 @@ class Scenario:
 
         return int(math.ceil(self.max_robot_time_s / spec.TICK_S))
 
-
-def _check_keys(table: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(allowed))}")
+    def where(self, table: str = "") -> Where:
+        """This file and ``table``, for messages ``FILE: [table] key = value: ...``."""
+        return Where(str(self.path), table)
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Parse and validate a scenario file; raises ``ConfigError`` naming the bad key or value."""
+    """Parse and validate a scenario file; raises ``ConfigError`` naming the file, key and value."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"scenario file {str(p)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"scenario file {str(p)!r} is not valid TOML: {e}") from e
-    _check_keys(data, {"scenario", "world", "poses", "keyframes", "walk", "timing", "faults", "acquire",
-                       "gait_trial", "experimenter", "steer", "steer_timing", "approach"}, str(p))
+    data = read_toml(p, "scenario file")
+    check_table(Where(str(p)), None, data, TOP_KEYS)
     sc = data.get("scenario")
-    if not isinstance(sc, dict):
+    if sc is None:
         raise ConfigError(f"{p}: missing [scenario] table")
-    _check_keys(sc, {"name", "kind", "description", "max_robot_time_s"}, f"{p} [scenario]")
-    kind = sc.get("kind")
-    if kind not in KINDS:
-        raise ConfigError(f"{p} [scenario]: kind {kind!r} is not valid; valid: {', '.join(KINDS)}")
+    kind = sc["kind"]
     limit = sc.get("max_robot_time_s", 60.0)
-    if not isinstance(limit, (int, float)) or not (0 < limit < 1e7):
-        raise ConfigError(f"{p} [scenario]: max_robot_time_s = {limit!r} must be a positive number of seconds")
     world = data.get("world", {"type": "empty"})
-    _check_keys(world, {"type", "start_pose", "robot", "ball", "camera", "battery_s"}, f"{p} [world]")
     if world.get("camera", False) and world.get("type") != "field":
-        raise ConfigError(f"{p} [world]: camera = true needs type = \"field\" (there is nothing to see)")
-    if world.get("type", "empty") not in WORLD_TYPES:
-        raise ConfigError(f"{p} [world]: type {world.get('type')!r} is not valid; valid: {', '.join(WORLD_TYPES)}")
-    for key, fields in (("robot", {"x_mm", "y_mm", "heading_deg"}), ("ball", {"x_mm", "y_mm"})):
-        if key in world:
-            if world.get("type") != "field":
-                raise ConfigError(f"{p} [world]: {key} placement needs type = \"field\"")
-            _check_keys(world[key], fields, f"{p} [world.{key}]")
-            for f, v in world[key].items():
-                _number(v, f"{p} [world.{key}] {f}")
+        raise ConfigError(f"{p}: [world] camera = true needs type = \"field\" (there is nothing to see)")
+    for key in ("robot", "ball"):
+        if key in world and world.get("type") != "field":
+            raise ConfigError(f"{p}: [world] {key} placement needs type = \"field\"")
+    for name, pose in data.get("poses", {}).items():
+        check_table(Where(str(p), "poses"), name, pose)
+        for j, v in pose.items():
+            if j == "base":
+                check_text(Where(str(p), f"poses.{name}"), j, v)
+            else:
+                check_number(Where(str(p), f"poses.{name}"), j, v)
     scenario = Scenario(name=str(sc.get("name", p.stem)), kind=kind, description=str(sc.get("description", "")),
                         path=p, max_robot_time_s=float(limit), world=world, data=data)
     if kind == "posture":
@@ -103,12 +128,6 @@ def load_scenario(path: str | Path) -> Scenario:
     return scenario
 
 
-ACQUIRE_KEYS = {"gait", "policy", "capture_sensor", "trials", "trial_timeout_s", "default_kick"}
-GAIT_TRIAL_KEYS = {"gait", "landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm"}
-EXPERIMENTER_KEYS = {"random_start", "margin_mm", "stuck_ball_s", "swap_after_s"}
-POLICY4_KEYS = {"slowdown_dist_mm", "slowdown_factor", "capture_angle_deg", "capture_dist_mm"}
-
-
 def _gait(sc: Scenario, name) -> "object":
     from runtime.motion import GAITS_DIR, load_gait
 
@@ -122,37 +141,32 @@ def _gait(sc: Scenario, name) -> "object":
 
 def trial_settings(sc: Scenario, gait_override=None) -> dict:
     """The robot-side settings of an ``acquire`` or ``gait-trial`` scenario, validated."""
-    key, allowed = ("acquire", ACQUIRE_KEYS) if sc.kind == "acquire" else ("gait_trial", GAIT_TRIAL_KEYS)
+    key = "acquire" if sc.kind == "acquire" else "gait_trial"
     t = dict(sc.data.get(key, {}))
-    _check_keys(t, allowed, f"{sc.path} [{key}]")
     out = {"gait": _gait(sc, gait_override if gait_override is not None else t.pop("gait", "kohl_stone_learned"))}
     t.pop("gait", None)
     if sc.kind == "acquire":
+        from behaviors.acquire import AcquisitionConfig
         from behaviors.acquisition_policy import AcquisitionPolicy4, AcquisitionPolicy5
 
         pol = dict(t.pop("policy", {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
                                      "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}))
-        _check_keys(pol, POLICY4_KEYS | {"turn_cutoff_deg"}, f"{sc.path} [acquire.policy]")
-        missing = sorted(POLICY4_KEYS - set(pol))
-        if missing:
-            raise ConfigError(f"{sc.path} [acquire.policy]: missing {missing[0]!r}")
-        vals = {k: _number(v, f"{sc.path} [acquire.policy] {k}") for k, v in pol.items()}
-        try:
+        vals = {k: float(v) for k, v in pol.items()}
+        with located(sc.where("acquire.policy")):
             out["policy"] = AcquisitionPolicy5(**vals) if "turn_cutoff_deg" in vals else AcquisitionPolicy4(**vals)
-        except ValueError as e:
-            raise ConfigError(f"{sc.path} [acquire.policy]: {e}") from e
+        with located(sc.where("acquire")):  # fail now, not when the robot side is built
+            AcquisitionConfig(**{k: v for k, v in t.items()})
+    else:
+        from behaviors.gait_trial import GaitTrialConfig
+
+        with located(sc.where("gait_trial")):
+            GaitTrialConfig(**t)
     out.update(t)
     return out
 
 
 def experimenter_settings(sc: Scenario) -> dict:
-    e = dict(sc.data.get("experimenter", {}))
-    _check_keys(e, EXPERIMENTER_KEYS, f"{sc.path} [experimenter]")
-    return e
-
-
-FAULT_KEYS = {"drop_rate", "corrupt_rate", "latency_ticks", "jitter_ticks", "silences", "camera_loss_rate",
-              "camera_corrupt_rate"}
+    return dict(sc.data.get("experimenter", {}))
 
 
 def bus_faults(sc: Scenario):
@@ -160,45 +174,25 @@ def bus_faults(sc: Scenario):
     from fieldsim.faults import BusFaults
 
     f = dict(sc.data.get("faults", {}))
-    _check_keys(f, FAULT_KEYS, f"{sc.path} [faults]")
-    sil = f.pop("silences", [])
-    if not isinstance(sil, list):
-        raise ConfigError(f"{sc.path} [faults] silences = {sil!r} must be a list of [start_s, duration_s]")
-    silences = []
-    for s in sil:
-        if not (isinstance(s, list) and len(s) == 2):
-            raise ConfigError(f"{sc.path} [faults] silence {s!r} must be [start_s, duration_s]")
-        silences.append((_number(s[0], f"{sc.path} [faults] silence start"),
-                         _number(s[1], f"{sc.path} [faults] silence duration")))
-    return BusFaults(silences=tuple(silences), **f)
-
-
-def _number(v, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(f"{where} = {v!r} is not a finite number")
-    return float(v)
+    silences = tuple((float(a), float(b)) for a, b in f.pop("silences", []))
+    with located(sc.where("faults")):
+        return BusFaults(silences=silences, **f)
 
 
 def walk_settings(sc: Scenario, gait_override: str | Path | None = None) -> dict:
     """The robot-side walk settings, with the gait loaded (a shipped name or a TOML path)."""
     w = dict(sc.data.get("walk", {}))
-    _check_keys(w, WALK_KEYS, f"{sc.path} [walk]")
     gait = gait_override if gait_override is not None else w.get("gait", "kohl_stone_initial")
     out = {"gait": _gait(sc, gait)}
     for key, default in (("speed_fraction", 1.0), ("turn_deg", 0.0), ("stand_s", 1.0)):
-        out[key] = _number(w.get(key, default), f"{sc.path} [walk] {key}")
+        out[key] = float(w.get(key, default))
     return out
 
 
 def timing_settings(sc: Scenario) -> dict:
     """The world-side traversal timing of a walk scenario (see fieldsim.drivers.TraversalDriver)."""
-    t = dict(sc.data.get("timing", {}))
-    _check_keys(t, TIMING_KEYS, f"{sc.path} [timing]")
-    out = {}
-    for k, v in t.items():
-        out[k] = int(_number(v, f"{sc.path} [timing] {k}")) if k in ("traversals", "max_attempts") \
-            else _number(v, f"{sc.path} [timing] {k}")
-    return out
+    return {k: (v if k in ("traversals", "max_attempts") else float(v))
+            for k, v in sc.data.get("timing", {}).items()}
 
 
 def _poses(sc: Scenario) -> dict[str, tuple[float, ...]]:
@@ -243,7 +237,6 @@ def posture_script(sc: Scenario):
     poses = _poses(sc)
     frames = []
     for i, kf in enumerate(sc.data.get("keyframes", [])):
-        _check_keys(kf, {"pose", "move_s", "hold_s", "name"}, f"{sc.path} keyframe {i + 1}")
         pose = kf.get("pose")
         if pose not in poses:
             raise ConfigError(f"{sc.path} keyframe {i + 1}: pose {pose!r} is not defined; "

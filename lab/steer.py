@@ -9,32 +9,21 @@ The robot finds its way by vision, so ``[world]`` needs ``camera = true``.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ers7.errors import ConfigError
+from ers7.validation import Integer, Number, Text, check_table, located
 
-STEER_KEYS = {"gait", "target", "speed_fraction", "heading_gain", "max_turn_deg", "stand_s", "lost_s",
-              "scan_pan_deg", "head_nod_up_rad"}
-STEER_TIMING_KEYS = {"start_line_x_mm", "finish_line_x_mm", "lane_y_mm", "gate_half_width_mm", "off_course_mm",
-                     "heading_offset_deg", "heading_sd_deg", "traversals", "warmup_mm", "max_traversal_s",
-                     "max_attempts", "turned_tol_deg"}
-APPROACH_KEYS = {"reach_mm", "max_time_s", "facing_deg"}
+_NUM = Number()
+STEER_KEYS = {"gait": Text(), "target": Text(), "speed_fraction": _NUM, "heading_gain": _NUM, "max_turn_deg": _NUM,
+              "stand_s": _NUM, "lost_s": _NUM, "scan_pan_deg": _NUM, "head_nod_up_rad": _NUM}
+STEER_TIMING_KEYS = {"start_line_x_mm": _NUM, "finish_line_x_mm": _NUM, "lane_y_mm": _NUM,
+                     "gate_half_width_mm": _NUM, "off_course_mm": _NUM, "heading_offset_deg": _NUM,
+                     "heading_sd_deg": _NUM, "traversals": Integer(lo=1, hi=10_000), "warmup_mm": _NUM,
+                     "max_traversal_s": Number(0.0, 1e7, lo_open=True), "max_attempts": Integer(lo=1, hi=10_000),
+                     "turned_tol_deg": _NUM}
+APPROACH_KEYS = {"reach_mm": _NUM, "max_time_s": _NUM, "facing_deg": _NUM}
 TABLES = ("steer", "steer_timing", "approach")
-
-
-# lab.scenario imports this module to validate a steer-walk scenario, so its helpers are not
-# imported back (no cycle); these three are theirs in small.
-def _check_keys(table: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(allowed))}")
-
-
-def _number(v, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(f"{where} = {v!r} is not a finite number")
-    return float(v)
 
 
 def _gait(sc, name):
@@ -53,15 +42,12 @@ def steer_settings(sc, gait_override: str | Path | None = None) -> dict:
     """``{"gait": GaitParams, "config": SteerWalkConfig}`` from ``[steer]``; raises ``ConfigError``."""
     from behaviors.steer_walk import SteerWalkConfig
 
-    t = dict(sc.data.get("steer", {}))
-    _check_keys(t, STEER_KEYS, f"{sc.path} [steer]")
+    t = dict(check_table(sc.where("steer"), None, sc.data.get("steer", {}), STEER_KEYS))
     gait = _gait(sc, gait_override if gait_override is not None else t.pop("gait", "kohl_stone_initial"))
     t.pop("gait", None)
-    kw = {k: (v if k == "target" else _number(v, f"{sc.path} [steer] {k}")) for k, v in t.items()}
-    try:
+    kw = {k: (v if k == "target" else float(v)) for k, v in t.items()}
+    with located(sc.where("steer")):
         return {"gait": gait, "config": SteerWalkConfig(**kw)}
-    except ConfigError as e:
-        raise ConfigError(f"{sc.path} [steer]: {e}") from e
 
 
 def _world_table(sc) -> tuple[str, dict]:
@@ -70,17 +56,8 @@ def _world_table(sc) -> tuple[str, dict]:
         raise ConfigError(f"{sc.path}: a steer-walk scenario needs exactly one of [steer_timing] or [approach]"
                           f" (has {', '.join(have) or 'neither'})")
     key = have[0]
-    t = dict(sc.data[key])
-    _check_keys(t, STEER_TIMING_KEYS if key == "steer_timing" else APPROACH_KEYS, f"{sc.path} [{key}]")
-    out = {}
-    for k, v in t.items():
-        n = _number(v, f"{sc.path} [{key}] {k}")
-        if k in ("traversals", "max_attempts"):
-            if n != int(n):
-                raise ConfigError(f"{sc.path} [{key}] {k} = {v!r} is not a whole number")
-            n = int(n)
-        out[k] = n
-    return key, out
+    t = check_table(sc.where(key), None, sc.data[key], STEER_TIMING_KEYS if key == "steer_timing" else APPROACH_KEYS)
+    return key, {k: (v if k in ("traversals", "max_attempts") else float(v)) for k, v in t.items()}
 
 
 def make_driver(sc, world, rng):
@@ -91,12 +68,11 @@ def make_driver(sc, world, rng):
     if key == "approach":
         if "ball" not in sc.world:
             raise ConfigError(f"{sc.path}: [approach] needs a ball placed in [world]")
-        return BallApproachDriver(world, **kw)
+        with located(sc.where("approach")):
+            return BallApproachDriver(world, **kw)
     kw.setdefault("max_attempts", kw.get("traversals", 3))
-    try:
+    with located(sc.where("steer_timing")):
         return SteeredTraversalDriver(world, rng, **kw)
-    except ConfigError as e:
-        raise ConfigError(f"{sc.path} [steer_timing]: {e}") from e
 
 
 def check(sc) -> None:

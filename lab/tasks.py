@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError
+from ers7.validation import check_bool, check_integer, check_number, check_text
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
 from lab.run import run_scenario
@@ -191,10 +192,15 @@ class GaitSpeedTask(_ScenarioTask):
     def __init__(self, traversals: int = 1, start_line_x_mm: float = -1200.0, finish_line_x_mm: float = 300.0,
                  max_traversal_s: float = 25.0, steer: bool = True, heading_offset_deg: float = 45.0,
                  gate_half_width_mm: float = 400.0, target: str = "goal_yellow", trial_log: str = "") -> None:
-        if not isinstance(steer, bool):
-            raise ConfigError(f"task.steer = {steer!r}: must be true or false")
-        if isinstance(traversals, bool) or not isinstance(traversals, int) or traversals < 1:
-            raise ConfigError(f"task.traversals = {traversals!r}: must be a whole number >= 1")
+        check_bool("task", "steer", steer)
+        check_integer("task", "traversals", traversals, lo=1, hi=10_000)
+        check_number("task", "max_traversal_s", max_traversal_s, lo=0.0, hi=1e4, lo_open=True)
+        for name, v in (("start_line_x_mm", start_line_x_mm), ("finish_line_x_mm", finish_line_x_mm)):
+            check_number("task", name, v, lo=-1e4, hi=1e4)
+        check_number("task", "heading_offset_deg", heading_offset_deg, lo=0.0, hi=90.0)
+        check_number("task", "gate_half_width_mm", gate_half_width_mm, lo=0.0, hi=1e5, lo_open=True)
+        check_text("task", "target", target)
+        check_text("task", "trial_log", trial_log, empty=True)
         super().__init__(trial_log)
         self.space = get_space("gait12")
         self.steer = steer
@@ -261,25 +267,32 @@ class AcquisitionTask(_ScenarioTask):
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
                  trial_timeout_s: float = 60.0, trial_log: str = "") -> None:
-        if capture_sensor not in ("head_tilt", "chest_ir"):
-            raise ConfigError(f"capture_sensor {capture_sensor!r} is not valid; valid: head_tilt, chest_ir")
+        check_text("task", "capture_sensor", capture_sensor, choices=("head_tilt", "chest_ir"))
+        check_integer("task", "trials", trials, lo=1, hi=100_000)
+        check_text("task", "gait", gait)
+        check_number("task", "trial_timeout_s", trial_timeout_s, lo=0.0, hi=1e6, lo_open=True)
+        check_text("task", "trial_log", trial_log, empty=True)
         super().__init__(trial_log)
         self.space = get_space("acquisition5" if capture_sensor == "head_tilt" else "acquisition4")
         base = (SCENARIOS_DIR / "acquire.toml").read_text()
         self._head = base.split("[acquire]")[0]
         self._experimenter = "[experimenter]" + base.split("[experimenter]")[1]
         self.trials, self.capture_sensor, self.gait, self.timeout = int(trials), capture_sensor, gait, trial_timeout_s
+        # The gait is not loaded here: a layered run names L1's gait file before L1 has written it.
 
-    def report(self, policy: Mapping[str, float], seed: int) -> dict:
-        """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""
+    def _text(self, policy: Mapping[str, float]) -> str:
         pol = ", ".join(f"{k} = {float(policy[k])!r}" for k in self.space.names)
         # room for every trial to run to its timeout, so the time limit never cuts a trial short
         head = self._head.replace("max_robot_time_s = 1200.0",
                                   f"max_robot_time_s = {max(1200.0, self.trials * (self.timeout + 10.0) + 60.0)}")
-        text = (head + f'[acquire]\ngait = "{self.gait}"\ncapture_sensor = "{self.capture_sensor}"\n'
+        # json.dumps: a TOML basic string, whatever the gait's name holds
+        return (head + f'[acquire]\ngait = {json.dumps(self.gait)}\ncapture_sensor = "{self.capture_sensor}"\n'
                 f"trials = {self.trials}\ntrial_timeout_s = {self.timeout}\npolicy = {{ {pol} }}\n\n"
                 + self._experimenter)
-        return self._run(text, seed)
+
+    def report(self, policy: Mapping[str, float], seed: int) -> dict:
+        """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""
+        return self._run(self._text(policy), seed)
 
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)

@@ -406,7 +406,8 @@ class RunRecorder:
                 out["video_warning"] = NO_H264
         if self.snapshot is not None and self.last is not None:
             self.snapshot.parent.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(self.snapshot), self.last)
+            if not cv2.imwrite(str(self.snapshot), self.last):  # OpenCV says False, never raises
+                raise ConfigError(f"snapshot file {str(self.snapshot)!r}: could not be written")
             out["snapshot"] = str(self.snapshot)
         return out
 

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.validation import check_integer, check_number
+
 from .errors import ConfigError
 from .optimiser import Optimiser, perturb
 
@@ -45,6 +47,9 @@ class AmoebaOptions:
     max_contractions: int = 3
 
     def __post_init__(self) -> None:
+        for key in ("alpha", "gamma", "beta", "sigma"):  # types first: true is not 1, "1" is not a number
+            check_number("optimiser", key, getattr(self, key))
+        check_integer("optimiser", "max_contractions", self.max_contractions)
         if not self.alpha > 0:
             raise ConfigError(f"optimiser.alpha = {self.alpha!r}: must be > 0")
         if not self.gamma > 1:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError, Ers7Error
+from ers7.validation import check_output_path, read_toml
 
 __all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main", "register_exporter",
            "register_experiment_kind", "load_run_policy"]
@@ -68,8 +69,6 @@ def register_experiment_kind(kind: str, runner: Callable[..., int]) -> None:
 
 def _experiment_kind(config: Path | None, resume: Path | None) -> str | None:
     """The ``kind`` of an experiment file or of the run in a resume folder; None for a plain run."""
-    import tomllib
-
     if resume is not None:
         meta = resume / "experiment.json"
         if not meta.exists():
@@ -79,13 +78,7 @@ def _experiment_kind(config: Path | None, resume: Path | None) -> str | None:
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise ConfigError(f"--resume {resume}: experiment.json is not readable ({e})") from e
     elif config is not None:
-        try:
-            with open(config, "rb") as f:
-                kind = tomllib.load(f).get("kind")
-        except OSError as e:
-            raise ConfigError(f"config {config}: {e.strerror}") from e
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"config {config}: not valid TOML: {e}") from e
+        kind = read_toml(config, "config").get("kind")
         if kind is None:
             return None
     else:
@@ -265,6 +258,8 @@ def _learn(args: argparse.Namespace) -> int:
                     data[key] = arg
             config = RunConfig.from_mapping(data)
             run_dir = args.run_dir or Path("runs") / f"{config.optimiser}-{config.task.name}-{config.run_id()}"
+        if args.run_dir is not None:
+            check_output_path("--run-dir", args.run_dir, folder=True)
         backend = args.backend or ("process" if args.robots > 1 else "inline")
         result = run_learning(config, run_dir, backend=backend, robots=args.robots,
                               resume=args.resume is not None, progress=not args.no_progress)
@@ -285,6 +280,8 @@ def _export(args: argparse.Namespace, formats: list[str]) -> int:
             raise ConfigError("learn export needs RUN_DIR")
         if not formats:
             raise ConfigError("learn export needs a format: " + ", ".join(f"--{n} FILE" for n in _EXPORTERS))
+        for name in formats:
+            check_output_path(f"--{name}", getattr(args, f"export_{name}"))
         policy, run = load_run_policy(args.export_dir, args.which)
         run["comments"] = list(args.comment)
         for name in formats:
@@ -325,6 +322,7 @@ def _bench_abstract(args: argparse.Namespace) -> int:
     from .bench_abstract import run_abstract_benchmark
 
     try:
+        check_output_path("--out", args.out, folder=True)
         summary = run_abstract_benchmark(
             seeds=args.seeds, budget=args.budget, noise_levels=args.noise, n_functions=args.functions,
             volume_seeds=args.volume_seeds, out_dir=args.out, progress=not args.json)
@@ -341,6 +339,7 @@ def _bench_bbob(args: argparse.Namespace) -> int:
     from .bench_bbob import run_bbob_benchmark
 
     try:
+        check_output_path("--out", args.out, folder=True)
         summary = run_bbob_benchmark(
             dims=args.dims, budget=args.budget, seeds=args.seeds, functions=args.functions,
             optimisers=args.optimisers, out_dir=args.out, progress=not args.json)

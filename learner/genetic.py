@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.validation import check_integer, check_number
+
 from .errors import ConfigError
 from .optimiser import Optimiser, perturb
 
@@ -54,7 +56,10 @@ class GeneticOptions:
     elite: int = 1
 
     def __post_init__(self) -> None:
-        if not isinstance(self.t, int) or self.t < 2:
+        for key in ("t", "species", "crossover_points", "elite"):  # types first: true is not 1
+            check_integer("optimiser", key, getattr(self, key))
+        check_number("optimiser", "mutation_rate", self.mutation_rate)
+        if self.t < 2:
             raise ConfigError(f"optimiser.t = {self.t!r}: must be an integer ≥ 2")
         if not isinstance(self.species, int) or not 1 <= self.species <= self.t:
             raise ConfigError(f"optimiser.species = {self.species!r}: must be in 1…t")

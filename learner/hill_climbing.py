@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.validation import check_bool, check_integer
+
 from .errors import ConfigError
 from .optimiser import Optimiser, perturb
 
@@ -28,7 +30,9 @@ class HillClimbingOptions:
     include_base: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.t, int) or self.t < (2 if self.include_base else 1):
+        check_integer("optimiser", "t", self.t)  # types first: true is not 1
+        check_bool("optimiser", "include_base", self.include_base)
+        if self.t < (2 if self.include_base else 1):
             raise ConfigError(f"optimiser.t = {self.t!r}: must be an integer ≥ 1 (≥ 2 with base)")
 
 

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.validation import check_bool, check_integer, check_number
+
 from .errors import ConfigError, LearnerError
 from .optimiser import Optimiser, generator_from_state, generator_state
 
@@ -111,6 +113,10 @@ class CMAOptions:
     max_evals: int = 10
 
     def __post_init__(self) -> None:
+        check_number("optimiser", "sigma0", self.sigma0)  # types first: true is not 1
+        check_integer("optimiser", "popsize", self.popsize)
+        check_integer("optimiser", "max_evals", self.max_evals)
+        check_bool("optimiser", "noise_handling", self.noise_handling)
         if not self.sigma0 > 0:
             raise ConfigError(f"optimiser.sigma0 = {self.sigma0!r}: must be > 0")
         if not isinstance(self.popsize, int) or self.popsize < 0:
@@ -197,7 +203,9 @@ class NevergradOptions:
     batch: int = 1
 
     def __post_init__(self) -> None:
-        if not isinstance(self.budget, int) or self.budget < 1:
+        check_integer("optimiser", "budget", self.budget)  # types first: true is not 1
+        check_integer("optimiser", "batch", self.batch)
+        if self.budget < 1:
             raise ConfigError(f"optimiser.budget = {self.budget!r}: must be an integer ≥ 1")
         if not isinstance(self.batch, int) or self.batch < 1:
             raise ConfigError(f"optimiser.batch = {self.batch!r}: must be an integer ≥ 1")

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.validation import check_integer, check_number
+
 from .errors import ConfigError
 from .optimiser import Optimiser, perturb
 
@@ -43,7 +45,9 @@ class PolicyGradientOptions:
     step: str = "epsilon"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.t, int) or self.t < 2:
+        check_integer("optimiser", "t", self.t)  # types first: true is not 1, "1" is not a number
+        check_number("optimiser", "eta", self.eta)
+        if self.t < 2:
             raise ConfigError(f"optimiser.t = {self.t!r}: must be an integer ≥ 2")
         if not float(self.eta) > 0:
             raise ConfigError(f"optimiser.eta = {self.eta!r}: must be > 0")

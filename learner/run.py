@@ -29,7 +29,6 @@ import json
 import math
 import os
 import sys
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ers7.files import atomic_write
+from ers7.validation import read_toml
 
 from .errors import CheckpointError, ConfigError
 from .evaluate import Evaluation, make_evaluator
@@ -136,14 +136,11 @@ class RunConfig:
 
 def load_config(path: str | Path) -> RunConfig:
     """Read a TOML experiment config (see ``experiments/``); raises :class:`ConfigError`."""
+    data = read_toml(path, "config")
     try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"config {path}: {e.strerror}") from e
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"config {path}: not valid TOML: {e}") from e
-    return RunConfig.from_mapping(data)
+        return RunConfig.from_mapping(data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from e
 
 
 @dataclass(frozen=True)

@@ -180,6 +180,8 @@ def load_gait(path: str | Path) -> GaitParams:
         raise ConfigError(f"gait file {path}: cannot read it ({e.strerror or e})") from e
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"gait file {path}: invalid TOML ({e})") from e
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"gait file {path}: byte offset {e.start} is not UTF-8 (TOML files are UTF-8)") from None
     extra = sorted(set(doc) - _FILE_META_KEYS - {"gait"})
     if extra:
         raise ConfigError(f"gait file {path}: unknown key(s) {', '.join(extra)}; expected a [gait] "

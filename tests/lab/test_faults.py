@@ -81,10 +81,10 @@ def test_faulty_runs_are_reproducible(tmp_path, channel_name):
 
 
 @pytest.mark.parametrize("text,needle", [
-    ("drop_rate = 1.5\n", "BusFaults.drop_rate = 1.5: must be a finite number in \\[0, 1\\]"),
+    ("drop_rate = 1.5\n", "\\[faults\\] drop_rate = 1.5: must be a finite number in \\[0, 1\\]"),
     ("latency_ticks = -2\n", "latency_ticks = -2"),
     ("silences = [[1.0]]\n", "must be \\[start_s, duration_s\\]"),
-    ("lightning = true\n", "unknown key 'lightning'"),
+    ("lightning = true\n", "lightning = True: unknown key"),
 ])
 def test_bad_fault_settings_are_refused(tmp_path, text, needle):
     with pytest.raises(ConfigError, match=needle):

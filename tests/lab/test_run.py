@@ -96,8 +96,8 @@ def test_bad_bus_url_lists_the_valid_forms(short_scenario):
 
 
 @pytest.mark.parametrize("text,needle", [
-    ("[scenario]\nkind='posture'\nname='x'\ncolour='red'\n", "unknown key 'colour'"),
-    ("[scenario]\nkind='dance'\n", "kind 'dance' is not valid; valid: posture"),
+    ("[scenario]\nkind='posture'\nname='x'\ncolour='red'\n", "\\[scenario\\] colour = 'red': unknown key"),
+    ("[scenario]\nkind='dance'\n", "kind = 'dance': must be one of: posture"),
     ("[scenario]\nkind='posture'\n[[keyframes]]\npose='nope'\n", "pose 'nope' is not defined"),
     ("[scenario]\nkind='posture'\n[poses.a]\nleft_ear=3\n[[keyframes]]\npose='a'\n", "unknown joint 'left_ear'"),
     ("[scenario]\nkind='posture'\nmax_robot_time_s=-1\n", "max_robot_time_s = -1"),

@@ -77,7 +77,7 @@ def test_steer_walk_scenarios_validate_their_tables(tmp_path):
     with pytest.raises(ConfigError, match="exactly one of"):
         load_scenario(bad)
     bad.write_text(text.replace("stand_s = 0.5", "stand_s = 0.5\nwobble = 1"))
-    with pytest.raises(ConfigError, match="'wobble'"):
+    with pytest.raises(ConfigError, match="\\[steer\\] wobble = 1: unknown key"):
         load_scenario(bad)
     bad.write_text(text.replace("camera = true", "camera = false"))
     with pytest.raises(ConfigError, match="camera = true"):

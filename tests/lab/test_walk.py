@@ -82,7 +82,7 @@ def test_walk_needs_the_field_and_known_timing_keys(tmp_path):
                               'type = "empty"')
     with pytest.raises(ConfigError, match="needs \\[world\\] type = \"field\""):
         load_scenario(write(tmp_path, text=text))
-    with pytest.raises(ConfigError, match="unknown key 'finish_x'"):
+    with pytest.raises(ConfigError, match="\\[timing\\] finish_x = 3: unknown key"):
         load_scenario(write(tmp_path, text=SHORT_WALK + "finish_x = 3\n"))
 
 
