@@ -156,7 +156,7 @@ SCENARIO_CASES = [
     ("robot-off-field", WALK, "world", "robot", {"x_mm": 9000.0, "y_mm": 0.0}, "[world] robot = {'x_mm': 9000.0"),
     ("ball-off-field", ACQUIRE, "world", "ball", {"x_mm": 0.0, "y_mm": -9000.0}, "[world] ball = {"),
     ("ball-no-y", ACQUIRE, "world", "ball", {"x_mm": 0.0}, "[world.ball]: y_mm is missing"),
-    ("acquire-trials-0", ACQUIRE, "acquire", "trials", 0, "[acquire] trials = 0: must be an integer >= 1"),
+    ("acquire-trials-0", ACQUIRE, "acquire", "trials", 0, "[acquire] trials = 0: must be an integer in [1, 100000]"),
     ("acquire-sensor", ACQUIRE, "acquire", "capture_sensor", "nose", "[acquire] capture_sensor = 'nose'"),
     ("policy-missing-key", ACQUIRE, "acquire", "policy", {"slowdown_factor": 0.5}, "[acquire.policy]: "),
     ("policy-out-of-range", ACQUIRE, "acquire", "policy",
