@@ -205,10 +205,8 @@ class ExperimenterDriver(WorldDriver):
             self.world.place_ball(*random_open_field_point(self.world, self.rng, self.margin_mm))
 
     def after_tick(self, world, tick: int) -> None:
-        gt = world.ground_truth()
-        b = gt["ball"]
         g = world.field.geometry
-        if not gt["ball_held"] and not g.inside(b["x_mm"], b["y_mm"], self.wall_mm):
+        if not world.ball_held and not g.inside(*world.ball_mm, self.wall_mm):
             self._ball_at_wall_s += spec.TICK_S
             if self._ball_at_wall_s >= self.stuck_ball_s:
                 world.place_ball(*random_open_field_point(world, self.rng, self.margin_mm))

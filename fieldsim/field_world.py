@@ -195,6 +195,13 @@ class FieldWorld(World):
         }
 
     @property
+    def ball_mm(self) -> tuple[float, float]:
+        """The ball's centre on the carpet (field frame, mm): ``ground_truth()["ball"]``'s x, y
+        without building the whole dict (the experimenter reads it every 8 ms)."""
+        x, y = self.ball.body.position
+        return x, y
+
+    @property
     def ball_held(self) -> bool:
         return self.contact.held
 
