@@ -94,7 +94,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if video or snapshot:
             if not hasattr(world, "field"):
                 raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
-            from lab.video import OwnCamera, RunRecorder
+            from lab.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
 
             viewer = stack.enter_context(RunRecorder(world.field.geometry, video=video, snapshot=snapshot))
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
@@ -122,7 +122,13 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                         yuv = camera.last.yuv if camera.last is not None and camera.frames else None
                     else:
                         yuv = own_camera.frame(node.servos.angle_rad) if tick % viewer.every_ticks == 0 else None
-                    viewer.on_tick(tick, world.ground_truth(), yuv, controller.state_path)
+                    gt = world.ground_truth()
+                    cam = believed = None
+                    if tick % viewer.every_ticks == 0:  # only for a frame drawn; both only read
+                        r = gt["robot"]
+                        cam = camera_on_field(world, node.servos.angle_rad)
+                        believed = believed_ball_on_field(controller, (r["x_mm"], r["y_mm"], r["heading_rad"]))
+                    viewer.on_tick(tick, gt, yuv, controller.state_path, camera=cam, believed_ball=believed)
         wall = time.perf_counter() - wall0
         report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
                   "clock": "realtime" if realtime else "lockstep"}

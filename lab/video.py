@@ -1,8 +1,12 @@
 """``--video FILE`` and ``--snapshot FILE.png``: the camera view beside a top-down field view.
 
-The left panel is the robot's camera (the last 208x160 YUV frame it was sent, x2); the right
-panel is the field from above with the robot, the ball, their trajectories and the current
-behaviour state.  It is drawn from ground truth, for people: nothing here reaches the runtime.
+The left panel is the robot's camera (the last 208x160 YUV frame it was sent, x2); the middle
+panel is the field from above: the robot, where its camera looks (the optical axis and the
+horizontal field of view, ``spec.CAMERA_FOV_H_RAD``), the true ball, the ball the robot believes
+in (its ball filter's estimate placed on the field with the robot's *true* pose, so the gap
+between the two is the filter's error alone), trails of the last ``TRACK_POINTS`` positions that
+fade with age, and the behaviour state; the right panel is the legend.  It is drawn from ground
+truth and read-only looks at the runtime, for people: nothing here reaches the runtime.
 A frame every ``every_ticks`` ticks (default 4: 31.25 fps of robot time), written as it is drawn,
 so memory stays flat however long the run.  ``.mp4`` is H.264 (``yuv420p``, plays in a browser)
 through the ffmpeg that the ``imageio-ffmpeg`` wheel bundles; without it, OpenCV's ``mp4v``
@@ -26,8 +30,18 @@ from ers7.errors import ConfigError, Ers7Error
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 GIF_EVERY_FRAMES = 2  # GIFs get heavy (every frame whole, ~100 kB after LZW): half rate
-TRACK_POINTS = 2000  # trajectory points drawn (one every 8 ticks: the last 128 s)
+TRACK_POINTS = 480  # trail points kept and drawn (one every 8 ticks: the last 31 s), oldest dimmest
+TRAIL_SHADES = 6  # a trail is drawn in this many pieces, from 20 % to full strength
+FOV_LENGTH_MM = 1500.0  # how far the field-of-view wedge reaches (the camera sees farther)
+LEGEND_W_PX = 140
 _PANEL_H = 320
+# BGR colours of the field view, named once: the legend and the tests read them here
+ROBOT_BGR = (230, 230, 230)
+ROBOT_TRAIL_BGR = (255, 255, 0)
+BALL_BGR = (0, 120, 255)
+BALL_TRAIL_BGR = (0, 140, 255)
+BELIEF_BGR = (255, 0, 255)
+FOV_BGR = (0, 230, 255)
 NO_H264 = ("no ffmpeg from imageio-ffmpeg: writing OpenCV's mp4v, which browsers do not play "
            "(pip install imageio-ffmpeg for H.264)")
 
@@ -71,7 +85,8 @@ class FieldView:
         col = geometry.colours
         bgr = {k: (int(v[2]), int(v[1]), int(v[0])) for k, v in col.items()}
         carpet = np.array([self.px(p) for p in geometry.carpet_mm], np.int32)
-        cv2.fillPoly(img, [carpet], bgr.get("carpet", (40, 120, 40)))
+        self.carpet_bgr = bgr.get("carpet", (40, 120, 40))
+        cv2.fillPoly(img, [carpet], self.carpet_bgr)
         for ln in geometry.lines:
             cv2.line(img, self.px(ln.a_mm), self.px(ln.b_mm), bgr.get(ln.colour, (255, 255, 255)),
                      max(1, int(ln.width_mm * self.scale)))
@@ -97,25 +112,123 @@ class FieldView:
         xy = np.column_stack([self.cx + p[:, 0] * self.scale, self.cy - p[:, 1] * self.scale])
         return np.rint(xy).astype(np.int32)
 
-    def draw(self, robot, ball, robot_track, ball_track, label: str) -> np.ndarray:
+    def draw(self, robot, ball, robot_track, ball_track, label: str, *, camera=None,
+             believed=None) -> np.ndarray:
+        """The field panel: ``robot`` (x_mm, y_mm, heading_rad), ``ball`` and ``believed`` (x_mm,
+        y_mm), ``camera`` (x_mm, y_mm, yaw_rad of the optical axis), the tracks oldest first; any
+        may be None."""
         import cv2
 
         img = self.background.copy()
-        if len(ball_track) > 1:
-            cv2.polylines(img, [self.px_array(ball_track)], False, (0, 140, 255), 1)
-        if len(robot_track) > 1:
-            cv2.polylines(img, [self.px_array(robot_track)], False, (255, 255, 0), 1)
+        self._trail(img, ball_track, BALL_TRAIL_BGR)
+        self._trail(img, robot_track, ROBOT_TRAIL_BGR)
+        if camera is not None:
+            x, y, yaw = camera
+            half = spec.CAMERA_FOV_H_RAD / 2
+            wedge = self.px_array([(x, y)] + [(x + FOV_LENGTH_MM * math.cos(yaw + a),
+                                               y + FOV_LENGTH_MM * math.sin(yaw + a))
+                                              for a in np.linspace(-half, half, 7)])
+            lo, hi = wedge.min(axis=0), wedge.max(axis=0) + 1  # blend only the wedge's box: cheap
+            x0, y0 = max(lo[0], 0), max(lo[1], 0)
+            x1, y1 = min(hi[0], self.w_px), min(hi[1], self.h_px)
+            if x1 > x0 and y1 > y0:
+                roi = img[y0:y1, x0:x1]
+                tint = roi.copy()
+                cv2.fillPoly(tint, [wedge - (x0, y0)], FOV_BGR)
+                cv2.addWeighted(tint, 0.3, roi, 0.7, 0.0, dst=roi)
+            cv2.polylines(img, [wedge], True, FOV_BGR, 1, cv2.LINE_AA)
+            cv2.line(img, self.px((x, y)), self.px((x + FOV_LENGTH_MM * math.cos(yaw),
+                                                   y + FOV_LENGTH_MM * math.sin(yaw))), FOV_BGR, 1)
+        r_ball = max(2, int(42 * self.scale))
+        if believed is not None and ball is not None:  # the filter's error, under both balls
+            cv2.line(img, self.px(ball), self.px(believed), BELIEF_BGR, 1)
         if ball is not None:
-            cv2.circle(img, self.px(ball), max(2, int(42 * self.scale)), (0, 120, 255), -1)
+            cv2.circle(img, self.px(ball), r_ball, BALL_BGR, -1)
+        if believed is not None:
+            cv2.circle(img, self.px(believed), r_ball + 2, BELIEF_BGR, 2)
         if robot is not None:
             x, y, th = robot
             c, s = math.cos(th), math.sin(th)
-            body = [(x + c * dx - s * dy, y + s * dx + c * dy)
-                    for dx, dy in ((130, 0), (-110, 60), (-110, -60))]
-            cv2.fillPoly(img, [np.array([self.px(p) for p in body], np.int32)], (230, 230, 230))
-            cv2.polylines(img, [np.array([self.px(p) for p in body], np.int32)], True, (0, 0, 0), 1)
+            body = self.px_array([(x + c * dx - s * dy, y + s * dx + c * dy)
+                                  for dx, dy in ((130, 0), (-110, 60), (-110, -60))])
+            cv2.fillPoly(img, [body], ROBOT_BGR)
+            cv2.polylines(img, [body], True, (0, 0, 0), 1)
         cv2.putText(img, label[:60], (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
         return img
+
+    def _trail(self, img: np.ndarray, track, bgr) -> None:
+        """A track in ``TRAIL_SHADES`` pieces, each one shade stronger: from 20 % of ``bgr`` over
+        the carpet (oldest) to ``bgr`` (newest); a piece shares its last point with the next."""
+        import cv2
+
+        n = len(track)
+        if n < 2:
+            return
+        pts = self.px_array(track)
+        edges = np.linspace(0, n - 1, TRAIL_SHADES + 1).round().astype(int)
+        for k in range(TRAIL_SHADES):
+            a, b = edges[k], edges[k + 1]
+            if b > a:
+                w = 0.2 + 0.8 * (k + 1) / TRAIL_SHADES
+                shade = tuple(int(round(w * c + (1 - w) * f)) for c, f in zip(bgr, self.carpet_bgr))
+                cv2.polylines(img, [pts[a:b + 1]], False, shade, 1)
+
+
+def legend_panel(height_px: int = _PANEL_H, width_px: int = LEGEND_W_PX) -> np.ndarray:
+    """The field view's legend, drawn once: a symbol and a name per thing drawn (BGR uint8)."""
+    import cv2
+
+    img = np.full((height_px, width_px, 3), 30, np.uint8)
+    font, fs, white = cv2.FONT_HERSHEY_SIMPLEX, 0.36, (235, 235, 235)
+    cv2.putText(img, "legend", (8, 18), font, 0.45, white, 1, cv2.LINE_AA)
+    rows = ("robot (truth)", "camera axis, FOV", "ball (truth)", "believed ball",
+            "robot trail", "ball trail", "trails fade with age")
+    for i, text in enumerate(rows):
+        y = 42 + 24 * i
+        cv2.putText(img, text, (34, y + 4), font, fs, white, 1, cv2.LINE_AA)
+        if i == 0:
+            cv2.fillPoly(img, [np.array([(24, y), (10, y - 5), (10, y + 5)], np.int32)], ROBOT_BGR)
+        elif i == 1:
+            wedge = np.array([(8, y), (26, y - 7), (26, y + 7)], np.int32)
+            cv2.fillPoly(img, [wedge], tuple(int(0.4 * c + 0.6 * 30) for c in FOV_BGR))
+            cv2.polylines(img, [wedge], True, FOV_BGR, 1)
+        elif i == 2:
+            cv2.circle(img, (17, y), 4, BALL_BGR, -1)
+        elif i == 3:
+            cv2.circle(img, (17, y), 6, BELIEF_BGR, 2)
+        elif i in (4, 5):
+            bgr = ROBOT_TRAIL_BGR if i == 4 else BALL_TRAIL_BGR
+            for k in range(3):
+                w = 0.3 + 0.35 * k
+                cv2.line(img, (8 + 6 * k, y), (14 + 6 * k, y), tuple(int(w * c + (1 - w) * 30) for c in bgr), 2)
+    return img
+
+
+def camera_on_field(world, joints_rad) -> tuple[float, float, float]:
+    """Where a :class:`~fieldsim.field_world.FieldWorld` robot's camera is and looks: (x_mm, y_mm)
+    of the lens and the yaw (rad, field frame) of its optical axis projected on the carpet, from
+    the robot's true pose and body attitude and the head angles of ``joints_rad`` (read only)."""
+    from fieldsim.camera_pose import camera_pose_of_world
+
+    pose = camera_pose_of_world(world, joints_rad)
+    axis = pose.rotation[:, 0]  # the optical axis (camera x)
+    return float(pose.position_mm[0]), float(pose.position_mm[1]), math.atan2(axis[1], axis[0])
+
+
+def believed_ball_on_field(controller, robot) -> tuple[float, float] | None:
+    """The ball the robot believes in, on the field (x_mm, y_mm): its ball filter's estimate
+    (robot frame, from the body centre) placed with the robot's *true* pose ``robot`` (x_mm, y_mm,
+    heading_rad); None when the controller has no perception, the filter has lost the ball, or
+    ``robot`` is None.  Reads the filter's state, never updates it."""
+    perception = controller.perception  # None: a blind robot (posture, walk)
+    if perception is None or robot is None:
+        return None
+    b = perception.world.ball.state
+    if not b.valid:
+        return None
+    x, y, th = robot
+    c, s = math.cos(th), math.sin(th)
+    return x + c * b.x_mm - s * b.y_mm, y + s * b.x_mm + c * b.y_mm
 
 
 class OwnCamera:
@@ -356,11 +469,16 @@ class RunRecorder:
         self._ball_track: deque = deque(maxlen=TRACK_POINTS)
         self._camera = np.zeros((spec.CAMERA_HEIGHT_PX * 2, spec.CAMERA_WIDTH_PX * 2, 3), np.uint8)
         self._camera_yuv: np.ndarray | None = None  # newest frame, converted only when a frame is drawn
+        self._legend = legend_panel()
         self._closed = False
 
-    def on_tick(self, tick: int, ground_truth: dict, camera_yuv: np.ndarray | None, label: str) -> None:
+    def on_tick(self, tick: int, ground_truth: dict, camera_yuv: np.ndarray | None, label: str, *,
+                camera: tuple[float, float, float] | None = None,
+                believed_ball: tuple[float, float] | None = None) -> None:
         """Note this tick; ``camera_yuv`` is the newest camera frame (None: keep the last), held as
-        it is and converted when the next frame is drawn."""
+        it is and converted when the next frame is drawn.  ``camera`` is where the camera is and
+        looks (x_mm, y_mm, yaw_rad: :func:`camera_on_field`), ``believed_ball`` the robot's ball
+        estimate on the field (x_mm, y_mm: :func:`believed_ball_on_field`); either may be None."""
         import cv2
 
         if camera_yuv is not None:
@@ -381,8 +499,16 @@ class RunRecorder:
                                       interpolation=cv2.INTER_NEAREST)
             self._camera_yuv = None
         top = self.view.draw(robot, ball, self._robot_track, self._ball_track,
-                             f"t={tick * spec.TICK_S:6.2f} s  {label}")
-        frame = np.concatenate([self._camera, top], axis=1)
+                             f"t={tick * spec.TICK_S:6.2f} s  {label}", camera=camera, believed=believed_ball)
+        legend = self._legend.copy()
+        if believed_ball is None:
+            belief = "belief: no ball"
+        elif ball is None:
+            belief = "belief: ball"
+        else:
+            belief = f"belief off by {math.dist(ball, believed_ball):.0f} mm"
+        cv2.putText(legend, belief, (8, _PANEL_H - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.36, BELIEF_BGR, 1, cv2.LINE_AA)
+        frame = np.concatenate([self._camera, top, legend], axis=1)
         self.last = frame
         self.frames_drawn += 1
         if self.video is not None:
