@@ -118,6 +118,7 @@ class VirtualERS7:
         self.lead_frames = command_lead_buffers * spec.FRAMES_PER_BUFFER
         self.peer_done = False  # the runtime said its job is finished
         self.peer_seen = False  # any valid frame from the runtime yet
+        self.runtime_answered = False  # a BufferDone yet: the runtime has run, so it may be done
         self._own_bus = own_bus
         self._closed = False
         self._commands: dict[int, tuple] = {}  # frame tick -> setpoints received for it
@@ -230,6 +231,7 @@ class VirtualERS7:
                     self._commands[self.tick] = values[1:]
         elif fid == BUFFER_DONE_ID:
             tick = int(values[0])
+            self.runtime_answered = True
             if tick == self.buffer_tick:
                 self._buffer_done = True
             if self.clock == "realtime":
@@ -238,7 +240,13 @@ class VirtualERS7:
                     self.stats.command_latency_ms.append((time.monotonic() - sent) * 1e3)
         elif fid == HEARTBEAT_RUNTIME_ID:
             if int(values[1]) == NODE_DONE:
-                self.peer_done = True
+                if self.runtime_answered:
+                    self.peer_done = True
+                else:
+                    # protocol state: a runtime is done only after it has run (answered a
+                    # buffer); before that a "done" is forged or stale, however good its CRC
+                    self.validator.reject("unexpected_state", msg,
+                                          "HeartbeatRuntime says done before any BufferDone")
 
     def poll(self, timeout_s: float = 0.0) -> bool:
         """Handle one frame if one arrives within ``timeout_s``; True if one did."""
@@ -296,6 +304,7 @@ class VirtualERS7:
                 _log.warning("body: no BufferDone for the buffer at frame %d within %.2f s", self.tick,
                              self.lockstep_timeout_s)
                 self.stats.lockstep_timeouts += 1
+                self.validator.counters.forget()  # a restarted runtime is heard from its first frame
                 return False
             self.poll(left)
         return self._buffer_done

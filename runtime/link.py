@@ -126,6 +126,12 @@ class Link:
             if self.on_frame_ready is not None:
                 self.on_frame_ready(v)
             return
+        if fid == HEARTBEAT_BODY_ID and int(v[1]) == NODE_DONE and self._sync is None:
+            # protocol state: a body is done only after it has run (sent a Sync); before that a
+            # "done" is a forgery or a stale frame of an earlier run, however good its CRC
+            self.validator.reject("unexpected_state", msg, "HeartbeatBody says done before any Sync")
+            self.stats.rejected = dict(self.validator.rejected)
+            return
         # any valid body frame proves the body alive
         self._last_body_rx = self.clock()
         if self.state != NODE_RUNNING:
@@ -178,6 +184,7 @@ class Link:
         if self.state == NODE_RUNNING and self.clock() - self._last_body_rx > self.link_timeout_s:
             self.state = NODE_LINK_LOST
             self.stats.link_losses += 1
+            self.validator.counters.forget()  # a restarted body is heard from its first frame
             _log.warning("runtime: body silent for more than %.3f s: link lost, motion stopped",
                          self.link_timeout_s)
             self.controller.on_link_lost()

@@ -20,7 +20,12 @@ import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from binascii import crc_hqx
+
+from ers7.contract.e2e import E2E_SIGNALS, crc_init
 from ers7.errors import CodecError, FrameLengthError, SignalRangeError, UnknownFrameError
+
+_CRC = struct.Struct("<H")
 
 _STRUCT_CHAR = {(8, False): "B", (8, True): "b", (16, False): "H", (16, True): "h",
                 (32, False): "I", (32, True): "i", (64, False): "Q", (64, True): "q"}
@@ -43,18 +48,31 @@ class CompiledMessage:
     raw_minimums: tuple[int, ...]
     raw_maximums: tuple[int, ...]
     layout: struct.Struct
+    #: end-to-end protection: the last two signals are ``e2e_counter`` and ``e2e_crc``, the CRC
+    #: in the frame's last two bytes, over its ID and the ``crc_at`` bytes before it
+    e2e: bool = False
+    crc_at: int = 0
+    crc_init: int = 0
     encoder: Callable = field(default=None, repr=False, compare=False)
     decoder: Callable = field(default=None, repr=False, compare=False)
+    sealer: Callable = field(default=None, repr=False, compare=False)  # (data values, counter) -> bytes
+    receiver: Callable = field(default=None, repr=False, compare=False)  # bytes -> data values
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "encoder", _generate_encoder(self))
         object.__setattr__(self, "decoder", _generate_decoder(self))
+        if self.e2e:
+            object.__setattr__(self, "sealer", _generate_encoder(self, seal=True))
+            object.__setattr__(self, "receiver", _generate_decoder(self, receive=True))
 
 
-def _generate_encoder(m: CompiledMessage) -> Callable:
+def _generate_encoder(m: CompiledMessage, seal: bool = False) -> Callable:
     """``encode(values) -> bytes`` for one message: the checks and arithmetic of
-    :meth:`FrameCodec.encode_values` unrolled per signal, in the same order, same errors."""
-    n = len(m.signal_names)
+    :meth:`FrameCodec.encode_values` unrolled per signal, in the same order, same errors.
+
+    With ``seal``, ``seal(values, counter) -> bytes`` instead: ``values`` are the data signals
+    only, and the end-to-end counter and CRC are appended (:mod:`ers7.contract.e2e`)."""
+    n = len(m.signal_names) - (2 if seal else 0)
 
     def count(values):
         raise CodecError(f"message {m.name}: {len(values)} values given, {n} signals expected")
@@ -68,7 +86,11 @@ def _generate_encoder(m: CompiledMessage) -> Callable:
                                f"raw range [{m.raw_minimums[i]}, {m.raw_maximums[i]}]")
 
     env = {"pack": m.layout.pack, "count": count, "out_of_range": out_of_range, "out_of_raw": out_of_raw}
-    lines = ["def encode(values):", f"    if len(values) != {n}:", "        count(values)"]
+    if seal:
+        env.update({"pack_body": struct.Struct(m.layout.format[:-1]).pack, "pack_crc": _CRC.pack,
+                    "crc": crc_hqx, "init": m.crc_init})
+    lines = ["def seal(values, counter):" if seal else "def encode(values):",
+             f"    if len(values) != {n}:", "        count(values)"]
     if n:
         lines.append(f"    {''.join(f'v{i}, ' for i in range(n))}= values")
     for i in range(n):
@@ -80,33 +102,42 @@ def _generate_encoder(m: CompiledMessage) -> Callable:
                   f"    r{i} = round((v{i} - o{i}) / s{i})",
                   f"    if not (rlo{i} <= r{i} <= rhi{i}):",
                   f"        out_of_raw({i}, v{i})"]
-    lines.append(f"    return pack({', '.join(f'r{i}' for i in range(n))})")
+    if seal:
+        # the counter comes from the sender's own count, not from outside: it needs no check
+        lines += [f"    b = pack_body({''.join(f'r{i}, ' for i in range(n))}counter)",
+                  "    return b + pack_crc(crc(b, init))"]
+    else:
+        lines.append(f"    return pack({', '.join(f'r{i}' for i in range(n))})")
     exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
-    return env["encode"]
+    return env["seal" if seal else "encode"]
 
 
-def _generate_decoder(m: CompiledMessage) -> Callable:
-    """``decode(data, check_ranges) -> values`` for one message (length already checked)."""
-    n = len(m.signal_names)
+def _generate_decoder(m: CompiledMessage, receive: bool = False) -> Callable:
+    """``decode(data, check_ranges) -> values`` for one message (length already checked).
+
+    With ``receive``, ``receive(data) -> values`` instead: the data signals only (the end-to-end
+    counter and CRC, checked by the validator, left out), always range-checked."""
+    n = len(m.signal_names) - (2 if receive else 0)
 
     def out_of_range(i, v):
         raise SignalRangeError(f"message {m.name}: signal {m.signal_names[i]} = {v!r} is outside "
                                f"[{m.minimums[i]}, {m.maximums[i]}]")
 
     env = {"unpack": m.layout.unpack, "out_of_range": out_of_range}
-    raws = "".join(f"r{i}, " for i in range(n))
-    lines = ["def decode(data, check_ranges):",
-             f"    {raws}= unpack(data)" if n else "    unpack(data)",
+    raws = "".join(f"r{i}, " for i in range(n)) + ("_counter, _crc, " if receive else "")
+    lines = ["def receive(data):" if receive else "def decode(data, check_ranges):",
+             f"    {raws}= unpack(data)" if raws else "    unpack(data)",
              f"    vals = ({''.join(f'r{i} * s{i} + o{i}, ' for i in range(n))})"]
     if n:
-        lines += ["    if check_ranges:", f"        {''.join(f'v{i}, ' for i in range(n))}= vals"]
+        lines += ["    if True:" if receive else "    if check_ranges:",
+                  f"        {''.join(f'v{i}, ' for i in range(n))}= vals"]
     for i in range(n):
         env.update({f"lo{i}": m.minimums[i], f"hi{i}": m.maximums[i], f"o{i}": m.offsets[i],
                     f"s{i}": m.scales[i]})
         lines += [f"        if not (lo{i} <= v{i} <= hi{i}):", f"            out_of_range({i}, v{i})"]
     lines.append("    return vals")
     exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
-    return env["decode"]
+    return env["receive" if receive else "decode"]
 
 
 def _compile(message) -> CompiledMessage:
@@ -116,8 +147,9 @@ def _compile(message) -> CompiledMessage:
         if s.byte_order != "little_endian" or s.start % 8 or (s.length, s.is_signed) not in _STRUCT_CHAR:
             raise CodecError(f"signal {message.name}.{s.name} is not a byte-aligned little-endian "
                              f"8/16/32/64-bit integer; the precompiled codec cannot represent it")
-        if s.conversion.is_float or s.choices:
-            raise CodecError(f"signal {message.name}.{s.name} uses float or choice values, "
+        if s.conversion.is_float:
+            # a value table (choices) only names integers; the codec returns the integers
+            raise CodecError(f"signal {message.name}.{s.name} uses float values, "
                              f"which the precompiled codec does not support")
         start_byte = s.start // 8
         if start_byte < pos:
@@ -129,6 +161,13 @@ def _compile(message) -> CompiledMessage:
     fmt += "x" * (message.length - pos)
     raw_bounds = [(-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed
                   else (0, (1 << s.length) - 1) for s in fields]
+    names = [s.name for s in fields]
+    e2e = E2E_SIGNALS[0] in names or E2E_SIGNALS[1] in names
+    if e2e and not (tuple(names[-2:]) == E2E_SIGNALS and fields[-1].start // 8 == message.length - 2
+                    and fields[-2].start // 8 == message.length - 4 and fields[-1].length == 16
+                    and fields[-2].length == 16):
+        raise CodecError(f"message {message.name}: the end-to-end signals must be the last four bytes, "
+                         f"{E2E_SIGNALS[0]} (16 bits) then {E2E_SIGNALS[1]} (16 bits)")
     return CompiledMessage(
         frame_id=message.frame_id,
         name=message.name,
@@ -142,6 +181,9 @@ def _compile(message) -> CompiledMessage:
         raw_minimums=tuple(b[0] for b in raw_bounds),
         raw_maximums=tuple(b[1] for b in raw_bounds),
         layout=struct.Struct(fmt),
+        e2e=e2e,
+        crc_at=message.length - 2 if e2e else 0,
+        crc_init=crc_init(message.frame_id) if e2e else 0,
     )
 
 
@@ -202,6 +244,16 @@ class FrameCodec:
         if not isinstance(m, CompiledMessage):
             m = self.message(m)
         return m.encoder(values)
+
+    def seal(self, name_or_id: str | int, values: Sequence[float], counter: int) -> bytes:
+        """Encode a protected message's data values (payload order, without ``e2e_counter`` and
+        ``e2e_crc``) with end-to-end ``counter`` (0..65535) and the CRC appended."""
+        m = self.message(name_or_id)
+        if not m.e2e:
+            raise CodecError(f"message {m.name} carries no end-to-end protection")
+        if not (isinstance(counter, int) and 0 <= counter <= 0xFFFF):
+            raise CodecError(f"message {m.name}: end-to-end counter {counter!r} is outside [0, 65535]")
+        return m.sealer(values, counter)
 
     # --- decoding --------------------------------------------------------------------------
     def decode_values(self, frame_id: int, data: bytes | bytearray | memoryview,

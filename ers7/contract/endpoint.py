@@ -2,7 +2,8 @@
 
 The body node (``fieldsim.node``) and the runtime's link (``runtime.link``) speak the same
 contract; what they share is here, written once: a send that never raises (a failed send is
-counted in the owner's ``stats.tx_errors`` and logged), the heartbeat whose counters saturate at
+counted in the owner's ``stats.tx_errors`` and logged) and seals every frame with its message's
+end-to-end counter and CRC (:mod:`ers7.contract.e2e`), the heartbeat whose counters saturate at
 their signal widths, and the joint-angle bounds, read from the compiled DBC rather than typed in.
 
 >>> import numpy as np
@@ -55,10 +56,16 @@ class Endpoint:
         self._log = log
         self._who = who
         self.heartbeats = 0  # the heartbeat's sequence number: heartbeats sent so far
+        self.counters: dict[int, int] = {}  # frame ID -> end-to-end counter of its next frame
 
     def send(self, m, values, t_s: float) -> None:
-        """Encode ``values`` as message ``m`` (a compiled message) stamped ``t_s``, and send it."""
-        msg = self._can.Message(arbitration_id=m.frame_id, data=self.codec.encode_values(m, values),
+        """Encode ``values`` (the data signals) as message ``m`` (a compiled message) with its
+        next end-to-end counter and CRC, stamped ``t_s``, and send it.  The counter advances
+        whether or not the send succeeds, so a receiver sees a failed send as a lost frame."""
+        fid = m.frame_id
+        counter = self.counters.get(fid, 0)
+        self.counters[fid] = (counter + 1) & 0xFFFF
+        msg = self._can.Message(arbitration_id=fid, data=m.sealer(values, counter),
                                 is_fd=True, is_extended_id=False, timestamp=t_s)
         try:
             self.bus.send(msg)

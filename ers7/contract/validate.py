@@ -1,10 +1,13 @@
 """Validation of received frames: every frame is checked, bad ones are counted and dropped.
 
 A frame is accepted only if it is a CAN FD data frame with a standard ID that the contract
-knows, its payload has the contract's length, every decoded value lies in its signal's
-[minimum, maximum], and its message is one this node expects from a peer (a node never accepts
-a frame whose contract sender is itself or a node it does not listen to).  Rejections are
-counted per reason and logged at most once per reason per second; they never raise.
+knows, its payload has the contract's length, its end-to-end CRC is right, every decoded value
+lies in its signal's [minimum, maximum], its message is one this node expects from a peer (a
+node never accepts a frame whose contract sender is itself or a node it does not listen to), and
+its end-to-end counter is one the receiver expects (:mod:`ers7.contract.e2e`: the next one, or
+one after a genuine loss).  Rejections are counted per reason and logged at most once per reason
+per second; they never raise.  A node that finds a good frame inconsistent with the protocol's
+state (a peer's "done" before it ever ran) counts it through :meth:`FrameValidator.reject`.
 
 >>> from ers7.contract import default_codec, RUNTIME_NODE
 >>> v = FrameValidator(default_codec(), RUNTIME_NODE)
@@ -19,10 +22,12 @@ from __future__ import annotations
 
 import logging
 import time
+from binascii import crc_hqx
 from collections import Counter
 
 from ers7.contract import BODY_NODE, CAMERA_NODE, RUNTIME_NODE
-from ers7.errors import FrameLengthError, SignalRangeError, UnknownFrameError
+from ers7.contract.e2e import E2E_REASONS, CounterCheck
+from ers7.errors import SignalRangeError
 
 #: Which senders each node listens to.
 PEERS = {
@@ -32,7 +37,8 @@ PEERS = {
 }
 
 REJECT_REASONS = ("error_frame", "remote_frame", "extended_id", "not_fd", "unknown_id",
-                  "bad_length", "out_of_range", "unexpected_sender")
+                  "bad_length", E2E_REASONS[0], "out_of_range", "unexpected_sender", *E2E_REASONS[1:],
+                  "unexpected_state")
 
 _log = logging.getLogger("ers7.link")
 
@@ -47,6 +53,12 @@ class FrameValidator:
         self.node = node
         self._accept = {m.frame_id for m in codec.messages
                         if any(s in PEERS[node] for s in m.senders)}
+        self._by_id = {m.frame_id: m for m in codec.messages}
+        self.counters = CounterCheck()
+        self._last = self.counters.last  # the hot path reads the counter state directly
+        unprotected = [m.name for m in codec.messages if not m.e2e]
+        if unprotected:
+            raise ValueError(f"messages without end-to-end counter and CRC: {', '.join(unprotected)}")
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
         self._log_interval_s = log_interval_s
@@ -80,20 +92,44 @@ class FrameValidator:
             self._reject("not_fd", msg, "classic CAN frame; the contract is CAN FD")
             return None
         fid = msg.arbitration_id
-        try:
-            values = self.codec.decode_values(fid, msg.data, check_ranges=True)
-        except UnknownFrameError:
+        m = self._by_id.get(fid)
+        if m is None:
             self._reject("unknown_id", msg, "ID not in the bus contract")
             return None
-        except FrameLengthError as e:
-            self._reject("bad_length", msg, str(e))
+        data = msg.data
+        if len(data) != m.length:
+            self._reject("bad_length", msg, f"message {m.name} (0x{fid:03X}): payload of {len(data)} "
+                                            f"bytes, the contract says {m.length}")
             return None
+        n = m.crc_at
+        if crc_hqx(data[:n], m.crc_init) != data[n] | data[n + 1] << 8:
+            self._reject("bad_crc", msg, f"message {m.name}: end-to-end CRC does not match its payload")
+            return None
+        try:
+            values = m.receiver(data)
         except SignalRangeError as e:
             self._reject("out_of_range", msg, str(e))
             return None
         if fid not in self._accept:
-            self._reject("unexpected_sender", msg,
-                         f"{self.codec.message(fid).name} is not sent to {self.node} by its peers")
+            self._reject("unexpected_sender", msg, f"{m.name} is not sent to {self.node} by its peers")
             return None
+        counter = data[n - 2] | data[n - 1] << 8
+        last = self._last.get(fid)
+        if last is not None and counter == (last + 1) & 0xFFFF:
+            self._last[fid] = counter
+        else:
+            reason = self.counters.accept(fid, counter)
+            if reason is not None:
+                self._reject(reason, msg, f"message {m.name}: end-to-end counter {counter}, "
+                                          f"the last accepted was {last}")
+                return None
         self.accepted += 1
         return fid, values
+
+    def reject(self, reason: str, msg, detail: str) -> None:
+        """Count a frame that passed :meth:`check` but that the node found inconsistent with the
+        protocol's state (``reason`` is ``unexpected_state``); it undoes its acceptance."""
+        if reason not in REJECT_REASONS:
+            raise ValueError(f"rejection reason {reason!r} is not valid; valid: {', '.join(REJECT_REASONS)}")
+        self.accepted -= 1
+        self._reject(reason, msg, detail)

@@ -18,6 +18,7 @@ import pytest
 from ers7 import spec
 from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, NODE_RUNNING, SENSORS_ID, default_codec
 from ers7.contract.bus import open_bus
+from ers7.contract.e2e import crc
 from ers7.errors import ConfigError
 from lab.run import lockstep_buffer, run_scenario
 from fieldsim.field import check_physics_dt
@@ -36,6 +37,15 @@ def short_script():
     stand = [0.0] * spec.JOINT_COUNT
     stand[spec.joint_index("neck_pan")] = 0.5
     return PostureScript([Keyframe("look", tuple(stand), move_s=0.4, hold_s=0.2)])
+
+
+def resealed(fid, data, changes):
+    """``data`` with bytes changed (``{offset: value}``) and its end-to-end CRC made right again."""
+    raw = bytearray(data)
+    for k, v in changes.items():
+        raw[k] = v
+    raw[-2:] = crc(fid, bytes(raw[:-2])).to_bytes(2, "little")
+    return bytes(raw)
 
 
 def frame(fid, data, fd=True, extended=False):
@@ -73,14 +83,14 @@ class BackToBack:
             node = VirtualERS7(b1, np.random.default_rng(0))
             ctl = PostureController(short_script())
             link = Link(b2, ctl)
-            good_sensors = CODEC.encode_values("Sensors", (0, 900, 500, 1500, 0, 0, 9.8, 15, 7, 100, 8400))
+            good_sensors = CODEC.seal("Sensors", (0, 900, 500, 1500, 0, 0, 9.8, 15, 7, 100, 8400), 7)
             bad = {
                 "bad_length": frame(SENSORS_ID, good_sensors[:-4]),
+                "bad_crc": frame(SENSORS_ID, good_sensors[:2] + bytes([good_sensors[2] ^ 1]) + good_sensors[3:]),
                 "unknown_id": frame(0x555, bytes(8)),
-                "out_of_range": frame(HEARTBEAT_BODY_ID, CODEC.encode_values("HeartbeatBody", (0, 1, 0, 0, 0, 0))[:4]
-                                      + bytes([9]) + bytes(11)),
-                "unexpected_sender": frame(JOINT_COMMAND_ID, CODEC.encode_values(
-                    "JointCommand", (0,) + (0.0,) * 15)),
+                "out_of_range": frame(HEARTBEAT_BODY_ID, resealed(HEARTBEAT_BODY_ID, CODEC.seal(
+                    "HeartbeatBody", (0, 1, 0, 0, 0, 0), 3), {4: 9})),  # state 9, CRC right
+                "unexpected_sender": frame(JOINT_COMMAND_ID, CODEC.seal("JointCommand", (0,) + (0.0,) * 15, 0)),
                 "not_fd": frame(0x010, bytes(8), fd=False),
                 "extended_id": frame(0x010, bytes(12), extended=True),
             }
@@ -97,9 +107,46 @@ class BackToBack:
             got = dict(link.validator.rejected)
             # the runtime hears all but the JointCommand, which it is not meant to receive
             assert got == {k: 1 for k in bad}, got
-            # the body heard them too; to it the stray JointCommand (tick 0) is a valid but late one
-            assert dict(node.validator.rejected) == {k: 1 for k in bad if k != "unexpected_sender"}
-            assert node.stats.late_commands == 1
+            # the body heard them too; to it the stray JointCommand is a runtime frame whose
+            # counter (0) lies behind the runtime's own: stale, not obeyed
+            want = {k: 1 for k in bad if k != "unexpected_sender"} | {"old_counter": 1}
+            assert dict(node.validator.rejected) == want
+            assert node.stats.late_commands == 0
+
+    def test_replayed_frames_are_counted_as_stale_and_change_nothing(self):
+        # every frame the runtime sent in the first buffers, sent again later: good CRCs, old counters
+        def run(replay: bool):
+            with open_bus(self.bus_url) as b1, open_bus(self.bus_url) as b2, \
+                    open_bus(self.bus_url) as spy, open_bus(self.bus_url) as evil:
+                node = VirtualERS7(b1, np.random.default_rng(0))
+                ctl = PostureController(short_script())
+                link = Link(b2, ctl)
+                kept, buffers, angles = [], 0, []
+                while not ctl.finished:
+                    if replay and buffers == 6:
+                        for m in kept:
+                            evil.send(frame(m.arbitration_id, bytes(m.data)))
+                    lockstep_buffer(node, link, self.poll_s)
+                    buffers += 1
+                    while (m := spy.recv(0.05 if self.poll_s else 0.0)) is not None:
+                        if buffers <= 3:
+                            kept.append(m)
+                    angles.append(node.servos.angle_rad.copy())
+                for _ in range(3):
+                    link.poll(self.poll_s)
+                return node, link, np.array(angles), len(kept)
+
+        node0, link0, clean, _ = run(False)
+        node, link, replayed, n = run(True)
+        assert n > 20 and np.array_equal(clean, replayed)
+        body_rej, robot_rej = dict(node.validator.rejected), dict(link.validator.rejected)
+        # to the body, its own frames are unexpected; the runtime's, stale
+        assert set(body_rej) <= {"old_counter", "repeated_counter", "unexpected_sender"} and body_rej
+        assert set(robot_rej) <= {"old_counter", "repeated_counter", "unexpected_sender"} and robot_rej
+        assert sum(body_rej.values()) == sum(robot_rej.values()) == n
+        assert node.stats.commands == node0.stats.commands and node.stats.late_commands == 0
+        assert link.validator.counters.resets == node.validator.counters.resets == 0
+        assert link.validator.counters.frames_lost == node.validator.counters.frames_lost == 0
 
     def test_link_loss_stops_motion_and_resumes_cleanly(self):
         clock = FakeClock()
@@ -131,7 +178,7 @@ class BackToBack:
             first = None
             while (m := spy.recv(0.05 if self.poll_s else 0.0)) is not None:
                 if m.arbitration_id == JOINT_COMMAND_ID and first is None:
-                    first = np.array(CODEC.decode_values(JOINT_COMMAND_ID, bytes(m.data))[1:])
+                    first = np.array(CODEC.decode_values(JOINT_COMMAND_ID, bytes(m.data))[1:16])
             assert first is not None and np.allclose(first, node.servos.angle_rad, atol=0.01)
             node.advance_buffer()
             while not ctl.finished:
