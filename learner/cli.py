@@ -192,7 +192,7 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
 
 def _learn(args: argparse.Namespace) -> int:
     from .optimiser import OPTIMISERS
-    from .run import RunConfig, load_config, run_learning
+    from .run import RunConfig, extend_budget, load_config, run_learning
     from .tasks import task_description, task_names
 
     formats = [n for n in _EXPORTERS if getattr(args, f"export_{n}", None) is not None]
@@ -230,6 +230,14 @@ def _learn(args: argparse.Namespace) -> int:
         if args.robots < 1:
             raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
         if args.resume is not None:
+            for flag, value in (("--seed", args.seed), ("--trials", args.trials)):
+                if value is not None:
+                    raise ConfigError(f"--resume {args.resume} with {flag} {value}: a run keeps the {flag[2:]} "
+                                      f"it started with; start a new run to change it")
+            if args.budget is not None:
+                old, new = extend_budget(args.resume, args.budget)
+                if old != new:
+                    print(f"ers7 learn: {args.resume}: budget {old} -> {new} evaluations", file=sys.stderr)
             cfg_file = args.resume / "config.json"
             try:
                 data = json.loads(cfg_file.read_text(encoding="utf-8"))["config"]

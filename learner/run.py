@@ -258,6 +258,48 @@ def _load_checkpoint(run_dir: Path, run_id: str,
     return None
 
 
+def _stored_run(run_dir: Path) -> dict[str, Any]:
+    """``config.json`` of the run in ``run_dir``; raises :class:`ConfigError` naming the file."""
+    path = run_dir / "config.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{path}: not a readable run ({e})") from e
+    if not isinstance(doc, dict) or doc.get("format") != RUN_FORMAT or not isinstance(doc.get("config"), dict):
+        raise ConfigError(f"{path}: not a run's config.json (format {RUN_FORMAT!r} expected)")
+    return doc
+
+
+def extend_budget(run_dir: str | Path, budget: int, log: Callable[[str], None] | None = None) -> tuple[int, int]:
+    """Set the run in ``run_dir`` to ``budget`` policy evaluations before it is resumed; returns
+    (old, new).  The run keeps its identity and its evaluations; ``config.json`` records each
+    change in ``budget_history``.  Refused (:class:`ConfigError`, naming the value) below the
+    evaluations already made, and for an optimiser that planned its search for the old budget
+    (nevergrad's ``budget`` option): that needs a new run."""
+    run_dir = Path(run_dir)
+    doc = _stored_run(run_dir)
+    config = RunConfig.from_mapping(doc["config"])
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise ConfigError(f"--budget {budget!r}: must be an integer >= 1")
+    old = config.budget_evaluations
+    if budget == old:
+        return old, budget
+    loaded = _load_checkpoint(run_dir, doc.get("run_id", config.run_id()), log or _stderr)
+    done = loaded[1].evaluations if loaded is not None else 0
+    if budget < done:
+        raise ConfigError(f"--budget {budget}: the run in {run_dir} has already made {done} evaluations; "
+                          f"give at least {done}")
+    planned = "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}
+    if planned:
+        raise ConfigError(f"--budget {budget}: optimiser {config.optimiser!r} planned its search for "
+                          f"{config.optimiser_options.get('budget', old)} evaluations (its budget option); "
+                          f"a different budget needs a new run")
+    doc["config"] = dict(doc["config"], budget_evaluations=budget)
+    doc["budget_history"] = [*doc.get("budget_history", [old]), budget]
+    _atomic_write(run_dir / "config.json", json.dumps(doc, indent=2))
+    return old, budget
+
+
 def _reconcile(evlog: EvaluationLog, told: Told, seeds: Callable[[int, int], tuple[int, ...]],
                trials: int) -> tuple[dict[int, dict[int, list[Entry]]], list[tuple[int, int]]]:
     """Check every good record against the run: its trial seeds must be this run's, and a record
@@ -359,6 +401,9 @@ def run_learning(
     if resume:
         if not cfg_path.exists():
             raise ConfigError(f"--resume {run_dir}: no config.json there")
+        # the run's identity is fixed when it starts: a budget extended since (extend_budget)
+        # changes the config's digest but not the run its checkpoints belong to
+        run_id = _stored_run(run_dir).get("run_id", run_id)
     elif cfg_path.exists():
         raise ConfigError(f"run folder {run_dir} already holds a run; use --resume {run_dir}")
     try:
