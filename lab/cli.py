@@ -40,7 +40,7 @@ from lab.bench.vision import make_vision_sampler
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
 from lab.replay import replay
-from lab.run import run_body, run_robot, run_scenario
+from lab.run import exit_status, run_body, run_robot, run_scenario
 from vision.bench import add_bench_command as add_vision_bench
 from vision.cli import add_vision_command
 
@@ -108,13 +108,13 @@ def cmd_sim(a) -> int:
                       max_ticks=a.ticks, wait_s=a.wait_s,
                       lockstep_timeout_s=a.lockstep_timeout_s)
     _emit(report, a.json)
-    return 0
+    return exit_status(report)  # 3: the runtime ended the run before its time
 
 
 def cmd_robot(a) -> int:
     report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
     _emit(report, a.json)
-    return 0 if report.get("finished") else 1
+    return exit_status(report)  # 3: the body ended the run before the runtime's job was done
 
 
 def cmd_replay(a) -> int:

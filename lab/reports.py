@@ -23,6 +23,7 @@ def body_report(node) -> dict:
         "servo_clamped_commands": node.servos.clamped_commands,
         "rejected_frames": node.validator.rejected_total,
         "rejected_by_reason": dict(node.validator.rejected),
+        "frames_lost": node.validator.counters.frames_lost,  # end-to-end counter steps over lost frames
         "tx_errors": st.tx_errors,
         **st.latency_summary(),
     }
@@ -35,6 +36,7 @@ def robot_report(link, controller: RobotController) -> dict:
         "finished": bool(controller.finished),
         "rejected_frames": link.validator.rejected_total,
         "rejected_by_reason": dict(link.validator.rejected),
+        "frames_lost": link.validator.counters.frames_lost,  # end-to-end counter steps over lost frames
         "link_losses": st.link_losses,
         "link_restores": st.link_restores,
         "incomplete_buffers": st.incomplete_buffers,
