@@ -35,8 +35,10 @@ _FRAME_HEAD = struct.Struct("<IBBBq")  # id, extended, fd, length, timestamp µs
 
 
 def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
-    """A bus that hears all traffic and a python-can writer chosen by the file's extension."""
-    import can
+    """A bus that hears all traffic and a python-can writer chosen by the file's extension, marking
+    each frame Tx or Rx as the runtime sent or received it (:mod:`lab.buslog`)."""
+    from ers7.contract import RUNTIME_NODE
+    from lab.buslog import open_node_writer
 
     p = Path(path)
     if p.suffix not in RECORD_SUFFIXES:
@@ -44,7 +46,7 @@ def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
                           f"valid: {', '.join(RECORD_SUFFIXES)}")
     p.parent.mkdir(parents=True, exist_ok=True)
     bus = stack.enter_context(open_bus(bus_url))
-    writer = can.Logger(str(p))
+    writer = open_node_writer(p, bus_url, RUNTIME_NODE)
     stack.callback(writer.stop)
     return bus, writer, [0]
 

@@ -195,6 +195,7 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
             raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
         node.run(max_ticks=limit)
         out = body_report(node)
+        out.update(_body_end(node, limit, max_ticks is not None, world_decides_end(sc)))
         out.update(node.driver.report())
         out["falls"] = node.world.ground_truth().get("falls", 0)
         if camera is not None:
@@ -222,10 +223,53 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
             if ring is not None:
                 ring.close()
         out = robot_report(link, controller)
-        out["finished"] = bool(controller.finished or link.body_done)
+        out.update(_robot_end(link, controller, world_decides_end(sc)))
         if perception is not None:
             out["perception"] = {"frames_announced": perception.stats.announced,
                                  "frames_processed": perception.stats.processed,
                                  "frames_dropped": perception.stats.dropped}
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3)})
     return out
+
+
+#: ``ers7 sim`` / ``ers7 robot`` exit status of a run that ended on the peer's word ("done")
+#: before this node's own side of the job was finished: not a success, and not a crash either.
+EXIT_ENDED_BY_PEER = 3
+
+
+def world_decides_end(sc) -> bool:
+    """Whether the scenario's end is the world side's (a walk's driver counts the traversals)
+    rather than the runtime's (its behaviour finishes: posture, acquisition trials)."""
+    return sc is not None and sc.kind == "walk"
+
+
+def _body_end(node, limit, asked: bool, world_ends: bool) -> dict:
+    """``finished`` and ``ended_by`` of a body run.  The run's job is the world's (a walk) or
+    the runtime's (everything else): a runtime's "done" finishes the second kind, and ends the
+    first before its time.  ``asked``: the tick limit is the user's ``--ticks`` (``max_ticks``),
+    not the scenario's time limit (``time_limit``)."""
+    if node.driver.finished:
+        return {"finished": True, "ended_by": "self"}
+    if node.peer_done:
+        return {"finished": not world_ends, "ended_by": "peer"}
+    if limit is not None and node.stats.ticks >= limit:
+        return {"finished": False, "ended_by": "max_ticks" if asked else "time_limit"}
+    return {"finished": False, "ended_by": "stopped"}
+
+
+def _robot_end(link, controller, world_ends: bool) -> dict:
+    """``finished`` and ``ended_by`` of a runtime run: the body's "done" finishes a walk, whose
+    end is the world's to decide, and ends anything else before the runtime's job was done."""
+    if controller.finished:
+        return {"finished": True, "ended_by": "self"}
+    if link.body_done:
+        return {"finished": world_ends, "ended_by": "peer"}
+    return {"finished": False, "ended_by": "timeout"}
+
+
+def exit_status(report: dict) -> int:
+    """0 for a finished run, :data:`EXIT_ENDED_BY_PEER` (3) for one the peer ended before its
+    time, 1 otherwise (``ers7 sim --ticks N`` that played its N ticks is finished as asked: 0)."""
+    if report.get("finished") or report.get("ended_by") == "max_ticks":
+        return 0
+    return EXIT_ENDED_BY_PEER if report.get("ended_by") == "peer" else 1
