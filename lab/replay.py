@@ -267,7 +267,8 @@ def _feed(stack: ExitStack, codec, msgs: list, controller, replay_ring) -> tuple
             continue
         if who not in (BODY_NODE, CAMERA_NODE) and who is not None:
             continue
-        if replay_ring is not None and m.arbitration_id == FRAME_READY_ID and len(m.data) == 16:
+        if (replay_ring is not None and m.arbitration_id == FRAME_READY_ID
+                and len(m.data) == codec.message(FRAME_READY_ID).length):
             replay_ring.announce(int.from_bytes(bytes(m.data[:4]), "little"))
         feeder.send(can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data), is_fd=m.is_fd,
                                 is_extended_id=m.is_extended_id, timestamp=m.timestamp))
