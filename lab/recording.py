@@ -2,18 +2,23 @@
 
 ``ers7 run --record FILE`` writes ``FILE`` (``.log``, ``.asc`` or ``.blf``, python-can's writers),
 ``FILE.frames.npz`` (every frame a seeing robot's camera wrote, for replay) and ``FILE.meta.json``
-(scenario, seed, gait, bus, clock), so ``ers7 replay FILE`` needs nothing else.
+(scenario, seed, gait, bus, clock), so ``ers7 replay FILE`` needs nothing else.  In lockstep it
+also writes ``FILE.truth.jsonl.gz``, for people and ``ers7 export`` (replay never reads it): one
+JSON line a command buffer, streamed as the run goes, with the world's ground truth, the behaviour
+state and the ball filter's estimate (:class:`TruthRecorder`).
 
 The meta file also vouches for the other two: ``log`` holds the log's frame count, a SHA-256 over
 its frames (ID, flags, data and timestamp in µs, so it is the same whichever format python-can
 wrote) and one digest per block of :data:`BLOCK_FRAMES` frames, so a replay can name the first
 block that differs; ``frames_file`` holds the frames file's frame count and SHA-256; and
-``sha256`` covers the meta file's own content, so an edited seed is seen. These are checksums
-against damage and careless edits, not signatures.
+``sha256`` covers the meta file's own content, so an edited seed is seen; ``truth_file`` holds the
+truth file's line count and SHA-256. These are checksums against damage and careless edits, not
+signatures.
 """
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import json
 import os
@@ -99,6 +104,66 @@ class FrameRecorder:
         fsync_dir(path.parent)
 
 
+class TruthRecorder:
+    """Streams one JSON line a command buffer to ``LOG.truth.jsonl.gz`` (:func:`truth_path`):
+    ``t_s`` (sim time, s, the end of the buffer), ``truth`` (the world's ``ground_truth()``: field
+    frame, mm, rad), ``state`` (the behaviour's ``state_path``) and, for a seeing robot,
+    ``belief``: its ball filter's estimate (robot frame from the body centre, mm, mm/s, s).  Only
+    reads the world and the controller.  Written to a temporary file renamed over the target on
+    :meth:`close` (idempotent); gzip without a time stamp, so the same run gives the same bytes.
+    A context manager; on an error the temporary file is removed."""
+
+    def __init__(self, log: str | Path) -> None:
+        self.path = truth_path(log)
+        self.samples = 0  # lines written
+        fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+        self._raw = os.fdopen(fd, "wb")
+        self._gz = gzip.GzipFile(filename="", mode="wb", fileobj=self._raw, mtime=0)
+        self._closed = False
+
+    def sample(self, t_s: float, truth: dict, controller) -> None:
+        line = {"t_s": t_s, "truth": truth, "state": controller.state_path}
+        if controller.perception is not None:
+            b = controller.perception.world.ball.state
+            line["belief"] = {"valid": b.valid, "x_mm": b.x_mm, "y_mm": b.y_mm, "vx_mm_s": b.vx_mm_s,
+                              "vy_mm_s": b.vy_mm_s, "last_seen_s": b.last_seen_s}
+        self._gz.write(json.dumps(line, separators=(",", ":"), default=_plain).encode() + b"\n")
+        self.samples += 1
+
+    def close(self, keep: bool = True) -> None:
+        """Finish the file (``keep=False``: remove it, e.g. after a failed run)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._gz.close()
+        self._raw.flush()
+        os.fchmod(self._raw.fileno(), 0o644)
+        os.fsync(self._raw.fileno())
+        self._raw.close()
+        if keep:
+            os.replace(self._tmp, self.path)
+            fsync_dir(self.path.parent)
+        else:
+            os.unlink(self._tmp)
+
+    def __enter__(self) -> "TruthRecorder":
+        return self
+
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(keep=exc_type is None)
+
+
+def _plain(value):
+    """A numpy scalar as the Python value JSON knows (``json.dumps``'s ``default``)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def truth_path(log: str | Path) -> Path:
+    return Path(str(log) + ".truth.jsonl.gz")
+
+
 def frames_path(log: str | Path) -> Path:
     return Path(str(log) + ".frames.npz")
 
@@ -170,6 +235,11 @@ def write_meta(log: str | Path, **fields) -> None:
         with np.load(fp) as data:
             n = int(len(data["seq"]))
         meta["frames_file"] = {"frames": n, "sha256": file_sha256(fp)}
+    tp = truth_path(log)
+    if tp.exists():
+        with gzip.open(tp, "rb") as f:
+            n = sum(1 for _ in f)
+        meta["truth_file"] = {"samples": n, "sha256": file_sha256(tp)}
     meta["sha256"] = meta_digest(meta)
     atomic_write(meta_path(log), json.dumps(meta, indent=2, sort_keys=True) + "\n")
 

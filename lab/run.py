@@ -21,7 +21,8 @@ from ers7.errors import ConfigError, LinkTimeout
 from lab import scenario as scenario_mod
 from lab.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
                           truth_labeller)
-from lab.recording import FrameRecorder, drain_to, frames_path, open_recorder, write_meta
+from lab.recording import (FrameRecorder, TruthRecorder, drain_to, frames_path, open_recorder, truth_path,
+                           write_meta)
 from lab.reports import body_report, robot_report
 
 
@@ -67,6 +68,11 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         body_bus = stack.enter_context(open_bus(bus_url))
         robot_bus = stack.enter_context(open_bus(bus_url))
         rec = open_recorder(stack, bus_url, record) if record else None
+        truth_rec = None
+        if record and not realtime:  # in real time the body runs on its own thread: no consistent samples
+            truth_rec = stack.enter_context(TruthRecorder(record))
+        elif record:
+            truth_path(record).unlink(missing_ok=True)  # not this run's
         rng = np.random.default_rng(seed)
         world, driver = make_world(sc, rng)
         camera = make_camera(sc, world, seed, stack)
@@ -117,6 +123,8 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                 lockstep_buffer(node, link, poll_s, recorder=rec)
                 if observer is not None:
                     observer(node, world, controller)
+                if truth_rec is not None:
+                    truth_rec.sample(node.sim_time_s, world.ground_truth(), controller)
                 if viewer is not None:
                     if camera is not None:
                         yuv = camera.last.yuv if camera.last is not None and camera.frames else None
@@ -167,6 +175,9 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if frame_recorder is not None:
             frame_recorder.save(frames_path(record))
             report["recorded_camera_frames"] = len(frame_recorder.seqs)
+        if truth_rec is not None:
+            truth_rec.close()
+            report["recorded_truth_samples"] = truth_rec.samples
     if record:
         write_meta(record, scenario=str(Path(path).resolve()), seed=seed,
                    gait=str(gait) if gait is not None else None, bus=bus_url,
