@@ -6,8 +6,8 @@ as a clean one.  It counts what it did, for the run report.
 
 * ``drop_rate``: each frame, in either direction, is lost with this probability.
 * ``corrupt_rate``: each frame the body sends gets a random byte changed, or its payload cut
-  short, with this probability (the receiver's validation should catch most; a changed byte
-  that still decodes in range is a *silent* corruption, as on a real bus without end-to-end CRC).
+  short, with this probability (the receiver's end-to-end CRC catches every changed byte:
+  ``bad_crc``; before DBC ``ers7-3`` one that still decoded in range was a *silent* corruption).
 * ``latency_ticks`` / ``jitter_ticks``: frames the body sends arrive this many ticks late
   (plus a uniform 0..jitter extra), in order per frame.
 * ``silences``: ``(start_s, duration_s)`` windows of sim time in which the bus carries nothing.

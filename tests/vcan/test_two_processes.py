@@ -60,6 +60,11 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
             assert sim.poll() is None and robot.poll() is None, "a process ended early"
             time.sleep(0.2)
         subprocess.run(["cansend", "vcan0", "040##0.0102"], check=True)
+        # forged heartbeats saying "done" (state 4), as `cansend` writes them: right ID and length,
+        # no valid end-to-end CRC -- counted, not obeyed (before ers7-3, one ended the run)
+        forged = "0000000004" + "00" * 15
+        subprocess.run(["cansend", "vcan0", f"701##0{forged}"], check=True)
+        subprocess.run(["cansend", "vcan0", f"702##0{forged}"], check=True)
         sim_out, sim_err = sim.communicate(timeout=900)
         robot_out, robot_err = robot.communicate(timeout=120)
     finally:
@@ -72,9 +77,11 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     assert rt["finished"] and body["runtime_done"]
     assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
     assert body["missing_commands"] == 0 and body["late_commands"] == 0
-    # the injected frame was counted and dropped by both nodes without disturbing the run
-    assert rt["rejected_by_reason"] == {"bad_length": 1}
-    assert body["rejected_by_reason"] == {"bad_length": 1}
+    # the injected frames were counted and dropped by both nodes without disturbing the run: each
+    # node finds the forged heartbeat of its peer's ID a bad CRC, and the other one not its peer's
+    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 1, "unexpected_sender": 1}
+    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 1, "unexpected_sender": 1}
+    assert rt["ended_by"] == "self" and body["ended_by"] == "peer" and body["finished"]
     assert rt["max_tracking_error_rad"] < 0.09
 
     # every captured frame decodes with cantools and the project's DBC
@@ -88,7 +95,8 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     assert "Sync(" in r.stdout and "JointCommand(" in r.stdout and "BufferDone(" in r.stdout
     # cantools prints "<frame> :: <error>" for a frame it cannot decode: only the injected one
     errors = [ln for ln in r.stdout.splitlines() if re.search(r"::\s+\S", ln)]
-    assert len(errors) == 1 and "Wrong data size: 2 instead of 24" in errors[0], errors[:3]
+    assert len(errors) == 1 and "Wrong data size: 2 instead of 32" in errors[0], errors[:3]
+    assert "state: done" in r.stdout  # the DBC's value table names the states
     decoded = r.stdout.count("Sync(")
     assert decoded == len([ln for ln in lines if " 010##" in ln])
 
