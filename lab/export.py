@@ -349,11 +349,17 @@ def export_mcap(log: str | Path, out: str | Path, *, images: str = "jpeg") -> di
             "wall_time_s": round(time.perf_counter() - wall0, 3)}
 
 
+DESCRIPTION = ("Write a recording (ers7 run ... --record RUN.log) as MCAP for Foxglove: decoded bus messages, "
+               "camera frames, ground truth, behaviour state and the ball belief (docs/export.md).")
+
+
 def add_export_command(subparsers) -> None:
     """Register ``export`` (``ers7 export RUN.log --mcap run.mcap``) on an argparse subparsers."""
-    p = subparsers.add_parser("export", help="a recorded run (--record) as MCAP, for Foxglove",
-                              description="Write a recording (ers7 run ... --record RUN.log) as MCAP: decoded "
-                                          "bus messages, camera frames, ground truth, behaviour state (docs/export.md).")
+    _configure(subparsers.add_parser("export", help="a recorded run (--record) as MCAP, for Foxglove",
+                                     description=DESCRIPTION))
+
+
+def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", type=Path, metavar="RUN.log", help="the bus log that ers7 run --record wrote")
     p.add_argument("--mcap", type=Path, required=True, metavar="OUT.mcap", help="the MCAP file to write")
     p.add_argument("--images", choices=IMAGE_FORMATS, default="jpeg",
@@ -386,9 +392,9 @@ def cmd_export(a) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m lab.export RUN.log --mcap run.mcap``: the same command as ``ers7 export``."""
-    ap = argparse.ArgumentParser(prog="python -m lab.export")
-    add_export_command(ap.add_subparsers(dest="command", required=True))
-    a = ap.parse_args(["export", *(sys.argv[1:] if argv is None else argv)])
+    ap = argparse.ArgumentParser(prog="python -m lab.export", description=DESCRIPTION)
+    _configure(ap)
+    a = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         return a.func(a)
     except ConfigError as e:

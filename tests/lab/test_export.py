@@ -151,3 +151,15 @@ def test_missing_or_changed_truth_is_said_and_bad_input_refused(recorded, tmp_pa
     with pytest.raises(SystemExit) as e:
         main([str(log), "--mcap", str(tmp_path / "d.mcap"), "--images", "bmp"])
     assert e.value.code == 2
+
+
+def test_the_command_registers_under_a_cli_s_subparsers(recorded, tmp_path, capsys):
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="ers7")
+    export.add_export_command(ap.add_subparsers(dest="command", required=True))
+    a = ap.parse_args(["export", str(recorded[0]), "--mcap", str(tmp_path / "e.mcap"), "--images", "png"])
+    assert a.func(a) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"mcap: {tmp_path / 'e.mcap'}\nmessages:\n") and "warnings: none" in out
+    assert read_mcap(tmp_path / "e.mcap")[2]["/camera/image"][0][1]["format"] == "png"
