@@ -58,21 +58,28 @@ def bench_e2e(scenario: str | Path, *, random: int = 1_000_000, stale: int = 10_
     from lab.run import run_scenario
 
     t0 = time.perf_counter()
-    clean = run_scenario(scenario, bus_url=bus + "-clean", seed=seed)
-    buffers = max(1, clean["body"]["buffers"] - 1)  # the last buffer's injection is never heard
+    # the clean run's own traffic, buffer by buffer: lockstep is deterministic, so the injected
+    # run sends the same frames, and a frame from buffer k is stale from buffer k + 2 on
+    sent: list[list] = []
+    with open_bus(bus + "-clean") as spy:
+        def keep(node, world, controller):
+            sent.append([m for m in iter(lambda: spy.recv(0.0), None)])
+
+        clean = run_scenario(scenario, bus_url=bus + "-clean", seed=seed, observer=keep)
+    buffers = max(1, len(sent) - 1)  # the last buffer's injection is never heard
     rng = np.random.default_rng([seed, 13])
     rand = random_frames(rng, random)
     per_buffer_random = -(-random // buffers)
-    per_buffer_stale = -(-stale // buffers)
-    state = {"random": 0, "stale": 0, "history": [], "fresh": []}
+    per_buffer_stale = -(-stale // max(1, buffers - 1))
+    state = {"random": 0, "stale": 0, "buffer": 0, "history": []}
     url = bus + "-inject"
-    with open_bus(url) as evil, open_bus(url) as spy:
+    with open_bus(url) as evil:
         def inject(node, world, controller):
+            b = state["buffer"]
+            state["buffer"] += 1
             history = state["history"]
-            history.extend(state["fresh"])  # a buffer old now: stale
-            state["fresh"] = []
-            while (m := spy.recv(0.0)) is not None:
-                state["fresh"].append(m)
+            if b >= 1:
+                history.extend(sent[b - 1])  # sent a buffer before this one: stale now
             k = min(per_buffer_random, random - state["random"])
             for m in rand[state["random"]:state["random"] + k]:
                 evil.send(m)
@@ -93,6 +100,8 @@ def bench_e2e(scenario: str | Path, *, random: int = 1_000_000, stale: int = 10_
         "scenario": str(scenario), "seed": seed, "bus": bus, "machine": machine(),
         "random_injected": state["random"], "stale_injected": state["stale"],
         "runtime_rejected": total_robot, "body_rejected": injected["body"]["rejected_frames"],
+        "runtime_accepted_injected": state["random"] + state["stale"] - total_robot,
+        "body_accepted_injected": state["random"] + state["stale"] - injected["body"]["rejected_frames"],
         "runtime_rejected_by_reason": robot, "body_rejected_by_reason": body,
         "runtime_rejected_fraction": {k: round(v / (state["random"] + state["stale"]), 6) for k, v in robot.items()},
         "clean_rejected_frames": clean["rejected_frames"],
