@@ -1,6 +1,7 @@
 """The ``ers7`` command line.
 
-    ers7 run SCENARIO [--bus URL] [--seed N] [--realtime] [--record FILE] [--json]
+    ers7 run SCENARIO [--bus URL] [--seed N] [--realtime] [--record FILE] [--json]   (a file or a shipped name)
+    ers7 run --list                              (the shipped scenarios)
     ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--json]
     ers7 robot --bus URL [--scenario S] [--json]
     ers7 bus dbc
@@ -37,7 +38,7 @@ from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
-from lab.paths import SCENARIOS_DIR
+from lab.paths import SCENARIOS_DIR, resolve_experiment, resolve_scenario, scenario_list_text
 from lab.process import one_core_per_robot
 from lab.replay import replay
 from lab.run import exit_status, run_body, run_robot, run_scenario
@@ -93,6 +94,12 @@ def _emit(report: dict, as_json: bool) -> None:
 
 
 def cmd_run(a) -> int:
+    if a.list:
+        print(scenario_list_text())
+        return 0
+    if a.scenario is None:
+        raise ConfigError("ers7 run needs a scenario: a TOML file or a shipped name (ers7 run --list)")
+    a.scenario = resolve_scenario(a.scenario)
     # outputs are checked before the run, not found unwritable after minutes of it
     for flag in ("record", "video", "snapshot"):
         if getattr(a, flag) is not None:
@@ -104,6 +111,7 @@ def cmd_run(a) -> int:
 
 
 def cmd_sim(a) -> int:
+    a.scenario = resolve_scenario(a.scenario)
     report = run_body(bus_url=a.bus, scenario=a.scenario, seed=a.seed, realtime=a.realtime,
                       max_ticks=a.ticks, wait_s=a.wait_s,
                       lockstep_timeout_s=a.lockstep_timeout_s)
@@ -112,6 +120,7 @@ def cmd_sim(a) -> int:
 
 
 def cmd_robot(a) -> int:
+    a.scenario = resolve_scenario(a.scenario)
     report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
     _emit(report, a.json)
     return exit_status(report)  # 3: the body ended the run before the runtime's job was done
@@ -252,7 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("run", help="run a scenario with body and runtime in this process")
-    p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/posture.toml")
+    p.add_argument("scenario", nargs="?",
+                   help="scenario TOML file or shipped name, e.g. scenarios/posture.toml or posture")
+    p.add_argument("--list", action="store_true", help="list the shipped scenarios and exit")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--seed", type=_count, default=0, help="seed of every random generator (default 0)")
     p.add_argument("--realtime", action="store_true", help="tick on the wall clock instead of lockstep")
@@ -266,7 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sim", help="the body node (fieldsim) alone, e.g. over socketcan:vcan0")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
-                   help="scenario TOML for the world side (default: the shipped posture scenario)")
+                   help="scenario TOML or shipped name for the world side (default: the shipped posture scenario)")
     p.add_argument("--seed", type=_count, default=0)
     p.add_argument("--realtime", action="store_true")
     p.add_argument("--ticks", type=_positive_count, help="stop after this many ticks (default: the scenario's limit)")
@@ -280,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robot", help="the onboard runtime alone, serving a body over the bus")
     p.add_argument("--bus", default=DEFAULT_BUS_URL, help=BUS_HELP)
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
-                   help="scenario TOML for the robot side (default: the shipped posture scenario)")
+                   help="scenario TOML or shipped name for the robot side (default: the shipped posture scenario)")
     p.add_argument("--max-wall-s", type=_seconds, default=None, help="give up after this many wall seconds")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
@@ -368,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_vision_command(sub)
 
     learner_cli.add_learn_command(sub)
+    learner_cli.set_experiment_finder(resolve_experiment, _experiment_list_text)
     learner_cli.add_bench_commands(bench)
 
     p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4 "
@@ -375,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
     p.set_defaults(func=cmd_report)
     return ap
+
+
+def _experiment_list_text() -> str:
+    from lab.paths import EXPERIMENTS_DIR, describe
+
+    return "\n".join(f"experiment {n}: {d}" for n, d in describe(EXPERIMENTS_DIR))
 
 
 def main(argv: list[str] | None = None) -> int:

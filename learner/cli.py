@@ -67,6 +67,23 @@ def register_experiment_kind(kind: str, runner: Callable[..., int]) -> None:
     _EXPERIMENT_KINDS[kind] = runner
 
 
+#: how ``ers7 learn NAME`` finds a shipped experiment file, and lists them (set by the command line
+#: that ships them: the learner itself knows only paths)
+_EXPERIMENT_FINDER: Callable[[str], Path] | None = None
+_EXPERIMENT_LISTING: Callable[[], str] | None = None
+
+
+def set_experiment_finder(find: Callable[[str], Path], listing: Callable[[], str]) -> None:
+    """``find(name)`` -> the experiment file of a path or shipped name (raising ``ConfigError``),
+    ``listing()`` -> lines for ``learn --list``."""
+    global _EXPERIMENT_FINDER, _EXPERIMENT_LISTING
+    _EXPERIMENT_FINDER, _EXPERIMENT_LISTING = find, listing
+
+
+def _experiment_file(given: Path) -> Path:
+    return given if _EXPERIMENT_FINDER is None else Path(_EXPERIMENT_FINDER(str(given)))
+
+
 def _experiment_kind(config: Path | None, resume: Path | None) -> str | None:
     """The ``kind`` of an experiment file or of the run in a resume folder; None for a plain run."""
     if resume is not None:
@@ -212,6 +229,8 @@ def _learn(args: argparse.Namespace) -> int:
             return 2
         args.config = Path(action)
     try:
+        if args.config is not None:
+            args.config = _experiment_file(args.config)
         kind = _experiment_kind(args.config, args.resume)
         if kind is not None:
             return int(_EXPERIMENT_KINDS[kind](args, None if args.resume is not None else args.config, args.resume))
@@ -225,6 +244,8 @@ def _learn(args: argparse.Namespace) -> int:
         print("optimisers: " + ", ".join(sorted(OPTIMISERS)))
         for name in task_names():
             print(f"task {name}: {task_description(name)}")
+        if _EXPERIMENT_LISTING is not None:
+            print(_EXPERIMENT_LISTING())
         return 0
     try:
         if args.robots < 1:

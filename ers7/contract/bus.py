@@ -15,7 +15,6 @@ importing this module -- and the CLI, the run loops, the learner -- stays light.
 
 from __future__ import annotations
 
-import ipaddress
 import re
 import threading
 from collections import deque
@@ -44,23 +43,13 @@ class BusUrl:
         return f"{self.interface}:{self.channel}"
 
 
-def check_group(group: str) -> str:
-    """``group`` if it is an IPv4 multicast address (224.0.0.0/4); raises :class:`BusUrlError`."""
-    try:
-        ok = ipaddress.IPv4Address(group).is_multicast
-    except ValueError:
-        ok = False
-    if not ok:
-        raise BusUrlError(f"udp_multicast group {group!r} is not an IPv4 multicast address "
-                          f"(224.0.0.0 - 239.255.255.255; 239.x.y.z is for local use, e.g. 239.74.163.2)")
-    return group
-
-
 def parse_bus_url(url: str) -> BusUrl:
     """Parse a bus URL; raises :class:`BusUrlError` listing the valid forms."""
     kind, sep, channel = str(url).partition(":")
     if sep and kind in INTERFACES and _NAME.match(channel):
         if kind == "udp_multicast":
+            from ers7.contract.udp_bus import check_group
+
             check_group(channel)
         return BusUrl(kind, channel)
     raise BusUrlError(f"bus URL {url!r} is not valid; valid forms: {', '.join(VALID_FORMS)}")
@@ -191,10 +180,10 @@ def open_bus(url: str | BusUrl, *, receive_own_messages: bool = False):
     import can
 
     if u.interface == "udp_multicast":
-        from ers7.contract.udp_bus import HostUdpBus
+        from ers7.contract.udp_bus import host_udp_bus_class
 
         try:
-            return HostUdpBus(u.channel, receive_own_messages=receive_own_messages)
+            return host_udp_bus_class()(u.channel, receive_own_messages=receive_own_messages)
         except OSError as e:
             raise LinkError(f"cannot open bus {u}: {e}") from e
 
