@@ -9,6 +9,7 @@
     ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
     ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/layered.py)
     ers7 report RUN_DIR                         (its tables and Fig 4 into RUN_DIR/report/)
+    ers7 export RUN.log --mcap run.mcap         (a recorded run for Foxglove, docs/export.md)
 
 Exit codes: 0 success, 1 the job ran but failed (e.g. timeout), 2 bad input.
 """
@@ -38,6 +39,7 @@ from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
+from lab.export import add_export_command
 from lab.paths import SCENARIOS_DIR, resolve_experiment, resolve_scenario, scenario_list_text
 from lab.process import one_core_per_robot
 from lab.replay import replay
@@ -377,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_vision_bench(bench, make_vision_sampler)
     add_pose_bench(bench, _count, _positive_count)
     add_vision_command(sub)
+    add_export_command(sub)
 
     learner_cli.add_learn_command(sub)
     learner_cli.set_experiment_finder(resolve_experiment, _experiment_list_text)
