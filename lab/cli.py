@@ -30,6 +30,7 @@ import lab.tasks  # noqa: F401  (registers the robot learning tasks with the lea
 from ers7.contract import DBC_PATH
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.errors import ConfigError, Ers7Error
+from ers7.files import atomic_write
 from ers7.validation import check_output_path
 from lab.bench.bus import bench_bus
 from lab.bench.landing import bench_landing
@@ -42,6 +43,7 @@ from lab.bench.vision import make_vision_sampler
 from lab.export import add_export_command
 from lab.paths import SCENARIOS_DIR, resolve_experiment, resolve_scenario, scenario_list_text
 from lab.process import one_core_per_robot
+from lab.progress import on_terminal, report_lines
 from lab.replay import replay
 from lab.run import exit_status, run_body, run_robot, run_scenario
 from vision.bench import add_bench_command as add_vision_bench
@@ -82,17 +84,15 @@ def _seconds(text: str) -> float:
     return v
 
 
-def _emit(report: dict, as_json: bool) -> None:
+def _emit(report: dict, as_json: bool, report_file: str | None = None) -> None:
+    """The report: one JSON line (``--json``) or readable indented lines; and with ``--report
+    FILE`` the JSON, indented, to FILE (atomically)."""
+    if report_file is not None:
+        atomic_write(Path(report_file), json.dumps(report, sort_keys=True, indent=2) + "\n")
     if as_json:
         print(json.dumps(report, sort_keys=True))
         return
-    for k, v in report.items():
-        if isinstance(v, dict):
-            print(f"{k}:")
-            for k2, v2 in v.items():
-                print(f"    {k2}: {v2}")
-        else:
-            print(f"{k}: {v}")
+    print("\n".join(report_lines(report)))
 
 
 def cmd_run(a) -> int:
@@ -103,34 +103,40 @@ def cmd_run(a) -> int:
         raise ConfigError("ers7 run needs a scenario: a TOML file or a shipped name (ers7 run --list)")
     a.scenario = resolve_scenario(a.scenario)
     # outputs are checked before the run, not found unwritable after minutes of it
-    for flag in ("record", "video", "snapshot"):
+    for flag in ("record", "video", "snapshot", "report"):
         if getattr(a, flag) is not None:
             check_output_path(f"--{flag}", getattr(a, flag))
     report = run_scenario(a.scenario, bus_url=a.bus, seed=a.seed, realtime=a.realtime, record=a.record,
-                          gait=a.gait, video=a.video, snapshot=a.snapshot)
-    _emit(report, a.json)
+                          gait=a.gait, video=a.video, snapshot=a.snapshot, progress=on_terminal())
+    _emit(report, a.json, a.report)
     return 0 if report.get("finished", True) else 1
 
 
 def cmd_sim(a) -> int:
+    if a.report is not None:
+        check_output_path("--report", a.report)
     a.scenario = resolve_scenario(a.scenario)
     report = run_body(bus_url=a.bus, scenario=a.scenario, seed=a.seed, realtime=a.realtime,
                       max_ticks=a.ticks, wait_s=a.wait_s,
                       lockstep_timeout_s=a.lockstep_timeout_s)
-    _emit(report, a.json)
+    _emit(report, a.json, a.report)
     return exit_status(report)  # 3: the runtime ended the run before its time
 
 
 def cmd_robot(a) -> int:
+    if a.report is not None:
+        check_output_path("--report", a.report)
     a.scenario = resolve_scenario(a.scenario)
     report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
-    _emit(report, a.json)
+    _emit(report, a.json, a.report)
     return exit_status(report)  # 3: the body ended the run before the runtime's job was done
 
 
 def cmd_replay(a) -> int:
+    if a.report is not None:
+        check_output_path("--report", a.report)
     report = replay(a.log, scenario=a.scenario, gait=a.gait)
-    _emit(report, a.json)
+    _emit(report, a.json, a.report)
     return 0 if report["reproduced"] else 1
 
 
@@ -274,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", metavar="FILE", help="camera view beside a top-down field view (.mp4 or .gif)")
     p.add_argument("--snapshot", metavar="FILE.png", help="the last such picture as a PNG")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
+    p.add_argument("--report", metavar="FILE", help="also write the report as indented JSON to FILE")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sim", help="the body node (fieldsim) alone, e.g. over socketcan:vcan0")
@@ -288,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lockstep: wall seconds to wait for a buffer's BufferDone before counting its frames missing "
                         "(default 2; raise it on slow or emulated machines)")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--report", metavar="FILE", help="also write the report as indented JSON to FILE")
     p.set_defaults(func=cmd_sim)
 
     p = sub.add_parser("robot", help="the onboard runtime alone, serving a body over the bus")
@@ -297,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-wall-s", type=_seconds, default=None, help="give up after this many wall seconds")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--report", metavar="FILE", help="also write the report as indented JSON to FILE")
     p.set_defaults(func=cmd_robot)
 
     p = sub.add_parser("replay", help="run the runtime against a recorded bus log; did it say the same?")
@@ -304,6 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", help="scenario of the run (default: from LOG.meta.json)")
     p.add_argument("--gait", help="gait of the run (default: from LOG.meta.json)")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--report", metavar="FILE", help="also write the report as indented JSON to FILE")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("bus", help="the bus contract")

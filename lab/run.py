@@ -21,6 +21,7 @@ from ers7.errors import ConfigError, LinkTimeout
 from lab import scenario as scenario_mod
 from lab.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
                           truth_labeller)
+from lab.progress import RunProgress
 from lab.recording import (FrameRecorder, TruthRecorder, drain_to, frames_path, open_recorder, truth_path,
                            write_meta)
 from lab.reports import body_report, robot_report
@@ -52,11 +53,12 @@ def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
                  record: str | Path | None = None, max_ticks: int | None = None,
                  gait: str | Path | None = None, video: str | Path | None = None,
-                 snapshot: str | Path | None = None, observer=None) -> dict:
+                 snapshot: str | Path | None = None, observer=None, progress: bool = False) -> dict:
     """Run a scenario with both sides in this process; returns the JSON-ready report.
 
     ``observer(node, world, controller)``, if given, is called after every lockstep command
-    buffer (a lab-side tracer; it may read ground truth, the robot never does)."""
+    buffer (a lab-side tracer; it may read ground truth, the robot never does).  ``progress``:
+    a bar on stderr when it is a terminal (:class:`lab.progress.RunProgress`; lockstep only)."""
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
 
@@ -118,11 +120,14 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
                 drain_to(*rec)
         else:
             poll_s = 0.0 if is_in_process(bus_url) else 0.05
+            shown = stack.enter_context(RunProgress(limit, sc.name)) if progress else None
             while not (controller.finished or driver.finished) and node.stats.ticks < limit:
                 tick = node.tick
                 lockstep_buffer(node, link, poll_s, recorder=rec)
                 if observer is not None:
                     observer(node, world, controller)
+                if shown is not None:
+                    shown(node, world, controller)
                 if truth_rec is not None:
                     truth_rec.sample(node.sim_time_s, world.ground_truth(), controller)
                 if viewer is not None:

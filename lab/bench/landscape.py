@@ -50,6 +50,7 @@ from fieldsim.field import CarpetFriction
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
 from lab.bench.machine import machine
+from lab.progress import bar
 from runtime.motion import MotionEngine, Walk
 from runtime.motion.gait import (GAIT_PARAM_NAMES, PARAM_BOUNDS, GaitParams,
                                  expected_speed_mm_s)
@@ -235,14 +236,20 @@ def landscape_report(seed: int = 0, seeds: int = 5, spacing_mm: float = 1500.0,
     m, sd = _mean_sd(avgs)
     out["score_noise"] = {"mean_mm_s": round(m, 2), "sd_mm_s": round(sd, 3),
                           "cv": round(sd / m, 5) if m else None, "repeats": cv_repeats}
-    out["sweeps"] = [sweep(ini, name, vals, seed, sweep_traversals, **kw)
-                     for name, vals in (sweeps or SWEEPS).items()]
+    todo = sweeps or SWEEPS
+    with bar(len(todo), "landscape: sweeps", unit="sweep") as shown:
+        out["sweeps"] = []
+        for name, vals in todo.items():
+            out["sweeps"].append(sweep(ini, name, vals, seed, sweep_traversals, **kw))
+            shown.update(1)
     init_speed = out["initial"]["speed_mm_s"]
     rand = []
-    for i, g in enumerate(random_gaits(random_n, rng)):
-        t = traverse(g, seed * 1000 + 900 + i, **kw)
-        rand.append({"speed_mm_s": round(t.speed_mm_s, 2), "falls": t.falls,
-                     "completed": t.completed})
+    with bar(random_n, "landscape: random gaits", unit="gait") as shown:
+        for i, g in enumerate(random_gaits(random_n, rng)):
+            t = traverse(g, seed * 1000 + 900 + i, **kw)
+            rand.append({"speed_mm_s": round(t.speed_mm_s, 2), "falls": t.falls,
+                         "completed": t.completed})
+            shown.update(1)
     n = max(1, len(rand))
     out["random"] = {
         "n": len(rand),

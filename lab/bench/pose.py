@@ -29,6 +29,7 @@ from behaviors.acquire import field_centre_side
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from lab.paths import SCENARIOS_DIR
+from lab.progress import on_terminal
 from lab.run import run_scenario
 from runtime.localisation import Pose2D
 
@@ -123,7 +124,7 @@ def bench_pose(trials: int = 48, seed: int = 0, kick: str = "pose", bus_url: str
     with tempfile.TemporaryDirectory() as d:
         sc = Path(d) / "acquire.toml"
         sc.write_text(text)
-        r = run_scenario(sc, bus_url=bus_url, seed=seed, observer=obs)
+        r = run_scenario(sc, bus_url=bus_url, seed=seed, observer=obs, progress=on_terminal())
     results = obs.controller.results.to_json_dict()["results"]
     out = {"kick": kick, "seed": seed, "captures": r["captures"], "score": r.get("score"),
            "robot_time_s": r["robot_time_s"], "wall_time_s": r["wall_time_s"], "machine": machine()}

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from lab.bench.machine import machine
 from lab.paths import SCENARIOS_DIR
+from lab.progress import on_terminal
 from lab.run import run_scenario
 
 #: Functions whose cumulative time ``bench_trial`` reports as cost shares.
@@ -37,14 +38,14 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
     with tempfile.TemporaryDirectory() as d:
         sc = Path(d) / "acquire.toml"
         sc.write_text(text)
-        r = run_scenario(sc, bus_url=bus_url, seed=seed)
+        r = run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal())
         out = {"bus": bus_url, "trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
                "wall_time_s": r["wall_time_s"], "realtime_factor": r["realtime_factor"], "target_realtime_factor": 30,
                "camera_frames": r["camera"]["frames"], "machine": machine()}
         if profile:
             prof = cProfile.Profile()
             prof.enable()
-            run_scenario(sc, bus_url=bus_url, seed=seed)
+            run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal())
             prof.disable()
             st = pstats.Stats(prof)
             total = max(v[3] for v in st.stats.values())  # the outermost call's cumulative time
