@@ -9,7 +9,9 @@ as a clean one.  It counts what it did, for the run report.
   short, with this probability (the receiver's end-to-end CRC catches every changed byte:
   ``bad_crc``; before DBC ``ers7-3`` one that still decoded in range was a *silent* corruption).
 * ``latency_ticks`` / ``jitter_ticks``: frames the body sends arrive this many ticks late
-  (plus a uniform 0..jitter extra), in order per frame.
+  (plus a uniform 0..jitter extra), in order per frame ID: a CAN sender's frames of one ID leave
+  its queue in order, so jitter delays a frame but never lets a later one of its ID overtake it
+  (it waits behind it); frames of different IDs may overtake each other.
 * ``silences``: ``(start_s, duration_s)`` windows of sim time in which the bus carries nothing.
 
 Camera faults (:class:`FaultyCamera`): ``camera_loss_rate`` -- a due frame is never captured
@@ -94,6 +96,7 @@ class FaultyBus:
         self.tick = 0
         self._held: list[tuple[int, int, can.Message]] = []  # (release tick, order, frame)
         self._order = 0
+        self._last_due: dict[int, int] = {}  # frame ID -> release tick of its last held frame
 
     def set_tick(self, tick: int) -> None:
         self.tick = tick
@@ -138,9 +141,12 @@ class FaultyBus:
             st.corrupted += 1
             st.by_frame[msg.arbitration_id] += 1
         delay = f.latency_ticks + (int(self.rng.integers(0, f.jitter_ticks + 1)) if f.jitter_ticks else 0)
-        if delay:
+        # never before the frame of this ID still held (a sender's queue is FIFO per ID)
+        due = max(self.tick + delay, self._last_due.get(msg.arbitration_id, -1))
+        if due > self.tick:
             st.delayed += 1
-            self._held.append((self.tick + delay, self._order, msg))
+            self._held.append((due, self._order, msg))
+            self._last_due[msg.arbitration_id] = due
             self._order += 1
             return
         self.bus.send(msg)

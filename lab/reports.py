@@ -40,6 +40,7 @@ def robot_report(link, controller: RobotController) -> dict:
         "link_losses": st.link_losses,
         "link_restores": st.link_restores,
         "incomplete_buffers": st.incomplete_buffers,
+        "stale_samples": st.stale_samples,
         "tx_errors": st.tx_errors,
     })
     return out

@@ -157,7 +157,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
             ps = perception.stats
             report["perception"] = {"frames_announced": ps.announced, "frames_processed": ps.processed,
                                     "frames_dropped": ps.dropped,
-                                    "errors": ps.errors, "ball_seen": ps.ball_seen}
+                                    "errors": ps.errors, "ball_seen": ps.ball_seen, "frames_late": ps.late}
         if camera is not None:
             report["camera"] = {"frames": camera.frames, "ring": {"written": camera.ring.stats.written,
                                                                    "dropped": dict(camera.ring.stats.dropped)}}

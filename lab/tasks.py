@@ -24,6 +24,9 @@ worker processes find them again by the factory's import path, which the registr
   the engine's bounds (possible only with ``[space.bounds]`` overrides) are clamped to them.
 * ``acquisition`` (space ``acquisition5`` for the head-tilt sensor, ``acquisition4`` for the chest
   IR; seeds 000/001): captures / trials, as the robot counts them from its own capture sensor.
+  Bus faults while learning (issue 13 item 5): ``drop_rate``, ``latency_ticks``, ``jitter_ticks``
+  as in a scenario's ``[faults]`` table, and ``silence_s`` every ``silence_every_s`` of robot time
+  (a bus that carries nothing for that long, again and again through every evaluation).
 
 :func:`export_gait_file` writes a gait-speed run's incumbent as a gait file that ``--gait``
 accepts (``ers7 learn export RUN_DIR --gait out.toml``).
@@ -266,12 +269,25 @@ class AcquisitionTask(_ScenarioTask):
     """Captures / trials of an acquisition policy (seed 000 Fig 3); see the module docstring."""
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
-                 trial_timeout_s: float = 60.0, trial_log: str = "") -> None:
+                 trial_timeout_s: float = 60.0, trial_log: str = "", drop_rate: float = 0.0,
+                 latency_ticks: int = 0, jitter_ticks: int = 0, silence_s: float = 0.0,
+                 silence_every_s: float = 0.0) -> None:
         check_text("task", "capture_sensor", capture_sensor, choices=("head_tilt", "chest_ir"))
         check_integer("task", "trials", trials, lo=1, hi=100_000)
         check_text("task", "gait", gait)
         check_number("task", "trial_timeout_s", trial_timeout_s, lo=0.0, hi=1e6, lo_open=True)
         check_text("task", "trial_log", trial_log, empty=True)
+        check_number("task", "drop_rate", drop_rate, lo=0.0, hi=1.0)
+        check_integer("task", "latency_ticks", latency_ticks, lo=0, hi=1000)
+        check_integer("task", "jitter_ticks", jitter_ticks, lo=0, hi=1000)
+        check_number("task", "silence_s", silence_s, lo=0.0, hi=60.0)
+        check_number("task", "silence_every_s", silence_every_s, lo=0.0, hi=1e6)
+        if silence_s > 0 and not silence_every_s > silence_s:
+            raise ConfigError(f"task.silence_every_s = {silence_every_s!r}: must exceed silence_s = {silence_s!r} "
+                              f"(a silence every so many seconds of robot time)")
+        self.faults = {"drop_rate": float(drop_rate), "latency_ticks": int(latency_ticks),
+                       "jitter_ticks": int(jitter_ticks), "silence_s": float(silence_s),
+                       "silence_every_s": float(silence_every_s)}
         super().__init__(trial_log)
         self.space = get_space("acquisition5" if capture_sensor == "head_tilt" else "acquisition4")
         base = (SCENARIOS_DIR / "acquire.toml").read_text()
@@ -288,7 +304,17 @@ class AcquisitionTask(_ScenarioTask):
         # json.dumps: a TOML basic string, whatever the gait's name holds
         return (head + f'[acquire]\ngait = {json.dumps(self.gait)}\ncapture_sensor = "{self.capture_sensor}"\n'
                 f"trials = {self.trials}\ntrial_timeout_s = {self.timeout}\npolicy = {{ {pol} }}\n\n"
-                + self._experimenter)
+                + self._experimenter + self._faults_table(self.trials * (self.timeout + 10.0) + 60.0))
+
+    def _faults_table(self, horizon_s: float) -> str:
+        """The ``[faults]`` table of the task's bus faults ('' without any): silences every
+        ``silence_every_s`` up to the run's longest possible robot time."""
+        f = self.faults
+        rows = [f"{k} = {f[k]!r}" for k in ("drop_rate", "latency_ticks", "jitter_ticks") if f[k]]
+        if f["silence_s"] > 0:
+            starts = [f["silence_every_s"] * k for k in range(1, int(horizon_s // f["silence_every_s"]) + 1)]
+            rows.append("silences = [" + ", ".join(f"[{t!r}, {f['silence_s']!r}]" for t in starts) + "]")
+        return "\n[faults]\n" + "\n".join(rows) + "\n" if rows else ""
 
     def report(self, policy: Mapping[str, float], seed: int) -> dict:
         """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""

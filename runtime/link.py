@@ -62,6 +62,7 @@ class LinkStats:
     rejected: dict = field(default_factory=dict)
     body_heartbeats: int = 0
     frames_ready: int = 0
+    stale_samples: int = 0  # a joint or sensor sample of a buffer already past (late on a jittery bus): dropped
 
 
 class Link:
@@ -144,19 +145,31 @@ class Link:
             if self._sync is not None and self.last_done_tick != self._sync[0]:
                 self.stats.incomplete_buffers += 1
             self._sync = (int(v[0]), v[1] * 1e-6, int(v[2]))
-            self._joints = {}
-            self._sensors = {}
+            # this buffer's samples are frames tick-3 .. tick; one that came before its Sync (a
+            # Sync delayed on the bus) is kept, the older ones go
+            first = self._sync[0] - spec.FRAMES_PER_BUFFER
+            self._joints = {k: x for k, x in self._joints.items() if k > first}
+            self._sensors = {k: x for k, x in self._sensors.items() if k > first}
         elif fid == JOINT_STATE_ID:
             j = JointState.from_values(v)
-            self._joints[j.tick] = j
+            if self._fresh(j.tick):
+                self._joints[j.tick] = j
         elif fid == SENSORS_ID:
             se = Sensors.from_values(v)
-            self._sensors[se.tick] = se
+            if self._fresh(se.tick):
+                self._sensors[se.tick] = se
         elif fid == HEARTBEAT_BODY_ID:
             self.stats.body_heartbeats += 1
             if int(v[1]) == NODE_DONE:
                 self.body_done = True  # the world side ended the scenario
         self._maybe_update()
+
+    def _fresh(self, tick: int) -> bool:
+        """False (counted) for a sample of a buffer already past: it arrived after the next Sync."""
+        if self._sync is not None and tick <= self._sync[0] - spec.FRAMES_PER_BUFFER:
+            self.stats.stale_samples += 1
+            return False
+        return True
 
     def _maybe_update(self) -> None:
         s = self._sync
@@ -166,7 +179,8 @@ class Link:
         j, se = self._joints.get(tick), self._sensors.get(tick)
         if j is None or se is None:
             return  # the buffer is complete with its newest sample, the one taken at its Sync tick
-        samples = tuple((self._joints[k], self._sensors[k]) for k in sorted(self._joints) if k in self._sensors)
+        samples = tuple((self._joints[k], self._sensors[k]) for k in sorted(self._joints)
+                        if k <= tick and k in self._sensors)
         targets = self.controller.update(BufferInput(tick, t_s, j, se, fill_tick, samples))
         if targets is not None:
             clipped = np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)

@@ -49,6 +49,7 @@ class PerceptionStats:
     dropped: int = 0
     errors: int = 0
     ball_seen: int = 0
+    late: int = 0  # frames announced after the ball filter had moved past their capture (a late FrameReady)
     errors_by_type: dict = field(default_factory=dict)
 
 
@@ -90,7 +91,10 @@ class Perception:
         ball = self.world.ball
         steps = iter(odometry)
         step = next(steps, None)
-        pending, self._pending = self._pending, []
+        # a frame captured after this buffer's newest sample (its FrameReady overtook a sample
+        # delayed on the bus) waits for the next buffer, which has the joints of its moment
+        pending = [f for f in self._pending if f[2] * 1e-6 <= sim_time_s + 1e-9]
+        self._pending = [f for f in self._pending if f[2] * 1e-6 > sim_time_s + 1e-9]
         out = None
         for seq, slot, t_us in pending:
             while step is not None and step[0] <= t_us * 1e-6 + 1e-9:
@@ -130,8 +134,14 @@ class Perception:
             _log.warning("perception: frame %d failed: %s", seq, e)
             return None
         self.stats.processed += 1
-        self.last, self.last_capture_s = p, t_s
         w = self.world
+        if w.ball.t_s is not None and t_s < w.ball.t_s - 1e-9:
+            # announced after the filter moved past its capture time (a FrameReady delayed on a
+            # jittery bus): fusing it would take the filter back in time, which would need
+            # retrodiction; its percepts are counted and set aside, the newer state kept
+            self.stats.late += 1
+            return None
+        self.last, self.last_capture_s = p, t_s
         if p.ball is not None:
             self.stats.ball_seen += 1
             w.ball.update(t_s, p.ball.x_mm, p.ball.y_mm)

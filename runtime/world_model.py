@@ -107,7 +107,10 @@ class BallFilter:
         """
         if self.t_s is None:
             return
-        self.predict(t_s)
+        if t_s >= self.t_s:
+            self.predict(t_s)
+        # else: a step older than the estimate (its sample was late on the bus): the motion
+        # still happened, so it is carried through; the estimate's time stays where it is
         c, s = math.cos(dtheta_rad), math.sin(dtheta_rad)
         x, y, vx, vy = self.x
         px, py = x - dx_mm, y - dy_mm
