@@ -67,6 +67,36 @@ local_channels: dict[str, list] = {}
 _local_lock = threading.Lock()
 
 
+@lru_cache(maxsize=1)
+def fd_frame_maker():
+    """``make(arbitration_id, data, timestamp)``: a CAN FD :class:`can.Message` with an 11-bit ID,
+    in the state ``can.Message(arbitration_id=..., data=..., is_fd=True, is_extended_id=False,
+    timestamp=...)`` leaves it, built by setting its slots (~0.35 us instead of ~1.3: the
+    constructor's keyword handling is most of a frame's cost on the in-process bus).  ``data``
+    is taken as a bytearray (bytes are copied into one, as the constructor does)."""
+    import can
+
+    new, Message = can.Message.__new__, can.Message
+
+    def make(arbitration_id: int, data, timestamp: float):
+        m = new(Message)
+        m.timestamp = timestamp
+        m.arbitration_id = arbitration_id
+        m.is_extended_id = False
+        m.is_remote_frame = False
+        m.is_error_frame = False
+        m.channel = None
+        m.is_fd = True
+        m.is_rx = True
+        m.bitrate_switch = False
+        m.error_state_indicator = False
+        m.data = data if isinstance(data, bytearray) else bytearray(data)
+        m.dlc = len(m.data)
+        return m
+
+    return make
+
+
 @lru_cache(maxsize=None)
 def _local_bus_class():
     import can
@@ -74,6 +104,8 @@ def _local_bus_class():
 
     def _recv_logged() -> bool:
         return _CAN_LOG.isEnabledFor(BusABC.RECV_LOGGING_LEVEL)
+
+    new_message, Message = can.Message.__new__, can.Message
 
     class LocalBus(BusABC):
         """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
@@ -116,12 +148,21 @@ def _local_bus_class():
             for peer in tuple(self._peers):
                 if peer is self and not self.receive_own_messages:
                     continue
-                rx = can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
-                                 is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
-                                 is_error_frame=msg.is_error_frame, channel=self.channel_id, dlc=msg.dlc,
-                                 data=bytearray(msg.data), is_fd=msg.is_fd, is_rx=peer is not self,
-                                 bitrate_switch=msg.bitrate_switch,
-                                 error_state_indicator=msg.error_state_indicator)
+                # the receiver's own copy, slot by slot (what can.Message(...) with every field
+                # sets, at a quarter of its cost)
+                rx = new_message(Message)
+                rx.timestamp = msg.timestamp
+                rx.arbitration_id = msg.arbitration_id
+                rx.is_extended_id = msg.is_extended_id
+                rx.is_remote_frame = msg.is_remote_frame
+                rx.is_error_frame = msg.is_error_frame
+                rx.channel = self.channel_id
+                rx.dlc = msg.dlc
+                rx.data = bytearray() if msg.is_remote_frame else bytearray(msg.data)
+                rx.is_fd = msg.is_fd
+                rx.is_rx = peer is not self
+                rx.bitrate_switch = msg.bitrate_switch
+                rx.error_state_indicator = msg.error_state_indicator
                 with peer._arrived:
                     peer._queue.append(rx)
                     peer._arrived.notify()

@@ -20,6 +20,7 @@ from functools import lru_cache
 import numpy as np
 
 from ers7.contract import default_codec
+from ers7.contract.bus import fd_frame_maker
 
 _U16_MAX = 65535
 _U32_MAX = 2**32 - 1
@@ -53,6 +54,7 @@ class Endpoint:
         self.stats = stats
         self.codec = default_codec()
         self._can = can
+        self._frame = fd_frame_maker()
         self._log = log
         self._who = who
         self.heartbeats = 0  # the heartbeat's sequence number: heartbeats sent so far
@@ -65,8 +67,7 @@ class Endpoint:
         fid = m.frame_id
         counter = self.counters.get(fid, 0)
         self.counters[fid] = (counter + 1) & 0xFFFF
-        msg = self._can.Message(arbitration_id=fid, data=m.sealer(values, counter),
-                                is_fd=True, is_extended_id=False, timestamp=t_s)
+        msg = self._frame(fid, m.sealer(values, counter), t_s)
         try:
             self.bus.send(msg)
         except self._can.CanError as e:

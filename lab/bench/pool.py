@@ -18,6 +18,7 @@ import time
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 import lab.tasks  # noqa: F401  (registers the robot tasks, among them "acquisition")
+from lab.progress import bar
 from learner.evaluate import make_evaluator
 from learner.tasks import TaskSpec
 
@@ -33,11 +34,13 @@ def batch(n: int) -> list[dict]:
 
 def _timed(backend: str, spec: TaskSpec, policies: list[dict], robots: int, seed: int) -> dict:
     t0 = time.perf_counter()
-    with make_evaluator(backend, spec, trials=1, run_seed=seed, robots=robots) as ev:
+    with make_evaluator(backend, spec, trials=1, run_seed=seed, robots=robots) as ev, \
+            bar(2 * len(policies), f"bench pool: {backend}", unit="eval") as shown:
         t1 = time.perf_counter()
-        first = ev.evaluate(policies, iteration=0)  # a process pool spawns its workers here
+        tick = lambda _ev: shown.update(1)  # noqa: E731 -- display only
+        first = ev.evaluate(policies, iteration=0, on_result=tick)  # a process pool spawns its workers here
         t2 = time.perf_counter()
-        steady = ev.evaluate(policies, iteration=1)
+        steady = ev.evaluate(policies, iteration=1, on_result=tick)
         t3 = time.perf_counter()
     return {"backend": backend, "robots": robots, "startup_s": round(t1 - t0, 2),
             "first_batch_s": round(t2 - t1, 2), "wall_s": round(t3 - t2, 2),

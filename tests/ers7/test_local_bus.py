@@ -161,3 +161,33 @@ def test_a_seeing_scenario_reports_the_same_on_local_and_virtual(channel_name, t
         reports.append(r)
     assert reports[0]["camera"]["frames"] > 100
     assert reports[0] == reports[1]
+
+
+def test_the_fast_frame_is_the_constructors_frame_slot_for_slot():
+    import can
+
+    from ers7.contract.bus import fd_frame_maker
+
+    make = fd_frame_maker()
+    for data in (b"", b"\x01\x02", bytearray(range(48))):
+        a = make(0x30, data, 2.5)
+        b = can.Message(arbitration_id=0x30, data=data, is_fd=True, is_extended_id=False, timestamp=2.5)
+        assert {s: getattr(a, s) for s in can.Message.__slots__ if s != "__weakref__"} == \
+               {s: getattr(b, s) for s in can.Message.__slots__ if s != "__weakref__"}
+        assert isinstance(a.data, bytearray)
+
+
+@pytest.mark.parametrize("remote", [False, True])
+def test_a_received_copy_has_every_field_virtual_gives(channel_name, remote):
+    import can
+
+    sent = can.Message(arbitration_id=0x123, data=b"\x05\x06" if not remote else None, is_fd=not remote,
+                       is_extended_id=remote, is_remote_frame=remote, dlc=2, timestamp=7.25,
+                       bitrate_switch=not remote, error_state_indicator=False)
+    got = {}
+    for kind in ("local", "virtual"):
+        with open_bus(f"{kind}:{channel_name}") as a, open_bus(f"{kind}:{channel_name}") as b:
+            a.send(sent)
+            m = b.recv(1.0)
+            got[kind] = {s: getattr(m, s) for s in can.Message.__slots__ if s not in ("__weakref__", "channel")}
+    assert got["local"] == got["virtual"]
