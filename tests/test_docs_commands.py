@@ -120,7 +120,8 @@ class Run:
     writes. ``sub``: (old, new) replacements that shorten it or point it at this test's files
     (each old text must be in the command); ``add``: arguments appended; ``argv``: a concrete
     command run in its place (a usage line with placeholders, a script's ers7 step). In all three
-    ``{work}`` is the scratch folder and ``{run:ID}`` the run folder printed by the entry ``ID``.
+    ``{work}`` is the scratch folder, ``{root}`` the checkout and ``{run:ID}`` the run folder printed
+    by the entry ``ID``.
     ``[--flag]`` is run with the flag."""
 
     why: str = ""
@@ -223,10 +224,10 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Parse("needs vcan0: tests/vcan/test_two_processes.py runs the pair there"),
     # README: Commands table
     "ers7 run SCENARIO [--bus URL] [--seed N] [--realtime] [--record FILE] [--gait FILE] [--video FILE] "
-    "[--snapshot FILE.png] [--json]": Parse("a usage line; its instances are the ers7 run commands above"),
-    "ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--ticks N]":
+    "[--snapshot FILE.png] [--json] [--report FILE]": Parse("a usage line; its instances are the ers7 run commands above"),
+    "ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--ticks N] [--json] [--report FILE]":
         Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
-    "ers7 robot --bus URL [--scenario S]": Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
+    "ers7 robot --bus URL [--scenario S] [--json] [--report FILE]": Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
     "ers7 bus dbc": Run(),
     "ers7 bench bus [--json]": Run(),
     "ers7 bench motion [--json]": Run(),
@@ -240,13 +241,17 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 bench acquisition [--gaits G,G] [--trials 36] [--only PARAM,…] [--no-grid] [--oracle] [--out DIR] "
     "[--quick]": Parse("a usage line; docs/behaviors.md's `ers7 bench acquisition --quick` is run here"),
     "ers7 bench vision [--json]": Run("100 frames, not 500", add="--frames 100"),
+    "ers7 bench pose [--trials N] [--kick pose|default] [--json]":
+        Run("one trial", argv="ers7 bench pose --trials 1 --kick pose --json"),
     "ers7 bench landscape [--json]": Run("its --quick version", add="--quick", files=("benchmarks/landscape.png",)),
-    "ers7 replay LOG":
-        Run("LOG: the recording of docs/export.md's run", argv="ers7 replay {work}/run.log --json",
-            keys=("reproduced", "verified"), doc="docs/bus.md", needs=("record",)),
+    "ers7 replay LOG [--json] [--report FILE]":
+        Run("LOG: the recording of docs/export.md's run",
+            argv="ers7 replay {work}/run.log --json --report {work}/replay.json", keys=("reproduced", "verified"),
+            json_files=(("{work}/replay.json", ("reproduced", "verified")),), doc="docs/bus.md", needs=("record",)),
     "ers7 export RUN.log --mcap run.mcap [--images jpeg|png|raw] [--json]":
         Parse("a usage line; docs/export.md's `ers7 export` is run here"),
     "ers7 vision calibrate …": Parse("its arguments are in docs/vision.md; --help parses"),
+    "ers7 vision check TABLE": Run("TABLE: the shipped colour table", argv="ers7 vision check {root}/vision/default.ctab"),
     "ers7 learn …": Parse("its arguments are in docs/learner.md; --help parses"),
     "ers7 bench bbob":
         Run("bbob-noisy f101 in 2-D, one seed, 20 evaluations", add="--dims 2 --budget 20 --seeds 1 --functions 101",
@@ -371,7 +376,7 @@ class Runner:
         self.ids = {e.id: k for k, e in COMMANDS.items() if isinstance(e, Run) and e.id}
 
     def expand(self, text: str) -> str:
-        text = text.replace("{work}", str(self.work))
+        text = text.replace("{work}", str(self.work)).replace("{root}", str(ROOT))
         return re.sub(r"\{run:(\w+)\}", lambda m: self.result(self.ids[m.group(1)]).run_folder(), text)
 
     def command(self, key: str) -> str:
@@ -467,6 +472,23 @@ def test_every_command_in_the_docs_is_in_the_table():
 def test_every_entry_of_the_table_is_still_in_the_docs():
     gone = [k for k in COMMANDS if k not in FOUND]
     assert not gone, f"COMMANDS entries no doc holds any more (remove or update them): {gone}"
+
+
+def _leaf_commands(parser: argparse.ArgumentParser, words: tuple[str, ...] = ("ers7",)):
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield " ".join(words)
+    for name, p in (subs[0].choices.items() if subs else ()):
+        yield from _leaf_commands(p, (*words, name))
+
+
+def test_every_command_of_the_cli_is_in_the_readme_commands_table():
+    import lab.cli
+
+    table = [c for c, where in FOUND.items() if any("Commands table" in w for w in where)]
+    missing = [c for c in _leaf_commands(lab.cli.build_parser())
+               if not any(t == c or t.startswith(c + " ") for t in table)]
+    assert not missing, f"ers7 commands README's Commands table does not list: {missing}"
 
 
 def test_the_table_refers_to_itself_consistently():
@@ -567,3 +589,43 @@ def test_a_documented_usage_line_parses(key, capsys):
     for w in rest:
         if re.match(r"(scenarios|experiments|runtime|scripts)/", w):
             assert (ROOT / w).is_file(), f"{key}: no {w}"
+
+
+def _inline_commands() -> list[tuple[str, str]]:
+    """(where, command) of every backticked ``ers7 ...`` / ``python -m learner ...`` in the docs'
+    prose (outside ``` blocks and the Commands table, which the table above covers)."""
+    out = []
+    for name in DOCS:
+        text = (ROOT / name).read_text(encoding="utf-8")
+        if name == "README.md":
+            start = text.index("## Commands")
+            text = text[:start] + text[text.index("\n## ", start + 1):]
+        text = re.sub(r"```.*?```", "", text, flags=re.S)
+        for m in re.finditer(r"`((?:\.venv/bin/)?ers7 [^`]+|python -m learner [^`]+)`", text):
+            out.append((f"{name}:{text[:m.start()].count(chr(10)) + 1}", _same_program(" ".join(m.group(1).split()))))
+    return out
+
+
+@pytest.mark.parametrize("where, command", _inline_commands(), ids=lambda x: _id(x))
+def test_a_command_named_in_the_prose_has_those_subcommands_and_flags(where, command, capsys):
+    """Prose names commands in part (`ers7 sim --lockstep-timeout-s`, `ers7 bench abstract|bbob`): each
+    subcommand must exist and each flag be in its --help (what they do is for the table above)."""
+    words = command.replace("[", " ").replace("]", " ").split()
+    for i, w in enumerate(words[:3]):
+        if "|" in w and not w.startswith("-"):  # `ers7 bench abstract|bbob`: each of them
+            for alt in w.split("|"):
+                test_a_command_named_in_the_prose_has_those_subcommands_and_flags(
+                    where, " ".join([*words[:i], alt, *words[i + 1:]]), capsys)
+            return
+    top, sub, rest = _parser_of(words)
+    assert sub, f"{where}: `{command}`: no such subcommand"
+    parser = top
+    for w in sub:
+        parser = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[w]
+    nested = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert not (nested and rest and not rest[0].startswith("-") and rest[0] != "…"), \
+        f"{where}: `{command}`: {rest[0]!r} is not a subcommand of `{' '.join(sub)}`"
+    help_text = parser.format_help()
+    for flag in (w.split("=")[0] for w in rest if w.startswith("--")):
+        assert re.search(rf"(?<![\w-]){re.escape(flag)}(?![\w-])", help_text), \
+            f"{where}: `{command}`: `{' '.join(sub)}` has no {flag}"
