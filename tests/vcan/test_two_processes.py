@@ -20,6 +20,8 @@ import pytest
 from ers7.contract import DBC_PATH
 
 from tests.conftest import ROOT
+from tests.two_process_checks import (ACQUIRE_ONE, check_acquisition_trial, check_realtime_trial, finish_pair,
+                                       start_pair)
 
 pytestmark = pytest.mark.vcan
 
@@ -77,10 +79,10 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     assert rt["finished"] and body["runtime_done"]
     assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
     assert body["missing_commands"] == 0 and body["late_commands"] == 0
-    # the injected frames were counted and dropped by both nodes without disturbing the run: each
-    # node finds the forged heartbeat of its peer's ID a bad CRC, and the other one not its peer's
-    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 1, "unexpected_sender": 1}
-    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 1, "unexpected_sender": 1}
+    # the injected frames were counted and dropped by both nodes without disturbing the run: the
+    # CRC is checked before the sender, so both forged heartbeats are bad CRCs to both nodes
+    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
+    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
     assert rt["ended_by"] == "self" and body["ended_by"] == "peer" and body["finished"]
     assert rt["max_tracking_error_rad"] < 0.09
 
@@ -102,52 +104,18 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
 
 
 def test_sim_and_robot_processes_complete_an_acquisition_trial_over_vcan():
-    # the seeing robot: camera frames in a named shared-memory ring, announced over vcan0
-    one = ROOT / "scenarios" / "acquire-one.toml"
-    robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
-                                     "--max-wall-s", "1500"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    # the VM emulates its CPU (~10x slower, and the host may be busy): a robot tick that takes over
+    # the seeing robot: camera frames in a named shared-memory ring, announced over vcan0.  The
+    # VM emulates its CPU (~10x slower, and the host may be busy): a robot tick that takes over
     # the default 2 s of wall time is the emulator's pause, not a lost command
-    sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
-                                   "--seed", "1", "--wait-s", "120", "--lockstep-timeout-s", "60"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    sim_out, sim_err = sim.communicate(timeout=1500)
-    robot_out, robot_err = robot.communicate(timeout=120)
-    assert sim.returncode == 0, sim_err
-    assert robot.returncode == 0, robot_err
-    body, rt = _last_json(sim_out), _last_json(robot_out)
-    assert rt["finished"] and rt["trials"] == 1 and body["runtime_done"]
-    assert body["missing_commands"] == 0 and body["lockstep_timeouts"] == 0, (body, sim_err[-2000:])
-    # every announced frame was read from the named ring, but for one the body may still have
-    # announced on the tick after the robot said it was done
-    assert body["camera_frames"] - 1 <= rt["perception"]["frames_processed"] <= body["camera_frames"]
-    assert body["camera_frames"] > 50 and rt["perception"]["frames_dropped"] == 0
+    sim, robot = start_pair("socketcan:vcan0", ACQUIRE_ONE, ("--seed", "1", "--lockstep-timeout-s", "60"),
+                            max_wall_s=1500)
+    check_acquisition_trial(*finish_pair(sim, robot, timeout_s=1500))
 
 
 def test_in_real_time_the_two_processes_complete_an_acquisition_trial_and_report_lateness():
     # `ers7 sim --realtime`: 8 ms wall-clock ticks.  Inside the emulating VM the body cannot keep
     # up (it overruns nearly every tick) and the runtime answers late; the trial must still
     # finish, with the lateness, latency and jitter reported rather than hidden.
-    one = ROOT / "scenarios" / "acquire-one.toml"
-    robot = subprocess.Popen(ERS7 + ["robot", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
-                                     "--max-wall-s", "900"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    sim = subprocess.Popen(ERS7 + ["sim", "--bus", "socketcan:vcan0", "--scenario", str(one), "--json",
-                                   "--seed", "1", "--wait-s", "120", "--realtime"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    sim_out, sim_err = sim.communicate(timeout=900)
-    robot_out, robot_err = robot.communicate(timeout=120)
-    assert sim.returncode == 0, sim_err
-    assert robot.returncode == 0, robot_err
-    body, rt = _last_json(sim_out), _last_json(robot_out)
-    assert body["clock"] == "realtime" and body["runtime_done"]
-    assert rt["finished"] and rt["trials"] == 1 and sum(rt["outcomes"].values()) == 1
-    # the body heard the runtime on most ticks, on time or late
-    assert body["commands"] + body["late_commands"] >= 0.5 * body["ticks"], body
-    for key in ("command_latency_ms_mean", "command_latency_ms_p99", "command_jitter_ms_sd"):
-        assert body[key] >= 0.0, key
-    assert isinstance(body["overruns"], int) and isinstance(rt["perception"]["frames_dropped"], int)
-    assert rt["perception"]["frames_processed"] > 50
-    # a real-time run never runs ahead of the wall clock
-    assert body["wall_time_s"] >= 0.95 * body["robot_time_s"]
+    sim, robot = start_pair("socketcan:vcan0", ACQUIRE_ONE, ("--seed", "1", "--realtime"), max_wall_s=900)
+    body, rt, _ = finish_pair(sim, robot)
+    check_realtime_trial(body, rt)
