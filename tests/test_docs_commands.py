@@ -129,6 +129,7 @@ class Run:
     add: str = ""
     argv: str | None = None
     keys: tuple[str, ...] = ()  # in the --json object, or as `key:` lines of the text report
+    values: tuple[tuple[str, str], ...] = ()  # (key, value) the docs print for a seeded, lockstep run
     files: tuple[str, ...] = ()
     json_files: tuple[tuple[str, tuple[str, ...]], ...] = ()  # (file, keys its JSON object has)
     doc: str | None = None  # another doc that names the keys, beside the ones holding the command
@@ -186,7 +187,9 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "bash scripts/run.sh":
         Run("scripts/run.sh is scripts/install.sh (not run), then this", argv="ers7 run scenarios/posture.toml",
             keys=("ticks", "max_tracking_error_rad", "rms_tracking_error_rad", "rejected_frames", "robot_time_s",
-                  "wall_time_s", "realtime_factor", "late_commands")),
+                  "wall_time_s", "realtime_factor", "late_commands"),
+            values=(("ticks", "1353"), ("max_tracking_error_rad", "0.067098"), ("rms_tracking_error_rad", "0.008642"),
+                    ("rejected_frames", "0"), ("robot_time_s", "10.848"), ("late_commands", "0"))),
     "bash scripts/test.sh": Skip("installs everything, boots a VM for vcan0 and runs the whole suite"),
     # README: Walking on the field
     "ers7 run --list": Run(),
@@ -350,7 +353,11 @@ class Result:
         lines = self.stdout.strip().splitlines()
         if lines and lines[-1].startswith("{"):
             return json.loads(lines[-1])
-        return {m.group(1): True for ln in lines if (m := re.match(r"\s*([^:\s][^:]*):(\s|$)", ln))}
+        report: dict[str, str] = {}
+        for ln in lines:  # the first `key: value` of a name (a top-level line comes before the nested ones)
+            if m := re.match(r"\s*([^:\s][^:]*):(?:\s+(.*)|$)", ln):
+                report.setdefault(m.group(1), (m.group(2) or "").strip())
+        return report
 
     def run_folder(self) -> str:
         m = re.search(r"^run folder: (.+)$", self.stdout, re.M)
@@ -505,13 +512,15 @@ def test_the_table_refers_to_itself_consistently():
             assert e.why or not (e.sub or e.add or e.argv), f"{key}: shortened without saying how"
 
 
-@pytest.mark.parametrize("key", [k for k in _entries(Run) if COMMANDS[k].keys], ids=_id)
+@pytest.mark.parametrize("key", [k for k in _entries(Run) if COMMANDS[k].keys or COMMANDS[k].values], ids=_id)
 def test_the_keys_checked_are_the_docs_words(key):
     e = COMMANDS[key]
     docs = {w.split(":")[0] for w in FOUND[key]} | ({e.doc} if e.doc else set())
     text = "\n".join((ROOT / d).read_text(encoding="utf-8") for d in docs)
     for k in e.keys:
         assert re.search(rf"(?<![\w-]){re.escape(k)}(?![\w-])", text), f"{key}: no doc of {sorted(docs)} names {k!r}"
+    for k, v in e.values:
+        assert re.search(rf"^{re.escape(k)}:\s+{re.escape(v)}(?!\S)", text, re.M), f"{key}: no doc prints {k}: {v}"
 
 
 # --- run ---------------------------------------------------------------------------------------
@@ -526,6 +535,8 @@ def test_a_documented_command_does_what_the_docs_say(key, runner):
     report = r.report()
     missing = [k for k in e.keys if k not in report]
     assert not missing, f"{r.command}: no {missing} in its report (has {sorted(report)[:60]})"
+    wrong = {k: (v, report[k]) for k, v in e.values if str(report[k]) != v}
+    assert not wrong, f"{r.command}: the docs print other values (docs, now): {wrong}"
     for f in e.files:
         path = Path(runner.expand(f))
         path = path if path.is_absolute() else runner.work / path
