@@ -17,6 +17,7 @@ import json
 import os
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -402,7 +403,7 @@ class Runner:
             for need in e.needs:
                 self.result(self.ids[need])
             for folder in e.fresh:
-                subprocess.run(["rm", "-rf", self.expand(folder)], check=True, cwd=self.work)
+                shutil.rmtree(self.work / self.expand(folder))
             keys = [key] if e.pair is None else [k for k in COMMANDS if k in (key, e.pair)]  # doc order
             procs, t0 = [], time.monotonic()
             for k in keys:
@@ -461,7 +462,7 @@ FOUND = doc_commands()
 
 
 def test_the_extractor_finds_blocks_continuations_and_the_commands_table():
-    assert FOUND["ers7 bus dbc"] == ["README.md:157 (Commands table)"] or "Commands table" in FOUND["ers7 bus dbc"][0]
+    assert any(w.endswith("(Commands table)") for w in FOUND["ers7 bus dbc"])
     joined = ("python -m learner learn --task abstract --task-option function=3 --task-option noise=0.2 "
               "--optimiser amoeba --budget 350 --robots 3")
     assert joined in FOUND  # a \ continuation
