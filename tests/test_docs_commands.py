@@ -265,7 +265,7 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 report RUN_DIR": Same("ers7 report runs/chin-pinch-<id>", "RUN_DIR is a layered run's folder"),
     # docs/REPRODUCTION.md
     "ers7 learn experiments/chin-pinch.toml --robots 2":
-        Parse(f"the whole experiment, days on 2 cores: its short version `{LAYERED_RUN}` is run here, and "
+        Parse(f"the whole experiment, hours on 2 cores (about 5,700 trials and 3,100 traversals): its short version `{LAYERED_RUN}` is run here, and "
               "tests/lab/test_layered.py runs a tiny one end to end, killed and resumed"),
     "ers7 learn --resume runs/chin-pinch-<id> --robots 2":
         Run("the short run's folder", sub=(("runs/chin-pinch-<id>", "{run:short}"),),
@@ -331,7 +331,7 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Run("RUN_DIR: the steered gait-speed run above", sub=(("RUN_DIR", "{run:steered}"),),
             files=("runtime/motion/gaits/mine.toml",), needs=("steered",)),
     "ers7 learn experiments/chin-pinch.toml --robots 2 [--backend process|ray] [--run-dir DIR] [--seed N]":
-        Parse(f"the whole experiment, days on 2 cores: its short version `{LAYERED_RUN}` is run here"),
+        Parse(f"the whole experiment, hours on 2 cores (about 5,700 trials and 3,100 traversals): its short version `{LAYERED_RUN}` is run here"),
     "ers7 learn --resume DIR [--robots N]":
         Run("DIR: the short run's folder", argv="ers7 learn --resume {run:short} --robots 1", needs=("short",)),
     "ers7 report DIR": Same("ers7 report runs/chin-pinch-<id>", "DIR is a layered run's folder"),
