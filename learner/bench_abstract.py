@@ -15,6 +15,8 @@ Search volume: for ``volume_seeds`` runs per optimiser on function 0 at noise 0.
 
 from __future__ import annotations
 
+import sys
+
 import json
 import platform
 from collections.abc import Sequence
@@ -124,7 +126,7 @@ def run_abstract_benchmark(
     from tqdm import tqdm
 
     total = len(OURS) * len(levels) * n_functions * seeds
-    bar = tqdm(total=total, unit="run", disable=not progress)
+    bar = tqdm(total=total, unit="run", disable=not (progress and sys.stderr.isatty()))
     stats: dict[str, list[tuple[float, float, float]]] = {}
     raw: dict[str, dict[str, list[float]]] = {}
     for alg in OURS:

@@ -19,6 +19,8 @@ optimiser's mean rank (1 = best) over the 30 functions, and its wins.
 
 from __future__ import annotations
 
+import sys
+
 import os
 import platform
 import tempfile
@@ -136,7 +138,7 @@ def run_bbob_benchmark(
     out_dir.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
 
-    bar = tqdm(total=len(dims) * len(funcs) * seeds * len(algs), unit="run", disable=not progress)
+    bar = tqdm(total=len(dims) * len(funcs) * seeds * len(algs), unit="run", disable=not (progress and sys.stderr.isatty()))
     med: dict[int, dict[int, dict[str, float]]] = {}
     for d in dims:
         med[d] = {}

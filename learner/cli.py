@@ -291,7 +291,8 @@ def _learn(args: argparse.Namespace) -> int:
             check_output_path("--run-dir", args.run_dir, folder=True)
         backend = args.backend or ("process" if args.robots > 1 else "inline")
         result = run_learning(config, run_dir, backend=backend, robots=args.robots,
-                              resume=args.resume is not None, progress=not args.no_progress)
+                              resume=args.resume is not None,
+                              progress=not args.no_progress and sys.stderr.isatty())
     except ConfigError as e:
         print(f"ers7 learn: {e}", file=sys.stderr)
         return 2

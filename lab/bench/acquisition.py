@@ -15,6 +15,8 @@ stopped (a cell is keyed by gait, policy, trials and the ``--oracle`` switch).  
 
 from __future__ import annotations
 
+import sys
+
 import json
 import multiprocessing as mp
 import time
@@ -125,7 +127,7 @@ def bench_acquisition(gaits=("kohl_stone_learned",), trials: int = 36, robots: i
                 todo.append((key, label, gait, pol))
     wall0 = time.perf_counter()
     jobs = [(key, (gait, pol, 1000 + r, oracle)) for key, _, gait, pol in todo for r in range(runs)]
-    bar = tqdm(total=len(jobs) * RUN_TRIALS, unit="trial", desc="acquisition sweep", disable=not progress)
+    bar = tqdm(total=len(jobs) * RUN_TRIALS, unit="trial", desc="acquisition sweep", disable=not (progress and sys.stderr.isatty()))
     parts: dict[str, list[dict]] = {}
     meta = {key: (label, gait, pol) for key, label, gait, pol in todo}
 

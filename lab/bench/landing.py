@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -67,7 +68,7 @@ def bench_landing(trials: int = 24, seeds=(1, 2, 3, 4), capture_sensor: str = "h
     jobs = [(label, pol, s, trials, capture_sensor, gait)
             for label, pol in LANDING_POLICIES[capture_sensor] for s in seeds]
     wall0 = time.perf_counter()
-    bar = tqdm(total=len(jobs), unit="run", desc="landing", disable=not progress)
+    bar = tqdm(total=len(jobs), unit="run", desc="landing", disable=not (progress and sys.stderr.isatty()))
     cells = []
     if robots == 1:
         for job in jobs:
