@@ -406,6 +406,17 @@ def run_learning(
         run_id = _stored_run(run_dir).get("run_id", run_id)
     elif cfg_path.exists():
         raise ConfigError(f"run folder {run_dir} already holds a run; use --resume {run_dir}")
+    options = dict(config.optimiser_options)
+    # nevergrad plans for a budget: default it to the run's, unless the config sets one.
+    if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
+        options.setdefault("budget", config.budget_evaluations)
+    if not resume:
+        # a budget smaller than the optimiser's first batch runs nothing: say so before a folder is
+        # made (a throwaway optimiser with the run's seed asks it; the run's own is built below)
+        first = len(make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), options).ask())
+        if config.budget_evaluations < first:
+            raise ConfigError(f"budget_evaluations = {config.budget_evaluations}: smaller than one batch of "
+                              f"{config.optimiser} ({first} evaluations)")
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -418,10 +429,6 @@ def run_learning(
     loaded = _load_checkpoint(run_dir, run_id, log) if resume else None
     if loaded is None:
         iteration, told = 0, {}
-        options = dict(config.optimiser_options)
-        # nevergrad plans for a budget: default it to the run's, unless the config sets one.
-        if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
-            options.setdefault("budget", config.budget_evaluations)
         opt = make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), options)
         _write_checkpoint(run_dir, run_id, iteration, opt, told)
     else:

@@ -70,3 +70,11 @@ def test_the_same_budget_resumes_as_before(tmp_path, capsys):
     assert main(["learn", "--resume", str(run_dir), "--budget", "20", "--no-progress"]) == 0
     assert "budget" not in capsys.readouterr().err.replace("budget_evaluations", "")
     assert len(_evaluations(run_dir)) == 20
+
+
+def test_a_budget_below_one_batch_is_refused_before_a_run_folder_is_made(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    assert main(["learn", "--task", "abstract", "--optimiser", "policy_gradient", "--budget", "4",
+                 "--run-dir", str(run_dir), "--no-progress"]) == 2
+    assert "smaller than one batch of policy_gradient (15 evaluations)" in capsys.readouterr().err
+    assert not run_dir.exists()
