@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import platform
+import sys
 import time
 
 import numpy as np
@@ -81,7 +82,12 @@ def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = 
     rec = Recogniser(table if table is not None else default_table())
     records = []
     timing = []
+    from tqdm import tqdm
+
+    shown = tqdm(total=n_frames, desc="bench vision: accuracy", unit="frame", leave=False,
+                 disable=not sys.stderr.isatty())  # the accuracy loop only: the timed one draws nothing
     for i in range(n_frames):
+        shown.update(1)
         # spread the walking frames evenly: frame i walks when floor((i+1) f) steps up
         walking = math.floor((i + 1) * walking_fraction) > math.floor(i * walking_fraction)
         frame, q, _gt = sampler.sample(walking)
@@ -102,6 +108,7 @@ def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = 
         })
         if len(timing) < timing_frames:
             timing.append((sampler.last_render_args, q))
+    shown.close()
     # speed: render (no truth) + classify + segment + recognise, same poses again
     r = sampler.renderer
     rng = np.random.default_rng(0)

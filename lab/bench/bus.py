@@ -18,6 +18,7 @@ from ers7.contract.bus import is_in_process, open_bus
 from fieldsim.node import VirtualERS7
 from fieldsim.world import Battery, EmptyWorld, SensorFrame
 from lab.bench.machine import machine
+from lab.progress import bar
 from runtime.link import Link
 
 
@@ -82,19 +83,27 @@ def vcan_available() -> bool:
 
 
 def bench_bus(ticks: int = 5000, vcan: str = "auto") -> dict:
+    """Lockstep ticks/s on each bus; a bar on a terminal counts the runs (it is drawn between
+    them, never inside a timed loop)."""
     out = {"ticks": ticks, "machine": machine()}
-    out["virtual_ticks_per_s"] = round(_lockstep_ticks_per_s("virtual:bench", ticks, _StillWorld()), 1)
-    out["virtual_us_per_tick"] = round(1e6 / out["virtual_ticks_per_s"], 1)
-    out["virtual_with_empty_world_ticks_per_s"] = round(
-        _lockstep_ticks_per_s("virtual:bench", ticks, EmptyWorld()), 1)
-    out["local_ticks_per_s"] = round(_lockstep_ticks_per_s("local:bench", ticks, _StillWorld()), 1)
-    out["local_us_per_tick"] = round(1e6 / out["local_ticks_per_s"], 1)
-    out["target_ticks_per_s"] = 5000
-    if vcan == "yes" or (vcan == "auto" and vcan_available()):
-        out["vcan_ticks_per_s"] = round(_lockstep_ticks_per_s("socketcan:vcan0", max(ticks // 5, 200),
-                                                              _StillWorld()), 1)
-    else:
-        out["vcan_ticks_per_s"] = None
+    with_vcan = vcan == "yes" or (vcan == "auto" and vcan_available())
+    with bar(4 if with_vcan else 3, "bench bus", unit="bus") as shown:
+        out["virtual_ticks_per_s"] = round(_lockstep_ticks_per_s("virtual:bench", ticks, _StillWorld()), 1)
+        out["virtual_us_per_tick"] = round(1e6 / out["virtual_ticks_per_s"], 1)
+        shown.update(1)
+        out["virtual_with_empty_world_ticks_per_s"] = round(
+            _lockstep_ticks_per_s("virtual:bench", ticks, EmptyWorld()), 1)
+        shown.update(1)
+        out["local_ticks_per_s"] = round(_lockstep_ticks_per_s("local:bench", ticks, _StillWorld()), 1)
+        out["local_us_per_tick"] = round(1e6 / out["local_ticks_per_s"], 1)
+        shown.update(1)
+        out["target_ticks_per_s"] = 5000
+        if with_vcan:
+            out["vcan_ticks_per_s"] = round(_lockstep_ticks_per_s("socketcan:vcan0", max(ticks // 5, 200),
+                                                                  _StillWorld()), 1)
+            shown.update(1)
+        else:
+            out["vcan_ticks_per_s"] = None
     return out
 
 

@@ -12,6 +12,7 @@ from fieldsim.field_world import FieldWorld
 from fieldsim.node import VirtualERS7
 from fieldsim.servo import ServoBank
 from lab.bench.machine import machine
+from lab.progress import bar
 from lab.run import lockstep_buffer
 from runtime.link import Link
 from runtime.motion import GaitParams, MotionEngine, Walk
@@ -34,7 +35,9 @@ def bench_motion(ticks: int = 3000) -> dict:
 
     stand = MotionEngine(gait).step(0.0)
     # the whole tick on python-can's virtual bus (the documented default) and on our local one
+    shown = bar(3, "bench motion", unit="part")  # drawn between timed loops only
     for key, url in (("virtual_full_tick_us", "virtual:bench-motion"), ("full_tick_us", "local:bench-motion")):
+        shown.update(1)
         with open_bus(url) as b1, open_bus(url) as b2:
             node = VirtualERS7(b1, np.random.default_rng(0), fresh_world(), initial_rad=stand)
             link = Link(b2, WalkController(gait, stand_s=0.0))
@@ -46,6 +49,7 @@ def bench_motion(ticks: int = 3000) -> dict:
             node.close()
     out["bus"] = "local"
 
+    shown.update(1)
     eng = MotionEngine(gait)
     eng.request(Walk())
     t0 = time.perf_counter()
@@ -74,4 +78,5 @@ def bench_motion(ticks: int = 3000) -> dict:
     parts = out["gait_engine_us"] + out["servos_us"] + out["body_and_physics_us"] + out["sensors_us"]
     out["bus_and_link_us"] = round(out["full_tick_us"] - parts, 1)
     out["realtime_factor"] = round(spec.TICK_S * 1e6 / out["full_tick_us"], 1)
+    shown.close()
     return out
