@@ -97,13 +97,15 @@ def load_scenario(path: str | Path) -> Scenario:
     for key in ("robot", "ball"):
         if key in world and world.get("type") != "field":
             raise ConfigError(f"{p}: [world] {key} placement needs type = \"field\"")
+    lo_deg, hi_deg = _command_range_deg()
     for name, pose in data.get("poses", {}).items():
         check_table(Where(str(p), "poses"), name, pose)
         for j, v in pose.items():
             if j == "base":
                 check_text(Where(str(p), f"poses.{name}"), j, v)
             else:
-                check_number(Where(str(p), f"poses.{name}"), j, v)
+                # a DBC-bound value: the bus carries a JointCommand angle only inside its signal's range
+                check_number(Where(str(p), f"poses.{name}"), j, v, lo=lo_deg, hi=hi_deg)
     scenario = Scenario(name=str(sc.get("name", p.stem)), kind=kind, description=str(sc.get("description", "")),
                         path=p, max_robot_time_s=float(limit), world=world, data=data)
     if kind == "posture":
@@ -193,6 +195,15 @@ def timing_settings(sc: Scenario) -> dict:
     """The world-side traversal timing of a walk scenario (see fieldsim.drivers.TraversalDriver)."""
     return {k: (v if k in ("traversals", "max_attempts") else float(v))
             for k, v in sc.data.get("timing", {}).items()}
+
+
+def _command_range_deg() -> tuple[float, float]:
+    """The joint angles (deg) a JointCommand can carry: its signals' range in the DBC, rounded
+    inward to 0.01 deg (±135 deg in ers7-3)."""
+    from ers7.contract.endpoint import joint_bounds_rad
+
+    lo, hi = joint_bounds_rad("JointCommand")
+    return math.ceil(math.degrees(max(lo)) * 100) / 100, math.floor(math.degrees(min(hi)) * 100) / 100
 
 
 def _poses(sc: Scenario) -> dict[str, tuple[float, ...]]:
