@@ -19,6 +19,7 @@ split into ``standing`` and ``walking``.
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import platform
@@ -27,7 +28,7 @@ import time
 
 import numpy as np
 
-from .colour_table import ColourTable, default_table
+from .colour_table import ColourTable, ColourTableError, default_table
 from .geometry import CameraPose
 from .recognise import Recogniser
 
@@ -162,9 +163,18 @@ def format_report(res: dict) -> str:
 def add_bench_command(bench_subparsers, make_sampler) -> None:
     """Register ``vision`` under ``ers7 bench``.  ``make_sampler(rng, field_spec_kwargs)`` builds
     the frame source (the caller imports the simulator; vision does not)."""
+    def count(text: str, lo: int) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {lo}")
+        return v
+
     q = bench_subparsers.add_parser("vision", help="vision accuracy vs ground truth, and ms per frame")
-    q.add_argument("--frames", type=int, default=1000)
-    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--frames", type=lambda t: count(t, 1), default=1000, help="sampled frames (>= 1)")
+    q.add_argument("--seed", type=lambda t: count(t, 0), default=0)
     q.add_argument("--table", default=None, help="colour table file (default: the shipped one)")
     q.add_argument("--wall-height-mm", type=float, default=None,
                    help="override the field's wall height (see docs/vision.md on beacons)")
@@ -173,7 +183,11 @@ def add_bench_command(bench_subparsers, make_sampler) -> None:
     def run(a) -> int:
         import json
         spec_kw = {} if a.wall_height_mm is None else {"wall_height_mm": a.wall_height_mm}
-        table = ColourTable.load(a.table) if a.table else None
+        try:
+            table = ColourTable.load(a.table) if a.table else None
+        except ColourTableError as e:
+            print(f"ers7 bench vision: {e}", file=sys.stderr)
+            return 2
         with make_sampler(np.random.default_rng(a.seed), spec_kw) as sampler:
             res = run_vision_bench(sampler, a.frames, table)
         print(json.dumps(res, sort_keys=True) if a.json else format_report(res))  # JSON: one line
