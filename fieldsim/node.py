@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -283,12 +284,17 @@ class VirtualERS7:
         if self.validator.rejected != self.stats.rejected:  # only a rejection changes it
             self.stats.rejected = dict(self.validator.rejected)
 
-    def advance_buffer(self) -> None:
-        """Play the buffer's four frames, sampling each after the first (its sample went with Sync)."""
+    def advance_buffer(self, between: Callable[[], None] | None = None) -> None:
+        """Play the buffer's four frames, sampling each after the first (its sample went with Sync).
+        ``between``, if given, runs after each of the first three frames: in a lockstep run on one
+        thread, the runtime's chance to hear what the body sent during the buffer, as a robot's
+        software hears frames as they arrive rather than once a buffer."""
         for k in range(spec.FRAMES_PER_BUFFER):
             if k:
                 self._sample()
             self.play_frame()
+            if between is not None and k < spec.FRAMES_PER_BUFFER - 1:
+                between()
 
     @property
     def finished(self) -> bool:

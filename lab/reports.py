@@ -41,6 +41,7 @@ def robot_report(link, controller: RobotController) -> dict:
         "link_restores": st.link_restores,
         "incomplete_buffers": st.incomplete_buffers,
         "stale_samples": st.stale_samples,
+        "late_answers": st.late_answers,
         "tx_errors": st.tx_errors,
     })
     return out

@@ -47,7 +47,12 @@ def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
         node.wait_buffer_done()
     if recorder:
         drain_to(*recorder)
-    node.advance_buffer()
+
+    def hear() -> None:  # each 8 ms, what each side sent arrives, as on the robot
+        link.drain()
+        node.drain()
+
+    node.advance_buffer(between=hear if poll_s == 0.0 else None)
 
 
 def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,

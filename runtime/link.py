@@ -63,6 +63,7 @@ class LinkStats:
     body_heartbeats: int = 0
     frames_ready: int = 0
     stale_samples: int = 0  # a joint or sensor sample of a buffer already past (late on a jittery bus): dropped
+    late_answers: int = 0  # buffers answered at the next Sync from an older sample: their newest never came
 
 
 class Link:
@@ -144,6 +145,11 @@ class Link:
         if fid == SYNC_ID:
             if self._sync is not None and self.last_done_tick != self._sync[0]:
                 self.stats.incomplete_buffers += 1
+                # the previous buffer's newest sample never came (lost, or late on the bus): its
+                # frames still need commands, so it is answered now from the newest sample it has
+                # -- one buffer late, still before its frames play (the body plays a buffer one
+                # buffer after its Sync) -- rather than left without any
+                self._answer_from_newest()
             self._sync = (int(v[0]), v[1] * 1e-6, int(v[2]))
             # this buffer's samples are frames tick-3 .. tick; one that came before its Sync (a
             # Sync delayed on the bus) is kept, the older ones go
@@ -175,23 +181,38 @@ class Link:
         s = self._sync
         if s is None or self.last_done_tick == s[0]:
             return
-        tick, t_s, fill_tick = s
-        j, se = self._joints.get(tick), self._sensors.get(tick)
-        if j is None or se is None:
+        tick = s[0]
+        if self._joints.get(tick) is None or self._sensors.get(tick) is None:
             return  # the buffer is complete with its newest sample, the one taken at its Sync tick
+        self._answer(tick)
+
+    def _answer_from_newest(self) -> None:
+        """Answer the current buffer from its newest (joints, sensors) pair, if it has one."""
+        tick = self._sync[0]
+        have = [k for k in self._joints if k in self._sensors and tick - spec.FRAMES_PER_BUFFER < k <= tick]
+        if have:
+            self.stats.late_answers += 1
+            self._answer(max(have))
+
+    def _answer(self, newest: int) -> None:
+        """Decide the current buffer on its samples up to frame ``newest``, send its commands and
+        BufferDone (and a heartbeat every 32 buffers)."""
+        tick, sync_t_s, fill_tick = self._sync
+        t_s = sync_t_s - (tick - newest) * spec.TICK_S  # when the newest sample was taken
+        j, se = self._joints[newest], self._sensors[newest]
         samples = tuple((self._joints[k], self._sensors[k]) for k in sorted(self._joints)
-                        if k <= tick and k in self._sensors)
-        targets = self.controller.update(BufferInput(tick, t_s, j, se, fill_tick, samples))
+                        if k <= newest and k in self._sensors)
+        targets = self.controller.update(BufferInput(newest, t_s, j, se, fill_tick, samples))
         if targets is not None:
             clipped = np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)
             for k, row in zip(range(fill_tick, fill_tick + len(clipped)), clipped.tolist()):
-                self.endpoint.send(self._m_cmd, (k, *row), t_s)
+                self.endpoint.send(self._m_cmd, (k, *row), sync_t_s)
             self.stats.commands += len(clipped)
-        self.endpoint.send(self._m_done, (tick,), t_s)
+        self.endpoint.send(self._m_done, (tick,), sync_t_s)
         self.last_done_tick = tick
         self.stats.buffers += 1
         if tick % HEARTBEAT_PERIOD_TICKS == 0:
-            self.send_heartbeat(t_s)
+            self.send_heartbeat(sync_t_s)
 
     def supervise(self) -> None:
         """Declare link loss if the body has been silent longer than the timeout."""

@@ -65,3 +65,23 @@ def test_an_evaluation_under_loss_jitter_and_silences_completes_and_counts_them(
     assert r["link_losses"] >= 1 and r["link_losses"] == r["link_restores"]
     assert r["rejected_by_reason"].get("old_counter", 0) == 0  # jitter no longer reorders an ID
     t.close()
+
+
+def test_double_buffering_absorbs_jitter_below_a_buffer():
+    # 0-24 ms on every body frame: the runtime hears each frame in the 8 ms frame it arrives in,
+    # and its answer still lands before the buffer it fills plays (one buffer of lead)
+    t = AcquisitionTask(trials=1, gait="l1_a", jitter_ticks=3)
+    r = t.report(t.space.to_dict(t.space.initial), 3)
+    assert r["faults"]["delayed"] > 1000
+    assert r["body"]["missing_commands"] == 0 and r["body"]["late_commands"] == 0
+    t.close()
+
+
+def test_a_buffer_whose_newest_sample_was_lost_is_answered_from_an_older_one():
+    t = AcquisitionTask(trials=1, gait="l1_a", drop_rate=0.05)
+    r = t.report(t.space.to_dict(t.space.initial), 3)
+    assert r["incomplete_buffers"] > 10
+    # all but the buffers whose every sample pair was lost are still answered, before they play
+    assert r["late_answers"] >= 0.9 * r["incomplete_buffers"]
+    assert r["body"]["late_commands"] <= 0.02 * r["body"]["ticks"]
+    t.close()
