@@ -53,3 +53,30 @@ def test_in_real_time_the_two_processes_complete_an_acquisition_trial_and_report
     sim, robot = start_pair(_group(3), ACQUIRE_ONE, ("--seed", "1", "--realtime"))
     body, rt, _ = finish_pair(sim, robot, timeout_s=600)
     check_realtime_trial(body, rt)
+
+
+def test_python_cans_own_logger_watches_a_live_run(tmp_path):
+    # the python-can tools (can.logger here; can.viewer is the same bus, on a terminal) read a live
+    # udp_multicast run: frames in python-can's own format, on its default port
+    import signal
+    import subprocess
+    import sys
+
+    from ers7.contract import SYNC_ID
+
+    bus = _group(4)
+    log = tmp_path / "live.log"
+    logger = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "udp_multicast", "-c", bus.split(":")[1],
+                               "--fd", "-f", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(2.0)  # the logger joins the group
+        sim, robot = start_pair(bus, "scenarios/posture.toml", ("--seed", "4"))
+        body, rt, _ = finish_pair(sim, robot, timeout_s=600)
+        time.sleep(0.5)
+    finally:
+        logger.send_signal(signal.SIGINT)  # the logger's own clean stop: it closes (flushes) its log
+        logger.wait(timeout=30)
+    assert rt["finished"] and body["runtime_done"]
+    frames = list(can.LogReader(str(log)))
+    syncs = [m for m in frames if m.arbitration_id == SYNC_ID]
+    assert len(syncs) == body["buffers"], (len(syncs), body["buffers"])  # every buffer's Sync
