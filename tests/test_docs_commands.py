@@ -327,6 +327,11 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 learn --task acquisition --optimiser policy_gradient --optimiser-option t=8 --budget 64":
         Run("2 iterations of 2 one-trial policies", add="--task-option trials=1",
             sub=(("t=8 --budget 64", "t=2 --budget 4"),)),
+    "ers7 learn --task acquisition --task-option gait=l1_a --task-option drop_rate=0.05 --task-option jitter_ticks=3 "
+    "--optimiser policy_gradient --optimiser-option t=8 --optimiser-option include_base=true --budget 24 --robots 2 "
+    "--seed 1":
+        Run("1 iteration of 2 one-trial policies under the same faults", add="--task-option trials=1",
+            sub=(("t=8", "t=2"), ("--budget 24", "--budget 2"))),
     "ers7 learn export RUN_DIR --gait runtime/motion/gaits/mine.toml":
         Run("RUN_DIR: the steered gait-speed run above", sub=(("RUN_DIR", "{run:steered}"),),
             files=("runtime/motion/gaits/mine.toml",), needs=("steered",)),
