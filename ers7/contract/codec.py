@@ -9,9 +9,9 @@ every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
 
 >>> from ers7.contract import load_database
 >>> codec = FrameCodec(load_database())
->>> data = codec.encode("BufferDone", {"tick": 7})
+>>> data = codec.seal("BufferDone", (7,), 3)       # the data signals; counter 3, the CRC appended
 >>> codec.decode(codec.frame_id("BufferDone"), data)
-{'tick': 7}
+{'tick': 7, 'e2e_counter': 3, 'e2e_crc': 51614}
 """
 
 from __future__ import annotations

@@ -67,7 +67,10 @@ def test_python_cans_own_logger_watches_a_live_run(tmp_path):
     bus = _group(4)
     log = tmp_path / "live.log"
     logger = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "udp_multicast", "-c", bus.split(":")[1],
-                               "--fd", "-f", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                               "--fd", "-f", str(log)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                              # a job started in the background inherits SIGINT ignored: give the
+                              # logger back its Ctrl-C, the clean stop that flushes its log
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         time.sleep(2.0)  # the logger joins the group
         sim, robot = start_pair(bus, "scenarios/posture.toml", ("--seed", "4"))
