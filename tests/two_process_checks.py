@@ -37,6 +37,19 @@ def finish_pair(sim, robot, timeout_s: float = 900) -> tuple[dict, dict, str]:
     return last_json(sim_out), last_json(robot_out), sim_err
 
 
+def check_posture_with_injected_frames(body: dict, rt: dict) -> None:
+    """The posture scenario, with a malformed Sensors frame and two forged "done" heartbeats
+    (right ID and length, no valid CRC) injected by a third party: counted, not obeyed."""
+    assert rt["finished"] and body["runtime_done"]
+    assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
+    assert body["missing_commands"] == 0 and body["late_commands"] == 0
+    # the CRC is checked before the sender, so both forged heartbeats are bad CRCs to both nodes
+    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
+    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
+    assert rt["ended_by"] == "self" and body["ended_by"] == "peer" and body["finished"]
+    assert rt["max_tracking_error_rad"] < 0.09
+
+
 def check_acquisition_trial(body: dict, rt: dict, sim_err: str = "") -> None:
     """One lockstep acquisition trial, camera frames through the named ring."""
     assert rt["finished"] and rt["trials"] == 1 and body["runtime_done"]

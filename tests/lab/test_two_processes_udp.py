@@ -10,7 +10,8 @@ import can
 
 from ers7.contract.bus import open_bus
 
-from tests.two_process_checks import ACQUIRE_ONE, check_acquisition_trial, check_realtime_trial, finish_pair, start_pair
+from tests.two_process_checks import (ACQUIRE_ONE, check_acquisition_trial, check_posture_with_injected_frames,
+                                       check_realtime_trial, finish_pair, start_pair)
 
 
 def _group(n: int) -> str:
@@ -34,14 +35,7 @@ def test_the_posture_scenario_in_two_processes_counts_a_malformed_frame_and_comp
         for fid in (0x701, 0x702):
             spy.send(can.Message(arbitration_id=fid, data=forged, is_fd=True, is_extended_id=False))
         body, rt, _ = finish_pair(sim, robot, timeout_s=600)
-    assert rt["finished"] and body["runtime_done"]
-    assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
-    assert body["missing_commands"] == 0 and body["late_commands"] == 0
-    # the CRC is checked before the sender, so both forged heartbeats are bad CRCs to both nodes
-    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
-    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
-    assert rt["ended_by"] == "self" and body["ended_by"] == "peer" and body["finished"]
-    assert rt["max_tracking_error_rad"] < 0.09
+    check_posture_with_injected_frames(body, rt)
 
 
 def test_an_acquisition_trial_in_two_processes_reads_every_camera_frame():

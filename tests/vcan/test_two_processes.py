@@ -20,8 +20,8 @@ import pytest
 from ers7.contract import DBC_PATH
 
 from tests.conftest import ROOT
-from tests.two_process_checks import (ACQUIRE_ONE, check_acquisition_trial, check_realtime_trial, finish_pair,
-                                       start_pair)
+from tests.two_process_checks import (ACQUIRE_ONE, check_acquisition_trial, check_posture_with_injected_frames,
+                                       check_realtime_trial, finish_pair, start_pair)
 
 pytestmark = pytest.mark.vcan
 
@@ -76,15 +76,7 @@ def test_sim_and_robot_processes_complete_the_posture_scenario_under_candump(tmp
     assert sim.returncode == 0, sim_err
     assert robot.returncode == 0, robot_err
     body, rt = _last_json(sim_out), _last_json(robot_out)
-    assert rt["finished"] and body["runtime_done"]
-    assert rt["keyframes_done"][-1] == "stand" and len(rt["keyframes_done"]) == 8
-    assert body["missing_commands"] == 0 and body["late_commands"] == 0
-    # the injected frames were counted and dropped by both nodes without disturbing the run: the
-    # CRC is checked before the sender, so both forged heartbeats are bad CRCs to both nodes
-    assert rt["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
-    assert body["rejected_by_reason"] == {"bad_length": 1, "bad_crc": 2}
-    assert rt["ended_by"] == "self" and body["ended_by"] == "peer" and body["finished"]
-    assert rt["max_tracking_error_rad"] < 0.09
+    check_posture_with_injected_frames(body, rt)
 
     # every captured frame decodes with cantools and the project's DBC
     r = subprocess.run([sys.executable, "-m", "cantools", "decode", str(DBC_PATH)],

@@ -85,7 +85,9 @@ class BackToBack:
             link = Link(b2, ctl)
             good_sensors = CODEC.seal("Sensors", (0, 900, 500, 1500, 0, 0, 9.8, 15, 7, 100, 8400), 7)
             bad = {
-                "bad_length": frame(SENSORS_ID, good_sensors[:-4]),
+                # 24 bytes: a CAN FD length (SocketCAN pads any other up to the next, so 28 would
+                # arrive as 32 with a broken CRC), not the contract's 32
+                "bad_length": frame(SENSORS_ID, good_sensors[:24]),
                 "bad_crc": frame(SENSORS_ID, good_sensors[:2] + bytes([good_sensors[2] ^ 1]) + good_sensors[3:]),
                 "unknown_id": frame(0x555, bytes(8)),
                 "out_of_range": frame(HEARTBEAT_BODY_ID, resealed(HEARTBEAT_BODY_ID, CODEC.seal(
