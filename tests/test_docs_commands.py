@@ -291,7 +291,8 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
                                                  "benchmarks/acquisition/sweeps.md")),
     # docs/bus.md
     "python -m can.viewer -i udp_multicast -c 239.74.163.2":
-        Skip("interactive: a curses viewer that runs until it is quit"),
+        Skip("interactive: a curses viewer that runs until it is quit; "
+             "tests/lab/test_two_processes_udp.py drives it on a pseudo-terminal"),
     "ers7 robot --bus udp_multicast:239.74.163.2 --scenario scenarios/acquire-one.toml":
         Run("a multicast group of its own", sub=(UDP_GROUP,), keys=("finished",),
             pair="ers7 sim --bus udp_multicast:239.74.163.2 --scenario scenarios/acquire-one.toml", doc="README.md"),

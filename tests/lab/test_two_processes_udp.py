@@ -77,3 +77,59 @@ def test_python_cans_own_logger_watches_a_live_run(tmp_path):
     frames = list(can.LogReader(str(log)))
     syncs = [m for m in frames if m.arbitration_id == SYNC_ID]
     assert len(syncs) == body["buffers"], (len(syncs), body["buffers"])  # every buffer's Sync
+
+
+def test_python_cans_viewer_shows_a_live_run_on_a_terminal():
+    # the docs' `python -m can.viewer -i udp_multicast -c GROUP`, on a pseudo-terminal: its screen
+    # lists the run's frames by ID, and `q` quits it cleanly
+    import fcntl
+    import signal
+    import struct
+    import subprocess
+    import sys
+    import termios
+    import threading
+
+    bus = _group(5)
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 50, 200, 0, 0))  # rows, columns
+    viewer = subprocess.Popen([sys.executable, "-m", "can.viewer", "-i", "udp_multicast", "-c", bus.split(":")[1]],
+                              stdin=slave, stdout=slave, stderr=slave, env={**os.environ, "TERM": "xterm"},
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    os.close(slave)
+    screen = bytearray()
+
+    def drain():  # a terminal that is not read fills up and blocks the viewer
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the viewer exited: the pty is closed
+                return
+            if not chunk:
+                return
+            screen.extend(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 60
+        while b"Count" not in screen:  # the header is drawn once its bus has joined the group
+            assert time.monotonic() < deadline and viewer.poll() is None, bytes(screen[-2000:])
+            time.sleep(0.1)
+        sim, robot = start_pair(bus, "scenarios/posture.toml", ("--seed", "4"))
+        body, rt, _ = finish_pair(sim, robot, timeout_s=600)
+        assert rt["finished"] and body["runtime_done"]
+        deadline = time.monotonic() + 30
+        while b"0x010" not in screen:  # the Sync frame's row
+            assert time.monotonic() < deadline, bytes(screen[-2000:])
+            time.sleep(0.1)
+        os.write(master, b"q")
+        assert viewer.wait(timeout=30) == 0
+    finally:
+        if viewer.poll() is None:
+            viewer.kill()
+            viewer.wait()
+        reader.join(timeout=5)
+        os.close(master)
+    for frame_id in (b"0x010", b"0x040"):  # Sync (sim) and a body Sensors frame, as the viewer prints IDs
+        assert frame_id in screen, frame_id
