@@ -58,7 +58,7 @@ class TraversalDriver(WorldDriver):
     The robot starts ``run_up_mm`` behind the start line, heading along +x with a heading error
     of ``heading_sd_deg`` (normal, seeded).  A traversal fails on a fall or after
     ``max_traversal_s``; the robot is then carried back (after getting up) and tries again, up to
-    ``max_attempts`` in all.  Speeds are line distance / time between the crossings (interpolated
+    ``max_attempts`` in all (by default twice ``traversals``: 6 for the usual 3).  Speeds are line distance / time between the crossings (interpolated
     within the tick), mm/s.
     """
 
@@ -71,7 +71,7 @@ class TraversalDriver(WorldDriver):
     run_up_mm: float = 300.0
     heading_sd_deg: float = 1.0
     max_traversal_s: float = 30.0
-    max_attempts: int = 6
+    max_attempts: int | None = None  # None: 2 * traversals, so a long run is not cut off at 6
     done: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -80,6 +80,11 @@ class TraversalDriver(WorldDriver):
                               f"start line {self.start_line_x_mm} mm")
         if self.traversals < 1:
             raise ConfigError(f"traversals = {self.traversals} must be at least 1")
+        if self.max_attempts is None:
+            self.max_attempts = 2 * self.traversals
+        if self.max_attempts < self.traversals:
+            raise ConfigError(f"max_attempts = {self.max_attempts} must be at least traversals = "
+                              f"{self.traversals}: the run would end before its traversals were timed")
         self.finished = False
         self._cur = Traversal()
         self._attempts = 0

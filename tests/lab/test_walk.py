@@ -144,3 +144,22 @@ def test_a_fall_fails_the_traversal_and_the_robot_is_carried_back_after_getting_
 def test_start_line_must_precede_the_finish():
     with pytest.raises(ConfigError, match="at least 500 mm"):
         TraversalDriver(FieldWorld(), np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=100.0)
+
+
+def test_more_than_six_traversals_are_all_timed_by_default():
+    # max_attempts used to default to 6 whatever `traversals` was, so traversals = 50 ended at 6
+    w = _FakeWorld(speed_mm_s=400.0)
+    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=8, run_up_mm=10.0)
+    tick = 0
+    while not d.finished:
+        w.move(0.008)
+        d.after_tick(w, tick)
+        tick += 1
+    assert [t.outcome for t in d.done] == ["done"] * 8 and d.max_attempts == 16
+
+
+def test_max_attempts_below_traversals_is_refused_naming_both():
+    with pytest.raises(ConfigError, match="max_attempts = 4 must be at least traversals = 5"):
+        TraversalDriver(FieldWorld(), np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=5, max_attempts=4)
