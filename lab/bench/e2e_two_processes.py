@@ -7,7 +7,10 @@ random frames (:func:`lab.bench.e2e.random_frames`: half with a random ID and FD
 forged on a contract ID with its length) and ``per_buffer_stale`` replays of genuine frames it
 heard at least two buffers earlier.  Injecting per buffer keeps the flood to what the two nodes
 can read between buffers: a faster flood would fill the receivers' socket buffers and the kernel
-would drop genuine frames too -- a denial of service, which no CRC prevents.  The result is each
+would drop genuine frames too -- a denial of service, which no CRC prevents.  For the same reason
+the injector never sends a backlog: when it was descheduled and finds several ``Sync`` frames
+queued, it injects once, for the latest (``syncs_heard`` counts them all, ``buffers_injected_into``
+those it answered), and its random frames are all built before the run starts.  The result is each
 node's rejections by reason and whether both reports equal the clean run's apart from the
 rejection counts and the wall clock.
 """
@@ -67,20 +70,29 @@ def bench_e2e_two_processes(scenario: str = "scenarios/walk.toml", *, per_buffer
     clean_bus, dirty_bus = f"udp_multicast:{group_base}.{2 * pid + 1}", f"udp_multicast:{group_base}.{2 * pid + 2}"
     clean = _reports(*_pair(clean_bus, scenario, seed))
     rng = np.random.default_rng([seed, 17])
-    counts = {"random": 0, "stale": 0, "buffers": 0}
+    counts = {"random": 0, "stale": 0, "buffers": 0, "syncs_heard": 0}
+    # every random frame is built before the run starts: building one takes ~130 us (python-can's
+    # Message checks), and an injector that pauses to build a batch falls buffers behind, then
+    # floods the nodes with the backlog in one burst and overflows their receive queues
+    batch = random_frames(rng, per_buffer_random * (int(clean[0]["buffers"]) + 64))
+    k = 0
     with open_bus(dirty_bus) as evil:
         sim, robot = _pair(dirty_bus, scenario, seed)
         heard: list[list] = [[]]  # genuine frames, buffer by buffer
-        batch = random_frames(rng, per_buffer_random * 64)
-        k = 0
         while sim.poll() is None:
             m = evil.recv(0.2)
-            if m is None:
+            syncs = 0
+            while m is not None:  # read all that is queued: an injector that fell behind injects once
+                heard[-1].append(m)
+                if m.arbitration_id == SYNC_ID:
+                    heard.append([])
+                    syncs += 1
+                    if len(heard) > 8:
+                        heard.pop(0)
+                m = evil.recv(0.0)
+            if not syncs:
                 continue
-            heard[-1].append(m)
-            if m.arbitration_id != SYNC_ID:
-                continue
-            heard.append([])
+            counts["syncs_heard"] += syncs
             counts["buffers"] += 1
             for _ in range(per_buffer_random):
                 if k == len(batch):
@@ -94,14 +106,14 @@ def bench_e2e_two_processes(scenario: str = "scenarios/walk.toml", *, per_buffer
                 evil.send(can.Message(arbitration_id=f.arbitration_id, data=bytes(f.data), is_fd=True,
                                       is_extended_id=False))
                 counts["stale"] += 1
-            if len(heard) > 8:
-                heard.pop(0)
         dirty = _reports(sim, robot)
     (cb, cr), (db, dr) = clean, dirty
     injected = counts["random"] + counts["stale"]
     return {
         "scenario": scenario, "seed": seed, "bus": "udp_multicast (two processes)", "machine": machine(),
-        "buffers_injected_into": counts["buffers"], "random_injected": counts["random"],
+        "robot_time_s": cb["robot_time_s"], "clean_wall_time_s": cb["wall_time_s"],
+        "injected_wall_time_s": db["wall_time_s"],
+        "syncs_heard": counts["syncs_heard"], "buffers_injected_into": counts["buffers"], "random_injected": counts["random"],
         "stale_injected": counts["stale"],
         "runtime_rejected_by_reason": dr["rejected_by_reason"], "body_rejected_by_reason": db["rejected_by_reason"],
         "runtime_rejected": dr["rejected_frames"], "body_rejected": db["rejected_frames"],
