@@ -16,7 +16,10 @@ commands frame by frame and steps servos and world at the physics rate.
 * **real time**: frames follow the wall clock every 8 ms; a command that arrives after its frame
   began is counted (``late_commands``, and its buffer in ``late_buffers``), a frame with no
   command keeps the last setpoint and is counted (``missing_commands``), as are frames the node
-  itself overran.
+  itself overran.  Supervision: after ``runtime_timeout_s`` of wall time with no valid frame from
+  the runtime, the node counts it lost (``runtime_losses``) and forgets its end-to-end counters,
+  so a runtime restarted mid-run is heard from its first frame (as the runtime does for the body
+  on link loss; in lockstep a lockstep timeout does it).
 
 The node never raises on a bad frame: it is counted (see :mod:`ers7.contract.validate`) and
 dropped.  Physics always advances in sim time; the wall clock only paces real-time mode.
@@ -62,6 +65,7 @@ class BodyStats:
     missing_commands: int = 0  # a frame that played with no command for it (after the startup buffer)
     overruns: int = 0  # real time: the node itself finished a frame after its deadline
     lockstep_timeouts: int = 0  # lockstep: no BufferDone within lockstep_timeout_s of wall time
+    runtime_losses: int = 0  # real time: no valid runtime frame for runtime_timeout_s of wall time
     tx_errors: int = 0
     rejected: dict = field(default_factory=dict)
     #: real time only: wall ms from a buffer's Sync to its BufferDone, per answered buffer -- on
@@ -94,12 +98,14 @@ class VirtualERS7:
 
     def __init__(self, bus, rng: np.random.Generator, world: World | None = None, *,
                  clock: str = "lockstep", servo_params: ServoParams = ServoParams(),
-                 initial_rad=None, lockstep_timeout_s: float = 2.0, own_bus: bool = False,
+                 initial_rad=None, lockstep_timeout_s: float = 2.0, runtime_timeout_s: float = 0.5,
+                 own_bus: bool = False,
                  driver: WorldDriver | None = None, camera=None,
                  command_lead_buffers: int = spec.COMMAND_LEAD_BUFFERS) -> None:
         if clock not in CLOCK_MODES:
             raise ConfigError(f"clock mode {clock!r} is not valid; valid: {', '.join(CLOCK_MODES)}")
         check_number("VirtualERS7", "lockstep_timeout_s", lockstep_timeout_s, lo=0.0, lo_open=True)
+        check_number("VirtualERS7", "runtime_timeout_s", runtime_timeout_s, lo=0.0, lo_open=True)
         check_integer("VirtualERS7", "command_lead_buffers", command_lead_buffers, lo=0, hi=2)
         self.bus = bus
         self.rng = rng
@@ -110,6 +116,7 @@ class VirtualERS7:
         self.clock = clock
         self.servos = ServoBank(rng, servo_params, initial_rad)
         self.lockstep_timeout_s = lockstep_timeout_s
+        self.runtime_timeout_s = runtime_timeout_s  # real time: the runtime's link_timeout_s twin
         self.codec = default_codec()
         self.validator = FrameValidator(self.codec, BODY_NODE)
         self.stats = BodyStats()
@@ -120,6 +127,7 @@ class VirtualERS7:
         self.peer_done = False  # the runtime said its job is finished
         self.peer_seen = False  # any valid frame from the runtime yet
         self.runtime_answered = False  # a BufferDone yet: the runtime has run, so it may be done
+        self._heard_runtime = False  # a valid runtime frame since the real-time loop last looked
         self._own_bus = own_bus
         self._closed = False
         self._commands: dict[int, tuple] = {}  # frame tick -> setpoints received for it
@@ -215,7 +223,7 @@ class VirtualERS7:
         if ok is None:
             return
         fid, values = ok
-        self.peer_seen = True
+        self.peer_seen = self._heard_runtime = True
         if fid == JOINT_COMMAND_ID:
             frame = int(values[0])
             if frame >= self.tick:
@@ -342,8 +350,23 @@ class VirtualERS7:
             self._heartbeat()
         return self.stats
 
+    def _supervise_runtime(self, now: float) -> None:
+        """Real time: count the runtime lost after ``runtime_timeout_s`` of silence, and forget its
+        counters then (a restarted runtime's counters start again, which would read as stale)."""
+        if self._heard_runtime:
+            self._heard_runtime, self._runtime_lost = False, False
+            self._last_runtime_wall = now
+        elif (self.peer_seen and not self._runtime_lost
+              and now - self._last_runtime_wall > self.runtime_timeout_s):
+            self._runtime_lost = True
+            self.stats.runtime_losses += 1
+            self.validator.counters.forget()
+            _log.warning("body: no valid frame from the runtime for %.2f s: counted lost; its next "
+                         "frames are heard as first frames", self.runtime_timeout_s)
+
     def _run_realtime(self, max_ticks, stop) -> None:
         start = time.monotonic()
+        self._last_runtime_wall, self._runtime_lost = start, False
         while not self.finished and (max_ticks is None or self.stats.ticks < max_ticks
                                      or self.tick % spec.FRAMES_PER_BUFFER):
             if stop is not None and stop():
@@ -361,8 +384,10 @@ class VirtualERS7:
                 if left <= 0:
                     break
                 self.poll(left)
-            if time.monotonic() - deadline > spec.TICK_S:
+            now = time.monotonic()
+            if now - deadline > spec.TICK_S:
                 self.stats.overruns += 1
+            self._supervise_runtime(now)
             if self.peer_done and self.tick not in self._commands:
                 break  # the runtime finished before this frame
             self.play_frame()

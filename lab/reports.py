@@ -25,6 +25,8 @@ def body_report(node) -> dict:
         "rejected_by_reason": dict(node.validator.rejected),
         "frames_lost": node.validator.counters.frames_lost,  # end-to-end counter steps over lost frames
         "tx_errors": st.tx_errors,
+        # real time only, as the latency figures: a lockstep body supervises by its lockstep timeout
+        **({"runtime_losses": st.runtime_losses} if node.clock == "realtime" else {}),
         **st.latency_summary(),
     }
 

@@ -285,6 +285,47 @@ class BackToBack:
             # and each answered buffer, late ones too, is timed from its own Sync
             assert len(st.command_latency_ms) >= 8 and st.latency_summary()["command_latency_ms_mean"] > 0
 
+    def test_a_real_time_body_hears_a_runtime_restarted_mid_run(self):
+        # the restarted runtime's counters begin again, so without the body's supervision every
+        # frame it sent read as a replay (old_counter) and the body was never commanded again
+        class Hold:
+            finished = False
+
+            def update(self, inp):
+                return np.tile(inp.joints.angles_rad, (spec.FRAMES_PER_BUFFER, 1))
+
+            def on_link_lost(self):
+                pass
+
+            def on_link_restored(self):
+                pass
+
+        with open_bus(self.bus_url) as b1:
+            node = VirtualERS7(b1, np.random.default_rng(6), clock="realtime", runtime_timeout_s=0.3)
+            seen = {}
+
+            def runtime_twice():
+                for n, wall_s in enumerate((1.2, 10.0)):
+                    with open_bus(self.bus_url) as b2:
+                        Link(b2, Hold()).run(max_wall_s=wall_s, stop=lambda: node.stats.ticks >= 375)
+                    if n == 0:
+                        time.sleep(0.8)  # silent for longer than runtime_timeout_s
+                        seen["commands_before_restart"] = node.stats.commands
+                        seen["losses_before_restart"] = node.stats.runtime_losses
+
+            t = threading.Thread(target=runtime_twice)
+            t.start()
+            try:
+                node.run(max_ticks=375)  # 3 s
+            finally:
+                t.join(timeout=15)
+            st = node.stats
+            assert seen["losses_before_restart"] == 1 and st.runtime_losses == 1
+            # the second runtime ran ≈ 1 s (≈ 125 frames), sending fewer frames of each ID than the
+            # first: without the forgetting none of its frames was heard (they read as old)
+            assert st.commands - seen["commands_before_restart"] >= 80, (st.commands, seen, st.rejected)
+            assert st.rejected.get("old_counter", 0) + st.rejected.get("counter_jump", 0) <= 5, st.rejected
+
 
 def test_a_lockstep_timeout_must_be_positive():
     with open_bus("virtual:timeout-check") as b1:
