@@ -51,7 +51,8 @@ from lab.tasks import AcquisitionTask
 from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 
-__all__ = ["AcquisitionEnv", "AcquisitionPolicyEnv", "OBSERVATION_NAMES", "EnvError"]
+__all__ = ["AcquisitionEnv", "AcquisitionPolicyEnv", "BoxActions", "OBSERVATION_NAMES", "BOX_ACTION_NAMES",
+           "EnvError"]
 
 _channels = itertools.count()
 _HEAD = tuple(spec.joint_index(n) for n in spec.HEAD_JOINTS)  # tilt1, pan, tilt2
@@ -396,6 +397,65 @@ class AcquisitionEnv(gym.Env):
         """Close the episode's buses, world and camera ring (idempotent)."""
         self._close_episode()
         super().close()
+
+
+#: :class:`BoxActions`' action, in order: (name, the physical value at -1, at +1).  ``legs`` and
+#: ``capture`` are cut into bins (``legs``: [-1, -1/3) stand, [-1/3, 1/3) walk, [1/3, 1] turn;
+#: ``capture``: >= 0 captures); the others map linearly onto their request's range.
+BOX_ACTIONS = (
+    ("legs", -1.0, 1.0),
+    ("walk_speed_fraction", -1.0, 1.0),
+    ("walk_turn_deg", -90.0, 90.0),
+    ("turn_rate_rad_s", -MAX_TURN_RATE_RAD_S, MAX_TURN_RATE_RAD_S),
+    ("head_tilt1_rad", float(_HEAD_LO[0]), float(_HEAD_HI[0])),
+    ("head_pan_rad", float(_HEAD_LO[1]), float(_HEAD_HI[1])),
+    ("head_tilt2_rad", float(_HEAD_LO[2]), float(_HEAD_HI[2])),
+    ("capture", -1.0, 1.0),
+)
+BOX_ACTION_NAMES = tuple(n for n, _, _ in BOX_ACTIONS)
+
+
+class BoxActions(gym.ActionWrapper):
+    """``ers7/Acquisition-v0`` with one float32 ``Box(8)`` action in [-1, 1], for libraries that take
+    no ``Dict`` actions (Stable-Baselines3's PPO and SAC want a normalised ``Box``).
+
+    Each component, named by :data:`BOX_ACTION_NAMES`, maps onto the ``Dict`` action
+    (:data:`BOX_ACTIONS`): ``legs`` in three equal bins (stand, walk, turn), ``capture`` from 0
+    up, the rest linearly onto their ranges; values outside [-1, 1] are clipped first, as a
+    Gaussian policy's samples can be.  Raises ``ValueError`` naming an action of the wrong shape or
+    with a NaN.
+
+    >>> import numpy as np
+    >>> BoxActions.to_dict(np.array([0.0, 0.5, -1.0, 0.0, 1.0, 0.0, -1.0, -0.2]))["legs"]
+    1
+    """
+
+    _LO = np.array([lo for _, lo, _ in BOX_ACTIONS])
+    _HI = np.array([hi for _, _, hi in BOX_ACTIONS])
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        if not isinstance(env.unwrapped, AcquisitionEnv):
+            raise ConfigError(f"BoxActions wraps ers7/Acquisition-v0, not {env.unwrapped!r}")
+        self.action_space = spaces.Box(-1.0, 1.0, (len(BOX_ACTIONS),), dtype=np.float32)
+
+    @classmethod
+    def to_dict(cls, action) -> dict:
+        """The ``Dict`` action of a ``Box(8)`` one."""
+        a = np.asarray(action, dtype=float)
+        if a.shape != (len(BOX_ACTIONS),) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action {action!r}: need {len(BOX_ACTIONS)} finite numbers "
+                             f"({', '.join(BOX_ACTION_NAMES)})")
+        a = np.clip(a, -1.0, 1.0)
+        v = cls._LO + (a + 1.0) * 0.5 * (cls._HI - cls._LO)
+        return {"legs": min(int((a[0] + 1.0) * 1.5), len(LEG_MODES) - 1),
+                "walk": v[1:3].astype(np.float32),
+                "turn_rate_rad_s": v[3:4].astype(np.float32),
+                "head": v[4:7].astype(np.float32),
+                "capture": int(a[7] >= 0.0)}
+
+    def action(self, action) -> dict:
+        return self.to_dict(action)
 
 
 class AcquisitionPolicyEnv(gym.Env):

@@ -19,6 +19,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lab.envs
+from ers7.errors import ConfigError
 from lab.envs import OBSERVATION_NAMES
 from tests.conftest import ROOT
 
@@ -125,6 +126,50 @@ def test_a_scripted_fig3_agent_captures_and_is_rewarded():
     finally:
         env.close()
 
+
+def test_box_actions_map_onto_the_dict_action_bounds_bins_and_clipping():
+    lo, hi = lab.envs.BoxActions.to_dict(-np.ones(8)), lab.envs.BoxActions.to_dict(np.ones(8))
+    env = gym.make("ers7/Acquisition-v0")
+    space = env.unwrapped.action_space
+    env.close()
+    for key in ("walk", "turn_rate_rad_s", "head"):
+        np.testing.assert_allclose(lo[key], space[key].low, rtol=1e-6)
+        np.testing.assert_allclose(hi[key], space[key].high, rtol=1e-6)
+    assert (lo["legs"], lo["capture"], hi["legs"], hi["capture"]) == (0, 0, 2, 1)
+    legs = [lab.envs.BoxActions.to_dict(np.r_[x, np.zeros(7)])["legs"] for x in (-0.34, -0.33, 0.33, 0.34, 7.0)]
+    assert legs == [0, 1, 1, 2, 2]  # three equal bins; beyond +1 clipped to turn
+    assert lab.envs.BoxActions.to_dict(np.r_[np.zeros(3), 5.0, np.zeros(4)])["turn_rate_rad_s"][0] == \
+        pytest.approx(lab.envs.MAX_TURN_RATE_RAD_S)
+    for bad in (np.zeros(7), np.r_[np.nan, np.zeros(7)]):
+        with pytest.raises(ValueError, match="need 8 finite numbers"):
+            lab.envs.BoxActions.to_dict(bad)
+    other = gym.make("ers7/AcquisitionPolicy-v0", **POLICY_KW)
+    try:
+        with pytest.raises(ConfigError, match="BoxActions wraps ers7/Acquisition-v0"):
+            lab.envs.BoxActions(other)
+    finally:
+        other.close()
+
+
+def test_a_box_action_rollout_is_the_dict_rollout_of_its_mapped_actions():
+    box = lab.envs.BoxActions(gym.make("ers7/Acquisition-v0", max_episode_s=2.0))
+    plain = gym.make("ers7/Acquisition-v0", max_episode_s=2.0)
+    try:
+        assert box.action_space == gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
+        box.action_space.seed(4)
+        actions = [box.action_space.sample() for _ in range(20)]
+        for a in actions:
+            a[7] = -1.0  # no capture: it would end the episode early
+        ob, _ = box.reset(seed=2)
+        op, _ = plain.reset(seed=2)
+        assert same(ob, op)
+        for a in actions:
+            rb, rp = box.step(a), plain.step(lab.envs.BoxActions.to_dict(a))
+            assert same(rb, rp)
+        assert not same(ob, rb[0])  # the robot moved: the rollout is not trivially equal
+    finally:
+        box.close()
+        plain.close()
 
 def test_rgb_array_renders_the_robots_camera():
     env = gym.make("ers7/Acquisition-v0", render_mode="rgb_array")
