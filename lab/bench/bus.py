@@ -22,7 +22,7 @@ from lab.progress import bar
 from runtime.link import Link
 
 
-class _Hold:
+class HoldPosture:
     """A controller that commands the measured posture back (the cheapest honest controller)."""
 
     finished = False
@@ -63,7 +63,7 @@ def _lockstep_ticks_per_s(bus_url: str, ticks: int, world) -> float:
     virtual = is_in_process(bus_url)
     with open_bus(bus_url) as b1, open_bus(bus_url) as b2:
         node = VirtualERS7(b1, np.random.default_rng(0), world)
-        link = Link(b2, _Hold())
+        link = Link(b2, HoldPosture())
         buffers = -(-ticks // spec.FRAMES_PER_BUFFER)
         t0 = time.perf_counter()
         for _ in range(buffers):

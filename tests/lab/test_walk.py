@@ -107,15 +107,18 @@ class _FakeWorld:
         return {"robot": {"x_mm": self.x, "y_mm": self.y}, "falls": self.falls, "fallen": self.fallen}
 
 
-def test_traversal_timing_interpolates_line_crossings_exactly():
-    w = _FakeWorld(speed_mm_s=137.0)
-    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
-                        traversals=3, run_up_mm=55.0)
-    tick = 0
+def _walk_to_the_end(d, w, tick: int = 0) -> None:
     while not d.finished:
         w.move(0.008)
         d.after_tick(w, tick)
         tick += 1
+
+
+def test_traversal_timing_interpolates_line_crossings_exactly():
+    w = _FakeWorld(speed_mm_s=137.0)
+    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=3, run_up_mm=55.0)
+    _walk_to_the_end(d, w)
     rep = d.report()
     assert rep["traversal_speeds_mm_s"] == pytest.approx([137.0] * 3, abs=0.01)
     assert len(w.placed) == 3 and all(p[0] == -55.0 for p in w.placed)
@@ -151,11 +154,7 @@ def test_more_than_six_traversals_are_all_timed_by_default():
     w = _FakeWorld(speed_mm_s=400.0)
     d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
                         traversals=8, run_up_mm=10.0)
-    tick = 0
-    while not d.finished:
-        w.move(0.008)
-        d.after_tick(w, tick)
-        tick += 1
+    _walk_to_the_end(d, w)
     assert [t.outcome for t in d.done] == ["done"] * 8 and d.max_attempts == 16
 
 

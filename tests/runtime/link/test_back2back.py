@@ -20,6 +20,7 @@ from ers7.contract import HEARTBEAT_BODY_ID, JOINT_COMMAND_ID, NODE_LINK_LOST, N
 from ers7.contract.bus import open_bus
 from ers7.contract.e2e import crc
 from ers7.errors import ConfigError
+from lab.bench.bus import HoldPosture
 from lab.run import lockstep_buffer, run_scenario
 from fieldsim.field import check_physics_dt
 from fieldsim.node import VirtualERS7
@@ -288,18 +289,6 @@ class BackToBack:
     def test_a_real_time_body_hears_a_runtime_restarted_mid_run(self):
         # the restarted runtime's counters begin again, so without the body's supervision every
         # frame it sent read as a replay (old_counter) and the body was never commanded again
-        class Hold:
-            finished = False
-
-            def update(self, inp):
-                return np.tile(inp.joints.angles_rad, (spec.FRAMES_PER_BUFFER, 1))
-
-            def on_link_lost(self):
-                pass
-
-            def on_link_restored(self):
-                pass
-
         with open_bus(self.bus_url) as b1:
             node = VirtualERS7(b1, np.random.default_rng(6), clock="realtime", runtime_timeout_s=0.3)
             seen = {}
@@ -307,7 +296,7 @@ class BackToBack:
             def runtime_twice():
                 for n, wall_s in enumerate((1.2, 10.0)):
                     with open_bus(self.bus_url) as b2:
-                        Link(b2, Hold()).run(max_wall_s=wall_s, stop=lambda: node.stats.ticks >= 375)
+                        Link(b2, HoldPosture()).run(max_wall_s=wall_s, stop=lambda: node.stats.ticks >= 375)
                     if n == 0:
                         time.sleep(0.8)  # silent for longer than runtime_timeout_s
                         seen["commands_before_restart"] = node.stats.commands + node.stats.late_commands
