@@ -146,7 +146,7 @@ def cmd_bus_dbc(a) -> int:
 
 
 def cmd_bench_bus(a) -> int:
-    report = bench_bus(ticks=a.ticks, vcan=a.vcan)
+    report = bench_bus(ticks=a.ticks, vcan=a.vcan, repeat=a.repeat)
     _emit(report, a.json)
     return 0
 
@@ -157,7 +157,7 @@ def cmd_bench_motion(a) -> int:
 
 
 def cmd_bench_trial(a) -> int:
-    _emit(bench_trial(trials=a.trials, seed=a.seed, profile=not a.no_profile), a.json)
+    _emit(bench_trial(trials=a.trials, seed=a.seed, profile=not a.no_profile, repeat=a.repeat), a.json)
     return 0
 
 
@@ -327,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--ticks", type=_positive_count, default=5000)
     q.add_argument("--vcan", default="auto", choices=("auto", "yes", "no"),
                    help="also measure over socketcan:vcan0 (auto: if it exists)")
+    q.add_argument("--repeat", type=_positive_count, default=1,
+                   help="measure the buses in turn this many times; report the best, each run and the median")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_bus)
     q = bench.add_parser("motion", help="cost per 8 ms tick: gait + bus + servos + body + physics")
@@ -338,6 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--trials", type=_positive_count, default=4)
     q.add_argument("--seed", type=_count, default=0)
     q.add_argument("--no-profile", action="store_true", help="skip the profiled run that gives cost shares")
+    q.add_argument("--repeat", type=_positive_count, default=1,
+                   help="time the run this many times; report the best, each run and the median")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_trial)
 

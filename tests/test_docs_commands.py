@@ -233,9 +233,12 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
     "ers7 robot --bus URL [--scenario S] [--json] [--report FILE]": Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
     "ers7 bus dbc": Run(),
-    "ers7 bench bus [--json]": Run(),
+    "ers7 bench bus [--repeat N] [--json]": Run("twice, 500 ticks", sub=(("[--repeat N]", "--repeat 2 --ticks 500"),),
+                                                 keys=("local_ticks_per_s_runs", "local_ticks_per_s_median")),
     "ers7 bench motion [--json]": Run(),
-    "ers7 bench trial [--json]": Run("one trial, not four, and no profiled run", add="--trials 1 --no-profile"),
+    "ers7 bench trial [--repeat N] [--json]": Run("one trial, not four, twice, and no profiled run",
+                                                   sub=(("[--repeat N]", "--repeat 2"),), add="--trials 1 --no-profile",
+                                                   keys=("realtime_factor_runs", "realtime_factor_median")),
     "ers7 bench pool [--evaluations 8] [--trials 3] [--robots 2] [--ray auto|yes|no] [--json]":
         Parse("runs one robot, a process pool and Ray over the batch (over 2 min); "
               "tests/lab/bench/test_pool.py runs a small batch"),

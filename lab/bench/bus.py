@@ -9,6 +9,7 @@ so the figure is the cost of the bus protocol, not of physics.
 from __future__ import annotations
 
 import os
+import statistics
 import time
 
 import numpy as np
@@ -82,28 +83,37 @@ def vcan_available() -> bool:
     return os.path.exists("/sys/class/net/vcan0")
 
 
-def bench_bus(ticks: int = 5000, vcan: str = "auto") -> dict:
+def bench_bus(ticks: int = 5000, vcan: str = "auto", repeat: int = 1) -> dict:
     """Lockstep ticks/s on each bus; a bar on a terminal counts the runs (it is drawn between
-    them, never inside a timed loop)."""
+    them, never inside a timed loop).
+
+    With ``repeat`` > 1 the buses are measured in turn that many times: each figure is the best
+    run, ``<bus>_ticks_per_s_runs`` lists every run and ``<bus>_ticks_per_s_median`` their median
+    (the hosts' speed varies by +-15 % run to run)."""
+    if not (isinstance(repeat, int) and repeat >= 1):
+        raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
     out = {"ticks": ticks, "machine": machine()}
     with_vcan = vcan == "yes" or (vcan == "auto" and vcan_available())
-    with bar(4 if with_vcan else 3, "bench bus", unit="bus") as shown:
-        out["virtual_ticks_per_s"] = round(_lockstep_ticks_per_s("virtual:bench", ticks, _StillWorld()), 1)
-        out["virtual_us_per_tick"] = round(1e6 / out["virtual_ticks_per_s"], 1)
-        shown.update(1)
-        out["virtual_with_empty_world_ticks_per_s"] = round(
-            _lockstep_ticks_per_s("virtual:bench", ticks, EmptyWorld()), 1)
-        shown.update(1)
-        out["local_ticks_per_s"] = round(_lockstep_ticks_per_s("local:bench", ticks, _StillWorld()), 1)
-        out["local_us_per_tick"] = round(1e6 / out["local_ticks_per_s"], 1)
-        shown.update(1)
-        out["target_ticks_per_s"] = 5000
-        if with_vcan:
-            out["vcan_ticks_per_s"] = round(_lockstep_ticks_per_s("socketcan:vcan0", max(ticks // 5, 200),
-                                                                  _StillWorld()), 1)
-            shown.update(1)
-        else:
-            out["vcan_ticks_per_s"] = None
+    buses = [("virtual", "virtual:bench", ticks, _StillWorld),
+             ("virtual_with_empty_world", "virtual:bench", ticks, EmptyWorld),
+             ("local", "local:bench", ticks, _StillWorld)]
+    if with_vcan:
+        buses.append(("vcan", "socketcan:vcan0", max(ticks // 5, 200), _StillWorld))
+    runs: dict[str, list[float]] = {name: [] for name, *_ in buses}
+    with bar(len(buses) * repeat, "bench bus", unit="bus") as shown:
+        for _ in range(repeat):
+            for name, url, n, world in buses:
+                runs[name].append(round(_lockstep_ticks_per_s(url, n, world()), 1))
+                shown.update(1)
+    for name, figures in runs.items():
+        out[f"{name}_ticks_per_s"] = max(figures)
+        if repeat > 1:
+            out[f"{name}_ticks_per_s_runs"] = figures
+            out[f"{name}_ticks_per_s_median"] = round(statistics.median(figures), 1)
+    for name in ("virtual", "local"):
+        out[f"{name}_us_per_tick"] = round(1e6 / out[f"{name}_ticks_per_s"], 1)
+    out["target_ticks_per_s"] = 5000
+    out.setdefault("vcan_ticks_per_s", None)
     return out
 
 

@@ -1,12 +1,41 @@
-"""The machine a benchmark ran on, recorded beside every figure."""
+"""The machine a benchmark ran on, recorded beside every figure.
+
+The machines this project runs on are shared virtual machines whose speed differs from one day to
+the next by 2x or more with the same CPU model name, so the model name alone cannot say whether
+two figures are comparable.  :func:`machine` also records the load average and the time of a
+plain Python loop (:func:`python_loop_ns`): a figure from a host whose loop is 2x slower is not
+comparable with one from a fast host, whatever the code did (benchmarks/RESULTS.md, "Hosts").
+"""
 
 from __future__ import annotations
 
 import os
 import platform
+import time
+
+#: Iterations of the reference loop: ~0.1 s on the project's hosts (45-120 ns an iteration).
+_LOOP_ITERATIONS = 1_000_000
+
+
+def python_loop_ns(iterations: int = _LOOP_ITERATIONS, repeats: int = 3) -> float:
+    """Nanoseconds per iteration of ``for i in range(n): s += i``, the best of ``repeats``.
+
+    The host's speed for plain interpreted Python -- what most of a simulated tick is.  A wall-clock
+    reading about the host, never fed to a simulation.
+    """
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(iterations):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return round(best / iterations * 1e9, 1)
 
 
 def machine() -> dict:
+    """CPU model, cores, Python, architecture, the 1-minute load average when it was called and
+    :func:`python_loop_ns` (~0.3 s to measure)."""
     cpu = platform.processor() or ""
     try:
         with open("/proc/cpuinfo") as f:
@@ -16,5 +45,10 @@ def machine() -> dict:
                     break
     except OSError:
         pass
+    try:
+        load = round(os.getloadavg()[0], 2)
+    except OSError:  # not every platform has one
+        load = None
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "machine": platform.machine()}
+            "machine": platform.machine(), "load_average_1min": load,
+            "python_loop_ns": python_loop_ns()}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import cProfile
 import pstats
+import statistics
 import tempfile
 from pathlib import Path
 
@@ -24,7 +25,8 @@ _TRIAL_PARTS = {
 }
 
 
-def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: str = "local:bench-trial") -> dict:
+def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: str = "local:bench-trial",
+                repeat: int = 1) -> dict:
     """Robot-time seconds per wall second of acquisition trials with the whole stack in the loop.
 
     Runs ``scenarios/acquire.toml`` (shortened to ``trials``) in lockstep on an in-process bus
@@ -32,16 +34,31 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
     another): camera frames rendered into the shared-memory ring, vision, world model, the Fig 3
     behaviour, gait engine, servos, body model and pymunk.  A second, profiled run gives each
     part's share.
+
+    With ``repeat`` > 1 the timed run is made that many times: ``realtime_factor`` is the best,
+    ``realtime_factor_runs`` each run's and ``realtime_factor_median`` their median (the hosts'
+    speed varies by +-15 % run to run).  Every repeat must give the same report apart from its
+    wall time (the simulation is deterministic); a difference raises ``AssertionError``.
     """
+    if not (isinstance(repeat, int) and repeat >= 1):
+        raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
     src = SCENARIOS_DIR / "acquire.toml"
     text = src.read_text().replace("trials = 12", f"trials = {int(trials)}")
     with tempfile.TemporaryDirectory() as d:
         sc = Path(d) / "acquire.toml"
         sc.write_text(text)
-        r = run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal())
+        runs = [run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal()) for _ in range(repeat)]
+        for other in runs[1:]:
+            if _without_wall(other) != _without_wall(runs[0]):
+                raise AssertionError("bench trial: two runs with the same seed gave different reports")
+        r = max(runs, key=lambda x: x["realtime_factor"])
         out = {"bus": bus_url, "trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
                "wall_time_s": r["wall_time_s"], "realtime_factor": r["realtime_factor"], "target_realtime_factor": 30,
                "camera_frames": r["camera"]["frames"], "machine": machine()}
+        if repeat > 1:
+            factors = [x["realtime_factor"] for x in runs]
+            out["realtime_factor_runs"] = factors
+            out["realtime_factor_median"] = round(statistics.median(factors), 2)
         if profile:
             prof = cProfile.Profile()
             prof.enable()
@@ -55,3 +72,8 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
                 shares[name] = round(cum / total, 3)
             out["cost_shares"] = shares
     return out
+
+
+def _without_wall(report: dict) -> dict:
+    """A run's report less what depends on the wall clock."""
+    return {k: v for k, v in report.items() if k not in ("wall_time_s", "realtime_factor")}

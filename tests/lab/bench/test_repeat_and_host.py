@@ -1,0 +1,59 @@
+"""``--repeat`` on the speed benchmarks and the host reading beside every figure."""
+
+import pytest
+
+from lab.bench.bus import bench_bus
+from lab.bench.machine import machine, python_loop_ns
+from lab.bench.trial import bench_trial
+
+
+def test_machine_records_the_load_and_a_python_loop_time():
+    m = machine()
+    assert m["cores"] >= 1 and m["python"].count(".") == 2
+    assert m["load_average_1min"] is None or m["load_average_1min"] >= 0
+    # a real timing: positive, and well inside what any host takes for one loop iteration
+    assert 1.0 < m["python_loop_ns"] < 10_000.0
+
+
+def test_the_loop_time_grows_with_what_it_times():
+    # the per-iteration figure is the same whatever the iteration count, so a reading is not an
+    # artefact of the loop's start-up: 10x the iterations gives the same ns within 3x
+    small, large = python_loop_ns(100_000, 3), python_loop_ns(1_000_000, 3)
+    assert small / 3 < large < small * 3
+
+
+def test_bench_bus_repeat_reports_the_best_run_each_run_and_the_median():
+    r = bench_bus(ticks=200, vcan="no", repeat=3)
+    for bus in ("local", "virtual", "virtual_with_empty_world"):
+        runs = r[f"{bus}_ticks_per_s_runs"]
+        assert len(runs) == 3 and all(x > 0 for x in runs)
+        assert r[f"{bus}_ticks_per_s"] == max(runs)
+        assert min(runs) <= r[f"{bus}_ticks_per_s_median"] <= max(runs)
+    assert r["local_us_per_tick"] == round(1e6 / r["local_ticks_per_s"], 1)
+    once = bench_bus(ticks=200, vcan="no")
+    assert "local_ticks_per_s_runs" not in once and once["local_ticks_per_s"] > 0
+
+
+def test_bench_trial_repeat_gives_the_same_trials_each_time_and_the_best_factor():
+    r = bench_trial(trials=1, profile=False, repeat=2)
+    assert len(r["realtime_factor_runs"]) == 2
+    assert r["realtime_factor"] == max(r["realtime_factor_runs"])
+    assert r["trials"] == 1 and r["robot_time_s"] > 0
+
+
+@pytest.mark.parametrize("fn", [lambda: bench_bus(ticks=10, vcan="no", repeat=0),
+                                lambda: bench_trial(trials=1, profile=False, repeat=0)])
+def test_a_repeat_below_one_is_refused_by_value(fn):
+    with pytest.raises(ValueError, match="repeat must be a positive integer, got 0"):
+        fn()
+
+
+def test_bench_trial_refuses_repeats_that_disagree(monkeypatch):
+    # a stand-in for a non-deterministic simulation: the second run captures one ball more
+    reports = iter([{"trials": 1, "captures": 0, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
+                     "camera": {"frames": 300}},
+                    {"trials": 1, "captures": 1, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
+                     "camera": {"frames": 300}}])
+    monkeypatch.setattr("lab.bench.trial.run_scenario", lambda *a, **k: next(reports))
+    with pytest.raises(AssertionError, match="same seed gave different reports"):
+        bench_trial(trials=1, profile=False, repeat=2)
