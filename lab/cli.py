@@ -35,6 +35,7 @@ from ers7.validation import check_output_path
 from lab.bench.bus import bench_bus
 from lab.bench.landing import bench_landing
 from lab.bench.landscape import bench_landscape
+from lab.bench.machine import machine
 from lab.bench.motion import bench_motion
 from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
@@ -390,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landscape)
 
-    add_vision_bench(bench, make_vision_sampler)
+    add_vision_bench(bench, make_vision_sampler, host=machine)
     add_pose_bench(bench, _count, _positive_count)
     add_vision_command(sub)
     add_export_command(sub)

@@ -160,9 +160,10 @@ def format_report(res: dict) -> str:
     return "\n".join(lines)
 
 
-def add_bench_command(bench_subparsers, make_sampler) -> None:
+def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
     """Register ``vision`` under ``ers7 bench``.  ``make_sampler(rng, field_spec_kwargs)`` builds
-    the frame source (the caller imports the simulator; vision does not)."""
+    the frame source (the caller imports the simulator; vision does not); ``host()``, if given,
+    describes the machine for the report's ``machine`` (the CLI's, with its host speed reading)."""
     def count(text: str, lo: int) -> int:
         try:
             v = int(text)
@@ -190,6 +191,8 @@ def add_bench_command(bench_subparsers, make_sampler) -> None:
             return 2
         with make_sampler(np.random.default_rng(a.seed), spec_kw) as sampler:
             res = run_vision_bench(sampler, a.frames, table)
+        if host is not None:
+            res["machine"] = {**res["machine"], **host()}
         print(json.dumps(res, sort_keys=True) if a.json else format_report(res))  # JSON: one line
         return 0
 

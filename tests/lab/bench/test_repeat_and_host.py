@@ -57,3 +57,13 @@ def test_bench_trial_refuses_repeats_that_disagree(monkeypatch):
     monkeypatch.setattr("lab.bench.trial.run_scenario", lambda *a, **k: next(reports))
     with pytest.raises(AssertionError, match="same seed gave different reports"):
         bench_trial(trials=1, profile=False, repeat=2)
+
+
+def test_bench_vision_reports_the_host_reading_too(capsys):
+    import json
+
+    from lab.cli import main
+
+    assert main(["bench", "vision", "--frames", "4", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["machine"]
+    assert m["python_loop_ns"] > 0 and "load_average_1min" in m and m["nproc"] == m["cores"]
