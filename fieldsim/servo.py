@@ -37,11 +37,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import compress
 
 import numpy as np
 
 from ers7 import spec
 from ers7.validation import check_fields
+
+#: bit i of a joint mask's bus field, per joint (:meth:`ServoBank.bits`)
+_BIT_WEIGHTS = tuple(1 << i for i in range(spec.JOINT_COUNT))
 
 try:  # np.clip's own ufunc: the np.clip wrapper costs ~1.7 us a call, four calls a tick
     from numpy._core.umath import clip as _clip
@@ -192,4 +196,8 @@ class ServoBank:
     @staticmethod
     def bits(mask: np.ndarray) -> int:
         """Pack a per-joint boolean mask into the bus's bit field (bit i = joint i)."""
+        if isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (spec.JOINT_COUNT,):
+            # the servos' own masks, twice a frame: the weights of the set bits, summed in plain
+            # Python (a third of packbits' cost on 15 bits)
+            return sum(compress(_BIT_WEIGHTS, mask.tolist()))
         return int.from_bytes(np.packbits(np.asarray(mask, dtype=bool), bitorder="little").tobytes(), "little")

@@ -134,6 +134,7 @@ def _local_bus_class():
             self._can_protocol = CanProtocol.CAN_FD
             self._queue = deque()
             self._arrived = threading.Condition(threading.Lock())
+            self._waiting = 0  # receivers blocked in recv (under _arrived's lock)
             self._open = True
             with _local_lock:
                 self._peers = local_channels.setdefault(channel, [])
@@ -165,7 +166,8 @@ def _local_bus_class():
                 rx.error_state_indicator = msg.error_state_indicator
                 with peer._arrived:
                     peer._queue.append(rx)
-                    peer._arrived.notify()
+                    if peer._waiting:  # Condition.notify costs ~0.7 us; in lockstep nobody waits
+                        peer._arrived.notify()
 
         def recv(self, timeout: float | None = None):
             # the lockstep path: a frame already queued, no filters and receive logging off is
@@ -183,8 +185,12 @@ def _local_bus_class():
             if timeout is not None and timeout <= 0:
                 return None, False
             with self._arrived:
-                if not self._arrived.wait_for(lambda: q or not self._open, timeout):
-                    return None, False
+                self._waiting += 1  # under the lock: a sender appending now sees it and notifies
+                try:
+                    if not self._arrived.wait_for(lambda: q or not self._open, timeout):
+                        return None, False
+                finally:
+                    self._waiting -= 1
             self._check_if_open()
             return q.popleft(), False
 

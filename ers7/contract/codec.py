@@ -16,6 +16,7 @@ every message, and that invalid input raises a :class:`~ers7.errors.CodecError`.
 
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -94,14 +95,23 @@ def _generate_encoder(m: CompiledMessage, seal: bool = False) -> Callable:
     if n:
         lines.append(f"    {''.join(f'v{i}, ' for i in range(n))}= values")
     for i in range(n):
-        env.update({f"lo{i}": m.minimums[i], f"hi{i}": m.maximums[i], f"o{i}": m.offsets[i],
-                    f"s{i}": m.scales[i], f"rlo{i}": m.raw_minimums[i], f"rhi{i}": m.raw_maximums[i]})
+        lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
+        env.update({f"lo{i}": lo, f"hi{i}": hi, f"o{i}": o,
+                    f"s{i}": sc, f"rlo{i}": m.raw_minimums[i], f"rhi{i}": m.raw_maximums[i]})
         lines += [f"    if not (lo{i} <= v{i} <= hi{i}):  # also refuses NaN",
-                  f"        out_of_range({i}, v{i})",
-                  # cantools: round((value - offset) / scale) for integer signals (banker's rounding)
-                  f"    r{i} = round((v{i} - o{i}) / s{i})",
-                  f"    if not (rlo{i} <= r{i} <= rhi{i}):",
-                  f"        out_of_raw({i}, v{i})"]
+                  f"        out_of_range({i}, v{i})"]
+        # cantools: round((value - offset) / scale) for integer signals (banker's rounding); with
+        # scale 1 and offset 0 that is round(value) exactly (for |value| < 2**53, where every
+        # float and int is exact)
+        ident = sc == 1.0 and o == 0.0 and max(abs(lo), abs(hi)) < 2.0 ** 53
+        lines.append(f"    r{i} = round(v{i})" if ident else f"    r{i} = round((v{i} - o{i}) / s{i})")
+        # the raw range check cannot fail when [lo, hi] maps inside the raw range: the mapping
+        # and round are monotone, so it is left out then (every signal of the shipped DBC)
+        fits = (sc > 0 and math.isfinite(lo) and math.isfinite(hi)
+                and round((lo - o) / sc) >= m.raw_minimums[i] and round((hi - o) / sc) <= m.raw_maximums[i])
+        if not fits:
+            lines += [f"    if not (rlo{i} <= r{i} <= rhi{i}):",
+                      f"        out_of_raw({i}, v{i})"]
     if seal:
         # the counter comes from the sender's own count, not from outside: it needs no check
         lines += [f"    b = pack_body({''.join(f'r{i}, ' for i in range(n))}counter)",

@@ -111,3 +111,42 @@ def test_decode_range_check_names_the_signal():
 def test_default_codec_is_built_from_the_shipped_dbc():
     assert {m.name for m in default_codec().messages} == set(MESSAGES)
     assert load_database().get_message_by_name("Sync").frame_id == 0x010
+
+
+def off_grid_values(message):
+    """Any float (and, for integer signals, any int) inside each signal's [min, max]: values the
+    sender computes, not only those on the signal's grid."""
+    fields = {}
+    for s in message.signals:
+        floats = st.floats(s.minimum, s.maximum, allow_nan=False)
+        ints = st.integers(math.ceil(s.minimum), math.floor(s.maximum))
+        fields[s.name] = st.one_of(floats, ints) if s.scale == 1 and s.offset == 0 else floats
+    return st.fixed_dictionaries(fields)
+
+
+@pytest.mark.parametrize("name", MESSAGES)
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_off_grid_values_round_as_cantools_rounds_them(name, data):
+    m = DB.get_message_by_name(name)
+    values = data.draw(off_grid_values(m))
+    assert CODEC.encode(name, values) == m.encode(values, strict=True)
+
+
+_NARROW_DBC = '''VERSION ""
+BU_: A B
+BO_ 256 Narrow: 2 A
+ SG_ wide : 0|8@1+ (1,0) [0|1000] "" B
+ SG_ scaled : 8|8@1- (0.5,0) [-100|100] "" B
+'''
+
+
+def test_a_value_in_range_that_does_not_fit_its_raw_bits_is_refused_by_name():
+    # the shipped DBC never needs the raw check (every [min, max] fits its bits); a DBC whose
+    # range is wider than its bits still gets it
+    codec = FrameCodec(cantools.database.load_string(_NARROW_DBC, database_format="dbc"))
+    assert codec.encode("Narrow", {"wide": 255, "scaled": -64.0}) == bytes([255, 0x80])
+    with pytest.raises(SignalRangeError, match=r"signal wide = 256 does not fit its raw range \[0, 255\]"):
+        codec.encode("Narrow", {"wide": 256, "scaled": 0.0})
+    with pytest.raises(SignalRangeError, match=r"signal scaled = 64.0 does not fit its raw range \[-128, 127\]"):
+        codec.encode("Narrow", {"wide": 0, "scaled": 64.0})

@@ -9,6 +9,7 @@ runs again on ``local``; and a whole seeing scenario gives the same report on bo
 from __future__ import annotations
 
 import threading
+import time
 
 import can
 import pytest
@@ -94,6 +95,25 @@ def test_a_blocked_receiver_wakes_on_send_from_another_thread(url):
         a.send(fd_frame(fid=0x30))
         t.join(5.0)
         assert not t.is_alive() and got and got[0].arbitration_id == 0x30
+
+
+def test_a_receiver_already_waiting_is_woken_at_once(channel_name):
+    # the local bus notifies only receivers that wait: one that is waiting when the frame is
+    # sent must wake then, not at the end of its timeout
+    with open_bus(f"local:{channel_name}") as a, open_bus(f"local:{channel_name}") as b:
+        got = []
+        t = threading.Thread(target=lambda: got.append((b.recv(10.0), time.monotonic())))
+        t.start()
+        deadline = time.monotonic() + 5.0
+        while b._waiting == 0 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert b._waiting == 1, "the receiver never blocked"
+        sent = time.monotonic()
+        a.send(fd_frame(fid=0x31))
+        t.join(10.0)
+        (msg, woke), = got
+        assert msg.arbitration_id == 0x31 and woke - sent < 2.0
+        assert b._waiting == 0
 
 
 def test_filters_are_applied_by_the_base_class(url):

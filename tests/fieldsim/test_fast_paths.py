@@ -49,7 +49,9 @@ def test_servo_bits_equals_the_weighted_sum():
     rng = np.random.default_rng(3)
     for _ in range(500):
         mask = rng.random(15) < rng.random()
-        assert ServoBank.bits(mask) == int(np.dot(mask.astype(np.int64), 1 << np.arange(15)))
+        want = int(np.dot(mask.astype(np.int64), 1 << np.arange(15)))
+        assert ServoBank.bits(mask) == want
+        assert ServoBank.bits(mask.tolist()) == want  # any other mask takes the general path
 
 
 # --- the camera ---------------------------------------------------------------------------------
