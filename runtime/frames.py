@@ -56,7 +56,7 @@ class Sensors:
                    None if flags & 2 else float(near),
                    None if flags & 4 else float(far),
                    (float(ax), float(ay), float(az)),
-                   tuple(bool(sw >> i & 1) for i in range(4)),
+                   (bool(sw & 1), bool(sw & 2), bool(sw & 4), bool(sw & 8)),  # unrolled: a frame a tick
                    bool(sw & 16), bool(sw & 32), float(pct), float(mv))
 
 

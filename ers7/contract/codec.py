@@ -142,9 +142,13 @@ def _generate_decoder(m: CompiledMessage, receive: bool = False) -> Callable:
         lines += ["    if True:" if receive else "    if check_ranges:",
                   f"        {''.join(f'v{i}, ' for i in range(n))}= vals"]
     for i in range(n):
-        env.update({f"lo{i}": m.minimums[i], f"hi{i}": m.maximums[i], f"o{i}": m.offsets[i],
-                    f"s{i}": m.scales[i]})
-        lines += [f"        if not (lo{i} <= v{i} <= hi{i}):", f"            out_of_range({i}, v{i})"]
+        lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
+        env.update({f"lo{i}": lo, f"hi{i}": hi, f"o{i}": o, f"s{i}": sc})
+        # a check that no raw value can fail is left out: r * s + o is monotone in r, so the raw
+        # range's two ends bound every decoded value (22 of the shipped DBC's 70 data signals)
+        ends = sorted((m.raw_minimums[i] * sc + o, m.raw_maximums[i] * sc + o))
+        if not (lo <= ends[0] and ends[1] <= hi):
+            lines += [f"        if not (lo{i} <= v{i} <= hi{i}):", f"            out_of_range({i}, v{i})"]
     lines.append("    return vals")
     exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
     return env["receive" if receive else "decode"]
