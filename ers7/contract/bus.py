@@ -133,7 +133,8 @@ def _local_bus_class():
             self.receive_own_messages = bool(receive_own_messages)
             self._can_protocol = CanProtocol.CAN_FD
             self._queue = deque()
-            self._arrived = threading.Condition(threading.Lock())
+            self._lock = threading.Lock()
+            self._arrived = threading.Condition(self._lock)
             self._waiting = 0  # receivers blocked in recv (under _arrived's lock)
             self._open = True
             with _local_lock:
@@ -164,9 +165,35 @@ def _local_bus_class():
                 rx.is_rx = peer is not self
                 rx.bitrate_switch = msg.bitrate_switch
                 rx.error_state_indicator = msg.error_state_indicator
-                with peer._arrived:
+                with peer._lock:  # the condition's own lock (its Python-level __enter__ skipped)
                     peer._queue.append(rx)
                     if peer._waiting:  # Condition.notify costs ~0.7 us; in lockstep nobody waits
+                        peer._arrived.notify()
+
+        def send_fd(self, arbitration_id: int, data: bytes, timestamp: float) -> None:
+            """``send(fd_frame_maker()(arbitration_id, data, timestamp))`` without building the
+            sender's frame: each receiver's copy is built directly (the endpoints' path when
+            their bus is a plain LocalBus; a wrapper around the bus gets ``send``)."""
+            self._check_if_open()
+            for peer in tuple(self._peers):
+                if peer is self and not self.receive_own_messages:
+                    continue
+                rx = new_message(Message)
+                rx.timestamp = timestamp
+                rx.arbitration_id = arbitration_id
+                rx.is_extended_id = False
+                rx.is_remote_frame = False
+                rx.is_error_frame = False
+                rx.channel = self.channel_id
+                rx.data = bytearray(data)
+                rx.dlc = len(rx.data)
+                rx.is_fd = True
+                rx.is_rx = peer is not self
+                rx.bitrate_switch = False
+                rx.error_state_indicator = False
+                with peer._lock:
+                    peer._queue.append(rx)
+                    if peer._waiting:
                         peer._arrived.notify()
 
         def recv(self, timeout: float | None = None):
@@ -207,6 +234,11 @@ def _local_bus_class():
                     del local_channels[self.channel_id]
 
     return LocalBus
+
+
+def local_bus_class():
+    """The :class:`LocalBus` class (built on first use: importing this module loads no python-can)."""
+    return _local_bus_class()
 
 
 def __getattr__(name: str):

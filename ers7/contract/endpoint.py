@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 
 from ers7.contract import default_codec
-from ers7.contract.bus import fd_frame_maker
+from ers7.contract.bus import fd_frame_maker, local_bus_class
 
 _U16_MAX = 65535
 _U32_MAX = 2**32 - 1
@@ -55,6 +55,8 @@ class Endpoint:
         self.codec = default_codec()
         self._can = can
         self._frame = fd_frame_maker()
+        # a plain in-process local bus takes the frame's fields without a sender's copy
+        self._direct = type(bus) is local_bus_class()
         self._log = log
         self._who = who
         self.heartbeats = 0  # the heartbeat's sequence number: heartbeats sent so far
@@ -67,9 +69,11 @@ class Endpoint:
         fid = m.frame_id
         counter = self.counters.get(fid, 0)
         self.counters[fid] = (counter + 1) & 0xFFFF
-        msg = self._frame(fid, m.sealer(values, counter), t_s)
         try:
-            self.bus.send(msg)
+            if self._direct:
+                self.bus.send_fd(fid, m.sealer(values, counter), t_s)
+            else:
+                self.bus.send(self._frame(fid, m.sealer(values, counter), t_s))
         except self._can.CanError as e:
             self.stats.tx_errors += 1
             self._log.warning("%s: send of %s failed: %s", self._who, m.name, e)

@@ -211,3 +211,46 @@ def test_a_received_copy_has_every_field_virtual_gives(channel_name, remote):
             m = b.recv(1.0)
             got[kind] = {s: getattr(m, s) for s in can.Message.__slots__ if s not in ("__weakref__", "channel")}
     assert got["local"] == got["virtual"]
+
+
+@pytest.mark.parametrize("own", [False, True])
+def test_send_fd_delivers_what_send_of_the_fast_frame_delivers(channel_name, own):
+    import can
+
+    from ers7.contract.bus import fd_frame_maker
+
+    slots = [s for s in can.Message.__slots__ if s != "__weakref__"]
+    got = {}
+    for how in ("send", "send_fd"):
+        with open_bus(f"local:{channel_name}", receive_own_messages=own) as a, \
+                open_bus(f"local:{channel_name}") as b:
+            for data in (b"", b"\x01\x02", bytes(range(64))):
+                if how == "send":
+                    a.send(fd_frame_maker()(0x42, data, 3.5))
+                else:
+                    a.send_fd(0x42, data, 3.5)
+            mine = [a.recv(0.0) for _ in range(3)] if own else [a.recv(0.0)]
+            theirs = [b.recv(0.0) for _ in range(3)]
+            assert b.recv(0.0) is None and (a.recv(0.0) is None)
+            got[how] = [[getattr(m, s) for s in slots] if m is not None else None for m in mine + theirs]
+    assert got["send"] == got["send_fd"]
+
+
+def test_an_endpoint_sends_directly_only_on_a_plain_local_bus(channel_name):
+    import logging
+    from types import SimpleNamespace
+
+    from ers7.contract.endpoint import Endpoint
+    from fieldsim.faults import FaultyBus
+
+    import numpy as np
+
+    from fieldsim.faults import BusFaults
+
+    with open_bus(f"local:{channel_name}") as a:
+        assert Endpoint(a, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
+        # a wrapper (faults here; a recorder alike) sees every frame through its own send
+        wrapped = FaultyBus(a, BusFaults(), np.random.default_rng(0))
+        assert not Endpoint(wrapped, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
+    with open_bus(f"virtual:{channel_name}") as v:
+        assert not Endpoint(v, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
