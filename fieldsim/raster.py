@@ -77,6 +77,10 @@ def _clip_near(pts):
     return out
 
 
+#: floor plans by (field spec, lines, circles): see :class:`Rasteriser`
+_FLOOR_PLANS: dict = {}
+
+
 class Rasteriser:
     """Draws object-id images of a field's scene (see the module docstring).
 
@@ -151,7 +155,15 @@ class Rasteriser:
         self._view_planes = np.array([[-sh, -sh, -sv, -sv, -1.0], [ch, -ch, 0.0, 0.0, 0.0],
                                       [0.0, 0.0, cv, -cv, 0.0]])
         self._view_bounds = np.array([0.0, 0.0, 0.0, 0.0, -NEAR_MM])
-        self._floor_plan = self._build_floor_plan()
+        # the plan depends on the field alone: built once per process for each field (~75 ms,
+        # paid by every run a learning robot makes otherwise), shared read-only
+        key = (self._s, self.geometry.lines, self.geometry.circles)
+        plan = _FLOOR_PLANS.get(key)
+        if plan is None:
+            plan = self._build_floor_plan()
+            plan.flags.writeable = False
+            _FLOOR_PLANS[key] = plan
+        self._floor_plan = plan
         # floor point (X, Y, 1) in mm -> floor-plan cell (column, row, 1)
         cell = FLOOR_CELL_MM
         self._plan_from_floor = np.array([[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],

@@ -188,3 +188,17 @@ def test_the_palette_word_lookup_equals_a_lookup_per_channel(renderer):
         want = cv2.add(want, r._noise_pos[off:off + n].reshape(r.H, r.W, 3))
         want = cv2.subtract(want, r._noise_neg[off:off + n].reshape(r.H, r.W, 3))
         assert np.array_equal(got.yuv, want)
+
+
+def test_the_floor_plan_is_built_once_per_field_and_equals_a_fresh_build():
+    from fieldsim.camera import CameraRenderer
+    from fieldsim.field import FieldGeometry, FieldSpec
+
+    a, b = CameraRenderer(), CameraRenderer()
+    assert a.raster._floor_plan is b.raster._floor_plan
+    assert np.array_equal(a.raster._floor_plan, a.raster._build_floor_plan())
+    with pytest.raises(ValueError):  # shared: nobody may draw on it
+        a.raster._floor_plan[0, 0] = 0
+    small = CameraRenderer(FieldGeometry.build(FieldSpec(length_mm=3600.0, width_mm=2400.0)))
+    assert small.raster._floor_plan.shape != a.raster._floor_plan.shape
+    assert np.array_equal(small.raster._floor_plan, small.raster._build_floor_plan())
