@@ -97,6 +97,7 @@ class ServoBank:
         self.clamped_commands = 0  # commands (per joint) clamped since start
         self._block_lo = np.full(spec.JOINT_COUNT, -np.inf)
         self._block_hi = np.full(spec.JOINT_COUNT, np.inf)
+        self._blocking = False  # no finite block: the step's block clip would change nothing
         self._track_rad = np.zeros(spec.JOINT_COUNT)
         self._w0 = [float(v) for v in self.max_speed_rad_s]
         # this step's top speeds per joint, towards larger and towards smaller angles
@@ -120,12 +121,18 @@ class ServoBank:
     def block(self, joint: int, lo_rad: float = -np.inf, hi_rad: float = np.inf) -> None:
         """Stop a joint from moving outside [lo, hi] until :meth:`unblock` (a contact)."""
         self._block_lo[joint], self._block_hi[joint] = lo_rad, hi_rad
+        self._blocking = self._any_block()
 
     def unblock(self, joint: int | None = None) -> None:
         if joint is None:
             self._block_lo[:], self._block_hi[:] = -np.inf, np.inf
         else:
             self._block_lo[joint], self._block_hi[joint] = -np.inf, np.inf
+        self._blocking = self._any_block()
+
+    def _any_block(self) -> bool:
+        """Whether any joint has a finite block (only then does :meth:`step` clip to the blocks)."""
+        return bool((self._block_lo > -np.inf).any() or (self._block_hi < np.inf).any())
 
     def set_load(self, torque_nm, supply_mv: float | None = None) -> None:
         """Set the external load on each joint and optionally the supply voltage (mV).
@@ -182,8 +189,12 @@ class ServoBank:
         hi = self.speed_up_rad_s * dt_s
         move = _clip(want, lo, hi)
         new = self.angle_rad + move
-        blocked = _clip(new, self._block_lo, self._block_hi)
-        self.saturated = (move != want) | (blocked != new)
+        if self._blocking:
+            blocked = _clip(new, self._block_lo, self._block_hi)
+            self.saturated = (move != want) | (blocked != new)
+        else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
+            blocked = new
+            self.saturated = move != want
         self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
         self.angle_rad = blocked
 

@@ -202,3 +202,29 @@ def test_the_floor_plan_is_built_once_per_field_and_equals_a_fresh_build():
     small = CameraRenderer(FieldGeometry.build(FieldSpec(length_mm=3600.0, width_mm=2400.0)))
     assert small.raster._floor_plan.shape != a.raster._floor_plan.shape
     assert np.array_equal(small.raster._floor_plan, small.raster._build_floor_plan())
+
+
+def test_an_unblocked_servo_step_equals_the_step_that_clips_to_the_blocks():
+    from ers7 import spec
+    from fieldsim.servo import ServoBank
+
+    rng = np.random.default_rng(11)
+    fast, plain = ServoBank(np.random.default_rng(1)), ServoBank(np.random.default_rng(1))
+    plain._any_block = lambda: True  # always takes the clipping path
+    plain._blocking = True
+    j = spec.joint_index("neck_tilt1")
+    for k in range(600):
+        cmd = rng.uniform(spec.JOINT_MIN_RAD, spec.JOINT_MAX_RAD) * rng.uniform(0.0, 1.2)
+        loads = rng.normal(0.0, 0.4, 12).tolist()
+        for b in (fast, plain):
+            if k % 100 == 30:
+                b.block(j, lo_rad=-0.2)
+            if k % 100 == 70:
+                b.unblock(j if k % 200 else None)
+            b.command(cmd)
+            b.set_load(loads)
+            b.step(spec.TICK_S)
+        assert np.array_equal(fast.angle_rad, plain.angle_rad)
+        assert np.array_equal(fast.saturated, plain.saturated)
+        assert np.array_equal(fast.velocity_rad_s, plain.velocity_rad_s)
+    assert not fast._blocking  # the last call unblocked every joint
