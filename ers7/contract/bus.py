@@ -106,6 +106,7 @@ def _local_bus_class():
         return _CAN_LOG.isEnabledFor(BusABC.RECV_LOGGING_LEVEL)
 
     new_message, Message = can.Message.__new__, can.Message
+    make_fd_frame = fd_frame_maker()
 
     class LocalBus(BusABC):
         """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
@@ -165,36 +166,27 @@ def _local_bus_class():
                 rx.is_rx = peer is not self
                 rx.bitrate_switch = msg.bitrate_switch
                 rx.error_state_indicator = msg.error_state_indicator
-                with peer._lock:  # the condition's own lock (its Python-level __enter__ skipped)
-                    peer._queue.append(rx)
-                    if peer._waiting:  # Condition.notify costs ~0.7 us; in lockstep nobody waits
-                        peer._arrived.notify()
+                peer._enqueue(rx)
 
         def send_fd(self, arbitration_id: int, data: bytes, timestamp: float) -> None:
             """``send(fd_frame_maker()(arbitration_id, data, timestamp))`` without building the
-            sender's frame: each receiver's copy is built directly (the endpoints' path when
-            their bus is a plain LocalBus; a wrapper around the bus gets ``send``)."""
+            sender's frame: each receiver's copy is that frame, made for it (the endpoints' path
+            when their bus is a plain LocalBus; a wrapper around the bus gets ``send``)."""
             self._check_if_open()
             for peer in tuple(self._peers):
                 if peer is self and not self.receive_own_messages:
                     continue
-                rx = new_message(Message)
-                rx.timestamp = timestamp
-                rx.arbitration_id = arbitration_id
-                rx.is_extended_id = False
-                rx.is_remote_frame = False
-                rx.is_error_frame = False
+                rx = make_fd_frame(arbitration_id, data, timestamp)
                 rx.channel = self.channel_id
-                rx.data = bytearray(data)
-                rx.dlc = len(rx.data)
-                rx.is_fd = True
                 rx.is_rx = peer is not self
-                rx.bitrate_switch = False
-                rx.error_state_indicator = False
-                with peer._lock:
-                    peer._queue.append(rx)
-                    if peer._waiting:
-                        peer._arrived.notify()
+                peer._enqueue(rx)
+
+        def _enqueue(self, rx) -> None:
+            """Queue a received frame, waking a receiver only if one is blocked in ``recv``."""
+            with self._lock:  # the condition's own lock (its Python-level __enter__ skipped)
+                self._queue.append(rx)
+                if self._waiting:  # Condition.notify costs ~0.7 us; in lockstep nobody waits
+                    self._arrived.notify()
 
         def recv(self, timeout: float | None = None):
             # the lockstep path: a frame already queued, no filters and receive logging off is
