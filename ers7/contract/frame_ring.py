@@ -8,15 +8,16 @@ the slot out and checks it.  The same object and the same path serve in process 
 hold one :class:`FrameRing`) and across processes (the reader attaches by name).
 
 Slot header (little endian): ``begin_seq u64 | seq u64 | size u32 | pad u32 | capture_time_us
-u64 | crc32 u32 | pad u32 | end_seq u64 | pad``.  A *seqlock*: the writer first sets ``begin_seq``
-to :data:`WRITING`, writes payload and fields, then ``end_seq`` and finally ``begin_seq`` to the
-frame's seq.  The reader reads ``begin_seq``, copies payload and fields, re-reads both seqs and
-checks the CRC; a frame is used only when ``begin == end == announced seq``, the size is the
-ring's and the CRC matches.  Anything else is dropped and counted by reason (:class:`RingStats`):
-``torn`` (written while read), ``stale`` (the slot already holds a newer frame: the reader fell
-behind), ``bad_seq`` (the slot holds another frame), ``bad_size``, ``bad_checksum``,
-``bad_slot`` (the announced slot does not match seq), and ``missed`` (announced sequence numbers
-skipped).  x86 keeps stores in order, and the CRC catches what the seqlock alone could miss.
+u64 | crc32 u32 | pad u32 | end_seq u64 | pad``, ``crc32`` being zlib's CRC-32 of the payload.
+A *seqlock*: the writer first sets ``begin_seq`` to :data:`WRITING`, writes payload and fields,
+then ``end_seq`` and finally ``begin_seq`` to the frame's seq.  The reader reads ``begin_seq``,
+copies payload and fields, re-reads both seqs and checks the CRC; a frame is used only when
+``begin == end == announced seq``, the size is the ring's and the CRC matches.  Anything else is
+dropped and counted by reason (:class:`RingStats`): ``torn`` (written while read), ``stale``
+(the slot already holds a newer frame: the reader fell behind), ``bad_seq`` (the slot holds
+another frame), ``bad_size``, ``bad_checksum``, ``bad_slot`` (the announced slot does not match
+seq), and ``missed`` (announced sequence numbers skipped).  x86 keeps stores in order, and the
+CRC catches what the seqlock alone could miss.
 
 **Owner.** The ring header names the process that created it (pid and, on Linux, its start
 time, so a reused pid is not mistaken for it).  :meth:`FrameRing.attach` refuses a block that
@@ -35,13 +36,17 @@ from __future__ import annotations
 
 import os
 import struct
-import zlib
 from dataclasses import dataclass, field
 from multiprocessing import shared_memory
 
 import numpy as np
 
 from ers7.errors import ConfigError, Ers7Error
+
+try:  # ISA-L's CRC-32 (carry-less multiply): zlib's checksum, the same value, ~12x faster a frame
+    from isal.isal_zlib import crc32
+except ImportError:  # pragma: no cover -- isal is a dependency; where it has no wheel, zlib's
+    from zlib import crc32
 
 MAGIC = b"ERS7RING"
 VERSION = 2
@@ -300,7 +305,7 @@ class FrameRing:
         struct.pack_into("<Q", buf, o, WRITING)
         data = np.ascontiguousarray(image).reshape(-1)
         self._payload(slot)[:] = data.data
-        crc = zlib.crc32(data.data) if self.checksum else 0
+        crc = crc32(data.data) if self.checksum else 0
         _SLOT_HEAD.pack_into(buf, o, WRITING, seq, self.payload_bytes, 0, int(capture_time_us),
                              crc, 0, seq)
         struct.pack_into("<Q", buf, o, seq)
@@ -353,7 +358,7 @@ class FrameRing:
         if size != self.payload_bytes:
             st.drop("bad_size")
             return None
-        if self.checksum and crc != zlib.crc32(out.data):
+        if self.checksum and crc != crc32(out.data):
             st.drop("bad_checksum")
             return None
         if capture_time_us is not None and int(capture_time_us) != t_us:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import struct
 import subprocess
 import sys
+import zlib
 
 import numpy as np
 import pytest
@@ -33,6 +34,15 @@ def test_round_trip_keeps_image_and_time(ring):
     assert (f.seq, f.slot, f.capture_time_us) == (1, 1, 4000)
     assert np.array_equal(f.image, _img(9))
     assert ring.stats.read == 1 and ring.stats.dropped_total == 0
+
+
+def test_slot_crc_is_zlibs_crc32_of_the_payload(ring):
+    # the header's CRC is zlib's, whichever library computes it (ISA-L's when installed)
+    img = np.random.default_rng(3).integers(0, 256, SHAPE, dtype=np.uint8)
+    seq, slot = ring.write(img, 0)
+    crc = struct.unpack_from("<I", ring._shm.buf, 64 + slot * ring.slot_bytes + 32)[0]
+    assert crc == zlib.crc32(img.tobytes())
+    assert ring.read(seq, slot) is not None
 
 
 def test_half_written_slot_is_dropped_as_torn(ring):
