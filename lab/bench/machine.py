@@ -52,3 +52,12 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "machine": platform.machine(), "load_average_1min": load,
             "python_loop_ns": python_loop_ns()}
+
+
+def compiled_kernels() -> dict:
+    """The compiled kernels' first calls in this process, each ``{"first_call_s", "cached"}``
+    (compiling takes ~8 s once a machine; loading the cache ~0.4 s a process).  Called before a
+    timed run, it keeps the compile out of the timing."""
+    from fieldsim import body_kernel  # noqa: PLC0415 -- only the benchmarks that step a body need it
+
+    return {"body_step": body_kernel.warm()}

@@ -11,7 +11,7 @@ from ers7.contract.bus import open_bus
 from fieldsim.field_world import FieldWorld
 from fieldsim.node import VirtualERS7
 from fieldsim.servo import ServoBank
-from lab.bench.machine import machine
+from lab.bench.machine import compiled_kernels, machine
 from lab.progress import bar
 from lab.run import lockstep_buffer
 from runtime.link import Link
@@ -26,7 +26,7 @@ def bench_motion(ticks: int = 3000) -> dict:
     dominates.  The robot trots the Fig 7 initial gait across the open field.
     """
     gait = GaitParams.kohl_stone_initial()
-    out = {"ticks": ticks, "machine": machine(), "target_us_per_tick": 100.0}
+    out = {"ticks": ticks, "machine": machine(), "kernels": compiled_kernels(), "target_us_per_tick": 100.0}
 
     def fresh_world():
         w = FieldWorld()

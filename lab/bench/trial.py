@@ -8,7 +8,7 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from lab.bench.machine import machine
+from lab.bench.machine import compiled_kernels, machine
 from lab.paths import SCENARIOS_DIR
 from lab.progress import on_terminal
 from lab.run import run_scenario
@@ -42,6 +42,7 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
     """
     if not (isinstance(repeat, int) and repeat >= 1):
         raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
+    kernels = compiled_kernels()  # before the timed runs: a first compile takes seconds
     src = SCENARIOS_DIR / "acquire.toml"
     text = src.read_text().replace("trials = 12", f"trials = {int(trials)}")
     with tempfile.TemporaryDirectory() as d:
@@ -54,7 +55,7 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
         r = max(runs, key=lambda x: x["realtime_factor"])
         out = {"bus": bus_url, "trials": r["trials"], "captures": r["captures"], "robot_time_s": r["robot_time_s"],
                "wall_time_s": r["wall_time_s"], "realtime_factor": r["realtime_factor"], "target_realtime_factor": 30,
-               "camera_frames": r["camera"]["frames"], "machine": machine()}
+               "camera_frames": r["camera"]["frames"], "machine": machine(), "kernels": kernels}
         if repeat > 1:
             factors = [x["realtime_factor"] for x in runs]
             out["realtime_factor_runs"] = factors

@@ -1,0 +1,591 @@
+"""The body model's physics step, compiled: :class:`fieldsim.body.BodyModel`'s arithmetic.
+
+One call per physics step (8 ms) runs the whole of :meth:`BodyModel.step` -- the leg forward
+kinematics, attitude, support, vertical motion, stance-foot locomotion, traction, balance and
+falls, accelerometer and joint loads -- on a float64 state vector, where the interpreted model
+spent ~30-40 us a step in Python's per-operation cost.  ``fieldsim/body.py`` holds the model's
+description and its modelling assumptions; this module holds its arithmetic only.
+
+Bit for bit the interpreted model (issue 10: compiled kernels must leave reports unchanged):
+
+* every expression keeps the interpreted model's operations in the same order (numba compiles
+  the same Python expressions; without ``fastmath`` LLVM neither reassociates nor fuses a
+  multiply and an add);
+* ``sin``, ``cos``, ``atan2``, ``exp`` and ``sqrt`` are the C library's, as CPython's ``math``
+  calls them (Intel SVML is switched off below, so no loop is vectorised onto other maths);
+* ``x ** 2`` is CPython's: the C library's ``pow(|x|, 2.0)``, which is not ``x * x`` (they
+  differ in ~0.1 % of doubles on glibc).  The exponent is read from the constants vector at run
+  time, so LLVM cannot rewrite ``pow(x, 2.0)`` into ``x * x``;
+* ``math.hypot`` is CPython's own algorithm (``vector_norm`` in ``Modules/mathmodule.c``,
+  3.10+: scaling by a power of two, exact squares and a differential correction), not the C
+  library's ``hypot``; the squares' exact low parts come from Dekker's split, which equals
+  CPython's ``fma`` for every product that does not underflow (scaled coordinates below 1 and
+  above ~1e-146, far outside any distance in mm here);
+* Python's ``sum`` adds left to right from 0, ``min`` keeps the first smallest, ``sorted`` is
+  stable: the loops here do the same.
+
+``tests/fieldsim/test_body_kernel.py`` checks the compiled kernel against the same functions
+run by the interpreter (``py_func``), and ``hypot``/``pow`` against CPython's on random values;
+``benchmarks/RESULTS.md`` records the scenario fingerprints before and after.
+
+The first call compiles (a few seconds) and caches the machine code beside this file
+(``__pycache__``); later processes load it (:func:`warm` reports which, and how long).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+# before numba is imported: SVML's vector maths would differ from the C library's in the last bit
+os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")
+import numba  # noqa: E402 -- after the environment it reads at import
+
+from ers7 import kinematics, spec  # noqa: E402
+
+from . import ers7_shape as shape  # noqa: E402
+
+if numba.config.USING_SVML:  # pragma: no cover -- only if numba was imported before us with SVML on
+    raise ImportError("fieldsim.body_kernel needs numba without Intel SVML "
+                      "(set NUMBA_DISABLE_INTEL_SVML=1 before importing numba)")
+
+# --- layouts ------------------------------------------------------------------------------------
+# state vector
+A, B, SETTLED, HEIGHT, VZ, VX, VY, WZ, UNSTABLE, FALLEN, FALLEN_S, FALL_SIDE, FALLS = range(13)
+PREV = 13        # per foot i: 13 + 3 i = in contact last step (1.0), then its horizontal x, y
+BASIS = 25       # up, heading, left: 9 floats
+N_STATE = 34
+# parameters (BodyParams, in this order)
+PARAM_NAMES = ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", "single_foot_traction",
+               "stability_margin_mm", "fall_after_s", "max_tilt_rad", "get_up_after_s", "air_damping_per_s")
+# constants: per leg (hip x, hip y, x sign, y sign, pad forward, pad down) 24 floats, then upper
+# leg, gravity mm/s^2, gravity m/s^2, weight N, COM x, y, z, torso half width, and 2.0 (the
+# exponent of x ** 2, unknown to the compiler)
+N_CONST = 33
+# output vector: feet 0-11, contacts 12-15, height 16, pitch 17, roll 18, vx 19, vy 20, yaw
+# rate 21, accelerometer 22-24, airborne 25, fallen 26, COM outside 27, joint loads 28-39
+N_OUT = 40
+OUT_LOADS = 28
+
+
+def constants() -> np.ndarray:
+    """The ERS-7's geometry and gravity as the kernel reads them (passed in, never frozen into
+    the cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
+    legs = [v for leg in kinematics._FK_LEGS for v in leg]
+    c = legs + [spec.UPPER_LEG_MM, spec.GRAVITY_MM_S2, spec.GRAVITY_M_S2,
+                spec.BODY_MASS_KG * spec.GRAVITY_M_S2, *shape.COM_BODY_MM, shape.TORSO_HALF_WIDTH_MM, 2.0]
+    assert len(c) == N_CONST
+    return np.array(c, dtype=np.float64)
+
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+# --- CPython's float maths ----------------------------------------------------------------------
+@_jit
+def py_square(x, two):
+    """CPython's ``x ** 2`` for a finite float (``float_pow``: the C library's ``pow`` of |x|);
+    ``two`` is 2.0, passed in at run time."""
+    return math.pow(abs(x), two)
+
+
+@_jit
+def _two_prod(x, y):
+    """x * y and its exact rounding error (Dekker's split; exact barring underflow)."""
+    z = x * y
+    c = 134217729.0  # 2**27 + 1
+    t = c * x
+    xh = t - (t - x)
+    xl = x - xh
+    t = c * y
+    yh = t - (t - y)
+    yl = y - yh
+    zz = ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
+    return z, zz
+
+
+@_jit
+def py_hypot(x, y):
+    """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates)."""
+    ax, ay = abs(x), abs(y)
+    if math.isnan(x) or math.isnan(y):
+        if math.isinf(x) or math.isinf(y):
+            return math.inf
+        return math.nan
+    mx = ax if ax > ay else ay
+    if math.isinf(mx):
+        return mx
+    if mx == 0.0:
+        return mx
+    _, max_e = math.frexp(mx)
+    if max_e < -1023:  # pragma: no cover -- subnormal coordinates
+        return 2.2250738585072014e-308 * py_hypot(x / 2.2250738585072014e-308, y / 2.2250738585072014e-308)
+    scale = math.ldexp(1.0, -max_e)
+    csum = 1.0
+    frac1 = 0.0
+    frac2 = 0.0
+    for v in (ax, ay):
+        v *= scale
+        hi, lo = _two_prod(v, v)
+        s = csum + hi            # dl_fast_sum(csum, hi)
+        s_lo = hi - (s - csum)
+        csum = s
+        frac1 += lo
+        frac2 += s_lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _two_prod(-h, h)
+    s = csum + hi
+    s_lo = hi - (s - csum)
+    csum = s
+    frac1 += lo
+    frac2 += s_lo
+    v = csum - 1.0 + (frac1 + frac2)
+    h += v / (2.0 * h)
+    return h / scale
+
+
+# --- pieces of the step (BodyModel's methods of the same names) ---------------------------------
+@_jit
+def _basis(st, a, b):
+    k = 1.0 / math.sqrt(1.0 + a * a + b * b)
+    nx, ny, nz = -a * k, -b * k, k
+    hx, hy, hz = 1.0 - nx * nx, -nx * ny, -nx * nz
+    m = 1.0 / math.sqrt(hx * hx + hy * hy + hz * hz)
+    hx, hy, hz = hx * m, hy * m, hz * m
+    lx, ly, lz = ny * hz - nz * hy, nz * hx - nx * hz, nx * hy - ny * hx
+    st[BASIS], st[BASIS + 1], st[BASIS + 2] = nx, ny, nz
+    st[BASIS + 3], st[BASIS + 4], st[BASIS + 5] = hx, hy, hz
+    st[BASIS + 6], st[BASIS + 7], st[BASIS + 8] = lx, ly, lz
+
+
+@_jit
+def _feet(q, cst, feet):
+    """kinematics.foot_positions_list into feet (4, 3); False for a non-finite angle."""
+    for i in range(12):
+        if not math.isfinite(q[i]):
+            return False
+    upper = cst[24]
+    for i in range(4):
+        hx, hy, sx, sy, pf, pd = cst[6 * i], cst[6 * i + 1], cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
+        r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+        th = r + k
+        ct, st = math.cos(th), math.sin(th)
+        u = upper * math.sin(r) + pf * ct + pd * st
+        z = -upper * math.cos(r) + pf * st - pd * ct
+        feet[i, 0] = hx + sx * u
+        feet[i, 1] = hy + sy * (-z * math.sin(ab))
+        feet[i, 2] = z * math.cos(ab)
+    return True
+
+
+@_jit
+def _plane_slopes(feet, idx, n, two):
+    """kinematics.plane_slopes of feet[idx[:n]]: (ok, a, b)."""
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for j in range(n):
+        sx += feet[idx[j], 0]
+    for j in range(n):
+        sy += feet[idx[j], 1]
+    for j in range(n):
+        sz += feet[idx[j], 2]
+    sx, sy, sz = sx / n, sy / n, sz / n
+    xx = xy = yy = xz = yz = 0.0
+    for j in range(n):
+        x, y, z = feet[idx[j], 0], feet[idx[j], 1], feet[idx[j], 2]
+        dx, dy, dz = x - sx, y - sy, z - sz
+        xx += dx * dx
+        xy += dx * dy
+        yy += dy * dy
+        xz += dx * dz
+        yz += dy * dz
+    det = xx * yy - xy * xy
+    if not det > 1e-9 * py_square(xx + yy, two):
+        return False, 0.0, 0.0
+    return True, (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
+
+
+@_jit
+def _plane3(feet, i, j, k):
+    """body._plane3 of feet i, j, k: (ok, a, b)."""
+    ux, uy, uz = feet[j, 0] - feet[i, 0], feet[j, 1] - feet[i, 1], feet[j, 2] - feet[i, 2]
+    vx, vy, vz = feet[k, 0] - feet[i, 0], feet[k, 1] - feet[i, 1], feet[k, 2] - feet[i, 2]
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
+        return False, 0.0, 0.0
+    return True, -nx / nz, -ny / nz
+
+
+@_jit
+def _outside_distance(px, py, poly, n):
+    """body._outside_distance of point (px, py) and the convex polygon poly[:n] (n, 2)."""
+    if n == 0:
+        return math.inf
+    if n == 1:
+        return py_hypot(px - poly[0, 0], py - poly[0, 1])
+    n_edges = 1 if n == 2 else n
+    if n >= 3:
+        area = 0.0
+        for e in range(n):
+            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            area += ax * by - bx * ay
+        sign = 1.0 if area >= 0 else -1.0
+        inside = True
+        for e in range(n):
+            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            if not sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0:
+                inside = False
+                break
+        if inside:
+            return 0.0
+    best = math.inf
+    for e in range(n_edges):
+        ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+        ex, ey = bx - ax, by - ay
+        L2 = ex * ex + ey * ey
+        if L2 == 0:
+            t = 0.0
+        else:
+            t = ((px - ax) * ex + (py - ay) * ey) / L2
+            t = t if t < 1.0 else 1.0  # min(1.0, t)
+            t = t if t > 0.0 else 0.0  # max(0.0, t)
+        d = py_hypot(px - ax - t * ex, py - ay - t * ey)
+        if d < best:
+            best = d
+    return best
+
+
+@_jit
+def _gaps(feet, a, b, gaps):
+    """Each foot's gap above the plane, and the smallest (min: the first smallest)."""
+    c = 0.0
+    for i in range(4):
+        g = feet[i, 2] - a * feet[i, 0] - b * feet[i, 1]
+        gaps[i] = g
+        if i == 0 or g < c:
+            c = g
+    return c
+
+
+@_jit
+def _attitude(st, pp, cst, feet, gaps):
+    """BodyModel._attitude (with _attitude_feet and _fit_attitude): fits st[A], st[B]; returns c."""
+    c = _gaps(feet, st[A], st[B], gaps)
+    cand = np.empty(4, dtype=np.int64)
+    n = 0
+    for i in range(4):
+        if gaps[i] - c <= pp[1]:
+            cand[n] = i
+            n += 1
+    if n < 3:
+        order = np.empty(4, dtype=np.int64)  # stable sort of range(4) by gap (insertion)
+        for i in range(4):
+            j = i
+            while j > 0 and gaps[order[j - 1]] > gaps[i]:
+                order[j] = order[j - 1]
+                j -= 1
+            order[j] = i
+        if n == 1:
+            cand[0], cand[1] = order[0], order[1]
+            n = 2
+        if n == 2:
+            seg = np.empty((2, 2))
+            seg[0, 0], seg[0, 1] = feet[cand[0], 0], feet[cand[0], 1]
+            seg[1, 0], seg[1, 1] = feet[cand[1], 0], feet[cand[1], 1]
+            if _outside_distance(cst[28], cst[29], seg, 2) > pp[5]:
+                cand[0], cand[1], cand[2] = order[0], order[1], order[2]
+                n = 3
+    if n >= 2:
+        if n >= 3:
+            if n == 3:
+                ok, a, b = _plane3(feet, cand[0], cand[1], cand[2])
+            else:
+                ok, a, b = _plane_slopes(feet, cand, n, cst[32])
+            if ok:
+                st[A], st[B] = a, b
+        else:
+            i, j = cand[0], cand[1]
+            x1, y1, z1 = feet[i, 0], feet[i, 1], feet[i, 2]
+            x2, y2, z2 = feet[j, 0], feet[j, 1], feet[j, 2]
+            dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
+            d2 = dx * dx + dy * dy
+            if d2 > 900.0:  # feet closer than 30 mm say nothing about attitude
+                lam = (dz - (st[A] * dx + st[B] * dy)) / d2
+                st[A] += lam * dx
+                st[B] += lam * dy
+        c = _gaps(feet, st[A], st[B], gaps)
+    return c
+
+
+@_jit
+def _rigid_fit(cur, prev, n):
+    """BodyModel._rigid_fit of n (x, y) rows: (dx, dy, dtheta, rms residual)."""
+    cxc = 0.0
+    cyc = 0.0
+    cxp = 0.0
+    cyp = 0.0
+    for j in range(n):
+        cxc += cur[j, 0]
+    for j in range(n):
+        cyc += cur[j, 1]
+    for j in range(n):
+        cxp += prev[j, 0]
+    for j in range(n):
+        cyp += prev[j, 1]
+    cxc, cyc, cxp, cyp = cxc / n, cyc / n, cxp / n, cyp / n
+    if n == 1:
+        return cxp - cxc, cyp - cyc, 0.0, 0.0
+    s_dot = s_cross = 0.0
+    for j in range(n):
+        ux, uy, vx, vy = cur[j, 0] - cxc, cur[j, 1] - cyc, prev[j, 0] - cxp, prev[j, 1] - cyp
+        s_dot += ux * vx + uy * vy
+        s_cross += ux * vy - uy * vx
+    th = math.atan2(s_cross, s_dot)
+    cth, sth = math.cos(th), math.sin(th)
+    dx = cxp - (cth * cxc - sth * cyc)
+    dy = cyp - (sth * cxc + cth * cyc)
+    r2 = 0.0
+    for j in range(n):
+        ux, uy, vx, vy = cur[j, 0], cur[j, 1], prev[j, 0], prev[j, 1]
+        ex = cth * ux - sth * uy + dx - vx
+        ey = sth * ux + cth * uy + dy - vy
+        r2 += ex * ex + ey * ey
+    return dx, dy, th, math.sqrt(r2 / n)
+
+
+@_jit
+def _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu):
+    """BodyModel._planar_velocity (with _friction_cap): (vx, vy, yaw rate)."""
+    vx0, vy0, wz0 = st[VX], st[VY], st[WZ]
+    cur = np.empty((4, 2))
+    prev = np.empty((4, 2))
+    n = 0
+    for i in range(4):
+        if contacts[i] and st[PREV + 3 * i] != 0.0:
+            cur[n, 0], cur[n, 1] = horiz[i, 0], horiz[i, 1]
+            prev[n, 0], prev[n, 1] = st[PREV + 3 * i + 1], st[PREV + 3 * i + 2]
+            n += 1
+    if airborne or n == 0:
+        damp = math.exp(-pp[9] * dt_s)
+        return vx0 * damp, vy0 * damp, wz0 * damp
+    dx, dy, dth, resid = _rigid_fit(cur, prev, n)
+    if n == 1:
+        traction = pp[4]
+        dth = 0.0
+    else:
+        traction = 1.0 / (1.0 + py_square(resid * pp[2] / (pp[3] * mu), cst[32]))
+    inv = traction / dt_s
+    keep = 1.0 - traction
+    ddx = dx * inv + keep * vx0 - vx0
+    ddy = dy * inv + keep * vy0 - vy0
+    dw = dth * inv + keep * wz0 - wz0
+    # the feet's friction (BodyModel._friction_cap)
+    g_mm = cst[25]
+    load_g = 1.0 + (st[VZ] - vz_prev) / (dt_s * g_mm)
+    load_g = load_g if load_g > 0.0 else 0.0  # max(0.0, load_g)
+    amax = mu * g_mm * load_g * dt_s
+    dv = py_hypot(ddx, ddy)
+    if dv > amax:
+        ddx, ddy = ddx * amax / dv, ddy * amax / dv
+    wmax = amax / 100.0
+    dw = wmax if dw > wmax else (-wmax if dw < -wmax else dw)
+    return vx0 + ddx, vy0 + ddy, wz0 + dw
+
+
+@_jit
+def _fall(st, side, out):
+    st[FALLEN] = 1.0
+    st[FALLS] += 1.0
+    st[FALLEN_S] = 0.0
+    st[FALL_SIDE] = 1.0 if side >= 0 else -1.0
+    st[VX] = st[VY] = st[WZ] = st[VZ] = 0.0
+    st[UNSTABLE] = 0.0
+    for j in range(12):
+        out[OUT_LOADS + j] = 0.0
+
+
+@_jit
+def _lying(st, pp, cst, dt_s, out):
+    """BodyModel._lying: the robot on its side."""
+    st[FALLEN_S] += dt_s
+    if st[FALLEN_S] >= pp[8]:
+        # scripted get-up: it stands back on its feet where it lies
+        st[FALLEN] = 0.0
+        st[SETTLED] = 0.0
+        for i in range(4):
+            st[PREV + 3 * i] = 0.0
+    g = cst[26]
+    lying_on = st[FALL_SIDE]
+    roll = -lying_on * math.pi / 2
+    for i in range(4):
+        out[12 + i] = 0.0
+    out[16], out[17], out[18] = cst[31], 0.0, roll
+    out[19] = out[20] = out[21] = 0.0
+    out[22], out[23], out[24] = 0.0, -lying_on * g, 0.0
+    out[25], out[26], out[27] = 0.0, 1.0, 0.0
+
+
+@_jit
+def step(q, dt_s, mu, st, pp, cst, out):
+    """One body step (BodyModel.step) on state ``st``; writes ``out``.  Returns 1 when an angle
+    is not finite (nothing changed), else 0."""
+    feet = np.empty((4, 3))
+    if not _feet(q, cst, feet):
+        return 1
+    for i in range(4):
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = feet[i, 0], feet[i, 1], feet[i, 2]
+    if st[FALLEN] != 0.0:
+        for j in range(12):
+            out[OUT_LOADS + j] = 0.0
+        _lying(st, pp, cst, dt_s, out)
+        return 0
+    if st[SETTLED] == 0.0:  # BodyModel._settle
+        idx = np.arange(4)
+        ok, a, b = _plane_slopes(feet, idx, 4, cst[32])
+        st[A], st[B] = (a, b) if ok else (0.0, 0.0)
+        c = 0.0
+        for i in range(4):
+            g = feet[i, 2] - st[A] * feet[i, 0] - st[B] * feet[i, 1]
+            if i == 0 or g < c:
+                c = g
+        st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32]))
+        st[SETTLED] = 1.0
+    gaps = np.empty(4)
+    c = _attitude(st, pp, cst, feet, gaps)
+    vz_prev = st[VZ]
+    # BodyModel._vertical
+    a, b = st[A], st[B]
+    h_kin = -c / math.sqrt(1.0 + a * a + b * b)
+    band = pp[0]
+    g_mm = cst[25]
+    h_free = st[HEIGHT] + vz_prev * dt_s - 0.5 * g_mm * dt_s * dt_s
+    contacts = np.zeros(4, dtype=np.bool_)
+    if h_free > h_kin:
+        airborne = True
+        h = h_free
+        st[VZ] = vz_prev - g_mm * dt_s
+    else:
+        airborne = False
+        h = h_kin
+        st[VZ] = (h_kin - st[HEIGHT]) / dt_s
+        for i in range(4):
+            contacts[i] = gaps[i] - c <= band
+    st[HEIGHT] = h
+
+    _basis(st, st[A], st[B])
+    nx, ny, nz = st[BASIS], st[BASIS + 1], st[BASIS + 2]
+    fx, fy, fz = st[BASIS + 3], st[BASIS + 4], st[BASIS + 5]
+    lx, ly, lz = st[BASIS + 6], st[BASIS + 7], st[BASIS + 8]
+    horiz = np.empty((4, 2))
+    for i in range(4):
+        x, y, z = feet[i, 0], feet[i, 1], feet[i, 2]
+        horiz[i, 0] = x * fx + y * fy + z * fz
+        horiz[i, 1] = x * lx + y * ly + z * lz
+
+    vx0, vy0 = st[VX], st[VY]
+    tx, ty, tw = _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu)
+    st[VX], st[VY], st[WZ] = tx, ty, tw
+    for i in range(4):
+        st[PREV + 3 * i] = 1.0 if contacts[i] else 0.0
+        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = horiz[i, 0], horiz[i, 1]
+
+    # BodyModel._joint_loads
+    n_c = 0
+    for i in range(4):
+        n_c += contacts[i]
+    for j in range(12):
+        out[OUT_LOADS + j] = 0.0
+    if n_c > 0:
+        f = cst[27] / n_c * 1e-3  # N per mm of lever -> N m
+        L1 = cst[24]
+        for i in range(4):
+            if not contacts[i]:
+                continue
+            sx, sy, pf, pd = cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
+            r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+            sr, cr = math.sin(r), math.cos(r)
+            s_t, c_t = math.sin(r + k), math.cos(r + k)
+            sa, ca = math.sin(ab), math.cos(ab)
+            z = -L1 * cr + pf * s_t - pd * c_t
+            du_k = -pf * s_t + pd * c_t
+            dz_k = pf * c_t + pd * s_t
+            du_r, dz_r = du_k + L1 * cr, dz_k + L1 * sr
+            out[OUT_LOADS + 3 * i] = f * (nx * sx * du_r - ny * sy * dz_r * sa + nz * dz_r * ca)
+            out[OUT_LOADS + 3 * i + 1] = f * (-ny * sy * z * ca - nz * z * sa)
+            out[OUT_LOADS + 3 * i + 2] = f * (nx * sx * du_k - ny * sy * dz_k * sa + nz * dz_k * ca)
+
+    pitch = math.atan2(-nx, nz)  # nose-down positive: up tilts back in the body frame
+    roll = math.atan2(ny, nz)  # right side down positive
+
+    # BodyModel._balance
+    cx, cy, cz = cst[28], cst[29], cst[30]
+    com_x = cx * fx + cy * fy + cz * fz
+    com_y = cx * lx + cy * ly + cz * lz
+    support = np.empty((4, 2))
+    n_s = 0
+    for i in (0, 2, 3, 1):  # body._CCW
+        if contacts[i]:
+            support[n_s, 0], support[n_s, 1] = horiz[i, 0], horiz[i, 1]
+            n_s += 1
+    outside = 0.0 if airborne else _outside_distance(com_x, com_y, support, n_s)
+    if outside > pp[5]:
+        st[UNSTABLE] += dt_s
+    else:
+        st[UNSTABLE] = 0.0
+    tilt = abs(pitch) if not abs(roll) > abs(pitch) else abs(roll)
+    if st[UNSTABLE] > pp[6] or tilt > pp[7]:
+        if n_s:
+            s_y = 0.0
+            for j in range(n_s):
+                s_y += support[j, 1]
+            side = com_y - s_y / n_s
+        else:
+            side = roll
+        _fall(st, side, out)
+        _lying(st, pp, cst, 0.0, out)
+        return 0
+
+    # BodyModel._accelerometer
+    ax = (tx - vx0) / dt_s
+    ay = (ty - vy0) / dt_s
+    az = (st[VZ] - vz_prev) / dt_s + g_mm
+    for i in range(4):
+        out[12 + i] = 1.0 if contacts[i] else 0.0
+    out[16], out[17], out[18] = h, pitch, roll
+    out[19], out[20], out[21] = tx, ty, tw
+    out[22] = (ax * fx + ay * lx + az * nx) * 1e-3
+    out[23] = (ax * fy + ay * ly + az * ny) * 1e-3
+    out[24] = (ax * fz + ay * lz + az * nz) * 1e-3
+    out[25], out[26], out[27] = 1.0 if airborne else 0.0, 0.0, outside
+    return 0
+
+
+def new_state() -> np.ndarray:
+    """A state vector after ``BodyModel.reset`` (level ground, not settled, no falls)."""
+    st = np.zeros(N_STATE)
+    st[FALL_SIDE] = 1.0
+    _basis(st, 0.0, 0.0)
+    return st
+
+
+#: the first call's report in this process (see :func:`warm`)
+_FIRST_CALL: dict | None = None
+
+
+def warm() -> dict:
+    """Compile (or load from the cache) and run the kernel, once a process; returns ``{"first_call_s",
+    "cached"}`` of that first call -- the seconds it took and whether the machine code came from
+    the cache.  Every :class:`~fieldsim.body.BodyModel` calls it, and the benchmarks call it
+    before their timed runs and report it."""
+    global _FIRST_CALL
+    if _FIRST_CALL is None:
+        t0 = time.perf_counter()
+        # any valid parameters: the call is there to compile (or load) and run the code once
+        step(np.zeros(12), 0.008, 0.5, new_state(), np.full(len(PARAM_NAMES), 0.5), constants(), np.zeros(N_OUT))
+        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3),
+                       "cached": bool(sum(step.stats.cache_hits.values())) if hasattr(step, "stats") else False}
+    return dict(_FIRST_CALL)
