@@ -81,18 +81,19 @@ def constants() -> np.ndarray:
     return np.array(c, dtype=np.float64)
 
 
-_jit = numba.njit(cache=True, nogil=True)
+#: numba settings of every compiled kernel here: cached beside the module, no fastmath (IEEE order kept)
+jit = numba.njit(cache=True, nogil=True)
 
 
 # --- CPython's float maths ----------------------------------------------------------------------
-@_jit
+@jit
 def py_square(x, two):
     """CPython's ``x ** 2`` for a finite float (``float_pow``: the C library's ``pow`` of |x|);
     ``two`` is 2.0, passed in at run time."""
     return math.pow(abs(x), two)
 
 
-@_jit
+@jit
 def _two_prod(x, y):
     """x * y and its exact rounding error (Dekker's split; exact barring underflow)."""
     z = x * y
@@ -107,7 +108,7 @@ def _two_prod(x, y):
     return z, zz
 
 
-@_jit
+@jit
 def py_hypot(x, y):
     """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates)."""
     ax, ay = abs(x), abs(y)
@@ -148,7 +149,7 @@ def py_hypot(x, y):
 
 
 # --- pieces of the step (BodyModel's methods of the same names) ---------------------------------
-@_jit
+@jit
 def _basis(st, a, b):
     k = 1.0 / math.sqrt(1.0 + a * a + b * b)
     nx, ny, nz = -a * k, -b * k, k
@@ -161,7 +162,7 @@ def _basis(st, a, b):
     st[BASIS + 6], st[BASIS + 7], st[BASIS + 8] = lx, ly, lz
 
 
-@_jit
+@jit
 def _feet(q, cst, feet):
     """kinematics.foot_positions_list into feet (4, 3); False for a non-finite angle."""
     for i in range(12):
@@ -181,7 +182,7 @@ def _feet(q, cst, feet):
     return True
 
 
-@_jit
+@jit
 def _plane_slopes(feet, idx, n, two):
     """kinematics.plane_slopes of feet[idx[:n]]: (ok, a, b)."""
     sx = 0.0
@@ -209,7 +210,7 @@ def _plane_slopes(feet, idx, n, two):
     return True, (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
 
 
-@_jit
+@jit
 def _plane3(feet, i, j, k):
     """body._plane3 of feet i, j, k: (ok, a, b)."""
     ux, uy, uz = feet[j, 0] - feet[i, 0], feet[j, 1] - feet[i, 1], feet[j, 2] - feet[i, 2]
@@ -220,7 +221,7 @@ def _plane3(feet, i, j, k):
     return True, -nx / nz, -ny / nz
 
 
-@_jit
+@jit
 def _outside_distance(px, py, poly, n):
     """body._outside_distance of point (px, py) and the convex polygon poly[:n] (n, 2)."""
     if n == 0:
@@ -259,7 +260,7 @@ def _outside_distance(px, py, poly, n):
     return best
 
 
-@_jit
+@jit
 def _gaps(feet, a, b, gaps):
     """Each foot's gap above the plane, and the smallest (min: the first smallest)."""
     c = 0.0
@@ -271,7 +272,7 @@ def _gaps(feet, a, b, gaps):
     return c
 
 
-@_jit
+@jit
 def _attitude(st, pp, cst, feet, gaps):
     """BodyModel._attitude (with _attitude_feet and _fit_attitude): fits st[A], st[B]; returns c."""
     c = _gaps(feet, st[A], st[B], gaps)
@@ -321,7 +322,7 @@ def _attitude(st, pp, cst, feet, gaps):
     return c
 
 
-@_jit
+@jit
 def _rigid_fit(cur, prev, n):
     """BodyModel._rigid_fit of n (x, y) rows: (dx, dy, dtheta, rms residual)."""
     cxc = 0.0
@@ -357,7 +358,7 @@ def _rigid_fit(cur, prev, n):
     return dx, dy, th, math.sqrt(r2 / n)
 
 
-@_jit
+@jit
 def _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu):
     """BodyModel._planar_velocity (with _friction_cap): (vx, vy, yaw rate)."""
     vx0, vy0, wz0 = st[VX], st[VY], st[WZ]
@@ -396,7 +397,7 @@ def _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu):
     return vx0 + ddx, vy0 + ddy, wz0 + dw
 
 
-@_jit
+@jit
 def _fall(st, side, out):
     st[FALLEN] = 1.0
     st[FALLS] += 1.0
@@ -408,7 +409,7 @@ def _fall(st, side, out):
         out[OUT_LOADS + j] = 0.0
 
 
-@_jit
+@jit
 def _lying(st, pp, cst, dt_s, out):
     """BodyModel._lying: the robot on its side."""
     st[FALLEN_S] += dt_s
@@ -429,7 +430,7 @@ def _lying(st, pp, cst, dt_s, out):
     out[25], out[26], out[27] = 0.0, 1.0, 0.0
 
 
-@_jit
+@jit
 def step(q, dt_s, mu, st, pp, cst, out):
     """One body step (BodyModel.step) on state ``st``; writes ``out``.  Returns 1 when an angle
     is not finite (nothing changed), else 0."""

@@ -1,5 +1,8 @@
 """The ERS-7's 15 PID servos as one vectorised model: limits, speed caps, first-order lag, noise.
 
+The per-step loops over the joints are compiled (:mod:`fieldsim.servo_kernel`), bit for bit the
+numpy expressions they replaced.
+
 Each servo follows its setpoint with a first-order lag (time constant ``lag_s``), never faster
 than Sony's recommended maximum speed for that joint, inside the joint's software limits.  A
 command outside the limits is clamped and raises that joint's fault bit (it stays up while the
@@ -43,6 +46,8 @@ import numpy as np
 
 from ers7 import spec
 from ers7.validation import check_fields
+
+from . import servo_kernel
 
 #: bit i of a joint mask's bus field, per joint (:meth:`ServoBank.bits`)
 _BIT_WEIGHTS = tuple(1 << i for i in range(spec.JOINT_COUNT))
@@ -99,7 +104,7 @@ class ServoBank:
         self._block_hi = np.full(spec.JOINT_COUNT, np.inf)
         self._blocking = False  # no finite block: the step's block clip would change nothing
         self._track_rad = np.zeros(spec.JOINT_COUNT)
-        self._w0 = [float(v) for v in self.max_speed_rad_s]
+        self._w0 = self.max_speed_rad_s.copy()
         # this step's top speeds per joint, towards larger and towards smaller angles
         self.speed_up_rad_s = self.max_speed_rad_s.copy()
         self.speed_down_rad_s = self.max_speed_rad_s.copy()
@@ -110,12 +115,12 @@ class ServoBank:
 
     def command(self, setpoint_rad) -> None:
         """Take new setpoints; out-of-limit values are clamped and flagged as faults."""
-        sp = np.asarray(setpoint_rad, dtype=float)
+        sp = np.ascontiguousarray(setpoint_rad, dtype=np.float64)
         if sp.shape != (spec.JOINT_COUNT,):
             raise ValueError(f"expected {spec.JOINT_COUNT} setpoints, got shape {sp.shape}")
-        clipped = _clip(sp, self.min_rad, self.max_rad)
-        self.fault = clipped != sp
-        self.clamped_commands += int(np.count_nonzero(self.fault))
+        # new arrays each command: a caller may hold the last ones
+        clipped, self.fault = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT, dtype=bool)
+        self.clamped_commands += servo_kernel.command(sp, self.min_rad, self.max_rad, clipped, self.fault)
         self.setpoint_rad = clipped
 
     def block(self, joint: int, lo_rad: float = -np.inf, hi_rad: float = np.inf) -> None:
@@ -141,8 +146,8 @@ class ServoBank:
         joints in :data:`ers7.spec.JOINT_NAMES` order, positive towards larger angles; the rest
         are unloaded.  A joint moving against its load (the motor delivering power) has its top
         speed cut along the torque-speed line; moving with it (the motor braking) it keeps the
-        supply's no-load speed.  Sets the top speeds of the following :meth:`step` calls.  Plain
-        floats: the world calls this every physics step.  Raises ``ValueError`` for more than 15
+        supply's no-load speed.  Sets the top speeds of the following :meth:`step` calls (one
+        compiled loop: the world calls this every physics step).  Raises ``ValueError`` for more than 15
         torques or a supply that is not positive.
         """
         n = len(torque_nm)
@@ -154,20 +159,9 @@ class ServoBank:
             self.supply_mv = float(supply_mv)
         v = self.supply_mv / self.params.reference_mv
         inv = 1.0 / self.params.stall_torque_nm
-        w0 = self._w0
-        up = [0.0] * spec.JOINT_COUNT
-        down = [0.0] * spec.JOINT_COUNT
-        for i in range(spec.JOINT_COUNT):
-            t = torque_nm[i] * inv if i < n else 0.0
-            # moving up the motor must overcome -t (when t < 0); moving down, +t
-            f_up = v + t if t < 0.0 else v
-            f_dn = v - t if t > 0.0 else v
-            f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
-            f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
-            up[i] = w0[i] * f_up
-            down[i] = w0[i] * f_dn
-        self.speed_up_rad_s[:] = up
-        self.speed_down_rad_s[:] = down
+        torque = np.zeros(spec.JOINT_COUNT)
+        torque[:n] = torque_nm
+        servo_kernel.set_load(torque, n, v, inv, self._w0, self.speed_up_rad_s, self.speed_down_rad_s)
         self.load_nm[:n] = torque_nm
         self.load_nm[n:] = 0.0
 
@@ -184,19 +178,13 @@ class ServoBank:
             self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
                                * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
             goal = _clip(goal + self._track_rad, self.min_rad, self.max_rad)
-        want = (goal - self.angle_rad) * alpha
-        lo = self.speed_down_rad_s * -dt_s
-        hi = self.speed_up_rad_s * dt_s
-        move = _clip(want, lo, hi)
-        new = self.angle_rad + move
-        if self._blocking:
-            blocked = _clip(new, self._block_lo, self._block_hi)
-            self.saturated = (move != want) | (blocked != new)
-        else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
-            blocked = new
-            self.saturated = move != want
-        self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
-        self.angle_rad = blocked
+        new, self.velocity_rad_s = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT)
+        self.saturated = np.empty(spec.JOINT_COUNT, dtype=bool)
+        # new arrays each step: a caller may hold the last angles
+        servo_kernel.step(goal, self.angle_rad, self.speed_up_rad_s, self.speed_down_rad_s, self._block_lo,
+                          self._block_hi, self._blocking, float(alpha), float(dt_s), new, self.velocity_rad_s,
+                          self.saturated)
+        self.angle_rad = new
 
     def measured_rad(self) -> np.ndarray:
         """What the joint position sensors read: the true angle plus sensor noise."""

@@ -58,6 +58,6 @@ def compiled_kernels() -> dict:
     """The compiled kernels' first calls in this process, each ``{"first_call_s", "cached"}``
     (compiling takes ~8 s once a machine; loading the cache ~0.4 s a process).  Called before a
     timed run, it keeps the compile out of the timing."""
-    from fieldsim import body_kernel  # noqa: PLC0415 -- only the benchmarks that step a body need it
+    from fieldsim import body_kernel, servo_kernel  # noqa: PLC0415 -- only benchmarks that step a body
 
-    return {"body_step": body_kernel.warm()}
+    return {"body_step": body_kernel.warm(), "servos": servo_kernel.warm()}

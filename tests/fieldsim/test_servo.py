@@ -120,3 +120,70 @@ def test_a_flat_battery_slows_loaded_joints_and_a_stall_stops_them():
         b.set_load([0.0], supply_mv=0.0)
     with pytest.raises(ValueError):
         ServoParams(stall_torque_nm=0.0)
+
+
+# --- the compiled loops (fieldsim/servo_kernel.py) against the numpy expressions they replaced ---
+
+def _awkward(rng, n):
+    """Random floats with NaNs, infinities and zeros of both signs among them."""
+    x = rng.normal(0, 1.0, n)
+    pick = rng.random(n)
+    x[pick < 0.05] = np.nan
+    x[(pick >= 0.05) & (pick < 0.10)] = np.inf * rng.choice([-1.0, 1.0], int(((pick >= 0.05) & (pick < 0.10)).sum()))
+    x[(pick >= 0.10) & (pick < 0.15)] = 0.0
+    x[(pick >= 0.15) & (pick < 0.20)] = -0.0
+    return x
+
+
+def _same(a, b):
+    """Equal bit for bit, NaNs and signs of zero included."""
+    return np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
+
+
+def test_compiled_clip_is_numpys_clip_nans_and_signed_zeros_included():
+    from fieldsim import servo_kernel
+    rng = np.random.default_rng(4)
+    x, lo, hi = _awkward(rng, 20000), -np.abs(_awkward(rng, 20000)), np.abs(_awkward(rng, 20000))
+    got = np.array([servo_kernel.clip(a, b, c) for a, b, c in zip(x.tolist(), lo.tolist(), hi.tolist())])
+    assert _same(got, np.clip(x, lo, hi))
+
+
+def test_compiled_command_step_and_load_are_the_numpy_expressions():
+    from fieldsim import servo_kernel
+    rng = np.random.default_rng(8)
+    lo, hi = np.array(spec.JOINT_MIN_RAD), np.array(spec.JOINT_MAX_RAD)
+    w0 = np.array(spec.JOINT_MAX_SPEED_RAD_S)
+    for trial in range(300):
+        sp = _awkward(rng, 15) * 2.0
+        clipped, fault = np.empty(15), np.empty(15, dtype=bool)
+        n = servo_kernel.command(sp, lo, hi, clipped, fault)
+        want = np.clip(sp, lo, hi)
+        assert _same(clipped, want) and np.array_equal(fault, want != sp) and n == int(np.count_nonzero(want != sp))
+
+        angle, up, down = _awkward(rng, 15), np.abs(rng.normal(3, 1, 15)), np.abs(rng.normal(3, 1, 15))
+        blo, bhi = np.full(15, -np.inf), np.full(15, np.inf)
+        blocking = trial % 2 == 1
+        if blocking:
+            blo[rng.integers(0, 15)], bhi[rng.integers(0, 15)] = rng.normal(0, 0.3, 2)
+        alpha, dt = 0.28346868942621073, 0.008
+        new, vel, sat = np.empty(15), np.empty(15), np.empty(15, dtype=bool)
+        servo_kernel.step(want, angle, up, down, blo, bhi, blocking, alpha, dt, new, vel, sat)
+        with np.errstate(invalid="ignore"):  # inf - inf in the awkward angles
+            w = (want - angle) * alpha
+            move = np.clip(w, down * -dt, up * dt)
+            ref = angle + move
+            ref_b = np.clip(ref, blo, bhi) if blocking else ref
+            ref_sat = (move != w) | (ref_b != ref) if blocking else move != w
+            ref_vel = (ref_b - angle) / dt
+        assert _same(new, ref_b) and _same(vel, ref_vel) and np.array_equal(sat, ref_sat)
+
+        k = int(rng.integers(0, 16))
+        torque = np.zeros(15)
+        torque[:k] = rng.normal(0, 0.6, k)
+        v, inv = float(rng.uniform(0.8, 1.15)), 1.0 / 0.85
+        s_up, s_dn = np.empty(15), np.empty(15)
+        servo_kernel.set_load(torque, k, v, inv, w0, s_up, s_dn)
+        t = torque * inv
+        f_up = np.clip(np.where(t < 0.0, v + t, v), 0.0, 1.0)
+        f_dn = np.clip(np.where(t > 0.0, v - t, v), 0.0, 1.0)
+        assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn)

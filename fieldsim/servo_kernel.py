@@ -1,0 +1,96 @@
+"""The servo bank's per-step arithmetic, compiled: :class:`fieldsim.servo.ServoBank`'s command,
+step and load-to-speed loops over the 15 joints.
+
+The interpreted bank made ~15 numpy calls a physics step on 15-element arrays, each costing more
+in numpy's per-call overhead than in arithmetic; here each method is one call.  Bit for bit the
+numpy arithmetic it replaces, element by element: subtraction, multiplication and division are
+IEEE operations either way, and ``clip`` is numpy's ``min(max(x, lo), hi)`` with its rule that a
+NaN ``x`` passes through (``_NPY_MAX``/``_NPY_MIN`` in numpy's ``clip.cpp``: ``a`` if ``a`` is
+NaN, else ``a > b ? a : b``).  ``tests/fieldsim/test_servo.py`` checks each against the numpy
+expressions on random inputs, NaNs, infinities and signed zeros included.  Compiled once a
+machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .body_kernel import jit  # the same numba settings (SVML off, cached, no fastmath)
+
+
+@jit
+def clip(x, lo, hi):
+    """numpy's ``clip`` of one float: NaN ``x`` passes through."""
+    m = x if (math.isnan(x) or x > lo) else lo
+    return m if (math.isnan(m) or m < hi) else hi
+
+
+@jit
+def command(setpoint, min_rad, max_rad, clipped, fault):
+    """Clamp setpoints to the limits into ``clipped``; ``fault`` marks the changed ones.
+    Returns how many changed."""
+    n = 0
+    for i in range(setpoint.size):
+        c = clip(setpoint[i], min_rad[i], max_rad[i])
+        clipped[i] = c
+        f = c != setpoint[i]
+        fault[i] = f
+        n += f
+    return n
+
+
+@jit
+def step(goal, angle, speed_up, speed_down, block_lo, block_hi, blocking, alpha, dt_s,
+         new_angle, velocity, saturated):
+    """One servo step (``ServoBank.step`` after the tracking disturbance): the first-order
+    response towards ``goal``, capped by the top speeds and, when ``blocking``, the blocks."""
+    for i in range(goal.size):
+        want = (goal[i] - angle[i]) * alpha
+        move = clip(want, speed_down[i] * -dt_s, speed_up[i] * dt_s)
+        new = angle[i] + move
+        if blocking:
+            blocked = clip(new, block_lo[i], block_hi[i])
+            saturated[i] = (move != want) | (blocked != new)
+        else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
+            blocked = new
+            saturated[i] = move != want
+        velocity[i] = (blocked - angle[i]) / dt_s
+        new_angle[i] = blocked
+
+
+@jit
+def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down):
+    """Top speeds from the loads (``ServoBank.set_load``'s loop): the first ``n`` torques,
+    supply ratio ``v``, ``inv`` = 1 / stall torque."""
+    for i in range(w0.size):
+        t = torque_nm[i] * inv if i < n else 0.0
+        # moving up the motor must overcome -t (when t < 0); moving down, +t
+        f_up = v + t if t < 0.0 else v
+        f_dn = v - t if t > 0.0 else v
+        f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
+        f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
+        speed_up[i] = w0[i] * f_up
+        speed_down[i] = w0[i] * f_dn
+
+
+#: the first call's report in this process (see :func:`warm`)
+_FIRST_CALL: dict | None = None
+
+
+def warm() -> dict:
+    """Compile (or load) the kernels with the bank's argument types, once a process; returns
+    ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
+    global _FIRST_CALL
+    if _FIRST_CALL is None:
+        t0 = time.perf_counter()
+        z, b = np.zeros(15), np.zeros(15, dtype=np.bool_)
+        command(z, z - 1.0, z + 1.0, np.zeros(15), b.copy())
+        step(z, z, z + 1.0, z + 1.0, z - np.inf, z + np.inf, False, 0.5, 0.008, np.zeros(15), np.zeros(15),
+             b.copy())
+        set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15))
+        hits = sum(sum(f.stats.cache_hits.values()) for f in (command, step, set_load) if hasattr(f, "stats"))
+        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
+    return dict(_FIRST_CALL)
