@@ -81,8 +81,14 @@ def constants() -> np.ndarray:
     return np.array(c, dtype=np.float64)
 
 
-#: numba settings of every compiled kernel here: cached beside the module, no fastmath (IEEE order kept)
-jit = numba.njit(cache=True, nogil=True)
+def jit(fn):
+    """numba's settings for every kernel here: no fastmath (IEEE order kept), cached beside the
+    module or in the user's cache; where no cache directory is writable at all (a read-only
+    system), compiled in each process instead of failing to import."""
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(nogil=True)(fn)
 
 
 # --- CPython's float maths ----------------------------------------------------------------------

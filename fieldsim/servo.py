@@ -47,7 +47,10 @@ import numpy as np
 from ers7 import spec
 from ers7.validation import check_fields
 
-from . import servo_kernel
+from . import compiled as _compiled
+
+if _compiled.ENABLED:
+    from . import servo_kernel
 
 #: bit i of a joint mask's bus field, per joint (:meth:`ServoBank.bits`)
 _BIT_WEIGHTS = tuple(1 << i for i in range(spec.JOINT_COUNT))
@@ -84,7 +87,14 @@ class ServoParams:
 
 
 class ServoBank:
-    """All 15 joints in :data:`ers7.spec.JOINT_NAMES` order."""
+    """All 15 joints in :data:`ers7.spec.JOINT_NAMES` order.
+
+    :attr:`compiled` (default: unless ``ERS7_COMPILED=0``) runs the per-step loops in
+    :mod:`fieldsim.servo_kernel`; otherwise the numpy expressions below, with the same results.
+    """
+
+    #: run the compiled loops (class-wide; the tests set it per bank to compare the two)
+    compiled: bool = _compiled.ENABLED
 
     def __init__(self, rng: np.random.Generator, params: ServoParams = ServoParams(),
                  initial_rad=None) -> None:
@@ -118,6 +128,12 @@ class ServoBank:
         sp = np.ascontiguousarray(setpoint_rad, dtype=np.float64)
         if sp.shape != (spec.JOINT_COUNT,):
             raise ValueError(f"expected {spec.JOINT_COUNT} setpoints, got shape {sp.shape}")
+        if not self.compiled:
+            clipped = _clip(sp, self.min_rad, self.max_rad)
+            self.fault = clipped != sp
+            self.clamped_commands += int(np.count_nonzero(self.fault))
+            self.setpoint_rad = clipped
+            return
         # new arrays each command: a caller may hold the last ones
         clipped, self.fault = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT, dtype=bool)
         self.clamped_commands += servo_kernel.command(sp, self.min_rad, self.max_rad, clipped, self.fault)
@@ -159,9 +175,25 @@ class ServoBank:
             self.supply_mv = float(supply_mv)
         v = self.supply_mv / self.params.reference_mv
         inv = 1.0 / self.params.stall_torque_nm
-        torque = np.zeros(spec.JOINT_COUNT)
-        torque[:n] = torque_nm
-        servo_kernel.set_load(torque, n, v, inv, self._w0, self.speed_up_rad_s, self.speed_down_rad_s)
+        if self.compiled:
+            torque = np.zeros(spec.JOINT_COUNT)
+            torque[:n] = torque_nm
+            servo_kernel.set_load(torque, n, v, inv, self._w0, self.speed_up_rad_s, self.speed_down_rad_s)
+        else:
+            w0 = self._w0.tolist()
+            up = [0.0] * spec.JOINT_COUNT
+            down = [0.0] * spec.JOINT_COUNT
+            for i in range(spec.JOINT_COUNT):
+                t = torque_nm[i] * inv if i < n else 0.0
+                # moving up the motor must overcome -t (when t < 0); moving down, +t
+                f_up = v + t if t < 0.0 else v
+                f_dn = v - t if t > 0.0 else v
+                f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
+                f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
+                up[i] = w0[i] * f_up
+                down[i] = w0[i] * f_dn
+            self.speed_up_rad_s[:] = up
+            self.speed_down_rad_s[:] = down
         self.load_nm[:n] = torque_nm
         self.load_nm[n:] = 0.0
 
@@ -178,6 +210,19 @@ class ServoBank:
             self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
                                * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
             goal = _clip(goal + self._track_rad, self.min_rad, self.max_rad)
+        if not self.compiled:
+            want = (goal - self.angle_rad) * alpha
+            move = _clip(want, self.speed_down_rad_s * -dt_s, self.speed_up_rad_s * dt_s)
+            new = self.angle_rad + move
+            if self._blocking:
+                blocked = _clip(new, self._block_lo, self._block_hi)
+                self.saturated = (move != want) | (blocked != new)
+            else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
+                blocked = new
+                self.saturated = move != want
+            self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
+            self.angle_rad = blocked
+            return
         new, self.velocity_rad_s = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT)
         self.saturated = np.empty(spec.JOINT_COUNT, dtype=bool)
         # new arrays each step: a caller may hold the last angles

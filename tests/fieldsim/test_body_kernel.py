@@ -14,7 +14,7 @@ import pytest
 
 from ers7 import kinematics
 from fieldsim import body_kernel
-from fieldsim.body import BodyModel, BodyParams
+from fieldsim.body import BodyParams, CompiledBodyModel, InterpretedBodyModel
 
 from tests.conftest import ROOT
 
@@ -26,7 +26,7 @@ from .trot import Trot, cycle_table, stand_angles
 INTERPRETED_DIGEST = "b326b84588189c19921e3ebf7b4042ae4582059084c8ff1b1e1f45c4402f1c66"
 
 
-def _trajectory():
+def _trajectory(model=CompiledBodyModel):
     """Trots with noisy joints and random friction, then random poses that make the body tip,
     fly and fall (30 falls, 3,582 airborne steps); returns (digest, falls, airborne steps)."""
     h = hashlib.sha256()
@@ -34,13 +34,13 @@ def _trajectory():
     airborne = 0
     for trot in (Trot(), Trot(locus_length_mm=80.0, period_s=0.32), Trot(locus_length_mm=0.0, turn_mm=-40.0)):
         table = cycle_table(trot)
-        b = BodyModel()
+        b = model()
         for k in range(400):
             q = np.asarray(table[k % len(table)], float) + rng.normal(0, 0.05, 12)
             r = b.step(q, 0.008, None if k % 3 else float(rng.uniform(0.2, 1.2)))
             h.update(repr((r, b.height_mm, b.basis, list(b.joint_load_nm))).encode())
             airborne += r.airborne
-    b = BodyModel(BodyParams(fall_after_s=0.05, get_up_after_s=0.2))
+    b = model(BodyParams(fall_after_s=0.05, get_up_after_s=0.2))
     for k in range(4000):
         if k % 200 == 0:
             q0 = np.asarray(stand_angles(), float) + rng.normal(0, 0.3, 12)
@@ -50,8 +50,9 @@ def _trajectory():
     return h.hexdigest(), b.falls, airborne
 
 
-def test_the_compiled_step_reproduces_the_interpreted_models_trajectory():
-    digest, falls, airborne = _trajectory()
+@pytest.mark.parametrize("model", [CompiledBodyModel, InterpretedBodyModel])
+def test_both_models_reproduce_the_interpreted_models_trajectory(model):
+    digest, falls, airborne = _trajectory(model)
     assert (falls, airborne) == (30, 3582)  # the trajectory reaches falls and flight
     assert digest == INTERPRETED_DIGEST
 
@@ -68,7 +69,7 @@ def test_the_kernels_feet_are_the_kinematics_feet():
     rng = np.random.default_rng(5)
     for _ in range(200):
         q = np.asarray(stand_angles(), float)[:12] + rng.normal(0, 0.5, 12)
-        assert BodyModel().step(q, 0.008).feet_body_mm == kinematics.foot_positions_list(q)
+        assert CompiledBodyModel().step(q, 0.008).feet_body_mm == kinematics.foot_positions_list(q)
 
 
 def _magnitudes(n: int, seed: int):
@@ -93,7 +94,7 @@ def test_square_is_cpythons_pow_which_is_not_x_times_x():
 
 
 def test_bad_angles_and_dt_are_refused_and_change_nothing():
-    b = BodyModel()
+    b = CompiledBodyModel()
     b.step(np.zeros(12), 0.008)
     before = b._st.copy()
     with pytest.raises(ValueError, match="12 finite leg angles"):
@@ -109,3 +110,18 @@ def test_warm_reports_the_first_calls_time():
     w = body_kernel.warm()
     assert set(w) == {"first_call_s", "cached"} and w["first_call_s"] >= 0.0
     assert isinstance(w["cached"], bool)
+
+
+def test_without_a_writable_cache_the_kernels_compile_uncached(monkeypatch):
+    real = body_kernel.numba.njit
+
+    def njit(*args, **kw):  # numba's error when no cache directory is writable anywhere
+        if kw.get("cache"):
+            raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
+        return real(*args, **kw)
+    monkeypatch.setattr(body_kernel.numba, "njit", njit)
+
+    def f(x):
+        return x + 1.0
+    compiled = body_kernel.jit(f)
+    assert compiled(1.0) == 2.0 and compiled._cache.__class__.__name__ == "NullCache"

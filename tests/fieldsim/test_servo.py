@@ -187,3 +187,31 @@ def test_compiled_command_step_and_load_are_the_numpy_expressions():
         f_up = np.clip(np.where(t < 0.0, v + t, v), 0.0, 1.0)
         f_dn = np.clip(np.where(t > 0.0, v - t, v), 0.0, 1.0)
         assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn)
+
+
+def test_the_compiled_bank_and_the_numpy_bank_run_the_same_steps():
+    rng = np.random.default_rng(12)
+    banks = []
+    for use_kernel in (True, False):
+        b = ServoBank(np.random.default_rng(1), ServoParams(tracking_noise_rad=0.005), initial_rad=np.full(15, 0.1))
+        b.compiled = use_kernel
+        banks.append(b)
+    for k in range(1500):
+        sp, n = _awkward(rng, 15) * 2.0, int(rng.integers(0, 16))
+        tq, mv = rng.normal(0, 0.6, n).tolist(), (None if k % 9 else float(rng.uniform(6000, 8400)))
+        joint, edge = int(rng.integers(0, 15)), float(rng.normal(0, 0.3))
+        for b in banks:
+            if k % 4 == 0:
+                b.command(sp)
+            b.set_load(tq, mv)
+            if k % 50 == 10:
+                b.block(joint, lo_rad=edge)
+            if k % 50 == 40:
+                b.unblock()
+            with np.errstate(invalid="ignore"):
+                b.step(0.008)
+        a, c = banks
+        assert _same(a.angle_rad, c.angle_rad) and _same(a.velocity_rad_s, c.velocity_rad_s)
+        assert np.array_equal(a.saturated, c.saturated) and np.array_equal(a.fault, c.fault)
+        assert _same(a.speed_up_rad_s, c.speed_up_rad_s) and _same(a.speed_down_rad_s, c.speed_down_rad_s)
+        assert a.clamped_commands == c.clamped_commands
