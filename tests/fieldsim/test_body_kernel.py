@@ -13,12 +13,17 @@ import numpy as np
 import pytest
 
 from ers7 import kinematics
-from fieldsim import body_kernel
-from fieldsim.body import BodyParams, CompiledBodyModel, InterpretedBodyModel
+from fieldsim import compiled
 
-from tests.conftest import ROOT
+if not compiled.ENABLED:  # ERS7_COMPILED=0: numba is not to be imported
+    pytest.skip("the compiled kernels are off (ERS7_COMPILED=0)", allow_module_level=True)
 
-from .trot import Trot, cycle_table, stand_angles
+from fieldsim import body_kernel  # noqa: E402
+from fieldsim.body import BodyParams, CompiledBodyModel, InterpretedBodyModel  # noqa: E402
+
+from tests.conftest import ROOT  # noqa: E402
+
+from .trot import Trot, cycle_table, stand_angles  # noqa: E402
 
 #: SHA-256 of _trajectory()'s outputs from the interpreted BodyModel (pure Python, at ae0fd9a,
 #: the last commit before the kernel).  A change of the model's arithmetic changes it: say why

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ers7 import spec
+from fieldsim import compiled
 from fieldsim.servo import ServoBank, ServoParams
 
 
@@ -140,6 +141,10 @@ def _same(a, b):
     return np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
 
 
+needs_kernels = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kernels are off (ERS7_COMPILED=0)")
+
+
+@needs_kernels
 def test_compiled_clip_is_numpys_clip_nans_and_signed_zeros_included():
     from fieldsim import servo_kernel
     rng = np.random.default_rng(4)
@@ -148,6 +153,7 @@ def test_compiled_clip_is_numpys_clip_nans_and_signed_zeros_included():
     assert _same(got, np.clip(x, lo, hi))
 
 
+@needs_kernels
 def test_compiled_command_step_and_load_are_the_numpy_expressions():
     from fieldsim import servo_kernel
     rng = np.random.default_rng(8)
@@ -189,6 +195,7 @@ def test_compiled_command_step_and_load_are_the_numpy_expressions():
         assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn)
 
 
+@needs_kernels
 def test_the_compiled_bank_and_the_numpy_bank_run_the_same_steps():
     rng = np.random.default_rng(12)
     banks = []

@@ -123,7 +123,10 @@ class BackToBack:
                     open_bus(self.bus_url) as spy, open_bus(self.bus_url) as evil:
                 node = VirtualERS7(b1, np.random.default_rng(0))
                 ctl = PostureController(short_script())
-                link = Link(b2, ctl)
+                # the two runs are compared bit for bit, so the runtime's wall-clock watchdog
+                # (0.5 s; tested with a fake clock below) must not fire in either: in the vcan
+                # suite's emulated VM, rejecting the replayed burst once took longer than that
+                link = Link(b2, ctl, link_timeout_s=60.0)
                 kept, buffers, angles = [], 0, []
                 while not ctl.finished:
                     if replay and buffers == 6:
