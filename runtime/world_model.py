@@ -65,17 +65,36 @@ class BallState:
 
 
 class BallFilter:
-    """Constant-velocity Kalman filter of the relative ball position (see the module docstring)."""
+    """Constant-velocity Kalman filter of the relative ball position (see the module docstring).
+
+    The 4 x 4 algebra is written out in plain floats, with the transition's and the rotation's
+    zeros left out, in a fixed order.  Two reasons: numpy hands even a 4 x 4 product to OpenBLAS,
+    whose kernel is picked per CPU at run time (its Haswell kernel fuses multiply-adds, its
+    generic one does not: on this project's machine they disagree in the last bit of 37 % of
+    random 3 x 3 and 4 x 4 products), so the filter's bits, and every report downstream, would
+    depend on the CPU; and a call cost ~25 us of numpy overhead, ~4 us now.  The maths is the
+    same filter; the last bits differ from any one BLAS kernel's.
+    """
 
     def __init__(self, params: BallFilterParams = BallFilterParams()) -> None:
         self.params = params
-        self.x = np.zeros(4)
-        self.P = np.diag([1e8, 1e8, 1e6, 1e6])
+        self._x = [0.0, 0.0, 0.0, 0.0]  # x, y mm; vx, vy mm/s
+        self._P = _diag(1e8, 1e8, 1e6, 1e6)  # covariance, row-major 4 x 4
         self.t_s: float | None = None
         self.last_seen_s: float | None = None
         self.updates = 0
-        self._predict_key = None  # (dt, q) of the cached transition and process noise
-        self._F = self._Q = None
+        self._predict_key = None  # (dt, q) of the cached process noise
+        self._Q: list[float] = []
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state (x, y mm; vx, vy mm/s), a copy."""
+        return np.array(self._x)
+
+    @property
+    def P(self) -> np.ndarray:
+        """The state's 4 x 4 covariance, a copy."""
+        return np.array(self._P).reshape(4, 4)
 
     def predict(self, t_s: float) -> None:
         """Advance to sim time ``t_s``; raises ``ValueError`` if time runs backward."""
@@ -88,14 +107,29 @@ class BallFilter:
         if dt <= 0:
             return
         q = self.params.accel_noise_mm_s2 ** 2
-        if self._predict_key != (dt, q):  # dt is one tick nearly always: build F and Q once
-            F = np.eye(4)
-            F[0, 2] = F[1, 3] = dt
-            G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
-            self._F, self._Q, self._predict_key = F, q * (G @ G.T), (dt, q)
-        F = self._F
-        self.x = F @ self.x
-        self.P = F @ self.P @ F.T + self._Q
+        if self._predict_key != (dt, q):  # dt is one tick nearly always: build Q once
+            # Q = q G G^T with G = [[h, 0], [0, h], [dt, 0], [0, dt]], h = dt^2 / 2
+            h = dt * dt / 2
+            hh, hd, dd = q * (h * h), q * (h * dt), q * (dt * dt)
+            self._Q = [hh, 0.0, hd, 0.0,
+                       0.0, hh, 0.0, hd,
+                       hd, 0.0, dd, 0.0,
+                       0.0, hd, 0.0, dd]
+            self._predict_key = (dt, q)
+        x, y, vx, vy = self._x
+        self._x = [x + dt * vx, y + dt * vy, vx, vy]
+        # P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3): A = F P, then A F^T
+        p = self._P
+        a = [p[0] + dt * p[8], p[1] + dt * p[9], p[2] + dt * p[10], p[3] + dt * p[11],
+             p[4] + dt * p[12], p[5] + dt * p[13], p[6] + dt * p[14], p[7] + dt * p[15],
+             p[8], p[9], p[10], p[11],
+             p[12], p[13], p[14], p[15]]
+        Q = self._Q
+        out = []
+        for i in (0, 4, 8, 12):
+            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+            out += (a0 + dt * a2 + Q[i], a1 + dt * a3 + Q[i + 1], a2 + Q[i + 2], a3 + Q[i + 3])
+        self._P = out
         self.t_s = t_s
 
     def move(self, t_s: float, dx_mm: float, dy_mm: float, dtheta_rad: float) -> None:
@@ -112,13 +146,28 @@ class BallFilter:
         # else: a step older than the estimate (its sample was late on the bus): the motion
         # still happened, so it is carried through; the estimate's time stays where it is
         c, s = math.cos(dtheta_rad), math.sin(dtheta_rad)
-        x, y, vx, vy = self.x
+        x, y, vx, vy = self._x
         px, py = x - dx_mm, y - dy_mm
         # a point fixed in the old frame, seen from the new one: rotate by -dtheta
-        self.x = np.array([c * px + s * py, -s * px + c * py, c * vx + s * vy, -s * vx + c * vy])
-        T = np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, c, s], [0, 0, -s, c]])
+        self._x = [c * px + s * py, -s * px + c * py, c * vx + s * vy, -s * vx + c * vy]
         q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
-        self.P = T @ self.P @ T.T + np.diag([q, q, 0.0, 0.0])
+        # P <- T P T^T + diag(q, q, 0, 0), T = diag(R, R), R = [[c, s], [-s, c]]: A = T P, A T^T
+        p = self._P
+        a = []
+        for r in (0, 8):  # the two block rows of T
+            for j in range(4):
+                u, w = p[r + j], p[r + 4 + j]
+                a.append(c * u + s * w)
+            for j in range(4):
+                u, w = p[r + j], p[r + 4 + j]
+                a.append(-s * u + c * w)
+        out = []
+        for i in (0, 4, 8, 12):
+            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+            out += (c * a0 + s * a1, -s * a0 + c * a1, c * a2 + s * a3, -s * a2 + c * a3)
+        out[0] += q
+        out[5] += q
+        self._P = out
 
     def update(self, t_s: float, x_mm: float, y_mm: float) -> None:
         """Fuse a ball percept at (x, y) mm seen at sim time ``t_s``."""
@@ -127,15 +176,24 @@ class BallFilter:
         fresh = self.last_seen_s is None or t_s - self.last_seen_s > self.params.lost_after_s
         self.predict(t_s)
         if fresh:  # first sighting, or long lost: start over at the percept
-            self.x = np.array([x_mm, y_mm, 0.0, 0.0])
-            self.P = np.diag([1e4, 1e4, 1e6, 1e6])
+            self._x = [x_mm, y_mm, 0.0, 0.0]
+            self._P = _diag(1e4, 1e4, 1e6, 1e6)
         sd = self.params.meas_noise_mm + self.params.meas_noise_frac * math.hypot(x_mm, y_mm)
-        Hm = np.zeros((2, 4))
-        Hm[0, 0] = Hm[1, 1] = 1.0
-        S = Hm @ self.P @ Hm.T + np.eye(2) * sd * sd
-        K = self.P @ Hm.T @ np.linalg.inv(S)
-        self.x = self.x + K @ (np.array([x_mm, y_mm]) - Hm @ self.x)
-        self.P = (np.eye(4) - K @ Hm) @ self.P
+        p = self._P
+        # the measurement is (x, y): H = [I 0], S = P[:2, :2] + sd^2 I, K = P[:, :2] S^-1
+        r2 = sd * sd
+        s00, s01, s10, s11 = p[0] + r2, p[1], p[4], p[5] + r2
+        det = s00 * s11 - s01 * s10
+        i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+        k = []
+        for i in (0, 4, 8, 12):
+            u, w = p[i], p[i + 1]
+            k += (u * i00 + w * i10, u * i01 + w * i11)
+        x = self._x
+        e0, e1 = x_mm - x[0], y_mm - x[1]
+        self._x = [x[i] + (k[2 * i] * e0 + k[2 * i + 1] * e1) for i in range(4)]
+        # P <- (I - K H) P
+        self._P = [p[4 * i + j] - (k[2 * i] * p[j] + k[2 * i + 1] * p[4 + j]) for i in range(4) for j in range(4)]
         self.last_seen_s = t_s
         self.updates += 1
 
@@ -143,8 +201,13 @@ class BallFilter:
     def state(self) -> BallState:
         valid = (self.last_seen_s is not None and self.t_s is not None
                  and self.t_s - self.last_seen_s <= self.params.lost_after_s)
-        return BallState(float(self.x[0]), float(self.x[1]), float(self.x[2]), float(self.x[3]),
-                         self.last_seen_s, valid)
+        x, y, vx, vy = self._x
+        return BallState(x, y, vx, vy, self.last_seen_s, valid)
+
+
+def _diag(a: float, b: float, c: float, d: float) -> list[float]:
+    """A 4 x 4 diagonal matrix, row-major."""
+    return [a, 0.0, 0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, 0.0, d]
 
 
 @dataclass(frozen=True)

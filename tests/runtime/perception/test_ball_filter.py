@@ -54,3 +54,71 @@ def test_move_before_any_sighting_is_a_no_op():
 def test_odometry_noise_must_be_positive():
     with pytest.raises(ConfigError, match="odometry_noise_frac = -1"):
         BallFilterParams(odometry_noise_frac=-1.0)
+
+
+# --- the plain-float algebra -------------------------------------------------------------------
+
+def _numpy_filter_step(op, x, P, args, params):
+    """The filter's equations as matrices (numpy; the last bits are BLAS's)."""
+    if op == "predict":
+        dt, = args
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        G = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+        return F @ x, F @ P @ F.T + params.accel_noise_mm_s2 ** 2 * (G @ G.T)
+    if op == "move":
+        dx, dy, th = args
+        c, s = math.cos(th), math.sin(th)
+        T = np.array([[c, s, 0, 0], [-s, c, 0, 0], [0, 0, c, s], [0, 0, -s, c]])
+        q = (params.odometry_noise_frac * math.hypot(dx, dy)) ** 2
+        return T @ (x - [dx, dy, 0, 0]), T @ P @ T.T + np.diag([q, q, 0, 0])
+    xm, ym = args
+    sd = params.meas_noise_mm + params.meas_noise_frac * math.hypot(xm, ym)
+    H = np.zeros((2, 4))
+    H[0, 0] = H[1, 1] = 1.0
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + np.eye(2) * sd * sd)
+    return x + K @ (np.array([xm, ym]) - H @ x), (np.eye(4) - K @ H) @ P
+
+
+@pytest.mark.parametrize("op", ["predict", "move", "update"])
+def test_the_written_out_algebra_is_the_matrix_filter(op):
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        A = rng.normal(size=(4, 4))
+        P0, x0 = A @ A.T * 10.0 ** rng.integers(0, 5), rng.uniform(-1000, 1000, 4)
+        f = BallFilter()
+        f._x, f._P, f.t_s, f.last_seen_s = x0.tolist(), P0.ravel().tolist(), 0.0, 0.0
+        if op == "predict":
+            args = (float(rng.uniform(0.001, 0.1)),)
+            f.predict(args[0])
+        elif op == "move":
+            args = tuple(float(v) for v in rng.uniform([-3, -3, -0.5], [3, 3, 0.5]))
+            f.move(0.0, *args)
+        else:
+            args = (float(rng.uniform(100, 2000)), float(rng.uniform(-500, 500)))
+            f.update(0.0, *args)
+        x, P = _numpy_filter_step(op, x0, P0, args, f.params)
+        np.testing.assert_allclose(f.x, x, rtol=1e-12, atol=1e-12 * np.abs(x).max())
+        np.testing.assert_allclose(f.P, P, rtol=1e-12, atol=1e-12 * np.abs(P).max())
+
+
+def _trajectory_digest():
+    import hashlib
+    import random
+
+    rng, f, t, h = random.Random(3), BallFilter(), 0.0, hashlib.sha256()
+    f.update(0.0, 800.0, 0.0)
+    for k in range(4000):
+        t += 0.008
+        f.move(t, rng.uniform(0, 2), rng.uniform(-0.3, 0.3), rng.uniform(-0.01, 0.01))
+        if k % 4 == 1:
+            f.update(t, rng.uniform(100, 2000), rng.uniform(-500, 500))
+        h.update(np.concatenate([f.x, f.P.ravel()]).tobytes())
+    return h.hexdigest()
+
+
+def test_the_filters_bits_are_pinned():
+    # plain IEEE doubles in a fixed order, no BLAS: the same on every CPU (numpy's 4 x 4 products
+    # are not: OpenBLAS's Haswell and generic kernels disagree in their last bits).  A change of
+    # the filter's arithmetic changes this digest: say why where you update it
+    assert _trajectory_digest()[:16] == "85df9d110cd618f6"
