@@ -18,7 +18,7 @@ from ers7 import spec
 from ers7.contract.bus import is_in_process, open_bus
 from fieldsim.node import VirtualERS7
 from fieldsim.world import Battery, EmptyWorld, SensorFrame
-from lab.bench.machine import machine
+from lab.bench.machine import compiled_kernels, machine
 from lab.progress import bar
 from runtime.link import Link
 
@@ -92,7 +92,8 @@ def bench_bus(ticks: int = 5000, vcan: str = "auto", repeat: int = 1) -> dict:
     (the hosts' speed varies by +-15 % run to run)."""
     if not (isinstance(repeat, int) and repeat >= 1):
         raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
-    out = {"ticks": ticks, "machine": machine()}
+    # the servos' kernels are loaded (or compiled) before the timed runs, not inside the first
+    out = {"ticks": ticks, "machine": machine(), "kernels": compiled_kernels()}
     with_vcan = vcan == "yes" or (vcan == "auto" and vcan_available())
     buses = [("virtual", "virtual:bench", ticks, _StillWorld),
              ("virtual_with_empty_world", "virtual:bench", ticks, EmptyWorld),
