@@ -32,6 +32,10 @@ def test_bench_bus_repeat_reports_the_best_run_each_run_and_the_median():
     assert r["local_us_per_tick"] == round(1e6 / r["local_ticks_per_s"], 1)
     once = bench_bus(ticks=200, vcan="no")
     assert "local_ticks_per_s_runs" not in once and once["local_ticks_per_s"] > 0
+    # the kernels were loaded before the timed runs, and said so (loaded from cache by then)
+    k = once["kernels"]
+    assert k == {"compiled": False} or (set(k) == {"body_step", "servos"}
+                                        and all(isinstance(v["cached"], bool) for v in k.values()))
 
 
 def test_bench_trial_repeat_gives_the_same_trials_each_time_and_the_best_factor():
