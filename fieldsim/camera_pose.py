@@ -37,16 +37,22 @@ def camera_pose_in_field(robot_xy_mm, heading_rad: float, basis, height_mm: floa
     """Compose the camera's field pose from the robot's field pose, its body attitude (the body
     model's ``basis`` = up, forward, left in the body frame, and height) and the head angles
     (tilt1, pan, tilt2 -- the *measured* ones, so camera and runtime agree)."""
+    # plain floats: numpy's per-call cost was most of this (18.8 -> 12.5 us a pose), and numpy
+    # hands 3 x 3 products to OpenBLAS, whose last bits depend on the CPU (docs/vision.md,
+    # "Across machines")
     pose = head_pose(float(head_rad[0]), float(head_rad[1]), float(head_rad[2]))
     cam = head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1]))
-    up, fwd, left = (np.asarray(v, dtype=float) for v in basis)
-    M = np.array([fwd, left, up])  # body -> robot ground frame
+    up, fwd, left = (v.tolist() if isinstance(v, np.ndarray) else tuple(float(x) for x in v) for v in basis)
     c, s = math.cos(heading_rad), math.sin(heading_rad)
-    H = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    p = H @ (M @ np.asarray(cam))
-    p += (robot_xy_mm[0], robot_xy_mm[1], height_mm)
-    R = H @ M @ np.array(pose[1]).T
-    return CameraPoseField(p, R)
+    # H M, M = rows (fwd, left, up): body -> robot ground frame; H turns by the heading
+    hm = (tuple(c * f - s * l for f, l in zip(fwd, left)), tuple(s * f + c * l for f, l in zip(fwd, left)), up)
+    p = [r[0] * cam[0] + r[1] * cam[1] + r[2] * cam[2] for r in hm]
+    p[0] += robot_xy_mm[0]
+    p[1] += robot_xy_mm[1]
+    p[2] += height_mm
+    axes = pose[1]  # the head's x, y, z axes in the body frame: the rotation's columns
+    R = [[r[0] * a[0] + r[1] * a[1] + r[2] * a[2] for a in axes] for r in hm]
+    return CameraPoseField(np.array(p), np.array(R))
 
 
 def camera_pose_of_world(world, joints_rad) -> CameraPoseField:

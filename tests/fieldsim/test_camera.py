@@ -193,3 +193,25 @@ def test_a_long_smear_is_a_line_kernel_split_in_halves(renderer):
     assert np.count_nonzero(row > 10) > 20 + 15  # wider than the square: smeared along u
     col = out[:, 105, 0].astype(float)
     assert np.count_nonzero(col > 10) < np.count_nonzero(row > 10)  # less along v (7 px vs 24)
+
+
+def test_the_camera_pose_is_the_matrix_composition():
+    # camera_pose_in_field multiplies in plain floats: the same pose as the matrix product
+    # H(heading) M(basis) [head pose], to rounding
+    from ers7 import kinematics, spec
+
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        basis = kinematics.ground_axes(*rng.uniform(-0.3, 0.3, 2))
+        head, heading = rng.uniform([-1.3, -1.6, -0.3], [0.1, 1.6, 0.9]), float(rng.uniform(-math.pi, math.pi))
+        xy, h = rng.uniform(-2000, 2000, 2), float(rng.uniform(80, 140))
+        pose = camera_pose_in_field(tuple(xy), heading, basis, h, head)
+        o, axes = kinematics.head_pose(*(float(v) for v in head))
+        up, fwd, left = (np.asarray(v) for v in basis)
+        M = np.array([fwd, left, up])
+        c, s = math.cos(heading), math.sin(heading)
+        H = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        cam = np.asarray(o) + spec.CAMERA_FROM_TILT2_MM[0] * np.asarray(axes[0]) \
+            + spec.CAMERA_FROM_TILT2_MM[1] * np.asarray(axes[2])
+        np.testing.assert_allclose(pose.position_mm, H @ M @ cam + [xy[0], xy[1], h], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(pose.rotation, H @ M @ np.array(axes).T, rtol=0, atol=1e-12)
