@@ -292,8 +292,9 @@ class Localiser:
                               "must be finite, distance positive")
         q = self.params
         # a confident belief is reset only after gate_patience contradicting beacon sightings
-        may_reset = not self.confident() or self._gated_run >= q.gate_patience
-        if self._outside_gate(at, distance_mm, bearing_rad, bearing_sd):
+        mom = self._moments()  # the belief's moments, once for the confidence and the gate
+        may_reset = not self._confident_of(mom) or self._gated_run >= q.gate_patience
+        if self._outside_gate(at, distance_mm, bearing_rad, bearing_sd, mom):
             self.gated += 1
             if distance_mm is not None:
                 self._gated_run += 1
@@ -319,16 +320,16 @@ class Localiser:
             self._resample(k, at, distance_mm, bearing_rad, bearing_sd)
         self.sightings += 1
 
-    def _outside_gate(self, at, distance_mm, bearing_rad, bearing_sd) -> bool:
+    def _outside_gate(self, at, distance_mm, bearing_rad, bearing_sd, mom) -> bool:
         """True when a confident belief predicts the sighting so badly that it is not fused
         (module docstring); never after ``gate_patience`` gated beacon sightings in a row."""
         q = self.params
         if distance_mm is not None and self._gated_run >= q.gate_patience:
             return False
-        sd_pos, sd_h = self.spread()
+        sd_pos, sd_h = self._spread_of(mom)
         if sd_pos > q.confident_position_sd_mm or sd_h > q.confident_heading_sd_rad:
             return False
-        m = self.mean()
+        m = self._mean_of(mom)
         d = max(math.hypot(at[0] - m.x_mm, at[1] - m.y_mm), 1.0)
         eb = abs(m.bearing_to_rad(*at) - bearing_rad)
         eb = min(eb, 2 * math.pi - eb)
@@ -380,29 +381,47 @@ class Localiser:
         return out
 
     # --- the estimate -----------------------------------------------------------------------
-    def spread(self) -> tuple[float, float]:
-        """(position sd mm, heading circular sd rad) of the weighted particles."""
+    def _moments(self) -> tuple[float, float, float, float, float]:
+        """The weighted particles' mean x and y (mm), position variance (mm^2) and mean cos and
+        sin of the heading: what :meth:`spread`, :meth:`mean` and :meth:`confident` are made of,
+        computed once where a caller needs several of them."""
         w, p = self.w, self.p
         mx, my = float(np.dot(w, p[:, 0])), float(np.dot(w, p[:, 1]))
         var = float(np.dot(w, (p[:, 0] - mx) ** 2 + (p[:, 1] - my) ** 2))
         c, s = float(np.dot(w, np.cos(p[:, 2]))), float(np.dot(w, np.sin(p[:, 2])))
+        return mx, my, var, c, s
+
+    @staticmethod
+    def _spread_of(mom) -> tuple[float, float]:
+        _, _, var, c, s = mom
         r = min(1.0, math.hypot(c, s))
         return math.sqrt(max(var, 0.0)), (math.sqrt(-2.0 * math.log(r)) if r > 0 else math.inf)
 
-    def mean(self) -> Pose2D:
-        """The weighted mean pose, confident or not."""
-        w, p = self.w, self.p
-        return Pose2D(float(np.dot(w, p[:, 0])), float(np.dot(w, p[:, 1])),
-                      math.atan2(float(np.dot(w, np.sin(p[:, 2]))), float(np.dot(w, np.cos(p[:, 2])))))
+    @staticmethod
+    def _mean_of(mom) -> Pose2D:
+        mx, my, _, c, s = mom
+        return Pose2D(mx, my, math.atan2(s, c))
 
-    def confident(self) -> bool:
-        sd_pos, sd_h = self.spread()
+    def _confident_of(self, mom) -> bool:
+        sd_pos, sd_h = self._spread_of(mom)
         q = self.params
         return sd_pos <= q.confident_position_sd_mm and sd_h <= q.confident_heading_sd_rad
 
+    def spread(self) -> tuple[float, float]:
+        """(position sd mm, heading circular sd rad) of the weighted particles."""
+        return self._spread_of(self._moments())
+
+    def mean(self) -> Pose2D:
+        """The weighted mean pose, confident or not."""
+        return self._mean_of(self._moments())
+
+    def confident(self) -> bool:
+        return self._confident_of(self._moments())
+
     def pose(self) -> Pose2D | None:
         """The mean pose when the filter is confident (module docstring: the rule), else None."""
-        return self.mean() if self.confident() else None
+        mom = self._moments()
+        return self._mean_of(mom) if self._confident_of(mom) else None
 
 
 def _inside(x: np.ndarray, y: np.ndarray) -> np.ndarray:
