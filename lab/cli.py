@@ -128,7 +128,8 @@ def cmd_robot(a) -> int:
     if a.report is not None:
         check_output_path("--report", a.report)
     a.scenario = resolve_scenario(a.scenario)
-    report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait)
+    report = run_robot(bus_url=a.bus, scenario=a.scenario, max_wall_s=a.max_wall_s, gait=a.gait,
+                       link_timeout_s=a.link_timeout_s)
     _emit(report, a.json, a.report)
     return exit_status(report)  # 3: the body ended the run before the runtime's job was done
 
@@ -304,6 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
                    help="scenario TOML or shipped name for the robot side (default: the shipped posture scenario)")
     p.add_argument("--max-wall-s", type=_seconds, default=None, help="give up after this many wall seconds")
+    p.add_argument("--link-timeout-s", type=_seconds, default=0.5,
+                   help="wall seconds without a valid frame from the body before the link counts as lost "
+                        "(default 0.5; raise it on slow or emulated machines)")
     p.add_argument("--gait", metavar="FILE", help="gait TOML (or shipped name) for walk scenarios")
     p.add_argument("--json", action="store_true")
     p.add_argument("--report", metavar="FILE", help="also write the report as indented JSON to FILE")

@@ -227,8 +227,11 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
 
 
 def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
-              gait: str | Path | None = None) -> dict:
-    """``ers7 robot``: the onboard software alone, serving the body over the bus until done."""
+              gait: str | Path | None = None, link_timeout_s: float = 0.5) -> dict:
+    """``ers7 robot``: the onboard software alone, serving the body over the bus until done.
+
+    ``link_timeout_s``: wall seconds without a valid frame from the body before the link counts
+    as lost (:class:`runtime.link.Link`'s watchdog; raise it on slow or emulated machines)."""
     from runtime.link import Link
 
     sc = scenario_mod.load_scenario(scenario)
@@ -236,7 +239,7 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
     controller = make_controller(sc, gait, ring=ring)
     perception = controller.perception
     wall0 = time.perf_counter()
-    with open_bus(bus_url) as bus, Link(bus, controller,
+    with open_bus(bus_url) as bus, Link(bus, controller, link_timeout_s=link_timeout_s,
                                         on_frame_ready=perception.on_frame_ready if perception else None) as link:
         try:
             link.run(max_wall_s=max_wall_s)

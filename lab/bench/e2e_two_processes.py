@@ -43,7 +43,12 @@ def _strip(x):
 
 
 def _pair(bus: str, scenario: str, seed: int):
-    robot = subprocess.Popen(_ERS7 + ["robot", "--bus", bus, "--scenario", scenario, "--json", "--max-wall-s", "900"],
+    # the runtime's link watchdog (wall clock, 0.5 s by default) at the sim's lockstep timeout: a
+    # host that stalls one process for half a second would count a link loss, and the run would
+    # differ from the clean one for a reason that is not the injection (three processes share the
+    # machine's two cores here); the watchdog has its own tests
+    robot = subprocess.Popen(_ERS7 + ["robot", "--bus", bus, "--scenario", scenario, "--json", "--max-wall-s", "900",
+                                      "--link-timeout-s", "30"],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=_ROOT)
     sim = subprocess.Popen(_ERS7 + ["sim", "--bus", bus, "--scenario", scenario, "--json", "--seed", str(seed),
                                     "--wait-s", "120", "--lockstep-timeout-s", "30"],

@@ -17,6 +17,7 @@ from tests.conftest import ROOT
     (["sim", "--wait-s", "nan"], "'nan' must be a finite number of seconds > 0"),
     (["robot", "--max-wall-s", "nan"], "'nan' must be a finite number of seconds > 0"),
     (["sim", "--lockstep-timeout-s", "0"], "'0' must be a finite number of seconds > 0"),
+    (["robot", "--link-timeout-s", "0"], "'0' must be a finite number of seconds > 0"),
     (["bench", "bus", "--ticks", "0"], "'0' must be >= 1"),
     (["bench", "trial", "--trials", "two"], "'two' is not an integer"),
 ])

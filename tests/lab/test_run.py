@@ -125,3 +125,23 @@ def test_cli_bad_input_exits_2_with_a_message(short_scenario):
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2
     assert "socketcan:IFACE" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ers7_robot_gives_its_link_the_watchdog_it_was_asked_for(monkeypatch, channel_name):
+    # `ers7 robot --link-timeout-s` reaches the runtime's Link (no body here: the run ends on
+    # max_wall_s)
+    from runtime import link as link_mod
+
+    made = []
+
+    class Recording(link_mod.Link):
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            made.append(self)
+
+    monkeypatch.setattr(link_mod, "Link", Recording)
+    from lab.run import run_robot
+
+    run_robot(bus_url=f"virtual:{channel_name}", scenario=str(ROOT / "scenarios" / "posture.toml"),
+              max_wall_s=0.3, link_timeout_s=30.0)
+    assert [k.link_timeout_s for k in made] == [30.0]
