@@ -231,7 +231,7 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "[--snapshot FILE.png] [--json] [--report FILE]": Parse("a usage line; its instances are the ers7 run commands above"),
     "ers7 sim --bus URL [--scenario S] [--realtime] [--seed N] [--ticks N] [--json] [--report FILE]":
         Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
-    "ers7 robot --bus URL [--scenario S] [--json] [--report FILE]": Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
+    "ers7 robot --bus URL [--scenario S] [--link-timeout-s SECONDS] [--json] [--report FILE]": Parse("a usage line; an instance is docs/bus.md's udp_multicast pair"),
     "ers7 bus dbc": Run(),
     "ers7 bench bus [--repeat N] [--json]": Run("twice, 500 ticks", sub=(("[--repeat N]", "--repeat 2 --ticks 500"),),
                                                  keys=("local_ticks_per_s_runs", "local_ticks_per_s_median")),
@@ -562,7 +562,7 @@ def test_a_documented_command_does_what_the_docs_say(key, runner):
 SAMPLES = {"SCENARIO": "posture", "S": "posture", "URL": "virtual:ers7", "N": "1", "FILE": "x.toml",
            "FILE.png": "x.png", "G": "kohl_stone_learned", "G,G": "kohl_stone_learned,l1_a",
            "PARAM,…": "capture_dist_mm", "DIR": "runs/x", "LOG": "x.log", "RUN.log": "x.log", "RUN_DIR": "runs/x",
-           "EXPERIMENT.toml": "experiments/chin-pinch.toml"}
+           "EXPERIMENT.toml": "experiments/chin-pinch.toml", "SECONDS": "30"}
 
 
 def _parser_of(words: list[str]) -> tuple[argparse.ArgumentParser, list[str], list[str]]:
