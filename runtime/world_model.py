@@ -72,7 +72,7 @@ class BallFilter:
     whose kernel is picked per CPU at run time (its Haswell kernel fuses multiply-adds, its
     generic one does not: on this project's machine they disagree in the last bit of 37 % of
     random 3 x 3 and 4 x 4 products), so the filter's bits, and every report downstream, would
-    depend on the CPU; and a call cost ~25 us of numpy overhead, ~4 us now.  The maths is the
+    depend on the CPU; and a call cost ~25 us of numpy overhead, ~7 us now.  The maths is the
     same filter; the last bits differ from any one BLAS kernel's.
     """
 
@@ -176,7 +176,7 @@ class BallFilter:
         fresh = self.last_seen_s is None or t_s - self.last_seen_s > self.params.lost_after_s
         self.predict(t_s)
         if fresh:  # first sighting, or long lost: start over at the percept
-            self._x = [x_mm, y_mm, 0.0, 0.0]
+            self._x = [float(x_mm), float(y_mm), 0.0, 0.0]  # the state stays Python floats
             self._P = _diag(1e4, 1e4, 1e6, 1e6)
         sd = self.params.meas_noise_mm + self.params.meas_noise_frac * math.hypot(x_mm, y_mm)
         p = self._P
