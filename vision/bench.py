@@ -13,8 +13,9 @@ visible), ``ball_false_positive_rate`` (a ball reported in frames where none of 
 wrong name), ``beacon_distance_median_rel_error`` and ``beacon_distance_median_signed_rel_error``
 (each whole beacon that was named: perceived distance against the true one from the body
 centre to the beacon's axis; signed < 0 reads short), ``beacon_bearing_median_error_deg``,
-``ms_per_frame`` (render + classify + segment + recognise, one core), each also
-split into ``standing`` and ``walking``.
+``ms_per_frame`` (render + classify + segment + recognise, one core: the fastest of
+``passes`` timings of the same 200 frames, with ``ms_per_frame_passes`` and
+``ms_per_frame_median``); the scores are also split into ``standing`` and ``walking``.
 """
 
 from __future__ import annotations
@@ -74,10 +75,20 @@ def score(records) -> dict:
 
 
 def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = None,
-                     walking_fraction: float = 0.5, timing_frames: int = 200) -> dict:
-    """Accuracy over ``n_frames`` samples and the per-frame cost over ``timing_frames``."""
+                     walking_fraction: float = 0.5, timing_frames: int = 200, passes: int = 5) -> dict:
+    """Accuracy over ``n_frames`` samples and the per-frame cost over ``timing_frames``.
+
+    The cost is timed ``passes`` times over the same frames (each pass renders them from the
+    same noise seed, so each pass does the same work, which is checked): ``ms_per_frame`` and
+    its parts are the fastest pass's, ``ms_per_frame_passes`` each pass's and
+    ``ms_per_frame_median`` their median.  One pass is ~0.1 s, short enough for a neighbour on
+    a shared host to double it (0.62 to 1.04 ms in three runs in a row, 2026-12-22); the
+    fastest of several is the figure of the code rather than of the host's moment.
+    """
     if not (isinstance(n_frames, int) and n_frames >= 1):
         raise ValueError(f"n_frames must be a positive integer, got {n_frames!r}")
+    if not (isinstance(passes, int) and passes >= 1):
+        raise ValueError(f"passes must be a positive integer, got {passes!r}")
     if not 0 <= walking_fraction <= 1:
         raise ValueError(f"walking_fraction must be in [0, 1], got {walking_fraction!r}")
     rec = Recogniser(table if table is not None else default_table())
@@ -110,27 +121,40 @@ def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = 
         if len(timing) < timing_frames:
             timing.append((sampler.last_render_args, q))
     shown.close()
-    # speed: render (no truth) + classify + segment + recognise, same poses again
-    r = sampler.renderer
-    rng = np.random.default_rng(0)
-    t_render = t_vision = 0.0
-    for (pose_field, robot, ball, blur), q in timing:
-        t0 = time.perf_counter()
-        img = r.render(pose_field, robot, ball, rng, blur_px=blur).yuv
-        t1 = time.perf_counter()
-        rec.process(img, CameraPose.from_joints(q))
-        t2 = time.perf_counter()
-        t_render += t1 - t0
-        t_vision += t2 - t1
+    # speed: render (no truth) + classify + segment + recognise, same poses again, each pass
     n = max(1, len(timing))
+    per_pass = [_timed_pass(sampler.renderer, rec, timing) for _ in range(passes)]
+    if any(p[2] != per_pass[0][2] for p in per_pass[1:]):
+        raise AssertionError("bench vision: two timing passes over the same frames saw different balls")
+    render_s, vision_s, _ = min(per_pass, key=lambda p: p[0] + p[1])
     out = score(records)
     out["standing"] = score([x for x in records if not x["walking"]])
     out["walking"] = score([x for x in records if x["walking"]])
-    out["render_ms_per_frame"] = 1e3 * t_render / n
-    out["vision_ms_per_frame"] = 1e3 * t_vision / n
+    out["render_ms_per_frame"] = 1e3 * render_s / n
+    out["vision_ms_per_frame"] = 1e3 * vision_s / n
     out["ms_per_frame"] = out["render_ms_per_frame"] + out["vision_ms_per_frame"]
+    out["ms_per_frame_passes"] = [1e3 * (a + b) / n for a, b, _ in per_pass]
+    out["ms_per_frame_median"] = _median(out["ms_per_frame_passes"])
+    out["timing_frames"] = len(timing)
     out["machine"] = {"nproc": os.cpu_count(), "cpu": _cpu_model(), "python": platform.python_version()}
     return out
+
+
+def _timed_pass(renderer, rec: Recogniser, timing) -> tuple[float, float, list]:
+    """(render s, vision s, balls seen) over the timing frames, rendered from noise seed 0."""
+    rng = np.random.default_rng(0)
+    t_render = t_vision = 0.0
+    balls = []
+    for (pose_field, robot, ball, blur), q in timing:
+        t0 = time.perf_counter()
+        img = renderer.render(pose_field, robot, ball, rng, blur_px=blur).yuv
+        t1 = time.perf_counter()
+        p = rec.process(img, CameraPose.from_joints(q))
+        t2 = time.perf_counter()
+        t_render += t1 - t0
+        t_vision += t2 - t1
+        balls.append(None if p.ball is None else (p.ball.distance_mm, p.ball.bearing_rad))
+    return t_render, t_vision, balls
 
 
 def _cpu_model() -> str:
@@ -155,8 +179,9 @@ def format_report(res: dict) -> str:
         v = res.get(k)
         met = "n/a" if v is None else ("met" if (v >= tgt if op == ">=" else v <= tgt) else "MISSED")
         lines.append(f"  {k:34s} {'n/a' if v is None else f'{v:.4g}':>10s}  target {op} {tgt}  {met}")
-    lines.append(f"  render {res['render_ms_per_frame']:.2f} ms + vision {res['vision_ms_per_frame']:.2f} ms;"
-                 f" whole-beacon frames {res['beacon_frames_whole']}")
+    lines.append(f"  render {res['render_ms_per_frame']:.2f} ms + vision {res['vision_ms_per_frame']:.2f} ms"
+                 f" (fastest of {len(res['ms_per_frame_passes'])} passes; median"
+                 f" {res['ms_per_frame_median']:.3f} ms); whole-beacon frames {res['beacon_frames_whole']}")
     return "\n".join(lines)
 
 
@@ -179,6 +204,8 @@ def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
     q.add_argument("--table", default=None, help="colour table file (default: the shipped one)")
     q.add_argument("--wall-height-mm", type=float, default=None,
                    help="override the field's wall height (see docs/vision.md on beacons)")
+    q.add_argument("--passes", type=lambda t: count(t, 1), default=5,
+                   help="times the cost is measured over the same frames; the fastest is reported (>= 1)")
     q.add_argument("--json", action="store_true")
 
     def run(a) -> int:
@@ -190,7 +217,7 @@ def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
             print(f"ers7 bench vision: {e}", file=sys.stderr)
             return 2
         with make_sampler(np.random.default_rng(a.seed), spec_kw) as sampler:
-            res = run_vision_bench(sampler, a.frames, table)
+            res = run_vision_bench(sampler, a.frames, table, passes=a.passes)
         if host is not None:
             res["machine"] = {**res["machine"], **host()}
         print(json.dumps(res, sort_keys=True) if a.json else format_report(res))  # JSON: one line

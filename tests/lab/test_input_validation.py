@@ -276,13 +276,14 @@ def test_a_bad_optimiser_option_exits_2_naming_it(optimiser, option, needle, tra
     (["bench", "abstract", "--out", "{file}"], "--out"),
     (["bench", "vision", "--frames", "0"], "argument --frames: '0' must be >= 1"),
     (["bench", "vision", "--table", "{file}"], "too short for a colour table"),
+    (["bench", "vision", "--passes", "0"], "argument --passes: '0' must be >= 1"),
     (["learn", "export", "{dir}", "--policy", "/proc/p.json"], "--policy '/proc/p.json'"),
     (["run", "scenarios/posture.toml", "--seed", "1.5"], "'1.5' is not an integer"),
     (["run", "does-not-exist.toml"], "'does-not-exist.toml' does not exist"),
     (["run", "{dir}"], "cannot read it"),
 ], ids=["snapshot-proc", "record-proc", "video-proc", "record-under-file", "snapshot-under-file",
         "record-is-dir", "run-dir-proc", "run-dir-under-file", "png-under-file", "bench-out-proc",
-        "abstract-out-file", "vision-frames-0", "vision-table-not-a-table", "export-proc", "seed-float",
+        "abstract-out-file", "vision-frames-0", "vision-table-not-a-table", "vision-passes-0", "export-proc", "seed-float",
         "no-scenario", "scenario-is-dir"])
 def test_a_bad_flag_or_output_path_exits_2_before_anything_runs(argv, needle, tmp_path, trapped, capsys):
     f = tmp_path / "a-file.txt"

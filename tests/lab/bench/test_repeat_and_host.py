@@ -71,3 +71,24 @@ def test_bench_vision_reports_the_host_reading_too(capsys):
     assert main(["bench", "vision", "--frames", "4", "--json"]) == 0
     m = json.loads(capsys.readouterr().out)["machine"]
     assert m["python_loop_ns"] > 0 and "load_average_1min" in m and m["nproc"] == m["cores"]
+
+
+def test_bench_vision_reports_the_fastest_of_its_timing_passes(capsys):
+    import json
+
+    from lab.cli import main
+
+    assert main(["bench", "vision", "--frames", "6", "--passes", "3", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert len(r["ms_per_frame_passes"]) == 3 and r["timing_frames"] == 6
+    assert r["ms_per_frame"] == pytest.approx(min(r["ms_per_frame_passes"]), rel=1e-12)
+    assert r["ms_per_frame"] == pytest.approx(r["render_ms_per_frame"] + r["vision_ms_per_frame"], rel=1e-12)
+    assert min(r["ms_per_frame_passes"]) <= r["ms_per_frame_median"] <= max(r["ms_per_frame_passes"])
+
+
+def test_run_vision_bench_refuses_a_pass_count_that_is_not_a_positive_integer():
+    from vision.bench import run_vision_bench
+
+    for bad in (0, -1, 2.0):
+        with pytest.raises(ValueError, match=f"passes must be a positive integer, got {bad!r}"):
+            run_vision_bench(sampler=None, n_frames=1, passes=bad)
