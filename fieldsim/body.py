@@ -45,11 +45,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ers7 import kinematics, spec
+from ers7 import compiled, kinematics, spec
 from ers7.kinematics import head_point, head_pose  # noqa: F401 -- the world and camera use them from here
 from ers7.validation import check_fields
 
-from . import compiled
 from . import ers7_shape as shape
 
 if compiled.ENABLED:
@@ -582,5 +581,5 @@ class InterpretedBodyModel:
         return self.last
 
 
-#: The body model the world steps: compiled unless ``ERS7_COMPILED=0`` (:mod:`fieldsim.compiled`).
+#: The body model the world steps: compiled unless ``ERS7_COMPILED=0`` (:mod:`ers7.compiled`).
 BodyModel = CompiledBodyModel if compiled.ENABLED else InterpretedBodyModel

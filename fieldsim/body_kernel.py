@@ -40,9 +40,12 @@ import time
 import numpy as np
 
 from ers7 import kinematics, spec
+from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.kinematics_kernel import feet_into as _feet
+from ers7.kinematics_kernel import plane_slopes as _plane_slopes
+from ers7.kinematics_kernel import py_hypot, py_square  # noqa: F401 -- py_hypot: tests call it here
 
 from . import ers7_shape as shape
-from .compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 # --- layouts ------------------------------------------------------------------------------------
 # state vector
@@ -73,69 +76,6 @@ def constants() -> np.ndarray:
     return np.array(c, dtype=np.float64)
 
 
-# --- CPython's float maths ----------------------------------------------------------------------
-@jit
-def py_square(x, two):
-    """CPython's ``x ** 2`` for a finite float (``float_pow``: the C library's ``pow`` of |x|);
-    ``two`` is 2.0, passed in at run time."""
-    return math.pow(abs(x), two)
-
-
-@jit
-def _two_prod(x, y):
-    """x * y and its exact rounding error (Dekker's split; exact barring underflow)."""
-    z = x * y
-    c = 134217729.0  # 2**27 + 1
-    t = c * x
-    xh = t - (t - x)
-    xl = x - xh
-    t = c * y
-    yh = t - (t - y)
-    yl = y - yh
-    zz = ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
-    return z, zz
-
-
-@jit
-def py_hypot(x, y):
-    """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates)."""
-    ax, ay = abs(x), abs(y)
-    if math.isnan(x) or math.isnan(y):
-        if math.isinf(x) or math.isinf(y):
-            return math.inf
-        return math.nan
-    mx = ax if ax > ay else ay
-    if math.isinf(mx):
-        return mx
-    if mx == 0.0:
-        return mx
-    _, max_e = math.frexp(mx)
-    if max_e < -1023:  # pragma: no cover -- subnormal coordinates
-        return 2.2250738585072014e-308 * py_hypot(x / 2.2250738585072014e-308, y / 2.2250738585072014e-308)
-    scale = math.ldexp(1.0, -max_e)
-    csum = 1.0
-    frac1 = 0.0
-    frac2 = 0.0
-    for v in (ax, ay):
-        v *= scale
-        hi, lo = _two_prod(v, v)
-        s = csum + hi            # dl_fast_sum(csum, hi)
-        s_lo = hi - (s - csum)
-        csum = s
-        frac1 += lo
-        frac2 += s_lo
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _two_prod(-h, h)
-    s = csum + hi
-    s_lo = hi - (s - csum)
-    csum = s
-    frac1 += lo
-    frac2 += s_lo
-    v = csum - 1.0 + (frac1 + frac2)
-    h += v / (2.0 * h)
-    return h / scale
-
-
 # --- pieces of the step (BodyModel's methods of the same names) ---------------------------------
 @jit
 def _basis(st, a, b):
@@ -148,54 +88,6 @@ def _basis(st, a, b):
     st[BASIS], st[BASIS + 1], st[BASIS + 2] = nx, ny, nz
     st[BASIS + 3], st[BASIS + 4], st[BASIS + 5] = hx, hy, hz
     st[BASIS + 6], st[BASIS + 7], st[BASIS + 8] = lx, ly, lz
-
-
-@jit
-def _feet(q, cst, feet):
-    """kinematics.foot_positions_list into feet (4, 3); False for a non-finite angle."""
-    for i in range(12):
-        if not math.isfinite(q[i]):
-            return False
-    upper = cst[24]
-    for i in range(4):
-        hx, hy, sx, sy, pf, pd = cst[6 * i], cst[6 * i + 1], cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
-        r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
-        th = r + k
-        ct, st = math.cos(th), math.sin(th)
-        u = upper * math.sin(r) + pf * ct + pd * st
-        z = -upper * math.cos(r) + pf * st - pd * ct
-        feet[i, 0] = hx + sx * u
-        feet[i, 1] = hy + sy * (-z * math.sin(ab))
-        feet[i, 2] = z * math.cos(ab)
-    return True
-
-
-@jit
-def _plane_slopes(feet, idx, n, two):
-    """kinematics.plane_slopes of feet[idx[:n]]: (ok, a, b)."""
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    for j in range(n):
-        sx += feet[idx[j], 0]
-    for j in range(n):
-        sy += feet[idx[j], 1]
-    for j in range(n):
-        sz += feet[idx[j], 2]
-    sx, sy, sz = sx / n, sy / n, sz / n
-    xx = xy = yy = xz = yz = 0.0
-    for j in range(n):
-        x, y, z = feet[idx[j], 0], feet[idx[j], 1], feet[idx[j], 2]
-        dx, dy, dz = x - sx, y - sy, z - sz
-        xx += dx * dx
-        xy += dx * dy
-        yy += dy * dy
-        xz += dx * dz
-        yz += dy * dz
-    det = xx * yy - xy * xy
-    if not det > 1e-9 * py_square(xx + yy, two):
-        return False, 0.0, 0.0
-    return True, (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
 
 
 @jit

@@ -38,11 +38,11 @@ import math
 import cv2
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_number
 
-from . import compiled as _compiled
 from .camera_pose import CameraPoseField
 from .field import FieldGeometry
 

@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from .compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 # object ids (fieldsim.raster's: that module imports this one, so they are repeated here, and a
 # test holds them equal)

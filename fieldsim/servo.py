@@ -44,10 +44,9 @@ from itertools import compress
 
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.validation import check_fields
-
-from . import compiled as _compiled
 
 if _compiled.ENABLED:
     from . import servo_kernel

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from .compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 
 @jit

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ers7 import kinematics, spec
+from ers7 import compiled, kinematics, spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer
 
@@ -151,20 +151,50 @@ class LegOdometry:
 
     :meth:`step` takes one 8 ms sample and returns the motion since the previous one as
     (dx mm, dy mm, dtheta rad) in the previous sample's robot frame (x ahead, y left).
+
+    ``compiled`` (default: unless ``ERS7_COMPILED=0``) runs the step as
+    :mod:`runtime.odometry_kernel`, the same arithmetic bit for bit at ~1/5 of the cost; set it
+    on an instance before its first step (each path keeps its own state).
     """
+
+    compiled = compiled.ENABLED
 
     def __init__(self) -> None:
         self._feet: list[tuple[float, float]] | None = None
         self._paws: tuple[bool, ...] = ()
         self._last = (0.0, 0.0, 0.0)
         self.coasted = 0  # samples with no foot down in both: the body kept its last motion
+        # the compiled step's state: the previous ground feet (x, y), paws, and last motion
+        self._prev_xy = np.zeros((4, 2))
+        self._prev_paws = np.zeros(4, dtype=np.bool_)
+        self._last_motion = np.zeros(3)
+        self._has_prev = False
+        if self.compiled:  # compile or load now, not inside a buffer (a real-time link would time out)
+            _odometry_kernel().warm()
 
     def reset(self) -> None:
         self._feet = None
         self._last = (0.0, 0.0, 0.0)
+        self._has_prev = False
+        self._last_motion[:] = 0.0
+
+    def forward_kinematics(self, joints_rad):
+        """The four feet (mm, body frame) of the first 12 of ``joints_rad``: a (4, 3) array when
+        compiled, else :func:`ers7.kinematics.foot_positions_list`'s lists (the same values).
+        Raises ``ValueError`` for a non-finite angle."""
+        if not self.compiled:
+            return kinematics.foot_positions_list(joints_rad[: spec.LEG_JOINT_COUNT])
+        k = _odometry_kernel()
+        q = np.asarray(joints_rad, dtype=float)
+        ok, feet = k.feet(q[: spec.LEG_JOINT_COUNT], k.CONSTANTS)
+        if q.shape[0] < spec.LEG_JOINT_COUNT or not ok:
+            raise ValueError(f"expected 12 finite leg angles in rad, got {q[: spec.LEG_JOINT_COUNT]!r}")
+        return feet
 
     def step(self, joints_rad, paws, feet_mm=None) -> tuple[float, float, float]:
         """``feet_mm``: the legs' forward kinematics of ``joints_rad``, if the caller has it."""
+        if self.compiled:
+            return self._step_compiled(joints_rad, paws, feet_mm)
         feet = ground_feet(np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT], feet_mm)
         prev, prev_paws = self._feet, self._paws
         self._feet, self._paws = feet, tuple(bool(p) for p in paws)
@@ -191,6 +221,23 @@ class LegOdometry:
         co, si = math.cos(th), math.sin(th)
         self._last = (ax - (co * bx - si * by), ay - (si * bx + co * by), th)
         return self._last
+
+    def _step_compiled(self, joints_rad, paws, feet_mm) -> tuple[float, float, float]:
+        k = _odometry_kernel()
+        feet = self.forward_kinematics(joints_rad) if feet_mm is None else np.asarray(feet_mm, dtype=float)
+        dx, dy, th, coasted = k.step(feet, (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3])),
+                                     self._prev_xy, self._prev_paws, self._has_prev, self._last_motion,
+                                     k.CONSTANTS)
+        self._has_prev = True
+        self.coasted += coasted
+        return (dx, dy, th)
+
+
+def _odometry_kernel():
+    """:mod:`runtime.odometry_kernel`, imported on first use (it imports numba)."""
+    from runtime import odometry_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+    return odometry_kernel
 
 
 def compose(pose: tuple[float, float, float], delta: tuple[float, float, float]) -> tuple[float, float, float]:

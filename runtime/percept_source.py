@@ -33,7 +33,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from ers7 import kinematics, spec
+from ers7 import spec
 from ers7.errors import ConfigError
 from runtime.field_map import GOALS
 from runtime.frames import BufferInput
@@ -126,7 +126,7 @@ class WorldModelPercepts:
         samples, steps = [], []
         for j, s in inp.samples or ((inp.joints, inp.sensors),):
             t_s = inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S
-            feet = kinematics.foot_positions_list(j.angles_rad[: spec.LEG_JOINT_COUNT])
+            feet = self.odometry.forward_kinematics(j.angles_rad)
             if inp.samples:
                 samples.append((t_s, j.angles_rad, self.ground.update(j.angles_rad, s.paws, feet)))
             steps.append((t_s, *self.odometry.step(j.angles_rad, s.paws, feet)))

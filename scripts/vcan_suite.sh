@@ -25,7 +25,7 @@ else
   export PATH="$repo/.venv/bin:$PATH"
   command -v vng >/dev/null || fail "virtme-ng (vng) is not installed in .venv"
   echo "vcan suite: this kernel has no vcan; booting $kernel in a VM (about 30 s, then Python runs ~10x slower)"
-  # the interpreted models in the VM (fieldsim/compiled.py): under emulation importing numba and
+  # the interpreted models in the VM (ers7/compiled.py): under emulation importing numba and
   # loading its kernels takes ~90 s a process, more than the kernels save in these tests
   guest="$make_vcan && cd $repo && ERS7_COMPILED=0 HYPOTHESIS_STORAGE_DIRECTORY=$out/.hyp $pytest_cmd > $out/pytest.log 2>&1; echo \$? > $out/rc"
   timeout 2400 vng --run "$kernel" --user root --disable-kvm --memory 2G --rwdir="$out" --exec "$guest" \

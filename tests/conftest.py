@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fieldsim import compiled
+from ers7 import compiled
 
 ROOT = Path(__file__).resolve().parents[1]
 

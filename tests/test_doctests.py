@@ -8,7 +8,7 @@ import pkgutil
 
 import pytest
 
-from fieldsim import compiled
+from ers7 import compiled
 
 PACKAGES = ("ers7", "vision", "fieldsim", "runtime", "behaviors", "learner", "lab")
 
@@ -22,7 +22,7 @@ def modules_with_examples() -> list[str]:
             if m.name.endswith("__main__"):
                 continue
             if m.name.endswith("_kernel") and not compiled.ENABLED:
-                continue  # ERS7_COMPILED=0: numba is not to be imported (fieldsim/compiled.py)
+                continue  # ERS7_COMPILED=0: numba is not to be imported (ers7/compiled.py)
             mod = importlib.import_module(m.name)
             if any(t.examples for t in finder.find(mod)):
                 out.append(m.name)

@@ -171,8 +171,10 @@ def test_ground_modules_are_only_the_robot_and_its_contract():
     ground = sorted(m for m in GRAPH if m.split(".")[0] == "ers7")
     # ers7.files: the atomic write every floor needs (vision, learner, lab); only the ground is shared
     # ers7.__main__: `python -m ers7`, which runs the installed console script by its entry point
+    # ers7.compiled, ers7.kinematics_kernel: the kernels' switch and numba settings, and the
+    # kinematics compiled once for both the body model (fieldsim) and the leg odometry (runtime)
     allowed = {"ers7", "ers7.errors", "ers7.spec", "ers7.kinematics", "ers7.validation", "ers7.files",
-               "ers7.__main__"}
+               "ers7.__main__", "ers7.compiled", "ers7.kinematics_kernel"}
     extra = [m for m in ground if m not in allowed and not m.startswith("ers7.contract")]
     assert not extra, f"ers7/ is the ground (errors, spec, kinematics, contract); these belong above: {extra}"
 

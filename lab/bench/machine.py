@@ -57,12 +57,14 @@ def machine() -> dict:
 def compiled_kernels() -> dict:
     """The compiled kernels' first calls in this process, each ``{"first_call_s", "cached"}``
     (``{"compiled": False}`` under ``ERS7_COMPILED=0``)
-    (compiling takes ~13 s once a machine; loading the cache ~0.5 s a process).  Called before a
+    (compiling takes ~15 s once a machine; loading the cache ~0.5 s a process).  Called before a
     timed run, it keeps the compile out of the timing."""
-    from fieldsim import compiled  # noqa: PLC0415 -- only benchmarks that step a body need it
+    from ers7 import compiled  # noqa: PLC0415 -- only benchmarks that step a body need it
 
     if not compiled.ENABLED:
         return {"compiled": False}  # ERS7_COMPILED=0: the interpreted models
     from fieldsim import body_kernel, raster_kernel, servo_kernel  # noqa: PLC0415
+    from runtime import odometry_kernel  # noqa: PLC0415
 
-    return {"body_step": body_kernel.warm(), "servos": servo_kernel.warm(), "raster": raster_kernel.warm()}
+    return {"body_step": body_kernel.warm(), "servos": servo_kernel.warm(), "raster": raster_kernel.warm(),
+            "odometry": odometry_kernel.warm()}

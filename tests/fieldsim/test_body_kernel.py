@@ -12,14 +12,13 @@ import sys
 import numpy as np
 import pytest
 
-from ers7 import kinematics
-from fieldsim import compiled
+from ers7 import compiled, kinematics
 
 if not compiled.ENABLED:  # ERS7_COMPILED=0: numba is not to be imported
     pytest.skip("the compiled kernels are off (ERS7_COMPILED=0)", allow_module_level=True)
 
+from ers7.compiled import jit  # noqa: E402
 from fieldsim import body_kernel  # noqa: E402
-from fieldsim.compiled import jit  # noqa: E402
 from fieldsim.body import BodyParams, CompiledBodyModel, InterpretedBodyModel  # noqa: E402
 
 from tests.conftest import ROOT  # noqa: E402

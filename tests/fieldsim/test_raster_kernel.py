@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from fieldsim import compiled
+from ers7 import compiled
 from fieldsim import raster
 from fieldsim.camera import CameraRenderer
 from fieldsim.camera_pose import CameraPoseField

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ers7 import spec
-from fieldsim import compiled
+from ers7 import compiled, spec
 from fieldsim.servo import ServoBank, ServoParams
 
 

@@ -1,9 +1,11 @@
 """Whether the compiled kernels run, and the numba settings they share.
 
-The kernels: :mod:`fieldsim.body_kernel`, :mod:`fieldsim.servo_kernel` and
-:mod:`fieldsim.raster_kernel`.  Each is bit for bit the interpreted code it stands for (the
-tests compare them); ``ERS7_COMPILED=0`` in the environment runs the interpreted code instead,
-without importing numba: for a machine where numba cannot be installed, or an emulated one where
+The kernels: the simulator's :mod:`fieldsim.body_kernel`, :mod:`fieldsim.servo_kernel` and
+:mod:`fieldsim.raster_kernel`, the runtime's :mod:`runtime.odometry_kernel`, and the kinematics
+both share, :mod:`ers7.kinematics_kernel`.  It sits in ``ers7``, below both, so one switch turns
+every kernel off.  Each is bit for bit the interpreted code it stands for (the tests compare
+them); ``ERS7_COMPILED=0`` in the environment runs the interpreted code instead, without
+importing numba: for a machine where numba cannot be installed, or an emulated one where
 importing it and loading its cache takes minutes (the vcan suite's VM).  Read once, at import.
 Importing this module imports no numba; :func:`jit` does.
 """

@@ -1,0 +1,153 @@
+"""Compiled twins of :mod:`ers7.kinematics`' plain-float functions, for the kernels to share.
+
+The body model's step (:mod:`fieldsim.body_kernel`) and the runtime's leg odometry
+(:mod:`runtime.odometry_kernel`) both run the legs' forward kinematics and the least-squares
+ground plane through the feet on every 8 ms sample.  The functions here are those of
+:mod:`ers7.kinematics`, bit for bit (:mod:`fieldsim.body_kernel`'s docstring says how: the same
+operations in the same order, the C library's ``sin``/``cos``/``sqrt``/``atan2``, and CPython's
+own ``x ** 2`` and ``math.hypot``), compiled by :func:`ers7.compiled.jit`.  Importing this module
+imports numba: only a kernel module imports it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ers7 import kinematics, spec
+from ers7.compiled import jit
+
+#: FK_CONSTANTS layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24 floats,
+#: then the upper leg (mm) at 24 and 2.0 (the exponent of ``x ** 2``, unknown to the compiler) at 25
+UPPER, TWO = 24, 25
+
+
+def constants() -> np.ndarray:
+    """The legs' geometry as :func:`feet_into` reads it (passed in at run time, never frozen into
+    cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
+    return np.array([v for leg in kinematics._FK_LEGS for v in leg] + [spec.UPPER_LEG_MM, 2.0])
+
+
+# --- CPython's float maths ----------------------------------------------------------------------
+@jit
+def py_square(x, two):
+    """CPython's ``x ** 2`` for a finite float (``float_pow``: the C library's ``pow`` of |x|);
+    ``two`` is 2.0, passed in at run time."""
+    return math.pow(abs(x), two)
+
+
+@jit
+def _two_prod(x, y):
+    """x * y and its exact rounding error (Dekker's split; exact barring underflow)."""
+    z = x * y
+    c = 134217729.0  # 2**27 + 1
+    t = c * x
+    xh = t - (t - x)
+    xl = x - xh
+    t = c * y
+    yh = t - (t - y)
+    yl = y - yh
+    zz = ((xh * yh - z) + xh * yl + xl * yh) + xl * yl
+    return z, zz
+
+
+@jit
+def py_hypot(x, y):
+    """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates)."""
+    ax, ay = abs(x), abs(y)
+    if math.isnan(x) or math.isnan(y):
+        if math.isinf(x) or math.isinf(y):
+            return math.inf
+        return math.nan
+    mx = ax if ax > ay else ay
+    if math.isinf(mx):
+        return mx
+    if mx == 0.0:
+        return mx
+    _, max_e = math.frexp(mx)
+    if max_e < -1023:  # pragma: no cover -- subnormal coordinates
+        return 2.2250738585072014e-308 * py_hypot(x / 2.2250738585072014e-308, y / 2.2250738585072014e-308)
+    scale = math.ldexp(1.0, -max_e)
+    csum = 1.0
+    frac1 = 0.0
+    frac2 = 0.0
+    for v in (ax, ay):
+        v *= scale
+        hi, lo = _two_prod(v, v)
+        s = csum + hi            # dl_fast_sum(csum, hi)
+        s_lo = hi - (s - csum)
+        csum = s
+        frac1 += lo
+        frac2 += s_lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _two_prod(-h, h)
+    s = csum + hi
+    s_lo = hi - (s - csum)
+    csum = s
+    frac1 += lo
+    frac2 += s_lo
+    v = csum - 1.0 + (frac1 + frac2)
+    h += v / (2.0 * h)
+    return h / scale
+
+
+# --- kinematics ----------------------------------------------------------------------------------
+@jit
+def feet_into(q, cst, feet):
+    """kinematics.foot_positions_list into feet (4, 3); False for a non-finite angle.  ``cst``:
+    :func:`constants` (the body kernel's constants begin with the same 25 floats)."""
+    for i in range(12):
+        if not math.isfinite(q[i]):
+            return False
+    upper = cst[24]
+    for i in range(4):
+        hx, hy, sx, sy, pf, pd = cst[6 * i], cst[6 * i + 1], cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
+        r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+        th = r + k
+        ct, st = math.cos(th), math.sin(th)
+        u = upper * math.sin(r) + pf * ct + pd * st
+        z = -upper * math.cos(r) + pf * st - pd * ct
+        feet[i, 0] = hx + sx * u
+        feet[i, 1] = hy + sy * (-z * math.sin(ab))
+        feet[i, 2] = z * math.cos(ab)
+    return True
+
+
+@jit
+def plane_slopes(feet, idx, n, two):
+    """kinematics.plane_slopes of feet[idx[:n]]: (ok, a, b)."""
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for j in range(n):
+        sx += feet[idx[j], 0]
+    for j in range(n):
+        sy += feet[idx[j], 1]
+    for j in range(n):
+        sz += feet[idx[j], 2]
+    sx, sy, sz = sx / n, sy / n, sz / n
+    xx = xy = yy = xz = yz = 0.0
+    for j in range(n):
+        x, y, z = feet[idx[j], 0], feet[idx[j], 1], feet[idx[j], 2]
+        dx, dy, dz = x - sx, y - sy, z - sz
+        xx += dx * dx
+        xy += dx * dy
+        yy += dy * dy
+        xz += dx * dz
+        yz += dy * dz
+    det = xx * yy - xy * xy
+    if not det > 1e-9 * py_square(xx + yy, two):
+        return False, 0.0, 0.0
+    return True, (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
+
+
+@jit
+def ground_axes(a, b):
+    """kinematics.ground_axes(a, b): ((up), (forward), (left)) unit vectors in the body frame."""
+    n = math.sqrt(a * a + b * b + 1.0)
+    ux, uy, uz = -a / n, -b / n, 1.0 / n
+    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
+    m = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / m, fy / m, fz / m
+    return (ux, uy, uz), (fx, fy, fz), (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)

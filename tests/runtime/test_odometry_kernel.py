@@ -1,0 +1,80 @@
+"""The compiled leg odometry (``runtime.odometry_kernel``) is the interpreted step, bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ers7 import compiled, kinematics
+
+if not compiled.ENABLED:  # ERS7_COMPILED=0: numba is not to be imported
+    pytest.skip("the compiled kernels are off (ERS7_COMPILED=0)", allow_module_level=True)
+
+from runtime import odometry_kernel  # noqa: E402
+from runtime.localisation import LegOdometry  # noqa: E402
+
+
+def _pair():
+    a, b = LegOdometry(), LegOdometry()
+    a.compiled, b.compiled = False, True
+    return a, b
+
+
+def test_random_walks_of_the_legs_give_the_same_motion_to_the_last_bit():
+    rng = np.random.default_rng(7)
+    steps = coasting = 0
+    for _ in range(150):
+        interp, comp = _pair()
+        base = rng.uniform(-1.5, 1.5, 15)
+        down = rng.uniform(0.2, 0.9)  # how often a paw is down: some walks coast, some stand
+        for i in range(40):
+            q = base + rng.normal(0.0, 0.05, 15)
+            paws = tuple(bool(p) for p in rng.random(4) < down)
+            fa, fb = interp.forward_kinematics(q), comp.forward_kinematics(q)
+            assert np.array_equal(np.array(fa), fb)
+            # with and without the caller's forward kinematics
+            ra = interp.step(q, paws, fa if i % 2 else None)
+            rb = comp.step(q, paws, fb if i % 2 else None)
+            assert ra == rb, (i, paws, ra, rb)
+            steps += 1
+            if i == 20:
+                interp.reset()
+                comp.reset()
+        assert interp.coasted == comp.coasted
+        coasting += interp.coasted
+    assert steps == 6000 and coasting > 50  # the coasting branch was taken
+
+
+@pytest.mark.parametrize("feet", [
+    [[60.0, 60.0, -100.0], [60.0, -60.0, -100.0], [-60.0, 60.0, -100.0], [-60.0, -60.0, -100.0]],  # flat
+    [[0.0, 0.0, -90.0], [10.0, 0.0, -95.0], [20.0, 0.0, -100.0], [30.0, 0.0, -105.0]],  # in a line
+    [[50.0, 50.0, -90.0]] * 4,  # one point: no plane
+], ids=["flat", "collinear", "coincident"])
+def test_degenerate_ground_planes_fall_back_alike(feet):
+    interp, comp = _pair()
+    q = np.zeros(15)
+    moved = [[x + 3.0, y - 1.0, z] for x, y, z in feet]
+    for f, paws in ((feet, (True, True, False, True)), (moved, (True, True, True, True)),
+                    (feet, (False, True, True, False))):
+        assert interp.step(q, paws, f) == comp.step(q, paws, np.array(f))
+
+
+def test_a_non_finite_angle_is_refused_on_both_paths():
+    for odo in _pair():
+        q = np.zeros(15)
+        q[4] = math.nan
+        with pytest.raises(ValueError, match="12 finite leg angles"):
+            odo.forward_kinematics(q)
+    assert kinematics.foot_positions_list(np.zeros(12))  # the interpreted form, for a good pose
+
+
+def test_warming_compiles_every_signature_the_runtime_calls():
+    odometry_kernel.warm()
+    before = {f: len(f.signatures) for f in (odometry_kernel.feet, odometry_kernel.step)}
+    _, comp = _pair()
+    q = np.linspace(-0.5, 0.5, 15)
+    comp.step(q, (True, False, True, False))
+    comp.step(q, [1, 0, 1, 1], comp.forward_kinematics(q))  # paws of any truthy type
+    assert {f: len(f.signatures) for f in before} == before
