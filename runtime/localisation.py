@@ -54,7 +54,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ers7 import compiled, kinematics, spec
+from ers7 import compiled as _compiled
+from ers7 import kinematics, spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer
 
@@ -157,7 +158,7 @@ class LegOdometry:
     on an instance before its first step (each path keeps its own state).
     """
 
-    compiled = compiled.ENABLED
+    compiled = _compiled.ENABLED
 
     def __init__(self) -> None:
         self._feet: list[tuple[float, float]] | None = None
@@ -185,9 +186,11 @@ class LegOdometry:
         if not self.compiled:
             return kinematics.foot_positions_list(joints_rad[: spec.LEG_JOINT_COUNT])
         k = _odometry_kernel()
-        q = np.asarray(joints_rad, dtype=float)
+        q = np.ascontiguousarray(joints_rad, dtype=float)
+        if q.ndim != 1 or q.shape[0] < spec.LEG_JOINT_COUNT:  # the kernel does not check its bounds
+            raise ValueError(f"expected 12 finite leg angles in rad, got {joints_rad!r}")
         ok, feet = k.feet(q[: spec.LEG_JOINT_COUNT], k.CONSTANTS)
-        if q.shape[0] < spec.LEG_JOINT_COUNT or not ok:
+        if not ok:
             raise ValueError(f"expected 12 finite leg angles in rad, got {q[: spec.LEG_JOINT_COUNT]!r}")
         return feet
 
@@ -224,7 +227,12 @@ class LegOdometry:
 
     def _step_compiled(self, joints_rad, paws, feet_mm) -> tuple[float, float, float]:
         k = _odometry_kernel()
-        feet = self.forward_kinematics(joints_rad) if feet_mm is None else np.asarray(feet_mm, dtype=float)
+        if feet_mm is None:
+            feet = self.forward_kinematics(joints_rad)
+        else:
+            feet = np.ascontiguousarray(feet_mm, dtype=float)
+            if feet.shape != (4, 3):  # the kernel does not check its bounds
+                raise ValueError(f"expected the four feet (4, 3) in mm, got {feet_mm!r}")
         dx, dy, th, coasted = k.step(feet, (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3])),
                                      self._prev_xy, self._prev_paws, self._has_prev, self._last_motion,
                                      k.CONSTANTS)

@@ -70,6 +70,19 @@ def test_a_non_finite_angle_is_refused_on_both_paths():
     assert kinematics.foot_positions_list(np.zeros(12))  # the interpreted form, for a good pose
 
 
+@pytest.mark.parametrize("joints", [np.zeros(11), np.zeros((3, 5)), [0.1] * 8])
+def test_the_compiled_path_refuses_too_few_angles_before_its_kernel_reads_them(joints):
+    _, comp = _pair()
+    with pytest.raises(ValueError, match="expected 12 finite leg angles"):
+        comp.forward_kinematics(joints)
+
+
+def test_the_compiled_path_refuses_feet_of_the_wrong_shape():
+    _, comp = _pair()
+    with pytest.raises(ValueError, match=r"expected the four feet \(4, 3\)"):
+        comp.step(np.zeros(15), (True,) * 4, [[0.0, 0.0, -90.0]] * 3)
+
+
 def test_warming_compiles_every_signature_the_runtime_calls():
     odometry_kernel.warm()
     before = {f: len(f.signatures) for f in (odometry_kernel.feet, odometry_kernel.step)}
