@@ -18,8 +18,9 @@ import numpy as np
 from ers7 import kinematics, spec
 from ers7.compiled import jit
 
-#: FK_CONSTANTS layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24 floats,
-#: then the upper leg (mm) at 24 and 2.0 (the exponent of ``x ** 2``, unknown to the compiler) at 25
+#: :func:`constants`' layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24
+#: floats, then the upper leg (mm) at ``UPPER`` and 2.0 (the exponent of ``x ** 2``, unknown to
+#: the compiler) at ``TWO``; the body kernel's constants begin with the same 25 floats
 UPPER, TWO = 24, 25
 
 
@@ -96,11 +97,11 @@ def py_hypot(x, y):
 @jit
 def feet_into(q, cst, feet):
     """kinematics.foot_positions_list into feet (4, 3); False for a non-finite angle.  ``cst``:
-    :func:`constants` (the body kernel's constants begin with the same 25 floats)."""
+    :func:`constants`, or any vector that begins as it does."""
     for i in range(12):
         if not math.isfinite(q[i]):
             return False
-    upper = cst[24]
+    upper = cst[UPPER]
     for i in range(4):
         hx, hy, sx, sy, pf, pd = cst[6 * i], cst[6 * i + 1], cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
         r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]

@@ -12,15 +12,13 @@ perception. A wrapper adds ~1 us a call, so the figures sit a little above an un
 from __future__ import annotations
 
 import collections
-import tempfile
 import time
-from pathlib import Path
 
 from ers7.spec import BUFFER_S
 from fieldsim.camera import CameraRenderer
 from fieldsim.camera_node import CameraNode
 from fieldsim.field_world import FieldWorld
-from lab.paths import SCENARIOS_DIR
+from lab.bench.trial import acquisition_scenario
 from lab.process import one_core_per_robot
 from lab.run import run_scenario
 from runtime.percept_source import WorldModelPercepts
@@ -64,13 +62,10 @@ def trial_budget(trials: int = 4, repeat: int = 3, seed: int = 0) -> dict:
     one_core_per_robot()
     spent: collections.Counter = collections.Counter()
     originals = [(cls, name, cls.__dict__[name]) for cls, name, _, _ in PARTS]
-    text = (SCENARIOS_DIR / "acquire.toml").read_text().replace("trials = 12", f"trials = {trials}")
     try:
         for cls, name, part, _ in PARTS:
             setattr(cls, name, _timed(spent, part, getattr(cls, name)))
-        with tempfile.TemporaryDirectory() as d:
-            sc = Path(d) / "acquire.toml"
-            sc.write_text(text)
+        with acquisition_scenario(trials) as sc:
             run_scenario(sc, bus_url="local:budget-warm", seed=seed)  # kernels and caches warm
             best = None
             for i in range(repeat):

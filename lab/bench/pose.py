@@ -20,15 +20,13 @@ from __future__ import annotations
 
 import bisect
 import math
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
 from behaviors.acquire import field_centre_side
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
-from lab.paths import SCENARIOS_DIR
+from lab.bench.trial import acquisition_scenario
 from lab.progress import on_terminal
 from lab.run import run_scenario
 from runtime.localisation import Pose2D
@@ -117,13 +115,8 @@ def bench_pose(trials: int = 48, seed: int = 0, kick: str = "pose", bus_url: str
         raise ConfigError(f"bench pose: trials = {trials!r} must be an integer >= 1")
     if kick not in KICK_MODES:
         raise ConfigError(f"bench pose: kick = {kick!r}; valid: {', '.join(KICK_MODES)}")
-    text = (SCENARIOS_DIR / "acquire.toml").read_text()
-    text = text.replace("trials = 12", f"trials = {trials}")
-    text = text.replace("max_robot_time_s = 1200.0", f"max_robot_time_s = {100.0 * trials + 200.0}")
     obs = PoseObserver(kick)
-    with tempfile.TemporaryDirectory() as d:
-        sc = Path(d) / "acquire.toml"
-        sc.write_text(text)
+    with acquisition_scenario(trials, max_robot_time_s=100.0 * trials + 200.0) as sc:
         r = run_scenario(sc, bus_url=bus_url, seed=seed, observer=obs, progress=on_terminal())
     results = obs.controller.results.to_json_dict()["results"]
     out = {"kick": kick, "seed": seed, "captures": r["captures"], "score": r.get("score"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import cProfile
 import pstats
 import statistics
@@ -25,6 +26,19 @@ _TRIAL_PARTS = {
 }
 
 
+@contextlib.contextmanager
+def acquisition_scenario(trials: int, max_robot_time_s: float | None = None):
+    """``scenarios/acquire.toml`` shortened to ``trials`` trials (and, if given, its robot-time
+    limit set), as a file in a temporary folder for the ``with`` block."""
+    text = (SCENARIOS_DIR / "acquire.toml").read_text().replace("trials = 12", f"trials = {trials}")
+    if max_robot_time_s is not None:
+        text = text.replace("max_robot_time_s = 1200.0", f"max_robot_time_s = {max_robot_time_s}")
+    with tempfile.TemporaryDirectory() as d:
+        sc = Path(d) / "acquire.toml"
+        sc.write_text(text)
+        yield sc
+
+
 def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: str = "local:bench-trial",
                 repeat: int = 1) -> dict:
     """Robot-time seconds per wall second of acquisition trials with the whole stack in the loop.
@@ -43,11 +57,7 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
     if not (isinstance(repeat, int) and repeat >= 1):
         raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
     kernels = compiled_kernels()  # before the timed runs: a first compile takes seconds
-    src = SCENARIOS_DIR / "acquire.toml"
-    text = src.read_text().replace("trials = 12", f"trials = {int(trials)}")
-    with tempfile.TemporaryDirectory() as d:
-        sc = Path(d) / "acquire.toml"
-        sc.write_text(text)
+    with acquisition_scenario(int(trials)) as sc:
         runs = [run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal()) for _ in range(repeat)]
         for other in runs[1:]:
             if _without_wall(other) != _without_wall(runs[0]):
