@@ -106,13 +106,60 @@ def _point_to_camera(p, c, R):
 _FLOOR_PLANS: dict = {}
 
 
+def probe_polygons(rng: np.random.Generator, count: int) -> list[np.ndarray]:
+    """``count`` convex polygons (int32 (n, 2) image points with 4 fractional bits, 3-5 vertices,
+    either winding) about a 208 x 160 image: a few inside it, most reaching out of it, some by
+    10^5 pixels and more (as a wall clipped at the near plane does), and first six degenerate or
+    extreme ones (a point, horizontal and vertical segments, a repeated vertex, the image's own
+    border, a quad with two vertices millions of pixels away)."""
+    out = [np.array(p, dtype=np.int32) for p in (
+        [(800, 800)] * 3, [(100, 500), (2000, 500), (3000, 500)], [(640, -1000), (640, 900), (640, 4000)],
+        [(0, 0), (0, 0), (1600, 1600), (0, 1600)], [(-16, -16), (3344, -16), (3344, 2576), (-16, 2576)],
+        [(-5_000_000, -3_000_000), (1600, 1500), (1700, 1296), (6_000_000, -2_000_000)])]
+    while len(out) < count:
+        n = int(rng.integers(3, 6))
+        centre = rng.uniform((-300.0, -300.0), (500.0, 460.0))
+        radius = 10.0 ** rng.uniform(0.0, 5.5)
+        ang = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+        if rng.random() < 0.5:
+            ang = ang[::-1]
+        reach = radius * rng.uniform(0.2, 1.0, (n, 1))
+        pts = centre + reach * np.column_stack([np.cos(ang), np.sin(ang)])
+        out.append(np.rint(pts * 16.0).astype(np.int32))
+    return out[:count]
+
+
+_OWN_FILL: bool | None = None
+
+
+def own_fill_agrees() -> bool:
+    """Whether :func:`fieldsim.raster_kernel.fill_convex_poly` fills as the installed OpenCV's
+    ``fillConvexPoly`` does, on 160 :func:`probe_polygons` (~10 ms, once a process).  The kernel
+    copies OpenCV's integer arithmetic (its drawing code as of OpenCV 4.x-5.x); should a build
+    fill otherwise, the rasteriser keeps OpenCV's fill, so that a frame never depends on which
+    path drew it."""
+    global _OWN_FILL
+    if _OWN_FILL is None:
+        agrees = True
+        for poly in probe_polygons(np.random.default_rng(7), 160):
+            want = np.zeros((spec.CAMERA_HEIGHT_PX, spec.CAMERA_WIDTH_PX), np.uint8)
+            got = want.copy()
+            cv2.fillConvexPoly(want, poly, WALL, cv2.LINE_8, 4)
+            raster_kernel.fill_convex_poly(got, poly, len(poly), WALL, 4)
+            if not np.array_equal(got, want):
+                agrees = False
+                break
+        _OWN_FILL = agrees
+    return _OWN_FILL
+
+
 class Rasteriser:
     """Draws object-id images of a field's scene (see the module docstring).
 
     ``materials[i]`` is the colour class of object id ``i`` (``room`` for the background).
-    The beacons', goal mouths' and ball's ray casts, the image boxes and the wall polygons run
-    compiled (:mod:`fieldsim.raster_kernel`, bit for bit the numpy expressions here) unless
-    ``ERS7_COMPILED=0``.  Raises ``ConfigError``
+    The beacons', goal mouths' and ball's ray casts, the image boxes, the wall polygons and their
+    fills run compiled (:mod:`fieldsim.raster_kernel`, bit for bit the numpy expressions and the
+    OpenCV fill here) unless ``ERS7_COMPILED=0``.  Raises ``ConfigError``
     for a bad ball radius or a painted line that is not axis-aligned.
     """
 
@@ -123,8 +170,12 @@ class Rasteriser:
                  height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0) -> None:
         self.ball_radius_mm = check_number("Rasteriser", "ball_radius_mm", ball_radius_mm, lo=0.0,
                                            lo_open=True)
+        #: the walls are filled by the kernel's copy of OpenCV's convex fill rather than by OpenCV
+        #: (:func:`own_fill_agrees`); False when not compiled, or when this OpenCV fills otherwise
+        self.own_fill = False
         if self.compiled:
             raster_kernel.warm()  # compiled or loaded once a process, its time recorded
+            self.own_fill = own_fill_agrees()
         self.geometry = geometry
         self.W, self.H = width_px, height_px
         self.fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)
@@ -303,6 +354,9 @@ class Rasteriser:
             sh, ch, sv, cv = self._frustum
             raster_kernel.wall_polygons(self._wall_pts, c, R, sh, ch, sv, cv, NEAR_MM, self.cx - 0.5, self.cy - 0.5,
                                         self.fx, self.fy, self._wall_poly, self._wall_n)
+            if self.own_fill:  # OpenCV's fill, without its walk through the rows above the image
+                raster_kernel.fill_polygons(ids, self._wall_poly, self._wall_n, WALL, 4)
+                return
             for i, n in enumerate(self._wall_n.tolist()):
                 if n:
                     cv2.fillConvexPoly(ids, self._wall_poly[i, :n], WALL, cv2.LINE_8, 4)

@@ -249,6 +249,202 @@ def wall_polygons(wall_pts, c, R, sh, ch, sv, cv, near, ox, oy, fx, fy, poly, n_
         n_vertices[i] = n
 
 
+# --- OpenCV's convex fill, without its walk through the rows above the image --------------------
+#
+# ``cv2.fillConvexPoly`` (``FillConvexPoly`` in OpenCV's imgproc/src/drawing.cpp) draws the
+# polygon's outline with ``Line2`` (16.16 fixed point, clipped to the image) and then walks its
+# two edges one row at a time from the top vertex, drawing only the rows inside the image.  A
+# wall quad clipped at the camera's 1 mm near plane can have a vertex 10^5-10^6 rows above the
+# image, and that walk then costs up to ~1 ms for a fill whose visible part costs ~3 us (RESULTS.md,
+# 2026-12-21, third session).  The functions below are the same integer arithmetic -- the outline,
+# the clipping (whose intercepts OpenCV computes in double and truncates, as here), the edge walk
+# and its C division that truncates toward zero -- except that the rows above the image, which
+# draw nothing, are crossed in one step (the walk is ``x += dx`` a row, so k rows are
+# ``x += k dx`` exactly).  ``fieldsim.raster`` checks them against the installed OpenCV once a
+# process and keeps OpenCV's fill if any pixel differs.
+
+_XY_SHIFT = 16
+_XY_ONE = 1 << _XY_SHIFT
+
+
+@jit
+def _c_div(a, b):
+    """C's integer division (truncates toward zero; Python's ``//`` floors)."""
+    q = abs(a) // abs(b)
+    return -q if (a < 0) != (b < 0) else q
+
+
+@jit
+def _clip_line(width, height, x1, y1, x2, y2):
+    """OpenCV's ``clipLine(Size2l, ...)``: (whether any of it is inside, the clipped ends)."""
+    right, bottom = width - 1, height - 1
+    c1 = (x1 < 0) + (x1 > right) * 2 + (y1 < 0) * 4 + (y1 > bottom) * 8
+    c2 = (x2 < 0) + (x2 > right) * 2 + (y2 < 0) * 4 + (y2 > bottom) * 8
+    if (c1 & c2) == 0 and (c1 | c2) != 0:
+        if c1 & 12:  # the second end's cut below uses this one's new place, as OpenCV's does
+            a = 0 if c1 < 8 else bottom
+            x1 += np.int64(float(a - y1) * float(x2 - x1) / float(y2 - y1))
+            y1 = a
+            c1 = (x1 < 0) + (x1 > right) * 2
+        if c2 & 12:
+            a = 0 if c2 < 8 else bottom
+            x2 += np.int64(float(a - y2) * float(x2 - x1) / float(y2 - y1))
+            y2 = a
+            c2 = (x2 < 0) + (x2 > right) * 2
+        if (c1 & c2) == 0 and (c1 | c2) != 0:
+            if c1:
+                a = 0 if c1 == 1 else right
+                y1 += np.int64(float(a - x1) * float(y2 - y1) / float(x2 - x1))
+                x1 = a
+                c1 = 0
+            if c2:
+                a = 0 if c2 == 1 else right
+                y2 += np.int64(float(a - x2) * float(y2 - y1) / float(x2 - x1))
+                x2 = a
+                c2 = 0
+    return (c1 | c2) == 0, x1, y1, x2, y2
+
+
+@jit
+def _put(img, x, y, colour):
+    if 0 <= x < img.shape[1] and 0 <= y < img.shape[0]:
+        img[y, x] = colour
+
+
+@jit
+def _line2(img, x1, y1, x2, y2, colour):
+    """OpenCV's ``Line2``: an 8-connected line between 16.16 fixed-point ends."""
+    h, w = img.shape
+    ok, x1, y1, x2, y2 = _clip_line(np.int64(w) << _XY_SHIFT, np.int64(h) << _XY_SHIFT, x1, y1, x2, y2)
+    if not ok:
+        return
+    dx, dy = x2 - x1, y2 - y1
+    ax, ay = abs(dx), abs(dy)
+    if ax > ay:  # step along x, from the left end
+        if dx < 0:
+            dy = -dy
+            x1, x2, y1, y2 = x2, x1, y2, y1
+        x_step, y_step = np.int64(_XY_ONE), _c_div(dy << _XY_SHIFT, ax | 1)
+        count = (x2 - x1) >> _XY_SHIFT
+    else:  # step along y, from the upper end
+        if dy < 0:
+            dx = -dx
+            x1, x2, y1, y2 = x2, x1, y2, y1
+        x_step, y_step = _c_div(dx << _XY_SHIFT, ay | 1), np.int64(_XY_ONE)
+        count = (y2 - y1) >> _XY_SHIFT
+    half = _XY_ONE >> 1
+    x1 += half
+    y1 += half
+    _put(img, (x2 + half) >> _XY_SHIFT, (y2 + half) >> _XY_SHIFT, colour)
+    if ax > ay:
+        x1 >>= _XY_SHIFT
+        while count >= 0:
+            _put(img, x1, y1 >> _XY_SHIFT, colour)
+            x1 += 1
+            y1 += y_step
+            count -= 1
+    else:
+        y1 >>= _XY_SHIFT
+        while count >= 0:
+            _put(img, x1 >> _XY_SHIFT, y1, colour)
+            x1 += x_step
+            y1 += 1
+            count -= 1
+
+
+@jit
+def _scan_rows(img, v, n, colour, shift):
+    """``FillConvexPoly``'s edge walk over vertices ``v[:n]`` (image points with ``shift``
+    fractional bits), the rows above the image crossed at once."""
+    delta = (1 << shift) >> 1
+    h, w = img.shape
+    imin = 0
+    xmin = xmax = np.int64(v[0, 0])
+    ymin = ymax = np.int64(v[0, 1])
+    for i in range(n):
+        px, py = np.int64(v[i, 0]), np.int64(v[i, 1])
+        if py < ymin:
+            ymin, imin = py, i
+        ymax, xmax, xmin = max(ymax, py), max(xmax, px), min(xmin, px)
+    xmin, xmax = (xmin + delta) >> shift, (xmax + delta) >> shift
+    ymin, ymax = (ymin + delta) >> shift, (ymax + delta) >> shift
+    if n < 3 or xmax < 0 or ymax < 0 or xmin >= w or ymin >= h:
+        return
+    ymax = min(ymax, h - 1)
+    edges = n
+    # the two edges, walking away from the top vertex in either direction
+    e_idx = np.array([imin, imin], np.int64)
+    e_di = np.array([1, n - 1], np.int64)
+    e_x = np.array([-_XY_ONE, -_XY_ONE], np.int64)
+    e_dx = np.zeros(2, np.int64)
+    e_ye = np.array([ymin, ymin], np.int64)
+    half = _XY_ONE >> 1
+    y = ymin
+    while True:
+        for i in range(2):
+            if y >= e_ye[i]:  # this edge ends here: take the next one that goes down
+                idx0, di = e_idx[i], e_di[i]
+                idx = idx0 + di
+                if idx >= n:
+                    idx -= n
+                while True:
+                    more = edges > 0
+                    edges -= 1
+                    if not more:
+                        break
+                    ty = (np.int64(v[idx, 1]) + delta) >> shift
+                    if ty > y:
+                        xs = np.int64(v[idx0, 0]) << (_XY_SHIFT - shift)
+                        xe = np.int64(v[idx, 0]) << (_XY_SHIFT - shift)
+                        e_ye[i] = ty
+                        e_dx[i] = _c_div((xe - xs) * 2 + (ty - y), 2 * (ty - y))
+                        e_x[i] = xs
+                        e_idx[i] = idx
+                        break
+                    idx0 = idx
+                    idx += di
+                    if idx >= n:
+                        idx -= n
+        if edges < 0:
+            break
+        if y >= 0:
+            left, right = (1, 0) if e_x[0] > e_x[1] else (0, 1)
+            x1 = (e_x[left] + half) >> _XY_SHIFT
+            x2 = (e_x[right] + half) >> _XY_SHIFT
+            if x2 >= 0 and x1 < w:
+                for u in range(max(x1, 0), min(x2, w - 1) + 1):
+                    img[y, u] = colour
+            rows = 1
+        else:  # above the image nothing is drawn: on to the next edge's start, or to row 0
+            rows = max(min(e_ye[0], e_ye[1], 0) - y, 1)
+        e_x[0] += rows * e_dx[0]
+        e_x[1] += rows * e_dx[1]
+        y += rows
+        if y > ymax:
+            break
+
+
+@jit
+def fill_convex_poly(img, v, n, colour, shift):
+    """``cv2.fillConvexPoly(img, v[:n], colour, cv2.LINE_8, shift)``, pixel for pixel, in time
+    that does not grow with how far outside the image the vertices lie (see above)."""
+    s = _XY_SHIFT - shift
+    px, py = np.int64(v[n - 1, 0]) << s, np.int64(v[n - 1, 1]) << s
+    for k in range(n):  # the outline, from the last vertex round
+        qx, qy = np.int64(v[k, 0]) << s, np.int64(v[k, 1]) << s
+        _line2(img, px, py, qx, qy, colour)
+        px, py = qx, qy
+    _scan_rows(img, v, n, colour, shift)
+
+
+@jit
+def fill_polygons(img, polys, counts, colour, shift):
+    """:func:`fill_convex_poly` of each ``polys[i, :counts[i]]`` with ``counts[i]`` > 0."""
+    for i in range(counts.size):
+        if counts[i]:
+            fill_convex_poly(img, polys[i], counts[i], colour, shift)
+
+
 _FIRST_CALL = None
 
 
@@ -274,7 +470,9 @@ def warm() -> dict:
               R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 2, np.zeros((1, 4), np.int64), np.zeros(1, np.uint8))
         wall_polygons(np.ones((32, 3)), c, R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
                       np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64))
-        cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons)
+        fill_polygons(np.zeros((2, 2), np.uint8), np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64), 3, 4)
+        cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons,
+                                                                  fill_polygons)
                      if hasattr(k, "stats"))
         _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(cached)}
     return dict(_FIRST_CALL)
