@@ -39,6 +39,11 @@ from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
 from .raster import Rasteriser
 
+try:  # np.clip's own ufunc (fieldsim.servo does the same)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover -- numpy < 2
+    _clip = np.clip
+
 #: Colour of whatever lies beyond the walls (the room): a dim warm grey (assumption).
 ROOM_RGB = (85, 80, 72)
 #: Sony's default shutter: the exposure over which camera motion smears the image.
@@ -103,6 +108,7 @@ class CameraRenderer:
         self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm)
         rgb = dict(COLOURS, room=ROOM_RGB)
         self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float32)
+        self._y0 = np.ascontiguousarray(self._yuv0[:, 0])  # the palette's Y, scaled by the lighting
         # the palette as one 32-bit word per object id, bytes (y, u, v, 0) little-endian; u and v
         # never change
         self._uv_word = np.zeros(256, dtype=np.uint32)
@@ -142,7 +148,8 @@ class CameraRenderer:
         gain = 1.0 + p.light_gain * math.cos(math.pi * cx / s.length_mm * 2.0) * math.cos(
             math.pi * cy / s.width_mm)
         lut = self._uv_word.copy()
-        lut[:len(self._yuv0)] |= np.clip(np.round(self._yuv0[:, 0] * gain), 0, 255).astype(np.uint32)
+        # np.round and np.clip's own ufuncs (their Python wrappers cost ~1.5 us a call), in float32
+        lut[:len(self._yuv0)] |= _clip(np.rint(self._y0 * gain), 0, 255).astype(np.uint32)
         # one lookup of the 32-bit palette, read as four bytes a pixel and the fourth dropped
         words = cv2.LUT(img_ids, lut.view(np.int32))
         yuv = cv2.cvtColor(words.view(np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)

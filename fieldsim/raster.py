@@ -261,6 +261,10 @@ class Rasteriser:
         self._plan_from_floor = [[1.0 / cell, 0.0, s.half_length_mm / cell - 0.5],
                                  [0.0, 1.0 / cell, s.half_width_mm / cell - 0.5],
                                  [0.0, 0.0, 1.0]]
+        # the same as arrays for the compiled floor, and its output buffers
+        self._K_inv_arr, self._plan_from_floor_arr = np.array(self._K_inv), np.array(self._plan_from_floor)
+        self._floor_M, self._horizon = np.empty((3, 3)), np.empty(3)
+        self._sky16 = np.empty((8, 2), dtype=np.int32)
 
     # --- the floor plan ----------------------------------------------------------------------
     def _build_floor_plan(self) -> np.ndarray:
@@ -381,6 +385,17 @@ class Rasteriser:
 
     def _floor(self, R, c, ids) -> None:
         """Overwrite pixels whose ray meets the carpet inside the walls with carpet or line."""
+        if self.compiled:
+            raster_kernel.floor_homography(R, c, self._K_inv_arr, self._plan_from_floor_arr, self._floor_M,
+                                           self._horizon)
+            floor = cv2.warpPerspective(self._floor_plan, self._floor_M, (self.W, self.H),
+                                        flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                                        borderMode=cv2.BORDER_CONSTANT, borderValue=_NOT_FLOOR)
+            n = raster_kernel.sky_polygon(self._horizon, self.W, self.H, self._sky16)
+            if n >= 3 and not self.own_fill:
+                cv2.fillConvexPoly(floor, self._sky16[:n], _NOT_FLOOR, cv2.LINE_8, 4)
+            raster_kernel.merge_floor(floor, ids, self._sky16, n, self.own_fill, _NOT_FLOOR)
+            return
         B = _matmul3(R.tolist(), self._K_inv)  # OpenCV image point -> field-frame ray
         cx, cy, cz = c.tolist()
         # (X, Y, 1) ~ (cx Dz - cz Dx, cy Dz - cz Dy, Dz): where the ray meets z = 0

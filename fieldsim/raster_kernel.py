@@ -445,6 +445,69 @@ def fill_polygons(img, polys, counts, colour, shift):
             fill_convex_poly(img, polys[i], counts[i], colour, shift)
 
 
+# --- the floor's homography, the sky above the horizon, and the floor's copy into the image -----
+
+
+@jit(ieee_division=True)
+def floor_homography(R, c, k_inv, plan_from_floor, M, horizon):
+    """``Rasteriser._floor``'s homography from image points to floor-plan cells into ``M`` (3 x 3),
+    and the image's ray-height row (``B[2]``: a point's ray points down where
+    ``horizon . (x, y, 1)`` < 0) into ``horizon``: the same products in the same order as its
+    plain-float ``_matmul3``s (``k_inv``: image point -> camera ray; ``plan_from_floor``: floor
+    point (mm) -> plan cell)."""
+    B = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            B[i, j] = (R[i, 0] * k_inv[0, j] + R[i, 1] * k_inv[1, j]) + R[i, 2] * k_inv[2, j]
+    Hf = np.empty((3, 3))  # where the ray meets z = 0: (cx Dz - cz Dx, cy Dz - cz Dy, Dz)
+    for j in range(3):
+        Hf[0, j] = c[0] * B[2, j] - c[2] * B[0, j]
+        Hf[1, j] = c[1] * B[2, j] - c[2] * B[1, j]
+        Hf[2, j] = B[2, j]
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = (plan_from_floor[i, 0] * Hf[0, j] + plan_from_floor[i, 1] * Hf[1, j]) + plan_from_floor[i, 2] * Hf[2, j]
+        horizon[i] = B[2, i]
+
+
+@jit(ieee_division=True)
+def sky_polygon(horizon, W, H, out):
+    """The part of the image (a pixel beyond each edge) whose rays point up (``horizon`` from
+    :func:`floor_homography`), as image points with 4 fractional bits into ``out`` (8 x 2 int32,
+    rounded half to even like Python's ``round``); returns how many (fewer than 3: no sky)."""
+    n = 0
+    for i in range(4):
+        xa = -1.0 if i == 0 or i == 3 else W + 1.0
+        ya = -1.0 if i <= 1 else H + 1.0
+        xb = -1.0 if i == 2 or i == 3 else W + 1.0  # the next corner, clockwise
+        yb = -1.0 if i == 0 or i == 3 else H + 1.0
+        za = (horizon[0] * xa + horizon[1] * ya) + horizon[2]
+        zb = (horizon[0] * xb + horizon[1] * yb) + horizon[2]
+        if za >= -1e-6:
+            out[n, 0], out[n, 1] = np.rint(xa * 16.0), np.rint(ya * 16.0)
+            n += 1
+        if (za >= -1e-6) != (zb >= -1e-6):
+            f = (-1e-6 - za) / (zb - za)
+            out[n, 0] = np.rint((xa + f * (xb - xa)) * 16.0)
+            out[n, 1] = np.rint((ya + f * (yb - ya)) * 16.0)
+            n += 1
+    return n
+
+
+@jit
+def merge_floor(floor, ids, sky, n_sky, fill_sky, not_floor):
+    """Blank the sky in the warped ``floor`` (when ``fill_sky``: :func:`fill_convex_poly`, else
+    the caller has) and copy its floor cells into ``ids``: ``cv2.copyTo(floor, floor != not_floor,
+    ids)``."""
+    if fill_sky and n_sky >= 3:
+        fill_convex_poly(floor, sky, n_sky, not_floor, 4)
+    for v in range(floor.shape[0]):
+        for u in range(floor.shape[1]):
+            x = floor[v, u]
+            if x != not_floor:
+                ids[v, u] = x
+
+
 _FIRST_CALL = None
 
 
@@ -471,8 +534,13 @@ def warm() -> dict:
         wall_polygons(np.ones((32, 3)), c, R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
                       np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64))
         fill_polygons(np.zeros((2, 2), np.uint8), np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64), 3, 4)
+        horizon, sky = np.zeros(3), np.zeros((8, 2), np.int32)
+        floor_homography(R64, c, R64, R64, np.zeros((3, 3)), horizon)
+        sky_polygon(horizon, 2, 2, sky)
+        merge_floor(np.zeros((2, 2), np.uint8), np.zeros((2, 2), np.uint8), sky, 3, True, 255)
         cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons,
-                                                                  fill_polygons)
+                                                                  fill_polygons, floor_homography, sky_polygon,
+                                                                  merge_floor)
                      if hasattr(k, "stats"))
         _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(cached)}
     return dict(_FIRST_CALL)
