@@ -34,7 +34,7 @@ import numpy as np
 
 from ers7.contract.frame_ring import FrameRing
 from vision.colour_table import ColourTable, default_table
-from vision.geometry import CameraPose
+from vision.geometry import CameraPose, warm_pose_kernel
 from vision.recognise import Percepts, Recogniser
 
 from .world_model import BallFilter, LandmarkObservation, LandmarkTracker
@@ -73,6 +73,7 @@ class Perception:
         self._pending: list[tuple[int, int, int]] = []
         self.last: Percepts | None = None
         self.last_capture_s: float | None = None
+        warm_pose_kernel()  # loaded now, not inside the first frame, where a real-time link would time out
 
     def on_frame_ready(self, values) -> None:
         """The :class:`runtime.link.Link`'s ``FrameReady`` callback: ``values`` = (seq, slot,

@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import kinematics, spec
 from ers7.kinematics import head_pose
 
@@ -161,6 +163,10 @@ class CameraPose:
     position_mm: np.ndarray
     rotation: np.ndarray
 
+    #: compute the plain-float part in :mod:`vision.pose_kernel` (class-wide, unless
+    #: ``ERS7_COMPILED=0``; the tests set it to compare the two paths)
+    compiled: ClassVar[bool] = _compiled.ENABLED
+
     @classmethod
     def from_joints(cls, joints_rad, ground=None) -> "CameraPose":
         """The onboard estimate from 15 measured joint angles: the head's joints place the camera
@@ -171,8 +177,39 @@ class CameraPose:
         # plain floats: numpy's all() wrapper cost more than the check (once per camera frame)
         if q.shape != (spec.JOINT_COUNT,) or not all(map(math.isfinite, q.tolist())):
             raise ValueError(f"expected {spec.JOINT_COUNT} finite joint angles, got {q!r}")
+        if cls.compiled:
+            pose = cls._from_joints_compiled(q, ground)
+            if pose is not None:
+                return pose
         up, fwd, left, h = body_basis_from_legs(q) if ground is None else body_basis_from_feet(*ground)
         return cls.from_body(camera_in_body(q), (up, fwd, left), h)
+
+    @classmethod
+    def _from_joints_compiled(cls, q, ground) -> "CameraPose | None":
+        """:meth:`from_joints` with its plain-float part compiled; None when the feet lie in a
+        line (the interpreted path then takes numpy's least squares)."""
+        k = _pose_kernel()
+        touching = np.zeros(4, dtype=np.int64)
+        if ground is None:
+            feet, n = np.empty((4, 3)), 0
+        else:
+            feet = np.ascontiguousarray(ground[0], dtype=float)
+            if feet.shape != (4, 3):  # the kernel does not check its bounds
+                raise ValueError(f"expected the four ground points (4, 3) in mm, got {ground[0]!r}")
+            down = ground[1]
+            n = len(down)
+            if n > 4 or any(not 0 <= i < 4 for i in down):
+                raise ValueError(f"expected the indices of the feet down (0-3), got {down!r}")
+            touching[:n] = down
+        p_body, r_rows, m_rows = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+        ok, height = k.camera_pose_parts(q, k.CONSTANTS, feet, ground is None, touching, n, p_body, r_rows,
+                                         m_rows)
+        if not ok:
+            return None
+        # numpy's products, on operands laid out as from_body's (np.array([x, y, z]).T is a view)
+        pos = m_rows @ p_body
+        pos[2] += height
+        return cls(pos, m_rows @ r_rows.T)
 
     @classmethod
     def from_body(cls, cam_body, basis, height_mm: float) -> "CameraPose":
@@ -210,3 +247,26 @@ class CameraPose:
             return None
         t = (plane_z_mm - self.position_mm[2]) / d[2]
         return None if t <= 0 else self.position_mm + t * d
+
+
+_POSE_KERNEL = None
+
+
+def _pose_kernel():
+    """:mod:`vision.pose_kernel`, imported and warmed on first use (it imports numba; a runtime
+    calls this as it starts, not inside its first camera frame: :func:`warm_pose_kernel`)."""
+    global _POSE_KERNEL
+    if _POSE_KERNEL is None:
+        from vision import pose_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+        pose_kernel.warm()
+        _POSE_KERNEL = pose_kernel
+    return _POSE_KERNEL
+
+
+def warm_pose_kernel() -> dict | None:
+    """Load (or compile) the camera pose's kernel now, if :attr:`CameraPose.compiled`; returns its
+    first call's ``{"first_call_s", "cached"}``, or None when the interpreted path is in use."""
+    if not CameraPose.compiled:
+        return None
+    return _pose_kernel().warm()

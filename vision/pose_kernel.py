@@ -1,0 +1,114 @@
+"""The camera pose's plain-float part, compiled: :meth:`vision.geometry.CameraPose.from_joints`
+up to its two matrix products.
+
+Once a camera frame, the onboard camera pose runs the head's kinematics
+(:func:`ers7.kinematics.head_pose`, :func:`vision.geometry.camera_in_body`) and the body's
+attitude from the feet (the legs' forward kinematics when no ground estimate is given, the
+least-squares plane and its axes, the height over the feet that touch the carpet:
+:func:`vision.geometry.body_basis_from_feet`) -- some 200 float operations and a dozen small
+numpy arrays, ~25 us interpreted.  Here they are one call, bit for bit: the same operations in
+the same order, the C library's ``sin``/``cos``/``sqrt``, and the kinematics kernels
+(:mod:`ers7.kinematics_kernel`) the body model and the odometry share.  The two products that
+compose the pose (``M @ p`` and ``M @ R``) stay numpy's, with their operands laid out as the
+interpreted code lays them out, since numpy hands them to the CPU's BLAS, whose summation order
+plain code cannot reproduce.  ``tests/vision/test_pose_kernel.py`` holds the poses equal.
+Importing this module imports numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ers7 import kinematics_kernel as kk
+from ers7 import spec
+from ers7.compiled import jit
+
+#: :func:`constants`' layout after the legs' (:func:`ers7.kinematics_kernel.constants`): the
+#: neck's length, the tilt1 axis (x, y, z), the camera's offset from tilt2 (forward, up), in mm
+NECK, AXIS, CAMERA = 26, 27, 30
+
+
+def constants() -> np.ndarray:
+    """The geometry the kernel reads, passed in at run time (never frozen into cached code)."""
+    return np.concatenate([kk.constants(), [spec.NECK_LENGTH_MM], np.asarray(spec.NECK_TILT1_AXIS_MM, float),
+                           np.asarray(spec.CAMERA_FROM_TILT2_MM, float)])
+
+
+CONSTANTS = constants()
+_ALL_FEET = np.arange(4, dtype=np.int64)
+
+
+@jit
+def camera_pose_parts(q, cst, feet, from_legs, touching, n_touching, p_body, r_rows, m_rows):
+    """The pose's parts from 15 joint angles ``q``: the camera's position in the body frame into
+    ``p_body`` (3), its axes as the rows of ``r_rows`` (3 x 3; the interpreted code's
+    ``np.array([x, y, z])``), the body's attitude rows (forward, left, up) into ``m_rows``
+    (3 x 3); returns (ok, height mm).  ``from_legs``: the feet are the legs' forward kinematics
+    of ``q`` (written into ``feet``, 4 x 3), else ``feet`` are the ground points given, and the
+    height is over ``touching[:n_touching]`` (all four when 0).  Not ok when the feet lie in a
+    line (the interpreted code then takes numpy's least squares) or an angle is not finite."""
+    for i in range(15):
+        if not math.isfinite(q[i]):
+            return False, 0.0
+    if from_legs:
+        kk.feet_into(q, cst, feet)
+    ok, a, b = kk.plane_slopes(feet, _ALL_FEET, 4, cst[kk.TWO])
+    if not ok:
+        return False, 0.0
+    (ux, uy, uz), (fx, fy, fz), (lx, ly, lz) = kk.ground_axes(a, b)
+    height = 0.0
+    n = n_touching if n_touching > 0 else 4
+    for j in range(n):
+        i = touching[j] if n_touching > 0 else j
+        h = -((feet[i, 0] * ux + feet[i, 1] * uy) + feet[i, 2] * uz)
+        if j == 0 or h > height:  # Python's max: the first of equals
+            height = h
+    m_rows[0, 0], m_rows[0, 1], m_rows[0, 2] = fx, fy, fz
+    m_rows[1, 0], m_rows[1, 1], m_rows[1, 2] = lx, ly, lz
+    m_rows[2, 0], m_rows[2, 1], m_rows[2, 2] = ux, uy, uz
+    # ers7.kinematics.head_pose: A = Ry_nosedown(-tilt1) Rz(pan); the head = A Ry_nosedown(-tilt2)
+    t1, pan, t2 = q[12], q[13], q[14]
+    c1, s1 = math.cos(-t1), math.sin(-t1)
+    cp, sp = math.cos(pan), math.sin(pan)
+    c2, s2 = math.cos(-t2), math.sin(-t2)
+    a00, a01, a02 = c1 * cp, -c1 * sp, s1
+    a10, a11, a12 = sp, cp, 0.0
+    a20, a21, a22 = -s1 * cp, s1 * sp, c1
+    # the head's x, y and z axes: A's products with (c2, 0, -s2), (0, 1, 0), (s2, 0, c2)
+    r_rows[0, 0] = a00 * c2 + a01 * 0.0 + a02 * -s2
+    r_rows[0, 1] = a10 * c2 + a11 * 0.0 + a12 * -s2
+    r_rows[0, 2] = a20 * c2 + a21 * 0.0 + a22 * -s2
+    r_rows[1, 0] = a00 * 0.0 + a01 * 1.0 + a02 * 0.0
+    r_rows[1, 1] = a10 * 0.0 + a11 * 1.0 + a12 * 0.0
+    r_rows[1, 2] = a20 * 0.0 + a21 * 1.0 + a22 * 0.0
+    r_rows[2, 0] = a00 * s2 + a01 * 0.0 + a02 * c2
+    r_rows[2, 1] = a10 * s2 + a11 * 0.0 + a12 * c2
+    r_rows[2, 2] = a20 * s2 + a21 * 0.0 + a22 * c2
+    neck = cst[NECK]
+    o0, o1, o2 = cst[AXIS] + a02 * neck, cst[AXIS + 1] + a12 * neck, cst[AXIS + 2] + a22 * neck
+    cam_f, cam_z = cst[CAMERA], cst[CAMERA + 1]
+    p_body[0] = o0 + r_rows[0, 0] * cam_f + r_rows[2, 0] * cam_z
+    p_body[1] = o1 + r_rows[0, 1] * cam_f + r_rows[2, 1] * cam_z
+    p_body[2] = o2 + r_rows[0, 2] * cam_f + r_rows[2, 2] * cam_z
+    return True, height
+
+
+_FIRST_CALL: dict | None = None
+
+
+def warm() -> dict:
+    """Compile (or load) the kernel with perception's argument types, once a process; returns
+    ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
+    global _FIRST_CALL
+    if _FIRST_CALL is None:
+        import time  # noqa: PLC0415 -- the first call's time is reported, not used
+
+        t0 = time.perf_counter()
+        for from_legs in (True, False):
+            camera_pose_parts(np.zeros(15), CONSTANTS, np.ones((4, 3)), from_legs, np.zeros(4, np.int64), 0,
+                              np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)))
+        hits = sum(camera_pose_parts.stats.cache_hits.values()) if hasattr(camera_pose_parts, "stats") else 0
+        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
+    return dict(_FIRST_CALL)
