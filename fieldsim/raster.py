@@ -392,9 +392,13 @@ class Rasteriser:
                                         flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
                                         borderMode=cv2.BORDER_CONSTANT, borderValue=_NOT_FLOOR)
             n = raster_kernel.sky_polygon(self._horizon, self.W, self.H, self._sky16)
-            if n >= 3 and not self.own_fill:
-                cv2.fillConvexPoly(floor, self._sky16[:n], _NOT_FLOOR, cv2.LINE_8, 4)
-            raster_kernel.merge_floor(floor, ids, self._sky16, n, self.own_fill, _NOT_FLOOR)
+            if n >= 3:
+                if self.own_fill:
+                    raster_kernel.fill_convex_poly(floor, self._sky16, n, _NOT_FLOOR, 4)
+                else:
+                    cv2.fillConvexPoly(floor, self._sky16[:n], _NOT_FLOOR, cv2.LINE_8, 4)
+            # OpenCV's masked copy is SIMD: 2x a compiled loop's select, 5x its branch
+            cv2.copyTo(floor, cv2.compare(floor, _NOT_FLOOR, cv2.CMP_NE), ids)
             return
         B = _matmul3(R.tolist(), self._K_inv)  # OpenCV image point -> field-frame ray
         cx, cy, cz = c.tolist()

@@ -445,7 +445,7 @@ def fill_polygons(img, polys, counts, colour, shift):
             fill_convex_poly(img, polys[i], counts[i], colour, shift)
 
 
-# --- the floor's homography, the sky above the horizon, and the floor's copy into the image -----
+# --- the floor's homography and the sky above the horizon ---------------------------------------
 
 
 @jit(ieee_division=True)
@@ -494,20 +494,6 @@ def sky_polygon(horizon, W, H, out):
     return n
 
 
-@jit
-def merge_floor(floor, ids, sky, n_sky, fill_sky, not_floor):
-    """Blank the sky in the warped ``floor`` (when ``fill_sky``: :func:`fill_convex_poly`, else
-    the caller has) and copy its floor cells into ``ids``: ``cv2.copyTo(floor, floor != not_floor,
-    ids)``."""
-    if fill_sky and n_sky >= 3:
-        fill_convex_poly(floor, sky, n_sky, not_floor, 4)
-    for v in range(floor.shape[0]):
-        for u in range(floor.shape[1]):
-            x = floor[v, u]
-            if x != not_floor:
-                ids[v, u] = x
-
-
 _FIRST_CALL = None
 
 
@@ -537,10 +523,10 @@ def warm() -> dict:
         horizon, sky = np.zeros(3), np.zeros((8, 2), np.int32)
         floor_homography(R64, c, R64, R64, np.zeros((3, 3)), horizon)
         sky_polygon(horizon, 2, 2, sky)
-        merge_floor(np.zeros((2, 2), np.uint8), np.zeros((2, 2), np.uint8), sky, 3, True, 255)
+        fill_convex_poly(np.zeros((2, 2), np.uint8), sky, 3, 255, 4)
         cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons,
                                                                   fill_polygons, floor_homography, sky_polygon,
-                                                                  merge_floor)
+                                                                  fill_convex_poly)
                      if hasattr(k, "stats"))
         _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(cached)}
     return dict(_FIRST_CALL)
