@@ -33,6 +33,11 @@ from ers7.contract.validate import FrameValidator
 from ers7.validation import check_number
 from runtime.frames import JointState, Sensors, BufferInput
 
+try:  # np.clip's own ufunc: its Python wrapper costs ~1.5 us, once a buffer
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover -- numpy < 2
+    _clip = np.clip
+
 _log = logging.getLogger("ers7.link")
 _COMMAND_LO_RAD, _COMMAND_HI_RAD = joint_bounds_rad("JointCommand")
 
@@ -208,7 +213,7 @@ class Link:
                         if k <= newest and k in self._sensors)
         targets = self.controller.update(BufferInput(newest, t_s, j, se, fill_tick, samples))
         if targets is not None:
-            clipped = np.clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)
+            clipped = _clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)
             for k, row in zip(range(fill_tick, fill_tick + len(clipped)), clipped.tolist()):
                 self.endpoint.send(self._m_cmd, (k, *row), sync_t_s)
             self.stats.commands += len(clipped)

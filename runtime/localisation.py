@@ -62,6 +62,11 @@ from ers7.validation import check_fields, check_integer
 from . import field_map
 from .field_map import BEACONS, GOALS
 
+try:  # np.clip's own ufunc: its Python wrapper costs ~1.5 us a call, two calls an 8 ms sample
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover -- numpy < 2
+    _clip = np.clip
+
 
 @dataclass(frozen=True)
 class Pose2D:
@@ -308,17 +313,19 @@ class Localiser:
         sd_r = q.odo_rot_frac * abs(dtheta_rad) + q.odo_rot_rad_per_s * max(dt_s, 0.0)
         if sd_t == 0.0 and sd_r == 0.0 and d == 0.0 and dtheta_rad == 0.0:
             return
-        ex = dx_mm + self.rng.normal(0.0, 1.0, n) * sd_t
-        ey = dy_mm + self.rng.normal(0.0, 1.0, n) * sd_t
-        eh = dtheta_rad + self.rng.normal(0.0, 1.0, n) * sd_r
+        # one draw of 3 n normals: the same values, in the same order, as three draws of n
+        z = self.rng.normal(0.0, 1.0, (3, n))
+        ex = dx_mm + z[0] * sd_t
+        ey = dy_mm + z[1] * sd_t
+        eh = dtheta_rad + z[2] * sd_r
         h = self.p[:, 2]
         c, s = np.cos(h), np.sin(h)
         self.p[:, 0] += c * ex - s * ey
         self.p[:, 1] += s * ex + c * ey
         self.p[:, 2] = _wrap(h + eh)
         # the robot cannot be outside the walls: pull strays back to the carpet's edge
-        np.clip(self.p[:, 0], -field_map.HALF_LENGTH_MM, field_map.HALF_LENGTH_MM, out=self.p[:, 0])
-        np.clip(self.p[:, 1], -field_map.HALF_WIDTH_MM, field_map.HALF_WIDTH_MM, out=self.p[:, 1])
+        _clip(self.p[:, 0], -field_map.HALF_LENGTH_MM, field_map.HALF_LENGTH_MM, out=self.p[:, 0])
+        _clip(self.p[:, 1], -field_map.HALF_WIDTH_MM, field_map.HALF_WIDTH_MM, out=self.p[:, 1])
 
     # --- sightings --------------------------------------------------------------------------
     def observe_beacon(self, name: str, distance_mm: float | None, bearing_rad: float) -> None:
