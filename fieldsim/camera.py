@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.validation import check_fields
 
@@ -38,6 +39,9 @@ from .camera_pose import CameraPoseField
 from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
 from .raster import Rasteriser
+
+if _compiled.ENABLED:
+    from . import raster_kernel
 
 try:  # np.clip's own ufunc (fieldsim.servo does the same)
     from numpy._core.umath import clip as _clip
@@ -187,14 +191,17 @@ class CameraRenderer:
         n = 2 * half + 1
         ker = np.zeros((n, n), dtype=np.float32)
         samples = max(3, int(math.ceil(L * 3)))
-        for i in range(samples):
-            f = i / (samples - 1) - 0.5
-            x, y = half + f * du, half + f * dv
-            x0, y0 = int(math.floor(x)), int(math.floor(y))
-            ax, ay = x - x0, y - y0
-            ker[y0, x0] += (1 - ax) * (1 - ay)
-            ker[y0, x0 + 1] += ax * (1 - ay)
-            ker[y0 + 1, x0] += (1 - ax) * ay
-            ker[y0 + 1, x0 + 1] += ax * ay
+        if self.raster.compiled:  # the same float32 updates, compiled (raster_kernel.blur_taps)
+            raster_kernel.blur_taps(du, dv, half, samples, ker)
+        else:
+            for i in range(samples):
+                f = i / (samples - 1) - 0.5
+                x, y = half + f * du, half + f * dv
+                x0, y0 = int(math.floor(x)), int(math.floor(y))
+                ax, ay = x - x0, y - y0
+                ker[y0, x0] += (1 - ax) * (1 - ay)
+                ker[y0, x0 + 1] += ax * (1 - ay)
+                ker[y0 + 1, x0] += (1 - ax) * ay
+                ker[y0 + 1, x0 + 1] += ax * ay
         ker /= ker.sum()
         return cv2.filter2D(yuv, -1, ker, borderType=cv2.BORDER_REPLICATE)

@@ -494,6 +494,27 @@ def sky_polygon(horizon, W, H, out):
     return n
 
 
+# --- the camera's motion blur: its kernel's taps -----------------------------------------------
+
+
+@jit
+def blur_taps(du, dv, half, samples, ker):
+    """Add ``fieldsim.camera.CameraRenderer._blur``'s bilinear taps of ``samples`` points along
+    the image motion (``du``, ``dv``) px, centred on (``half``, ``half``), into the float32
+    ``ker``: as there, each weight is computed in double and added to its float32 tap in float32
+    (numpy 2 casts a Python float meeting a float32 scalar to float32 first, NEP 50).  Interpreted,
+    these ~4 x 24 float32 scalar updates cost up to ~170 us a blurred frame, more than the blur."""
+    for i in range(samples):
+        f = i / (samples - 1) - 0.5
+        x, y = half + f * du, half + f * dv
+        x0, y0 = math.floor(x), math.floor(y)
+        ax, ay = x - x0, y - y0
+        ker[y0, x0] += np.float32((1 - ax) * (1 - ay))
+        ker[y0, x0 + 1] += np.float32(ax * (1 - ay))
+        ker[y0 + 1, x0] += np.float32((1 - ax) * ay)
+        ker[y0 + 1, x0 + 1] += np.float32(ax * ay)
+
+
 _FIRST_CALL = None
 
 
@@ -524,9 +545,10 @@ def warm() -> dict:
         floor_homography(R64, c, R64, R64, np.zeros((3, 3)), horizon)
         sky_polygon(horizon, 2, 2, sky)
         fill_convex_poly(np.zeros((2, 2), np.uint8), sky, 3, 255, 4)
+        blur_taps(1.0, 0.5, 2, 3, np.zeros((5, 5), np.float32))
         cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons,
                                                                   fill_polygons, floor_homography, sky_polygon,
-                                                                  fill_convex_poly)
+                                                                  fill_convex_poly, blur_taps)
                      if hasattr(k, "stats"))
         _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(cached)}
     return dict(_FIRST_CALL)

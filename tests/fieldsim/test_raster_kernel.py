@@ -95,9 +95,31 @@ def test_warming_compiles_the_signatures_rendering_uses(pair):
     from fieldsim import raster_kernel as k
 
     k.warm()
-    kernels = (k.beacon, k.mouth, k.ball, k.boxes, k.wall_polygons)
+    kernels = (k.beacon, k.mouth, k.ball, k.boxes, k.wall_polygons, k.fill_polygons, k.floor_homography,
+               k.sky_polygon, k.fill_convex_poly, k.blur_taps)
     before = [list(f.signatures) for f in kernels]
     fast, _ = pair
+    renderer = CameraRenderer()
+    rng = np.random.default_rng(24)
     for c, R, ball in random_poses(CameraRenderer(), 60, seed=23):
         fast.object_ids(CameraPoseField(c, np.asfortranarray(R)), ball)  # any layout of the pose
+        renderer.render(CameraPoseField(c, R), (0.0, 0.0, 0.0), ball, rng, blur_px=rng.normal(0.0, 4.0, 2))
     assert [list(f.signatures) for f in kernels] == before
+
+
+def test_the_compiled_blur_taps_are_numpys():
+    # the motion blur's kernel built by the compiled taps against numpy's float32 scalar updates,
+    # over short, long (halved first) and diagonal smears, through the whole blur
+    fast, slow = CameraRenderer(), CameraRenderer()
+    slow.raster.compiled = False
+    rng = np.random.default_rng(25)
+    blurred = 0
+    for _ in range(1500):
+        img = rng.integers(0, 256, (160, 208, 3)).astype(np.uint8)
+        length = 10.0 ** rng.uniform(-0.5, 1.8)
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        blur = (length * math.cos(a), length * math.sin(a))
+        got, want = fast._blur(img, blur), slow._blur(img, blur)
+        assert np.array_equal(got, want), blur
+        blurred += not np.array_equal(want, img)
+    assert blurred > 1000
