@@ -36,6 +36,7 @@ from ers7.contract.frame_ring import FrameRing
 from vision.colour_table import ColourTable, default_table
 from vision.geometry import CameraPose, warm_pose_kernel
 from vision.recognise import Percepts, Recogniser
+from vision.segment import warm_segment_kernel
 
 from .world_model import BallFilter, LandmarkObservation, LandmarkTracker
 
@@ -73,7 +74,9 @@ class Perception:
         self._pending: list[tuple[int, int, int]] = []
         self.last: Percepts | None = None
         self.last_capture_s: float | None = None
-        warm_pose_kernel()  # loaded now, not inside the first frame, where a real-time link would time out
+        # the kernels loaded now, not inside the first frame, where a real-time link would time out
+        warm_pose_kernel()
+        warm_segment_kernel()
 
     def on_frame_ready(self, values) -> None:
         """The :class:`runtime.link.Link`'s ``FrameReady`` callback: ``values`` = (seq, slot,

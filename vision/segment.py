@@ -17,6 +17,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ers7 import compiled as _compiled
+
+#: label in :mod:`vision.segment_kernel` (the same regions, compiled) unless ``ERS7_COMPILED=0``;
+#: the tests set it to compare the two
+SEGMENT_COMPILED: bool = _compiled.ENABLED
+
 
 class Region(NamedTuple):
     """A connected region of one colour class (pixels; box inclusive: u0, v0, u1, v1)."""
@@ -46,6 +52,8 @@ def segment(class_img: np.ndarray, colours, min_area: int = 4,
 
     if class_img.dtype != np.uint8 or class_img.ndim != 2:
         raise ValueError(f"expected a 2-D uint8 class image, got {class_img.dtype} {class_img.shape}")
+    if SEGMENT_COMPILED:
+        return _segment_compiled(np.ascontiguousarray(class_img), colours, min_area, max_regions)
     out: dict[int, list[Region]] = {}
     for c in colours:
         mask = (class_img == c).view(np.uint8)
@@ -68,3 +76,41 @@ def segment(class_img: np.ndarray, colours, min_area: int = 4,
                                       a / (w * h)))
         out[int(c)] = regions
     return out
+
+
+_KERNEL = None
+
+
+def _segment_compiled(class_img: np.ndarray, colours, min_area: int, max_regions: int) -> dict[int, list[Region]]:
+    """:func:`segment` through :func:`vision.segment_kernel.regions` (its docstring says why the
+    regions are the same, in the same order)."""
+    global _KERNEL
+    if _KERNEL is None:
+        from vision import segment_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+        segment_kernel.warm()
+        _KERNEL = segment_kernel
+    k = _KERNEL
+    import cv2  # noqa: PLC0415 -- deferred, as in segment
+
+    rows = np.empty((max(int(max_regions), 0), 7))
+    out: dict[int, list[Region]] = {}
+    for c in colours:
+        found: list[Region] = []
+        mask = (class_img == c).view(np.uint8)
+        if cv2.countNonZero(mask) >= max(min_area, 1):
+            u0, v0, bw, bh = cv2.boundingRect(mask)
+            n = k.regions(class_img, int(c), u0, v0, bw, bh, int(min_area), rows.shape[0], rows)
+            for a, x0, y0, x1, y1, cu, cv in rows[:n].tolist():
+                a, box = int(a), (int(x0), int(y0), int(x1), int(y1))
+                found.append(Region(int(c), a, box, (cu, cv), a / ((box[2] - box[0] + 1) * (box[3] - box[1] + 1))))
+        out[int(c)] = found
+    return out
+
+
+def warm_segment_kernel() -> dict | None:
+    """Load (or compile) the segmentation kernel now, if it is in use; its first call's report."""
+    if not SEGMENT_COMPILED:
+        return None
+    _segment_compiled(np.zeros((1, 1), np.uint8), (), 4, 16)
+    return _KERNEL.warm()
