@@ -148,7 +148,7 @@ class Recogniser:
     def __init__(self, table: ColourTable, intrinsics: CameraIntrinsics = CameraIntrinsics(),
                  params: RecogniserParams = RecogniserParams()) -> None:
         self.table = table
-        table.lookup()  # built now rather than on the first frame
+        table.prepare()  # its kernel or lookup made now rather than on the first frame
         self.intr = intrinsics
         self.params = params
         self.c = {n: table.index(n) for n in ("orange", "pink", "yellow", "sky_blue")}
