@@ -152,3 +152,20 @@ def ground_axes(a, b):
     m = math.sqrt(fx * fx + fy * fy + fz * fz)
     fx, fy, fz = fx / m, fy / m, fz / m
     return (ux, uy, uz), (fx, fy, fz), (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)
+
+
+@jit
+def head_pose(tilt1, pan, tilt2, neck, axis_x, axis_y, axis_z):
+    """kinematics.head_pose: the head's origin and its x, y and z axes in the body frame, as
+    ((ox, oy, oz), (x...), (y...), (z...)), for the neck's length and the tilt1 axis (mm)."""
+    c1, s1 = math.cos(-tilt1), math.sin(-tilt1)
+    cp, sp = math.cos(pan), math.sin(pan)
+    c2, s2 = math.cos(-tilt2), math.sin(-tilt2)
+    a00, a01, a02 = c1 * cp, -c1 * sp, s1
+    a10, a11, a12 = sp, cp, 0.0
+    a20, a21, a22 = -s1 * cp, s1 * sp, c1
+    # A's products with (c2, 0, -s2), (0, 1, 0) and (s2, 0, c2), left to right as there
+    x = (a00 * c2 + a01 * 0.0 + a02 * -s2, a10 * c2 + a11 * 0.0 + a12 * -s2, a20 * c2 + a21 * 0.0 + a22 * -s2)
+    y = (a00 * 0.0 + a01 * 1.0 + a02 * 0.0, a10 * 0.0 + a11 * 1.0 + a12 * 0.0, a20 * 0.0 + a21 * 1.0 + a22 * 0.0)
+    z = (a00 * s2 + a01 * 0.0 + a02 * c2, a10 * s2 + a11 * 0.0 + a12 * c2, a20 * s2 + a21 * 0.0 + a22 * c2)
+    return (axis_x + a02 * neck, axis_y + a12 * neck, axis_z + a22 * neck), x, y, z

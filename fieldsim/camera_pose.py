@@ -19,9 +19,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import spec
 
 from .body import head_point, head_pose
+
+#: compute poses and image motion in :mod:`fieldsim.camera_pose_kernel` (the same arithmetic)
+#: unless ``ERS7_COMPILED=0``; the tests set it to compare the two
+POSE_COMPILED: bool = _compiled.ENABLED
+_KERNEL = None
+
+
+def _kernel():
+    """:mod:`fieldsim.camera_pose_kernel`, imported and warmed on first use (it imports numba)."""
+    global _KERNEL
+    if _KERNEL is None:
+        from . import camera_pose_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+        camera_pose_kernel.warm()
+        _KERNEL = camera_pose_kernel
+    return _KERNEL
+
+
+def warm_kernel() -> dict:
+    """Load (or compile) the kernel now; its first call's ``{"first_call_s", "cached"}``."""
+    return _kernel().warm()
 
 
 @dataclass(frozen=True)
@@ -37,6 +59,14 @@ def camera_pose_in_field(robot_xy_mm, heading_rad: float, basis, height_mm: floa
     """Compose the camera's field pose from the robot's field pose, its body attitude (the body
     model's ``basis`` = up, forward, left in the body frame, and height) and the head angles
     (tilt1, pan, tilt2 -- the *measured* ones, so camera and runtime agree)."""
+    if POSE_COMPILED:  # the same arithmetic as below, compiled (fieldsim.camera_pose_kernel)
+        k = _kernel()
+        up, fwd, left = basis
+        p, R = np.empty(3), np.empty((3, 3))
+        k.pose_in_field(float(robot_xy_mm[0]), float(robot_xy_mm[1]), float(heading_rad), up, fwd, left,
+                        float(height_mm), float(head_rad[0]), float(head_rad[1]), float(head_rad[2]), k.CONSTANTS,
+                        p, R)
+        return CameraPoseField(p, R)
     # plain floats: numpy's per-call cost was most of this (18.8 -> 12.5 us a pose), and numpy
     # hands 3 x 3 products to OpenBLAS, whose last bits depend on the CPU (docs/vision.md,
     # "Across machines")
@@ -77,6 +107,11 @@ def blur_from_poses(prev: CameraPoseField | None, cur: CameraPoseField, dt_s: fl
         return (0.0, 0.0)
     fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)
     fy = (height_px / 2) / math.tan(spec.CAMERA_FOV_V_RAD / 2)
+    if POSE_COMPILED:  # the same arithmetic as below, compiled (fieldsim.camera_pose_kernel)
+        f64 = np.float64
+        return _kernel().image_motion(np.ascontiguousarray(cur.position_mm, f64), np.ascontiguousarray(cur.rotation, f64),
+                                      np.ascontiguousarray(prev.position_mm, f64),
+                                      np.ascontiguousarray(prev.rotation, f64), fx, fy, exposure_s / dt_s)
     # a point 1 m along the current optical axis, seen from the earlier pose (plain floats in a
     # fixed order: numpy's @ goes to the CPU's BLAS kernel, docs/vision.md "Across machines")
     (c0, c1, c2), (q0, q1, q2) = (float(v) for v in cur.position_mm), (float(v) for v in prev.position_mm)

@@ -68,26 +68,11 @@ def camera_pose_parts(q, cst, feet, from_legs, touching, n_touching, p_body, r_r
     m_rows[0, 0], m_rows[0, 1], m_rows[0, 2] = fx, fy, fz
     m_rows[1, 0], m_rows[1, 1], m_rows[1, 2] = lx, ly, lz
     m_rows[2, 0], m_rows[2, 1], m_rows[2, 2] = ux, uy, uz
-    # ers7.kinematics.head_pose: A = Ry_nosedown(-tilt1) Rz(pan); the head = A Ry_nosedown(-tilt2)
-    t1, pan, t2 = q[12], q[13], q[14]
-    c1, s1 = math.cos(-t1), math.sin(-t1)
-    cp, sp = math.cos(pan), math.sin(pan)
-    c2, s2 = math.cos(-t2), math.sin(-t2)
-    a00, a01, a02 = c1 * cp, -c1 * sp, s1
-    a10, a11, a12 = sp, cp, 0.0
-    a20, a21, a22 = -s1 * cp, s1 * sp, c1
-    # the head's x, y and z axes: A's products with (c2, 0, -s2), (0, 1, 0), (s2, 0, c2)
-    r_rows[0, 0] = a00 * c2 + a01 * 0.0 + a02 * -s2
-    r_rows[0, 1] = a10 * c2 + a11 * 0.0 + a12 * -s2
-    r_rows[0, 2] = a20 * c2 + a21 * 0.0 + a22 * -s2
-    r_rows[1, 0] = a00 * 0.0 + a01 * 1.0 + a02 * 0.0
-    r_rows[1, 1] = a10 * 0.0 + a11 * 1.0 + a12 * 0.0
-    r_rows[1, 2] = a20 * 0.0 + a21 * 1.0 + a22 * 0.0
-    r_rows[2, 0] = a00 * s2 + a01 * 0.0 + a02 * c2
-    r_rows[2, 1] = a10 * s2 + a11 * 0.0 + a12 * c2
-    r_rows[2, 2] = a20 * s2 + a21 * 0.0 + a22 * c2
-    neck = cst[NECK]
-    o0, o1, o2 = cst[AXIS] + a02 * neck, cst[AXIS + 1] + a12 * neck, cst[AXIS + 2] + a22 * neck
+    # the head's axes (ers7.kinematics.head_pose), as the rows of np.array([x, y, z])
+    o, x, y, z = kk.head_pose(q[12], q[13], q[14], cst[NECK], cst[AXIS], cst[AXIS + 1], cst[AXIS + 2])
+    for j in range(3):
+        r_rows[0, j], r_rows[1, j], r_rows[2, j] = x[j], y[j], z[j]
+    o0, o1, o2 = o
     cam_f, cam_z = cst[CAMERA], cst[CAMERA + 1]
     p_body[0] = o0 + r_rows[0, 0] * cam_f + r_rows[2, 0] * cam_z
     p_body[1] = o1 + r_rows[0, 1] * cam_f + r_rows[2, 1] * cam_z
