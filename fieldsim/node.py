@@ -118,7 +118,8 @@ class VirtualERS7:
         self.lockstep_timeout_s = lockstep_timeout_s
         self.runtime_timeout_s = runtime_timeout_s  # real time: the runtime's link_timeout_s twin
         self.codec = default_codec()
-        self.validator = FrameValidator(self.codec, BODY_NODE)
+        # a JointCommand's values come as an array: its setpoints go to the servos as one
+        self.validator = FrameValidator(self.codec, BODY_NODE, arrays=(JOINT_COMMAND_ID,))
         self.stats = BodyStats()
         self.endpoint = Endpoint(bus, self.stats, _log, "body")
         self.tick = 0  # the 8 ms frame playing next
@@ -130,9 +131,12 @@ class VirtualERS7:
         self._heard_runtime = False  # a valid runtime frame since the real-time loop last looked
         self._own_bus = own_bus
         self._closed = False
-        self._commands: dict[int, tuple] = {}  # frame tick -> setpoints received for it
+        self._commands: dict[int, np.ndarray] = {}  # frame tick -> setpoints received for it
         self._last_late_buffer = -1  # first frame of the last buffer counted late (frames come in order)
-        self._samples: list[tuple[tuple, tuple]] = []  # (JointState, Sensors) values since the last Sync
+        # the samples since the last Sync: JointState values a row (sealed together at the Sync),
+        # Sensors values a tuple
+        self._state_rows = np.zeros((spec.FRAMES_PER_BUFFER, self.codec.message("JointState").rows().n))
+        self._sensor_values: list[tuple] = []
         self._buffer_done = False
         self._published_walls: dict[int, float] = {}  # real time: Sync tick -> wall time it was sent
         self._m_sync = self.codec.message("Sync")
@@ -177,14 +181,21 @@ class VirtualERS7:
             self.bus.set_tick(self.tick)
         s = self.servos
         measured = _clip(s.measured_rad(), _MEASURED_LO_RAD, _MEASURED_HI_RAD)
-        state = (self.tick, *measured.tolist(), s.bits(s.fault), s.bits(s.saturated))
+        k = len(self._sensor_values)
+        if k == len(self._state_rows):  # more frames than a buffer's since the last Sync
+            self._state_rows = np.concatenate([self._state_rows, np.zeros_like(self._state_rows)])
+        row = self._state_rows[k]
+        row[0] = self.tick
+        row[1:16] = measured
+        row[16] = s.bits(s.fault)
+        row[17] = s.bits(s.saturated)
         if self.camera is not None:
             # the camera node shares this node's bus connection; its frames are its own, at 30 Hz
             for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, measured):
                 self._send(self._m_frame, values)
         sf = self.world.sense(s, self.rng)
         self.last_sensors = sf
-        self._samples.append((state, encode_sensor_values(self.tick, sf)))
+        self._sensor_values.append(encode_sensor_values(self.tick, sf))
 
     def publish_buffer(self) -> None:
         """At a buffer boundary: sample this frame, then send Sync and the samples since the last
@@ -198,11 +209,14 @@ class VirtualERS7:
         if self.clock == "realtime":
             self._published_walls[self.tick] = time.monotonic()
             self._published_walls.pop(self.tick - _LATENCY_HISTORY * spec.FRAMES_PER_BUFFER, None)
+        t_s = self.sim_time_s
         self._send(self._m_sync, (self.tick, self.sim_time_us, self.tick + self.lead_frames))
-        for state, sensors in self._samples:
-            self._send(self._m_state, state)
-            self._send(self._m_sensors, sensors)
-        self._samples = []
+        sensors = self._sensor_values
+        states = self.endpoint.seal_rows(self._m_state, self._state_rows[:len(sensors)])
+        for k, values in enumerate(sensors):  # each frame's JointState, then its Sensors
+            self.endpoint.send_sealed(self._m_state, states[k], t_s)
+            self._send(self._m_sensors, values)
+        self._sensor_values = []
         self.stats.buffers += 1
         if self.tick % HEARTBEAT_PERIOD_TICKS == 0:
             self._heartbeat()

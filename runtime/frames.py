@@ -25,6 +25,11 @@ class JointState:
     def from_values(cls, v) -> "JointState":
         return cls(int(v[0]), np.array(v[1:16], dtype=float), int(v[16]), int(v[17]))
 
+    @classmethod
+    def from_array(cls, a: np.ndarray) -> "JointState":
+        """From the values as a float array (the link's path): the angles are a slice of it."""
+        return cls(int(a[0]), a[1:16], int(a[16]), int(a[17]))
+
     def fault(self, joint: int) -> bool:
         return bool(self.fault_bits >> joint & 1)
 

@@ -90,7 +90,8 @@ class Link:
         self.link_timeout_s = link_timeout_s
         self.clock = clock
         self.codec = default_codec()
-        self.validator = FrameValidator(self.codec, RUNTIME_NODE)
+        # a JointState's values come as an array: its angles are one slice of it
+        self.validator = FrameValidator(self.codec, RUNTIME_NODE, arrays=(JOINT_STATE_ID,))
         self.stats = LinkStats()
         self.endpoint = Endpoint(bus, self.stats, _log, "runtime")
         self.state = NODE_STARTING
@@ -104,6 +105,8 @@ class Link:
         self.last_done_tick = -1
         self.body_done = False
         self._m_cmd = self.codec.message("JointCommand")
+        self._cmd_rows = np.zeros((spec.FRAMES_PER_BUFFER, self._m_cmd.rows().n))
+        self._frame_offsets = np.arange(float(spec.FRAMES_PER_BUFFER))
         self._m_done = self.codec.message("BufferDone")
         self._m_hb = self.codec.message("HeartbeatRuntime")
 
@@ -166,7 +169,7 @@ class Link:
             self._joints = {k: x for k, x in self._joints.items() if k > first}
             self._sensors = {k: x for k, x in self._sensors.items() if k > first}
         elif fid == JOINT_STATE_ID:
-            j = JointState.from_values(v)
+            j = JointState.from_array(v)
             if self._fresh(j.tick):
                 self._joints[j.tick] = j
         elif fid == SENSORS_ID:
@@ -213,10 +216,24 @@ class Link:
                         if k <= newest and k in self._sensors)
         targets = self.controller.update(BufferInput(newest, t_s, j, se, fill_tick, samples))
         if targets is not None:
-            clipped = _clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD)
-            for k, row in zip(range(fill_tick, fill_tick + len(clipped)), clipped.tolist()):
-                self.endpoint.send(self._m_cmd, (k, *row), sync_t_s)
-            self.stats.commands += len(clipped)
+            # each row of the buffer's JointCommands: its frame, then the clipped setpoints
+            if getattr(targets, "shape", None) == self._cmd_rows[:, 1:].shape:
+                rows = self._cmd_rows  # the buffer's four frames (sealed before it is reused)
+                _clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=rows[:, 1:])
+            else:  # another number of frames
+                t = np.asarray(targets, dtype=float)
+                if t.ndim != 2 or t.shape[1] != spec.JOINT_COUNT:
+                    raise ValueError(f"controller targets of shape {t.shape}: expected "
+                                     f"(frames, {spec.JOINT_COUNT})")
+                rows = np.empty((len(t), 1 + spec.JOINT_COUNT))
+                _clip(t, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=rows[:, 1:])
+            n = len(rows)
+            np.add(self._frame_offsets[:n] if n <= spec.FRAMES_PER_BUFFER else np.arange(n), fill_tick,
+                   out=rows[:, 0])
+            frames = self.endpoint.seal_rows(self._m_cmd, rows)
+            for frame in frames:
+                self.endpoint.send_sealed(self._m_cmd, frame, sync_t_s)
+            self.stats.commands += n
         self.endpoint.send(self._m_done, (tick,), sync_t_s)
         self.last_done_tick = tick
         self.stats.buffers += 1

@@ -246,6 +246,13 @@ class LegOdometry:
         return (dx, dy, th)
 
 
+def _particles_kernel():
+    """:mod:`runtime.particles_kernel`, imported on first use (it imports numba)."""
+    from runtime import particles_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+    return particles_kernel
+
+
 def _odometry_kernel():
     """:mod:`runtime.odometry_kernel`, imported on first use (it imports numba)."""
     from runtime import odometry_kernel  # noqa: PLC0415 -- numba only where the kernel runs
@@ -273,6 +280,10 @@ class Localiser:
     Raises ``ConfigError`` for an unknown landmark name or a non-finite sighting.
     """
 
+    #: run :meth:`predict`'s update as :mod:`runtime.particles_kernel` (class-wide; the tests set
+    #: it per filter to compare the two)
+    compiled: bool = _compiled.ENABLED
+
     def __init__(self, rng: np.random.Generator, params: LocalisationParams = LocalisationParams()) -> None:
         if not isinstance(rng, np.random.Generator):
             raise ConfigError(f"Localiser rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -285,6 +296,8 @@ class Localiser:
         self._gated_run = 0  # consecutive gated beacon sightings
         self.resets = 0  # particles redrawn from sightings or the whole field
         self.reset()
+        if self.compiled:  # compile or load now, not inside a buffer
+            _particles_kernel().warm()
 
     def reset(self) -> None:
         """Forget everything: particles spread uniformly over the field, any heading."""
@@ -315,6 +328,10 @@ class Localiser:
             return
         # one draw of 3 n normals: the same values, in the same order, as three draws of n
         z = self.rng.normal(0.0, 1.0, (3, n))
+        if self.compiled:  # the same arithmetic, compiled (runtime.particles_kernel)
+            _particles_kernel().predict(self.p, z, float(dx_mm), float(dy_mm), float(dtheta_rad), float(sd_t),
+                                        float(sd_r), field_map.HALF_LENGTH_MM, field_map.HALF_WIDTH_MM)
+            return
         ex = dx_mm + z[0] * sd_t
         ey = dy_mm + z[1] * sd_t
         eh = dtheta_rad + z[2] * sd_r

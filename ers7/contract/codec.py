@@ -66,6 +66,14 @@ class CompiledMessage:
             object.__setattr__(self, "sealer", _generate_encoder(self, seal=True))
             object.__setattr__(self, "receiver", _generate_decoder(self, receive=True))
 
+    def rows(self) -> RowCodec:
+        """This message's :class:`RowCodec` (built on first use: building one may load numba)."""
+        rc = self.__dict__.get("_rows")
+        if rc is None:
+            rc = RowCodec(self)
+            object.__setattr__(self, "_rows", rc)
+        return rc
+
 
 def _generate_encoder(m: CompiledMessage, seal: bool = False) -> Callable:
     """``encode(values) -> bytes`` for one message: the checks and arithmetic of
@@ -152,6 +160,109 @@ def _generate_decoder(m: CompiledMessage, receive: bool = False) -> Callable:
     lines.append("    return vals")
     exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
     return env["receive" if receive else "decode"]
+
+
+class RowCodec:
+    """A protected message's frames as rows of a float array: a buffer's frames of the message
+    sealed in one call, a received frame decoded into an array.
+
+    The bytes and values are the generated code's (:meth:`CompiledMessage.sealer`,
+    :meth:`CompiledMessage.receiver`), and so are its errors: the compiled kernels of
+    :mod:`ers7.contract.codec_kernel` unless ``ERS7_COMPILED=0``, the generated code row by row
+    then. One departure, on the error path only: a row that fails to encode raises before any
+    row of the call is returned, where a frame-by-frame sender would have sent the rows before
+    it. Built by :meth:`CompiledMessage.rows`.
+    """
+
+    def __init__(self, m: CompiledMessage) -> None:
+        import numpy as np  # noqa: PLC0415 -- the codec itself needs no numpy
+
+        from ers7 import compiled  # noqa: PLC0415
+
+        if not m.e2e:
+            raise CodecError(f"message {m.name} carries no end-to-end protection")
+        self.message = m
+        self.n = len(m.signal_names) - 2  # the data signals
+        self._np = np
+        self.compiled = compiled.ENABLED
+        if not self.compiled:
+            return
+        from ers7.contract import codec_kernel  # noqa: PLC0415 -- loads numba
+
+        codec_kernel.warm()  # compiled or loaded now, not inside a buffer
+
+        n, fmt = self.n, m.layout.format[1:]
+        at, width, signed, pos = [], [], [], 0
+        for ch in fmt:  # the layout: pad bytes, then one struct character a signal
+            if ch == "x":
+                pos += 1
+                continue
+            w = struct.calcsize("<" + ch)
+            at.append(pos)
+            width.append(w)
+            signed.append(ch.islower())
+            pos += w
+        ident, raw_checked, checked = [], [], []
+        for i in range(n):
+            lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
+            # the same rules as the generated code's (_generate_encoder, _generate_decoder)
+            ident.append(sc == 1.0 and o == 0.0 and max(abs(lo), abs(hi)) < 2.0 ** 53)
+            raw_checked.append(not (sc > 0 and math.isfinite(lo) and math.isfinite(hi)
+                                    and round((lo - o) / sc) >= m.raw_minimums[i]
+                                    and round((hi - o) / sc) <= m.raw_maximums[i]))
+            ends = sorted((m.raw_minimums[i] * sc + o, m.raw_maximums[i] * sc + o))
+            checked.append(not (lo <= ends[0] and ends[1] <= hi))
+            if width[i] == 8 and (m.raw_maximums[i] >= 2 ** 53 or m.raw_minimums[i] <= -2 ** 53):
+                # a 64-bit raw value is not exact as a float: the array path would round it
+                raise CodecError(f"message {m.name}: signal {m.signal_names[i]} is 64 bits wide; "
+                                 f"its rows cannot be floats")
+        k = codec_kernel
+        self._k = k
+        self._ints = np.zeros((n, 8), dtype=np.int64)
+        for col, v in ((k.AT, at[:n]), (k.WIDTH, width[:n]), (k.SIGNED, signed[:n]), (k.IDENT, ident),
+                       (k.RAW_CHECKED, raw_checked), (k.CHECKED, checked),
+                       (k.RAW_LO, m.raw_minimums[:n]), (k.RAW_HI, m.raw_maximums[:n])):
+            self._ints[:, col] = v
+        self._floats = np.zeros((n, 4))
+        for col, v in ((k.LO, m.minimums[:n]), (k.HI, m.maximums[:n]), (k.OFFSET, m.offsets[:n]),
+                       (k.SCALE, m.scales[:n])):
+            self._floats[:, col] = v
+
+    def seal_rows(self, values, counter0: int):
+        """``values`` (rows × data signals, float) as a ``uint8`` array of frames, row ``j`` with
+        end-to-end counter ``(counter0 + j) & 0xFFFF``; raises the generated code's errors."""
+        np, m = self._np, self.message
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != self.n:
+            raise CodecError(f"message {m.name}: rows of shape {values.shape} given, "
+                             f"(rows, {self.n}) expected")
+        out = np.zeros((values.shape[0], m.length), dtype=np.uint8)  # the pad bytes stay 0
+        if not self.compiled:
+            for j, row in enumerate(values.tolist()):
+                out[j] = np.frombuffer(m.sealer(row, (counter0 + j) & 0xFFFF), dtype=np.uint8)
+            return out
+        if not values.flags.c_contiguous:
+            values = np.ascontiguousarray(values)
+        err = self._k.seal_rows(values, counter0, self._ints, self._floats, m.crc_at, m.crc_init, out)
+        if err != self._k.OK:
+            j, i = divmod(err // 2, self.n)
+            m.sealer(values[j].tolist(), 0)  # the generated code raises this row's error
+            raise AssertionError(f"message {m.name}: the codec kernel refused row {j}, "
+                                 f"the generated code did not")  # pragma: no cover
+        return out
+
+    def receive(self, data):
+        """A frame's data signals (length already checked) as a float array; raises
+        :class:`SignalRangeError` for a value outside its signal's range."""
+        np = self._np
+        if not self.compiled:
+            return np.array(self.message.receiver(data), dtype=np.float64)
+        out = np.empty(self.n)
+        if self._k.receive(data, self._ints, self._floats, out) != self._k.OK:
+            self.message.receiver(data)  # the generated code raises the frame's error
+            raise AssertionError(f"message {self.message.name}: the codec kernel refused a frame, "
+                                 f"the generated code did not")  # pragma: no cover
+        return out
 
 
 def _compile(message) -> CompiledMessage:

@@ -9,7 +9,7 @@ their signal widths, and the joint-angle bounds, read from the compiled DBC rath
 >>> import numpy as np
 >>> lo, hi = joint_bounds_rad("JointCommand")
 >>> float(hi[0]), len(lo)
-(2.3562, 15)
+(2.3561, 15)
 """
 
 from __future__ import annotations
@@ -28,14 +28,28 @@ _U32_MAX = 2**32 - 1
 
 @lru_cache(maxsize=None)
 def joint_bounds_rad(message: str) -> tuple[np.ndarray, np.ndarray]:
-    """Per-joint [minimum, maximum] (rad) of ``message``'s 15 angle signals, from the DBC.
+    """Per-joint [minimum, maximum] (rad) of ``message``'s 15 angle signals, from the DBC: the
+    values on the signal's grid nearest its bounds that decode inside them, so a value clipped
+    to them arrives (``2.3561`` for the DBC's ``2.3562``).
 
     ``message`` is ``"JointCommand"`` or ``"JointState"``; their first signal is the tick.
     The arrays are read-only (shared).
     """
     m = default_codec().message(message)
-    lo = np.array(m.minimums[1:16], dtype=float)
-    hi = np.array(m.maximums[1:16], dtype=float)
+    lo, hi = [], []
+    for i in range(1, 16):
+        # the grid values nearest the bounds whose decoded values lie inside them: 2.3562 rad
+        # encodes as 23562 raw, which decodes as 2.3562000000000003 and a receiver refuses, so a
+        # sender that clipped to the bound itself had its frame dropped
+        s, o = m.scales[i], m.offsets[i]
+        r_lo, r_hi = round((m.minimums[i] - o) / s), round((m.maximums[i] - o) / s)
+        while r_lo * s + o < m.minimums[i]:
+            r_lo += 1
+        while r_hi * s + o > m.maximums[i]:
+            r_hi -= 1
+        lo.append(r_lo * s + o)
+        hi.append(r_hi * s + o)
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
     lo.flags.writeable = hi.flags.writeable = False
     return lo, hi
 
@@ -74,6 +88,31 @@ class Endpoint:
                 self.bus.send_fd(fid, m.sealer(values, counter), t_s)
             else:
                 self.bus.send(self._frame(fid, m.sealer(values, counter), t_s))
+        except self._can.CanError as e:
+            self.stats.tx_errors += 1
+            self._log.warning("%s: send of %s failed: %s", self._who, m.name, e)
+
+    def seal_rows(self, m, rows) -> np.ndarray:
+        """Seal ``rows`` (frames × data signals) of message ``m`` with its next end-to-end
+        counters, one a row (:meth:`ers7.contract.codec.RowCodec.seal_rows`), for
+        :meth:`send_sealed`: a buffer's frames of one message in one call. The counters advance
+        by the rows whether or not their sends succeed, as :meth:`send`'s do; a row that does not
+        encode raises before any counter moves."""
+        fid = m.frame_id
+        counter = self.counters.get(fid, 0)
+        frames = m.rows().seal_rows(rows, counter)
+        self.counters[fid] = (counter + len(frames)) & 0xFFFF
+        return frames
+
+    def send_sealed(self, m, frame, t_s: float) -> None:
+        """Send one frame of message ``m`` sealed by :meth:`seal_rows` (a ``uint8`` row), stamped
+        ``t_s``; a failed send is counted and logged, as :meth:`send`'s."""
+        data = frame.tobytes()  # bytes, so each receiver gets its own copy, as from send
+        try:
+            if self._direct:
+                self.bus.send_fd(m.frame_id, data, t_s)
+            else:
+                self.bus.send(self._frame(m.frame_id, data, t_s))
         except self._can.CanError as e:
             self.stats.tx_errors += 1
             self._log.warning("%s: send of %s failed: %s", self._who, m.name, e)

@@ -46,7 +46,10 @@ _log = logging.getLogger("ers7.link")
 class FrameValidator:
     """Check received frames for one node; see the module docstring for the rules."""
 
-    def __init__(self, codec, node: str, *, log_interval_s: float = 1.0) -> None:
+    def __init__(self, codec, node: str, *, log_interval_s: float = 1.0, arrays=()) -> None:
+        """``arrays``: frame IDs whose values :meth:`check` returns as a float array
+        (:meth:`ers7.contract.codec.RowCodec.receive`: the same values, decoded in one call)
+        rather than a tuple."""
         if node not in PEERS:
             raise ValueError(f"unknown node {node!r}; valid: {', '.join(PEERS)}")
         self.codec = codec
@@ -54,6 +57,9 @@ class FrameValidator:
         self._accept = {m.frame_id for m in codec.messages
                         if any(s in PEERS[node] for s in m.senders)}
         self._by_id = {m.frame_id: m for m in codec.messages}
+        # frame ID -> the function that decodes its data signals
+        self._receivers = {m.frame_id: m.rows().receive if m.frame_id in arrays else m.receiver
+                           for m in codec.messages}
         self.counters = CounterCheck()
         self._last = self.counters.last  # the hot path reads the counter state directly
         unprotected = [m.name for m in codec.messages if not m.e2e]
@@ -106,7 +112,7 @@ class FrameValidator:
             self._reject("bad_crc", msg, f"message {m.name}: end-to-end CRC does not match its payload")
             return None
         try:
-            values = m.receiver(data)
+            values = self._receivers[fid](data)
         except SignalRangeError as e:
             self._reject("out_of_range", msg, str(e))
             return None

@@ -35,7 +35,8 @@ def test_bench_bus_repeat_reports_the_best_run_each_run_and_the_median():
     # the kernels were loaded before the timed runs, and said so (loaded from cache by then)
     k = once["kernels"]
     assert k == {"compiled": False} or (set(k) == {"body_step", "servos", "raster", "camera_pose", "odometry",
-                                                   "vision_pose", "vision_segment", "vision_colour"}
+                                                   "vision_pose", "vision_segment", "vision_colour",
+                                                   "codec", "particles"}
                                         and all(isinstance(v["cached"], bool) for v in k.values()))
 
 

@@ -1,0 +1,167 @@
+"""A message's rows (``RowCodec``: the compiled ``ers7.contract.codec_kernel`` and its
+interpreted fallback) seal and receive frames byte for byte and value for value as the
+generated code does, with the same errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ers7.contract import default_codec
+from ers7.contract.codec import RowCodec
+from ers7.errors import CodecError, SignalRangeError
+
+from .test_codec import DB, off_grid_values, physical_values
+
+CODEC = default_codec()
+#: every message whose rows are floats (the 64-bit time signals of Sync and FrameReady are not)
+ROWS = [m.name for m in CODEC.messages if m.name not in ("Sync", "FrameReady")]
+
+
+def _row_codecs(name):
+    m = CODEC.message(name)
+    interpreted = RowCodec(m)
+    interpreted.compiled = False
+    return m, [m.rows(), interpreted]
+
+
+def _data_rows(m, dicts):
+    return np.array([[float(d[s]) for s in m.signal_names[:-2]] for d in dicts])
+
+
+@pytest.mark.parametrize("name", ROWS)
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_sealed_rows_are_the_generated_code_s_frames(name, data):
+    m, codecs = _row_codecs(name)
+    dbm = DB.get_message_by_name(name)
+    k = data.draw(st.integers(1, 5))
+    grid = data.draw(st.booleans())  # on the signals' grid, or any value in range
+    dicts = [data.draw(physical_values(dbm) if grid else off_grid_values(dbm)) for _ in range(k)]
+    counter0 = data.draw(st.sampled_from([0, 1, 65533, 65535]))  # and across the wrap
+    rows = _data_rows(m, dicts)
+    want = [m.sealer(row.tolist(), (counter0 + j) & 0xFFFF) for j, row in enumerate(rows)]
+    for rc in codecs:
+        frames = rc.seal_rows(rows, counter0)
+        assert frames.dtype == np.uint8 and frames.shape == (k, m.length)
+        assert [f.tobytes() for f in frames] == want
+
+
+@pytest.mark.parametrize("name", ROWS)
+@settings(max_examples=80, deadline=None)
+@given(data=st.data())
+def test_received_arrays_are_the_generated_code_s_values_and_errors(name, data):
+    m, codecs = _row_codecs(name)
+    payload = bytearray(data.draw(st.binary(min_size=m.length, max_size=m.length)))
+    try:
+        want, err = [float(v) for v in m.receiver(payload)], None
+    except SignalRangeError as e:
+        want, err = None, str(e)
+    for rc in codecs:
+        if err is None:
+            got = rc.receive(payload)
+            assert got.dtype == np.float64 and got.tolist() == want
+            assert [math.copysign(1, v) for v in got] == [math.copysign(1, v) for v in want]
+        else:
+            with pytest.raises(SignalRangeError) as e:
+                rc.receive(payload)
+            assert str(e.value) == err
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, 2.4, -2.36])
+def test_a_bad_value_in_a_later_row_raises_the_generated_code_s_error(bad):
+    m, codecs = _row_codecs("JointCommand")
+    rows = np.zeros((4, 16))
+    rows[:, 0] = range(100, 104)
+    rows[2, 7] = bad
+    with pytest.raises(SignalRangeError) as want:
+        m.sealer(rows[2].tolist(), 0)
+    assert m.signal_names[7] in str(want.value)
+    for rc in codecs:
+        with pytest.raises(SignalRangeError) as got:
+            rc.seal_rows(rows, 0)
+        assert str(got.value) == str(want.value)
+
+
+def test_wrong_shapes_and_wide_signals_are_refused_by_name():
+    m, codecs = _row_codecs("JointState")
+    for rc in codecs:
+        with pytest.raises(CodecError, match=r"JointState: rows of shape \(4, 17\) given, \(rows, 18\) expected"):
+            rc.seal_rows(np.zeros((4, 17)), 0)
+        with pytest.raises(CodecError, match=r"rows of shape \(18,\) given"):
+            rc.seal_rows(np.zeros(18), 0)
+    with pytest.raises(CodecError, match="Sync: signal sim_time_us is 64 bits wide"):
+        CODEC.message("Sync").rows()
+    assert CODEC.message("JointState").rows() is CODEC.message("JointState").rows()  # built once
+
+
+def test_an_endpoint_s_rows_take_its_counters_as_its_sends_do():
+    import logging
+
+    from ers7.contract.endpoint import Endpoint
+
+    sent = []
+
+    class Bus:
+        def send(self, msg):
+            sent.append((msg.arbitration_id, bytes(msg.data)))
+
+    class Stats:
+        tx_errors = 0
+
+    m = CODEC.message("JointState")
+    one, rows = Endpoint(Bus(), Stats(), logging.getLogger("t"), "t"), Endpoint(Bus(), Stats(), logging.getLogger("t"), "t")
+    values = np.zeros((3, 18))
+    values[:, 0] = (8, 9, 10)
+    for row in values:
+        one.send(m, row.tolist(), 0.1)
+    frames = rows.seal_rows(m, values)
+    for f in frames:
+        rows.send_sealed(m, f, 0.1)
+    assert sent[:3] == sent[3:] and one.counters == rows.counters == {m.frame_id: 3}
+
+
+_NARROW_E2E_DBC = '''VERSION ""
+BU_: A B
+BO_ 256 Narrow: 6 A
+ SG_ wide : 0|8@1+ (1,0) [0|1000] "" B
+ SG_ scaled : 8|8@1- (0.5,0) [-100|100] "" B
+ SG_ e2e_counter : 16|16@1+ (1,0) [0|65535] "" B
+ SG_ e2e_crc : 32|16@1+ (1,0) [0|65535] "" B
+'''
+
+
+def test_a_value_that_does_not_fit_its_raw_bits_is_refused_as_the_generated_code_refuses_it():
+    import cantools
+
+    from ers7.contract.codec import FrameCodec
+
+    m = FrameCodec(cantools.database.load_string(_NARROW_E2E_DBC, database_format="dbc")).message("Narrow")
+    interpreted = RowCodec(m)
+    interpreted.compiled = False
+    good = np.array([[255.0, -64.0], [0.0, 63.5]])
+    for rc in (m.rows(), interpreted):
+        assert [f.tobytes() for f in rc.seal_rows(good, 9)] == [m.sealer(r.tolist(), 9 + j) for j, r in enumerate(good)]
+        for row in ([256.0, 0.0], [0.0, 64.0]):
+            with pytest.raises(SignalRangeError) as want:
+                m.sealer(row, 0)
+            assert "does not fit its raw range" in str(want.value)
+            with pytest.raises(SignalRangeError) as got:
+                rc.seal_rows(np.array([[1.0, 1.0], row]), 0)
+            assert str(got.value) == str(want.value)
+
+
+def test_ties_round_half_to_even_as_the_generated_code_rounds_them():
+    # battery_pct's scale is 0.5: 0.25, 0.75 and 1.25 % sit exactly half-way between raw values
+    m, codecs = _row_codecs("Sensors")
+    rows = np.zeros((3, 11))
+    rows[:, m.signal_names.index("battery_pct")] = (0.25, 0.75, 1.25)
+    want = [m.sealer(r.tolist(), j) for j, r in enumerate(rows)]
+    raws = [CODEC.decode(m.frame_id, w)["battery_pct"] for w in want]
+    assert raws == [0.0, 1.0, 1.0]  # 0.5 -> 0, 1.5 -> 2, 2.5 -> 2 raw half-percents
+    for rc in codecs:
+        assert [f.tobytes() for f in rc.seal_rows(rows, 0)] == want
