@@ -75,6 +75,32 @@ class CompiledMessage:
         return rc
 
 
+def _identity(m: CompiledMessage, i: int) -> bool:
+    """Signal ``i`` encodes as ``round(value)``. cantools: ``round((value - offset) / scale)``
+    for integer signals (banker's rounding); with scale 1 and offset 0 that is ``round(value)``
+    exactly (for ``|value| < 2**53``, where every float and int is exact)."""
+    lo, hi = m.minimums[i], m.maximums[i]
+    return m.scales[i] == 1.0 and m.offsets[i] == 0.0 and max(abs(lo), abs(hi)) < 2.0 ** 53
+
+
+def _range_fits_raw(m: CompiledMessage, i: int) -> bool:
+    """Every value of signal ``i``'s [minimum, maximum] encodes inside its raw range: the
+    mapping and ``round`` are monotone, so the raw check cannot fail and is left out (every
+    signal of the shipped DBC)."""
+    lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
+    return (sc > 0 and math.isfinite(lo) and math.isfinite(hi)
+            and round((lo - o) / sc) >= m.raw_minimums[i] and round((hi - o) / sc) <= m.raw_maximums[i])
+
+
+def _raw_decodes_in_range(m: CompiledMessage, i: int) -> bool:
+    """Every raw value of signal ``i`` decodes inside its [minimum, maximum]: ``r * s + o`` is
+    monotone in ``r``, so the raw range's two ends bound it, and the decoder's check is left out
+    (22 of the shipped DBC's 70 data signals)."""
+    o, sc = m.offsets[i], m.scales[i]
+    ends = sorted((m.raw_minimums[i] * sc + o, m.raw_maximums[i] * sc + o))
+    return m.minimums[i] <= ends[0] and ends[1] <= m.maximums[i]
+
+
 def _generate_encoder(m: CompiledMessage, seal: bool = False) -> Callable:
     """``encode(values) -> bytes`` for one message: the checks and arithmetic of
     :meth:`FrameCodec.encode_values` unrolled per signal, in the same order, same errors.
@@ -108,16 +134,8 @@ def _generate_encoder(m: CompiledMessage, seal: bool = False) -> Callable:
                     f"s{i}": sc, f"rlo{i}": m.raw_minimums[i], f"rhi{i}": m.raw_maximums[i]})
         lines += [f"    if not (lo{i} <= v{i} <= hi{i}):  # also refuses NaN",
                   f"        out_of_range({i}, v{i})"]
-        # cantools: round((value - offset) / scale) for integer signals (banker's rounding); with
-        # scale 1 and offset 0 that is round(value) exactly (for |value| < 2**53, where every
-        # float and int is exact)
-        ident = sc == 1.0 and o == 0.0 and max(abs(lo), abs(hi)) < 2.0 ** 53
-        lines.append(f"    r{i} = round(v{i})" if ident else f"    r{i} = round((v{i} - o{i}) / s{i})")
-        # the raw range check cannot fail when [lo, hi] maps inside the raw range: the mapping
-        # and round are monotone, so it is left out then (every signal of the shipped DBC)
-        fits = (sc > 0 and math.isfinite(lo) and math.isfinite(hi)
-                and round((lo - o) / sc) >= m.raw_minimums[i] and round((hi - o) / sc) <= m.raw_maximums[i])
-        if not fits:
+        lines.append(f"    r{i} = round(v{i})" if _identity(m, i) else f"    r{i} = round((v{i} - o{i}) / s{i})")
+        if not _range_fits_raw(m, i):
             lines += [f"    if not (rlo{i} <= r{i} <= rhi{i}):",
                       f"        out_of_raw({i}, v{i})"]
     if seal:
@@ -152,10 +170,7 @@ def _generate_decoder(m: CompiledMessage, receive: bool = False) -> Callable:
     for i in range(n):
         lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
         env.update({f"lo{i}": lo, f"hi{i}": hi, f"o{i}": o, f"s{i}": sc})
-        # a check that no raw value can fail is left out: r * s + o is monotone in r, so the raw
-        # range's two ends bound every decoded value (22 of the shipped DBC's 70 data signals)
-        ends = sorted((m.raw_minimums[i] * sc + o, m.raw_maximums[i] * sc + o))
-        if not (lo <= ends[0] and ends[1] <= hi):
+        if not _raw_decodes_in_range(m, i):
             lines += [f"        if not (lo{i} <= v{i} <= hi{i}):", f"            out_of_range({i}, v{i})"]
     lines.append("    return vals")
     exec("\n".join(lines), env)  # noqa: S102 -- code generated from the DBC's own numbers
@@ -185,12 +200,6 @@ class RowCodec:
         self.n = len(m.signal_names) - 2  # the data signals
         self._np = np
         self.compiled = compiled.ENABLED
-        if not self.compiled:
-            return
-        from ers7.contract import codec_kernel  # noqa: PLC0415 -- loads numba
-
-        codec_kernel.warm()  # compiled or loaded now, not inside a buffer
-
         n, fmt = self.n, m.layout.format[1:]
         at, width, signed, pos = [], [], [], 0
         for ch in fmt:  # the layout: pad bytes, then one struct character a signal
@@ -202,20 +211,20 @@ class RowCodec:
             width.append(w)
             signed.append(ch.islower())
             pos += w
-        ident, raw_checked, checked = [], [], []
         for i in range(n):
-            lo, hi, o, sc = m.minimums[i], m.maximums[i], m.offsets[i], m.scales[i]
-            # the same rules as the generated code's (_generate_encoder, _generate_decoder)
-            ident.append(sc == 1.0 and o == 0.0 and max(abs(lo), abs(hi)) < 2.0 ** 53)
-            raw_checked.append(not (sc > 0 and math.isfinite(lo) and math.isfinite(hi)
-                                    and round((lo - o) / sc) >= m.raw_minimums[i]
-                                    and round((hi - o) / sc) <= m.raw_maximums[i]))
-            ends = sorted((m.raw_minimums[i] * sc + o, m.raw_maximums[i] * sc + o))
-            checked.append(not (lo <= ends[0] and ends[1] <= hi))
             if width[i] == 8 and (m.raw_maximums[i] >= 2 ** 53 or m.raw_minimums[i] <= -2 ** 53):
-                # a 64-bit raw value is not exact as a float: the array path would round it
+                # a 64-bit raw value is not exact as a float: a row of floats would round it
                 raise CodecError(f"message {m.name}: signal {m.signal_names[i]} is 64 bits wide; "
                                  f"its rows cannot be floats")
+        if not self.compiled:
+            return
+        from ers7.contract import codec_kernel  # noqa: PLC0415 -- loads numba
+
+        codec_kernel.warm()  # compiled or loaded now, not inside a buffer
+        # the generated code's rules (_generate_encoder, _generate_decoder)
+        ident = [_identity(m, i) for i in range(n)]
+        raw_checked = [not _range_fits_raw(m, i) for i in range(n)]
+        checked = [not _raw_decodes_in_range(m, i) for i in range(n)]
         k = codec_kernel
         self._k = k
         self._ints = np.zeros((n, 8), dtype=np.int64)
