@@ -156,7 +156,8 @@ class FieldWorld(World):
         """Accelerometer, paws and the IR sensors (sample-and-hold at their own rates)."""
         if self.body.last is None:
             self.body.step(servos.angle_rad, self.physics_dt_s)
-        return self.sensors.sense(self.body.last, self.frame(), servos, self.battery, rng)
+        # the body's frame is computed only on a tick an IR sensor reads it
+        return self.sensors.sense(self.body.last, self.frame, servos, self.battery, rng)
 
     # --- ground truth ------------------------------------------------------------------------
     def ground_truth(self) -> dict:

@@ -15,6 +15,7 @@ noise, clipped to the sensor's range; the paws read the body model's foot contac
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,10 +110,11 @@ class FieldSensors:
         d += rng.normal(0.0, noise_mm + noise_frac * d)
         return min(hi, max(lo, d))
 
-    def sense(self, bs: BodyStep, frame: BodyFrame, servos, battery: Battery,
+    def sense(self, bs: BodyStep, frame: BodyFrame | Callable[[], BodyFrame], servos, battery: Battery,
               rng: np.random.Generator) -> SensorFrame:
         """Accelerometer, paws and the IR sensors (sample-and-hold at their own rates), once per
-        8 ms tick: the body model's last step ``bs``, the body at ``frame``, the true head
+        8 ms tick: the body model's last step ``bs``, the body at ``frame`` (or a function that
+        gives it, called only on a tick an IR sensor reads: about half of them), the true head
         angles from ``servos``."""
         p = self.params
         k = self._ticks
@@ -120,6 +122,8 @@ class FieldSensors:
         if bs.fallen:
             self._chest_ir = self._head_near = self._head_far = None
         else:
+            if callable(frame) and (k % p.chest_period_ticks == 0 or k % p.head_period_ticks == 0):
+                frame = frame()
             if k % p.chest_period_ticks == 0:
                 cd = spec.CHEST_IR_DOWN_RAD
                 self._chest_ir = self._ir(frame, (spec.CHEST_IR_X_MM, 0.0, shape.CHEST_IR_Z_MM),
@@ -139,7 +143,8 @@ class FieldSensors:
         ax, ay, az = bs.accel_m_s2
         noise = rng.normal(0.0, p.accel_noise_m_s2, 3).tolist()
         lim = spec.ACCEL_RANGE_M_S2
-        accel = tuple(min(lim, max(-lim, v + e)) for v, e in zip((ax, ay, az), noise))
+        accel = (min(lim, max(-lim, ax + noise[0])), min(lim, max(-lim, ay + noise[1])),
+                 min(lim, max(-lim, az + noise[2])))  # unrolled: once a tick
         return SensorFrame(chest_ir_mm=self._chest_ir, head_near_ir_mm=self._head_near,
                            head_far_ir_mm=self._head_far, accel_m_s2=accel, paws=bs.contacts,
                            battery_pct=battery.pct, battery_mv=battery.mv)

@@ -194,6 +194,10 @@ def _local_bus_class():
             q = self._queue
             if q and self._open and self._filters is None and not _recv_logged():
                 return q.popleft()
+            if not q and self._open and timeout is not None and timeout <= 0:
+                # and a drain's last, empty poll: the base class would ask _recv_internal once
+                # and return None (it logs only frames), after its clock calls (~2 us; 8 a buffer)
+                return None
             return super().recv(timeout)
 
         def _recv_internal(self, timeout: float | None):

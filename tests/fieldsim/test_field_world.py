@@ -303,3 +303,29 @@ def test_the_world_hands_the_stance_loads_and_the_battery_voltage_to_the_servos(
     assert np.abs(d.servos.load_nm[:12]).max() > 0.05
     slowest = np.minimum(d.servos.speed_up_rad_s, d.servos.speed_down_rad_s)
     assert (slowest[:12] < d.servos.max_speed_rad_s[:12]).any()
+
+
+def test_the_sensors_ask_for_the_body_frame_only_on_ticks_an_ir_sensor_reads():
+    # a frame computed every tick and one asked for by the sensors give the same readings; the
+    # lazy one is computed on 7 ticks of 15 (the chest reads every 5th tick, the head every 3rd)
+    eager, lazy = Driver(seed=4, noise=True), Driver(seed=4, noise=True)
+    asked = []
+
+    def frame():
+        asked.append(lazy.k)
+        return lazy.world.frame()
+
+    for k in range(30):
+        cmd = STAND.copy()
+        for d in (eager, lazy):
+            d.servos.command(cmd)
+            for _ in range(d.world.field.steps_per_tick):
+                d.servos.step(d.world.physics_dt_s)
+                d.world.step(d.world.physics_dt_s, d.servos)
+        a = eager.world.sensors.sense(eager.world.body.last, eager.world.frame(), eager.servos,
+                                      eager.world.battery, eager.rng)
+        b = lazy.world.sensors.sense(lazy.world.body.last, frame, lazy.servos, lazy.world.battery, lazy.rng)
+        assert a == b
+        eager.k += 1
+        lazy.k += 1
+    assert asked == [k for k in range(30) if k % 5 == 0 or k % 3 == 0]
