@@ -198,8 +198,9 @@ def timing_settings(sc: Scenario) -> dict:
 
 
 def _command_range_deg() -> tuple[float, float]:
-    """The joint angles (deg) a JointCommand can carry: its signals' range in the DBC, rounded
-    inward to 0.01 deg (±135 deg in ers7-3)."""
+    """The joint angles (deg) a JointCommand can carry: the range its signals deliver
+    (:func:`ers7.contract.endpoint.joint_bounds_rad`, ±2.3561 rad inside the DBC's ±2.3562),
+    rounded inward to 0.01 deg (±134.99 deg in ers7-3)."""
     from ers7.contract.endpoint import joint_bounds_rad
 
     lo, hi = joint_bounds_rad("JointCommand")

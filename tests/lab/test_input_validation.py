@@ -167,8 +167,10 @@ SCENARIO_CASES = [
     ("keyframe-move-negative", with_value(POSTURE, "", "keyframes", [{"pose": "a", "move_s": -1.0}]),
      None, None, None, "[keyframes[0]] move_s = -1.0"),
     ("pose-bool", POSTURE, "poses.a", "neck_pan", True, "[poses.a] neck_pan = True"),
-    # a DBC-bound value: a JointCommand angle carries only ±135 deg
-    ("pose-beyond-the-bus", POSTURE, "poses.a", "neck_pan", 500, "[poses.a] neck_pan = 500: must be a finite number in [-135, 135]"),
+    # a DBC-bound value: a JointCommand angle carries only ±135 deg, and arrives only inside
+    # ±2.3561 rad (134.994 deg: 2.3562 decodes as 2.3562000000000003, outside the DBC's range)
+    ("pose-beyond-the-bus", POSTURE, "poses.a", "neck_pan", 500,
+     "[poses.a] neck_pan = 500: must be a finite number in [-134.99, 134.99]"),
     ("silence-shape", with_value(POSTURE, "", "faults", {}), "faults", "silences", [[1.0, 2.0, 3.0]],
      "[faults] silences[0] = [1.0, 2.0, 3.0]: must be [start_s, duration_s]"),
     ("latency-float", with_value(POSTURE, "", "faults", {}), "faults", "latency_ticks", 2.5,
