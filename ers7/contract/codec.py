@@ -266,6 +266,8 @@ class RowCodec:
         np = self._np
         if not self.compiled:
             return np.array(self.message.receiver(data), dtype=np.float64)
+        if type(data) is not bytearray:  # a frame's data is one (can.Message makes it so); any
+            data = bytearray(data)  # other buffer would cost the kernel a compile inside a buffer
         out = np.empty(self.n)
         if self._k.receive(data, self._ints, self._floats, out) != self._k.OK:
             self.message.receiver(data)  # the generated code raises the frame's error

@@ -87,6 +87,25 @@ def test_a_bad_value_in_a_later_row_raises_the_generated_code_s_error(bad):
         assert str(got.value) == str(want.value)
 
 
+def test_any_buffer_is_received_without_a_new_compile():
+    from ers7 import compiled
+
+    m = CODEC.message("JointState")
+    data = m.sealer([7.0] + [0.5] * 15 + [3.0, 1.0], 0)
+    want = m.rows().receive(bytearray(data)).tolist()
+    assert want == [float(v) for v in m.receiver(data)]
+    kernel = None
+    if compiled.ENABLED:  # numba is imported only where the kernels run
+        from ers7.contract import codec_kernel
+
+        kernel = codec_kernel.receive
+        before = len(kernel.signatures)
+    for buf in (data, memoryview(data), bytearray(data)):
+        assert m.rows().receive(buf).tolist() == want
+    if kernel is not None:
+        assert len(kernel.signatures) == before
+
+
 def test_wrong_shapes_and_wide_signals_are_refused_by_name():
     m, codecs = _row_codecs("JointState")
     for rc in codecs:
