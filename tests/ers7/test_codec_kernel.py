@@ -104,6 +104,17 @@ def test_any_buffer_is_received_without_a_new_compile():
         assert m.rows().receive(buf).tolist() == want
     if kernel is not None:
         assert len(kernel.signatures) == before
+    # and rows of any layout are sealed without one either
+    rows = np.tile(np.array([7.0] + [0.5] * 15 + [3.0, 1.0]), (4, 1))
+    want_frames = [f.tobytes() for f in m.rows().seal_rows(rows, 5)]
+    sealer = codec_kernel.seal_rows if kernel is not None else None
+    count = len(sealer.signatures) if sealer is not None else 0
+    frozen = rows.copy()
+    frozen.flags.writeable = False
+    for r in (frozen, np.asfortranarray(rows), rows[::-1][::-1], rows.astype(np.float32)):
+        assert [f.tobytes() for f in m.rows().seal_rows(r, 5)] == want_frames
+    if sealer is not None:
+        assert len(sealer.signatures) == count
 
 
 def test_wrong_shapes_and_wide_signals_are_refused_by_name():
