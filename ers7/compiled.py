@@ -39,3 +39,26 @@ def jit(fn=None, *, ieee_division: bool = False):
         return numba.njit(cache=True, **options)(fn)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
         return numba.njit(**options)(fn)
+
+
+def warm_once(*kernels):
+    """Decorator for a kernel module's ``warm()``: the function's calls (one per signature the
+    stack uses, compiling or loading each kernel) run once a process, and every call returns
+    ``{"first_call_s", "cached"}`` of that first run -- its seconds, and whether every one of
+    ``kernels`` came from numba's cache rather than being compiled."""
+    import functools  # noqa: PLC0415
+    import time  # noqa: PLC0415 -- the first call's time is reported, not used
+
+    def wrap(calls):
+        first: dict = {}
+
+        @functools.wraps(calls)
+        def warm() -> dict:
+            if not first:
+                t0 = time.perf_counter()
+                calls()
+                hits = [sum(k.stats.cache_hits.values()) for k in kernels if hasattr(k, "stats")]
+                first.update(first_call_s=round(time.perf_counter() - t0, 3), cached=bool(hits) and all(hits))
+            return dict(first)
+        return warm
+    return wrap

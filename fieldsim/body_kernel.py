@@ -35,12 +35,11 @@ The first call compiles (a few seconds) and caches the machine code beside this 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from ers7 import kinematics, spec
-from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 from ers7.kinematics_kernel import feet_into as _feet
 from ers7.kinematics_kernel import plane_slopes as _plane_slopes
 from ers7.kinematics_kernel import py_hypot, py_square  # noqa: F401 -- py_hypot: tests call it here
@@ -453,20 +452,11 @@ def new_state() -> np.ndarray:
     return st
 
 
-#: the first call's report in this process (see :func:`warm`)
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(step)
 def warm() -> dict:
     """Compile (or load from the cache) and run the kernel, once a process; returns ``{"first_call_s",
     "cached"}`` of that first call -- the seconds it took and whether the machine code came from
     the cache.  Every :class:`~fieldsim.body.BodyModel` calls it, and the benchmarks call it
     before their timed runs and report it."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        t0 = time.perf_counter()
-        # any valid parameters: the call is there to compile (or load) and run the code once
-        step(np.zeros(12), 0.008, 0.5, new_state(), np.full(len(PARAM_NAMES), 0.5), constants(), np.zeros(N_OUT))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3),
-                       "cached": bool(sum(step.stats.cache_hits.values())) if hasattr(step, "stats") else False}
-    return dict(_FIRST_CALL)
+    # any valid parameters: the call is there to compile (or load) and run the code once
+    step(np.zeros(12), 0.008, 0.5, new_state(), np.full(len(PARAM_NAMES), 0.5), constants(), np.zeros(N_OUT))

@@ -17,7 +17,7 @@ import numpy as np
 
 from ers7 import kinematics_kernel as kk
 from ers7 import spec
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 
 #: :data:`CONSTANTS`' layout: the neck's length, the tilt1 axis (x, y, z), the camera's offset
 #: from tilt2 (forward, up), in mm
@@ -71,21 +71,11 @@ def image_motion(cur_p, cur_r, prev_p, prev_r, fx, fy, k):
     return -u_prev * k, -v_prev * k
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(pose_in_field, image_motion)
 def warm() -> dict:
     """Compile (or load) the kernels with the camera's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        import time  # noqa: PLC0415 -- the first call's time is reported, not used
-
-        t0 = time.perf_counter()
-        p, r = np.zeros(3), np.eye(3)
-        unit = (1.0, 0.0, 0.0)
-        pose_in_field(0.0, 0.0, 0.0, unit, unit, unit, 100.0, 0.0, 0.0, 0.0, CONSTANTS, p, r)
-        image_motion(p, r, p, r, 1.0, 1.0, 1.0)
-        hits = sum(sum(f.stats.cache_hits.values()) for f in (pose_in_field, image_motion) if hasattr(f, "stats"))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    p, r = np.zeros(3), np.eye(3)
+    unit = (1.0, 0.0, 0.0)
+    pose_in_field(0.0, 0.0, 0.0, unit, unit, unit, 100.0, 0.0, 0.0, 0.0, CONSTANTS, p, r)
+    image_motion(p, r, p, r, 1.0, 1.0, 1.0)

@@ -28,11 +28,10 @@ mouths.  Compiled once a machine and cached beside this file, like :mod:`fieldsi
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 # object ids (fieldsim.raster's: that module imports this one, so they are repeated here, and a
 # test holds them equal)
@@ -515,40 +514,30 @@ def blur_taps(du, dv, half, samples, ker):
         ker[y0 + 1, x0 + 1] += np.float32(ax * ay)
 
 
-_FIRST_CALL = None
-
-
+@warm_once(beacon, mouth, ball, boxes, wall_polygons, fill_polygons, floor_homography, sky_polygon,
+           fill_convex_poly, blur_taps)
 def warm() -> dict:
     """Compile (or load from the cache) and run the kernels, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        t0 = time.perf_counter()
-        f32 = np.float32
-        ids = np.zeros((2, 2), np.uint8)
-        ra = rb = np.zeros(2, np.float32)
-        R = np.eye(3, dtype=np.float32)
-        box_u8, box_f32 = np.zeros((2, 2), np.uint8), np.zeros((2, 2), np.float32)
-        beacon(ids, 0, 2, 0, 2, ra, rb, R, f32(1), f32(1), f32(1), f32(1), f32(0), f32(1), f32(2),
-               f32(3), 7, box_u8)
-        mouth(ids, 0, 2, 0, 2, ra, rb, R, f32(1), f32(1), f32(0), f32(0), f32(1), f32(1), f32(1),
-              f32(1), f32(1), f32(1))
-        ball(ids, 0, 2, 0, 2, ra, rb, np.ones((2, 2), np.float32), f32(1), f32(0), f32(0), f32(1),
-             True, box_u8, box_f32)
-        c, R64 = np.zeros(3), np.eye(3)
-        boxes(np.ones((1, 3)), np.ones(1), np.ones((1, 8, 3)), np.zeros(12, np.int64), np.ones(12, np.int64), c,
-              R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 2, np.zeros((1, 4), np.int64), np.zeros(1, np.uint8))
-        wall_polygons(np.ones((32, 3)), c, R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
-                      np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64))
-        fill_polygons(np.zeros((2, 2), np.uint8), np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64), 3, 4)
-        horizon, sky = np.zeros(3), np.zeros((8, 2), np.int32)
-        floor_homography(R64, c, R64, R64, np.zeros((3, 3)), horizon)
-        sky_polygon(horizon, 2, 2, sky)
-        fill_convex_poly(np.zeros((2, 2), np.uint8), sky, 3, 255, 4)
-        blur_taps(1.0, 0.5, 2, 3, np.zeros((5, 5), np.float32))
-        cached = all(sum(k.stats.cache_hits.values()) for k in (beacon, mouth, ball, boxes, wall_polygons,
-                                                                  fill_polygons, floor_homography, sky_polygon,
-                                                                  fill_convex_poly, blur_taps)
-                     if hasattr(k, "stats"))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(cached)}
-    return dict(_FIRST_CALL)
+    f32 = np.float32
+    ids = np.zeros((2, 2), np.uint8)
+    ra = rb = np.zeros(2, np.float32)
+    R = np.eye(3, dtype=np.float32)
+    box_u8, box_f32 = np.zeros((2, 2), np.uint8), np.zeros((2, 2), np.float32)
+    beacon(ids, 0, 2, 0, 2, ra, rb, R, f32(1), f32(1), f32(1), f32(1), f32(0), f32(1), f32(2),
+           f32(3), 7, box_u8)
+    mouth(ids, 0, 2, 0, 2, ra, rb, R, f32(1), f32(1), f32(0), f32(0), f32(1), f32(1), f32(1),
+          f32(1), f32(1), f32(1))
+    ball(ids, 0, 2, 0, 2, ra, rb, np.ones((2, 2), np.float32), f32(1), f32(0), f32(0), f32(1),
+         True, box_u8, box_f32)
+    c, R64 = np.zeros(3), np.eye(3)
+    boxes(np.ones((1, 3)), np.ones(1), np.ones((1, 8, 3)), np.zeros(12, np.int64), np.ones(12, np.int64), c,
+          R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 2, np.zeros((1, 4), np.int64), np.zeros(1, np.uint8))
+    wall_polygons(np.ones((32, 3)), c, R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0,
+                  np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64))
+    fill_polygons(np.zeros((2, 2), np.uint8), np.zeros((8, 5, 2), np.int32), np.zeros(8, np.int64), 3, 4)
+    horizon, sky = np.zeros(3), np.zeros((8, 2), np.int32)
+    floor_homography(R64, c, R64, R64, np.zeros((3, 3)), horizon)
+    sky_polygon(horizon, 2, 2, sky)
+    fill_convex_poly(np.zeros((2, 2), np.uint8), sky, 3, 255, 4)
+    blur_taps(1.0, 0.5, 2, 3, np.zeros((5, 5), np.float32))

@@ -14,11 +14,10 @@ machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 
 @jit
@@ -76,21 +75,12 @@ def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down):
         speed_down[i] = w0[i] * f_dn
 
 
-#: the first call's report in this process (see :func:`warm`)
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(command, step, set_load)
 def warm() -> dict:
     """Compile (or load) the kernels with the bank's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        t0 = time.perf_counter()
-        z, b = np.zeros(15), np.zeros(15, dtype=np.bool_)
-        command(z, z - 1.0, z + 1.0, np.zeros(15), b.copy())
-        step(z, z, z + 1.0, z + 1.0, z - np.inf, z + np.inf, False, 0.5, 0.008, np.zeros(15), np.zeros(15),
-             b.copy())
-        set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15))
-        hits = sum(sum(f.stats.cache_hits.values()) for f in (command, step, set_load) if hasattr(f, "stats"))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    z, b = np.zeros(15), np.zeros(15, dtype=np.bool_)
+    command(z, z - 1.0, z + 1.0, np.zeros(15), b.copy())
+    step(z, z, z + 1.0, z + 1.0, z - np.inf, z + np.inf, False, 0.5, 0.008, np.zeros(15), np.zeros(15),
+         b.copy())
+    set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15))

@@ -10,11 +10,10 @@ order, the C library's maths, CPython's ``x ** 2``, ``sum`` as a loop from 0 lef
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 from ers7.kinematics_kernel import TWO, constants, feet_into, ground_axes, plane_slopes
 
 #: the legs' geometry, as the kernels read it
@@ -89,17 +88,9 @@ def step(feet_mm, paws, prev, prev_paws, has_prev, last, cst):
     return dx, dy, th, coasted
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(feet, step)
 def warm() -> dict:
     """Compile (or load) both kernels with the runtime's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        t0 = time.perf_counter()
-        _, f = feet(np.zeros(15)[:12], CONSTANTS)
-        step(f, (True, True, True, True), np.zeros((4, 2)), np.zeros(4, np.bool_), False, np.zeros(3), CONSTANTS)
-        hits = sum(sum(k.stats.cache_hits.values()) for k in (feet, step) if hasattr(k, "stats"))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    _, f = feet(np.zeros(15)[:12], CONSTANTS)
+    step(f, (True, True, True, True), np.zeros((4, 2)), np.zeros(4, np.bool_), False, np.zeros(3), CONSTANTS)

@@ -15,13 +15,10 @@ holds the two equal. Compiled once a machine and cached beside this file.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from ers7.compiled import jit
-
-_FIRST_CALL: dict | None = None
+from ers7.compiled import jit, warm_once
 
 
 @jit
@@ -50,13 +47,8 @@ def predict(p, z, dx_mm, dy_mm, dtheta_rad, sd_t, sd_r, half_length_mm, half_wid
         p[i, 1] = _clip(y, -half_width_mm, half_width_mm)
 
 
+@warm_once(predict)
 def warm() -> dict:
     """Compile (or load) the kernel with the runtime's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        t0 = time.perf_counter()
-        predict(np.zeros((2, 3)), np.zeros((3, 2)), 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0)
-        hits = sum(predict.stats.cache_hits.values()) if hasattr(predict, "stats") else 0
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    predict(np.zeros((2, 3)), np.zeros((3, 2)), 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 
 
 @jit
@@ -32,18 +32,8 @@ def classify(yuv, table, y_shift, u_shift, v_shift, u_bits, v_bits, out):
         dst[i] = table[((y >> y_shift) << uv_bits) | ((u >> u_shift) << v_bits) | (v >> v_shift)]
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(classify)
 def warm() -> dict:
     """Compile (or load) the kernel with perception's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        import time  # noqa: PLC0415 -- the first call's time is reported, not used
-
-        t0 = time.perf_counter()
-        classify(np.zeros((2, 2, 3), np.uint8), np.zeros(1 << 18, np.uint8), 2, 2, 2, 6, 6, np.zeros((2, 2), np.uint8))
-        hits = sum(classify.stats.cache_hits.values()) if hasattr(classify, "stats") else 0
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    classify(np.zeros((2, 2, 3), np.uint8), np.zeros(1 << 18, np.uint8), 2, 2, 2, 6, 6, np.zeros((2, 2), np.uint8))

@@ -23,7 +23,7 @@ import numpy as np
 
 from ers7 import kinematics_kernel as kk
 from ers7 import spec
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 
 #: :func:`constants`' layout after the legs' (:func:`ers7.kinematics_kernel.constants`): the
 #: neck's length, the tilt1 axis (x, y, z), the camera's offset from tilt2 (forward, up), in mm
@@ -80,20 +80,10 @@ def camera_pose_parts(q, cst, feet, from_legs, touching, n_touching, p_body, r_r
     return True, height
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(camera_pose_parts)
 def warm() -> dict:
     """Compile (or load) the kernel with perception's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        import time  # noqa: PLC0415 -- the first call's time is reported, not used
-
-        t0 = time.perf_counter()
-        for from_legs in (True, False):
-            camera_pose_parts(np.zeros(15), CONSTANTS, np.ones((4, 3)), from_legs, np.zeros(4, np.int64), 0,
-                              np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)))
-        hits = sum(camera_pose_parts.stats.cache_hits.values()) if hasattr(camera_pose_parts, "stats") else 0
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    for from_legs in (True, False):
+        camera_pose_parts(np.zeros(15), CONSTANTS, np.ones((4, 3)), from_legs, np.zeros(4, np.int64), 0,
+                          np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)))

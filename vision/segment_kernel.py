@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 
 #: a row of :func:`regions`' output: area, box (u0, v0, u1, v1), centroid (u, v)
 AREA, U0, V0, U1, V1, CU, CV = range(7)
@@ -150,20 +150,10 @@ def regions(cls, colour, umin, vmin, bw, bh, min_area, max_regions, out):
     return n
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(regions)
 def warm() -> dict:
     """Compile (or load) the kernel with perception's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call (see :func:`fieldsim.body_kernel.warm`)."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        import time  # noqa: PLC0415 -- the first call's time is reported, not used
-
-        t0 = time.perf_counter()
-        img = np.zeros((4, 4), np.uint8)
-        img[1:3, 1:3] = 6
-        regions(img, 6, 1, 1, 2, 2, 4, 16, np.zeros((16, 7)))
-        hits = sum(regions.stats.cache_hits.values()) if hasattr(regions, "stats") else 0
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    img = np.zeros((4, 4), np.uint8)
+    img[1:3, 1:3] = 6
+    regions(img, 6, 1, 1, 2, 2, 4, 16, np.zeros((16, 7)))

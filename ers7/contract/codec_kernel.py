@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ers7.compiled import jit  # numba's settings for every kernel (SVML off, cached, no fastmath)
+from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 #: CRC-16/CCITT-FALSE's table (polynomial 0x1021, MSB first): the CRC of each byte from 0
 CRC_TABLE = np.zeros(256, dtype=np.uint16)
@@ -117,23 +117,13 @@ def receive(data, ints, floats, out):
     return OK
 
 
-_FIRST_CALL: dict | None = None
-
-
+@warm_once(seal_rows, receive)
 def warm() -> dict:
     """Compile (or load) both kernels with the codec's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
-    global _FIRST_CALL
-    if _FIRST_CALL is None:
-        import time  # noqa: PLC0415 -- the first call's time is reported, not used
-
-        t0 = time.perf_counter()
-        ints = np.zeros((1, 8), dtype=np.int64)
-        ints[0, WIDTH] = 4
-        floats = np.array([[0.0, 1.0, 0.0, 1.0]])
-        out = np.zeros((1, 8), dtype=np.uint8)
-        seal_rows(np.zeros((1, 1)), 0, ints, floats, 6, 0xFFFF, out)
-        receive(bytearray(8), ints, floats, np.zeros(1))
-        hits = sum(sum(k.stats.cache_hits.values()) for k in (seal_rows, receive) if hasattr(k, "stats"))
-        _FIRST_CALL = {"first_call_s": round(time.perf_counter() - t0, 3), "cached": bool(hits)}
-    return dict(_FIRST_CALL)
+    ints = np.zeros((1, 8), dtype=np.int64)
+    ints[0, WIDTH] = 4
+    floats = np.array([[0.0, 1.0, 0.0, 1.0]])
+    out = np.zeros((1, 8), dtype=np.uint8)
+    seal_rows(np.zeros((1, 1)), 0, ints, floats, 6, 0xFFFF, out)
+    receive(bytearray(8), ints, floats, np.zeros(1))
