@@ -43,14 +43,15 @@ from ers7.errors import ConfigError
 from ers7.validation import check_integer, check_number
 from fieldsim.drivers import WorldDriver
 from fieldsim.field import check_physics_dt
-from fieldsim.servo import ServoBank, ServoParams, _clip
+from fieldsim.servo import ServoBank, ServoParams
 from fieldsim.world import EmptyWorld, SensorFrame, World
 
 _log = logging.getLogger("ers7.body")
 
 CLOCK_MODES = ("lockstep", "realtime")
 _U16_MAX = 65535
-_MEASURED_LO_RAD, _MEASURED_HI_RAD = joint_bounds_rad("JointState")
+# writable copies: a read-only array is another type to the servos' compiled read_state
+_MEASURED_LO_RAD, _MEASURED_HI_RAD = (a.copy() for a in joint_bounds_rad("JointState"))
 
 
 @dataclass
@@ -133,10 +134,11 @@ class VirtualERS7:
         self._closed = False
         self._commands: dict[int, np.ndarray] = {}  # frame tick -> setpoints received for it
         self._last_late_buffer = -1  # first frame of the last buffer counted late (frames come in order)
-        # the samples since the last Sync: JointState values a row (sealed together at the Sync),
-        # Sensors values a tuple
+        # the samples since the last Sync, a row each (each message's rows sealed together at the
+        # Sync); ``_samples`` counts the rows in use
         self._state_rows = np.zeros((spec.FRAMES_PER_BUFFER, self.codec.message("JointState").rows().n))
-        self._sensor_values: list[tuple] = []
+        self._sensor_rows = np.zeros((spec.FRAMES_PER_BUFFER, self.codec.message("Sensors").rows().n))
+        self._samples = 0
         self._buffer_done = False
         self._published_walls: dict[int, float] = {}  # real time: Sync tick -> wall time it was sent
         self._m_sync = self.codec.message("Sync")
@@ -179,23 +181,23 @@ class VirtualERS7:
         """Sample this frame: measured joints and status bits, the camera, the body sensors."""
         if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
             self.bus.set_tick(self.tick)
-        s = self.servos
-        measured = _clip(s.measured_rad(), _MEASURED_LO_RAD, _MEASURED_HI_RAD)
-        k = len(self._sensor_values)
+        k = self._samples
         if k == len(self._state_rows):  # more frames than a buffer's since the last Sync
             self._state_rows = np.concatenate([self._state_rows, np.zeros_like(self._state_rows)])
+            self._sensor_rows = np.concatenate([self._sensor_rows, np.zeros_like(self._sensor_rows)])
+        self._samples = k + 1
         row = self._state_rows[k]
         row[0] = self.tick
-        row[1:16] = measured
-        row[16] = s.bits(s.fault)
-        row[17] = s.bits(s.saturated)
+        s = self.servos
+        s.read_state(row, _MEASURED_LO_RAD, _MEASURED_HI_RAD)  # the angles clipped, the status bits
         if self.camera is not None:
+            measured = row[1:16].copy()
             # the camera node shares this node's bus connection; its frames are its own, at 30 Hz
             for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, measured):
                 self._send(self._m_frame, values)
         sf = self.world.sense(s, self.rng)
         self.last_sensors = sf
-        self._sensor_values.append(encode_sensor_values(self.tick, sf))
+        self._sensor_rows[k] = encode_sensor_values(self.tick, sf)
 
     def publish_buffer(self) -> None:
         """At a buffer boundary: sample this frame, then send Sync and the samples since the last
@@ -211,12 +213,13 @@ class VirtualERS7:
             self._published_walls.pop(self.tick - _LATENCY_HISTORY * spec.FRAMES_PER_BUFFER, None)
         t_s = self.sim_time_s
         self._send(self._m_sync, (self.tick, self.sim_time_us, self.tick + self.lead_frames))
-        sensors = self._sensor_values
-        states = self.endpoint.seal_rows(self._m_state, self._state_rows[:len(sensors)])
-        for k, values in enumerate(sensors):  # each frame's JointState, then its Sensors
-            self.endpoint.send_sealed(self._m_state, states[k], t_s)
-            self._send(self._m_sensors, values)
-        self._sensor_values = []
+        n, ep = self._samples, self.endpoint
+        states = ep.seal_rows(self._m_state, self._state_rows[:n])
+        sensors = ep.seal_rows(self._m_sensors, self._sensor_rows[:n])
+        for k in range(n):  # each frame's JointState, then its Sensors
+            ep.send_sealed(self._m_state, states[k], t_s)
+            ep.send_sealed(self._m_sensors, sensors[k], t_s)
+        self._samples = 0
         self.stats.buffers += 1
         if self.tick % HEARTBEAT_PERIOD_TICKS == 0:
             self._heartbeat()
@@ -407,25 +410,36 @@ class VirtualERS7:
             self.play_frame()
 
 
-_IR_RANGES_MM = (spec.CHEST_IR_RANGE_MM, spec.HEAD_NEAR_IR_RANGE_MM, spec.HEAD_FAR_IR_RANGE_MM)
+_CHEST_LO_MM, _CHEST_HI_MM = spec.CHEST_IR_RANGE_MM
+_NEAR_LO_MM, _NEAR_HI_MM = spec.HEAD_NEAR_IR_RANGE_MM
+_FAR_LO_MM, _FAR_HI_MM = spec.HEAD_FAR_IR_RANGE_MM
 
 
 def encode_sensor_values(tick: int, sf: SensorFrame) -> tuple:
-    """A :class:`SensorFrame` as the ``Sensors`` message's values in payload order."""
+    """A :class:`SensorFrame` as the ``Sensors`` message's values in payload order.  An IR that
+    sees nothing in range reads as the far end of its range, with its bit in the range flags."""
+    # the three IRs unrolled (this runs every 8 ms frame)
     flags = 0
-    ir = [0, 0, 0]
-    for bit, v in enumerate((sf.chest_ir_mm, sf.head_near_ir_mm, sf.head_far_ir_mm)):
-        lo, hi = _IR_RANGES_MM[bit]
-        if v is None:
-            flags |= 1 << bit
-            ir[bit] = int(hi)  # nothing in range reads as the far end of the range
-        else:
-            ir[bit] = int(round(min(max(v, lo), hi)))
+    v = sf.chest_ir_mm
+    if v is None:
+        flags, chest = 1, int(_CHEST_HI_MM)
+    else:
+        chest = int(round(min(max(v, _CHEST_LO_MM), _CHEST_HI_MM)))
+    v = sf.head_near_ir_mm
+    if v is None:
+        flags, near = flags | 2, int(_NEAR_HI_MM)
+    else:
+        near = int(round(min(max(v, _NEAR_LO_MM), _NEAR_HI_MM)))
+    v = sf.head_far_ir_mm
+    if v is None:
+        flags, far = flags | 4, int(_FAR_HI_MM)
+    else:
+        far = int(round(min(max(v, _FAR_LO_MM), _FAR_HI_MM)))
     p = sf.paws
     switches = ((1 if p[0] else 0) | (2 if p[1] else 0) | (4 if p[2] else 0) | (8 if p[3] else 0)
                 | (16 if sf.chin else 0) | (32 if sf.back else 0))
     r = spec.ACCEL_RANGE_M_S2
     ax, ay, az = sf.accel_m_s2
     pct = round(min(max(sf.battery_pct, 0.0), 100.0) * 2) / 2
-    return (tick, ir[0], ir[1], ir[2], round(min(max(ax, -r), r), 3), round(min(max(ay, -r), r), 3),
+    return (tick, chest, near, far, round(min(max(ax, -r), r), 3), round(min(max(ay, -r), r), 3),
             round(min(max(az, -r), r), 3), switches, flags, pct, int(round(sf.battery_mv)))

@@ -121,6 +121,7 @@ class ServoBank:
         self.supply_mv = params.reference_mv
         self._alpha_key = None  # (dt_s, lag_s) of the cached lag factor
         self._alpha = 0.0
+        self._no_noise = np.zeros(spec.JOINT_COUNT)  # read_state's noise when the sensors have none
 
     def command(self, setpoint_rad) -> None:
         """Take new setpoints; out-of-limit values are clamped and flagged as faults."""
@@ -235,6 +236,22 @@ class ServoBank:
         if self.params.noise_rad == 0:
             return self.angle_rad.copy()
         return self.angle_rad + self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT)
+
+    def read_state(self, row: np.ndarray, lo_rad: np.ndarray, hi_rad: np.ndarray) -> None:
+        """Write one frame's ``JointState`` readings into ``row`` (a float row of the message's
+        data signals; ``row[0]``, the tick, is the caller's): :meth:`measured_rad` clipped to
+        [lo, hi] into ``row[1:16]``, the fault and saturation bits (:meth:`bits`) into
+        ``row[16]`` and ``row[17]``. One compiled call for what is otherwise five numpy calls a
+        frame; the noise is drawn from the bank's generator exactly as :meth:`measured_rad`
+        draws it."""
+        if not self.compiled:
+            row[1:16] = _clip(self.measured_rad(), lo_rad, hi_rad)
+            row[16] = self.bits(self.fault)
+            row[17] = self.bits(self.saturated)
+            return
+        noisy = self.params.noise_rad != 0
+        noise = self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT) if noisy else self._no_noise
+        servo_kernel.read_state(self.angle_rad, noisy, noise, lo_rad, hi_rad, self.fault, self.saturated, row)
 
     @staticmethod
     def bits(mask: np.ndarray) -> int:

@@ -75,7 +75,25 @@ def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down):
         speed_down[i] = w0[i] * f_dn
 
 
-@warm_once(command, step, set_load)
+@jit
+def read_state(angle, noisy, noise, lo, hi, fault, saturated, row):
+    """What a frame's ``JointState`` carries (``ServoBank.read_state``): into ``row[1:16]`` the
+    angles, plus ``noise`` if ``noisy``, clipped to [lo, hi]; into ``row[16]`` and ``row[17]``
+    the fault and saturation masks packed as bit fields (bit i = joint i)."""
+    fault_bits = 0
+    saturated_bits = 0
+    for i in range(angle.size):
+        # without noise the angle itself (adding 0.0 would turn a -0.0 into +0.0)
+        row[1 + i] = clip(angle[i] + noise[i] if noisy else angle[i], lo[i], hi[i])
+        if fault[i]:
+            fault_bits += 1 << i
+        if saturated[i]:
+            saturated_bits += 1 << i
+    row[1 + angle.size] = fault_bits
+    row[2 + angle.size] = saturated_bits
+
+
+@warm_once(command, step, set_load, read_state)
 def warm() -> dict:
     """Compile (or load) the kernels with the bank's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
@@ -84,3 +102,4 @@ def warm() -> dict:
     step(z, z, z + 1.0, z + 1.0, z - np.inf, z + np.inf, False, 0.5, 0.008, np.zeros(15), np.zeros(15),
          b.copy())
     set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15))
+    read_state(z, True, z, z - 1.0, z + 1.0, b.copy(), b.copy(), np.zeros(18))

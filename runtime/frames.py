@@ -11,6 +11,11 @@ import numpy as np
 
 from ers7 import spec
 
+# The link builds eight of these a buffer.  A frozen dataclass's __init__ sets each field through
+# object.__setattr__; filling the new instance's __dict__ makes the same object (these classes
+# have no __post_init__, slots or default factories) in about half the time.
+_new = object.__new__
+
 
 @dataclass(frozen=True)
 class JointState:
@@ -28,7 +33,10 @@ class JointState:
     @classmethod
     def from_array(cls, a: np.ndarray) -> "JointState":
         """From the values as a float array (the link's path): the angles are a slice of it."""
-        return cls(int(a[0]), a[1:16], int(a[16]), int(a[17]))
+        j = _new(cls)
+        j.__dict__.update(tick=int(a[0]), angles_rad=a[1:16], fault_bits=int(a[16]),
+                          saturated_bits=int(a[17]))
+        return j
 
     def fault(self, joint: int) -> bool:
         return bool(self.fault_bits >> joint & 1)
@@ -56,13 +64,17 @@ class Sensors:
     def from_values(cls, v) -> "Sensors":
         tick, chest, near, far, ax, ay, az, sw, flags, pct, mv = v
         sw, flags = int(sw), int(flags)
-        return cls(int(tick),
-                   None if flags & 1 else float(chest),
-                   None if flags & 2 else float(near),
-                   None if flags & 4 else float(far),
-                   (float(ax), float(ay), float(az)),
-                   (bool(sw & 1), bool(sw & 2), bool(sw & 4), bool(sw & 8)),  # unrolled: a frame a tick
-                   bool(sw & 16), bool(sw & 32), float(pct), float(mv))
+        s = _new(cls)
+        s.__dict__.update(tick=int(tick),
+                          chest_ir_mm=None if flags & 1 else float(chest),
+                          head_near_ir_mm=None if flags & 2 else float(near),
+                          head_far_ir_mm=None if flags & 4 else float(far),
+                          accel_m_s2=(float(ax), float(ay), float(az)),
+                          # unrolled: a frame a tick
+                          paws=(bool(sw & 1), bool(sw & 2), bool(sw & 4), bool(sw & 8)),
+                          chin=bool(sw & 16), back=bool(sw & 32), battery_pct=float(pct),
+                          battery_mv=float(mv))
+        return s
 
 
 @dataclass(frozen=True)

@@ -221,3 +221,41 @@ def test_the_compiled_bank_and_the_numpy_bank_run_the_same_steps():
         assert np.array_equal(a.saturated, c.saturated) and np.array_equal(a.fault, c.fault)
         assert _same(a.speed_up_rad_s, c.speed_up_rad_s) and _same(a.speed_down_rad_s, c.speed_down_rad_s)
         assert a.clamped_commands == c.clamped_commands
+
+
+@needs_kernels
+@pytest.mark.parametrize("noise_rad", [0.0, 0.0003])
+def test_the_compiled_read_state_is_the_numpy_readings(noise_rad):
+    """A frame's JointState readings (angles plus noise, clipped, and the two bit fields) from the
+    compiled kernel equal the numpy expressions, bit for bit and draw for draw: awkward angles
+    (NaN, infinities, -0.0) and masks, with and without sensor noise."""
+    rng = np.random.default_rng(21)
+    lo, hi = np.full(15, -2.3561), np.full(15, 2.3561)
+    banks = []
+    for use_kernel in (True, False):
+        b = ServoBank(np.random.default_rng(5), ServoParams(noise_rad=noise_rad))
+        b.compiled = use_kernel
+        banks.append(b)
+    for _ in range(500):
+        angle = _awkward(rng, 15) * 3.0
+        fault, sat = rng.random(15) < rng.random(), rng.random(15) < rng.random()
+        rows = []
+        for b in banks:
+            b.angle_rad, b.fault, b.saturated = angle.copy(), fault.copy(), sat.copy()
+            row = np.full(18, -1.0)
+            b.read_state(row, lo, hi)
+            rows.append(row)
+        assert _same(rows[0], rows[1]) and rows[0][0] == -1.0  # the tick is the caller's
+        weights = 1 << np.arange(15)
+        assert rows[0][16] == int(np.dot(fault, weights)) and rows[0][17] == int(np.dot(sat, weights))
+    # both banks drew the same numbers from their generators, in the same order
+    assert banks[0]._rng.random() == banks[1]._rng.random()
+
+
+@needs_kernels
+def test_read_state_without_noise_keeps_a_negative_zero():
+    b = ServoBank(np.random.default_rng(5), ServoParams(noise_rad=0.0))
+    b.angle_rad = np.full(15, -0.0)
+    row = np.zeros(18)
+    b.read_state(row, np.full(15, -1.0), np.full(15, 1.0))
+    assert np.signbit(row[1:16]).all()  # -0.0 + 0.0 would have read +0.0
