@@ -216,9 +216,10 @@ class VirtualERS7:
         n, ep = self._samples, self.endpoint
         states = ep.seal_rows(self._m_state, self._state_rows[:n])
         sensors = ep.seal_rows(self._m_sensors, self._sensor_rows[:n])
-        for k in range(n):  # each frame's JointState, then its Sensors
-            ep.send_sealed(self._m_state, states[k], t_s)
-            ep.send_sealed(self._m_sensors, sensors[k], t_s)
+        m_state, m_sensors = self._m_state, self._m_sensors
+        # each frame's JointState, then its Sensors, as one burst
+        ep.send_burst([pair for k in range(n) for pair in ((m_state, states[k]), (m_sensors, sensors[k]))],
+                      t_s)
         self._samples = 0
         self.stats.buffers += 1
         if self.tick % HEARTBEAT_PERIOD_TICKS == 0:

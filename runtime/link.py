@@ -106,6 +106,8 @@ class Link:
         self.body_done = False
         self._m_cmd = self.codec.message("JointCommand")
         self._cmd_rows = np.zeros((spec.FRAMES_PER_BUFFER, self._m_cmd.rows().n))
+        self._cmd_ticks, self._cmd_targets = self._cmd_rows[:, 0], self._cmd_rows[:, 1:]  # views of it
+        self._cmd_shape = self._cmd_targets.shape  # a controller's buffer of targets
         self._frame_offsets = np.arange(float(spec.FRAMES_PER_BUFFER))
         self._m_done = self.codec.message("BufferDone")
         self._m_hb = self.codec.message("HeartbeatRuntime")
@@ -212,14 +214,14 @@ class Link:
         tick, sync_t_s, fill_tick = self._sync
         t_s = sync_t_s - (tick - newest) * spec.TICK_S  # when the newest sample was taken
         j, se = self._joints[newest], self._sensors[newest]
-        samples = tuple((self._joints[k], self._sensors[k]) for k in sorted(self._joints)
-                        if k <= newest and k in self._sensors)
+        joints, sensors = self._joints, self._sensors
+        samples = tuple([(joints[k], sensors[k]) for k in sorted(joints) if k <= newest and k in sensors])
         targets = self.controller.update(BufferInput(newest, t_s, j, se, fill_tick, samples))
         if targets is not None:
             # each row of the buffer's JointCommands: its frame, then the clipped setpoints
-            if getattr(targets, "shape", None) == self._cmd_rows[:, 1:].shape:
+            if getattr(targets, "shape", None) == self._cmd_shape:
                 rows = self._cmd_rows  # the buffer's four frames (sealed before it is reused)
-                _clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=rows[:, 1:])
+                _clip(targets, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=self._cmd_targets)
             else:  # another number of frames
                 t = np.asarray(targets, dtype=float)
                 if t.ndim != 2 or t.shape[1] != spec.JOINT_COUNT:
@@ -228,11 +230,10 @@ class Link:
                 rows = np.empty((len(t), 1 + spec.JOINT_COUNT))
                 _clip(t, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=rows[:, 1:])
             n = len(rows)
-            np.add(self._frame_offsets[:n] if n <= spec.FRAMES_PER_BUFFER else np.arange(n), fill_tick,
-                   out=rows[:, 0])
-            frames = self.endpoint.seal_rows(self._m_cmd, rows)
-            for frame in frames:
-                self.endpoint.send_sealed(self._m_cmd, frame, sync_t_s)
+            np.add(self._frame_offsets if n == spec.FRAMES_PER_BUFFER else np.arange(float(n)), fill_tick,
+                   out=self._cmd_ticks if rows is self._cmd_rows else rows[:, 0])
+            m = self._m_cmd
+            self.endpoint.send_burst([(m, frame) for frame in self.endpoint.seal_rows(m, rows)], sync_t_s)
             self.stats.commands += n
         self.endpoint.send(self._m_done, (tick,), sync_t_s)
         self.last_done_tick = tick

@@ -181,6 +181,29 @@ def _local_bus_class():
                 rx.is_rx = peer is not self
                 peer._enqueue(rx)
 
+        def send_fd_many(self, frames, timestamp: float) -> None:
+            """:meth:`send_fd` of each ``(arbitration_id, data)`` in ``frames``, in order, all
+            stamped ``timestamp``: a buffer's burst of frames in one call.  Each receiver gets
+            its own frames as from ``send_fd``, queued together (one lock, one wake-up); the
+            receivers are the channel's connections when the call starts.  ``data`` is anything
+            ``bytearray()`` copies (a sealed ``uint8`` row needs no ``tobytes``)."""
+            self._check_if_open()
+            own = self.receive_own_messages
+            for peer in tuple(self._peers):
+                if peer is self and not own:
+                    continue
+                rx_flag, channel = peer is not self, self.channel_id
+                rxs = []
+                for arbitration_id, data in frames:
+                    rx = make_fd_frame(arbitration_id, data, timestamp)
+                    rx.channel = channel
+                    rx.is_rx = rx_flag
+                    rxs.append(rx)
+                with peer._lock:
+                    peer._queue.extend(rxs)
+                    if peer._waiting:
+                        peer._arrived.notify()
+
         def _enqueue(self, rx) -> None:
             """Queue a received frame, waking a receiver only if one is blocked in ``recv``."""
             with self._lock:  # the condition's own lock (its Python-level __enter__ skipped)

@@ -117,6 +117,21 @@ class Endpoint:
             self.stats.tx_errors += 1
             self._log.warning("%s: send of %s failed: %s", self._who, m.name, e)
 
+    def send_burst(self, frames, t_s: float) -> None:
+        """Send ``frames``, a sequence of ``(message, sealed frame)`` pairs (frames from
+        :meth:`seal_rows`, of any messages), in order, all stamped ``t_s``: each as
+        :meth:`send_sealed` would, in one bus call on a plain local bus.  A failed burst is sent
+        again frame by frame, so each failed frame is counted and logged as :meth:`send_sealed`
+        counts it."""
+        if self._direct:
+            try:
+                self.bus.send_fd_many([(m.frame_id, frame) for m, frame in frames], t_s)
+                return
+            except self._can.CanError:
+                pass  # the bus refused before any frame went out: count them one by one
+        for m, frame in frames:
+            self.send_sealed(m, frame, t_s)
+
     def heartbeat(self, m, state: int, validator, lagging: int, t_s: float) -> None:
         """Send heartbeat ``m``: sequence, ``state``, frames accepted and rejected by
         ``validator``, ``lagging`` (the node's own count of late or incomplete ticks) and send

@@ -254,3 +254,49 @@ def test_an_endpoint_sends_directly_only_on_a_plain_local_bus(channel_name):
         assert not Endpoint(wrapped, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
     with open_bus(f"virtual:{channel_name}") as v:
         assert not Endpoint(v, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
+
+
+@pytest.mark.parametrize("own", [False, True])
+def test_send_fd_many_delivers_what_send_fd_delivers_frame_by_frame(channel_name, own):
+    import can
+    import numpy as np
+
+    slots = [s for s in can.Message.__slots__ if s != "__weakref__"]
+    burst = [(0x30, bytes(range(48))), (0x40, np.arange(32, dtype=np.uint8)), (0x30, b"\x07" * 48),
+             (0x10, bytearray(b"\x01\x02"))]
+    got = {}
+    for how in ("send_fd", "send_fd_many"):
+        with open_bus(f"local:{channel_name}", receive_own_messages=own) as a, \
+                open_bus(f"local:{channel_name}") as b, open_bus(f"local:{channel_name}") as c:
+            if how == "send_fd":
+                for fid, data in burst:
+                    a.send_fd(fid, bytes(data), 4.75)
+            else:
+                a.send_fd_many(burst, 4.75)
+            frames = {name: [] for name in ("a", "b", "c")}
+            for name, bus in (("a", a), ("b", b), ("c", c)):
+                while (m := bus.recv(0.0)) is not None:
+                    frames[name].append([getattr(m, s) for s in slots])
+            got[how] = frames
+    assert got["send_fd"] == got["send_fd_many"]
+    assert len(got["send_fd_many"]["b"]) == 4 and len(got["send_fd_many"]["a"]) == (4 if own else 0)
+
+
+def test_a_burst_on_a_closed_bus_counts_each_frame_as_send_sealed_does(channel_name, caplog):
+    import logging
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from ers7.contract import default_codec
+    from ers7.contract.endpoint import Endpoint
+
+    m = default_codec().message("JointCommand")
+    a = open_bus(f"local:{channel_name}")
+    stats = SimpleNamespace(tx_errors=0)
+    ep = Endpoint(a, stats, logging.getLogger("t"), "t")
+    frames = ep.seal_rows(m, np.zeros((3, 16)))
+    a.shutdown()
+    with caplog.at_level(logging.WARNING, logger="t"):
+        ep.send_burst([(m, f) for f in frames], 0.0)
+    assert stats.tx_errors == 3 and caplog.text.count("send of JointCommand failed") == 3
