@@ -109,6 +109,7 @@ class VirtualERS7:
         check_number("VirtualERS7", "runtime_timeout_s", runtime_timeout_s, lo=0.0, lo_open=True)
         check_integer("VirtualERS7", "command_lead_buffers", command_lead_buffers, lo=0, hi=2)
         self.bus = bus
+        self._set_bus_tick = getattr(bus, "set_tick", None)  # a fault injector's clock, if it is one
         self.rng = rng
         self.world = world if world is not None else EmptyWorld()
         self.driver = driver if driver is not None else WorldDriver()
@@ -122,6 +123,7 @@ class VirtualERS7:
         # a JointCommand's values come as an array: its setpoints go to the servos as one
         self.validator = FrameValidator(self.codec, BODY_NODE, arrays=(JOINT_COMMAND_ID,))
         self.stats = BodyStats()
+        self._rejections_seen = 0  # the validator's rejections when stats.rejected was last copied
         self.endpoint = Endpoint(bus, self.stats, _log, "body")
         self.tick = 0  # the 8 ms frame playing next
         self.buffer_tick = 0  # the first frame of the current command buffer
@@ -179,8 +181,8 @@ class VirtualERS7:
 
     def _sample(self) -> None:
         """Sample this frame: measured joints and status bits, the camera, the body sensors."""
-        if hasattr(self.bus, "set_tick"):  # a fault injector times its faults in ticks
-            self.bus.set_tick(self.tick)
+        if self._set_bus_tick is not None:  # a fault injector times its faults in ticks
+            self._set_bus_tick(self.tick)
         k = self._samples
         if k == len(self._state_rows):  # more frames than a buffer's since the last Sync
             self._state_rows = np.concatenate([self._state_rows, np.zeros_like(self._state_rows)])
@@ -307,7 +309,8 @@ class VirtualERS7:
         self.driver.after_tick(self.world, self.tick)
         self.tick += 1
         self.stats.ticks += 1
-        if self.validator.rejected != self.stats.rejected:  # only a rejection changes it
+        if self.validator.rejections != self._rejections_seen:  # only a rejection changes them
+            self._rejections_seen = self.validator.rejections
             self.stats.rejected = dict(self.validator.rejected)
 
     def advance_buffer(self, between: Callable[[], None] | None = None) -> None:

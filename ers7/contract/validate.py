@@ -66,6 +66,7 @@ class FrameValidator:
         if unprotected:
             raise ValueError(f"messages without end-to-end counter and CRC: {', '.join(unprotected)}")
         self.rejected: Counter[str] = Counter()
+        self.rejections = 0  # every rejection counted, ever: a cheap "has rejected changed?"
         self.accepted = 0
         self._log_interval_s = log_interval_s
         self._last_logged: dict[str, float] = {}
@@ -76,6 +77,7 @@ class FrameValidator:
 
     def _reject(self, reason: str, msg, detail: str) -> None:
         self.rejected[reason] += 1
+        self.rejections += 1
         # Rate-limiting a log line is the one place wall time is right: it is about the reader.
         now = time.monotonic()
         if now - self._last_logged.get(reason, -1e9) >= self._log_interval_s:

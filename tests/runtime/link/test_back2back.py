@@ -115,6 +115,9 @@ class BackToBack:
             want = {k: 1 for k in bad if k != "unexpected_sender"} | {"old_counter": 1}
             assert dict(node.validator.rejected) == want
             assert node.stats.late_commands == 0
+            # the body's report copies its validator's counts once they change (after a frame)
+            lockstep_buffer(node, link, self.poll_s)
+            assert node.stats.rejected == want and node.validator.rejections == sum(want.values())
 
     def test_replayed_frames_are_counted_as_stale_and_change_nothing(self):
         # every frame the runtime sent in the first buffers, sent again later: good CRCs, old counters
