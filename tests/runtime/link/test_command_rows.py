@@ -67,3 +67,22 @@ def test_targets_of_a_wrong_shape_are_refused_by_their_shape():
         _run(lambda q: q, buffers=1)
     with pytest.raises(ValueError, match=r"controller targets of shape \(4, 14\)"):
         _run(lambda q: np.zeros((4, 14)), buffers=1)
+
+
+def test_more_samples_than_a_buffer_are_all_sent_in_order_with_their_sensors():
+    # a body whose buffer came late samples more frames than a buffer's before its next Sync:
+    # both row arrays grow, and every (JointState, Sensors) pair goes out, oldest first
+    with open_bus("local:rows6") as b1, open_bus("local:rows6") as b2:
+        node = VirtualERS7(b1, np.random.default_rng(0))
+        for _ in range(5):
+            node._sample()
+            node.tick += 1
+        node.tick = 8  # the next buffer boundary
+        node.publish_buffer()
+        got = []
+        while (m := b2.recv(0.0)) is not None:
+            got.append(m)
+        state, sensors = node.codec.message("JointState"), node.codec.message("Sensors")
+        pairs = [(m.arbitration_id, node.codec.decode(m.arbitration_id, m.data)) for m in got[1:]]
+        assert [fid for fid, _ in pairs] == [state.frame_id, sensors.frame_id] * 6
+        assert [v["tick"] for _, v in pairs] == [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 8, 8]
