@@ -79,6 +79,38 @@ def _lockstep_ticks_per_s(bus_url: str, ticks: int, world) -> float:
     return ticks / dt
 
 
+#: the parts of a lockstep buffer ``local_us_per_buffer_by_phase`` times, in the order they run
+PHASES = ("body_publish", "runtime_answer", "body_hears_answer", "body_plays_frames")
+
+
+def _lockstep_phases_us(bus_url: str, ticks: int, world) -> dict[str, float]:
+    """Microseconds a 32 ms buffer in each part of the lockstep loop (:data:`PHASES`): the body's
+    Sync and samples, the runtime's handling of them and its answer, the body's receipt of the
+    answer, its four frames played.  Its own run, after the timed ones: the clock calls between
+    the parts cost ~0.1 us each, which the ticks/s figures do not carry."""
+    virtual = is_in_process(bus_url)
+    clock = time.perf_counter
+    spent = dict.fromkeys(PHASES, 0.0)
+    with open_bus(bus_url) as b1, open_bus(bus_url) as b2:
+        node = VirtualERS7(b1, np.random.default_rng(0), world)
+        link = Link(b2, HoldPosture())
+        buffers = -(-ticks // spec.FRAMES_PER_BUFFER)
+        for _ in range(buffers):
+            t0 = clock()
+            node.publish_buffer()
+            t1 = clock()
+            while link.last_done_tick != node.buffer_tick:
+                link.poll(0.0 if virtual else 0.05)
+            t2 = clock()
+            node.wait_buffer_done()
+            t3 = clock()
+            node.advance_buffer()
+            t4 = clock()
+            for part, dt in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+                spent[part] += dt
+    return {part: round(v / buffers * 1e6, 1) for part, v in spent.items()}
+
+
 def vcan_available() -> bool:
     return os.path.exists("/sys/class/net/vcan0")
 
@@ -89,7 +121,9 @@ def bench_bus(ticks: int = 5000, vcan: str = "auto", repeat: int = 1) -> dict:
 
     With ``repeat`` > 1 the buses are measured in turn that many times: each figure is the best
     run, ``<bus>_ticks_per_s_runs`` lists every run and ``<bus>_ticks_per_s_median`` their median
-    (the hosts' speed varies by +-15 % run to run)."""
+    (the hosts' speed varies by +-15 % run to run).  ``local_us_per_buffer_by_phase`` splits a
+    local buffer into :data:`PHASES`, from one more run.  ``target_ticks_per_s`` is issue 10's
+    target for ``local``."""
     if not (isinstance(repeat, int) and repeat >= 1):
         raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
     # the servos' kernels are loaded (or compiled) before the timed runs, not inside the first
@@ -113,7 +147,9 @@ def bench_bus(ticks: int = 5000, vcan: str = "auto", repeat: int = 1) -> dict:
             out[f"{name}_ticks_per_s_median"] = round(statistics.median(figures), 1)
     for name in ("virtual", "local"):
         out[f"{name}_us_per_tick"] = round(1e6 / out[f"{name}_ticks_per_s"], 1)
-    out["target_ticks_per_s"] = 5000
+    # where a local buffer's time goes (its own run: the timed ones carry no clock calls inside)
+    out["local_us_per_buffer_by_phase"] = _lockstep_phases_us("local:bench", ticks, _StillWorld())
+    out["target_ticks_per_s"] = 20000  # issue 10's, for local (issue 2's, for any bus, was 5,000)
     out.setdefault("vcan_ticks_per_s", None)
     return out
 

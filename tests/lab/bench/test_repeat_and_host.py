@@ -30,6 +30,13 @@ def test_bench_bus_repeat_reports_the_best_run_each_run_and_the_median():
         assert r[f"{bus}_ticks_per_s"] == max(runs)
         assert min(runs) <= r[f"{bus}_ticks_per_s_median"] <= max(runs)
     assert r["local_us_per_tick"] == round(1e6 / r["local_ticks_per_s"], 1)
+    phases = r["local_us_per_buffer_by_phase"]
+    assert list(phases) == ["body_publish", "runtime_answer", "body_hears_answer", "body_plays_frames"]
+    assert all(v > 0 for v in phases.values())
+    # the parts are the buffer: their sum is a buffer's time at the figure's rate, within the
+    # host's run-to-run spread and the clock calls' cost
+    buffer_us = 4 * 1e6 / r["local_ticks_per_s_median"]
+    assert 0.5 * buffer_us < sum(phases.values()) < 2.0 * buffer_us
     once = bench_bus(ticks=200, vcan="no")
     assert "local_ticks_per_s_runs" not in once and once["local_ticks_per_s"] > 0
     # the kernels were loaded before the timed runs, and said so (loaded from cache by then)
