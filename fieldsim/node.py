@@ -37,6 +37,7 @@ import numpy as np
 from ers7 import spec
 from ers7.contract import (BODY_NODE, BUFFER_DONE_ID, HEARTBEAT_PERIOD_TICKS, HEARTBEAT_RUNTIME_ID,
                            JOINT_COMMAND_ID, NODE_DONE, NODE_RUNNING, default_codec)
+from ers7.contract.bus import local_bus_class
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.errors import ConfigError
@@ -49,6 +50,8 @@ from fieldsim.world import EmptyWorld, SensorFrame, World
 _log = logging.getLogger("ers7.body")
 
 CLOCK_MODES = ("lockstep", "realtime")
+#: a burst of n (JointState, Sensors) pairs: the (part, row) of each frame, pair by pair
+_PAIRS_ORDER = tuple(tuple((p, k) for k in range(n) for p in (0, 1)) for n in range(2 * spec.FRAMES_PER_BUFFER))
 _U16_MAX = 65535
 # writable copies: a read-only array is another type to the servos' compiled read_state
 _MEASURED_LO_RAD, _MEASURED_HI_RAD = (a.copy() for a in joint_bounds_rad("JointState"))
@@ -121,10 +124,14 @@ class VirtualERS7:
         self.runtime_timeout_s = runtime_timeout_s  # real time: the runtime's link_timeout_s twin
         self.codec = default_codec()
         # a JointCommand's values come as an array: its setpoints go to the servos as one
-        self.validator = FrameValidator(self.codec, BODY_NODE, arrays=(JOINT_COMMAND_ID,))
+        # and the runtime's answer may come as one burst (checked together)
+        self.validator = FrameValidator(self.codec, BODY_NODE, arrays=(JOINT_COMMAND_ID,),
+                                        bursts=(JOINT_COMMAND_ID, BUFFER_DONE_ID))
         self.stats = BodyStats()
         self._rejections_seen = 0  # the validator's rejections when stats.rejected was last copied
         self.endpoint = Endpoint(bus, self.stats, _log, "body")
+        self._recv = self.endpoint.receiver(takes_bursts=True)
+        self._burst_type = local_bus_class().Burst
         self.tick = 0  # the 8 ms frame playing next
         self.buffer_tick = 0  # the first frame of the current command buffer
         self.lead_frames = command_lead_buffers * spec.FRAMES_PER_BUFFER
@@ -218,10 +225,9 @@ class VirtualERS7:
         n, ep = self._samples, self.endpoint
         states = ep.seal_rows(self._m_state, self._state_rows[:n])
         sensors = ep.seal_rows(self._m_sensors, self._sensor_rows[:n])
-        m_state, m_sensors = self._m_state, self._m_sensors
         # each frame's JointState, then its Sensors, as one burst
-        ep.send_burst([pair for k in range(n) for pair in ((m_state, states[k]), (m_sensors, sensors[k]))],
-                      t_s)
+        order = _PAIRS_ORDER[n] if n < len(_PAIRS_ORDER) else tuple((p, k) for k in range(n) for p in (0, 1))
+        ep.send_burst(((self._m_state, states), (self._m_sensors, sensors)), order, t_s)
         self._samples = 0
         self.stats.buffers += 1
         if self.tick % HEARTBEAT_PERIOD_TICKS == 0:
@@ -242,7 +248,26 @@ class VirtualERS7:
         ok = self.validator.check(msg)
         if ok is None:
             return
-        fid, values = ok
+        self._take(ok[0], ok[1], msg)
+
+    def handle_burst(self, burst) -> None:
+        """Take a burst of the runtime's frames as its frames one by one, as :meth:`poll` would
+        take each: checked together (:meth:`FrameValidator.check_burst`) when it is the plain
+        case, else each alone."""
+        parts = self.validator.check_burst(burst)
+        if parts is None:
+            for msg in burst.messages():
+                self.handle(msg)
+            return
+        accept = self.validator.accept_checked
+        for p, r in burst.order:
+            fid, values, first = parts[p]
+            accept(fid, first + r)
+            self._take(fid, values[r], None)
+
+    def _take(self, fid: int, values, msg) -> None:
+        """Act on one valid frame's values; ``msg``, the frame, is needed only for a heartbeat
+        (never part of a burst)."""
         self.peer_seen = self._heard_runtime = True
         if fid == JOINT_COMMAND_ID:
             frame = int(values[0])
@@ -278,11 +303,15 @@ class VirtualERS7:
                                           "HeartbeatRuntime says done before any BufferDone")
 
     def poll(self, timeout_s: float = 0.0) -> bool:
-        """Handle one frame if one arrives within ``timeout_s``; True if one did."""
-        msg = self.bus.recv(timeout_s)
+        """Handle one frame (or one burst of frames) if one arrives within ``timeout_s``; True if
+        one did."""
+        msg = self._recv(timeout_s)
         if msg is None:
             return False
-        self.handle(msg)
+        if type(msg) is self._burst_type:
+            self.handle_burst(msg)
+        else:
+            self.handle(msg)
         return True
 
     def drain(self) -> None:

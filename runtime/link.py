@@ -28,6 +28,7 @@ from ers7 import spec
 from ers7.contract import (FRAME_READY_ID, HEARTBEAT_BODY_ID, HEARTBEAT_PERIOD_TICKS, JOINT_STATE_ID,
                            NODE_DONE, NODE_LINK_LOST, NODE_RUNNING, NODE_STARTING, RUNTIME_NODE, SENSORS_ID,
                            SYNC_ID, default_codec)
+from ers7.contract.bus import local_bus_class
 from ers7.contract.endpoint import Endpoint, joint_bounds_rad
 from ers7.contract.validate import FrameValidator
 from ers7.validation import check_number
@@ -91,9 +92,13 @@ class Link:
         self.clock = clock
         self.codec = default_codec()
         # a JointState's values come as an array: its angles are one slice of it
-        self.validator = FrameValidator(self.codec, RUNTIME_NODE, arrays=(JOINT_STATE_ID,))
+        # and the body's samples may come as one burst a buffer (checked together)
+        self.validator = FrameValidator(self.codec, RUNTIME_NODE, arrays=(JOINT_STATE_ID,),
+                                        bursts=(JOINT_STATE_ID, SENSORS_ID))
         self.stats = LinkStats()
         self.endpoint = Endpoint(bus, self.stats, _log, "runtime")
+        self._recv = self.endpoint.receiver(takes_bursts=True)
+        self._burst_type = local_bus_class().Burst
         self.state = NODE_STARTING
         self.on_frame_ready = on_frame_ready
         self._own_bus = own_bus
@@ -110,6 +115,10 @@ class Link:
         self._cmd_shape = self._cmd_targets.shape  # a controller's buffer of targets
         self._frame_offsets = np.arange(float(spec.FRAMES_PER_BUFFER))
         self._m_done = self.codec.message("BufferDone")
+        self._done_row = np.zeros((1, self._m_done.rows().n))  # BufferDone's tick, sealed as a row
+        # a buffer's burst: its four commands, then BufferDone
+        self._burst_order = {spec.FRAMES_PER_BUFFER: tuple((0, r) for r in range(spec.FRAMES_PER_BUFFER))
+                             + ((1, 0),)}
         self._m_hb = self.codec.message("HeartbeatRuntime")
 
     def __enter__(self):
@@ -136,7 +145,28 @@ class Link:
         if ok is None:
             self.stats.rejected = dict(self.validator.rejected)  # only a rejection changes it
             return
-        fid, v = ok
+        self._take(ok[0], ok[1], msg)
+
+    def handle_burst(self, burst) -> None:
+        """Take a burst of the body's frames (:class:`ers7.contract.bus.LocalBus.Burst`) as its
+        frames one by one, as :meth:`poll` would take each: checked together
+        (:meth:`FrameValidator.check_burst`) when it is the plain case, else each alone."""
+        parts = self.validator.check_burst(burst)
+        if parts is None:
+            for msg in burst.messages():
+                self.handle(msg)
+                self.supervise()
+            return
+        accept = self.validator.accept_checked
+        for p, r in burst.order:
+            fid, values, first = parts[p]
+            accept(fid, first + r)
+            self._take(fid, values[r], None)
+            self.supervise()
+
+    def _take(self, fid: int, v, msg) -> None:
+        """Act on one valid frame's values ``v``; ``msg``, the frame, is needed only for a
+        heartbeat (never part of a burst)."""
         if fid == FRAME_READY_ID:
             self.stats.frames_ready += 1
             if self.on_frame_ready is not None:
@@ -232,10 +262,16 @@ class Link:
             n = len(rows)
             np.add(self._frame_offsets if n == spec.FRAMES_PER_BUFFER else np.arange(float(n)), fill_tick,
                    out=self._cmd_ticks if rows is self._cmd_rows else rows[:, 0])
-            m = self._m_cmd
-            self.endpoint.send_burst([(m, frame) for frame in self.endpoint.seal_rows(m, rows)], sync_t_s)
+            ep = self.endpoint
+            # the commands, then BufferDone, as one burst
+            self._done_row[0, 0] = tick
+            parts = ((self._m_cmd, ep.seal_rows(self._m_cmd, rows)),
+                     (self._m_done, ep.seal_rows(self._m_done, self._done_row)))
+            order = self._burst_order.get(n) or tuple((0, r) for r in range(n)) + ((1, 0),)
+            ep.send_burst(parts, order, sync_t_s)
             self.stats.commands += n
-        self.endpoint.send(self._m_done, (tick,), sync_t_s)
+        else:
+            self.endpoint.send(self._m_done, (tick,), sync_t_s)
         self.last_done_tick = tick
         self.stats.buffers += 1
         if tick % HEARTBEAT_PERIOD_TICKS == 0:
@@ -252,10 +288,14 @@ class Link:
             self.controller.on_link_lost()
 
     def poll(self, timeout_s: float = 0.0) -> bool:
-        """Handle one frame if one arrives within ``timeout_s``; then supervise the link."""
-        msg = self.bus.recv(timeout_s)
+        """Handle one frame (or one burst of frames) if one arrives within ``timeout_s``; then
+        supervise the link."""
+        msg = self._recv(timeout_s)
         if msg is not None:
-            self.handle(msg)
+            if type(msg) is self._burst_type:
+                self.handle_burst(msg)
+            else:
+                self.handle(msg)
         self.supervise()
         return msg is not None
 

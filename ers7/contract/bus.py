@@ -108,6 +108,28 @@ def _local_bus_class():
     new_message, Message = can.Message.__new__, can.Message
     make_fd_frame = fd_frame_maker()
 
+    class Burst:
+        """A burst of frames one node sent at once, queued whole for a receiver that takes bursts
+        (:meth:`LocalBus.take_bursts`): ``parts``, ``(arbitration_id, frames)`` pairs with the
+        receiver's own ``uint8`` rows; ``order``, the ``(part, row)`` of each frame as sent;
+        the timestamp, channel and ``is_rx`` its frames carry."""
+
+        __slots__ = ("parts", "order", "timestamp", "channel", "is_rx")
+
+        def __init__(self, parts, order, timestamp, channel, is_rx) -> None:
+            self.parts, self.order, self.timestamp, self.channel, self.is_rx = parts, order, timestamp, channel, is_rx
+
+        def messages(self) -> list:
+            """The burst's frames, in order, each the :class:`can.Message` ``send_fd`` delivers."""
+            out = []
+            for p, r in self.order:
+                fid, rows = self.parts[p]
+                rx = make_fd_frame(fid, rows[r], self.timestamp)
+                rx.channel = self.channel
+                rx.is_rx = self.is_rx
+                out.append(rx)
+            return out
+
     class LocalBus(BusABC):
         """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
 
@@ -134,6 +156,7 @@ def _local_bus_class():
             self.receive_own_messages = bool(receive_own_messages)
             self._can_protocol = CanProtocol.CAN_FD
             self._queue = deque()
+            self._takes_bursts = False  # see take_bursts
             self._lock = threading.Lock()
             self._arrived = threading.Condition(self._lock)
             self._waiting = 0  # receivers blocked in recv (under _arrived's lock)
@@ -181,28 +204,59 @@ def _local_bus_class():
                 rx.is_rx = peer is not self
                 peer._enqueue(rx)
 
-        def send_fd_many(self, frames, timestamp: float) -> None:
-            """:meth:`send_fd` of each ``(arbitration_id, data)`` in ``frames``, in order, all
-            stamped ``timestamp``: a buffer's burst of frames in one call.  Each receiver gets
-            its own frames as from ``send_fd``, queued together (one lock, one wake-up); the
-            receivers are the channel's connections when the call starts.  ``data`` is anything
-            ``bytearray()`` copies (a sealed ``uint8`` row needs no ``tobytes``)."""
+        def send_fd_burst(self, parts, order, timestamp: float) -> None:
+            """Send a node's burst of sealed frames, all stamped ``timestamp``: ``parts`` are
+            ``(arbitration_id, frames)`` pairs, ``frames`` a ``uint8`` array a row a frame (what
+            :meth:`ers7.contract.endpoint.Endpoint.seal_rows` returns), and ``order`` the
+            ``(part, row)`` of each frame in the order they go out.  A receiver that takes
+            bursts (:meth:`take_bursts`) queues it as one :class:`Burst` with its own copy of
+            the rows; every other receiver queues each frame as :meth:`send_fd` would have
+            (together, under one lock, with one wake-up).  The receivers are the channel's
+            connections when the call starts.  ``order`` is kept as given: a tuple the sender
+            does not change."""
             self._check_if_open()
             own = self.receive_own_messages
             for peer in tuple(self._peers):
                 if peer is self and not own:
                     continue
                 rx_flag, channel = peer is not self, self.channel_id
-                rxs = []
-                for arbitration_id, data in frames:
-                    rx = make_fd_frame(arbitration_id, data, timestamp)
-                    rx.channel = channel
-                    rx.is_rx = rx_flag
-                    rxs.append(rx)
+                if peer._takes_bursts:
+                    entries = (Burst(tuple([(fid, rows.copy()) for fid, rows in parts]), order, timestamp,
+                                     channel, rx_flag),)
+                else:
+                    entries = []
+                    for p, r in order:
+                        fid, rows = parts[p]
+                        rx = make_fd_frame(fid, rows[r], timestamp)
+                        rx.channel = channel
+                        rx.is_rx = rx_flag
+                        entries.append(rx)
                 with peer._lock:
-                    peer._queue.extend(rxs)
+                    peer._queue.extend(entries)
                     if peer._waiting:
                         peer._arrived.notify()
+
+        def take_bursts(self) -> None:
+            """From now on, queue each burst sent to this connection as one :class:`Burst`
+            (:meth:`recv_any` returns it whole; :meth:`recv` still returns its frames one by
+            one).  For a receiver that checks a burst's frames together
+            (:meth:`ers7.contract.validate.FrameValidator.check_burst`)."""
+            self._takes_bursts = True
+
+        def recv_any(self, timeout: float | None = None):
+            """:meth:`recv`, except that a queued :class:`Burst` is returned whole."""
+            q = self._queue
+            if q and self._open and self._filters is None and not _recv_logged():
+                return q.popleft()
+            return self.recv(timeout)
+
+        def _unpacked(self, item):
+            """A popped queue entry as a frame: a burst's first frame, its others queued first."""
+            if type(item) is not Burst:
+                return item
+            frames = item.messages()
+            self._queue.extendleft(reversed(frames[1:]))
+            return frames[0]
 
         def _enqueue(self, rx) -> None:
             """Queue a received frame, waking a receiver only if one is blocked in ``recv``."""
@@ -216,7 +270,7 @@ def _local_bus_class():
             # what the base class would return, without its loop, clock and log call (~4 us a frame)
             q = self._queue
             if q and self._open and self._filters is None and not _recv_logged():
-                return q.popleft()
+                return self._unpacked(q.popleft())
             if not q and self._open and timeout is not None and timeout <= 0:
                 # and a drain's last, empty poll: the base class would ask _recv_internal once
                 # and return None (it logs only frames), after its clock calls (~2 us; 8 a buffer)
@@ -227,7 +281,7 @@ def _local_bus_class():
             self._check_if_open()
             q = self._queue
             if q:  # the lockstep path: what is already there needs no lock (one reader per bus)
-                return q.popleft(), False
+                return self._unpacked(q.popleft()), False
             if timeout is not None and timeout <= 0:
                 return None, False
             with self._arrived:
@@ -238,7 +292,7 @@ def _local_bus_class():
                 finally:
                     self._waiting -= 1
             self._check_if_open()
-            return q.popleft(), False
+            return self._unpacked(q.popleft()), False
 
         def shutdown(self) -> None:
             super().shutdown()
@@ -252,6 +306,7 @@ def _local_bus_class():
                 if not self._peers:
                     del local_channels[self.channel_id]
 
+    LocalBus.Burst = Burst
     return LocalBus
 
 

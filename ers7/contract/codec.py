@@ -276,6 +276,21 @@ class RowCodec:
         return out
 
 
+    def check_rows(self, frames, counter0: int):
+        """A burst's frames of this message (rows × length, ``uint8``) checked and decoded in
+        one call: their data signals as a float array (rows × data signals) if every row's CRC
+        is right, row ``j`` carries end-to-end counter ``(counter0 + j) & 0xFFFF`` and every
+        value lies in its range; else ``None`` (then check the frames one by one, which names
+        what is wrong).  Compiled only: ``None`` whenever ``ERS7_COMPILED=0``."""
+        if not self.compiled:
+            return None
+        m = self.message
+        out = self._np.empty((frames.shape[0], self.n))
+        if self._k.check_rows(frames, self._ints, self._floats, m.crc_at, m.crc_init, counter0, out) != self._k.OK:
+            return None
+        return out
+
+
 def _compile(message) -> CompiledMessage:
     fields = sorted(message.signals, key=lambda s: s.start)
     fmt, pos = "<", 0

@@ -15,7 +15,9 @@ and one call decodes a frame into an array, bit for bit the generated code:
   fused multiply-add without fastmath), checked against ``[minimum, maximum]`` where the
   generator keeps that check;
 * the CRC is ``binascii.crc_hqx``'s CRC-16/CCITT-FALSE, table-driven, from the message's
-  initial value (:mod:`ers7.contract.e2e`).
+  initial value (:mod:`ers7.contract.e2e`);
+* a received burst's frames of one message are checked (CRC, counter, ranges) and decoded in one
+  call (:func:`check_rows`), for :meth:`ers7.contract.validate.FrameValidator.check_burst`.
 
 A failure returns where it happened, and :class:`ers7.contract.codec.RowCodec` raises the
 generated code's error for it. ``tests/ers7/test_codec_kernel.py`` compares both paths on random
@@ -117,7 +119,31 @@ def receive(data, ints, floats, out):
     return OK
 
 
-@warm_once(seal_rows, receive)
+@jit
+def check_rows(frames, ints, floats, crc_at, crc_init, counter0, out):
+    """Check and decode a burst's frames of one message, a row each of ``frames`` (rows ×
+    length, ``uint8``): row ``j``'s CRC over its first ``crc_at`` bytes from ``crc_init``, its
+    end-to-end counter against ``(counter0 + j) & 0xFFFF``, its data signals decoded into
+    ``out[j]`` as :func:`receive` decodes them and range-checked as it checks them.  Returns
+    :data:`OK`, or the first row that fails any of these (the caller then checks the frames
+    one by one, which names the reason)."""
+    rows, n = out.shape
+    for j in range(rows):
+        f = frames[j]
+        if crc(f, crc_at, crc_init, CRC_TABLE) != (np.int64(f[crc_at]) | (np.int64(f[crc_at + 1]) << 8)):
+            return j
+        if (np.int64(f[crc_at - 2]) | (np.int64(f[crc_at - 1]) << 8)) != ((counter0 + j) & 0xFFFF):
+            return j
+        for i in range(n):
+            out[j, i] = np.float64(_get(f, ints[i, AT], ints[i, WIDTH], ints[i, SIGNED])) * floats[i, SCALE] \
+                + floats[i, OFFSET]
+        for i in range(n):
+            if ints[i, CHECKED] and not (floats[i, LO] <= out[j, i] <= floats[i, HI]):
+                return j
+    return OK
+
+
+@warm_once(seal_rows, receive, check_rows)
 def warm() -> dict:
     """Compile (or load) both kernels with the codec's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
@@ -127,3 +153,4 @@ def warm() -> dict:
     out = np.zeros((1, 8), dtype=np.uint8)
     seal_rows(np.zeros((1, 1)), 0, ints, floats, 6, 0xFFFF, out)
     receive(bytearray(8), ints, floats, np.zeros(1))
+    check_rows(out, ints, floats, 6, 0xFFFF, 0, np.zeros((1, 1)))

@@ -75,6 +75,7 @@ class Endpoint:
         self._who = who
         self.heartbeats = 0  # the heartbeat's sequence number: heartbeats sent so far
         self.counters: dict[int, int] = {}  # frame ID -> end-to-end counter of its next frame
+        self._rows: dict = {}  # frame ID -> its message's RowCodec (seal_rows's)
 
     def send(self, m, values, t_s: float) -> None:
         """Encode ``values`` (the data signals) as message ``m`` (a compiled message) with its
@@ -100,7 +101,10 @@ class Endpoint:
         encode raises before any counter moves."""
         fid = m.frame_id
         counter = self.counters.get(fid, 0)
-        frames = m.rows().seal_rows(rows, counter)
+        rc = self._rows.get(fid)
+        if rc is None:
+            rc = self._rows[fid] = m.rows()
+        frames = rc.seal_rows(rows, counter)
         self.counters[fid] = (counter + len(frames)) & 0xFFFF
         return frames
 
@@ -117,20 +121,33 @@ class Endpoint:
             self.stats.tx_errors += 1
             self._log.warning("%s: send of %s failed: %s", self._who, m.name, e)
 
-    def send_burst(self, frames, t_s: float) -> None:
-        """Send ``frames``, a sequence of ``(message, sealed frame)`` pairs (frames from
-        :meth:`seal_rows`, of any messages), in order, all stamped ``t_s``: each as
-        :meth:`send_sealed` would, in one bus call on a plain local bus.  A failed burst is sent
-        again frame by frame, so each failed frame is counted and logged as :meth:`send_sealed`
-        counts it."""
+    def send_burst(self, parts, order, t_s: float) -> None:
+        """Send a burst: ``parts`` are ``(message, frames)`` pairs, ``frames`` from
+        :meth:`seal_rows` (a row a frame), and ``order`` the ``(part, row)`` of each frame in
+        the order they go out, all stamped ``t_s``.  On a plain local bus it is one bus call
+        (:meth:`ers7.contract.bus.LocalBus.send_fd_burst`); on any other each frame is sent as
+        :meth:`send_sealed` sends it.  A burst the bus refuses is sent again frame by frame, so
+        each failed frame is counted and logged as :meth:`send_sealed` counts it."""
         if self._direct:
             try:
-                self.bus.send_fd_many([(m.frame_id, frame) for m, frame in frames], t_s)
+                self.bus.send_fd_burst([(m.frame_id, frames) for m, frames in parts], order, t_s)
                 return
             except self._can.CanError:
                 pass  # the bus refused before any frame went out: count them one by one
-        for m, frame in frames:
-            self.send_sealed(m, frame, t_s)
+        for p, r in order:
+            m, frames = parts[p]
+            self.send_sealed(m, frames[r], t_s)
+
+    def receiver(self, takes_bursts: bool):
+        """The bus's receive call for this node: on a plain local bus, with ``takes_bursts``
+        (the node checks a burst's frames together) and the kernels on, ``recv_any``, which
+        returns a burst whole; else ``recv``."""
+        from ers7 import compiled  # noqa: PLC0415
+
+        if takes_bursts and self._direct and compiled.ENABLED:
+            self.bus.take_bursts()
+            return self.bus.recv_any
+        return self.bus.recv
 
     def heartbeat(self, m, state: int, validator, lagging: int, t_s: float) -> None:
         """Send heartbeat ``m``: sequence, ``state``, frames accepted and rejected by

@@ -8,6 +8,8 @@ its end-to-end counter is one the receiver expects (:mod:`ers7.contract.e2e`: th
 one after a genuine loss).  Rejections are counted per reason and logged at most once per reason
 per second; they never raise.  A node that finds a good frame inconsistent with the protocol's
 state (a peer's "done" before it ever ran) counts it through :meth:`FrameValidator.reject`.
+A burst of frames from the in-process bus (:meth:`FrameValidator.check_burst`) is checked by the
+same rules, together, and taken only when it is the plain case; otherwise frame by frame.
 
 >>> from ers7.contract import default_codec, RUNTIME_NODE
 >>> v = FrameValidator(default_codec(), RUNTIME_NODE)
@@ -46,10 +48,11 @@ _log = logging.getLogger("ers7.link")
 class FrameValidator:
     """Check received frames for one node; see the module docstring for the rules."""
 
-    def __init__(self, codec, node: str, *, log_interval_s: float = 1.0, arrays=()) -> None:
+    def __init__(self, codec, node: str, *, log_interval_s: float = 1.0, arrays=(), bursts=()) -> None:
         """``arrays``: frame IDs whose values :meth:`check` returns as a float array
         (:meth:`ers7.contract.codec.RowCodec.receive`: the same values, decoded in one call)
-        rather than a tuple."""
+        rather than a tuple.  ``bursts``: frame IDs :meth:`check_burst` takes in a burst (the
+        node's handler for them needs nothing of the frame but its values)."""
         if node not in PEERS:
             raise ValueError(f"unknown node {node!r}; valid: {', '.join(PEERS)}")
         self.codec = codec
@@ -60,6 +63,11 @@ class FrameValidator:
         # frame ID -> the function that decodes its data signals
         self._receivers = {m.frame_id: m.rows().receive if m.frame_id in arrays else m.receiver
                            for m in codec.messages}
+        self._arrays = frozenset(arrays)
+        # a burst message this node hears -> (its frames' shape after the rows, its RowCodec,
+        # whether check returns its values as arrays)
+        self._burst_rules = {fid: ((self._by_id[fid].length,), self._by_id[fid].rows(), fid in self._arrays)
+                             for fid in bursts if fid in self._accept}
         self.counters = CounterCheck()
         self._last = self.counters.last  # the hot path reads the counter state directly
         unprotected = [m.name for m in codec.messages if not m.e2e]
@@ -133,6 +141,40 @@ class FrameValidator:
                 return None
         self.accepted += 1
         return fid, values
+
+    def check_burst(self, burst):
+        """A burst's frames (:class:`ers7.contract.bus.LocalBus.Burst`) checked together, one
+        compiled call a message: a list with, for each of its parts, ``(frame_id, values a row,
+        counter of its first row)`` if every frame would pass :meth:`check` as the plain case
+        (a message of ``bursts`` this node hears, its length, its CRC, its values in range, and
+        end-to-end counters following the last accepted one, frame after frame); else ``None``,
+        and nothing is counted: then check each frame alone, which names what is wrong.  The
+        values are what :meth:`check` returns for each frame (an array for ``arrays``, else a
+        list).  Counts nothing: :meth:`accept_checked` takes each frame as it is handled."""
+        out = []
+        seen = set()
+        for fid, frames in burst.parts:
+            rule = self._burst_rules.get(fid)
+            last = self._last.get(fid)
+            # a first frame (CounterCheck's rule) or a message twice in one burst: frame by frame
+            if rule is None or last is None or fid in seen:
+                return None
+            shape, rows, as_arrays = rule
+            if frames.shape[1:] != shape or frames.dtype.char != "B":
+                return None
+            values = rows.check_rows(frames, (last + 1) & 0xFFFF)
+            if values is None:
+                return None
+            seen.add(fid)
+            out.append((fid, list(values) if as_arrays else values.tolist(), last + 1))
+        return out
+
+    def accept_checked(self, fid: int, counter: int) -> None:
+        """Take one frame of a burst :meth:`check_burst` passed, as :meth:`check` would have
+        accepted it (its counter is the next; if the counters were forgotten since, it is a
+        first frame, which is accepted too)."""
+        self._last[fid] = counter & 0xFFFF
+        self.accepted += 1
 
     def reject(self, reason: str, msg, detail: str) -> None:
         """Count a frame that passed :meth:`check` but that the node found inconsistent with the

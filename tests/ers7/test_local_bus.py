@@ -256,30 +256,60 @@ def test_an_endpoint_sends_directly_only_on_a_plain_local_bus(channel_name):
         assert not Endpoint(v, SimpleNamespace(tx_errors=0), logging.getLogger("t"), "t")._direct
 
 
+def _burst(np):
+    """A burst as the body sends one: two messages' rows, interleaved."""
+    a = np.arange(2 * 48, dtype=np.uint8).reshape(2, 48)
+    b = (np.arange(2 * 32, dtype=np.uint8) + 100).reshape(2, 32)
+    return [(0x30, a), (0x40, b)], ((0, 0), (1, 0), (0, 1), (1, 1))
+
+
 @pytest.mark.parametrize("own", [False, True])
-def test_send_fd_many_delivers_what_send_fd_delivers_frame_by_frame(channel_name, own):
+def test_send_fd_burst_delivers_what_send_fd_delivers_frame_by_frame(channel_name, own):
     import can
     import numpy as np
 
     slots = [s for s in can.Message.__slots__ if s != "__weakref__"]
-    burst = [(0x30, bytes(range(48))), (0x40, np.arange(32, dtype=np.uint8)), (0x30, b"\x07" * 48),
-             (0x10, bytearray(b"\x01\x02"))]
+    parts, order = _burst(np)
     got = {}
-    for how in ("send_fd", "send_fd_many"):
+    for how in ("send_fd", "send_fd_burst"):
         with open_bus(f"local:{channel_name}", receive_own_messages=own) as a, \
                 open_bus(f"local:{channel_name}") as b, open_bus(f"local:{channel_name}") as c:
+            c.take_bursts()  # a receiver that takes bursts still gets its frames from recv
             if how == "send_fd":
-                for fid, data in burst:
-                    a.send_fd(fid, bytes(data), 4.75)
+                for p, r in order:
+                    a.send_fd(parts[p][0], parts[p][1][r].tobytes(), 4.75)
             else:
-                a.send_fd_many(burst, 4.75)
+                a.send_fd_burst(parts, order, 4.75)
+            a.send_fd(0x10, b"\x01\x02", 5.0)  # a frame after the burst comes after its frames
             frames = {name: [] for name in ("a", "b", "c")}
             for name, bus in (("a", a), ("b", b), ("c", c)):
                 while (m := bus.recv(0.0)) is not None:
                     frames[name].append([getattr(m, s) for s in slots])
             got[how] = frames
-    assert got["send_fd"] == got["send_fd_many"]
-    assert len(got["send_fd_many"]["b"]) == 4 and len(got["send_fd_many"]["a"]) == (4 if own else 0)
+    assert got["send_fd"] == got["send_fd_burst"]
+    assert len(got["send_fd_burst"]["b"]) == 5 and len(got["send_fd_burst"]["a"]) == (5 if own else 0)
+
+
+def test_a_receiver_that_takes_bursts_gets_the_burst_whole_with_its_own_rows(channel_name):
+    import numpy as np
+
+    parts, order = _burst(np)
+    with open_bus(f"local:{channel_name}") as a, open_bus(f"local:{channel_name}") as b:
+        b.take_bursts()
+        a.send_fd_burst(parts, order, 2.5)
+        a.send_fd(0x10, b"\x07", 3.0)
+        burst = b.recv_any(0.0)
+        assert type(burst) is b.Burst and burst.order == order and burst.timestamp == 2.5
+        assert [(fid, rows.tolist()) for fid, rows in burst.parts] == [(f, r.tolist()) for f, r in parts]
+        parts[0][1][0, 0] = 99  # the sender's rows are not the receiver's
+        assert burst.parts[0][1][0, 0] == 0
+        frames = burst.messages()
+        assert [(m.arbitration_id, bytes(m.data)) for m in frames] == \
+               [(0x30, bytes(range(48))), (0x40, bytes(range(100, 132))), (0x30, bytes(range(48, 96))),
+                (0x40, bytes(range(132, 164)))]
+        assert all(m.is_rx and m.is_fd and not m.is_extended_id and m.timestamp == 2.5 for m in frames)
+        nxt = b.recv_any(0.0)
+        assert nxt.arbitration_id == 0x10 and b.recv_any(0.0) is None
 
 
 def test_a_burst_on_a_closed_bus_counts_each_frame_as_send_sealed_does(channel_name, caplog):
@@ -298,5 +328,5 @@ def test_a_burst_on_a_closed_bus_counts_each_frame_as_send_sealed_does(channel_n
     frames = ep.seal_rows(m, np.zeros((3, 16)))
     a.shutdown()
     with caplog.at_level(logging.WARNING, logger="t"):
-        ep.send_burst([(m, f) for f in frames], 0.0)
+        ep.send_burst([(m, frames)], [(0, 0), (0, 1), (0, 2)], 0.0)
     assert stats.tx_errors == 3 and caplog.text.count("send of JointCommand failed") == 3
