@@ -446,33 +446,41 @@ class VirtualERS7:
 _CHEST_LO_MM, _CHEST_HI_MM = spec.CHEST_IR_RANGE_MM
 _NEAR_LO_MM, _NEAR_HI_MM = spec.HEAD_NEAR_IR_RANGE_MM
 _FAR_LO_MM, _FAR_HI_MM = spec.HEAD_FAR_IR_RANGE_MM
+_ACCEL_MAX_M_S2 = spec.ACCEL_RANGE_M_S2
 
 
 def encode_sensor_values(tick: int, sf: SensorFrame) -> tuple:
     """A :class:`SensorFrame` as the ``Sensors`` message's values in payload order.  An IR that
-    sees nothing in range reads as the far end of its range, with its bit in the range flags."""
-    # the three IRs unrolled (this runs every 8 ms frame)
+    sees nothing in range reads as the far end of its range, with its bit in the range flags.
+
+    Every clip is ``min(max(v, lo), hi)`` written out as comparisons (``lo if v < lo else (hi if
+    v > hi else v)`` is the same value, a NaN passing through as it does there; this runs every
+    8 ms frame)."""
     flags = 0
     v = sf.chest_ir_mm
     if v is None:
         flags, chest = 1, int(_CHEST_HI_MM)
     else:
-        chest = int(round(min(max(v, _CHEST_LO_MM), _CHEST_HI_MM)))
+        chest = int(round(_CHEST_LO_MM if v < _CHEST_LO_MM else (_CHEST_HI_MM if v > _CHEST_HI_MM else v)))
     v = sf.head_near_ir_mm
     if v is None:
         flags, near = flags | 2, int(_NEAR_HI_MM)
     else:
-        near = int(round(min(max(v, _NEAR_LO_MM), _NEAR_HI_MM)))
+        near = int(round(_NEAR_LO_MM if v < _NEAR_LO_MM else (_NEAR_HI_MM if v > _NEAR_HI_MM else v)))
     v = sf.head_far_ir_mm
     if v is None:
         flags, far = flags | 4, int(_FAR_HI_MM)
     else:
-        far = int(round(min(max(v, _FAR_LO_MM), _FAR_HI_MM)))
+        far = int(round(_FAR_LO_MM if v < _FAR_LO_MM else (_FAR_HI_MM if v > _FAR_HI_MM else v)))
     p = sf.paws
     switches = ((1 if p[0] else 0) | (2 if p[1] else 0) | (4 if p[2] else 0) | (8 if p[3] else 0)
                 | (16 if sf.chin else 0) | (32 if sf.back else 0))
-    r = spec.ACCEL_RANGE_M_S2
+    r = _ACCEL_MAX_M_S2
     ax, ay, az = sf.accel_m_s2
-    pct = round(min(max(sf.battery_pct, 0.0), 100.0) * 2) / 2
-    return (tick, chest, near, far, round(min(max(ax, -r), r), 3), round(min(max(ay, -r), r), 3),
-            round(min(max(az, -r), r), 3), switches, flags, pct, int(round(sf.battery_mv)))
+    pct = sf.battery_pct
+    pct = round((0.0 if pct < 0.0 else (100.0 if pct > 100.0 else pct)) * 2) / 2
+    return (tick, chest, near, far,
+            round(-r if ax < -r else (r if ax > r else ax), 3),
+            round(-r if ay < -r else (r if ay > r else ay), 3),
+            round(-r if az < -r else (r if az > r else az), 3),
+            switches, flags, pct, int(round(sf.battery_mv)))

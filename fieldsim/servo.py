@@ -119,7 +119,7 @@ class ServoBank:
         self.speed_down_rad_s = self.max_speed_rad_s.copy()
         self.load_nm = np.zeros(spec.JOINT_COUNT)
         self.supply_mv = params.reference_mv
-        self._alpha_key = None  # (dt_s, lag_s) of the cached lag factor
+        self._alpha_dt_s = self._alpha_lag_s = math.nan  # the cached lag factor's dt and lag (none yet)
         self._alpha = 0.0
         self._no_noise = np.zeros(spec.JOINT_COUNT)  # read_state's noise when the sensors have none
 
@@ -200,8 +200,8 @@ class ServoBank:
     def step(self, dt_s: float) -> None:
         """Advance the servos by ``dt_s`` seconds (exact first-order response, then the caps)."""
         p = self.params
-        if self._alpha_key != (dt_s, p.lag_s):  # the physics dt never changes: exp once
-            self._alpha_key = (dt_s, p.lag_s)
+        if dt_s != self._alpha_dt_s or p.lag_s != self._alpha_lag_s:  # the physics dt never changes: exp once
+            self._alpha_dt_s, self._alpha_lag_s = dt_s, p.lag_s
             self._alpha = 1.0 - np.exp(-dt_s / p.lag_s)
         alpha = self._alpha
         goal = self.setpoint_rad

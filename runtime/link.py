@@ -113,7 +113,6 @@ class Link:
         self._cmd_rows = np.zeros((spec.FRAMES_PER_BUFFER, self._m_cmd.rows().n))
         self._cmd_ticks, self._cmd_targets = self._cmd_rows[:, 0], self._cmd_rows[:, 1:]  # views of it
         self._cmd_shape = self._cmd_targets.shape  # a controller's buffer of targets
-        self._frame_offsets = np.arange(float(spec.FRAMES_PER_BUFFER))
         self._m_done = self.codec.message("BufferDone")
         self._done_row = np.zeros((1, self._m_done.rows().n))  # BufferDone's tick, sealed as a row
         # a buffer's burst: its four commands, then BufferDone
@@ -260,8 +259,12 @@ class Link:
                 rows = np.empty((len(t), 1 + spec.JOINT_COUNT))
                 _clip(t, _COMMAND_LO_RAD, _COMMAND_HI_RAD, out=rows[:, 1:])
             n = len(rows)
-            np.add(self._frame_offsets if n == spec.FRAMES_PER_BUFFER else np.arange(float(n)), fill_tick,
-                   out=self._cmd_ticks if rows is self._cmd_rows else rows[:, 0])
+            if rows is self._cmd_rows:  # the frames' ticks one by one: a third of np.add's call
+                ticks = self._cmd_ticks
+                for k in range(n):
+                    ticks[k] = fill_tick + k
+            else:
+                np.add(np.arange(float(n)), fill_tick, out=rows[:, 0])
             ep = self.endpoint
             # the commands, then BufferDone, as one burst
             self._done_row[0, 0] = tick

@@ -250,7 +250,8 @@ class RowCodec:
             for j, row in enumerate(values.tolist()):
                 out[j] = np.frombuffer(m.sealer(row, (counter0 + j) & 0xFFFF), dtype=np.uint8)
             return out
-        if not (values.flags.c_contiguous and values.flags.writeable):
+        flags = values.flags
+        if not (flags.c_contiguous and flags.writeable):
             values = np.array(values, order="C")  # another layout would cost the kernel a compile
         err = self._k.seal_rows(values, counter0, self._ints, self._floats, m.crc_at, m.crc_init, out)
         if err != self._k.OK:
