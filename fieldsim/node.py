@@ -252,18 +252,15 @@ class VirtualERS7:
 
     def handle_burst(self, burst) -> None:
         """Take a burst of the runtime's frames as its frames one by one, as :meth:`poll` would
-        take each: checked together (:meth:`FrameValidator.check_burst`) when it is the plain
+        take each: checked together (:meth:`FrameValidator.burst_frames`) when it is the plain
         case, else each alone."""
-        parts = self.validator.check_burst(burst)
-        if parts is None:
+        frames = self.validator.burst_frames(burst)
+        if frames is None:
             for msg in burst.messages():
                 self.handle(msg)
             return
-        accept = self.validator.accept_checked
-        for p, r in burst.order:
-            fid, values, first = parts[p]
-            accept(fid, first + r)
-            self._take(fid, values[r], None)
+        for fid, values in frames:
+            self._take(fid, values, None)
 
     def _take(self, fid: int, values, msg) -> None:
         """Act on one valid frame's values; ``msg``, the frame, is needed only for a heartbeat

@@ -149,18 +149,15 @@ class Link:
     def handle_burst(self, burst) -> None:
         """Take a burst of the body's frames (:class:`ers7.contract.bus.LocalBus.Burst`) as its
         frames one by one, as :meth:`poll` would take each: checked together
-        (:meth:`FrameValidator.check_burst`) when it is the plain case, else each alone."""
-        parts = self.validator.check_burst(burst)
-        if parts is None:
+        (:meth:`FrameValidator.burst_frames`) when it is the plain case, else each alone."""
+        frames = self.validator.burst_frames(burst)
+        if frames is None:
             for msg in burst.messages():
                 self.handle(msg)
                 self.supervise()
             return
-        accept = self.validator.accept_checked
-        for p, r in burst.order:
-            fid, values, first = parts[p]
-            accept(fid, first + r)
-            self._take(fid, values[r], None)
+        for fid, values in frames:
+            self._take(fid, values, None)
             self.supervise()
 
     def _take(self, fid: int, v, msg) -> None:

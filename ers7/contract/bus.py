@@ -121,14 +121,18 @@ def _local_bus_class():
 
         def messages(self) -> list:
             """The burst's frames, in order, each the :class:`can.Message` ``send_fd`` delivers."""
-            out = []
-            for p, r in self.order:
-                fid, rows = self.parts[p]
-                rx = make_fd_frame(fid, rows[r], self.timestamp)
-                rx.channel = self.channel
-                rx.is_rx = self.is_rx
-                out.append(rx)
-            return out
+            return _frames(self.parts, self.order, self.timestamp, self.channel, self.is_rx)
+
+    def _frames(parts, order, timestamp, channel, is_rx) -> list:
+        """A burst's frames in ``order``, each as a receiver of ``send_fd`` gets it."""
+        out = []
+        for p, r in order:
+            fid, rows = parts[p]
+            rx = make_fd_frame(fid, rows[r], timestamp)
+            rx.channel = channel
+            rx.is_rx = is_rx
+            out.append(rx)
+        return out
 
     class LocalBus(BusABC):
         """An in-process CAN FD bus with python-can ``virtual``'s semantics, at a fraction of its cost.
@@ -224,13 +228,7 @@ def _local_bus_class():
                     entries = (Burst(tuple([(fid, rows.copy()) for fid, rows in parts]), order, timestamp,
                                      channel, rx_flag),)
                 else:
-                    entries = []
-                    for p, r in order:
-                        fid, rows = parts[p]
-                        rx = make_fd_frame(fid, rows[r], timestamp)
-                        rx.channel = channel
-                        rx.is_rx = rx_flag
-                        entries.append(rx)
+                    entries = _frames(parts, order, timestamp, channel, rx_flag)
                 with peer._lock:
                     peer._queue.extend(entries)
                     if peer._waiting:

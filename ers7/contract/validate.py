@@ -150,7 +150,7 @@ class FrameValidator:
         end-to-end counters following the last accepted one, frame after frame); else ``None``,
         and nothing is counted: then check each frame alone, which names what is wrong.  The
         values are what :meth:`check` returns for each frame (an array for ``arrays``, else a
-        list).  Counts nothing: :meth:`accept_checked` takes each frame as it is handled."""
+        list).  Counts nothing: :meth:`burst_frames` accepts each frame as it is taken."""
         out = []
         seen = set()
         for fid, frames in burst.parts:
@@ -169,12 +169,24 @@ class FrameValidator:
             out.append((fid, list(values) if as_arrays else values.tolist(), last + 1))
         return out
 
-    def accept_checked(self, fid: int, counter: int) -> None:
-        """Take one frame of a burst :meth:`check_burst` passed, as :meth:`check` would have
-        accepted it (its counter is the next; if the counters were forgotten since, it is a
-        first frame, which is accepted too)."""
-        self._last[fid] = counter & 0xFFFF
-        self.accepted += 1
+    def burst_frames(self, burst):
+        """A burst's frames as ``(frame_id, values)`` in the order sent, if :meth:`check_burst`
+        passes it, else ``None`` (then take its frames one by one through :meth:`check`).  Each
+        frame is accepted as it is drawn, as :meth:`check` would have accepted it then: its
+        counter the next one (or, if the counters were forgotten since, a first frame, which is
+        accepted too)."""
+        parts = self.check_burst(burst)
+        if parts is None:
+            return None
+        return self._accepted(burst.order, parts)
+
+    def _accepted(self, order, parts):
+        last = self._last
+        for p, r in order:
+            fid, values, first = parts[p]
+            last[fid] = (first + r) & 0xFFFF
+            self.accepted += 1
+            yield fid, values[r]
 
     def reject(self, reason: str, msg, detail: str) -> None:
         """Count a frame that passed :meth:`check` but that the node found inconsistent with the

@@ -68,15 +68,14 @@ def test_a_plain_burst_is_taken_as_its_frames_one_by_one():
     parts = [(js, _seal(js, _valid_rows(js, rng, 4), 11)), (se, _seal(se, _valid_rows(se, rng, 4), 0))]
     order = [(p, k) for k in range(4) for p in (0, 1)]
     burst = _burst(parts, order)
-    checked = fast.check_burst(burst)
-    assert checked is not None and fast.accepted == 2  # nothing counted yet
+    frames = fast.burst_frames(burst)
+    assert frames is not None and fast.accepted == 2  # nothing counted until a frame is taken
     one_by_one = [slow.check(m) for m in burst.messages()]
-    for (p, r), (fid, values) in zip(order, one_by_one):
-        cfid, cvalues, first = checked[p]
-        fast.accept_checked(cfid, first + r)
+    taken = list(frames)
+    assert len(taken) == len(one_by_one) == 8
+    for (cfid, cvalues), (fid, values) in zip(taken, one_by_one):
         assert cfid == fid
-        assert (np.array_equal(cvalues[r], values) if fid == JOINT_STATE_ID
-                else cvalues[r] == list(values))
+        assert (np.array_equal(cvalues, values) if fid == JOINT_STATE_ID else cvalues == list(values))
     assert fast.accepted == slow.accepted == 10 and fast.counters.last == slow.counters.last
 
 
@@ -113,7 +112,7 @@ def test_anything_but_the_plain_case_counts_nothing_and_is_left_to_the_frames(ca
 
     burst = _body_burst(rng, 2 if case == "counter_gap" else 1, 2 if case == "counter_gap" else 1, spoil)
     before = (v.accepted, dict(v.counters.last), dict(v.rejected))
-    assert v.check_burst(burst) is None
+    assert v.check_burst(burst) is None and v.burst_frames(burst) is None
     assert (v.accepted, dict(v.counters.last), dict(v.rejected)) == before
 
 
