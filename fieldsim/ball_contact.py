@@ -27,6 +27,7 @@ import pymunk
 from ers7 import spec
 from ers7.validation import check_fields
 
+from . import chipmunk as cp
 from . import ers7_shape as shape
 from .body import head_point
 from .field import Ball
@@ -150,7 +151,7 @@ class BallContact:
         prev = self._prev_pushers
         self._prev_pushers = (ha, hb, f0, f1)
         r = self._ball.radius_mm
-        bx, by = self._ball.body.position
+        bx, by = cp.position(self._ball.body)
         centre = (bx, by, r)
 
         t, qh = _closest_on_segment(ha, hb, centre)
@@ -172,7 +173,7 @@ class BallContact:
                 touching.add("chest")
         if self._hold_joint is None and d_head < reach:
             n = ((centre[0] - qh[0]) / d_head, (centre[1] - qh[1]) / d_head, (centre[2] - qh[2]) / d_head)
-            fx, fy = self._robot.to_robot_frame(*self._ball.body.position)
+            fx, fy = self._robot.to_robot_frame(*cp.position(self._ball.body))
             gap = fx - r - shape.TORSO_FRONT_MM
             in_pocket = (shape.POCKET_GAP_MIN_MM <= gap <= shape.POCKET_GAP_MAX_MM
                          and abs(fy) <= shape.POCKET_HALF_WIDTH_MM)
@@ -197,7 +198,7 @@ class BallContact:
                 self._push(n, tuple((qh[i] - qp[i]) / dt_s for i in range(3)), reach - d_head)
         rf = r + shape.FRONT_FOOT_PUSH_RADIUS_MM
         for foot, foot_prev in ((f0, prev[2]), (f1, prev[3])):
-            bx, by = self._ball.body.position
+            bx, by = cp.position(self._ball.body)
             d = math.dist(foot, (bx, by, r))
             if 0 < d < rf:
                 n = ((bx - foot[0]) / d, (by - foot[1]) / d, (r - foot[2]) / d)

@@ -31,6 +31,7 @@ import numpy as np
 from ers7 import spec
 from ers7.contract.frame_ring import FrameRing
 
+from . import chipmunk as cp
 from .camera import CameraRenderer, RenderedFrame
 from .camera_pose import CameraPoseField, blur_from_poses, camera_pose_of_world
 
@@ -72,8 +73,8 @@ class CameraNode:
         self._next_k = sim_time_us * self.fps // 1_000_000 + 1
         dt_s = 0.0 if prev_us is None else (sim_time_us - prev_us) * 1e-6
         blur = blur_from_poses(prev, pose, dt_s, self.renderer.params.exposure_s)
-        X, Y = world.robot.position
-        frame = self.renderer.render(pose, (X, Y, world.robot.angle), world.ball.position_mm,
+        X, Y = cp.position(world.robot)
+        frame = self.renderer.render(pose, (X, Y, cp.angle(world.robot)), world.ball.position_mm,
                                      self.rng, blur_px=blur, truth=truth)
         self.last = frame
         seq, slot = self.ring.write(frame.yuv, int(sim_time_us))

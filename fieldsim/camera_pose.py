@@ -22,6 +22,7 @@ import numpy as np
 from ers7 import compiled as _compiled
 from ers7 import spec
 
+from . import chipmunk as cp
 from .body import head_point, head_pose
 
 #: compute poses and image motion in :mod:`fieldsim.camera_pose_kernel` (the same arithmetic)
@@ -88,9 +89,9 @@ def camera_pose_in_field(robot_xy_mm, heading_rad: float, basis, height_mm: floa
 def camera_pose_of_world(world, joints_rad) -> CameraPoseField:
     """The camera pose of a :class:`~fieldsim.field_world.FieldWorld` with measured joints."""
     up, fwd, left = world.body.basis
-    X, Y = world.robot.position
+    X, Y = cp.position(world.robot)
     q = np.asarray(joints_rad, dtype=float)
-    return camera_pose_in_field((X, Y), world.robot.angle, (up, fwd, left),
+    return camera_pose_in_field((X, Y), cp.angle(world.robot), (up, fwd, left),
                                 world.body.height_mm, q[12:15])
 
 

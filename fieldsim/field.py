@@ -23,6 +23,8 @@ from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer, check_number
 
+from . import chipmunk as cp
+
 #: RGB colours (0-255) of the field's colour classes, for the renderer.
 COLOURS: dict[str, tuple[int, int, int]] = {
     "carpet": (30, 130, 60),
@@ -285,23 +287,21 @@ class Ball:
 
     def roll(self, dt_s: float) -> None:
         """Slow the ball by rolling resistance over ``dt_s``; it stops rather than reverses."""
-        vx, vy = self.body.velocity
+        vx, vy = cp.velocity(self.body)
         speed = math.hypot(vx, vy)
         if speed == 0.0:
             return
         loss = (self.params.rolling_decel_mm_s2 + self.params.drag_per_s * speed) * dt_s
         k = 0.0 if loss >= speed else (speed - loss) / speed
-        self.body.velocity = (vx * k, vy * k)
+        cp.set_velocity(self.body, vx * k, vy * k)
 
     @property
     def position_mm(self) -> tuple[float, float]:
-        p = self.body.position
-        return (p.x, p.y)
+        return cp.position(self.body)
 
     @property
     def velocity_mm_s(self) -> tuple[float, float]:
-        v = self.body.velocity
-        return (v.x, v.y)
+        return cp.velocity(self.body)
 
 
 class CarpetFriction:

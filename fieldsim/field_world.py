@@ -26,6 +26,7 @@ import numpy as np
 
 from ers7 import spec
 
+from . import chipmunk as cp
 from .ball_contact import BallContact, HoldParams, pusher_positions
 from .body import BodyModel, BodyParams, head_pose
 from .field import DT_TOLERANCE_S, BallParams, CarpetFriction, Field, FieldSpec
@@ -115,7 +116,7 @@ class FieldWorld(World):
         if self.carpet is None:
             bs = self.body.step(q, dt_s)
         else:
-            X, Y = self.robot.position
+            X, Y = cp.position(self.robot)
             bs = self.body.step(q, dt_s, self.carpet.mu_at(X, Y))
         # the stance legs' load and the pack's voltage set the servos' top speeds (next step)
         servos.set_load(self.body.joint_load_nm, self.battery.mv)
@@ -127,7 +128,7 @@ class FieldWorld(World):
         else:
             frame = self.frame()
             X, Y = frame.x_mm, frame.y_mm
-            bx, by = self.ball.body.position
+            bx, by = cp.position(self.ball.body)
             s_ = self.field.spec
             near_ball = self.contact.held or math.hypot(bx - X, by - Y) < _NEAR_MM
             near_wall = (abs(X) > s_.half_length_mm - _NEAR_MM or abs(Y) > s_.half_width_mm - _NEAR_MM
@@ -199,8 +200,7 @@ class FieldWorld(World):
     def ball_mm(self) -> tuple[float, float]:
         """The ball's centre on the carpet (field frame, mm): ``ground_truth()["ball"]``'s x, y
         without building the whole dict (the experimenter reads it every 8 ms)."""
-        x, y = self.ball.body.position
-        return x, y
+        return cp.position(self.ball.body)
 
     @property
     def ball_held(self) -> bool:

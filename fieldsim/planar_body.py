@@ -23,6 +23,7 @@ import pymunk
 
 from ers7 import spec
 
+from . import chipmunk as cp
 from . import ers7_shape as shape
 from .body import head_point
 from .field import CAT_BALL, CAT_HEAD, CAT_ROBOT, CAT_WALL
@@ -104,27 +105,29 @@ class PlanarBody:
 
     def drive(self, velocity_mm_s, yaw_rate_rad_s: float) -> None:
         """Set the control body to the body model's planar velocity (robot frame) and yaw rate."""
-        c, s = math.cos(self.body.angle), math.sin(self.body.angle)
+        a = cp.angle(self.body)
+        c, s = math.cos(a), math.sin(a)
         vx, vy = velocity_mm_s
-        self.control.velocity = (c * vx - s * vy, s * vx + c * vy)
-        self.control.angular_velocity = yaw_rate_rad_s
+        cp.set_velocity(self.control, c * vx - s * vy, s * vx + c * vy)
+        cp.set_angular_velocity(self.control, yaw_rate_rad_s)
 
     def frame(self, basis, height_mm: float) -> BodyFrame:
         """This step's body-to-field transform with the body model's ``basis`` and height."""
-        X, Y = self.body.position
-        a = self.body.angle
+        X, Y = cp.position(self.body)
+        a = cp.angle(self.body)
         return BodyFrame(X, Y, math.cos(a), math.sin(a), basis, height_mm)
 
     def follow_head(self, head_pose, basis) -> None:
         """Move the head's circle under the head's capsule (``head_pose`` from the true neck angles)."""
         mid = head_point(head_pose, ((shape.HEAD_CAPSULE_A_MM[0] + shape.HEAD_CAPSULE_B_MM[0]) / 2, 0.0, 0.0))
         up, fwd, left = basis
-        self.head_shape.unsafe_set_offset((mid[0] * fwd[0] + mid[1] * fwd[1] + mid[2] * fwd[2],
-                                           mid[0] * left[0] + mid[1] * left[1] + mid[2] * left[2]))
+        cp.set_circle_offset(self.head_shape, mid[0] * fwd[0] + mid[1] * fwd[1] + mid[2] * fwd[2],
+                             mid[0] * left[0] + mid[1] * left[1] + mid[2] * left[2])
 
     def to_robot_frame(self, x_mm: float, y_mm: float) -> tuple[float, float]:
         """A field point (mm) in the robot's planar frame (x forward along the heading, y left)."""
-        X, Y = self.body.position
-        c, s = math.cos(self.body.angle), math.sin(self.body.angle)
+        X, Y = cp.position(self.body)
+        a = cp.angle(self.body)
+        c, s = math.cos(a), math.sin(a)
         dx, dy = x_mm - X, y_mm - Y
         return c * dx + s * dy, -s * dx + c * dy

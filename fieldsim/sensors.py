@@ -24,6 +24,7 @@ import pymunk
 from ers7 import spec
 from ers7.validation import check_fields, check_integer
 
+from . import chipmunk as cp
 from . import ers7_shape as shape
 from .body import BodyStep, head_point, head_pose
 from .field import CAT_WALL, Field
@@ -83,7 +84,7 @@ class FieldSensors:
         # ball sphere
         ball = self._field.ball
         r = ball.radius_mm
-        bx, by = ball.body.position
+        bx, by = cp.position(ball.body)
         lx, ly, lz = bx - o[0], by - o[1], r - o[2]
         tb = lx * d[0] + ly * d[1] + lz * d[2]
         disc = tb * tb - (lx * lx + ly * ly + lz * lz - r * r)
