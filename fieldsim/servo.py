@@ -175,25 +175,24 @@ class ServoBank:
             self.supply_mv = float(supply_mv)
         v = self.supply_mv / self.params.reference_mv
         inv = 1.0 / self.params.stall_torque_nm
-        if self.compiled:
-            torque = np.zeros(spec.JOINT_COUNT)
-            torque[:n] = torque_nm
-            servo_kernel.set_load(torque, n, v, inv, self._w0, self.speed_up_rad_s, self.speed_down_rad_s)
-        else:
-            w0 = self._w0.tolist()
-            up = [0.0] * spec.JOINT_COUNT
-            down = [0.0] * spec.JOINT_COUNT
-            for i in range(spec.JOINT_COUNT):
-                t = torque_nm[i] * inv if i < n else 0.0
-                # moving up the motor must overcome -t (when t < 0); moving down, +t
-                f_up = v + t if t < 0.0 else v
-                f_dn = v - t if t > 0.0 else v
-                f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
-                f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
-                up[i] = w0[i] * f_up
-                down[i] = w0[i] * f_dn
-            self.speed_up_rad_s[:] = up
-            self.speed_down_rad_s[:] = down
+        if self.compiled:  # reads only the first n torques; writes load_nm too
+            servo_kernel.set_load(np.ascontiguousarray(torque_nm, dtype=np.float64), n, v, inv, self._w0,
+                                  self.speed_up_rad_s, self.speed_down_rad_s, self.load_nm)
+            return
+        w0 = self._w0.tolist()
+        up = [0.0] * spec.JOINT_COUNT
+        down = [0.0] * spec.JOINT_COUNT
+        for i in range(spec.JOINT_COUNT):
+            t = torque_nm[i] * inv if i < n else 0.0
+            # moving up the motor must overcome -t (when t < 0); moving down, +t
+            f_up = v + t if t < 0.0 else v
+            f_dn = v - t if t > 0.0 else v
+            f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
+            f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
+            up[i] = w0[i] * f_up
+            down[i] = w0[i] * f_dn
+        self.speed_up_rad_s[:] = up
+        self.speed_down_rad_s[:] = down
         self.load_nm[:n] = torque_nm
         self.load_nm[n:] = 0.0
 

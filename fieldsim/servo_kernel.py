@@ -61,11 +61,13 @@ def step(goal, angle, speed_up, speed_down, block_lo, block_hi, blocking, alpha,
 
 
 @jit
-def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down):
+def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down, load_nm):
     """Top speeds from the loads (``ServoBank.set_load``'s loop): the first ``n`` torques,
-    supply ratio ``v``, ``inv`` = 1 / stall torque."""
+    supply ratio ``v``, ``inv`` = 1 / stall torque; the torques, zero past ``n``, into ``load_nm``."""
     for i in range(w0.size):
-        t = torque_nm[i] * inv if i < n else 0.0
+        t_nm = torque_nm[i] if i < n else 0.0
+        load_nm[i] = t_nm
+        t = t_nm * inv
         # moving up the motor must overcome -t (when t < 0); moving down, +t
         f_up = v + t if t < 0.0 else v
         f_dn = v - t if t > 0.0 else v
@@ -101,5 +103,5 @@ def warm() -> dict:
     command(z, z - 1.0, z + 1.0, np.zeros(15), b.copy())
     step(z, z, z + 1.0, z + 1.0, z - np.inf, z + np.inf, False, 0.5, 0.008, np.zeros(15), np.zeros(15),
          b.copy())
-    set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15))
+    set_load(z, 12, 1.0, 1.0, z + 1.0, np.zeros(15), np.zeros(15), np.zeros(15))
     read_state(z, True, z, z - 1.0, z + 1.0, b.copy(), b.copy(), np.zeros(18))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7.validation import check_fields, check_number
 
 
@@ -74,17 +75,28 @@ class BallFilter:
     random 3 x 3 and 4 x 4 products), so the filter's bits, and every report downstream, would
     depend on the CPU; and a call cost ~25 us of numpy overhead, ~7 us now.  The maths is the
     same filter; the last bits differ from any one BLAS kernel's.
+
+    ``compiled`` (default: unless ``ERS7_COMPILED=0``) runs the same arithmetic as one call of
+    :mod:`runtime.ball_filter_kernel` each, on float64 arrays instead of lists, bit for bit.
     """
+
+    #: run the algebra compiled (class-wide; the tests set it per filter to compare the two)
+    compiled: bool = _compiled.ENABLED
 
     def __init__(self, params: BallFilterParams = BallFilterParams()) -> None:
         self.params = params
         self._x = [0.0, 0.0, 0.0, 0.0]  # x, y mm; vx, vy mm/s
         self._P = _diag(1e8, 1e8, 1e6, 1e6)  # covariance, row-major 4 x 4
+        self._k = None
+        if self.compiled:  # the same values in arrays the kernels update in place
+            self._k = _ball_filter_kernel()
+            self._k.warm()  # compiled or loaded now, not inside a buffer
+            self._x, self._P = np.array(self._x), np.array(self._P)
         self.t_s: float | None = None
         self.last_seen_s: float | None = None
         self.updates = 0
         self._predict_key = None  # (dt, q) of the cached process noise
-        self._Q: list[float] = []
+        self._Q: list[float] | np.ndarray = []
 
     @property
     def x(self) -> np.ndarray:
@@ -106,6 +118,28 @@ class BallFilter:
             raise ValueError(f"ball filter time went backward: {self.t_s!r} -> {t_s!r} s")
         if dt <= 0:
             return
+        Q = self._process_noise(dt)
+        if self._k is not None:
+            self._k.predict(self._x, self._P, Q, dt)
+            self.t_s = t_s
+            return
+        x, y, vx, vy = self._x
+        self._x = [x + dt * vx, y + dt * vy, vx, vy]
+        # P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3): A = F P, then A F^T
+        p = self._P
+        a = [p[0] + dt * p[8], p[1] + dt * p[9], p[2] + dt * p[10], p[3] + dt * p[11],
+             p[4] + dt * p[12], p[5] + dt * p[13], p[6] + dt * p[14], p[7] + dt * p[15],
+             p[8], p[9], p[10], p[11],
+             p[12], p[13], p[14], p[15]]
+        out = []
+        for i in (0, 4, 8, 12):
+            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+            out += (a0 + dt * a2 + Q[i], a1 + dt * a3 + Q[i + 1], a2 + Q[i + 2], a3 + Q[i + 3])
+        self._P = out
+        self.t_s = t_s
+
+    def _process_noise(self, dt: float):
+        """Q over ``dt`` s, row-major (a list, or an array for the kernels): built once a dt."""
         q = self.params.accel_noise_mm_s2 ** 2
         if self._predict_key != (dt, q):  # dt is one tick nearly always: build Q once
             # Q = q G G^T with G = [[h, 0], [0, h], [dt, 0], [0, dt]], h = dt^2 / 2
@@ -115,22 +149,10 @@ class BallFilter:
                        0.0, hh, 0.0, hd,
                        hd, 0.0, dd, 0.0,
                        0.0, hd, 0.0, dd]
+            if self._k is not None:
+                self._Q = np.array(self._Q)
             self._predict_key = (dt, q)
-        x, y, vx, vy = self._x
-        self._x = [x + dt * vx, y + dt * vy, vx, vy]
-        # P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3): A = F P, then A F^T
-        p = self._P
-        a = [p[0] + dt * p[8], p[1] + dt * p[9], p[2] + dt * p[10], p[3] + dt * p[11],
-             p[4] + dt * p[12], p[5] + dt * p[13], p[6] + dt * p[14], p[7] + dt * p[15],
-             p[8], p[9], p[10], p[11],
-             p[12], p[13], p[14], p[15]]
-        Q = self._Q
-        out = []
-        for i in (0, 4, 8, 12):
-            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
-            out += (a0 + dt * a2 + Q[i], a1 + dt * a3 + Q[i + 1], a2 + Q[i + 2], a3 + Q[i + 3])
-        self._P = out
-        self.t_s = t_s
+        return self._Q
 
     def move(self, t_s: float, dx_mm: float, dy_mm: float, dtheta_rad: float) -> None:
         """The robot moved by (dx, dy) mm and turned by ``dtheta_rad`` (in its frame before the
@@ -140,6 +162,15 @@ class BallFilter:
         uncertainty.  Nothing to carry before the first sighting.
         """
         if self.t_s is None:
+            return
+        if self._k is not None:
+            dt = t_s - self.t_s  # predict's: a step older than the estimate predicts nothing
+            Q = self._process_noise(dt) if dt > 0 else _NO_NOISE
+            if dt > 0:
+                self.t_s = t_s
+            q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
+            self._k.move(self._x, self._P, Q, dt if dt > 0 else 0.0, math.cos(dtheta_rad), math.sin(dtheta_rad),
+                         dx_mm, dy_mm, q)
             return
         if t_s >= self.t_s:
             self.predict(t_s)
@@ -178,10 +209,18 @@ class BallFilter:
         if fresh:  # first sighting, or long lost: start over at the percept
             self._x = [float(x_mm), float(y_mm), 0.0, 0.0]  # the state stays Python floats
             self._P = _diag(1e4, 1e4, 1e6, 1e6)
+            if self._k is not None:
+                self._x, self._P = np.array(self._x), np.array(self._P)
         sd = self.params.meas_noise_mm + self.params.meas_noise_frac * math.hypot(x_mm, y_mm)
         p = self._P
         # the measurement is (x, y): H = [I 0], S = P[:2, :2] + sd^2 I, K = P[:, :2] S^-1
         r2 = sd * sd
+        if self._k is not None:
+            if not self._k.update(self._x, self._P, float(x_mm), float(y_mm), r2):
+                raise ZeroDivisionError("ball filter: the innovation covariance is singular")
+            self.last_seen_s = t_s
+            self.updates += 1
+            return
         s00, s01, s10, s11 = p[0] + r2, p[1], p[4], p[5] + r2
         det = s00 * s11 - s01 * s10
         i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
@@ -201,8 +240,18 @@ class BallFilter:
     def state(self) -> BallState:
         valid = (self.last_seen_s is not None and self.t_s is not None
                  and self.t_s - self.last_seen_s <= self.params.lost_after_s)
-        x, y, vx, vy = self._x
+        x, y, vx, vy = self._x.tolist() if self._k is not None else self._x
         return BallState(x, y, vx, vy, self.last_seen_s, valid)
+
+
+_NO_NOISE = np.zeros(16)  # the kernels' Q when no predict runs (read, never written)
+
+
+def _ball_filter_kernel():
+    """:mod:`runtime.ball_filter_kernel`, imported on first use (it imports numba)."""
+    from runtime import ball_filter_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+    return ball_filter_kernel
 
 
 def _diag(a: float, b: float, c: float, d: float) -> list[float]:

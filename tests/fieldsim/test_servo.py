@@ -183,15 +183,16 @@ def test_compiled_command_step_and_load_are_the_numpy_expressions():
         assert _same(new, ref_b) and _same(vel, ref_vel) and np.array_equal(sat, ref_sat)
 
         k = int(rng.integers(0, 16))
+        given = rng.normal(0, 0.6, k)  # only the first k are read, as from the body's 12 leg loads
         torque = np.zeros(15)
-        torque[:k] = rng.normal(0, 0.6, k)
+        torque[:k] = given
         v, inv = float(rng.uniform(0.8, 1.15)), 1.0 / 0.85
-        s_up, s_dn = np.empty(15), np.empty(15)
-        servo_kernel.set_load(torque, k, v, inv, w0, s_up, s_dn)
+        s_up, s_dn, load = np.empty(15), np.empty(15), np.full(15, np.nan)
+        servo_kernel.set_load(given, k, v, inv, w0, s_up, s_dn, load)
         t = torque * inv
         f_up = np.clip(np.where(t < 0.0, v + t, v), 0.0, 1.0)
         f_dn = np.clip(np.where(t > 0.0, v - t, v), 0.0, 1.0)
-        assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn)
+        assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn) and _same(load, torque)
 
 
 @needs_kernels

@@ -122,3 +122,46 @@ def test_the_filters_bits_are_pinned():
     # are not: OpenBLAS's Haswell and generic kernels disagree in their last bits).  A change of
     # the filter's arithmetic changes this digest: say why where you update it
     assert _trajectory_digest()[:16] == "85df9d110cd618f6"
+
+
+def _filter(compiled: bool) -> BallFilter:
+    class Filter(BallFilter):
+        pass
+
+    Filter.compiled = compiled
+    return Filter()
+
+
+def _bits(f: BallFilter) -> bytes:
+    s = f.state
+    return np.concatenate([f.x, f.P.ravel(), [s.x_mm, s.y_mm, s.vx_mm_s, s.vy_mm_s]]).tobytes() + repr(
+        (f.t_s, f.last_seen_s, f.updates, s.valid, type(s.x_mm))).encode()
+
+
+@pytest.mark.skipif(not BallFilter.compiled, reason="the compiled kernels are off (ERS7_COMPILED=0)")
+def test_the_compiled_filter_is_the_interpreted_filter_bit_for_bit():
+    # random trajectories with late steps (older than the estimate), long blind spells (a
+    # restart at the next sighting), steps of every size and sign, and moves before any sighting
+    rng = np.random.default_rng(8)
+    for trial in range(30):
+        a, b = _filter(False), _filter(True)
+        t = 0.0
+        for k in range(300):
+            op = rng.integers(0, 10)
+            if op < 6:
+                t_step = t - 0.008 if op == 0 else t + (0.008 if op < 4 else float(rng.uniform(0, 3)))
+                t = max(t, t_step)
+                args = (t_step, float(rng.normal(0, 3)), float(rng.normal(0, 1)), float(rng.normal(0, 0.05)))
+                if op == 5:
+                    args = (t_step, -0.0, 0.0, -0.0)
+                a.move(*args)
+                b.move(*args)
+            elif op < 9:
+                xy = (float(rng.uniform(-3000, 3000)), float(rng.uniform(-3000, 3000)))
+                a.update(t, *xy)
+                b.update(t, *xy)
+            else:
+                t += 0.032
+                a.predict(t)
+                b.predict(t)
+            assert _bits(a) == _bits(b), (trial, k, op)
