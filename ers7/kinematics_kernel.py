@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ers7 import kinematics, spec
-from ers7.compiled import jit
+from ers7.compiled import jit, warm_once
 
 #: :func:`constants`' layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24
 #: floats, then the upper leg (mm) at ``UPPER`` and 2.0 (the exponent of ``x ** 2``, unknown to
@@ -169,3 +169,96 @@ def head_pose(tilt1, pan, tilt2, neck, axis_x, axis_y, axis_z):
     y = (a00 * 0.0 + a01 * 1.0 + a02 * 0.0, a10 * 0.0 + a11 * 1.0 + a12 * 0.0, a20 * 0.0 + a21 * 1.0 + a22 * 0.0)
     z = (a00 * s2 + a01 * 0.0 + a02 * c2, a10 * s2 + a11 * 0.0 + a12 * c2, a20 * s2 + a21 * 0.0 + a22 * c2)
     return (axis_x + a02 * neck, axis_y + a12 * neck, axis_z + a22 * neck), x, y, z
+
+
+# --- the legs' inverse kinematics ---------------------------------------------------------------
+#: :func:`ik_constants`' columns: one row per leg, the attributes of ``kinematics._LegIK``
+IK_FIELDS = ("hip_x", "hip_y", "sx", "sy", "upper", "lower", "gamma", "d_max", "d_min",
+             "r_lo", "r_hi", "ab_lo", "ab_hi", "k_lo", "k_hi", "ul2", "two_ul")
+
+
+def ik_constants() -> np.ndarray:
+    """The four legs' IK constants (4, 17) as :func:`leg_ik_into` reads them: ``kinematics._LEG_IK``'s
+    values, column by column in :data:`IK_FIELDS` order (passed in at run time, as :func:`constants`)."""
+    return np.array([[float(getattr(ik, f)) for f in IK_FIELDS] for ik in kinematics._LEG_IK])
+
+
+@jit
+def _rotator(beta, phi, upper, lower, two_pi):
+    rot = beta - math.atan2(lower * math.sin(phi), upper + lower * math.cos(phi))
+    if rot > math.pi:
+        rot -= two_pi
+    elif rot < -math.pi:
+        rot += two_pi
+    return rot
+
+
+@jit
+def leg_ik_into(targets, out, ik, two_pi):
+    """:func:`ers7.kinematics.leg_ik_into`: ``_LegIK.solve`` of each leg's (x, y, z) target in
+    ``targets`` (12,) into ``out[0:12]``; returns how many legs were clamped.  ``ik``:
+    :func:`ik_constants`; ``two_pi``: ``kinematics._TWO_PI``.  Finite targets only, as there."""
+    n = 0
+    for leg in range(4):
+        (hip_x, hip_y, sx, sy, upper, lower, gamma, d_max, d_min, r_lo, r_hi, ab_lo, ab_hi, k_lo, k_hi, ul2,
+         two_ul) = (ik[leg, 0], ik[leg, 1], ik[leg, 2], ik[leg, 3], ik[leg, 4], ik[leg, 5], ik[leg, 6],
+                    ik[leg, 7], ik[leg, 8], ik[leg, 9], ik[leg, 10], ik[leg, 11], ik[leg, 12], ik[leg, 13],
+                    ik[leg, 14], ik[leg, 15], ik[leg, 16])
+        x, y, z = targets[3 * leg], targets[3 * leg + 1], targets[3 * leg + 2]
+        clamped = False
+        u = sx * (x - hip_x)
+        w = sy * (y - hip_y)
+        ab = math.atan2(w, -z)
+        if ab < ab_lo or ab > ab_hi:
+            alt = ab - math.pi if ab > 0.0 else ab + math.pi
+            if ab_lo <= alt <= ab_hi:
+                ab = alt
+            else:
+                off_lo = abs(w * math.cos(ab_lo) + z * math.sin(ab_lo))
+                off_hi = abs(w * math.cos(ab_hi) + z * math.sin(ab_hi))
+                ab = ab_lo if off_lo <= off_hi else ab_hi
+                clamped = True
+        depth = w * math.sin(ab) - z * math.cos(ab)
+        d = py_hypot(u, depth)
+        if d > d_max or d < d_min:
+            if d < 1e-9:
+                u, depth, d = 0.0, 1.0, 1.0
+            scale = (d_max if d > d_max else d_min) / d
+            u, depth, d = u * scale, depth * scale, d * scale
+            clamped = True
+        c = (d * d - ul2) / two_ul
+        c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
+        fold = math.acos(c)
+        beta = math.atan2(u, depth)
+        done = False
+        rot, knee = 0.0, 0.0
+        for branch in range(2):  # folded (knee = fold - gamma) first, then extended
+            phi = fold if branch == 0 else -fold
+            knee = phi - gamma
+            if knee > k_hi or knee < k_lo:
+                continue
+            rot = _rotator(beta, phi, upper, lower, two_pi)
+            if r_lo <= rot <= r_hi:
+                done = True
+                break
+        if not done:
+            phi = fold
+            knee = phi - gamma
+            if knee > k_hi:
+                knee, phi = k_hi, gamma + k_hi
+            rot = _rotator(beta, phi, upper, lower, two_pi)
+            rot = r_lo if rot < r_lo else (r_hi if rot > r_hi else rot)
+            clamped = True
+        out[3 * leg] = rot
+        out[3 * leg + 1] = ab
+        out[3 * leg + 2] = knee
+        n += clamped
+    return n
+
+
+@warm_once(leg_ik_into)
+def warm_leg_ik() -> dict:
+    """Compile (or load) :func:`leg_ik_into` with the gait engine's argument types, once a
+    process; returns ``{"first_call_s", "cached"}`` of that first call."""
+    targets = np.array([100.0, 80.0, -90.0, 100.0, -80.0, -90.0, -100.0, 80.0, -90.0, -100.0, -80.0, -90.0])
+    leg_ik_into(targets, np.zeros(15), ik_constants(), kinematics._TWO_PI)

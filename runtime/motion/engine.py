@@ -3,7 +3,7 @@
 Each :meth:`MotionEngine.step` advances the trot clock by the sim time elapsed since the last
 call, moves every smoothed quantity (stroke, lift, posture, head) a rate-limited step toward what
 the current requests ask for, builds the four foot targets on their loci, and solves the leg IK
-(:func:`ers7.kinematics.leg_ik_into`).  Transitions are smooth because nothing jumps: strokes,
+(:func:`ers7.kinematics.leg_ik_into`, compiled unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes,
 lift, body heights, locus centres and the ground fraction all slew at bounded rates, the trot
 phase is integrated, and the head never exceeds Sony's joint speeds.  It reads no clock and no
 randomness: the same requests at the same sim times give the same targets, bit for bit.
@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.kinematics import leg_ik_into
 from runtime.motion.gait import (LEG_PHASE, LEG_X_SIGN, GaitParams, body_pitch, expected_speed_mm_s,
@@ -77,6 +78,21 @@ def _rigid_fit(stroke, posture, stance_s: float) -> tuple[float, float, float]:
     return vx + w * my, vy - w * mx, w  # at the body centre, not the feet's centroid
 
 
+_IK_KERNEL = None
+
+
+def _ik_kernel():
+    """(:mod:`ers7.kinematics_kernel`, its IK constants, 2 pi), imported and warmed on first use
+    (it imports numba)."""
+    global _IK_KERNEL
+    if _IK_KERNEL is None:
+        from ers7 import kinematics, kinematics_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+
+        kinematics_kernel.warm_leg_ik()
+        _IK_KERNEL = (kinematics_kernel, kinematics_kernel.ik_constants(), kinematics._TWO_PI)
+    return _IK_KERNEL
+
+
 def _slew(cur: float, goal: float, max_step: float) -> float:
     d = goal - cur
     if d > max_step:
@@ -92,6 +108,10 @@ class MotionEngine:
     ``gait`` is the :class:`GaitParams` to trot with (change it with :meth:`set_gait`).  The
     engine starts standing on the gait's stance posture with the head level.
     """
+
+    #: solve the legs' IK compiled (:func:`ers7.kinematics_kernel.leg_ik_into`, bit for bit
+    #: ``leg_ik_into``; class-wide, the tests set it per engine to compare the two)
+    compiled: bool = _compiled.ENABLED
 
     def __init__(self, gait: GaitParams) -> None:
         if not isinstance(gait, GaitParams):
@@ -119,6 +139,10 @@ class MotionEngine:
         self._foot_offset = [0.0, 0.0, 0.0]
         self._targets = [0.0] * 12
         self._angles = [0.0] * 15
+        self._ik = None
+        if self.compiled:  # arrays for the kernel, compiled or loaded now rather than in a buffer
+            self._ik = _ik_kernel()
+            self._targets, self._angles = np.zeros(12), np.zeros(15)
         self._clamped = 0
         self._clamped_total = 0
         self._update_leg_goals()
@@ -253,7 +277,11 @@ class MotionEngine:
 
         self._phase = (self._phase + dt / g.locus_time_s) % 1.0
         self._build_targets()
-        self._clamped = leg_ik_into(self._targets, self._angles)
+        if self._ik is not None:
+            k, consts, two_pi = self._ik
+            self._clamped = k.leg_ik_into(self._targets, self._angles, consts, two_pi)
+        else:
+            self._clamped = leg_ik_into(self._targets, self._angles)
         self._clamped_total += self._clamped
 
         head, goal, rate = self._head, self._head_goal, self._head_rate
