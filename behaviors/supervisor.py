@@ -88,14 +88,17 @@ class FallDetector:
 
     def update(self, t_s: float, accel_m_s2: tuple[float, float, float],
                paws: tuple[bool, ...]) -> None:
+        ax, ay, az = accel_m_s2
         if self._g is None or self._t is None:
-            self._g = tuple(float(a) for a in accel_m_s2)
+            self._g = (float(ax), float(ay), float(az))
         else:
             # First-order low-pass: trot impacts are short, lying on the side is not.
             k = min(1.0, max(0.0, t_s - self._t) / self.c.accel_tau_s)
-            self._g = tuple(g + k * (a - g) for g, a in zip(self._g, accel_m_s2))
+            gx, gy, gz = self._g
+            self._g = (gx + k * (ax - gx), gy + k * (ay - gy), gz + k * (az - gz))  # unrolled: every sample
         self._t = t_s
-        n = math.sqrt(sum(g * g for g in self._g))
+        gx, gy, gz = self._g
+        n = math.sqrt(gx * gx + gy * gy + gz * gz)  # sum()'s order: from the left
         self.tilt_deg = 90.0 if n < 0.3 * GRAVITY_M_S2 else math.degrees(
             math.acos(max(-1.0, min(1.0, self._g[2] / n))))
         tilted = self.tilt_deg > self.c.fall_tilt_deg

@@ -146,6 +146,5 @@ class FieldSensors:
         lim = spec.ACCEL_RANGE_M_S2
         accel = (min(lim, max(-lim, ax + noise[0])), min(lim, max(-lim, ay + noise[1])),
                  min(lim, max(-lim, az + noise[2])))  # unrolled: once a tick
-        return SensorFrame(chest_ir_mm=self._chest_ir, head_near_ir_mm=self._head_near,
-                           head_far_ir_mm=self._head_far, accel_m_s2=accel, paws=bs.contacts,
-                           battery_pct=battery.pct, battery_mv=battery.mv)
+        return SensorFrame.of(self._chest_ir, self._head_near, self._head_far, accel, bs.contacts, battery.pct,
+                              battery.mv)

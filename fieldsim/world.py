@@ -14,6 +14,8 @@ import numpy as np
 
 from ers7 import kinematics, spec
 
+_new = object.__new__
+
 
 @dataclass(frozen=True)
 class SensorFrame:
@@ -28,6 +30,17 @@ class SensorFrame:
     back: bool = False
     battery_pct: float = 100.0
     battery_mv: float = 8400.0
+
+    @classmethod
+    def of(cls, chest_ir_mm, head_near_ir_mm, head_far_ir_mm, accel_m_s2, paws, battery_pct,
+           battery_mv) -> "SensorFrame":
+        """The same frame as the constructor's (chin and back switches up), without the frozen
+        dataclass's per-field ``object.__setattr__``: the body builds one every 8 ms."""
+        f = _new(cls)
+        f.__dict__.update(chest_ir_mm=chest_ir_mm, head_near_ir_mm=head_near_ir_mm, head_far_ir_mm=head_far_ir_mm,
+                          accel_m_s2=accel_m_s2, paws=paws, chin=False, back=False, battery_pct=battery_pct,
+                          battery_mv=battery_mv)
+        return f
 
 
 @dataclass

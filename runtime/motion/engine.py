@@ -145,6 +145,7 @@ class MotionEngine:
             self._targets, self._angles = np.zeros(12), np.zeros(15)
         self._clamped = 0
         self._clamped_total = 0
+        self._turn_per_mm: tuple[GaitParams | None, float] = (None, 0.0)  # (gait, yaw rate per mm of skew)
         self._update_leg_goals()
 
     # --- requests -------------------------------------------------------------------------
@@ -220,11 +221,13 @@ class MotionEngine:
         """The ``Walk.turn_deg`` whose skew turns the trot at ``yaw_rate_rad_s`` by the same
         no-slip fit as :attr:`odometry`, clipped to what the skew cap and [-90, 90] allow."""
         g = self._gait
-        p = self._posture_of(g)
-        unit = [0.0] * 8
-        for i in range(4):
-            unit[2 * i + 1] = LEG_X_SIGN[i]  # 1 mm of skew, front and hind feet opposite ways
-        per_mm = _rigid_fit(unit, p, g.locus_time_s * g.ground_fraction)[2]
+        if self._turn_per_mm[0] is not g:  # a function of the (frozen) gait alone: fitted once a gait
+            p = self._posture_of(g)
+            unit = [0.0] * 8
+            for i in range(4):
+                unit[2 * i + 1] = LEG_X_SIGN[i]  # 1 mm of skew, front and hind feet opposite ways
+            self._turn_per_mm = (g, _rigid_fit(unit, p, g.locus_time_s * g.ground_fraction)[2])
+        per_mm = self._turn_per_mm[1]
         if per_mm == 0.0 or g.skew_multiplier == 0.0:
             return 0.0
         skew = max(-MAX_SKEW_MM, min(MAX_SKEW_MM, yaw_rate_rad_s / per_mm))

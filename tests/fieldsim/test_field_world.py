@@ -329,3 +329,13 @@ def test_the_sensors_ask_for_the_body_frame_only_on_ticks_an_ir_sensor_reads():
         eager.k += 1
         lazy.k += 1
     assert asked == [k for k in range(30) if k % 5 == 0 or k % 3 == 0]
+
+
+def test_sensor_frame_of_is_the_constructors_frame():
+    from fieldsim.world import SensorFrame
+
+    args = dict(chest_ir_mm=None, head_near_ir_mm=123.5, head_far_ir_mm=None, accel_m_s2=(0.1, -0.2, 9.8),
+                paws=(True, False, True, True), battery_pct=97.25, battery_mv=8300.0)
+    a, b = SensorFrame(**args), SensorFrame.of(**args)
+    assert a == b and repr(a) == repr(b) and hash(a) == hash(b)
+    assert vars(a) == vars(b) and list(vars(a)) == list(vars(b))
