@@ -230,6 +230,33 @@ class LegOdometry:
         self._last = (ax - (co * bx - si * by), ay - (si * bx + co * by), th)
         return self._last
 
+    def sample(self, joints_rad, paws, ground) -> tuple[tuple[np.ndarray, tuple[int, ...]], tuple[float, float, float]]:
+        """One 8 ms sample for both the ground under the feet and the odometry:
+        ``(ground.update(joints_rad, paws), self.step(joints_rad, paws))`` (``ground`` a
+        :class:`vision.geometry.GroundFeet`), the legs' forward kinematics computed once;
+        compiled, one kernel call (:func:`runtime.odometry_kernel.sample`) instead of three.
+        Raises ``ValueError`` for a non-finite angle, changing nothing."""
+        if not self.compiled:
+            feet = self.forward_kinematics(joints_rad)
+            return ground.update(joints_rad, paws, feet), self.step(joints_rad, paws, feet)
+        k = _odometry_kernel()
+        q = np.ascontiguousarray(joints_rad, dtype=float)
+        if q.ndim != 1 or q.shape[0] < spec.LEG_JOINT_COUNT:  # the kernel does not check its bounds
+            raise ValueError(f"expected 12 finite leg angles in rad, got {joints_rad!r}")
+        p = (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3]))
+        state, held = ground.state_for_update()
+        out = np.empty((4, 3))
+        ok, dx, dy, th, coasted = k.sample(q[: spec.LEG_JOINT_COUNT], p, self._prev_xy, self._prev_paws,
+                                           self._has_prev, self._last_motion, state, held, out, k.CONSTANTS)
+        if not ok:
+            if not held:
+                ground.reset()  # as if never asked: the interpreted path raises before updating it
+            raise ValueError(f"expected 12 finite leg angles in rad, got {q[: spec.LEG_JOINT_COUNT]!r}")
+        self._has_prev = True
+        self.coasted += coasted
+        down = tuple(i for i in range(4) if p[i])
+        return (out, down), (dx, dy, th)
+
     def _step_compiled(self, joints_rad, paws, feet_mm) -> tuple[float, float, float]:
         k = _odometry_kernel()
         if feet_mm is None:

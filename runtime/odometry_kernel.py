@@ -88,9 +88,32 @@ def step(feet_mm, paws, prev, prev_paws, has_prev, last, cst):
     return dx, dy, th, coasted
 
 
-@warm_once(feet, step)
+@jit
+def sample(q, paws, prev, prev_paws, has_prev, last, ground, ground_set, ground_out, cst):
+    """One 8 ms sample's leg kinematics in one call: the forward kinematics of ``q[:12]``, then
+    ``vision.geometry.GroundFeet.update``'s ground points (its state ``ground`` (4, 3), holding
+    points once ``ground_set``: each foot whose paw is down moves there; a copy into
+    ``ground_out``), then :func:`step`.  Returns (ok, dx, dy, dtheta, coasted); ok False, and
+    nothing changed, for a non-finite angle."""
+    feet_mm = np.zeros((4, 3))
+    if not feet_into(q, cst, feet_mm):
+        return False, 0.0, 0.0, 0.0, False
+    for i in range(4):
+        if paws[i] or not ground_set:
+            for c in range(3):
+                ground[i, c] = feet_mm[i, c]
+    for i in range(4):
+        for c in range(3):
+            ground_out[i, c] = ground[i, c]
+    dx, dy, th, coasted = step(feet_mm, paws, prev, prev_paws, has_prev, last, cst)
+    return True, dx, dy, th, coasted
+
+
+@warm_once(feet, step, sample)
 def warm() -> dict:
     """Compile (or load) both kernels with the runtime's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
     _, f = feet(np.zeros(15)[:12], CONSTANTS)
     step(f, (True, True, True, True), np.zeros((4, 2)), np.zeros(4, np.bool_), False, np.zeros(3), CONSTANTS)
+    sample(np.zeros(15)[:12], (True, False, True, False), np.zeros((4, 2)), np.zeros(4, np.bool_), False, np.zeros(3),
+           np.zeros((4, 3)), False, np.zeros((4, 3)), CONSTANTS)

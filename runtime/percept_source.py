@@ -126,10 +126,12 @@ class WorldModelPercepts:
         samples, steps = [], []
         for j, s in inp.samples or ((inp.joints, inp.sensors),):
             t_s = inp.sim_time_s - (inp.tick - j.tick) * spec.TICK_S
-            feet = self.odometry.forward_kinematics(j.angles_rad)
             if inp.samples:
-                samples.append((t_s, j.angles_rad, self.ground.update(j.angles_rad, s.paws, feet)))
-            steps.append((t_s, *self.odometry.step(j.angles_rad, s.paws, feet)))
+                ground, step = self.odometry.sample(j.angles_rad, s.paws, self.ground)
+                samples.append((t_s, j.angles_rad, ground))
+                steps.append((t_s, *step))
+            else:
+                steps.append((t_s, *self.odometry.step(j.angles_rad, s.paws)))
         samples, steps = tuple(samples), tuple(steps)
         self.perception.update(inp.sim_time_s, inp.joints.angles_rad, samples, odometry=steps)
         if self.localiser is not None:

@@ -132,6 +132,15 @@ class GroundFeet:
     def reset(self) -> None:
         self._feet = None
 
+    def state_for_update(self) -> tuple[np.ndarray, bool]:
+        """(the ground points (4, 3), whether they hold points yet) for a caller that updates
+        them in place as :meth:`update` does (:meth:`runtime.localisation.LegOdometry.sample`,
+        compiled); from then on they count as held."""
+        if self._feet is None:
+            self._feet = np.zeros((4, 3))
+            return self._feet, False
+        return self._feet, True
+
     def update(self, joints_rad, paws, feet_mm=None) -> tuple[np.ndarray, tuple[int, ...]]:
         """(the four ground points (4, 3) mm in the body frame, indices of the feet down now).
         ``feet_mm``: the legs' forward kinematics of ``joints_rad`` if the caller has it already

@@ -91,3 +91,49 @@ def test_warming_compiles_every_signature_the_runtime_calls():
     comp.step(q, (True, False, True, False))
     comp.step(q, [1, 0, 1, 1], comp.forward_kinematics(q))  # paws of any truthy type
     assert {f: len(f.signatures) for f in before} == before
+
+
+def _ground_bits(g):
+    points, down = g
+    return np.asarray(points, dtype=float).tobytes(), down
+
+
+def test_one_sample_call_is_the_three_calls_it_replaces():
+    # LegOdometry.sample (compiled: one kernel call) against forward_kinematics, GroundFeet.update
+    # and step, interpreted, on random walks with resets of either and a refused sample between
+    from vision.geometry import GroundFeet  # noqa: PLC0415
+
+    rng = np.random.default_rng(21)
+    for walk in range(60):
+        interp, comp = _pair()
+        g_interp, g_comp = GroundFeet(), GroundFeet()
+        base = rng.uniform(-1.2, 1.2, 15)
+        for i in range(40):
+            q = base + rng.normal(0.0, 0.05, 15)
+            paws = tuple(bool(p) for p in rng.random(4) < 0.6)
+            if i == 7:  # a non-finite angle: refused, and neither the ground nor the odometry moves
+                bad = q.copy()
+                bad[rng.integers(0, 12)] = math.inf
+                for odo, g in ((interp, g_interp), (comp, g_comp)):
+                    with pytest.raises(ValueError, match="12 finite leg angles"):
+                        odo.sample(bad, paws, g)
+            feet = interp.forward_kinematics(q)
+            want = (g_interp.update(q, paws, feet), interp.step(q, paws, feet))
+            got = comp.sample(q, paws, g_comp)
+            assert _ground_bits(got[0]) == _ground_bits(want[0]) and got[1] == want[1], (walk, i)
+            if i == 20:
+                (interp.reset(), comp.reset()) if walk % 2 else (g_interp.reset(), g_comp.reset())
+        assert interp.coasted == comp.coasted
+
+
+def test_a_refused_first_sample_leaves_the_ground_unset():
+    from vision.geometry import GroundFeet  # noqa: PLC0415
+
+    _, comp = _pair()
+    g = GroundFeet()
+    q = np.zeros(15)
+    q[0] = math.nan
+    with pytest.raises(ValueError):
+        comp.sample(q, (True, True, True, True), g)
+    points, held = g.state_for_update()
+    assert not held and not points.any()
