@@ -158,7 +158,8 @@ class Link:
             return
         for fid, values in frames:
             self._take(fid, values, None)
-            self.supervise()
+        # once for the burst: each of its frames (the body's samples) has just proved the body alive
+        self.supervise()
 
     def _take(self, fid: int, v, msg) -> None:
         """Act on one valid frame's values ``v``; ``msg``, the frame, is needed only for a

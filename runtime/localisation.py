@@ -273,18 +273,27 @@ class LegOdometry:
         return (dx, dy, th)
 
 
+_KERNELS: dict = {}  # the kernel modules once imported: an import statement costs ~1 us a call
+
+
 def _particles_kernel():
     """:mod:`runtime.particles_kernel`, imported on first use (it imports numba)."""
-    from runtime import particles_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+    k = _KERNELS.get("particles")
+    if k is None:
+        from runtime import particles_kernel as k  # noqa: PLC0415 -- numba only where the kernel runs
 
-    return particles_kernel
+        _KERNELS["particles"] = k
+    return k
 
 
 def _odometry_kernel():
     """:mod:`runtime.odometry_kernel`, imported on first use (it imports numba)."""
-    from runtime import odometry_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+    k = _KERNELS.get("odometry")
+    if k is None:
+        from runtime import odometry_kernel as k  # noqa: PLC0415 -- numba only where the kernel runs
 
-    return odometry_kernel
+        _KERNELS["odometry"] = k
+    return k
 
 
 def compose(pose: tuple[float, float, float], delta: tuple[float, float, float]) -> tuple[float, float, float]:
