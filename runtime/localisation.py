@@ -416,14 +416,20 @@ class Localiser:
             return
         if distance_mm is not None:
             self._gated_run = 0
-        dx, dy = at[0] - self.p[:, 0], at[1] - self.p[:, 1]
-        eb = _wrap(np.arctan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
-        z2 = eb * eb
-        if distance_mm is not None:
-            sd = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm
-            ed = (np.hypot(dx, dy) - distance_mm) / sd
-            z2 = z2 + ed * ed
-        lik = q.outlier_floor + (1.0 - q.outlier_floor) * np.exp(-0.5 * z2)
+        sd = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm if distance_mm is not None else 1.0
+        if self.compiled:  # the same expressions element by element (runtime.particles_kernel)
+            lik = np.empty(len(self.p))
+            _particles_kernel().likelihood(self.p, float(at[0]), float(at[1]), float(bearing_rad), float(bearing_sd),
+                                           distance_mm is not None, float(distance_mm or 0.0), float(sd),
+                                           float(q.outlier_floor), 1.0 - q.outlier_floor, lik)
+        else:
+            dx, dy = at[0] - self.p[:, 0], at[1] - self.p[:, 1]
+            eb = _wrap(np.arctan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
+            z2 = eb * eb
+            if distance_mm is not None:
+                ed = (np.hypot(dx, dy) - distance_mm) / sd
+                z2 = z2 + ed * ed
+            lik = q.outlier_floor + (1.0 - q.outlier_floor) * np.exp(-0.5 * z2)
         mean_lik = float(np.dot(self.w, lik))
         w = self.w * lik
         self.w = w / w.sum()

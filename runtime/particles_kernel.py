@@ -1,13 +1,14 @@
 """The particle filter's motion update, compiled: :meth:`runtime.localisation.Localiser.predict`
-after its normal draws.
+after its normal draws; and a sighting's likelihood of each particle (``Localiser._observe``'s
+elementwise part, ``likelihood``).
 
-The runtime predicts on every 8 ms sample (four a command buffer), 300 particles each; the
-interpreted update is ~12 numpy calls on 300-element columns, most of its cost their per-call
-overhead. Here it is one loop, bit for bit the numpy expressions, element by element: each
+The runtime predicts once a command buffer and weighs each new sighting, 300 particles each;
+interpreted, each is ~12 numpy calls on 300-element columns, much of its cost their per-call
+overhead. Here each is one loop, bit for bit the numpy expressions, element by element: each
 product and sum the same IEEE operation in the same order (no fused multiply-adds: no
-fastmath), ``cos``, ``sin`` and ``atan2`` the C library's (numpy's float64 ones on this kind of
-machine are the C library's too; on a CPU where numpy vectorises them the interpreted path is
-the one whose last bits move), ``clip`` numpy's rule that a NaN passes. The normals stay
+fastmath), ``cos``, ``sin``, ``atan2``, ``hypot`` and ``exp`` the C library's (numpy's float64
+ones on this kind of machine are the C library's too; on a CPU where numpy vectorises them the
+interpreted path is the one whose last bits move), ``clip`` numpy's rule that a NaN passes. The normals stay
 numpy's draws (``Generator.normal``), passed in. ``tests/runtime/test_particles_kernel.py``
 holds the two equal. Compiled once a machine and cached beside this file.
 """
@@ -47,8 +48,28 @@ def predict(p, z, dx_mm, dy_mm, dtheta_rad, sd_t, sd_r, half_length_mm, half_wid
         p[i, 1] = _clip(y, -half_width_mm, half_width_mm)
 
 
-@warm_once(predict)
+@jit
+def likelihood(p, at_x, at_y, bearing_rad, bearing_sd, with_distance, distance_mm, distance_sd, floor,
+               one_minus_floor, lik):
+    """Each particle's likelihood of a landmark at (``at_x``, ``at_y``) seen at ``bearing_rad``
+    (and, ``with_distance``, at ``distance_mm`` with sd ``distance_sd``) into ``lik``: the numpy
+    expressions of ``Localiser._observe`` element by element, ``one_minus_floor`` = 1 - ``floor``
+    as there computed once."""
+    for i in range(p.shape[0]):
+        dx = at_x - p[i, 0]
+        dy = at_y - p[i, 1]
+        a = (math.atan2(dy, dx) - p[i, 2]) - bearing_rad
+        eb = math.atan2(math.sin(a), math.cos(a)) / bearing_sd
+        z2 = eb * eb
+        if with_distance:
+            ed = (math.hypot(dx, dy) - distance_mm) / distance_sd
+            z2 = z2 + ed * ed
+        lik[i] = floor + one_minus_floor * math.exp(-0.5 * z2)
+
+
+@warm_once(predict, likelihood)
 def warm() -> dict:
     """Compile (or load) the kernel with the runtime's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
     predict(np.zeros((2, 3)), np.zeros((3, 2)), 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0)
+    likelihood(np.zeros((2, 3)), 1.0, 1.0, 0.0, 0.1, True, 1.0, 1.0, 0.05, 0.95, np.zeros(2))

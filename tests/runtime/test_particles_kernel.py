@@ -65,3 +65,28 @@ def test_integer_steps_take_the_float_signature():
 def test_warm_reports_its_first_call():
     r = particles_kernel.warm()
     assert set(r) == {"first_call_s", "cached"} and r["first_call_s"] >= 0.0
+
+
+def test_sightings_weigh_and_resample_every_particle_alike():
+    # beacon sightings with and without a distance, goal sightings, good and contradicting ones
+    # (gated, sensor resets), between odometry steps: particles and weights equal to the last bit
+    from runtime.localisation import BEACONS, GOALS  # noqa: PLC0415
+
+    rng = np.random.default_rng(17)
+    interp, comp = _pair(23)
+    names = sorted(BEACONS) + sorted(GOALS)
+    fused = 0
+    for i in range(300):
+        step = (float(rng.normal(0, 15)), float(rng.normal(0, 5)), float(rng.normal(0, 0.05)), 0.032)
+        interp.predict(*step)
+        comp.predict(*step)
+        name = names[int(rng.integers(0, len(names)))]
+        distance = None if (name in GOALS or i % 3 == 0) else float(rng.uniform(300.0, 4000.0))
+        bearing = float(rng.uniform(-math.pi, math.pi))
+        for lf in (interp, comp):
+            lf.observe(name, distance, bearing)
+        assert np.array_equal(interp.p, comp.p) and np.array_equal(interp.w, comp.w), (i, name)
+        assert (interp.sightings, interp.gated, interp.resets) == (comp.sightings, comp.gated, comp.resets)
+        fused = comp.sightings
+    assert fused > 100 and comp.resets > 0  # weighed, and reset from sightings
+    assert len(particles_kernel.likelihood.signatures) == 1  # one signature: no compile inside a buffer
