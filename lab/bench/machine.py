@@ -67,6 +67,7 @@ def compiled_kernels() -> dict:
     from ers7.contract import codec_kernel  # noqa: PLC0415
     from fieldsim import body_kernel, camera_pose_kernel, raster_kernel, servo_kernel  # noqa: PLC0415
     from runtime import ball_filter_kernel, odometry_kernel, particles_kernel  # noqa: PLC0415
+    from runtime.motion import gait_kernel  # noqa: PLC0415
     from vision import colour_kernel, pose_kernel, segment_kernel  # noqa: PLC0415
 
     return {"body_step": body_kernel.warm(), "servos": servo_kernel.warm(), "raster": raster_kernel.warm(),
@@ -74,4 +75,4 @@ def compiled_kernels() -> dict:
             "vision_pose": pose_kernel.warm(), "vision_segment": segment_kernel.warm(),
             "vision_colour": colour_kernel.warm(), "codec": codec_kernel.warm(),
             "particles": particles_kernel.warm(), "ball_filter": ball_filter_kernel.warm(),
-            "leg_ik": kinematics_kernel.warm_leg_ik()}
+            "leg_ik": kinematics_kernel.warm_leg_ik(), "gait": gait_kernel.warm()}

@@ -3,7 +3,7 @@
 Each :meth:`MotionEngine.step` advances the trot clock by the sim time elapsed since the last
 call, moves every smoothed quantity (stroke, lift, posture, head) a rate-limited step toward what
 the current requests ask for, builds the four foot targets on their loci, and solves the leg IK
-(:func:`ers7.kinematics.leg_ik_into`, compiled unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes,
+(:func:`ers7.kinematics.leg_ik_into`; both compiled unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes,
 lift, body heights, locus centres and the ground fraction all slew at bounded rates, the trot
 phase is integrated, and the head never exceeds Sony's joint speeds.  It reads no clock and no
 randomness: the same requests at the same sim times give the same targets, bit for bit.
@@ -78,19 +78,19 @@ def _rigid_fit(stroke, posture, stance_s: float) -> tuple[float, float, float]:
     return vx + w * my, vy - w * mx, w  # at the body centre, not the feet's centroid
 
 
-_IK_KERNEL = None
+_GAIT_KERNEL = None
+_LEG_PHASE = np.array(LEG_PHASE)  # the kernel's copy
 
 
-def _ik_kernel():
-    """(:mod:`ers7.kinematics_kernel`, its IK constants, 2 pi), imported and warmed on first use
-    (it imports numba)."""
-    global _IK_KERNEL
-    if _IK_KERNEL is None:
-        from ers7 import kinematics, kinematics_kernel  # noqa: PLC0415 -- numba only where the kernel runs
+def _gait_kernel():
+    """:mod:`runtime.motion.gait_kernel`, imported and warmed on first use (it imports numba)."""
+    global _GAIT_KERNEL
+    if _GAIT_KERNEL is None:
+        from runtime.motion import gait_kernel  # noqa: PLC0415 -- numba only where the kernel runs
 
-        kinematics_kernel.warm_leg_ik()
-        _IK_KERNEL = (kinematics_kernel, kinematics_kernel.ik_constants(), kinematics._TWO_PI)
-    return _IK_KERNEL
+        gait_kernel.warm()
+        _GAIT_KERNEL = gait_kernel
+    return _GAIT_KERNEL
 
 
 def _slew(cur: float, goal: float, max_step: float) -> float:
@@ -109,8 +109,9 @@ class MotionEngine:
     engine starts standing on the gait's stance posture with the head level.
     """
 
-    #: solve the legs' IK compiled (:func:`ers7.kinematics_kernel.leg_ik_into`, bit for bit
-    #: ``leg_ik_into``; class-wide, the tests set it per engine to compare the two)
+    #: build the foot targets and solve the legs' IK compiled (:mod:`runtime.motion.gait_kernel`,
+    #: bit for bit ``_build_targets`` and ``leg_ik_into``; class-wide, the tests set it per engine
+    #: to compare the two)
     compiled: bool = _compiled.ENABLED
 
     def __init__(self, gait: GaitParams) -> None:
@@ -139,10 +140,11 @@ class MotionEngine:
         self._foot_offset = [0.0, 0.0, 0.0]
         self._targets = [0.0] * 12
         self._angles = [0.0] * 15
-        self._ik = None
+        self._kernel = None
         if self.compiled:  # arrays for the kernel, compiled or loaded now rather than in a buffer
-            self._ik = _ik_kernel()
+            self._kernel = _gait_kernel()
             self._targets, self._angles = np.zeros(12), np.zeros(15)
+        self._posture_array = self._stroke_array = None  # the kernel's copies, renewed when they slew
         self._clamped = 0
         self._clamped_total = 0
         self._turn_per_mm: tuple[GaitParams | None, float] = (None, 0.0)  # (gait, yaw rate per mm of skew)
@@ -265,26 +267,36 @@ class MotionEngine:
         # Slew the smoothed quantities toward their goals.
         step = POSTURE_RATE_MM_S * dt
         post, pgoal = self._posture, self._posture_goal
+        slewed = False
         for i in range(12):
             if post[i] != pgoal[i]:
                 post[i] = _slew(post[i], pgoal[i], step)
+                slewed = True
         if post[12] != pgoal[12]:
             post[12] = _slew(post[12], pgoal[12], GROUND_FRACTION_RATE_PER_S * dt)
+            slewed = True
         step = STROKE_RATE_MM_S * dt
         stroke, sgoal = self._stroke, self._stroke_goal
         for i in range(8):
             if stroke[i] != sgoal[i]:
                 stroke[i] = _slew(stroke[i], sgoal[i], step)
+                slewed = True
         if self._lift != self._lift_goal:
             self._lift = _slew(self._lift, self._lift_goal, LIFT_RATE_PER_S * dt)
 
         self._phase = (self._phase + dt / g.locus_time_s) % 1.0
-        self._build_targets()
-        if self._ik is not None:
-            k, consts, two_pi = self._ik
-            self._clamped = k.leg_ik_into(self._targets, self._angles, consts, two_pi)
-        else:
+        k = self._kernel
+        if k is None:
+            self._build_targets()
             self._clamped = leg_ik_into(self._targets, self._angles)
+        else:
+            if slewed or self._posture_array is None:  # posture and stroke change only by the slews above
+                self._posture_array, self._stroke_array = np.array(post), np.array(stroke)
+            sin_p, cos_p, hc, inv_air = self._pitch()
+            fo = self._foot_offset
+            self._clamped = k.targets_and_ik(self._posture_array, self._stroke_array, self._lift, self._phase,
+                                             _LEG_PHASE, sin_p, cos_p, hc, inv_air, self._kick_leg, fo[0], fo[1],
+                                             fo[2], self._targets, self._angles, k.IK, k.TWO_PI)
         self._clamped_total += self._clamped
 
         head, goal, rate = self._head, self._head_goal, self._head_rate
@@ -298,14 +310,11 @@ class MotionEngine:
     def _build_targets(self) -> None:
         """Foot targets in the body frame from the smoothed posture, strokes and trot phase."""
         p = self._posture
-        hf, hr, gf = p[0], p[1], p[12]
-        sin_p = (hr - hf) / (2.0 * spec.HIP_X_MM)
-        cos_p = math.sqrt(1.0 - sin_p * sin_p)
-        hc = 0.5 * (hf + hr)
+        gf = p[12]
+        sin_p, cos_p, hc, inv_air = self._pitch()
         lift_scale = self._lift
         stroke = self._stroke
         out = self._targets
-        inv_air = 1.0 / (1.0 - gf)
         for i in range(4):
             cx, cy = p[2 + 2 * i], p[3 + 2 * i]
             sx, sy = stroke[2 * i], stroke[2 * i + 1]
@@ -331,6 +340,14 @@ class MotionEngine:
             out[j] = X * cos_p - dz * sin_p
             out[j + 1] = Y
             out[j + 2] = X * sin_p + dz * cos_p
+
+    def _pitch(self) -> tuple[float, float, float, float]:
+        """(sin, cos) of the body's pitch from the smoothed hip heights, their mean (mm) and
+        1 / (1 - ground fraction): what the foot targets share."""
+        p = self._posture
+        hf, hr = p[0], p[1]
+        sin_p = (hr - hf) / (2.0 * spec.HIP_X_MM)
+        return sin_p, math.sqrt(1.0 - sin_p * sin_p), 0.5 * (hf + hr), 1.0 / (1.0 - p[12])
 
     # --- internals ------------------------------------------------------------------------
 
