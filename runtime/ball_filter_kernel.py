@@ -19,8 +19,17 @@ from ers7.compiled import jit, warm_once
 
 
 @jit
-def _predict(x, P, Q, dt):
-    """x <- F x, P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3) (``BallFilter.predict``)."""
+def _predict(x, P, Q, dt, q):
+    """x <- F x, P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3) (``BallFilter.predict``);
+    ``Q`` (16,) is scratch, filled here with ``BallFilter._process_noise``'s values for ``dt``
+    and ``q`` = the acceleration noise squared (its zeros are added too, as there)."""
+    h = dt * dt / 2
+    hh, hd, dd = q * (h * h), q * (h * dt), q * (dt * dt)
+    for i in range(16):
+        Q[i] = 0.0
+    Q[0] = Q[5] = hh
+    Q[2] = Q[7] = Q[8] = Q[13] = hd
+    Q[10] = Q[15] = dd
     x[0] = x[0] + dt * x[2]
     x[1] = x[1] + dt * x[3]
     a = np.empty(16)
@@ -37,12 +46,13 @@ def _predict(x, P, Q, dt):
 
 
 @jit
-def move(x, P, Q, dt, c, s, dx_mm, dy_mm, q):
-    """``BallFilter.move`` after its checks: a predict over ``dt`` s first when ``dt`` > 0, then
-    the state carried into the frame moved by (dx, dy) mm and turned by the angle whose cosine
-    and sine are ``c``, ``s``; ``q`` the odometry noise added to the position variances."""
+def move(x, P, Q, dt, q_accel, c, s, dx_mm, dy_mm, q):
+    """``BallFilter.move`` after its checks: a predict over ``dt`` s first when ``dt`` > 0 (with
+    ``q_accel``, see :func:`_predict`), then the state carried into the frame moved by (dx, dy) mm
+    and turned by the angle whose cosine and sine are ``c``, ``s``; ``q`` the odometry noise added
+    to the position variances."""
     if dt > 0.0:
-        _predict(x, P, Q, dt)
+        _predict(x, P, Q, dt, q_accel)
     px, py = x[0] - dx_mm, x[1] - dy_mm
     vx, vy = x[2], x[3]
     x[0] = c * px + s * py
@@ -66,9 +76,9 @@ def move(x, P, Q, dt, c, s, dx_mm, dy_mm, q):
 
 
 @jit
-def predict(x, P, Q, dt):
-    """``BallFilter.predict`` over ``dt`` > 0 s with process noise ``Q`` (16,)."""
-    _predict(x, P, Q, dt)
+def predict(x, P, Q, dt, q_accel):
+    """``BallFilter.predict`` over ``dt`` > 0 s (``Q`` scratch, see :func:`_predict`)."""
+    _predict(x, P, Q, dt, q_accel)
 
 
 @jit
@@ -101,6 +111,6 @@ def warm() -> dict:
     """Compile (or load) the kernels with the filter's argument types, once a process; returns
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
     x, P, Q = np.zeros(4), np.eye(4).ravel(), np.zeros(16)
-    move(x, P, Q, 0.008, 1.0, 0.0, 1.0, 0.0, 0.0)
-    predict(x, P, Q, 0.008)
+    move(x, P, Q, 0.008, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+    predict(x, P, Q, 0.008, 1.0)
     update(x, P, 1.0, 1.0, 1.0)

@@ -92,11 +92,12 @@ class BallFilter:
             self._k = _ball_filter_kernel()
             self._k.warm()  # compiled or loaded now, not inside a buffer
             self._x, self._P = np.array(self._x), np.array(self._P)
+            self._q_scratch = np.zeros(16)  # the kernels' process noise, filled each predict
         self.t_s: float | None = None
         self.last_seen_s: float | None = None
         self.updates = 0
         self._predict_key = None  # (dt, q) of the cached process noise
-        self._Q: list[float] | np.ndarray = []
+        self._Q: list[float] = []
 
     @property
     def x(self) -> np.ndarray:
@@ -118,11 +119,11 @@ class BallFilter:
             raise ValueError(f"ball filter time went backward: {self.t_s!r} -> {t_s!r} s")
         if dt <= 0:
             return
-        Q = self._process_noise(dt)
-        if self._k is not None:
-            self._k.predict(self._x, self._P, Q, dt)
+        if self._k is not None:  # Q built in the kernel: dt moves in its last bits sample to sample
+            self._k.predict(self._x, self._P, self._q_scratch, dt, self.params.accel_noise_mm_s2 ** 2)
             self.t_s = t_s
             return
+        Q = self._process_noise(dt)
         x, y, vx, vy = self._x
         self._x = [x + dt * vx, y + dt * vy, vx, vy]
         # P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3): A = F P, then A F^T
@@ -139,7 +140,7 @@ class BallFilter:
         self.t_s = t_s
 
     def _process_noise(self, dt: float):
-        """Q over ``dt`` s, row-major (a list, or an array for the kernels): built once a dt."""
+        """Q over ``dt`` s, row-major: built once a dt (the interpreted path's; the kernels build it)."""
         q = self.params.accel_noise_mm_s2 ** 2
         if self._predict_key != (dt, q):  # dt is one tick nearly always: build Q once
             # Q = q G G^T with G = [[h, 0], [0, h], [dt, 0], [0, dt]], h = dt^2 / 2
@@ -149,8 +150,6 @@ class BallFilter:
                        0.0, hh, 0.0, hd,
                        hd, 0.0, dd, 0.0,
                        0.0, hd, 0.0, dd]
-            if self._k is not None:
-                self._Q = np.array(self._Q)
             self._predict_key = (dt, q)
         return self._Q
 
@@ -165,12 +164,11 @@ class BallFilter:
             return
         if self._k is not None:
             dt = t_s - self.t_s  # predict's: a step older than the estimate predicts nothing
-            Q = self._process_noise(dt) if dt > 0 else _NO_NOISE
             if dt > 0:
                 self.t_s = t_s
             q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
-            self._k.move(self._x, self._P, Q, dt if dt > 0 else 0.0, math.cos(dtheta_rad), math.sin(dtheta_rad),
-                         dx_mm, dy_mm, q)
+            self._k.move(self._x, self._P, self._q_scratch, dt if dt > 0 else 0.0, self.params.accel_noise_mm_s2 ** 2,
+                         math.cos(dtheta_rad), math.sin(dtheta_rad), dx_mm, dy_mm, q)
             return
         if t_s >= self.t_s:
             self.predict(t_s)
@@ -242,9 +240,6 @@ class BallFilter:
                  and self.t_s - self.last_seen_s <= self.params.lost_after_s)
         x, y, vx, vy = self._x.tolist() if self._k is not None else self._x
         return BallState(x, y, vx, vy, self.last_seen_s, valid)
-
-
-_NO_NOISE = np.zeros(16)  # the kernels' Q when no predict runs (read, never written)
 
 
 def _ball_filter_kernel():
