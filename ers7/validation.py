@@ -90,6 +90,9 @@ def _bounds_text(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
 def check_number(owner: str | Where, name: str, value, *, lo: float = -math.inf, hi: float = math.inf,
                  lo_open: bool = False, hi_open: bool = False) -> float:
     """``value`` as a float if it is a finite real number within the bounds; raises ``ConfigError``."""
+    if type(value) is float and math.isfinite(value) and (value > lo if lo_open else value >= lo) and (
+            value < hi if hi_open else value <= hi):
+        return value  # the common case, decided without the general path's conversions (motion requests, each buffer)
     ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
     if ok:
         v = float(value)

@@ -13,9 +13,12 @@ from dataclasses import dataclass
 
 from ers7 import spec
 from ers7.errors import ConfigError
-from ers7.validation import check_fields
+from ers7.validation import check_fields, check_number
 
 _TILT1, _PAN, _TILT2 = (spec.joint_index(n) for n in spec.HEAD_JOINTS)
+#: (field, lowest, highest angle) of HeadPosture's joints: the ers7.spec limits
+_HEAD_LIMITS_RAD = tuple((name, spec.JOINT_MIN_RAD[j], spec.JOINT_MAX_RAD[j])
+                         for name, j in (("tilt1_rad", _TILT1), ("pan_rad", _PAN), ("tilt2_rad", _TILT2)))
 
 
 @dataclass(frozen=True)
@@ -69,9 +72,10 @@ class HeadPosture:
     speed_fraction: float = 1.0
 
     def __post_init__(self) -> None:
-        for name, j in (("tilt1_rad", _TILT1), ("pan_rad", _PAN), ("tilt2_rad", _TILT2)):
-            check_fields(self, (name,), lo=spec.JOINT_MIN_RAD[j], hi=spec.JOINT_MAX_RAD[j])
-        check_fields(self, ("speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
+        owner = type(self).__name__  # check_fields' checks, one by one (a request or more every buffer)
+        for name, lo, hi in _HEAD_LIMITS_RAD:
+            check_number(owner, name, getattr(self, name), lo=lo, hi=hi)
+        check_number(owner, "speed_fraction", self.speed_fraction, lo=0.0, hi=1.0, lo_open=True)
 
 
 @dataclass(frozen=True)
