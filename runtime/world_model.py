@@ -120,7 +120,7 @@ class BallFilter:
         if dt <= 0:
             return
         if self._k is not None:  # Q built in the kernel: dt moves in its last bits sample to sample
-            self._k.predict(self._x, self._P, self._q_scratch, dt, self.params.accel_noise_mm_s2 ** 2)
+            self._k.predict(self._x, self._P, self._q_scratch, float(dt), float(self.params.accel_noise_mm_s2 ** 2))
             self.t_s = t_s
             return
         Q = self._process_noise(dt)
@@ -167,8 +167,10 @@ class BallFilter:
             if dt > 0:
                 self.t_s = t_s
             q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
-            self._k.move(self._x, self._P, self._q_scratch, dt if dt > 0 else 0.0, self.params.accel_noise_mm_s2 ** 2,
-                         math.cos(dtheta_rad), math.sin(dtheta_rad), dx_mm, dy_mm, q)
+            # plain floats: an int would compile the kernels anew, inside a buffer
+            self._k.move(self._x, self._P, self._q_scratch, float(dt) if dt > 0 else 0.0,
+                         float(self.params.accel_noise_mm_s2 ** 2), math.cos(dtheta_rad), math.sin(dtheta_rad),
+                         float(dx_mm), float(dy_mm), float(q))
             return
         if t_s >= self.t_s:
             self.predict(t_s)

@@ -66,3 +66,6 @@ def test_the_engine_gives_the_same_targets_compiled_and_interpreted(requests):
         kicked += engines[1]._kick_leg >= 0
         assert engines[0].status == engines[1].status and engines[0].odometry == engines[1].odometry
     assert kicked > 0 or len(requests) == 1  # the kick's branch ran where kicks were asked for
+    from runtime.motion import gait_kernel  # noqa: PLC0415
+
+    assert len(gait_kernel.targets_and_ik.signatures) == 1  # no second compile inside a buffer

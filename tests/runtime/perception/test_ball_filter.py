@@ -87,7 +87,8 @@ def test_the_written_out_algebra_is_the_matrix_filter(op):
         A = rng.normal(size=(4, 4))
         P0, x0 = A @ A.T * 10.0 ** rng.integers(0, 5), rng.uniform(-1000, 1000, 4)
         f = BallFilter()
-        f._x, f._P, f.t_s, f.last_seen_s = x0.tolist(), P0.ravel().tolist(), 0.0, 0.0
+        state = np.array if f.compiled else list  # the compiled filter keeps its state in arrays
+        f._x, f._P, f.t_s, f.last_seen_s = state(x0.tolist()), state(P0.ravel().tolist()), 0.0, 0.0
         if op == "predict":
             args = (float(rng.uniform(0.001, 0.1)),)
             f.predict(args[0])
@@ -165,3 +166,17 @@ def test_the_compiled_filter_is_the_interpreted_filter_bit_for_bit():
                 a.predict(t)
                 b.predict(t)
             assert _bits(a) == _bits(b), (trial, k, op)
+
+
+@pytest.mark.skipif(not BallFilter.compiled, reason="the compiled kernels are off (ERS7_COMPILED=0)")
+def test_integer_times_and_steps_take_the_float_signatures():
+    from runtime import ball_filter_kernel  # noqa: PLC0415
+
+    a, b = _filter(False), _filter(True)
+    for f in (a, b):
+        f.update(0, 800, 10)
+        f.move(1, 2, 0, 0)
+        f.predict(2)
+    assert _bits(a) == _bits(b)
+    for k in (ball_filter_kernel.move, ball_filter_kernel.predict, ball_filter_kernel.update):
+        assert len(k.signatures) == 1, k.signatures  # no second compile inside a buffer
