@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ers7 import kinematics, spec
-from ers7.compiled import jit, warm_once
+from ers7.compiled import jit
 
 #: :func:`constants`' layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24
 #: floats, then the upper leg (mm) at ``UPPER`` and 2.0 (the exponent of ``x ** 2``, unknown to
@@ -254,11 +254,3 @@ def leg_ik_into(targets, out, ik, two_pi):
         out[3 * leg + 2] = knee
         n += clamped
     return n
-
-
-@warm_once(leg_ik_into)
-def warm_leg_ik() -> dict:
-    """Compile (or load) :func:`leg_ik_into` with the gait engine's argument types, once a
-    process; returns ``{"first_call_s", "cached"}`` of that first call."""
-    targets = np.array([100.0, 80.0, -90.0, 100.0, -80.0, -90.0, -100.0, 80.0, -90.0, -100.0, -80.0, -90.0])
-    leg_ik_into(targets, np.zeros(15), ik_constants(), kinematics._TWO_PI)

@@ -63,7 +63,6 @@ def compiled_kernels() -> dict:
 
     if not compiled.ENABLED:
         return {"compiled": False}  # ERS7_COMPILED=0: the interpreted models
-    from ers7 import kinematics_kernel  # noqa: PLC0415
     from ers7.contract import codec_kernel  # noqa: PLC0415
     from fieldsim import body_kernel, camera_pose_kernel, raster_kernel, servo_kernel  # noqa: PLC0415
     from runtime import ball_filter_kernel, odometry_kernel, particles_kernel  # noqa: PLC0415
@@ -75,4 +74,4 @@ def compiled_kernels() -> dict:
             "vision_pose": pose_kernel.warm(), "vision_segment": segment_kernel.warm(),
             "vision_colour": colour_kernel.warm(), "codec": codec_kernel.warm(),
             "particles": particles_kernel.warm(), "ball_filter": ball_filter_kernel.warm(),
-            "leg_ik": kinematics_kernel.warm_leg_ik(), "gait": gait_kernel.warm()}
+            "gait": gait_kernel.warm()}

@@ -43,7 +43,7 @@ def test_bench_bus_repeat_reports_the_best_run_each_run_and_the_median():
     k = once["kernels"]
     assert k == {"compiled": False} or (set(k) == {"body_step", "servos", "raster", "camera_pose", "odometry",
                                                    "vision_pose", "vision_segment", "vision_colour",
-                                                   "codec", "particles", "ball_filter", "leg_ik", "gait"}
+                                                   "codec", "particles", "ball_filter", "gait"}
                                         and all(isinstance(v["cached"], bool) for v in k.values()))
 
 
