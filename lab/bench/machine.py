@@ -33,23 +33,36 @@ def python_loop_ns(iterations: int = _LOOP_ITERATIONS, repeats: int = 3) -> floa
     return round(best / iterations * 1e9, 1)
 
 
-def machine() -> dict:
-    """CPU model, cores, Python, architecture, the 1-minute load average when it was called and
-    :func:`python_loop_ns` (~0.3 s to measure)."""
-    cpu = platform.processor() or ""
+def _cpuinfo() -> dict[str, str]:
+    """The first processor's ``key: value`` lines of /proc/cpuinfo ({} where there is none)."""
+    fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
+                if not line.strip():
+                    break  # the first processor's block ends at its blank line
+                key, _, value = line.partition(":")
+                fields[key.strip()] = value.strip()
     except OSError:
         pass
+    return fields
+
+
+def machine() -> dict:
+    """CPU model, cores, Python, architecture, the 1-minute load average when it was called and
+    :func:`python_loop_ns` (~0.3 s to measure).
+
+    ``cpu_generation`` is the CPU's family/model/stepping: hosts named only "AMD EPYC" have been
+    two generations apart (family 26 is Zen 5), and a figure moves with the generation.
+    """
+    info = _cpuinfo()
+    cpu = info.get("model name") or platform.processor() or ""
+    generation = "/".join(info[k] for k in ("cpu family", "model", "stepping") if k in info) or None
     try:
         load = round(os.getloadavg()[0], 2)
     except OSError:  # not every platform has one
         load = None
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu, "cpu_generation": generation, "cores": os.cpu_count(), "python": platform.python_version(),
             "machine": platform.machine(), "load_average_1min": load,
             "python_loop_ns": python_loop_ns()}
 

@@ -15,6 +15,21 @@ def test_machine_records_the_load_and_a_python_loop_time():
     assert 1.0 < m["python_loop_ns"] < 10_000.0
 
 
+def test_machine_records_the_cpu_generation_from_cpuinfo(tmp_path, monkeypatch):
+    # two hosts both named "AMD EPYC" can be generations apart: family/model/stepping tell them
+    # apart, read from the first processor's block only
+    import builtins
+
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\ncpu family\t: 26\nmodel\t\t: 2\nmodel name\t: AMD EPYC\n"
+                       "stepping\t: 1\n\nprocessor\t: 1\ncpu family\t: 99\n")
+    real_open = builtins.open
+    monkeypatch.setattr(builtins, "open",
+                        lambda f, *a, **k: real_open(cpuinfo if f == "/proc/cpuinfo" else f, *a, **k))
+    m = machine()
+    assert m["cpu"] == "AMD EPYC" and m["cpu_generation"] == "26/2/1"
+
+
 def test_the_loop_time_grows_with_what_it_times():
     # the per-iteration figure is the same whatever the iteration count, so a reading is not an
     # artefact of the loop's start-up: 10x the iterations gives the same ns within 3x
