@@ -201,7 +201,8 @@ class ServoBank:
         p = self.params
         if dt_s != self._alpha_dt_s or p.lag_s != self._alpha_lag_s:  # the physics dt never changes: exp once
             self._alpha_dt_s, self._alpha_lag_s = dt_s, p.lag_s
-            self._alpha = 1.0 - np.exp(-dt_s / p.lag_s)
+            # the C library's exp: numpy's differs from it in the last bit on AVX-512 CPUs
+            self._alpha = 1.0 - math.exp(-dt_s / p.lag_s)
         alpha = self._alpha
         goal = self.setpoint_rad
         if p.tracking_noise_rad > 0:

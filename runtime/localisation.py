@@ -138,8 +138,29 @@ class LocalisationParams:
         check_fields(self, ("roughen_mm", "roughen_rad"), lo=0.0)
 
 
+def _atan2(y, x) -> np.ndarray:
+    """``np.arctan2(y, x)`` computed by the C library's ``atan2``, element by element.
+
+    numpy's own float64 ``arctan2`` and ``exp`` are vectorised on CPUs with AVX-512 (numpy's
+    ``X86_V4`` loops) and differ from the C library in the last bit (measured on a Zen 5 host:
+    7.8 % of random ``atan2`` values, 4.7 % of ``exp``), so a run's particles depended on the CPU
+    it ran on, and the compiled kernels (``runtime.particles_kernel``, which call the C library)
+    disagreed with the interpreted path there. numpy's ``sin``, ``cos`` and ``hypot`` are the C
+    library's on every CPU measured (``tests/runtime/test_libm_agreement.py``)."""
+    y, x = np.broadcast_arrays(np.asarray(y, dtype=np.float64), np.asarray(x, dtype=np.float64))
+    out = np.fromiter(map(math.atan2, y.ravel().tolist(), x.ravel().tolist()), np.float64, y.size)
+    return out.reshape(y.shape)
+
+
+def _exp(a) -> np.ndarray:
+    """``np.exp(a)`` computed by the C library's ``exp``, element by element (see :func:`_atan2`).
+    The callers' arguments are at most 0, so ``math.exp`` never overflows."""
+    a = np.asarray(a, dtype=np.float64)
+    return np.fromiter(map(math.exp, a.ravel().tolist()), np.float64, a.size).reshape(a.shape)
+
+
 def _wrap(a):
-    return np.arctan2(np.sin(a), np.cos(a))
+    return _atan2(np.sin(a), np.cos(a))
 
 
 def ground_feet(leg_angles_rad, feet_mm=None) -> list[tuple[float, float]]:
@@ -424,12 +445,12 @@ class Localiser:
                                            float(q.outlier_floor), 1.0 - q.outlier_floor, lik)
         else:
             dx, dy = at[0] - self.p[:, 0], at[1] - self.p[:, 1]
-            eb = _wrap(np.arctan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
+            eb = _wrap(_atan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
             z2 = eb * eb
             if distance_mm is not None:
                 ed = (np.hypot(dx, dy) - distance_mm) / sd
                 z2 = z2 + ed * ed
-            lik = q.outlier_floor + (1.0 - q.outlier_floor) * np.exp(-0.5 * z2)
+            lik = q.outlier_floor + (1.0 - q.outlier_floor) * _exp(-0.5 * z2)
         mean_lik = float(np.dot(self.w, lik))
         w = self.w * lik
         self.w = w / w.sum()
@@ -497,7 +518,7 @@ class Localiser:
             if len(out) < k:  # the sighting fits (almost) nowhere on the field: anywhere, then
                 return self._uniform(k)
             out = np.column_stack([out[:k], np.zeros(k)])
-        h = np.arctan2(at[1] - out[:, 1], at[0] - out[:, 0]) - bearing_rad
+        h = _atan2(at[1] - out[:, 1], at[0] - out[:, 0]) - bearing_rad
         out[:, 2] = _wrap(h + self.rng.normal(0.0, bearing_sd, k))
         return out
 

@@ -6,9 +6,11 @@ The runtime predicts once a command buffer and weighs each new sighting, 300 par
 interpreted, each is ~12 numpy calls on 300-element columns, much of its cost their per-call
 overhead. Here each is one loop, bit for bit the numpy expressions, element by element: each
 product and sum the same IEEE operation in the same order (no fused multiply-adds: no
-fastmath), ``cos``, ``sin``, ``atan2``, ``hypot`` and ``exp`` the C library's (numpy's float64
-ones on this kind of machine are the C library's too; on a CPU where numpy vectorises them the
-interpreted path is the one whose last bits move), ``clip`` numpy's rule that a NaN passes. The normals stay
+fastmath), ``cos``, ``sin``, ``atan2``, ``hypot`` and ``exp`` the C library's, as the interpreted
+path's are (numpy's ``sin``, ``cos`` and ``hypot`` are the C library's; its ``arctan2`` and ``exp``
+are vectorised on AVX-512 CPUs and differ in the last bit, so the interpreted path calls the C
+library's for those two: ``runtime.localisation._atan2``, ``_exp``), ``clip`` numpy's rule that
+a NaN passes. The normals stay
 numpy's draws (``Generator.normal``), passed in. ``tests/runtime/test_particles_kernel.py``
 holds the two equal. Compiled once a machine and cached beside this file.
 """

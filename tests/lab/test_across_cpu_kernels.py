@@ -1,11 +1,14 @@
-"""A run's report does not depend on which BLAS kernel numpy's products use.
+"""A run's report does not depend on which CPU-specific kernels numpy picks.
 
 numpy hands its matrix products to OpenBLAS, which picks a kernel for the CPU at run time; the
 kernels disagree in the last bits (docs/vision.md, "Across machines").  The ball filter and the
 field's camera pose do not use them; the renderer's rays, the runtime's camera pose and the
-localiser still do.  This runs three acquisition trials with the CPU's own kernel and with
-OpenBLAS's generic one (``OPENBLAS_CORETYPE=Prescott``) and requires the same report: a
-failure means a report now depends on the CPU it ran on.
+localiser still do.  numpy also vectorises float64 ``arctan2`` and ``exp`` with AVX-512 where
+the CPU has it, and those loops differ from the C library in the last bit; the simulation calls
+the C library's instead.  These run three acquisition trials with the CPU's own kernels and with
+OpenBLAS's generic one (``OPENBLAS_CORETYPE=Prescott``), or with numpy's AVX-512 loops off
+(``NPY_DISABLE_CPU_FEATURES``), and require the same report: a failure means a report now
+depends on the CPU it ran on.
 """
 
 from __future__ import annotations
@@ -52,10 +55,15 @@ print(json.dumps(strip(r), sort_keys=True))
 """
 
 
-def _python(code: str, coretype: str | None) -> str:
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+_AVX512 = ("X86_V4", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL", "AVX512_ICL", "AVX512_SPR")
+
+
+def _python(code: str, coretype: str | None, numpy_avx512: bool = True) -> str:
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
     if coretype:
         env["OPENBLAS_CORETYPE"] = coretype
+    if not numpy_avx512:
+        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(_AVX512)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -68,3 +76,13 @@ def test_three_trials_report_the_same_with_the_generic_blas_kernel():
     native, generic = _python(_RUN, None), _python(_RUN, "Prescott")
     assert json.loads(native)["trials"] == 3
     assert native == generic
+
+
+def test_three_trials_report_the_same_with_numpys_avx512_loops_off():
+    from numpy._core._multiarray_umath import __cpu_features__  # noqa: PLC0415
+
+    if not any(__cpu_features__.get(f) for f in _AVX512):
+        pytest.skip("this CPU has no AVX-512: numpy runs no AVX-512 loops to switch off")
+    native, off = _python(_RUN, None), _python(_RUN, None, numpy_avx512=False)
+    assert json.loads(native)["trials"] == 3
+    assert native == off

@@ -1,0 +1,106 @@
+"""The localiser's transcendental functions are the C library's on every CPU.
+
+numpy vectorises float64 ``arctan2`` and ``exp`` on CPUs with AVX-512 (its ``X86_V4`` loops),
+and there they differ from the C library in the last bit; the compiled kernels call the C
+library. So the interpreted localiser computes those two with the C library itself
+(``runtime.localisation._atan2``, ``_exp``), and keeps numpy's ``sin``, ``cos`` and ``hypot``,
+which these tests hold to be the C library's. The last test runs the localiser with numpy's
+AVX-512 loops switched off (``NPY_DISABLE_CPU_FEATURES``) and on, and requires the same bits.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from runtime.localisation import _atan2, _exp
+from tests.conftest import ROOT
+
+
+def _c_hypot():
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    libm.hypot.restype, libm.hypot.argtypes = ctypes.c_double, (ctypes.c_double, ctypes.c_double)
+    return libm.hypot
+
+
+def test_atan2_and_exp_are_the_c_librarys_element_by_element():
+    rng = np.random.default_rng(5)
+    y, x = rng.normal(0.0, 3000.0, (40, 50)), rng.normal(0.0, 3000.0, (40, 50))
+    got = _atan2(y, x)
+    assert got.shape == (40, 50) and got.dtype == np.float64
+    assert [v for v in got.ravel().tolist()] == [math.atan2(a, b) for a, b in zip(y.ravel().tolist(),
+                                                                                   x.ravel().tolist())]
+    z = -rng.exponential(20.0, 3000)
+    assert _exp(z).tolist() == [math.exp(v) for v in z.tolist()]
+    # broadcasting as numpy's, and the edge values as C99 gives them
+    assert _atan2(1.0, np.array([1.0, -1.0])).tolist() == [math.atan2(1.0, 1.0), math.atan2(1.0, -1.0)]
+    edges = np.array([0.0, -0.0, math.inf, -math.inf])
+    for a in edges.tolist():
+        for b in edges.tolist():
+            assert math.copysign(1.0, float(_atan2(a, b))) == math.copysign(1.0, math.atan2(a, b))
+            assert float(_atan2(a, b)) == math.atan2(a, b)
+    assert math.isnan(float(_atan2(math.nan, 1.0))) and math.isnan(float(_exp(math.nan)))
+    assert _exp(np.array([-1e4, 0.0])).tolist() == [0.0, 1.0]
+
+
+def test_numpys_sin_cos_and_hypot_are_the_c_librarys_here():
+    # what the localiser still takes from numpy: if a numpy or a CPU vectorises these, this fails
+    # and they must move to the C library like atan2 and exp
+    rng = np.random.default_rng(9)
+    a = np.concatenate([rng.uniform(-4.0, 4.0, 100_000), rng.uniform(-1e4, 1e4, 20_000)])
+    assert np.sin(a).tolist() == [math.sin(v) for v in a.tolist()]
+    assert np.cos(a).tolist() == [math.cos(v) for v in a.tolist()]
+    hypot = _c_hypot()
+    x, y = rng.normal(0.0, 3000.0, 30_000), rng.normal(0.0, 3000.0, 30_000)
+    assert np.hypot(x, y).tolist() == [hypot(u, v) for u, v in zip(x.tolist(), y.tolist())]
+
+
+_LOCALISER = """
+import hashlib, math, numpy as np
+from ers7 import compiled as _compiled
+from runtime.localisation import BEACONS, GOALS, Localiser
+for compiled in (False, True) if _compiled.ENABLED else (False,):
+    rng = np.random.default_rng(4)
+    lf = Localiser(np.random.default_rng(21))
+    lf.compiled = compiled
+    names = sorted(BEACONS) + sorted(GOALS)
+    for i in range(200):
+        lf.predict(float(rng.normal(0, 15)), float(rng.normal(0, 5)), float(rng.normal(0, 0.05)), 0.032)
+        name = names[int(rng.integers(0, len(names)))]
+        d = None if (name in GOALS or i % 3 == 0) else float(rng.uniform(300.0, 4000.0))
+        lf.observe(name, d, float(rng.uniform(-math.pi, math.pi)))
+    print(lf.resets, hashlib.sha256(lf.p.tobytes() + lf.w.tobytes()).hexdigest())
+"""
+
+_AVX512 = ("X86_V4", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL", "AVX512_ICL", "AVX512_SPR")
+
+
+def _run(code: str, disable: bool) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    if disable:
+        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(_AVX512)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return r.stdout.strip()
+
+
+def test_the_localiser_is_the_same_with_numpys_avx512_loops_off():
+    from numpy._core._multiarray_umath import __cpu_features__  # noqa: PLC0415
+
+    if not any(__cpu_features__.get(f) for f in _AVX512):
+        pytest.skip("this CPU has no AVX-512: numpy runs no AVX-512 loops to switch off")
+    native, off = _run(_LOCALISER, False).splitlines(), _run(_LOCALISER, True).splitlines()
+    # random sightings mostly contradict the belief: the sensor resets redraw particles (their
+    # headings through atan2), and every likelihood goes through atan2 and exp
+    assert all(int(line.split()[0]) > 1000 for line in native)
+    # the interpreted path (and the compiled one, when on) the same bits with the loops on and off,
+    # and the two paths the same as each other
+    assert native == off and len(set(native)) == 1
