@@ -14,14 +14,11 @@ depends on the CPU it ran on.
 from __future__ import annotations
 
 import json
-import os
 import platform
-import subprocess
-import sys
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.cpu_kernels import run_python, skip_without_numpy_avx512
 
 pytestmark = pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"),
                                 reason="OPENBLAS_CORETYPE names x86-64 kernels")
@@ -55,34 +52,16 @@ print(json.dumps(strip(r), sort_keys=True))
 """
 
 
-_AVX512 = ("X86_V4", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL", "AVX512_ICL", "AVX512_SPR")
-
-
-def _python(code: str, coretype: str | None, numpy_avx512: bool = True) -> str:
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
-    if coretype:
-        env["OPENBLAS_CORETYPE"] = coretype
-    if not numpy_avx512:
-        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(_AVX512)
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return r.stdout.strip()
-
-
 def test_three_trials_report_the_same_with_the_generic_blas_kernel():
-    if _python(_PRODUCTS, None) == _python(_PRODUCTS, "Prescott"):
+    if run_python(_PRODUCTS) == run_python(_PRODUCTS, "Prescott"):
         pytest.skip("this CPU's OpenBLAS kernel gives the generic kernel's bits: nothing to compare")
-    native, generic = _python(_RUN, None), _python(_RUN, "Prescott")
+    native, generic = run_python(_RUN), run_python(_RUN, "Prescott")
     assert json.loads(native)["trials"] == 3
     assert native == generic
 
 
 def test_three_trials_report_the_same_with_numpys_avx512_loops_off():
-    from numpy._core._multiarray_umath import __cpu_features__  # noqa: PLC0415
-
-    if not any(__cpu_features__.get(f) for f in _AVX512):
-        pytest.skip("this CPU has no AVX-512: numpy runs no AVX-512 loops to switch off")
-    native, off = _python(_RUN, None), _python(_RUN, None, numpy_avx512=False)
+    skip_without_numpy_avx512()
+    native, off = run_python(_RUN), run_python(_RUN, numpy_avx512=False)
     assert json.loads(native)["trials"] == 3
     assert native == off

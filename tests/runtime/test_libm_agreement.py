@@ -13,15 +13,11 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
-import pytest
 
 from runtime.localisation import _atan2, _exp
-from tests.conftest import ROOT
+from tests.cpu_kernels import run_python, skip_without_numpy_avx512
 
 
 def _c_hypot():
@@ -35,7 +31,7 @@ def test_atan2_and_exp_are_the_c_librarys_element_by_element():
     y, x = rng.normal(0.0, 3000.0, (40, 50)), rng.normal(0.0, 3000.0, (40, 50))
     got = _atan2(y, x)
     assert got.shape == (40, 50) and got.dtype == np.float64
-    assert [v for v in got.ravel().tolist()] == [math.atan2(a, b) for a, b in zip(y.ravel().tolist(),
+    assert got.ravel().tolist() == [math.atan2(a, b) for a, b in zip(y.ravel().tolist(),
                                                                                    x.ravel().tolist())]
     z = -rng.exponential(20.0, 3000)
     assert _exp(z).tolist() == [math.exp(v) for v in z.tolist()]
@@ -79,25 +75,10 @@ for compiled in (False, True) if _compiled.ENABLED else (False,):
     print(lf.resets, hashlib.sha256(lf.p.tobytes() + lf.w.tobytes()).hexdigest())
 """
 
-_AVX512 = ("X86_V4", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL", "AVX512_ICL", "AVX512_SPR")
-
-
-def _run(code: str, disable: bool) -> str:
-    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
-    if disable:
-        env["NPY_DISABLE_CPU_FEATURES"] = " ".join(_AVX512)
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return r.stdout.strip()
-
-
 def test_the_localiser_is_the_same_with_numpys_avx512_loops_off():
-    from numpy._core._multiarray_umath import __cpu_features__  # noqa: PLC0415
-
-    if not any(__cpu_features__.get(f) for f in _AVX512):
-        pytest.skip("this CPU has no AVX-512: numpy runs no AVX-512 loops to switch off")
-    native, off = _run(_LOCALISER, False).splitlines(), _run(_LOCALISER, True).splitlines()
+    skip_without_numpy_avx512()
+    native = run_python(_LOCALISER).splitlines()
+    off = run_python(_LOCALISER, numpy_avx512=False).splitlines()
     # random sightings mostly contradict the belief: the sensor resets redraw particles (their
     # headings through atan2), and every likelihood goes through atan2 and exp
     assert all(int(line.split()[0]) > 1000 for line in native)
