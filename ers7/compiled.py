@@ -28,6 +28,8 @@ def jit(fn=None, *, ieee_division: bool = False):
     Raises ``ImportError`` if numba was imported elsewhere first with SVML on."""
     if fn is None:
         return lambda f: jit(f, ieee_division=ieee_division)
+    if not ENABLED:  # ERS7_COMPILED=0: the same function, run as Python (numba is never imported)
+        return fn
     os.environ.setdefault("NUMBA_DISABLE_INTEL_SVML", "1")  # read by numba when first imported
     import numba  # noqa: PLC0415 -- only a kernel module imports numba
 
