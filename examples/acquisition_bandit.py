@@ -20,7 +20,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-import lab.envs  # noqa: F401  -- registers ers7/Acquisition-v0 and ers7/AcquisitionPolicy-v0
+import lab.gym.envs  # noqa: F401  -- registers ers7/Acquisition-v0 and ers7/AcquisitionPolicy-v0
 
 #: (label, slowdown_dist_mm, slowdown_factor, capture_angle_deg, capture_dist_mm, turn_cutoff_deg)
 ARMS = (

@@ -5,7 +5,7 @@ as wide as the machine.  A robot's frames are small (208x160), so waking a secon
 more than it saves (0.89 -> 0.77 ms a frame of render + vision in the acquisition trial,
 measured 2026-12-15), and in a pool of robots that thread competes with the other robots for
 their cores.  Every process that runs robots -- the ``ers7`` command and the learner's worker
-processes (through :mod:`lab.tasks`) -- therefore keeps OpenCV to one thread.  Frames are
+processes (through :mod:`lab.experiments.tasks`) -- therefore keeps OpenCV to one thread.  Frames are
 bit-identical either way.
 """
 

@@ -7,11 +7,11 @@ the parsed arguments and returns an exit code: 0 success, 2 bad input (the messa
 
 ``learn export RUN_DIR --FORMAT FILE`` writes a run's incumbent (or ``--which best``) in a
 registered format: ``--policy out.json`` is the learner's own; code above the learner registers
-more with :func:`register_exporter` before the parser is built (``lab.tasks`` adds ``--gait``).
+more with :func:`register_exporter` before the parser is built (``lab.experiments.tasks`` adds ``--gait``).
 
 ``learn EXPERIMENT.toml`` (or ``--config``) runs one learner run; an experiment file with a
 top-level ``kind`` (e.g. ``kind = "layered"``) is handed to the runner code above the learner
-registered for that kind with :func:`register_experiment_kind` (``lab.layered``), and so is
+registered for that kind with :func:`register_experiment_kind` (``lab.experiments.layered``), and so is
 ``--resume RUN_DIR`` of a folder whose ``experiment.json`` names one.
 """
 

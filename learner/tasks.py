@@ -7,7 +7,7 @@ gives the same numbers. A task is built by a **factory** called with the task's 
 (keyword arguments from the ``[task]`` table of an experiment config).
 
 The learner's own tasks (abstract functions, COCO) are built in below. Tasks from above -- the
-simulated robot's, in ``lab.tasks`` -- are registered by the code that wires them, with
+simulated robot's, in ``lab.experiments.tasks`` -- are registered by the code that wires them, with
 :func:`register_task`, before the learner runs; the learner never names them. A factory is
 recorded by its import path, so process-pool and Ray workers import it themselves.
 

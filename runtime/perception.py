@@ -1,7 +1,7 @@
 """The perception loop: frames from the camera ring -> percepts -> the world model, at 30 Hz of
 sim time (one pass per ``FrameReady``).
 
-Hook-up in the runtime (``lab.assembly`` and ``lab.run`` do this)::
+Hook-up in the runtime (``lab.sim.assembly`` and ``lab.sim.run`` do this)::
 
     ring = FrameRing.attach(name)                 # or the body's own FrameRing in process
     perception = Perception(ring)

@@ -3,7 +3,7 @@
 The benchmark needs the simulator to make frames, and vision must not import fieldsim, so the
 frame source is passed in: ``make_sampler(rng, field_spec_kwargs)`` returns an object with
 ``sample(walking) -> (frame with truth, measured joints, world truth)`` and ``renderer`` (in the
-tree that is :class:`fieldsim.camera_node.BenchSampler`; the CLI wiring in ``lab/cli.py``
+tree that is :class:`fieldsim.camera_node.BenchSampler`; the CLI wiring in ``lab/cli/__init__.py``
 builds it -- see :func:`add_bench_command`).
 
 Scores (JSON keys): ``ball_recall`` (ball recognised in frames where >= 30 of its pixels are

@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 from lab.paths import SCENARIOS_DIR
-from lab.run import run_scenario
-from lab.tasks import GaitSpeedTask, gait_policy
+from lab.sim.run import run_scenario
+from lab.experiments.tasks import GaitSpeedTask, gait_policy
 from runtime.motion import GAITS_DIR, load_gait
 
 

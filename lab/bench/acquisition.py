@@ -3,7 +3,7 @@
 Issue 11 item 1.  From a base policy (seed 000's initial one), each of the five parameters is
 swept alone, and a coarse grid crosses capture_dist, slowdown_factor and capture_angle; every cell
 runs on every gait named.  Each cell is ``trials`` acquisition trials through the whole stack
-(``lab.acquisition_trace``), split into runs of 12 with their own seeds, so a cell's answer does
+(``lab.bench.acquisition_trace``), split into runs of 12 with their own seeds, so a cell's answer does
 not depend on how many processes ran it.  Besides the robot's own capture count, each cell
 keeps ground truth's account of how its trials failed (``failure_kind``) and how far the ball
 really was when the capture began.
@@ -71,7 +71,7 @@ def _key(policy: dict) -> str:
 
 def _run(job: tuple) -> dict:
     """One seeded run of RUN_TRIALS trials (a top-level function so a pool can pickle it)."""
-    from lab.acquisition_trace import failure_kind, trace_acquisition
+    from lab.bench.acquisition_trace import failure_kind, trace_acquisition
     from lab.process import one_core_per_robot
 
     one_core_per_robot()

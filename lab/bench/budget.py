@@ -20,7 +20,7 @@ from fieldsim.camera_node import CameraNode
 from fieldsim.field_world import FieldWorld
 from lab.bench.trial import acquisition_scenario
 from lab.process import one_core_per_robot
-from lab.run import run_scenario
+from lab.sim.run import run_scenario
 from runtime.percept_source import WorldModelPercepts
 from runtime.perception import Perception
 from vision.recognise import Recogniser

@@ -19,7 +19,7 @@ from ers7.contract.bus import is_in_process, open_bus
 from fieldsim.node import VirtualERS7
 from fieldsim.world import Battery, EmptyWorld, SensorFrame
 from lab.bench.machine import compiled_kernels, machine
-from lab.progress import bar
+from lab.sim.progress import bar
 from runtime.link import Link
 
 

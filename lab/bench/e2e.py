@@ -55,7 +55,7 @@ def bench_e2e(scenario: str | Path, *, random: int = 1_000_000, stale: int = 10_
     import can
 
     from ers7.contract.bus import open_bus
-    from lab.run import run_scenario
+    from lab.sim.run import run_scenario
 
     t0 = time.perf_counter()
     # the clean run's own traffic, buffer by buffer: lockstep is deterministic, so the injected

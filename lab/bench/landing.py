@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
-from lab.tasks import AcquisitionTask
+from lab.experiments.tasks import AcquisitionTask
 from learner.stats import wilson_interval
 
 #: The policies ``bench_landing`` compares, per capture sensor: (label, policy), the seeds' own.
@@ -52,7 +52,7 @@ def bench_landing(trials: int = 24, seeds=(1, 2, 3, 4), capture_sensor: str = "h
     """Where acquisition lands (issue 5 item 8): the seeds' initial and learned policies, whole stack.
 
     Every (policy, seed) cell is ``trials`` trials of ``scenarios/acquire.toml``'s random
-    open-field starts (``lab.tasks.AcquisitionTask``); cells run on ``robots`` processes and the
+    open-field starts (``lab.experiments.tasks.AcquisitionTask``); cells run on ``robots`` processes and the
     result does not depend on how many.  Scores are the robot's own counts, with ground truth's
     count beside them and Wilson 95 % intervals over all seeds.
     """

@@ -50,7 +50,7 @@ from fieldsim.field import CarpetFriction
 from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
 from lab.bench.machine import machine
-from lab.progress import bar
+from lab.sim.progress import bar
 from runtime.motion import MotionEngine, Walk
 from runtime.motion.gait import (GAIT_PARAM_NAMES, PARAM_BOUNDS, GaitParams,
                                  expected_speed_mm_s)

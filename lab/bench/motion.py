@@ -12,8 +12,8 @@ from fieldsim.field_world import FieldWorld
 from fieldsim.node import VirtualERS7
 from fieldsim.servo import ServoBank
 from lab.bench.machine import compiled_kernels, machine
-from lab.progress import bar
-from lab.run import lockstep_buffer
+from lab.sim.progress import bar
+from lab.sim.run import lockstep_buffer
 from runtime.link import Link
 from runtime.motion import GaitParams, MotionEngine, Walk
 from runtime.walk import WalkController

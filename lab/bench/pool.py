@@ -17,8 +17,8 @@ import time
 
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
-import lab.tasks  # noqa: F401  (registers the robot tasks, among them "acquisition")
-from lab.progress import bar
+import lab.experiments.tasks  # noqa: F401  (registers the robot tasks, among them "acquisition")
+from lab.sim.progress import bar
 from learner.evaluate import make_evaluator
 from learner.tasks import TaskSpec
 

@@ -27,8 +27,8 @@ from behaviors.acquire import field_centre_side
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from lab.bench.trial import acquisition_scenario
-from lab.progress import on_terminal
-from lab.run import run_scenario
+from lab.sim.progress import on_terminal
+from lab.sim.run import run_scenario
 from runtime.localisation import Pose2D
 
 KICK_MODES = ("pose", "default")

@@ -11,8 +11,8 @@ from pathlib import Path
 
 from lab.bench.machine import compiled_kernels, machine
 from lab.paths import SCENARIOS_DIR
-from lab.progress import on_terminal
-from lab.run import run_scenario
+from lab.sim.progress import on_terminal
+from lab.sim.run import run_scenario
 
 #: Functions whose cumulative time ``bench_trial`` reports as cost shares.
 _TRIAL_PARTS = {

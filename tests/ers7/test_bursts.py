@@ -148,7 +148,7 @@ def test_a_lockstep_run_takes_bursts_and_gives_what_frames_give(channel_name):
     frames (the receivers' recv): the same commands played, counters and counts."""
     from fieldsim.node import VirtualERS7
     from lab.bench.bus import HoldPosture
-    from lab.run import lockstep_buffer
+    from lab.sim.run import lockstep_buffer
     from runtime.link import Link
 
     out = []

@@ -132,8 +132,8 @@ def test_the_dbc_names_the_states_and_gives_cycle_times():
 
 @pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
 def test_a_recording_marks_direction_as_the_runtime_saw_it_and_keeps_the_channel(tmp_path, suffix, channel_name):
-    from lab.buslog import read_log
-    from lab.run import run_scenario
+    from lab.media.buslog import read_log
+    from lab.sim.run import run_scenario
     from tests.conftest import ROOT
 
     log = tmp_path / f"run{suffix}"

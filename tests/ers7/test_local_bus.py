@@ -17,7 +17,7 @@ import pytest
 from ers7.contract import bus as bus_mod
 from ers7.contract.bus import is_in_process, open_bus, parse_bus_url
 from ers7.errors import BusUrlError
-from lab.run import run_scenario
+from lab.sim.run import run_scenario
 
 from tests.conftest import ROOT
 from tests.runtime.link.test_back2back import BackToBack

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from ers7.errors import ConfigError
-from lab.acquisition_trace import failure_kind, summarise, trace_acquisition
+from lab.bench.acquisition_trace import failure_kind, summarise, trace_acquisition
 from lab.bench.acquisition import BASE_POLICY, bench_acquisition, cell_policies
 
 ONE = {"capture_dist_mm": (140.0,)}

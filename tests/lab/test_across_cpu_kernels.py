@@ -37,7 +37,7 @@ _RUN = """
 import json, sys, tempfile
 from pathlib import Path
 from lab.paths import SCENARIOS_DIR
-from lab.run import run_scenario
+from lab.sim.run import run_scenario
 text = (SCENARIOS_DIR / "acquire.toml").read_text().replace("trials = 12", "trials = 3")
 with tempfile.TemporaryDirectory() as d:
     sc = Path(d) / "acquire.toml"

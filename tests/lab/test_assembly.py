@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from ers7.contract.frame_ring import FrameRing
-from lab.assembly import make_controller
-from lab.scenario import load_scenario
+from lab.sim.assembly import make_controller
+from lab.sim.scenario import load_scenario
 from runtime.perception import Perception
 
 from tests.conftest import ROOT

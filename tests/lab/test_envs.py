@@ -1,4 +1,4 @@
-"""The Gymnasium environments (lab.envs): Gymnasium's own checker, seeded determinism, a capture
+"""The Gymnasium environments (lab.gym.envs): Gymnasium's own checker, seeded determinism, a capture
 by a scripted agent, close() leaving nothing open, and both under AsyncVectorEnv.
 
 Kept short (a few seconds of robot time, trials cut at 8 s): about 30 s on a loaded 2-core machine.
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import lab.envs
+import lab.gym.envs
 from ers7.errors import ConfigError
-from lab.envs import OBSERVATION_NAMES
+from lab.gym.envs import OBSERVATION_NAMES
 from tests.conftest import ROOT
 
 POLICY_KW = {"trial_timeout_s": 8.0, "trials_per_episode": 3}
@@ -64,8 +64,8 @@ def same(a, b) -> bool:
 
 def test_both_ids_are_registered_on_import():
     assert "ers7/Acquisition-v0" in gym.registry and "ers7/AcquisitionPolicy-v0" in gym.registry
-    assert gym.spec("ers7/Acquisition-v0").entry_point == "lab.envs:AcquisitionEnv"
-    assert gym.spec("ers7/AcquisitionPolicy-v0").entry_point == "lab.envs:AcquisitionPolicyEnv"
+    assert gym.spec("ers7/Acquisition-v0").entry_point == "lab.gym.envs:AcquisitionEnv"
+    assert gym.spec("ers7/AcquisitionPolicy-v0").entry_point == "lab.gym.envs:AcquisitionPolicyEnv"
 
 
 def test_acquisition_env_passes_gymnasiums_checker():
@@ -128,7 +128,7 @@ def test_a_scripted_fig3_agent_captures_and_is_rewarded():
 
 
 def test_box_actions_map_onto_the_dict_action_bounds_bins_and_clipping():
-    lo, hi = lab.envs.BoxActions.to_dict(-np.ones(8)), lab.envs.BoxActions.to_dict(np.ones(8))
+    lo, hi = lab.gym.envs.BoxActions.to_dict(-np.ones(8)), lab.gym.envs.BoxActions.to_dict(np.ones(8))
     env = gym.make("ers7/Acquisition-v0")
     space = env.unwrapped.action_space
     env.close()
@@ -136,23 +136,23 @@ def test_box_actions_map_onto_the_dict_action_bounds_bins_and_clipping():
         np.testing.assert_allclose(lo[key], space[key].low, rtol=1e-6)
         np.testing.assert_allclose(hi[key], space[key].high, rtol=1e-6)
     assert (lo["legs"], lo["capture"], hi["legs"], hi["capture"]) == (0, 0, 2, 1)
-    legs = [lab.envs.BoxActions.to_dict(np.r_[x, np.zeros(7)])["legs"] for x in (-0.34, -0.33, 0.33, 0.34, 7.0)]
+    legs = [lab.gym.envs.BoxActions.to_dict(np.r_[x, np.zeros(7)])["legs"] for x in (-0.34, -0.33, 0.33, 0.34, 7.0)]
     assert legs == [0, 1, 1, 2, 2]  # three equal bins; beyond +1 clipped to turn
-    assert lab.envs.BoxActions.to_dict(np.r_[np.zeros(3), 5.0, np.zeros(4)])["turn_rate_rad_s"][0] == \
-        pytest.approx(lab.envs.MAX_TURN_RATE_RAD_S)
+    assert lab.gym.envs.BoxActions.to_dict(np.r_[np.zeros(3), 5.0, np.zeros(4)])["turn_rate_rad_s"][0] == \
+        pytest.approx(lab.gym.envs.MAX_TURN_RATE_RAD_S)
     for bad in (np.zeros(7), np.r_[np.nan, np.zeros(7)]):
         with pytest.raises(ValueError, match="need 8 finite numbers"):
-            lab.envs.BoxActions.to_dict(bad)
+            lab.gym.envs.BoxActions.to_dict(bad)
     other = gym.make("ers7/AcquisitionPolicy-v0", **POLICY_KW)
     try:
         with pytest.raises(ConfigError, match="BoxActions wraps ers7/Acquisition-v0"):
-            lab.envs.BoxActions(other)
+            lab.gym.envs.BoxActions(other)
     finally:
         other.close()
 
 
 def test_a_box_action_rollout_is_the_dict_rollout_of_its_mapped_actions():
-    box = lab.envs.BoxActions(gym.make("ers7/Acquisition-v0", max_episode_s=2.0))
+    box = lab.gym.envs.BoxActions(gym.make("ers7/Acquisition-v0", max_episode_s=2.0))
     plain = gym.make("ers7/Acquisition-v0", max_episode_s=2.0)
     try:
         assert box.action_space == gym.spaces.Box(-1.0, 1.0, (8,), np.float32)
@@ -164,7 +164,7 @@ def test_a_box_action_rollout_is_the_dict_rollout_of_its_mapped_actions():
         op, _ = plain.reset(seed=2)
         assert same(ob, op)
         for a in actions:
-            rb, rp = box.step(a), plain.step(lab.envs.BoxActions.to_dict(a))
+            rb, rp = box.step(a), plain.step(lab.gym.envs.BoxActions.to_dict(a))
             assert same(rb, rp)
         assert not same(ob, rb[0])  # the robot moved: the rollout is not trivially equal
     finally:
@@ -179,12 +179,12 @@ def test_rgb_array_renders_the_robots_camera():
         assert im.shape == (160, 208, 3) and im.dtype == np.uint8 and im.max() > 0
     finally:
         env.close()
-    assert lab.envs.AcquisitionEnv().render() is None
+    assert lab.gym.envs.AcquisitionEnv().render() is None
 
 
 def test_close_ends_the_thread_and_the_camera_ring_and_is_idempotent():
     threads = threading.active_count()
-    env = lab.envs.AcquisitionEnv()
+    env = lab.gym.envs.AcquisitionEnv()
     env.reset(seed=1)
     env.step(env.action_space.sample())
     first = env._ep.node.camera.ring.name
@@ -204,16 +204,16 @@ def test_bad_arguments_are_refused_with_the_value():
     from ers7.errors import ConfigError
 
     with pytest.raises(ConfigError, match="-1"):
-        lab.envs.AcquisitionEnv(max_episode_s=-1)
+        lab.gym.envs.AcquisitionEnv(max_episode_s=-1)
     with pytest.raises(ConfigError, match="'can'"):
-        lab.envs.AcquisitionEnv(bus="can")
+        lab.gym.envs.AcquisitionEnv(bus="can")
     with pytest.raises(ConfigError, match="need 'acquire'"):
-        lab.envs.AcquisitionEnv(scenario=ROOT / "scenarios" / "posture.toml")
+        lab.gym.envs.AcquisitionEnv(scenario=ROOT / "scenarios" / "posture.toml")
     with pytest.raises(ConfigError, match="0"):
-        lab.envs.AcquisitionPolicyEnv(trials_per_episode=0)
+        lab.gym.envs.AcquisitionPolicyEnv(trials_per_episode=0)
     with pytest.raises(ConfigError, match="'60'"):
-        lab.envs.AcquisitionPolicyEnv(trial_timeout_s="60")
-    env = lab.envs.AcquisitionPolicyEnv(**POLICY_KW)
+        lab.gym.envs.AcquisitionPolicyEnv(trial_timeout_s="60")
+    env = lab.gym.envs.AcquisitionPolicyEnv(**POLICY_KW)
     try:
         env.reset(seed=0)
         with pytest.raises(ValueError, match="5 finite values"):
@@ -231,30 +231,30 @@ def test_a_failure_in_the_simulation_reaches_the_caller_and_leaks_nothing(monkey
             raise RuntimeError("servo on fire")
         lockstep_buffer(node, link)
 
-    from lab.run import lockstep_buffer
+    from lab.sim.run import lockstep_buffer
 
-    monkeypatch.setattr(lab.envs, "lockstep_buffer", failing)
+    monkeypatch.setattr(lab.gym.envs, "lockstep_buffer", failing)
     threads = threading.active_count()
-    env = lab.envs.AcquisitionEnv()
+    env = lab.gym.envs.AcquisitionEnv()
     env.reset(seed=0)
     action = env.action_space.sample()
     action["capture"] = 0
     env.step(action)
     env.step(action)
-    with pytest.raises(lab.envs.EnvError, match="servo on fire"):
+    with pytest.raises(lab.gym.envs.EnvError, match="servo on fire"):
         env.step(action)
-    with pytest.raises(lab.envs.EnvError, match="not running"):
+    with pytest.raises(lab.gym.envs.EnvError, match="not running"):
         env.step(action)
     env.close()
     assert threading.active_count() == threads
 
 
 @pytest.mark.parametrize("env_id, kwargs, steps", [
-    ("lab.envs:ers7/Acquisition-v0", {"max_episode_s": 5.0}, 5),
-    ("lab.envs:ers7/AcquisitionPolicy-v0", POLICY_KW, 2),
+    ("lab.gym.envs:ers7/Acquisition-v0", {"max_episode_s": 5.0}, 5),
+    ("lab.gym.envs:ers7/AcquisitionPolicy-v0", POLICY_KW, 2),
 ])
 def test_async_vector_env_of_two(env_id, kwargs, steps):
-    # spawned workers: "lab.envs:" makes gymnasium import (and so register) the module there
+    # spawned workers: "lab.gym.envs:" makes gymnasium import (and so register) the module there
     fns = [functools.partial(gym.make, env_id, **kwargs) for _ in range(2)]
     envs = gym.vector.AsyncVectorEnv(fns, context="spawn")
     try:

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from lab import export, recording
-from lab.export import iter_frames, main
-from lab.recording import frames_path, meta_path, truth_path
-from lab.replay import replay
-from lab.run import run_scenario
-from lab.video import yuv_to_bgr
+from lab.media import export, recording
+from lab.media.export import iter_frames, main
+from lab.media.recording import frames_path, meta_path, truth_path
+from lab.media.replay import replay
+from lab.sim.run import run_scenario
+from lab.media.video import yuv_to_bgr
 
 from tests.conftest import ROOT
 

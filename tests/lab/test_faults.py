@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ers7.errors import ConfigError
-from lab.run import run_scenario
-from lab.scenario import load_scenario
+from lab.sim.run import run_scenario
+from lab.sim.scenario import load_scenario
 
 BASE = """
 [scenario]

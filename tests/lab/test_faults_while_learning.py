@@ -9,7 +9,7 @@ import pytest
 
 from ers7.errors import ConfigError
 from fieldsim.faults import BusFaults, FaultyBus
-from lab.tasks import AcquisitionTask
+from lab.experiments.tasks import AcquisitionTask
 
 
 class _Sink:

@@ -1,7 +1,7 @@
 """Every bad input ends in exit 2 with one line naming file, key and value (issue 13, item 1).
 
 The regression suite is the fault table of issue 13, one case per bad input; the property tests
-generate bad values for every key of every scenario table (from the specs in ``lab.scenario``)
+generate bad values for every key of every scenario table (from the specs in ``lab.sim.scenario``)
 and bad number flags.  Everything runs in process through ``lab.cli.main`` with the simulation
 and the learner replaced by a trap, so an input that is wrongly accepted fails at once instead of
 running; two subprocess cases check that no bad value hangs.
@@ -20,12 +20,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import lab.run
-import lab.tasks
+import lab.sim.run
+import lab.experiments.tasks
 import learner.run
 from ers7.validation import Bool, Integer, Items, Number, Table, Text
-from lab import scenario as scenario_mod
-from lab import steer as steer_mod
+from lab.sim import scenario as scenario_mod
+from lab.sim import steer as steer_mod
 from lab.cli import main
 from tests.conftest import ROOT
 
@@ -40,8 +40,8 @@ def trapped(monkeypatch):
     def boom(*a, **k):
         raise Accepted("the bad input was accepted and the run started")
 
-    monkeypatch.setattr(lab.run, "lockstep_buffer", boom)
-    monkeypatch.setattr(lab.tasks, "run_scenario", boom)
+    monkeypatch.setattr(lab.sim.run, "lockstep_buffer", boom)
+    monkeypatch.setattr(lab.experiments.tasks, "run_scenario", boom)
     monkeypatch.setattr(learner.run, "run_learning", boom)
 
 
@@ -296,7 +296,7 @@ def test_a_bad_flag_or_output_path_exits_2_before_anything_runs(argv, needle, tm
 
 def test_a_snapshot_that_cannot_be_written_is_not_reported(tmp_path):
     from fieldsim.field_world import FieldWorld
-    from lab.video import RunRecorder
+    from lab.media.video import RunRecorder
     from ers7.errors import ConfigError
 
     rec = RunRecorder(FieldWorld().field.geometry, snapshot=tmp_path / "x.png")

@@ -1,4 +1,4 @@
-"""Layered experiments (``lab.layered``, ``ers7 learn EXPERIMENT.toml``, ``ers7 report``): the shipped
+"""Layered experiments (``lab.experiments.layered``, ``ers7 learn EXPERIMENT.toml``, ``ers7 report``): the shipped
 files load, bad input is named, a tiny experiment runs end to end through the whole robot stack,
 its report has its keys, and a run killed with SIGKILL twice and resumed (the last part on a pool
 of two robots) ends with the very results of the uninterrupted run."""
@@ -17,8 +17,8 @@ import pytest
 
 import lab.cli
 from ers7.errors import ConfigError
-from lab.chinpinch_report import REPORT_KEYS
-from lab.layered import collect_results, derived_seed, load_experiment
+from lab.experiments.chinpinch_report import REPORT_KEYS
+from lab.experiments.layered import collect_results, derived_seed, load_experiment
 from learner.records import read_evaluations
 from tests.conftest import ROOT
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 from types import SimpleNamespace as NS
 
-from lab.run import EXIT_ENDED_BY_PEER, _body_end, _robot_end, exit_status, run_body, run_robot
+from lab.sim.run import EXIT_ENDED_BY_PEER, _body_end, _robot_end, exit_status, run_body, run_robot
 
 from tests.conftest import ROOT
 

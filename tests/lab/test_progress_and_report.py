@@ -8,7 +8,7 @@ import pty
 import subprocess
 import sys
 
-from lab.progress import report_lines
+from lab.sim.progress import report_lines
 
 from tests.conftest import ROOT
 

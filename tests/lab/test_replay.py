@@ -10,8 +10,8 @@ import can
 import pytest
 
 from ers7.errors import ConfigError
-from lab.run import run_scenario
-from lab.replay import replay
+from lab.sim.run import run_scenario
+from lab.media.replay import replay
 
 from tests.conftest import ROOT
 from .test_run import SHORT

@@ -19,8 +19,8 @@ import pytest
 import ers7.contract.frame_ring as frame_ring
 from ers7.contract import RUNTIME_NODE, default_codec
 from ers7.errors import ConfigError
-from lab.replay import replay
-from lab.run import run_scenario
+from lab.media.replay import replay
+from lab.sim.run import run_scenario
 
 from tests.conftest import ROOT
 from .test_run import SHORT

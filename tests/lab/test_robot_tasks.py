@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from ers7.errors import ConfigError
-from lab.tasks import AcquisitionTask, GaitSpeedTask, gait_params
+from lab.experiments.tasks import AcquisitionTask, GaitSpeedTask, gait_params
 from learner.tasks import TaskSpec
 
 from tests.conftest import ROOT

@@ -11,8 +11,8 @@ import pytest
 
 from ers7 import spec
 from ers7.errors import BusUrlError, ConfigError
-from lab.run import run_scenario
-from lab.scenario import load_scenario
+from lab.sim.run import run_scenario
+from lab.sim.scenario import load_scenario
 
 from tests.conftest import ROOT
 
@@ -140,7 +140,7 @@ def test_ers7_robot_gives_its_link_the_watchdog_it_was_asked_for(monkeypatch, ch
             made.append(self)
 
     monkeypatch.setattr(link_mod, "Link", Recording)
-    from lab.run import run_robot
+    from lab.sim.run import run_robot
 
     run_robot(bus_url=f"virtual:{channel_name}", scenario=str(ROOT / "scenarios" / "posture.toml"),
               max_wall_s=0.3, link_timeout_s=30.0)

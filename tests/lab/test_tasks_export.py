@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 from lab.cli import main
-from lab.tasks import gait_params
+from lab.experiments.tasks import gait_params
 from runtime.motion import load_gait
 
 from tests.conftest import ROOT

@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 
 from ers7.errors import ConfigError
-from lab.run import run_scenario
-from lab.scenario import load_scenario
-from lab.tasks import GaitSpeedTask
+from lab.sim.run import run_scenario
+from lab.sim.scenario import load_scenario
+from lab.experiments.tasks import GaitSpeedTask
 from learner.tasks import TaskSpec
 
 from tests.conftest import ROOT
@@ -38,7 +38,7 @@ def test_steering_is_the_default_and_scores_the_fig7_gait_in_mm_s_repeatably(tas
 
 @pytest.mark.parametrize("name", ["l1_a", "l1_b", "l1_c"])
 def test_the_shipped_l1_gaits_beat_the_fig7_initial_gait_by_15_percent_steered(task, name):
-    from lab.tasks import gait_policy
+    from lab.experiments.tasks import gait_policy
     from runtime.motion import GAITS_DIR, load_gait
 
     initial = task(task.space.to_dict(task.space.initial), 11)

@@ -8,7 +8,7 @@ import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lab.tasks import GAIT_NAMES, gait_file_text, gait_params, gait_policy, toml_text
+from lab.experiments.tasks import GAIT_NAMES, gait_file_text, gait_params, gait_policy, toml_text
 from learner.space import GAIT_12D
 from runtime.motion import GAITS_DIR, PARAM_BOUNDS, GaitParams, load_gait
 

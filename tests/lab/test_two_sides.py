@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import threading
 
-from lab.run import run_body, run_robot
+from lab.sim.run import run_body, run_robot
 
 from tests.conftest import ROOT
 

@@ -6,7 +6,7 @@ import cv2
 import pytest
 
 from ers7.errors import ConfigError
-from lab.run import run_scenario
+from lab.sim.run import run_scenario
 
 from .test_run import SHORT
 from .test_walk import write

@@ -11,9 +11,9 @@ import numpy as np
 
 from ers7 import spec
 from fieldsim.field import FieldGeometry
-from lab import video
-from lab.run import run_scenario
-from lab.video import (BALL_BGR, BELIEF_BGR, FOV_BGR, LEGEND_W_PX, ROBOT_TRAIL_BGR, RunRecorder, legend_panel)
+from lab.media import video
+from lab.sim.run import run_scenario
+from lab.media.video import (BALL_BGR, BELIEF_BGR, FOV_BGR, LEGEND_W_PX, ROBOT_TRAIL_BGR, RunRecorder, legend_panel)
 
 from tests.conftest import ROOT
 

@@ -16,9 +16,9 @@ from PIL import Image
 from ers7 import spec
 from ers7.errors import ConfigError
 from fieldsim.field import FieldGeometry
-from lab import video
-from lab.run import run_scenario
-from lab.video import GIF_EVERY_FRAMES, FfmpegH264Writer, RunRecorder, VideoError, open_video, yuv_to_bgr
+from lab.media import video
+from lab.sim.run import run_scenario
+from lab.media.video import GIF_EVERY_FRAMES, FfmpegH264Writer, RunRecorder, VideoError, open_video, yuv_to_bgr
 
 from tests.conftest import ROOT
 

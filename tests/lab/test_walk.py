@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ers7.errors import ConfigError
-from lab.run import run_scenario
-from lab.scenario import load_scenario
+from lab.sim.run import run_scenario
+from lab.sim.scenario import load_scenario
 from fieldsim.drivers import TraversalDriver
 from fieldsim.field_world import FieldWorld
 

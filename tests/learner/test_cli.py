@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-import lab.tasks  # noqa: F401 -- registers the robot's tasks, as the ers7 command line does: the list below names them
+import lab.experiments.tasks  # noqa: F401 -- registers the robot's tasks, as the ers7 command line does: the list below names them
 from learner.cli import add_bench_commands, add_learn_command, main
 from learner.errors import ConfigError, UnknownNameError
 from learner.run import RunConfig, load_config

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-import lab.tasks  # noqa: F401  (registers the robot tasks)
+import lab.experiments.tasks  # noqa: F401  (registers the robot tasks)
 from learner.tasks import register_task, task_unit
 
 
@@ -34,4 +34,4 @@ def test_a_name_is_registered_once():
     from ers7.errors import ConfigError
 
     with pytest.raises(ConfigError, match="already registered"):
-        register_task("acquisition", "lab.tasks:AcquisitionTask", unit="x")
+        register_task("acquisition", "lab.experiments.tasks:AcquisitionTask", unit="x")

@@ -21,7 +21,7 @@ from ers7.contract.bus import open_bus
 from ers7.contract.e2e import crc
 from ers7.errors import ConfigError
 from lab.bench.bus import HoldPosture
-from lab.run import lockstep_buffer, run_scenario
+from lab.sim.run import lockstep_buffer, run_scenario
 from fieldsim.field import check_physics_dt
 from fieldsim.node import VirtualERS7
 from fieldsim.world import EmptyWorld

@@ -9,7 +9,7 @@ from ers7 import spec
 from ers7.contract.bus import open_bus
 from ers7.contract.endpoint import joint_bounds_rad
 from fieldsim.node import VirtualERS7
-from lab.run import lockstep_buffer
+from lab.sim.run import lockstep_buffer
 from runtime.link import Link
 
 

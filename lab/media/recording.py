@@ -41,9 +41,9 @@ _FRAME_HEAD = struct.Struct("<IBBBq")  # id, extended, fd, length, timestamp µs
 
 def open_recorder(stack: ExitStack, bus_url: str, path: str | Path):
     """A bus that hears all traffic and a python-can writer chosen by the file's extension, marking
-    each frame Tx or Rx as the runtime sent or received it (:mod:`lab.buslog`)."""
+    each frame Tx or Rx as the runtime sent or received it (:mod:`lab.media.buslog`)."""
     from ers7.contract import RUNTIME_NODE
-    from lab.buslog import open_node_writer
+    from lab.media.buslog import open_node_writer
 
     p = Path(path)
     if p.suffix not in RECORD_SUFFIXES:

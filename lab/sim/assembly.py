@@ -19,7 +19,7 @@ import numpy as np
 from ers7.contract.bus import parse_bus_url
 from ers7.errors import ConfigError
 from ers7.validation import located
-from lab import scenario as scenario_mod
+from lab.sim import scenario as scenario_mod
 
 if TYPE_CHECKING:
     from runtime.controller import RobotController
@@ -52,7 +52,7 @@ def make_world(sc: scenario_mod.Scenario, rng: np.random.Generator):
         with located(sc.where("timing")):
             return world, TraversalDriver(world, rng, **scenario_mod.timing_settings(sc))
     if sc.kind == "steer-walk":
-        from lab import steer
+        from lab.sim import steer
 
         return world, steer.make_driver(sc, world, rng)
     if sc.kind in ("acquire", "gait-trial"):
@@ -97,7 +97,7 @@ def make_controller(sc: scenario_mod.Scenario, gait: str | Path | None = None, *
         return ctl
 
     if sc.kind == "steer-walk":
-        from lab import steer
+        from lab.sim import steer
 
         return steer.make_controller(sc, gait, ring)
     if sc.kind == "posture":
@@ -115,7 +115,7 @@ def start_pose(sc: scenario_mod.Scenario, gait: str | Path | None = None):
     """Joint angles at tick 0: the scenario's start pose, or for a walk the gait's stance."""
     pose = scenario_mod.start_pose_rad(sc)
     if pose is None and sc.kind in ("walk", "acquire", "gait-trial", "steer-walk"):
-        from lab import steer
+        from lab.sim import steer
         from runtime.motion import MotionEngine
 
         settings = {"walk": scenario_mod.walk_settings, "steer-walk": steer.steer_settings}.get(

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ers7 import spec
 from lab.paths import SCENARIOS_DIR
-from lab.run import run_scenario
+from lab.sim.run import run_scenario
 
 _TILT1 = spec.joint_index("neck_tilt1")
 

@@ -15,7 +15,7 @@ worker processes find them again by the factory's import path, which the registr
     right in turn); it steers itself back at ``target`` by vision with a plain heading
     law (``Walk.turn_deg`` = target bearing), and the watch stops at the finish line if it
     passes the gate.  Score: course / time.  Why: ``docs/learner.md``, "how L1 keeps the gait
-    steerable" (scenario kind ``steer-walk``, :mod:`lab.steer`).
+    steerable" (scenario kind ``steer-walk``, :mod:`lab.sim.steer`).
   - ``steer = false``: seed 002's plain straight-line speed between two lines, blind (kind
     ``walk``), exactly the task the seed 002 reproduction used.
 
@@ -48,8 +48,8 @@ from ers7.errors import ConfigError
 from ers7.validation import check_bool, check_integer, check_number, check_text
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
-from lab.run import run_scenario
-from lab.scenario import load_scenario
+from lab.sim.run import run_scenario
+from lab.sim.scenario import load_scenario
 from learner.cli import register_exporter
 from learner.space import get_space
 from learner.tasks import register_task, task_names
@@ -250,7 +250,7 @@ class GaitSpeedTask(_ScenarioTask):
         """The whole ``ers7 run`` report of one trial of ``policy`` (trial seed ``seed``)."""
         gait = self.dir / "gait.toml"
         gait.write_text(gait_file_text(gait_params(policy), name="learner-policy",
-                                       source="lab.tasks, one learner evaluation"))
+                                       source="lab.experiments.tasks, one learner evaluation"))
         t0 = time.perf_counter()  # cost bookkeeping only; never reaches a score
         r = self._run(self.scenario, seed, gait=gait)
         r.setdefault("wall_time_s", round(time.perf_counter() - t0, 3))

@@ -4,7 +4,7 @@
 in lockstep it interleaves them on one thread (body publishes a tick, the runtime answers, the
 body advances), which is deterministic; in real time the body ticks on its own thread against
 the wall clock.  ``run_body`` and ``run_robot`` are the two halves for ``ers7 sim`` and
-``ers7 robot`` as separate processes.  What they run is built by :mod:`lab.assembly`.
+``ers7 robot`` as separate processes.  What they run is built by :mod:`lab.sim.assembly`.
 """
 
 from __future__ import annotations
@@ -18,13 +18,13 @@ import numpy as np
 
 from ers7.contract.bus import DEFAULT_BUS_URL, is_in_process, open_bus, parse_bus_url
 from ers7.errors import ConfigError, LinkTimeout
-from lab import scenario as scenario_mod
-from lab.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
+from lab.sim import scenario as scenario_mod
+from lab.sim.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
                           truth_labeller)
-from lab.progress import RunProgress
-from lab.recording import (FrameRecorder, TruthRecorder, drain_to, frames_path, open_recorder, truth_path,
+from lab.sim.progress import RunProgress
+from lab.media.recording import (FrameRecorder, TruthRecorder, drain_to, frames_path, open_recorder, truth_path,
                            write_meta)
-from lab.reports import body_report, robot_report
+from lab.sim.reports import body_report, robot_report
 
 
 def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
@@ -63,7 +63,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
 
     ``observer(node, world, controller)``, if given, is called after every lockstep command
     buffer (a lab-side tracer; it may read ground truth, the robot never does).  ``progress``:
-    a bar on stderr when it is a terminal (:class:`lab.progress.RunProgress`; lockstep only)."""
+    a bar on stderr when it is a terminal (:class:`lab.sim.progress.RunProgress`; lockstep only)."""
     from fieldsim.node import VirtualERS7
     from runtime.link import Link
 
@@ -107,7 +107,7 @@ def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int 
         if video or snapshot:
             if not hasattr(world, "field"):
                 raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
-            from lab.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
+            from lab.media.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
 
             viewer = stack.enter_context(RunRecorder(world.field.geometry, video=video, snapshot=snapshot))
             own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))

@@ -10,7 +10,7 @@ Writes into ``RUN_DIR/report/``:
   iteration's base policy with its Wilson 95 % interval, the initial and best learned policy's
   mean over the repeated evaluations with its t-based 95 % interval (the seed's error bars);
 * ``summary.md`` (the headline and where everything is) and ``summary.json`` (the measured
-  results, :func:`lab.layered.collect_results`, plus the report's paths).
+  results, :func:`lab.experiments.layered.collect_results`, plus the report's paths).
 
 This module only formats: it is given those results (``ers7 report`` reads them from the folder).
 
@@ -206,7 +206,7 @@ def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
 
 
 def write_report(run_dir: str | Path, results: Mapping[str, Any]) -> dict[str, Any]:
-    """Write ``RUN_DIR/report/`` from ``results`` (:func:`lab.layered.collect_results` of that
+    """Write ``RUN_DIR/report/`` from ``results`` (:func:`lab.experiments.layered.collect_results` of that
     folder) and return its paths: ``tables``, ``summary`` (summary.md), ``json``, ``figures``
     (gait -> PNG) and ``curve`` (the first figure, or None). Raises :class:`ConfigError` when
     the folder cannot be written."""

@@ -122,7 +122,7 @@ def load_scenario(path: str | Path) -> Scenario:
         trial_settings(scenario)
         experimenter_settings(scenario)
     elif kind == "steer-walk":
-        from lab import steer
+        from lab.sim import steer
 
         steer.check(scenario)
     start_pose_rad(scenario)

@@ -13,7 +13,7 @@ bus, so for a seeing robot ``--record`` also keeps every frame the camera wrote 
 rendered, so such runs do not replay exactly.
 
 **What counts as reproduced.** The meta file carries its own digest and the log's and frames
-file's frame counts and digests (:mod:`lab.recording`).  A replay is ``reproduced`` only when the
+file's frame counts and digests (:mod:`lab.media.recording`).  A replay is ``reproduced`` only when the
 meta file is unedited, the log and the frames file are the ones it describes, the log holds at
 least one runtime frame, and every runtime frame is replayed identically; otherwise
 ``differences`` lists each finding, first the first (``first_difference``): an edited meta file,
@@ -36,7 +36,7 @@ from pathlib import Path
 from ers7.contract import BODY_NODE, CAMERA_NODE, FRAME_READY_ID, RUNTIME_NODE, default_codec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
-from lab.recording import LogDigest, file_sha256, frames_path, meta_digest, meta_path
+from lab.media.recording import LogDigest, file_sha256, frames_path, meta_digest, meta_path
 
 _channels = itertools.count()
 
@@ -170,8 +170,8 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
     """Replay ``log``; returns a report with ``reproduced`` (bool), ``differences`` and the first
     mismatch.  Raises :class:`ConfigError` for a missing log or scenario, or a meta or frames file
     that cannot be read."""
-    from lab import scenario as scenario_mod
-    from lab.assembly import make_controller
+    from lab.sim import scenario as scenario_mod
+    from lab.sim.assembly import make_controller
 
     log = Path(log)
     if not log.exists():

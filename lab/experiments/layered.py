@@ -19,7 +19,7 @@ The run folder::
     l2/<gait>/                   a learner run folder per gait: L2 on h1
     eval/<gait>/evaluations.jsonl  evaluation cells on that gait (the learner's record format)
     stages.json                  stages that finished (a cache: deleting it costs re-checks only)
-    report/                      tables, Fig 4 and summary (:mod:`lab.chinpinch_report`)
+    report/                      tables, Fig 4 and summary (:mod:`lab.experiments.chinpinch_report`)
 
 **Seeds.** Each gait's L1 run, L2 run and evaluation take a seed derived from the run seed, the
 stage and the gait's key (:func:`derived_seed`), unless the gait's table gives its L1 ``seed``.
@@ -311,7 +311,7 @@ class Experiment:
     # --- the learner runs ------------------------------------------------------------------------
     def l1_config(self, gait: GaitSource) -> RunConfig:
         """The L1 run of ``gait``: its task from :attr:`initial_gait` (the gait file's policy)."""
-        from lab.tasks import gait_policy
+        from lab.experiments.tasks import gait_policy
         from runtime.motion import load_gait
 
         seed = gait.seed if gait.seed is not None else derived_seed(self.seed, "l1", gait.key)
@@ -495,7 +495,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
     :class:`ConfigError` when ``run_dir`` holds a run and ``resume`` is False, or another run."""
     from tqdm import tqdm
 
-    from lab.tasks import export_gait_file
+    from lab.experiments.tasks import export_gait_file
 
     run_dir = Path(run_dir)
     meta = run_dir / "experiment.json"
@@ -717,7 +717,7 @@ def collect_results(run_dir: str | Path) -> dict[str, Any]:
 
 def _learn_layered(args: Any, experiment: Path | None, resume: Path | None) -> int:
     """``ers7 learn EXPERIMENT.toml`` / ``--resume RUN_DIR`` for a layered experiment."""
-    from lab.chinpinch_report import write_report
+    from lab.experiments.chinpinch_report import write_report
 
     for flag, value in (("--task", args.task), ("--optimiser", args.optimiser), ("--budget", args.budget),
                         ("--trials", args.trials)):

@@ -7,7 +7,7 @@
     ers7 bus dbc
     ers7 bench bus [--json]
     ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
-    ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/layered.py)
+    ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/experiments/layered.py)
     ers7 report RUN_DIR                         (its tables and Fig 4 into RUN_DIR/report/)
     ers7 export RUN.log --mcap run.mcap         (a recorded run for Foxglove, docs/export.md)
 
@@ -25,8 +25,8 @@ import sys
 from pathlib import Path
 
 import learner.cli as learner_cli
-import lab.layered  # noqa: F401  (registers layered experiments with ``ers7 learn``)
-import lab.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
+import lab.experiments.layered  # noqa: F401  (registers layered experiments with ``ers7 learn``)
+import lab.experiments.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
 from ers7.contract import DBC_PATH
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.errors import ConfigError, Ers7Error
@@ -41,12 +41,12 @@ from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
-from lab.export import add_export_command
+from lab.media.export import add_export_command
 from lab.paths import SCENARIOS_DIR, resolve_experiment, resolve_scenario, scenario_list_text
 from lab.process import one_core_per_robot
-from lab.progress import on_terminal, report_lines
-from lab.replay import replay
-from lab.run import exit_status, run_body, run_robot, run_scenario
+from lab.sim.progress import on_terminal, report_lines
+from lab.media.replay import replay
+from lab.sim.run import exit_status, run_body, run_robot, run_scenario
 from runtime.link import LINK_TIMEOUT_S
 from vision.bench import add_bench_command as add_vision_bench
 from vision.cli import add_vision_command
@@ -247,8 +247,8 @@ def cmd_bench_landscape(a) -> int:
 
 
 def cmd_report(a) -> int:
-    from lab.chinpinch_report import write_report
-    from lab.layered import collect_results
+    from lab.experiments.chinpinch_report import write_report
+    from lab.experiments.layered import collect_results
 
     paths = write_report(a.run_dir, collect_results(a.run_dir))
     print(f"tables: {paths['tables']}")
@@ -442,6 +442,3 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

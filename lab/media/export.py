@@ -1,6 +1,6 @@
 """``ers7 export RUN.log --mcap run.mcap``: a recorded run as MCAP, the log format Foxglove opens.
 
-A recording (``ers7 run SCENARIO --record RUN.log``, :mod:`lab.recording`) is the bus log, the
+A recording (``ers7 run SCENARIO --record RUN.log``, :mod:`lab.media.recording`) is the bus log, the
 camera frames (``RUN.log.frames.npz``), the meta file and, for a lockstep run, the ground truth
 (``RUN.log.truth.jsonl.gz``).  The MCAP file holds, on JSON-schema channels (``jsonschema``
 schemas, ``json`` messages: no ROS install needed), every message time-stamped with the run's sim
@@ -11,7 +11,7 @@ time in nanoseconds:
   signals under their DBC names, units in the schema, ``<signal>_name`` beside a signal that has
   a value table;
 * ``/camera/image``: each camera frame as ``foxglove.CompressedImage`` (JPEG or PNG) or
-  ``foxglove.RawImage`` (``rgb8``), converted from the camera's YUV by :func:`lab.video.yuv_to_bgr`,
+  ``foxglove.RawImage`` (``rgb8``), converted from the camera's YUV by :func:`lab.media.video.yuv_to_bgr`,
   stamped with its capture time;
 * from the truth file, one a command buffer: ``/truth`` (the world's ground truth as recorded:
   field frame, mm, rad), ``/truth/robot_pose`` and ``/truth/ball_pose`` (``foxglove.PoseInFrame``
@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ers7.errors import ConfigError
-from lab.recording import file_sha256, frames_path, meta_digest, meta_path, truth_path
+from lab.media.recording import file_sha256, frames_path, meta_digest, meta_path, truth_path
 
 IMAGE_FORMATS = ("jpeg", "png", "raw")
 JPEG_QUALITY = 90  # 208x160 camera frames: ~6 kB each, the noise and the colour edges intact
@@ -214,7 +214,7 @@ def iter_frames(path: Path) -> Iterator[tuple[int, int, np.ndarray]]:
 def _image_messages(path: Path, images: str, ex: _Export) -> Iterator[tuple]:
     import cv2
 
-    from lab.video import yuv_to_bgr
+    from lab.media.video import yuv_to_bgr
 
     topic = "/camera/image"
     if images == "raw":
@@ -391,8 +391,8 @@ def cmd_export(a) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m lab.export RUN.log --mcap run.mcap``: the same command as ``ers7 export``."""
-    ap = argparse.ArgumentParser(prog="python -m lab.export", description=DESCRIPTION)
+    """``python -m lab.media.export RUN.log --mcap run.mcap``: the same command as ``ers7 export``."""
+    ap = argparse.ArgumentParser(prog="python -m lab.media.export", description=DESCRIPTION)
     _configure(ap)
     a = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:

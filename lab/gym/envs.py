@@ -1,17 +1,17 @@
 """Gymnasium environments on the whole stack: ``ers7/Acquisition-v0`` and ``ers7/AcquisitionPolicy-v0``.
 
 Importing this module registers both ids with :func:`gymnasium.register` (entry points
-``lab.envs:AcquisitionEnv`` and ``lab.envs:AcquisitionPolicyEnv``); ``gymnasium.make`` also
-imports it itself when given ``"lab.envs:ers7/Acquisition-v0"``.  Gymnasium >= 1.0 has no
+``lab.gym.envs:AcquisitionEnv`` and ``lab.gym.envs:AcquisitionPolicyEnv``); ``gymnasium.make`` also
+imports it itself when given ``"lab.gym.envs:ers7/Acquisition-v0"``.  Gymnasium >= 1.0 has no
 plugin entry points, so nothing is registered by ``import gymnasium`` alone.
 
 * :class:`AcquisitionEnv` -- the agent stands where the Fig 3 behaviour stands: it reads the
   robot's own percepts and hands the motion engine the requests the behaviours hand it.  The
   body, field, camera, bus, link, perception and motion engine are those of ``ers7 run
-  scenarios/acquire.toml`` (built by :mod:`lab.assembly`, stepped by
-  :func:`lab.run.lockstep_buffer`); only the behaviour is replaced.
+  scenarios/acquire.toml`` (built by :mod:`lab.sim.assembly`, stepped by
+  :func:`lab.sim.run.lockstep_buffer`); only the behaviour is replaced.
 * :class:`AcquisitionPolicyEnv` -- one step is one whole Fig 3 trial of the five (or four)
-  policy parameters, run by the learner's own task (:class:`lab.tasks.AcquisitionTask`), for
+  policy parameters, run by the learner's own task (:class:`lab.experiments.tasks.AcquisitionTask`), for
   bandit and black-box methods.
 
 Both draw every seed from the generator ``reset(seed=...)`` seeds (no wall clock, no global
@@ -20,7 +20,7 @@ their units and an example.
 
 >>> import gymnasium as gym
 >>> gym.spec("ers7/AcquisitionPolicy-v0").entry_point
-'lab.envs:AcquisitionPolicyEnv'
+'lab.gym.envs:AcquisitionPolicyEnv'
 """
 
 from __future__ import annotations
@@ -42,12 +42,12 @@ from behaviors.motion_port import MotionPort
 from ers7 import spec
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError, Ers7Error
-from lab import scenario as scenario_mod
-from lab.assembly import make_camera, make_world, start_pose
+from lab.sim import scenario as scenario_mod
+from lab.sim.assembly import make_camera, make_world, start_pose
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
-from lab.run import lockstep_buffer
-from lab.tasks import AcquisitionTask
+from lab.sim.run import lockstep_buffer
+from lab.experiments.tasks import AcquisitionTask
 from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 
@@ -134,7 +134,7 @@ class _AgentController:
 class _Episode:
     """One episode's stack -- buses, world, camera ring, body node, link -- served on a thread.
 
-    The link calls the controller inside :func:`lab.run.lockstep_buffer`, and the controller must
+    The link calls the controller inside :func:`lab.sim.run.lockstep_buffer`, and the controller must
     answer with the buffer's commands, so the agent's action has to arrive *inside* that call:
     the lockstep loop runs on its own thread and hands over to the caller at every buffer (one
     side runs at a time, so it is as deterministic as ``ers7 run``).  An error on that thread is
@@ -155,7 +155,7 @@ class _Episode:
         try:
             body_bus = self.stack.enter_context(open_bus(bus_url))
             robot_bus = self.stack.enter_context(open_bus(bus_url))
-            rng = np.random.default_rng(seed)  # the world's stream, as in lab.run.run_scenario
+            rng = np.random.default_rng(seed)  # the world's stream, as in lab.sim.run.run_scenario
             self.world, driver = make_world(sc, rng)
             camera = make_camera(sc, self.world, seed, self.stack)
             # the behaviour's percepts without the localiser: its pose only picks the kick side
@@ -384,7 +384,7 @@ class AcquisitionEnv(gym.Env):
         last = self._ep.node.camera.last if self._ep is not None else None
         if last is None:
             return np.zeros(DEFAULT_SHAPE, dtype=np.uint8)
-        from lab.video import yuv_to_bgr
+        from lab.media.video import yuv_to_bgr
 
         return np.ascontiguousarray(yuv_to_bgr(last.yuv)[..., ::-1])
 
@@ -465,7 +465,7 @@ class AcquisitionPolicyEnv(gym.Env):
     ``head_tilt`` sensor: ``slowdown_dist_mm``, ``slowdown_factor``, ``capture_angle_deg``,
     ``capture_dist_mm``, ``turn_cutoff_deg``; ``acquisition4``, without the last, for
     ``chest_ir``), with that space's bounds; ``names`` gives the order.  Each step runs one trial
-    through the whole stack with :class:`lab.tasks.AcquisitionTask` (exactly what ``ers7 learn
+    through the whole stack with :class:`lab.experiments.tasks.AcquisitionTask` (exactly what ``ers7 learn
     --task acquisition`` scores, from ``scenarios/acquire.toml``'s random open-field start), its
     trial seed drawn from the seeded generator.  Reward 1 if the robot counts a capture, else 0.
     Observation: one-hot of the previous trial's outcome, index 0 = none yet, then
@@ -531,7 +531,7 @@ class AcquisitionPolicyEnv(gym.Env):
         super().close()
 
 
-for _id, _entry in (("ers7/Acquisition-v0", "lab.envs:AcquisitionEnv"),
-                    ("ers7/AcquisitionPolicy-v0", "lab.envs:AcquisitionPolicyEnv")):
+for _id, _entry in (("ers7/Acquisition-v0", "lab.gym.envs:AcquisitionEnv"),
+                    ("ers7/AcquisitionPolicy-v0", "lab.gym.envs:AcquisitionPolicyEnv")):
     if _id not in gym.registry:
         gym.register(id=_id, entry_point=_entry)

@@ -1,0 +1,5 @@
+"""``python -m lab.cli``: the ``ers7`` command line."""
+
+from lab.cli import main
+
+raise SystemExit(main())
