@@ -78,8 +78,8 @@ class AcquisitionPolicy5:
 
     @classmethod
     def seed000_initial(cls) -> "AcquisitionPolicy5":
-        """Seed 000 Table 3, "Initial": 200 mm, 0.8, 15 deg, 110 mm, 90 deg."""
-        return cls(200.0, 0.8, 15.0, 110.0, 90.0)
+        """Seed 000 Table 3, "Initial": 200 mm, 0.8, 15 deg, 110 mm, 90 deg (:data:`SEED000_INITIAL`)."""
+        return SEED000_INITIAL
 
     @classmethod
     def seed000_learned_gait_a(cls) -> "AcquisitionPolicy5":
@@ -94,3 +94,8 @@ class AcquisitionPolicy5:
 
 
 AcquisitionPolicy = AcquisitionPolicy4 | AcquisitionPolicy5
+
+#: Seed 000 Table 3, "Initial": the hand-tuned policy every acquisition run starts from (the one home
+#: of these five numbers; scenarios, tasks, benches and spaces take them from here)
+SEED000_INITIAL = AcquisitionPolicy5(slowdown_dist_mm=200.0, slowdown_factor=0.8, capture_angle_deg=15.0,
+                                     capture_dist_mm=110.0, turn_cutoff_deg=90.0)

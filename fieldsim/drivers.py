@@ -21,6 +21,7 @@ import numpy as np
 
 from ers7 import spec
 from ers7.errors import ConfigError
+from ers7.validation import check_bool, check_fields
 
 
 def line_crossing_s(line_x_mm: float, t_s: float, x_mm: float, x_prev_mm: float, dt_s: float) -> float | None:
@@ -51,19 +52,15 @@ class Traversal:
     speed_mm_s: float | None = None
 
 
-@dataclass
-class TraversalDriver(WorldDriver):
-    """Time ``traversals`` walks from the line ``start_line_x_mm`` to ``finish_line_x_mm``.
-
-    The robot starts ``run_up_mm`` behind the start line, heading along +x with a heading error
-    of ``heading_sd_deg`` (normal, seeded).  A traversal fails on a fall or after
-    ``max_traversal_s``; the robot is then carried back (after getting up) and tries again, up to
-    ``max_attempts`` in all (by default twice ``traversals``: 6 for the usual 3).  Speeds are line distance / time between the crossings (interpolated
-    within the tick), mm/s.
+@dataclass(frozen=True)
+class TraversalTiming:
+    """The experimenter's course for :class:`TraversalDriver` (a scenario's ``[timing]`` table):
+    ``traversals`` walks from the line ``start_line_x_mm`` to ``finish_line_x_mm``, each started
+    ``run_up_mm`` behind the start line with a heading error of ``heading_sd_deg`` (normal,
+    seeded), given up after ``max_traversal_s``, at most ``max_attempts`` tries in all (None: twice
+    ``traversals``, so a long run is not cut off at 6).  Raises ``ConfigError`` naming a bad value.
     """
 
-    world: object
-    rng: np.random.Generator
     start_line_x_mm: float = -1000.0
     finish_line_x_mm: float = 1000.0
     lane_y_mm: float = 0.0
@@ -71,8 +68,7 @@ class TraversalDriver(WorldDriver):
     run_up_mm: float = 300.0
     heading_sd_deg: float = 1.0
     max_traversal_s: float = 30.0
-    max_attempts: int | None = None  # None: 2 * traversals, so a long run is not cut off at 6
-    done: list = field(default_factory=list)
+    max_attempts: int | None = None
 
     def __post_init__(self) -> None:
         if not self.finish_line_x_mm - self.start_line_x_mm >= 500.0:
@@ -80,11 +76,32 @@ class TraversalDriver(WorldDriver):
                               f"start line {self.start_line_x_mm} mm")
         if self.traversals < 1:
             raise ConfigError(f"traversals = {self.traversals} must be at least 1")
-        if self.max_attempts is None:
-            self.max_attempts = 2 * self.traversals
-        if self.max_attempts < self.traversals:
+        if self.attempts < self.traversals:
             raise ConfigError(f"max_attempts = {self.max_attempts} must be at least traversals = "
                               f"{self.traversals}: the run would end before its traversals were timed")
+
+    @property
+    def attempts(self) -> int:
+        """``max_attempts``, or twice ``traversals`` when it is None."""
+        return 2 * self.traversals if self.max_attempts is None else self.max_attempts
+
+
+@dataclass
+class TraversalDriver(WorldDriver):
+    """Time the walks of a :class:`TraversalTiming` course.
+
+    A traversal fails on a fall or after ``max_traversal_s``; the robot is then carried back
+    (after getting up) and tries again, up to ``max_attempts`` in all.  Speeds are line distance
+    / time between the crossings (interpolated within the tick), mm/s.
+    """
+
+    world: object
+    rng: np.random.Generator
+    settings: TraversalTiming = TraversalTiming()
+    done: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.max_attempts = self.settings.attempts
         self.finished = False
         self._cur = Traversal()
         self._attempts = 0
@@ -98,8 +115,9 @@ class TraversalDriver(WorldDriver):
         self._place()
 
     def _place(self) -> None:
-        heading = math.radians(self.rng.normal(0.0, self.heading_sd_deg))
-        self.world.place_robot(self.start_line_x_mm - self.run_up_mm, self.lane_y_mm, heading)
+        c = self.settings
+        heading = math.radians(self.rng.normal(0.0, c.heading_sd_deg))
+        self.world.place_robot(c.start_line_x_mm - c.run_up_mm, c.lane_y_mm, heading)
         self._attempts += 1
         self._attempt_t0_s = self._t_s
         self._cur = Traversal()
@@ -112,7 +130,7 @@ class TraversalDriver(WorldDriver):
         c.end_s = self._t_s if c.end_s is None else c.end_s
         self.done.append(c)
         ok = sum(1 for t in self.done if t.outcome == "done")
-        if ok >= self.traversals or self._attempts >= self.max_attempts:
+        if ok >= self.settings.traversals or self._attempts >= self.max_attempts:
             self.finished = True
         elif outcome == "fell":
             self._wait_get_up = True  # carry it back once it is up again
@@ -145,13 +163,13 @@ class TraversalDriver(WorldDriver):
         self._prev_x = x
         if px is not None:
             if c.start_s is None:
-                c.start_s = line_crossing_s(self.start_line_x_mm, t, x, px, dt)
-            elif (end := line_crossing_s(self.finish_line_x_mm, t, x, px, dt)) is not None:
+                c.start_s = line_crossing_s(self.settings.start_line_x_mm, t, x, px, dt)
+            elif (end := line_crossing_s(self.settings.finish_line_x_mm, t, x, px, dt)) is not None:
                 c.end_s = end
-                c.speed_mm_s = (self.finish_line_x_mm - self.start_line_x_mm) / (c.end_s - c.start_s)
+                c.speed_mm_s = (self.settings.finish_line_x_mm - self.settings.start_line_x_mm) / (c.end_s - c.start_s)
                 self._end("done")
                 return
-        if t - self._attempt_t0_s > self.max_traversal_s:
+        if t - self._attempt_t0_s > self.settings.max_traversal_s:
             self._end("timeout")
 
     def report(self) -> dict:
@@ -160,7 +178,7 @@ class TraversalDriver(WorldDriver):
             "speed_mm_s": round(float(np.mean(speeds)), 2) if speeds else 0.0,
             "traversal_speeds_mm_s": [round(v, 2) for v in speeds],
             "traversal_outcomes": [t.outcome for t in self.done],
-            "timed_distance_mm": self.finish_line_x_mm - self.start_line_x_mm,
+            "timed_distance_mm": self.settings.finish_line_x_mm - self.settings.start_line_x_mm,
             "distance_mm": round(self._path_mm, 1),
             "timing": "ground truth at two landmark lines (the experimenter's stopwatch)",
         }
@@ -175,6 +193,26 @@ def random_open_field_point(world, rng: np.random.Generator, margin_mm: float) -
         if g.inside(x, y, margin_mm):
             return x, y
     raise ConfigError(f"no open-field point {margin_mm} mm inside the walls")
+
+
+@dataclass(frozen=True)
+class ExperimenterSettings:
+    """What the person beside the field does (a scenario's ``[experimenter]`` table): with
+    ``random_start``, robot and ball start at random places at least ``margin_mm`` inside the
+    walls; a ball within ``wall_mm`` of a wall for ``stuck_ball_s`` is put back; a flat battery is
+    swapped ``swap_after_s`` after it ran out.  Raises ``ConfigError`` naming a bad value."""
+
+    random_start: bool = False
+    margin_mm: float = 500.0
+    stuck_ball_s: float = 15.0
+    wall_mm: float = 120.0
+    swap_after_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        check_bool("ExperimenterSettings", "random_start", self.random_start)
+        check_fields(self, ("margin_mm", "wall_mm"), lo=0.0, hi=1e4)
+        check_fields(self, ("stuck_ball_s",), lo=0.0, hi=1e7, lo_open=True)
+        check_fields(self, ("swap_after_s",), lo=0.0, hi=1e7)
 
 
 @dataclass
@@ -192,11 +230,7 @@ class ExperimenterDriver(WorldDriver):
 
     world: object
     rng: np.random.Generator
-    random_start: bool = False
-    margin_mm: float = 500.0
-    stuck_ball_s: float = 15.0
-    wall_mm: float = 120.0
-    swap_after_s: float = 10.0
+    settings: ExperimenterSettings = ExperimenterSettings()
     ball_replacements: int = 0
     battery_swaps: int = 0
 
@@ -204,24 +238,24 @@ class ExperimenterDriver(WorldDriver):
         self.finished = False
         self._ball_at_wall_s = 0.0
         self._flat_s = 0.0
-        if self.random_start:
-            x, y = random_open_field_point(self.world, self.rng, self.margin_mm)
+        if self.settings.random_start:
+            x, y = random_open_field_point(self.world, self.rng, self.settings.margin_mm)
             self.world.place_robot(x, y, float(self.rng.uniform(-math.pi, math.pi)))
-            self.world.place_ball(*random_open_field_point(self.world, self.rng, self.margin_mm))
+            self.world.place_ball(*random_open_field_point(self.world, self.rng, self.settings.margin_mm))
 
     def after_tick(self, world, tick: int) -> None:
         g = world.field.geometry
-        if not world.ball_held and not g.inside(*world.ball_mm, self.wall_mm):
+        if not world.ball_held and not g.inside(*world.ball_mm, self.settings.wall_mm):
             self._ball_at_wall_s += spec.TICK_S
-            if self._ball_at_wall_s >= self.stuck_ball_s:
-                world.place_ball(*random_open_field_point(world, self.rng, self.margin_mm))
+            if self._ball_at_wall_s >= self.settings.stuck_ball_s:
+                world.place_ball(*random_open_field_point(world, self.rng, self.settings.margin_mm))
                 self.ball_replacements += 1
                 self._ball_at_wall_s = 0.0
         else:
             self._ball_at_wall_s = 0.0
         if world.battery.empty:
             self._flat_s += spec.TICK_S
-            if self._flat_s >= self.swap_after_s:
+            if self._flat_s >= self.settings.swap_after_s:
                 world.battery.swap()
                 self.battery_swaps += 1
                 self._flat_s = 0.0

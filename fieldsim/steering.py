@@ -55,13 +55,11 @@ class SteeredTraversal:
         return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
 
 
-@dataclass
-class SteeredTraversalDriver(WorldDriver):
-    """Time ``traversals`` off-axis starts (module docstring).  Raises ``ConfigError`` naming a bad
-    value."""
+@dataclass(frozen=True)
+class SteeredTiming:
+    """The course of :class:`SteeredTraversalDriver` (a scenario's ``[steer_timing]`` table; the
+    module docstring says what each value does).  Raises ``ConfigError`` naming a bad value."""
 
-    world: object
-    rng: np.random.Generator
     start_line_x_mm: float = -1200.0
     finish_line_x_mm: float = 300.0
     lane_y_mm: float = 0.0
@@ -74,10 +72,9 @@ class SteeredTraversalDriver(WorldDriver):
     max_traversal_s: float = 25.0
     max_attempts: int = 3
     turned_tol_deg: float = 10.0
-    done: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        n = "SteeredTraversalDriver"
+        n = "SteeredTiming"
         if not self.finish_line_x_mm - self.start_line_x_mm >= 500.0:
             raise ConfigError(f"{n}: finish line {self.finish_line_x_mm} mm must be at least 500 mm past the "
                               f"start line {self.start_line_x_mm} mm")
@@ -91,6 +88,18 @@ class SteeredTraversalDriver(WorldDriver):
         if self.off_course_mm < self.gate_half_width_mm:
             raise ConfigError(f"{n}.off_course_mm = {self.off_course_mm}: must be at least "
                               f"gate_half_width_mm = {self.gate_half_width_mm}")
+
+
+@dataclass
+class SteeredTraversalDriver(WorldDriver):
+    """Time the off-axis starts of a :class:`SteeredTiming` course (module docstring)."""
+
+    world: object
+    rng: np.random.Generator
+    settings: SteeredTiming = SteeredTiming()
+    done: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
         self.finished = False
         self._t_s = 0.0
         self._attempts = 0
@@ -100,14 +109,14 @@ class SteeredTraversalDriver(WorldDriver):
         self._prev_x: float | None = None
         self._falls_seen = 0
         self._wait_get_up = False
-        self.world.place_robot(self.start_line_x_mm - self.warmup_mm, self.lane_y_mm,
-                               math.radians(self.rng.normal(0.0, self.heading_sd_deg)))
+        self.world.place_robot(self.settings.start_line_x_mm - self.settings.warmup_mm, self.settings.lane_y_mm,
+                               math.radians(self.rng.normal(0.0, self.settings.heading_sd_deg)))
 
     def _put_down(self) -> None:
-        offset = self._sign * self.heading_offset_deg
+        offset = self._sign * self.settings.heading_offset_deg
         self._sign = -self._sign
-        heading = math.radians(offset + self.rng.normal(0.0, self.heading_sd_deg))
-        self.world.place_robot(self.start_line_x_mm, self.lane_y_mm, heading)
+        heading = math.radians(offset + self.rng.normal(0.0, self.settings.heading_sd_deg))
+        self.world.place_robot(self.settings.start_line_x_mm, self.settings.lane_y_mm, heading)
         self._attempts += 1
         self._cur = SteeredTraversal(offset_deg=offset, start_s=self._t_s)
         self._prev_x = None
@@ -118,7 +127,7 @@ class SteeredTraversalDriver(WorldDriver):
         c.end_s = self._t_s if c.end_s is None else c.end_s
         self.done.append(c)
         ok = sum(1 for t in self.done if t.outcome == "done")
-        if ok >= self.traversals or self._attempts >= self.max_attempts:
+        if ok >= self.settings.traversals or self._attempts >= self.settings.max_attempts:
             self.finished = True
         elif outcome == "fell":
             self._wait_get_up = True  # put it down again once it is up
@@ -146,29 +155,29 @@ class SteeredTraversalDriver(WorldDriver):
             px, self._prev_x = self._prev_x, x
             if fell:
                 self._wait_get_up = True
-            elif (px is not None and line_crossing_s(self.start_line_x_mm, t, x, px, dt) is not None) \
-                    or t - self._warmup_t0_s > self.max_traversal_s:
+            elif (px is not None and line_crossing_s(self.settings.start_line_x_mm, t, x, px, dt) is not None) \
+                    or t - self._warmup_t0_s > self.settings.max_traversal_s:
                 self._put_down()
             return
         if fell:
             self._end("fell")
             return
-        off = abs(y - self.lane_y_mm)
+        off = abs(y - self.settings.lane_y_mm)
         c.max_offset_mm = max(c.max_offset_mm, off)
-        if c.turned_s is None and abs(_wrap(r["heading_rad"])) <= math.radians(self.turned_tol_deg):
+        if c.turned_s is None and abs(_wrap(r["heading_rad"])) <= math.radians(self.settings.turned_tol_deg):
             c.turned_s = t - c.start_s
         px, self._prev_x = self._prev_x, x
-        if px is not None and (end := line_crossing_s(self.finish_line_x_mm, t, x, px, dt)) is not None:
-            c.end_s, c.gate_y_mm = end, y - self.lane_y_mm
-            if off <= self.gate_half_width_mm:
-                c.speed_mm_s = (self.finish_line_x_mm - self.start_line_x_mm) / (end - c.start_s)
+        if px is not None and (end := line_crossing_s(self.settings.finish_line_x_mm, t, x, px, dt)) is not None:
+            c.end_s, c.gate_y_mm = end, y - self.settings.lane_y_mm
+            if off <= self.settings.gate_half_width_mm:
+                c.speed_mm_s = (self.settings.finish_line_x_mm - self.settings.start_line_x_mm) / (end - c.start_s)
                 self._end("done")
             else:
                 self._end("missed_gate")
             return
-        if off > self.off_course_mm:
+        if off > self.settings.off_course_mm:
             self._end("off_course")
-        elif t - c.start_s > self.max_traversal_s:
+        elif t - c.start_s > self.settings.max_traversal_s:
             self._end("timeout")
 
     def report(self) -> dict:
@@ -182,21 +191,20 @@ class SteeredTraversalDriver(WorldDriver):
             "traversal_outcomes": [t.outcome for t in self.done],
             "traversals_detail": [t.to_dict() for t in self.done],
             "turned_s": round(float(np.mean(turned)), 3) if turned else None,
-            "timed_distance_mm": self.finish_line_x_mm - self.start_line_x_mm,
-            "heading_offset_deg": self.heading_offset_deg,
+            "timed_distance_mm": self.settings.finish_line_x_mm - self.settings.start_line_x_mm,
+            "heading_offset_deg": self.settings.heading_offset_deg,
             "timing": "ground truth: put down on the start line turned heading_offset_deg off the "
                       "course axis, stopped at the finish line within the gate (the experimenter's stopwatch)",
         }
 
 
-@dataclass
-class BallApproachDriver(WorldDriver):
-    """Ends the run when the robot's centre comes within ``reach_mm`` of the ball's, or after
-    ``max_time_s``; reports the ball's bearing at the start and the end, the robot's heading
-    change (ground truth, deg) and whether it arrived facing the ball (module docstring).
-    Raises ``ConfigError`` naming a bad value."""
+@dataclass(frozen=True)
+class ApproachSettings:
+    """The ball approach of :class:`BallApproachDriver` (a scenario's ``[approach]`` table):
+    reached within ``reach_mm`` (centre to centre), given up after ``max_time_s``, arrived facing
+    the ball when it is within ``facing_deg`` of the robot's axis.  Raises ``ConfigError`` naming
+    a bad value."""
 
-    world: object
     reach_mm: float = 250.0
     max_time_s: float = 20.0
     facing_deg: float = 30.0
@@ -204,6 +212,18 @@ class BallApproachDriver(WorldDriver):
     def __post_init__(self) -> None:
         check_fields(self, ("reach_mm", "max_time_s"), lo=0.0, hi=1e5, lo_open=True)
         check_fields(self, ("facing_deg",), lo=0.0, hi=180.0, lo_open=True)
+
+
+@dataclass
+class BallApproachDriver(WorldDriver):
+    """Ends the run when the robot's centre comes within ``reach_mm`` of the ball's, or after
+    ``max_time_s``; reports the ball's bearing at the start and the end, the robot's heading
+    change (ground truth, deg) and whether it arrived facing the ball (module docstring)."""
+
+    world: object
+    settings: ApproachSettings = ApproachSettings()
+
+    def __post_init__(self) -> None:
         self.finished = False
         gt = self.world.ground_truth()
         r, b = gt["robot"], gt["ball"]
@@ -226,18 +246,18 @@ class BallApproachDriver(WorldDriver):
         self.heading_change_deg = math.degrees(r["heading_rad"] - self._h0)
         self.final_bearing_deg = math.degrees(_wrap(math.atan2(b["y_mm"] - r["y_mm"], b["x_mm"] - r["x_mm"])
                                                     - r["heading_rad"]))
-        if d <= self.reach_mm:
+        if d <= self.settings.reach_mm:
             self.reached_s = t
             self.finished = True
-        elif t >= self.max_time_s:
+        elif t >= self.settings.max_time_s:
             self.finished = True
 
     def report(self) -> dict:
         reached = self.reached_s is not None
         return {"reached": reached, "reached_s": self.reached_s,
-                "arrived_facing": reached and abs(self.final_bearing_deg) <= self.facing_deg,
-                "facing_deg": self.facing_deg,
+                "arrived_facing": reached and abs(self.final_bearing_deg) <= self.settings.facing_deg,
+                "facing_deg": self.settings.facing_deg,
                 "start_bearing_deg": round(self.start_bearing_deg, 2),
                 "heading_change_deg": round(self.heading_change_deg, 2),
                 "final_bearing_deg": round(self.final_bearing_deg, 2),
-                "min_distance_mm": round(self.min_distance_mm, 1), "reach_mm": self.reach_mm}
+                "min_distance_mm": round(self.min_distance_mm, 1), "reach_mm": self.settings.reach_mm}

@@ -19,13 +19,11 @@ quote.
 from __future__ import annotations
 
 import math
-import tempfile
 from collections import Counter
 from collections.abc import Mapping
-from pathlib import Path
 
 from ers7 import spec
-from lab.paths import SCENARIOS_DIR
+from lab.experiments.tasks import acquisition_scenario
 from lab.sim.run import run_scenario
 
 _TILT1 = spec.joint_index("neck_tilt1")
@@ -113,26 +111,13 @@ class CaptureObserver:
         }
 
 
-def _scenario_text(policy: Mapping[str, float], gait: str, trials: int, sensor: str = "head_tilt",
-                   timeout_s: float = 60.0) -> str:
-    base = (SCENARIOS_DIR / "acquire.toml").read_text()
-    head = base.split("[acquire]")[0].replace(
-        "max_robot_time_s = 1200.0", f"max_robot_time_s = {max(1200.0, trials * (timeout_s + 10.0) + 60.0)}")
-    experimenter = "[experimenter]" + base.split("[experimenter]")[1]
-    pol = ", ".join(f"{k} = {float(v)!r}" for k, v in policy.items())
-    return (head + f'[acquire]\ngait = "{gait}"\ncapture_sensor = "{sensor}"\ntrials = {trials}\n'
-            f"trial_timeout_s = {timeout_s}\npolicy = {{ {pol} }}\n\n" + experimenter)
-
-
 def trace_acquisition(policy: Mapping[str, float], *, gait: str, trials: int, seed: int,
                       oracle: bool = False) -> list[dict]:
     """Run ``trials`` acquisition trials and return one trace record per trial (module doc);
     ``oracle``: with the true ball in place of the robot's estimate (diagnosis only)."""
     obs = CaptureObserver(oracle)
-    with tempfile.TemporaryDirectory(prefix="ers7-trace-") as d:
-        path = Path(d) / "trace.toml"
-        path.write_text(_scenario_text(policy, gait, trials))
-        report = run_scenario(path, bus_url=f"local:trace{seed}", seed=seed, observer=obs)
+    sc = acquisition_scenario(gait=gait, trials=trials, policy=policy)
+    report = run_scenario(sc, bus_url=f"local:trace{seed}", seed=seed, observer=obs)
     results = obs.controller.behavior.log.results
     events = obs.world.contact.events
     out = []

@@ -34,26 +34,35 @@ accepts (``ers7 learn export RUN_DIR --gait out.toml``).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
 import os
 import tempfile
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from behaviors.acquire import AcquisitionConfig
+from behaviors.steer_walk import SteerWalkConfig
 from ers7.errors import ConfigError
-from ers7.validation import check_bool, check_integer, check_number, check_text
+from ers7.validation import Where, check_bool, check_integer, check_number, check_text
+from fieldsim.drivers import TraversalTiming
+from fieldsim.faults import BusFaults
+from fieldsim.steering import SteeredTiming
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
+from lab.sim.kinds.acquire import read_policy
+from lab.sim.kinds.steer_walk import Steer, SteerWalkSettings
+from lab.sim.kinds.walk import Walk, WalkSettings
 from lab.sim.run import run_scenario
-from lab.sim.scenario import load_scenario
+from lab.sim.scenario import GaitRef, RobotPlacement, Scenario, World, load_scenario
 from learner.cli import register_exporter
 from learner.space import get_space
 from learner.tasks import register_task, task_names
-from runtime.motion import PARAM_BOUNDS, GaitParams
+from runtime.motion import PARAM_BOUNDS, GaitParams, gait_file_text
 
 _channels = itertools.count()
 
@@ -99,58 +108,14 @@ def gait_policy(gait: GaitParams) -> dict[str, float]:
     return {ours: float(getattr(gait, theirs)) for ours, theirs in GAIT_NAMES.items()}
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ConfigError(f"TOML value {v!r} is not finite")
-        return repr(v)  # shortest repr: reads back as the same float
-    if isinstance(v, str):
-        return json.dumps(v)  # a TOML basic string (JSON's escapes are TOML's)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ConfigError(f"TOML value {v!r}: not a bool, number, string or list")
-
-
-def toml_text(doc: Mapping[str, Any], comments: Iterable[str] = ()) -> str:
-    """A TOML document from nested mappings of scalars (tables as ``[a.b]``), with ``comments``
-    as ``#`` lines at the top.  Raises ``ConfigError`` for a value TOML cannot hold."""
-    out = [f"# {c}".rstrip() for c in comments]
-
-    def table(prefix: str, d: Mapping[str, Any]) -> None:
-        scalars = [(k, v) for k, v in d.items() if not isinstance(v, Mapping)]
-        if prefix:
-            out.append(f"\n[{prefix}]")
-        out.extend(f"{k} = {_toml_value(v)}" for k, v in scalars)
-        for k, v in d.items():
-            if isinstance(v, Mapping):
-                table(f"{prefix}.{k}" if prefix else k, v)
-
-    table("", doc)
-    return "\n".join(out).lstrip("\n") + "\n"
-
-
-def gait_file_text(gait: GaitParams, *, name: str, source: str = "", description: str = "",
-                   comments: Iterable[str] = ()) -> str:
-    """A gait file (``runtime.motion.load_gait`` reads it back to an equal ``GaitParams``)."""
-    meta = {"name": name}
-    if source:
-        meta["source"] = source
-    if description:
-        meta["description"] = description
-    meta["units"] = "mm, mm/deg (skew_multiplier), s, fraction"
-    return toml_text({**meta, "gait": gait.as_dict()}, comments)
-
-
 # --- the tasks ---------------------------------------------------------------------------------
 
 
 class _ScenarioTask:
-    """Shared plumbing: a private temp folder and a fresh in-process bus channel per run (``local:``,
-    the project's copy-light in-process bus: the same frames as ``virtual:``, ~35 % more ticks/s).
+    """Shared plumbing: each trial a scenario object run whole, on a fresh in-process bus channel
+    (``local:``, the project's copy-light in-process bus: the same frames as ``virtual:``, ~35 %
+    more ticks/s).  The scenario is built and validated once, at construction; an evaluation is a
+    ``dataclasses.replace`` of it.
 
     ``trial_log``, if given, is a JSON-lines file each trial appends ``{seed, score, robot_time_s,
     wall_time_s}`` to -- the run's cost, for its report; it never reaches a score.
@@ -158,14 +123,10 @@ class _ScenarioTask:
 
     def __init__(self, trial_log: str = "") -> None:
         one_core_per_robot()  # a worker process is one robot on one core
-        self._dir = tempfile.TemporaryDirectory(prefix="ers7-task-")
-        self.dir = Path(self._dir.name)
         self.trial_log = str(trial_log)
 
-    def _run(self, scenario: Mapping[str, Any] | str, seed: int, **kw) -> dict:
-        path = self.dir / "scenario.toml"
-        path.write_text(scenario if isinstance(scenario, str) else toml_text(scenario))
-        return run_scenario(path, bus_url=f"local:task{next(_channels)}", seed=int(seed), **kw)
+    def _run(self, scenario: Scenario, seed: int, **kw) -> dict:
+        return run_scenario(scenario, bus_url=f"local:task{next(_channels)}", seed=int(seed), **kw)
 
     def _log(self, seed: int, score: float, report: Mapping[str, Any]) -> None:
         if not self.trial_log:
@@ -180,7 +141,7 @@ class _ScenarioTask:
             os.close(fd)
 
     def close(self) -> None:
-        self._dir.cleanup()
+        """Nothing to release (the interface every task has)."""
 
 
 class GaitSpeedTask(_ScenarioTask):
@@ -208,51 +169,31 @@ class GaitSpeedTask(_ScenarioTask):
         self.space = get_space("gait12")
         self.steer = steer
         n = int(traversals)
+        start, finish, limit = float(start_line_x_mm), float(finish_line_x_mm), float(max_traversal_s)
         if not steer:
             # seed 002's straight walk, value for value the task the seed 002 reproduction ran
-            self.scenario = {
-                "scenario": {"name": "gait-speed-task", "kind": "walk",
-                             "max_robot_time_s": n * (max_traversal_s + 5.0) + 10.0},
-                "world": {"type": "field", "robot": {"x_mm": start_line_x_mm - 300.0, "y_mm": 0.0,
-                                                     "heading_deg": 0.0}},
-                "walk": {"stand_s": 0.5},
-                "timing": {"start_line_x_mm": start_line_x_mm, "finish_line_x_mm": finish_line_x_mm,
-                           "traversals": n, "max_traversal_s": max_traversal_s, "max_attempts": n},
-            }
+            self.scenario = Scenario(
+                kind="walk", name="gait-speed-task", max_robot_time_s=n * (limit + 5.0) + 10.0,
+                world=World(type="field", robot=RobotPlacement(start - 300.0, 0.0, 0.0)),
+                settings=WalkSettings(walk=Walk(stand_s=0.5),
+                                      timing=TraversalTiming(start_line_x_mm=start, finish_line_x_mm=finish,
+                                                             traversals=n, max_traversal_s=limit, max_attempts=n)))
         else:
             # room for the warm-up, every traversal to its timeout and a get-up after a fall
-            self.scenario = {
-                "scenario": {"name": "gait-speed-steer-task", "kind": "steer-walk",
-                             "max_robot_time_s": (n + 1) * (max_traversal_s + 20.0) + 10.0},
-                "world": {"type": "field", "camera": True},
-                "steer": {"target": target, "stand_s": 0.5},
-                "steer_timing": {"start_line_x_mm": start_line_x_mm, "finish_line_x_mm": finish_line_x_mm,
-                                 "heading_offset_deg": heading_offset_deg,
-                                 "gate_half_width_mm": gate_half_width_mm, "traversals": n,
-                                 "max_traversal_s": max_traversal_s, "max_attempts": n},
-            }
-        # Fail now, not on the first robot trial: the scenario's tables and numbers.
-        path = self.dir / "check.toml"
-        path.write_text(toml_text(self.scenario))
-        load_scenario(path)
-        if steer:
-            from fieldsim.steering import SteeredTraversalDriver
-
-            class _Field:  # the driver's checks need no field; it only places the robot
-                def place_robot(self, *pose) -> None:
-                    pass
-
-            import numpy as np
-
-            SteeredTraversalDriver(_Field(), np.random.default_rng(0), **self.scenario["steer_timing"])
+            self.scenario = Scenario(
+                kind="steer-walk", name="gait-speed-steer-task", max_robot_time_s=(n + 1) * (limit + 20.0) + 10.0,
+                world=World(type="field", camera=True),
+                settings=SteerWalkSettings(
+                    steer=Steer(config=SteerWalkConfig(target=target, stand_s=0.5)),
+                    steer_timing=SteeredTiming(start_line_x_mm=start, finish_line_x_mm=finish,
+                                               heading_offset_deg=float(heading_offset_deg),
+                                               gate_half_width_mm=float(gate_half_width_mm), traversals=n,
+                                               max_traversal_s=limit, max_attempts=n)))
 
     def report(self, policy: Mapping[str, float], seed: int) -> dict:
         """The whole ``ers7 run`` report of one trial of ``policy`` (trial seed ``seed``)."""
-        gait = self.dir / "gait.toml"
-        gait.write_text(gait_file_text(gait_params(policy), name="learner-policy",
-                                       source="lab.experiments.tasks, one learner evaluation"))
         t0 = time.perf_counter()  # cost bookkeeping only; never reaches a score
-        r = self._run(self.scenario, seed, gait=gait)
+        r = self._run(self.scenario, seed, gait=gait_params(policy))
         r.setdefault("wall_time_s", round(time.perf_counter() - t0, 3))
         return r
 
@@ -265,8 +206,44 @@ class GaitSpeedTask(_ScenarioTask):
         return score
 
 
+def silences(every_s: float, length_s: float, horizon_s: float) -> tuple[tuple[float, float], ...]:
+    """A bus silence of ``length_s`` every ``every_s`` of robot time, up to ``horizon_s``."""
+    if length_s <= 0:
+        return ()
+    return tuple((every_s * k, length_s) for k in range(1, int(horizon_s // every_s) + 1))
+
+
+def acquisition_scenario(*, gait: GaitRef = "kohl_stone_learned", trials: int = 12, capture_sensor: str = "head_tilt",
+                         trial_timeout_s: float = 60.0, faults: BusFaults = BusFaults(),
+                         policy: Mapping[str, float] | None = None) -> Scenario:
+    """The shipped ``acquire`` scenario (its world and experimenter) with this gait, sensor,
+    trial count, timeout, bus faults and policy (default: the scenario's), and a time limit that
+    lets every trial run to its timeout.  Raises ``ConfigError`` naming a bad value."""
+    base = load_scenario(SCENARIOS_DIR / "acquire.toml")
+    acquire = dataclasses.replace(base.settings.acquire, gait=gait, config=dataclasses.replace(
+        AcquisitionConfig(), capture_sensor=capture_sensor, trials=int(trials), trial_timeout_s=trial_timeout_s))
+    sc = dataclasses.replace(
+        base, source=None,
+        # room for every trial to run to its timeout, so the time limit never cuts a trial short
+        max_robot_time_s=max(1200.0, int(trials) * (trial_timeout_s + 10.0) + 60.0),
+        settings=dataclasses.replace(base.settings, acquire=acquire), faults=faults)
+    return sc if policy is None else with_policy(sc, policy)
+
+
+def with_policy(scenario: Scenario, policy: Mapping[str, float]) -> Scenario:
+    """An acquisition scenario with ``policy`` (five parameters: seed 000's; four: seed 001's)."""
+    pol = read_policy(Where("task", "policy"), {k: float(v) for k, v in policy.items()})
+    s = scenario.settings
+    return dataclasses.replace(scenario, settings=dataclasses.replace(
+        s, acquire=dataclasses.replace(s.acquire, policy=pol)))
+
+
 class AcquisitionTask(_ScenarioTask):
-    """Captures / trials of an acquisition policy (seed 000 Fig 3); see the module docstring."""
+    """Captures / trials of an acquisition policy (seed 000 Fig 3); see the module docstring.
+
+    The trials are the shipped ``acquire`` scenario's (its world and experimenter) with the task's
+    gait, sensor, trial count and timeout, and a time limit that lets every trial run to its
+    timeout; each evaluation replaces its policy."""
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
                  trial_timeout_s: float = 60.0, trial_log: str = "", drop_rate: float = 0.0,
@@ -285,40 +262,24 @@ class AcquisitionTask(_ScenarioTask):
         if silence_s > 0 and not silence_every_s > silence_s:
             raise ConfigError(f"task.silence_every_s = {silence_every_s!r}: must exceed silence_s = {silence_s!r} "
                               f"(a silence every so many seconds of robot time)")
-        self.faults = {"drop_rate": float(drop_rate), "latency_ticks": int(latency_ticks),
-                       "jitter_ticks": int(jitter_ticks), "silence_s": float(silence_s),
-                       "silence_every_s": float(silence_every_s)}
         super().__init__(trial_log)
         self.space = get_space("acquisition5" if capture_sensor == "head_tilt" else "acquisition4")
-        base = (SCENARIOS_DIR / "acquire.toml").read_text()
-        self._head = base.split("[acquire]")[0]
-        self._experimenter = "[experimenter]" + base.split("[experimenter]")[1]
         self.trials, self.capture_sensor, self.gait, self.timeout = int(trials), capture_sensor, gait, trial_timeout_s
-        # The gait is not loaded here: a layered run names L1's gait file before L1 has written it.
+        horizon_s = self.trials * (self.timeout + 10.0) + 60.0
+        # The gait is named, not loaded: a layered run names L1's gait file before L1 has written it.
+        self.scenario = acquisition_scenario(
+            gait=gait, trials=self.trials, capture_sensor=capture_sensor, trial_timeout_s=self.timeout,
+            faults=BusFaults(drop_rate=float(drop_rate), latency_ticks=int(latency_ticks),
+                             jitter_ticks=int(jitter_ticks),
+                             silences=silences(float(silence_every_s), float(silence_s), horizon_s)))
 
-    def _text(self, policy: Mapping[str, float]) -> str:
-        pol = ", ".join(f"{k} = {float(policy[k])!r}" for k in self.space.names)
-        # room for every trial to run to its timeout, so the time limit never cuts a trial short
-        head = self._head.replace("max_robot_time_s = 1200.0",
-                                  f"max_robot_time_s = {max(1200.0, self.trials * (self.timeout + 10.0) + 60.0)}")
-        # json.dumps: a TOML basic string, whatever the gait's name holds
-        return (head + f'[acquire]\ngait = {json.dumps(self.gait)}\ncapture_sensor = "{self.capture_sensor}"\n'
-                f"trials = {self.trials}\ntrial_timeout_s = {self.timeout}\npolicy = {{ {pol} }}\n\n"
-                + self._experimenter + self._faults_table(self.trials * (self.timeout + 10.0) + 60.0))
-
-    def _faults_table(self, horizon_s: float) -> str:
-        """The ``[faults]`` table of the task's bus faults ('' without any): silences every
-        ``silence_every_s`` up to the run's longest possible robot time."""
-        f = self.faults
-        rows = [f"{k} = {f[k]!r}" for k in ("drop_rate", "latency_ticks", "jitter_ticks") if f[k]]
-        if f["silence_s"] > 0:
-            starts = [f["silence_every_s"] * k for k in range(1, int(horizon_s // f["silence_every_s"]) + 1)]
-            rows.append("silences = [" + ", ".join(f"[{t!r}, {f['silence_s']!r}]" for t in starts) + "]")
-        return "\n[faults]\n" + "\n".join(rows) + "\n" if rows else ""
+    def scenario_for(self, policy: Mapping[str, float]) -> Scenario:
+        """The task's scenario with ``policy`` (every parameter of the task's space)."""
+        return with_policy(self.scenario, {k: policy[k] for k in self.space.names})
 
     def report(self, policy: Mapping[str, float], seed: int) -> dict:
         """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""
-        return self._run(self._text(policy), seed)
+        return self._run(self.scenario_for(policy), seed)
 
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)

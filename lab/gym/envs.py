@@ -9,7 +9,7 @@ plugin entry points, so nothing is registered by ``import gymnasium`` alone.
   robot's own percepts and hands the motion engine the requests the behaviours hand it.  The
   body, field, camera, bus, link, perception and motion engine are those of ``ers7 run
   scenarios/acquire.toml`` (built by :mod:`lab.sim.assembly`, stepped by
-  :func:`lab.sim.run.lockstep_buffer`); only the behaviour is replaced.
+  :class:`lab.sim.session.Session`); only the behaviour is replaced.
 * :class:`AcquisitionPolicyEnv` -- one step is one whole Fig 3 trial of the five (or four)
   policy parameters, run by the learner's own task (:class:`lab.experiments.tasks.AcquisitionTask`), for
   bandit and black-box methods.
@@ -29,7 +29,6 @@ import itertools
 import math
 import queue
 import threading
-from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -40,14 +39,12 @@ from gymnasium import spaces
 from behaviors.acquire import OUTCOMES, AcquisitionConfig, head_tilt_says
 from behaviors.motion_port import MotionPort
 from ers7 import spec
-from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError, Ers7Error
-from lab.sim import scenario as scenario_mod
-from lab.sim.assembly import make_camera, make_world, start_pose
+from lab.experiments.tasks import AcquisitionTask
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
-from lab.sim.run import lockstep_buffer
-from lab.experiments.tasks import AcquisitionTask
+from lab.sim.scenario import Scenario, as_scenario
+from lab.sim.session import Session
 from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 
@@ -134,7 +131,7 @@ class _AgentController:
 class _Episode:
     """One episode's stack -- buses, world, camera ring, body node, link -- served on a thread.
 
-    The link calls the controller inside :func:`lab.sim.run.lockstep_buffer`, and the controller must
+    The link calls the controller inside :meth:`lab.sim.session.Session.step`, and the controller must
     answer with the buffer's commands, so the agent's action has to arrive *inside* that call:
     the lockstep loop runs on its own thread and hands over to the caller at every buffer (one
     side runs at a time, so it is as deterministic as ``ers7 run``).  An error on that thread is
@@ -142,35 +139,12 @@ class _Episode:
     """
 
     def __init__(self, sc, gait, seed: int, bus_url: str) -> None:
-        from fieldsim.node import VirtualERS7
-        from runtime.link import Link
-        from runtime.percept_source import WorldModelPercepts
-        from runtime.perception import Perception
-
         self._ready: queue.SimpleQueue = queue.SimpleQueue()
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
         self._closed = False
-        self.stack = ExitStack()
-        try:
-            body_bus = self.stack.enter_context(open_bus(bus_url))
-            robot_bus = self.stack.enter_context(open_bus(bus_url))
-            rng = np.random.default_rng(seed)  # the world's stream, as in lab.sim.run.run_scenario
-            self.world, driver = make_world(sc, rng)
-            camera = make_camera(sc, self.world, seed, self.stack)
-            # the behaviour's percepts without the localiser: its pose only picks the kick side
-            percepts = WorldModelPercepts(Perception(camera.ring))
-            self.controller = _AgentController(scenario_mod.trial_settings(sc, gait)["gait"], percepts,
-                                               self._handoff)
-            self.node = self.stack.enter_context(VirtualERS7(body_bus, rng, self.world, driver=driver,
-                                                             camera=camera, clock="lockstep",
-                                                             initial_rad=start_pose(sc, gait)))
-            self.link = self.stack.enter_context(Link(robot_bus, self.controller,
-                                                      clock=lambda: self.node.sim_time_s,
-                                                      on_frame_ready=percepts.perception.on_frame_ready))
-        except BaseException:
-            self.stack.close()
-            raise
+        self.session = Session(sc, bus_url=bus_url, seed=seed, gait=gait, controller=self._agent)
+        self.world, self.controller, self.node = self.session.world, self.session.controller, self.session.node
         self._thread = threading.Thread(target=self._serve, name="ers7-gym-lockstep", daemon=True)
         self._thread.start()
         try:
@@ -179,10 +153,20 @@ class _Episode:
             self.close()
             raise
 
+    def _agent(self, session: Session) -> _AgentController:
+        """The robot side: the agent's controller, seeing through the session's camera."""
+        from runtime.percept_source import WorldModelPercepts
+        from runtime.perception import Perception
+
+        # the behaviour's percepts without the localiser: its pose only picks the kick side
+        percepts = WorldModelPercepts(Perception(session.camera.ring))
+        sc = session.scenario
+        return _AgentController(sc.kind_spec.gait(sc, session.gait), percepts, self._handoff)
+
     def _serve(self) -> None:
         try:
             while True:
-                lockstep_buffer(self.node, self.link)
+                self.session.step()
         except _Stopped:
             pass
         except BaseException as e:  # handed to the caller, never lost with the thread
@@ -215,7 +199,7 @@ class _Episode:
         if self._thread is not None and self._thread.is_alive():
             self._actions.put(None)
             self._thread.join()
-        self.stack.close()
+        self.session.close()
 
 
 def _seed(rng: np.random.Generator) -> int:
@@ -253,7 +237,7 @@ class AcquisitionEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / spec.BUFFER_S}
 
     def __init__(self, gait: str | None = None, max_episode_s: float = 60.0, bus: str = "local",
-                 scenario: str | Path = SCENARIOS_DIR / "acquire.toml", render_mode: str | None = None) -> None:
+                 scenario: Scenario | str | Path = SCENARIOS_DIR / "acquire.toml", render_mode: str | None = None) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ConfigError(f"render_mode {render_mode!r} is not valid; valid: None, "
                               f"{', '.join(self.metadata['render_modes'])}")
@@ -262,14 +246,14 @@ class AcquisitionEnv(gym.Env):
         if isinstance(max_episode_s, bool) or not isinstance(max_episode_s, (int, float)) \
                 or not 0.0 < max_episode_s < 1e6:
             raise ConfigError(f"max_episode_s = {max_episode_s!r}: must be a positive number of seconds")
-        self._scenario = scenario_mod.load_scenario(scenario)
+        self._scenario = as_scenario(scenario)
         if self._scenario.kind != "acquire":
             raise ConfigError(f"scenario {scenario}: kind {self._scenario.kind!r}, need 'acquire'")
-        faults = scenario_mod.bus_faults(self._scenario)
+        faults = self._scenario.faults
         if faults.any or faults.camera:
             raise ConfigError(f"scenario {scenario}: a [faults] table is not supported by the environment "
                               "(it would be silently ignored)")
-        scenario_mod.trial_settings(self._scenario, gait)  # the gait loads now, not at the first reset
+        self._scenario.kind_spec.gait(self._scenario, gait)  # the gait loads now, not at the first reset
         self.gait, self.max_episode_s, self.bus = gait, float(max_episode_s), bus
         _bus_url(bus)
         self.config = AcquisitionConfig()  # the capture check's timing and threshold

@@ -109,9 +109,10 @@ def _read_meta(log: Path) -> dict:
         raise ConfigError(f"{p}: not JSON ({e})") from e
     if not isinstance(meta, dict):
         raise ConfigError(f"{p}: a JSON {type(meta).__name__}, not a meta object")
-    for key, types in (("scenario", (str,)), ("gait", (str, type(None))), ("sha256", (str,))):
+    for key, types, what in (("scenario", (str, type(None)), "a string"), ("gait", (str, dict, type(None)), "a string"),
+                             ("sha256", (str,), "a string"), ("scenario_tables", (dict,), "a table")):
         if key in meta and not isinstance(meta[key], types):
-            raise ConfigError(f"{p}: {key} = {meta[key]!r} is not a string")
+            raise ConfigError(f"{p}: {key} = {meta[key]!r} is not {what}")
     seed = meta.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"{p}: seed = {seed!r} is not an integer ≥ 0")
@@ -170,18 +171,26 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
     """Replay ``log``; returns a report with ``reproduced`` (bool), ``differences`` and the first
     mismatch.  Raises :class:`ConfigError` for a missing log or scenario, or a meta or frames file
     that cannot be read."""
-    from lab.sim import scenario as scenario_mod
     from lab.sim.assembly import make_controller
+    from lab.sim.scenario import load_scenario, scenario_from_tables
+    from runtime.motion import GaitParams
 
     log = Path(log)
     if not log.exists():
         raise ConfigError(f"log file {str(log)!r} does not exist")
     meta = _read_meta(log)
-    scenario = scenario or meta.get("scenario")
-    if scenario is None:
+    if scenario is not None:
+        sc = load_scenario(scenario)
+    elif "scenario_tables" in meta:  # the scenario the run ran, serialised from the object
+        where = meta.get("scenario")
+        sc = scenario_from_tables(meta["scenario_tables"], Path(where) if where else None)
+    elif meta.get("scenario"):
+        sc = load_scenario(meta["scenario"])
+    else:
         raise ConfigError(f"no scenario for {log}: pass --scenario (no {meta_path(log).name} beside it)")
     gait = gait or meta.get("gait")
-    sc = scenario_mod.load_scenario(scenario)
+    if isinstance(gait, dict):
+        gait = GaitParams.from_mapping(gait, where=f"{meta_path(log)}: gait")
     codec = default_codec()
     msgs, read_error = _read_log(log)
 
@@ -193,7 +202,7 @@ def replay(log: str | Path, *, scenario: str | Path | None = None, gait: str | P
         differences.append(read_error)
     if "log" in meta:
         differences += _check_log(meta, msgs)
-    seeing = bool(sc.world.get("camera", False))
+    seeing = sc.world.camera
     if seeing and not frames_path(log).exists():
         raise ConfigError(f"{log} is a seeing robot's run but {frames_path(log).name} (its camera frames) "
                           f"is missing")

@@ -15,6 +15,7 @@ import time
 from typing import Any
 
 from ers7 import spec
+from lab.sim.session import Observer
 
 #: how often the bar asks the controller for its counts: every 1.024 s of robot time
 _REFRESH_BUFFERS = 32
@@ -39,10 +40,10 @@ def bar(total: float | None, desc: str, unit: str = "it", *, enabled: bool | Non
                 disable=not (on_terminal() if enabled is None else enabled))
 
 
-class RunProgress:
-    """``run_scenario(observer=...)``: a bar of robot time against the scenario's limit, with the
-    controller's own counts (trials, captures, traversals, keyframes) and the real-time factor.
-    A context manager; :meth:`close` is idempotent."""
+class RunProgress(Observer):
+    """A session observer (``run_scenario(progress=True)``): a bar of robot time against the
+    scenario's limit, with the controller's own counts (trials, captures, traversals, keyframes)
+    and the real-time factor.  A context manager; :meth:`close` is idempotent."""
 
     def __init__(self, limit_ticks: int, desc: str, *, enabled: bool | None = None) -> None:
         self._bar = bar(round(limit_ticks * spec.TICK_S, 1), desc, unit="robot s", enabled=enabled)
@@ -69,6 +70,12 @@ class RunProgress:
         if wall > 0:
             post["x"] = f"{robot_s / wall:.1f} real time"
         self._bar.set_postfix(post, refresh=True)
+
+    def on_buffer(self, session) -> None:
+        self(session.node, session.world, session.controller)
+
+    def on_close(self, session, ok: bool) -> None:
+        self.close()
 
     def close(self) -> None:
         self._bar.close()

@@ -1,207 +1,72 @@
 """The run loops: both sides in one process (``ers7 run``), or each alone (``ers7 sim``, ``ers7 robot``).
 
-``run_scenario`` puts the body node (fieldsim) and the runtime link on one bus in one process:
-in lockstep it interleaves them on one thread (body publishes a tick, the runtime answers, the
-body advances), which is deterministic; in real time the body ticks on its own thread against
-the wall clock.  ``run_body`` and ``run_robot`` are the two halves for ``ers7 sim`` and
-``ers7 robot`` as separate processes.  What they run is built by :mod:`lab.sim.assembly`.
+``run_scenario`` plays a :class:`lab.sim.session.Session` to its end with the observers its
+options ask for (progress, recording, video, a tracer).  ``run_body`` and ``run_robot`` are the
+two halves for ``ers7 sim`` and ``ers7 robot`` as separate processes.  What they run is built by
+:mod:`lab.sim.assembly` from the scenario's kind (:mod:`lab.sim.kinds`).
 """
 
 from __future__ import annotations
 
-import threading
 import time
+from collections.abc import Callable, Iterable
 from contextlib import ExitStack
 from pathlib import Path
 
-import numpy as np
-
-from ers7.contract.bus import DEFAULT_BUS_URL, is_in_process, open_bus, parse_bus_url
-from ers7.errors import ConfigError, LinkTimeout
-from lab.sim import scenario as scenario_mod
-from lab.sim.assembly import (RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose,
-                          truth_labeller)
-from lab.sim.progress import RunProgress
-from lab.media.recording import (FrameRecorder, TruthRecorder, drain_to, frames_path, open_recorder, truth_path,
-                           write_meta)
+from ers7.contract.bus import DEFAULT_BUS_URL, open_bus
+from ers7.errors import LinkTimeout
+from lab.sim.assembly import RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose
 from lab.sim.reports import body_report, robot_report
+from lab.sim.scenario import GaitRef, Scenario, as_scenario
+from lab.sim.session import Observer, Session, Tracer, lockstep_buffer
+from lab.sim.streams import world_rng
+
+__all__ = ["run_scenario", "run_body", "run_robot", "lockstep_buffer", "exit_status", "EXIT_ENDED_BY_PEER"]
 
 
-def lockstep_buffer(node, link, poll_s: float = 0.0, recorder=None) -> None:
-    """One deterministic lockstep command buffer (four 8 ms frames) with both sides on this thread.
+def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0,
+                 realtime: bool = False, record: str | Path | None = None, max_ticks: int | None = None,
+                 gait: GaitRef | None = None, video: str | Path | None = None,
+                 snapshot: str | Path | None = None, observer: Callable | None = None, progress: bool = False,
+                 observers: Iterable[Observer] = ()) -> dict:
+    """Run a scenario (the object, or a scenario file read here) with both sides in this
+    process; returns the JSON-ready report.
 
-    The body publishes its Sync and samples, the runtime answers with a buffer of commands
-    (``poll_s`` is how long one receive may wait: 0 on the in-process bus, where delivery is
-    immediate), the body takes the answer and plays the buffer's frames.  Frames a fault lost
-    simply leave their commands missing, which the body counts.
-    """
-    node.publish_buffer()
-    if poll_s == 0.0:
-        # in process, delivery is immediate: one pass each way settles the buffer
-        link.drain()
-        node.drain()
-    else:
-        deadline = time.monotonic() + node.lockstep_timeout_s
-        while link.last_done_tick != node.buffer_tick and time.monotonic() < deadline:
-            link.poll(poll_s)
-        node.wait_buffer_done()
-    if recorder:
-        drain_to(*recorder)
-
-    def hear() -> None:  # each 8 ms, what each side sent arrives, as on the robot
-        link.drain()
-        node.drain()
-
-    node.advance_buffer(between=hear if poll_s == 0.0 else None)
-
-
-def run_scenario(path: str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0, realtime: bool = False,
-                 record: str | Path | None = None, max_ticks: int | None = None,
-                 gait: str | Path | None = None, video: str | Path | None = None,
-                 snapshot: str | Path | None = None, observer=None, progress: bool = False) -> dict:
-    """Run a scenario with both sides in this process; returns the JSON-ready report.
-
+    ``gait`` overrides its gait (a shipped name, a file, or a :class:`runtime.motion.GaitParams`).
     ``observer(node, world, controller)``, if given, is called after every lockstep command
     buffer (a lab-side tracer; it may read ground truth, the robot never does).  ``progress``:
-    a bar on stderr when it is a terminal (:class:`lab.sim.progress.RunProgress`; lockstep only)."""
-    from fieldsim.node import VirtualERS7
-    from runtime.link import Link
+    a bar on stderr when it is a terminal (:class:`lab.sim.progress.RunProgress`; lockstep only).
+    ``record``, ``video``, ``snapshot``: :class:`lab.media.observers.Recording` and ``Video``;
+    ``observers``: any more, called after those."""
+    sc = as_scenario(scenario)
+    chosen: list[Observer] = []
+    if observer is not None:
+        chosen.append(Tracer(observer))
+    if progress and not realtime:
+        from lab.sim.progress import RunProgress
 
-    sc = scenario_mod.load_scenario(path)
-    parse_bus_url(bus_url)
-    limit = sc.max_ticks if max_ticks is None else max_ticks
-    wall0 = time.perf_counter()
-    with ExitStack() as stack:
-        body_bus = stack.enter_context(open_bus(bus_url))
-        robot_bus = stack.enter_context(open_bus(bus_url))
-        rec = open_recorder(stack, bus_url, record) if record else None
-        truth_rec = None
-        if record and not realtime:  # in real time the body runs on its own thread: no consistent samples
-            truth_rec = stack.enter_context(TruthRecorder(record))
-        elif record:
-            truth_path(record).unlink(missing_ok=True)  # not this run's
-        rng = np.random.default_rng(seed)
-        world, driver = make_world(sc, rng)
-        camera = make_camera(sc, world, seed, stack)
-        controller = make_controller(sc, gait, ring=camera.ring if camera else None, seed=seed,
-                                     truth=truth_labeller(world) if sc.kind == "acquire" else None)
-        frame_recorder = None
-        if record and camera is not None:
-            camera = frame_recorder = FrameRecorder(camera)
-        faults = scenario_mod.bus_faults(sc)
-        if faults.any:
-            from fieldsim.faults import FaultyBus
-
-            # its own stream, so the world's noise is the same with and without faults
-            body_bus = FaultyBus(body_bus, faults, np.random.default_rng([seed, 1]))
-        if faults.camera:
-            if camera is None:
-                raise ConfigError(f"{sc.path} [faults]: camera faults need [world] camera = true")
-            from fieldsim.faults import FaultyCamera
-
-            camera = FaultyCamera(camera, faults, np.random.default_rng([seed, 5]))
-        node = stack.enter_context(VirtualERS7(body_bus, rng, world, driver=driver, camera=camera,
-                                               clock="realtime" if realtime else "lockstep",
-                                               initial_rad=start_pose(sc, gait)))
-        viewer = None
-        if video or snapshot:
-            if not hasattr(world, "field"):
-                raise ConfigError("--video and --snapshot need a field world ([world] type = \"field\")")
-            from lab.media.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
-
-            viewer = stack.enter_context(RunRecorder(world.field.geometry, video=video, snapshot=snapshot))
-            own_camera = None if camera is not None else OwnCamera(world, np.random.default_rng([seed, 3]))
-        # in lockstep the whole system runs on sim time, so the link's supervision does too
-        link_clock = time.monotonic if realtime else (lambda: node.sim_time_s)
-        perception = controller.perception
-        link = stack.enter_context(Link(robot_bus, controller, clock=link_clock,
-                                        on_frame_ready=perception.on_frame_ready if perception else None))
-        if realtime:
-            body = threading.Thread(target=node.run, kwargs={"max_ticks": limit}, name="ers7-body", daemon=True)
-            body.start()
-            link.run(max_wall_s=limit * 0.008 * 3 + 5)
-            body.join(timeout=5)
-            if rec:
-                drain_to(*rec)
-        else:
-            poll_s = 0.0 if is_in_process(bus_url) else 0.05
-            shown = stack.enter_context(RunProgress(limit, sc.name)) if progress else None
-            while not (controller.finished or driver.finished) and node.stats.ticks < limit:
-                tick = node.tick
-                lockstep_buffer(node, link, poll_s, recorder=rec)
-                if observer is not None:
-                    observer(node, world, controller)
-                if shown is not None:
-                    shown(node, world, controller)
-                if truth_rec is not None:
-                    truth_rec.sample(node.sim_time_s, world.ground_truth(), controller)
-                if viewer is not None:
-                    if camera is not None:
-                        yuv = camera.last.yuv if camera.last is not None and camera.frames else None
-                    else:
-                        yuv = own_camera.frame(node.servos.angle_rad) if tick % viewer.every_ticks == 0 else None
-                    gt = world.ground_truth()
-                    cam = believed = None
-                    if tick % viewer.every_ticks == 0:  # only for a frame drawn; both only read
-                        r = gt["robot"]
-                        cam = camera_on_field(world, node.servos.angle_rad)
-                        believed = believed_ball_on_field(controller, (r["x_mm"], r["y_mm"], r["heading_rad"]))
-                    viewer.on_tick(tick, gt, yuv, controller.state_path, camera=cam, believed_ball=believed)
-        wall = time.perf_counter() - wall0
-        report = {"scenario": sc.name, "kind": sc.kind, "bus": bus_url, "seed": seed,
-                  "clock": "realtime" if realtime else "lockstep"}
-        report.update(robot_report(link, controller))
-        report["finished"] = bool(controller.finished or driver.finished)
-        report.update(driver.report())
-        report["falls"] = world.ground_truth().get("falls", 0)
-        if faults.any or faults.camera:
-            report["faults"] = body_bus.stats.as_dict() if faults.any else {}
-            if faults.camera:
-                report["faults"].update(camera.as_dict())
-        if perception is not None:
-            ps = perception.stats
-            report["perception"] = {"frames_announced": ps.announced, "frames_processed": ps.processed,
-                                    "frames_dropped": ps.dropped,
-                                    "errors": ps.errors, "ball_seen": ps.ball_seen, "frames_late": ps.late}
-        if camera is not None:
-            report["camera"] = {"frames": camera.frames, "ring": {"written": camera.ring.stats.written,
-                                                                   "dropped": dict(camera.ring.stats.dropped)}}
-        if viewer is not None:
-            report.update(viewer.close())
-        body = body_report(node)
-        report["rejected_frames"] += body["rejected_frames"]
-        report.update({
-            "robot_time_s": body["robot_time_s"],
-            "wall_time_s": round(wall, 3),
-            "realtime_factor": round(body["robot_time_s"] / wall, 2) if wall > 0 else None,
-            "late_commands": body["late_commands"],
-            "missing_commands": body["missing_commands"],
-            "servo_clamped_commands": body["servo_clamped_commands"],
-            "body": body,
-        })
-        if rec:
-            report["recorded_frames"] = rec[2][0]
-            report["record"] = str(record)
-        if frame_recorder is not None:
-            frame_recorder.save(frames_path(record))
-            report["recorded_camera_frames"] = len(frame_recorder.seqs)
-        if truth_rec is not None:
-            truth_rec.close()
-            report["recorded_truth_samples"] = truth_rec.samples
+        chosen.append(RunProgress(sc.max_ticks if max_ticks is None else max_ticks, sc.name))
     if record:
-        write_meta(record, scenario=str(Path(path).resolve()), seed=seed,
-                   gait=str(gait) if gait is not None else None, bus=bus_url,
-                   clock="realtime" if realtime else "lockstep")
-    return report
+        from lab.media.observers import Recording
+
+        chosen.append(Recording(record))
+    if video or snapshot:
+        from lab.media.observers import Video
+
+        chosen.append(Video(video, snapshot))
+    chosen.extend(observers)
+    with Session(sc, bus_url=bus_url, seed=seed, gait=gait, realtime=realtime, max_ticks=max_ticks,
+                 observers=chosen) as session:
+        return session.run()
 
 
-def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: bool,
+def run_body(*, bus_url: str, scenario: Scenario | str | Path | None, seed: int, realtime: bool,
              max_ticks: int | None, wait_s: float, lockstep_timeout_s: float = 2.0) -> dict:
     """``ers7 sim``: the body node alone; waits up to ``wait_s`` for the runtime to appear."""
     from fieldsim.node import VirtualERS7
 
-    sc = scenario_mod.load_scenario(scenario) if scenario else None
-    rng = np.random.default_rng(seed)
+    sc = as_scenario(scenario) if scenario else None
+    rng = world_rng(seed)
     world, driver = make_world(sc, rng) if sc else (None, None)
     start = start_pose(sc) if sc else None
     limit = max_ticks if max_ticks is not None else (sc.max_ticks if sc else None)
@@ -226,8 +91,8 @@ def run_body(*, bus_url: str, scenario: str | Path | None, seed: int, realtime: 
     return out
 
 
-def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
-              gait: str | Path | None = None, link_timeout_s: float | None = None) -> dict:
+def run_robot(*, bus_url: str, scenario: Scenario | str | Path, max_wall_s: float | None,
+              gait: GaitRef | None = None, link_timeout_s: float | None = None) -> dict:
     """``ers7 robot``: the onboard software alone, serving the body over the bus until done.
 
     ``link_timeout_s``: wall seconds without a valid frame from the body before the link counts
@@ -237,8 +102,8 @@ def run_robot(*, bus_url: str, scenario: str | Path, max_wall_s: float | None,
 
     if link_timeout_s is None:
         link_timeout_s = LINK_TIMEOUT_S
-    sc = scenario_mod.load_scenario(scenario)
-    ring = RingWhenAnnounced(ring_name(bus_url)) if sc.world.get("camera", False) else None
+    sc = as_scenario(scenario)
+    ring = RingWhenAnnounced(ring_name(bus_url)) if sc.world.camera else None
     controller = make_controller(sc, gait, ring=ring)
     perception = controller.perception
     wall0 = time.perf_counter()
@@ -267,7 +132,7 @@ EXIT_ENDED_BY_PEER = 3
 def world_decides_end(sc) -> bool:
     """Whether the scenario's end is the world side's (a walk's driver counts the traversals)
     rather than the runtime's (its behaviour finishes: posture, acquisition trials)."""
-    return sc is not None and sc.kind == "walk"
+    return sc is not None and sc.kind_spec.world_decides_end
 
 
 def _body_end(node, limit, asked: bool, world_ends: bool) -> dict:

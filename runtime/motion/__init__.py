@@ -9,11 +9,11 @@
 
 from runtime.motion.engine import MotionEngine, MotionStatus
 from runtime.motion.gait import (GAIT_PARAM_NAMES, GAITS_DIR, PARAM_BOUNDS, GaitParams, ParamBound,
-                                 expected_speed_mm_s, foot_targets_mm, load_gait)
+                                 expected_speed_mm_s, foot_targets_mm, gait_file_text, load_gait)
 from runtime.motion.requests import Capture, HeadPosture, Kick, Stand, TurnInPlace, Walk
 
 __all__ = [
     "MotionEngine", "MotionStatus", "GaitParams", "ParamBound", "PARAM_BOUNDS", "GAIT_PARAM_NAMES",
-    "GAITS_DIR", "load_gait", "expected_speed_mm_s", "foot_targets_mm",
+    "GAITS_DIR", "load_gait", "gait_file_text", "expected_speed_mm_s", "foot_targets_mm",
     "Stand", "Walk", "TurnInPlace", "HeadPosture", "Capture", "Kick",
 ]

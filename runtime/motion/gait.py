@@ -29,11 +29,12 @@ reading of the paper's terse list, with the places we interpret marked (see ``do
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from ers7 import spec
 from ers7.errors import ConfigError
@@ -164,6 +165,25 @@ def check_param(name: str, value: float) -> None:
 
 #: Keys a gait file may carry besides the ``[gait]`` table (documentation only).
 _FILE_META_KEYS = frozenset({"name", "description", "source", "units"})
+
+
+def gait_file_text(gait: GaitParams, *, name: str, source: str = "", description: str = "",
+                   comments: Iterable[str] = ()) -> str:
+    """A gait file that :func:`load_gait` reads back to an equal ``GaitParams``: ``comments`` as
+    ``#`` lines, the metadata keys, then the ``[gait]`` table (each float as its shortest repr,
+    which reads back as the same float)."""
+    def text(v: str) -> str:
+        return json.dumps(v)  # a TOML basic string: JSON's escapes are TOML's
+
+    out = [f"# {c}".rstrip() for c in comments]
+    out.append(f"name = {text(name)}")
+    if source:
+        out.append(f"source = {text(source)}")
+    if description:
+        out.append(f"description = {text(description)}")
+    out += ['units = "mm, mm/deg (skew_multiplier), s, fraction"', "", "[gait]"]
+    out += [f"{k} = {float(v)!r}" for k, v in gait.as_dict().items()]
+    return "\n".join(out) + "\n"
 
 
 def load_gait(path: str | Path) -> GaitParams:

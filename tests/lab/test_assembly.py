@@ -18,7 +18,7 @@ SCENARIOS = sorted(p.name for p in (ROOT / "scenarios").glob("*.toml"))
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_a_controller_declares_its_perception_and_state_path(name):
     sc = load_scenario(ROOT / "scenarios" / name)
-    sees = bool(sc.world.get("camera", False))
+    sees = sc.world.camera
     with FrameRing.create(n_slots=4) as ring:
         c = make_controller(sc, ring=ring if sees else None)
         assert isinstance(c.state_path, str) and c.state_path

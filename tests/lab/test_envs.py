@@ -225,15 +225,17 @@ def test_bad_arguments_are_refused_with_the_value():
 def test_a_failure_in_the_simulation_reaches_the_caller_and_leaks_nothing(monkeypatch):
     calls = []
 
-    def failing(node, link):
+    from lab.sim.session import Session
+
+    step = Session.step
+
+    def failing(session):
         calls.append(1)
         if len(calls) > 3:
             raise RuntimeError("servo on fire")
-        lockstep_buffer(node, link)
+        step(session)
 
-    from lab.sim.run import lockstep_buffer
-
-    monkeypatch.setattr(lab.gym.envs, "lockstep_buffer", failing)
+    monkeypatch.setattr(Session, "step", failing)
     threads = threading.active_count()
     env = lab.gym.envs.AcquisitionEnv()
     env.reset(seed=0)

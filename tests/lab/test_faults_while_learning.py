@@ -40,10 +40,15 @@ def test_jitter_delays_frames_but_never_reorders_one_frame_id():
 
 def test_the_tasks_faults_become_the_scenarios_faults_table():
     t = AcquisitionTask(trials=2, gait="l1_a", drop_rate=0.05, jitter_ticks=3, silence_s=0.5, silence_every_s=10.0)
-    text = t._text(t.space.to_dict(t.space.initial))
-    assert "[faults]\ndrop_rate = 0.05\njitter_ticks = 3\nsilences = [[10.0, 0.5], [20.0, 0.5]," in text
+    sc = t.scenario_for(t.space.to_dict(t.space.initial))
+    # a silence every 10 s up to the longest run: 2 trials x (60 s timeout + 10 s) + 60 s
+    assert sc.faults == BusFaults(drop_rate=0.05, jitter_ticks=3,
+                                  silences=tuple((10.0 * k, 0.5) for k in range(1, 21)))
+    table = sc.to_tables()["faults"]
+    assert (table["drop_rate"], table["jitter_ticks"], table["silences"][:2]) == (0.05, 3, [[10.0, 0.5], [20.0, 0.5]])
     clean = AcquisitionTask(trials=2, gait="l1_a")
-    assert "[faults]" not in clean._text(clean.space.to_dict(clean.space.initial))
+    assert clean.scenario_for(clean.space.to_dict(clean.space.initial)).faults == BusFaults()
+    assert "faults" not in clean.scenario.to_tables()
 
 
 @pytest.mark.parametrize("kw, needle", [({"drop_rate": 1.5}, "task.drop_rate = 1.5"),

@@ -25,7 +25,11 @@ import lab.experiments.tasks
 import learner.run
 from ers7.validation import Bool, Integer, Items, Number, Table, Text
 from lab.sim import scenario as scenario_mod
-from lab.sim import steer as steer_mod
+from lab.sim.kinds import acquire as acquire_kind
+from lab.sim.kinds import gait_trial as gait_trial_kind
+from lab.sim.kinds import posture as posture_kind
+from lab.sim.kinds import steer_walk as steer_kind
+from lab.sim.kinds import walk as walk_kind
 from lab.cli import main
 from tests.conftest import ROOT
 
@@ -344,13 +348,14 @@ def _bad_values(spec) -> st.SearchStrategy:
 
 def _keys():
     """(base scenario, table, key, spec) for every key of every table the scenario specs name."""
+    top = {**scenario_mod.COMMON_TABLES, **posture_kind.KIND.tables}
     tables = [(POSTURE, "scenario", scenario_mod.SCENARIO_KEYS), (ACQUIRE, "world", scenario_mod.WORLD_KEYS),
-              (WALK, "walk", scenario_mod.WALK_KEYS), (WALK, "timing", scenario_mod.TIMING_KEYS),
-              (ACQUIRE, "acquire", scenario_mod.ACQUIRE_KEYS), (GAIT_TRIAL, "gait_trial", scenario_mod.GAIT_TRIAL_KEYS),
-              (ACQUIRE, "experimenter", scenario_mod.EXPERIMENTER_KEYS),
+              (WALK, "walk", walk_kind.WALK_KEYS), (WALK, "timing", walk_kind.TIMING_KEYS),
+              (ACQUIRE, "acquire", acquire_kind.ACQUIRE_KEYS), (GAIT_TRIAL, "gait_trial", gait_trial_kind.GAIT_TRIAL_KEYS),
+              (ACQUIRE, "experimenter", acquire_kind.EXPERIMENTER_KEYS),
               (with_value(POSTURE, "", "faults", {}), "faults", scenario_mod.FAULT_KEYS),
-              (STEER, "steer", steer_mod.STEER_KEYS), (STEER, "steer_timing", steer_mod.STEER_TIMING_KEYS),
-              (POSTURE, "", {k: v for k, v in scenario_mod.TOP_KEYS.items() if k != "scenario"})]
+              (STEER, "steer", steer_kind.STEER_KEYS), (STEER, "steer_timing", steer_kind.STEER_TIMING_KEYS),
+              (POSTURE, "", {k: v for k, v in top.items() if k != "scenario"})]
     return [(b, t, k, s) for b, t, fields in tables for k, s in sorted(fields.items())
             if not (t == "scenario" and k in ("name", "description"))]  # any string names a scenario
 

@@ -8,9 +8,9 @@ import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lab.experiments.tasks import GAIT_NAMES, gait_file_text, gait_params, gait_policy, toml_text
+from lab.experiments.tasks import GAIT_NAMES, gait_params, gait_policy
 from learner.space import GAIT_12D
-from runtime.motion import GAITS_DIR, PARAM_BOUNDS, GaitParams, load_gait
+from runtime.motion import GAITS_DIR, PARAM_BOUNDS, GaitParams, gait_file_text, load_gait
 
 
 def test_gait12_has_the_gait_engines_units_bounds_and_epsilon_and_starts_at_fig7():
@@ -48,6 +48,10 @@ def test_every_shipped_gait_round_trips_through_the_learner_space():
         assert gait_params(policy) == gait, path.name
 
 
-def test_toml_text_writes_nested_tables_that_read_back():
-    doc = {"a": 1, "s": 'q"x', "t": {"f": -0.1, "b": True, "u": {"l": [1.5, 2]}}}
-    assert tomllib.loads(toml_text(doc, comments=["header"])) == doc
+def test_a_gait_file_keeps_its_metadata_whatever_the_text_holds():
+    gait = load_gait(GAITS_DIR / "kohl_stone_initial.toml")
+    text = gait_file_text(gait, name='q"x\\y', source="a\nb", description="ünï", comments=["header", "#two"])
+    doc = tomllib.loads(text)
+    assert (doc["name"], doc["source"], doc["description"]) == ('q"x\\y', "a\nb", "ünï")
+    assert text.startswith("# header\n# #two\n")
+    assert GaitParams.from_mapping(doc["gait"]) == gait

@@ -10,7 +10,7 @@ import pytest
 from ers7.errors import ConfigError
 from lab.sim.run import run_scenario
 from lab.sim.scenario import load_scenario
-from fieldsim.drivers import TraversalDriver
+from fieldsim.drivers import TraversalDriver, TraversalTiming
 from fieldsim.field_world import FieldWorld
 
 from tests.conftest import ROOT
@@ -116,8 +116,8 @@ def _walk_to_the_end(d, w, tick: int = 0) -> None:
 
 def test_traversal_timing_interpolates_line_crossings_exactly():
     w = _FakeWorld(speed_mm_s=137.0)
-    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
-                        traversals=3, run_up_mm=55.0)
+    d = TraversalDriver(w, np.random.default_rng(0), TraversalTiming(start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=3, run_up_mm=55.0))
     _walk_to_the_end(d, w)
     rep = d.report()
     assert rep["traversal_speeds_mm_s"] == pytest.approx([137.0] * 3, abs=0.01)
@@ -127,8 +127,8 @@ def test_traversal_timing_interpolates_line_crossings_exactly():
 
 def test_a_fall_fails_the_traversal_and_the_robot_is_carried_back_after_getting_up():
     w = _FakeWorld(speed_mm_s=200.0)
-    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
-                        traversals=1, run_up_mm=10.0)
+    d = TraversalDriver(w, np.random.default_rng(0), TraversalTiming(start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=1, run_up_mm=10.0))
     for tick in range(100):
         w.move(0.008)
         if tick == 50:
@@ -146,19 +146,19 @@ def test_a_fall_fails_the_traversal_and_the_robot_is_carried_back_after_getting_
 
 def test_start_line_must_precede_the_finish():
     with pytest.raises(ConfigError, match="at least 500 mm"):
-        TraversalDriver(FieldWorld(), np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=100.0)
+        TraversalDriver(FieldWorld(), np.random.default_rng(0), TraversalTiming(start_line_x_mm=0.0, finish_line_x_mm=100.0))
 
 
 def test_more_than_six_traversals_are_all_timed_by_default():
     # max_attempts used to default to 6 whatever `traversals` was, so traversals = 50 ended at 6
     w = _FakeWorld(speed_mm_s=400.0)
-    d = TraversalDriver(w, np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
-                        traversals=8, run_up_mm=10.0)
+    d = TraversalDriver(w, np.random.default_rng(0), TraversalTiming(start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=8, run_up_mm=10.0))
     _walk_to_the_end(d, w)
     assert [t.outcome for t in d.done] == ["done"] * 8 and d.max_attempts == 16
 
 
 def test_max_attempts_below_traversals_is_refused_naming_both():
     with pytest.raises(ConfigError, match="max_attempts = 4 must be at least traversals = 5"):
-        TraversalDriver(FieldWorld(), np.random.default_rng(0), start_line_x_mm=0.0, finish_line_x_mm=1000.0,
-                        traversals=5, max_attempts=4)
+        TraversalDriver(FieldWorld(), np.random.default_rng(0), TraversalTiming(start_line_x_mm=0.0, finish_line_x_mm=1000.0,
+                        traversals=5, max_attempts=4))

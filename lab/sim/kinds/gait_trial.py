@@ -1,0 +1,86 @@
+"""The ``gait-trial`` kind: traversals between two landmarks, timed by the robot itself by vision
+(seeds 002, 004).
+
+Tables: ``[gait_trial]`` (:class:`GaitTrial`: the gait and the trial's
+:class:`behaviors.gait_trial.GaitTrialConfig`, whose keys sit in the table beside ``gait``) and
+``[experimenter]`` (:class:`fieldsim.drivers.ExperimenterSettings`).  The robot side is
+:class:`behaviors.controllers.GaitTrialController`, seeing through the camera.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from behaviors.gait_trial import GaitTrialConfig
+from ers7.validation import Integer, Number, Table, Text, located
+from fieldsim.drivers import ExperimenterSettings
+from lab.sim.kinds import ScenarioKind
+from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, seeing_percepts
+from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+
+GAIT_TRIAL_KEYS = {"gait": Text(),
+                   **fields_spec(GaitTrialConfig, skip=("image_half_diagonal_px",),
+                                 traversals=Integer(lo=1, hi=10_000),
+                                 start_dist_mm=Number(0.0, 1e5, lo_open=True),
+                                 finish_dist_mm=Number(0.0, 1e5, lo_open=True))}
+_SHOWN = ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm")
+
+
+@dataclass(frozen=True)
+class GaitTrial:
+    """The ``[gait_trial]`` table: walk ``gait`` in the trial ``config`` describes."""
+
+    gait: GaitRef = "kohl_stone_learned"
+    config: GaitTrialConfig = GaitTrialConfig()
+
+
+@dataclass(frozen=True)
+class GaitTrialSettings:
+    """A gait trial scenario's own tables."""
+
+    gait_trial: GaitTrial = GaitTrial()
+    experimenter: ExperimenterSettings = ExperimenterSettings()
+
+
+class GaitTrialKind(ScenarioKind):
+    name = "gait-trial"
+    settings_type = GaitTrialSettings
+    tables = {"gait_trial": Table(GAIT_TRIAL_KEYS), "experimenter": Table(EXPERIMENTER_KEYS)}
+    needs_field = True
+    needs_camera = True
+
+    def read(self, data, where) -> GaitTrialSettings:
+        t = dict(data.get("gait_trial", {}))
+        gait = gait_from_table_value(where.sub("gait_trial"), t.pop("gait")) if "gait" in t else GaitTrial.gait
+        with located(where.sub("gait_trial")):
+            trial = GaitTrial(gait, GaitTrialConfig(**t))
+        with located(where.sub("experimenter")):
+            experimenter = ExperimenterSettings(**data.get("experimenter", {}))
+        return GaitTrialSettings(trial, experimenter)
+
+    def to_tables(self, settings: GaitTrialSettings) -> dict:
+        g = settings.gait_trial
+        return {"gait_trial": {"gait": gait_table_value(g.gait), **config_table(g.config, always=_SHOWN)},
+                "experimenter": dataclasses.asdict(settings.experimenter)}
+
+    def gait(self, scenario, override):
+        return scenario.gait(override if override is not None else scenario.settings.gait_trial.gait)
+
+    def driver(self, scenario, world, rng):
+        from fieldsim.drivers import ExperimenterDriver
+
+        return ExperimenterDriver(world, rng, scenario.settings.experimenter)
+
+    def controller(self, scenario, gait, *, ring, seed, truth):
+        from behaviors.controllers import GaitTrialController
+
+        return GaitTrialController(self.gait(scenario, gait), seeing_percepts(ring, seed),
+                                   config=scenario.settings.gait_trial.config)
+
+    def headline(self, report) -> str:
+        speeds = report.get("traversal_speeds_mm_s") or report.get("speeds_mm_s") or []
+        return f"gait-trial: {len(speeds)} traversals timed by vision"
+
+
+KIND = GaitTrialKind()
