@@ -75,7 +75,6 @@ OUTCOMES = ("captured", "knocked_by_head", "bumped_by_body", "missed", "lost_bal
 #: and the ball was not held (``not_held``: a noisy chest IR), or the reverse (``held_but_missed``).
 TRUTH_LABELS = OUTCOMES + ("not_held", "held_but_missed")
 CAPTURE_SENSORS = ("head_tilt", "chest_ir")
-_TILT1 = spec.joint_index("neck_tilt1")
 
 
 #: How far the neck (tilt1) and the nod (tilt2) may look down at the ball on the approach (rad
@@ -197,7 +196,7 @@ def head_tilt_says(measured_rad, margin_deg: float) -> tuple[bool, str]:
     """Seed 000's capture sensor: is the measured tilt1 (in ``measured_rad``, the 15 joint angles)
     more than ``margin_deg`` short of the capture command (the ball blocks the chin)?  Returns
     (held, the evidence in words)."""
-    measured = float(measured_rad[_TILT1])
+    measured = float(measured_rad[spec.NECK_TILT1])
     short_deg = math.degrees(measured - CAPTURE_POSE_RAD[0])
     held = short_deg > margin_deg
     return held, (f"head tilt1 measured {math.degrees(measured):.1f} deg, {short_deg:.1f} deg short of "

@@ -45,6 +45,12 @@ def joint_index(name: str) -> int:
         raise ValueError(f"unknown joint {name!r}; valid joints: {', '.join(JOINT_NAMES)}") from None
 
 
+#: The head's joints in :data:`JOINT_NAMES` (12, 13, 14): the one home of these indices
+NECK_TILT1, NECK_PAN, NECK_TILT2 = (JOINT_NAMES.index(n) for n in HEAD_JOINTS)
+#: the three head joints as one slice of a 15-joint array: ``q[HEAD]`` is (tilt1, pan, tilt2)
+HEAD = slice(NECK_TILT1, NECK_TILT2 + 1)
+
+
 @dataclass(frozen=True)
 class JointSpec:
     """Software limits and Sony's recommended maximum speed of one joint."""

@@ -33,7 +33,6 @@ from .body import head_point
 from .field import Ball
 from .planar_body import BodyFrame, PlanarBody
 
-_TILT1 = spec.joint_index("neck_tilt1")
 
 
 @dataclass(frozen=True)
@@ -140,7 +139,7 @@ class BallContact:
     def free_tilt(self, servos) -> None:
         """Unblock the head tilt of a hold released without the servos at hand (by a placement)."""
         if self._unblock_pending:
-            servos.unblock(_TILT1)
+            servos.unblock(spec.NECK_TILT1)
             self._unblock_pending = False
 
     def touch(self, pushers, tilt1_rad: float, dt_s: float, servos) -> None:
@@ -276,7 +275,7 @@ class BallContact:
         self._space.add(j)
         self._hold_joint = j
         self._ball.body.velocity = self._body.velocity_at_world_point((bx, by))
-        servos.block(_TILT1, lo_rad=tilt1_rad)
+        servos.block(spec.NECK_TILT1, lo_rad=tilt1_rad)
         self.captures += 1
 
     def release(self, servos=None) -> None:
@@ -287,6 +286,6 @@ class BallContact:
         self._hold_joint = None
         self.releases += 1
         if servos is not None:
-            servos.unblock(_TILT1)
+            servos.unblock(spec.NECK_TILT1)
         else:
             self._unblock_pending = True

@@ -34,7 +34,6 @@ from .planar_body import BodyFrame, PlanarBody
 from .sensors import FieldSensors, SensorParams
 from .world import Battery, SensorFrame, World
 
-_TILT1 = spec.joint_index("neck_tilt1")
 #: Beyond this distance (mm) neither the head nor the front feet can reach the ball or a wall
 #: (the head reaches ~250 mm from the body centre), so the 3-D contact checks are skipped.
 _NEAR_MM = 450.0
@@ -135,11 +134,11 @@ class FieldWorld(World):
                          or abs(X) + abs(Y) > s_.half_length_mm + s_.half_width_mm
                          - s_.corner_leg_mm - _NEAR_MM)
             if near_ball or near_wall:
-                pose = head_pose(float(q[_TILT1]), float(q[_TILT1 + 1]), float(q[_TILT1 + 2]))
+                pose = head_pose(*(float(v) for v in q[spec.HEAD]))
                 # the head's circle against the walls follows the head's horizontal position
                 self.planar.follow_head(pose, self.body.basis)
             if near_ball:
-                self.contact.touch(pusher_positions(frame, pose, bs.feet_body_mm), float(q[_TILT1]), dt_s,
+                self.contact.touch(pusher_positions(frame, pose, bs.feet_body_mm), float(q[spec.NECK_TILT1]), dt_s,
                                    servos)
             else:
                 self.contact.forget()

@@ -31,7 +31,6 @@ from .field import CAT_WALL, Field
 from .planar_body import BodyFrame
 from .world import Battery, SensorFrame
 
-_TILT1 = spec.joint_index("neck_tilt1")
 _WALLS_ONLY = pymunk.ShapeFilter(mask=CAT_WALL)
 
 
@@ -132,7 +131,7 @@ class FieldSensors:
                                           p.chest_noise_mm, p.chest_noise_frac, rng)
             if k % p.head_period_ticks == 0:
                 q = servos.angle_rad
-                pose = head_pose(float(q[_TILT1]), float(q[_TILT1 + 1]), float(q[_TILT1 + 2]))
+                pose = head_pose(*(float(v) for v in q[spec.HEAD]))
                 cam = head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1]))
                 near = (k // p.head_period_ticks) % 2 == 0
                 rr = spec.HEAD_NEAR_IR_RANGE_MM if near else spec.HEAD_FAR_IR_RANGE_MM

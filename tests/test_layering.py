@@ -31,6 +31,17 @@ ALLOWED = {
     "lab": {"ers7", "vision", "fieldsim", "runtime", "behaviors", "learner"},   # the experimenter's bench
 }
 PACKAGES = tuple(ALLOWED)
+#: lab's rooms, bottom up: a room may import itself, the rooms listed for it and the shared
+#: modules (lab.paths, lab.process); the session is the base, the command line the roof
+ROOMS = {
+    "lab.sim": set(),                                            # scenarios, kinds, the session
+    "lab.media": {"lab.sim"},                                    # recordings, replay, export, video
+    "lab.experiments": {"lab.sim", "lab.media"},                 # learning tasks, layered experiments
+    "lab.gym": {"lab.sim", "lab.media", "lab.experiments"},      # the Gymnasium environments
+    "lab.bench": {"lab.sim", "lab.media", "lab.experiments"},    # the benchmarks
+    "lab.cli": {"lab.sim", "lab.media", "lab.experiments", "lab.gym", "lab.bench"},
+}
+SHARED_LAB = {"lab", "lab.paths", "lab.process"}
 FACTORY_PATH = re.compile(r"^[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_.]*$")
 
 
@@ -140,6 +151,48 @@ IMPORTS = import_graph(MODULES, references=False)   # what runs at import time: 
 def test_every_package_imports_only_the_floors_below_it():
     bad = forbidden_edges(GRAPH)
     assert not bad, "imports that point up or sideways:\n" + "\n".join(bad)
+
+
+def room_of(module: str) -> str | None:
+    """``lab.sim`` for ``lab.sim.kinds.walk``; None outside lab's rooms."""
+    parts = module.split(".")
+    if parts[0] != "lab" or len(parts) < 2:
+        return None
+    name = ".".join(parts[:2])
+    return name if name in ROOMS else None
+
+
+def forbidden_room_edges(graph: dict[str, set[str]]) -> list[str]:
+    bad = []
+    for src, targets in sorted(graph.items()):
+        a = room_of(src)
+        if a is None and src.split(".")[0] == "lab" and src not in SHARED_LAB:
+            bad.append(f"{src}: a lab module outside every room")
+            continue
+        for dst in sorted(targets):
+            b = room_of(dst)
+            if dst.split(".")[0] != "lab" or dst in SHARED_LAB or b == a:
+                continue
+            if a is None or b not in ROOMS[a]:
+                bad.append(f"{src} -> {dst}")
+    return bad
+
+
+def test_every_lab_room_imports_only_the_rooms_below_it():
+    bad = forbidden_room_edges(GRAPH)
+    assert not bad, "lab imports that point up or sideways between rooms:\n" + "\n".join(bad)
+
+
+def test_the_shared_lab_modules_import_no_room():
+    bad = [f"{m} -> {t}" for m in sorted(SHARED_LAB & set(GRAPH)) for t in sorted(GRAPH[m]) if room_of(t)]
+    assert not bad, bad
+
+
+def test_the_room_checker_sees_an_edge_up():
+    graph = {"lab.sim.run": {"lab.media.observers"}, "lab.media.observers": {"lab.sim.session"},
+             "lab.stray": set(), "lab.paths": set()}
+    assert forbidden_room_edges(graph) == ["lab.sim.run -> lab.media.observers",
+                                           "lab.stray: a lab module outside every room"]
 
 
 def test_no_import_cycle_between_modules():

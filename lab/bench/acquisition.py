@@ -29,6 +29,7 @@ from tqdm import tqdm
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from learner.stats import wilson_interval
+from runtime.motion import FIG7_LEARNED
 
 #: seed 000 Table 3, "Initial"
 BASE_POLICY = {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
@@ -89,7 +90,7 @@ def _run(job: tuple) -> dict:
             "wall_s": time.perf_counter() - t0}
 
 
-def bench_acquisition(gaits=("kohl_stone_learned",), trials: int = 36, robots: int = 2, out: Path | None = None,
+def bench_acquisition(gaits=(FIG7_LEARNED,), trials: int = 36, robots: int = 2, out: Path | None = None,
                       oracle: bool = False, sweeps: dict | None = None, grid: dict | None = None,
                       progress: bool = True) -> dict:
     """Run every cell (module docstring) on every gait; returns the summary (also written to ``out``)."""

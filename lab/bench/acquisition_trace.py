@@ -26,7 +26,6 @@ from ers7 import spec
 from lab.experiments.tasks import acquisition_scenario
 from lab.sim.run import run_scenario
 
-_TILT1 = spec.joint_index("neck_tilt1")
 
 
 class OraclePercepts:
@@ -78,7 +77,7 @@ class CaptureObserver:
                 controller.behavior.percepts = OraclePercepts(controller.behavior.percepts, world)
         entering = "/acquire/capture" in controller.state_path
         if entering and not self._in_capture:
-            self.captures.append(self._snapshot(world, controller, float(node.servos.angle_rad[_TILT1])))
+            self.captures.append(self._snapshot(world, controller, float(node.servos.angle_rad[spec.NECK_TILT1])))
         self._in_capture = entering
 
     @staticmethod

@@ -13,6 +13,7 @@ from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from lab.experiments.tasks import AcquisitionTask
 from learner.stats import wilson_interval
+from runtime.motion import FIG7_LEARNED
 
 #: The policies ``bench_landing`` compares, per capture sensor: (label, policy), the seeds' own.
 LANDING_POLICIES = {
@@ -48,7 +49,7 @@ def _landing_run(job: tuple) -> dict:
 
 
 def bench_landing(trials: int = 24, seeds=(1, 2, 3, 4), capture_sensor: str = "head_tilt",
-                  gait: str = "kohl_stone_learned", robots: int = 2, progress: bool = True) -> dict:
+                  gait: str = FIG7_LEARNED, robots: int = 2, progress: bool = True) -> dict:
     """Where acquisition lands (issue 5 item 8): the seeds' initial and learned policies, whole stack.
 
     Every (policy, seed) cell is ``trials`` trials of ``scenarios/acquire.toml``'s random

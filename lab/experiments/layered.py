@@ -65,6 +65,7 @@ from learner.records import EvaluationLog
 from learner.run import RunConfig, read_evaluations, run_learning
 from learner.stats import mean_ci, welch_t_test, wilson_interval
 from learner.tasks import TaskSpec, trial_seed
+from runtime.motion import FIG7_INITIAL
 
 __all__ = ["Layer", "GaitSource", "EvaluationPlan", "Experiment", "load_experiment", "open_run",
            "run_experiment", "collect_results", "base_policies", "pick_best", "derived_seed", "EXPERIMENT_FORMAT"]
@@ -228,7 +229,7 @@ class Experiment:
                 raise ConfigError(f"{_where(source, key, name)}: no such gait file ({p})")
             return str(p.resolve())
 
-        initial_gait = gait_file(raw1.get("initial_gait", "kohl_stone_initial"), "layers.L1.initial_gait")
+        initial_gait = gait_file(raw1.get("initial_gait", FIG7_INITIAL), "layers.L1.initial_gait")
         raw_gaits = _table(raw1, "gaits", source, "layers.L1.")
         if not raw_gaits:
             raise ConfigError(f"{source}: [layers.L1.gaits] is empty: name at least one gait, e.g. [layers.L1.gaits.a]")
@@ -305,7 +306,7 @@ class Experiment:
                   iterations, plan, initial_gait, source)
         # Fail now, not hours in: both layers' learner configurations must be valid.
         exp.l1_config(gaits[0])
-        exp.l2_config(gaits[0], "kohl_stone_initial")
+        exp.l2_config(gaits[0], FIG7_INITIAL)
         return exp
 
     # --- the learner runs ------------------------------------------------------------------------
@@ -331,7 +332,7 @@ class Experiment:
 
     def initial_policy(self) -> dict[str, float]:
         """L2's initial policy (the space with this experiment's overrides)."""
-        space = self.l2_config(self.gaits[0], "kohl_stone_initial").resolved_space()
+        space = self.l2_config(self.gaits[0], FIG7_INITIAL).resolved_space()
         return space.to_dict(space.initial)
 
     # --- identity --------------------------------------------------------------------------------

@@ -62,7 +62,7 @@ from lab.sim.scenario import GaitRef, RobotPlacement, Scenario, World, load_scen
 from learner.cli import register_exporter
 from learner.space import get_space
 from learner.tasks import register_task, task_names
-from runtime.motion import PARAM_BOUNDS, GaitParams, gait_file_text
+from runtime.motion import FIG7_LEARNED, GaitParams, PARAM_BOUNDS, gait_file_text
 
 _channels = itertools.count()
 
@@ -213,7 +213,7 @@ def silences(every_s: float, length_s: float, horizon_s: float) -> tuple[tuple[f
     return tuple((every_s * k, length_s) for k in range(1, int(horizon_s // every_s) + 1))
 
 
-def acquisition_scenario(*, gait: GaitRef = "kohl_stone_learned", trials: int = 12, capture_sensor: str = "head_tilt",
+def acquisition_scenario(*, gait: GaitRef = FIG7_LEARNED, trials: int = 12, capture_sensor: str = "head_tilt",
                          trial_timeout_s: float = 60.0, faults: BusFaults = BusFaults(),
                          policy: Mapping[str, float] | None = None) -> Scenario:
     """The shipped ``acquire`` scenario (its world and experimenter) with this gait, sensor,
@@ -245,7 +245,7 @@ class AcquisitionTask(_ScenarioTask):
     gait, sensor, trial count and timeout, and a time limit that lets every trial run to its
     timeout; each evaluation replaces its policy."""
 
-    def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = "kohl_stone_learned",
+    def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = FIG7_LEARNED,
                  trial_timeout_s: float = 60.0, trial_log: str = "", drop_rate: float = 0.0,
                  latency_ticks: int = 0, jitter_ticks: int = 0, silence_s: float = 0.0,
                  silence_every_s: float = 0.0) -> None:

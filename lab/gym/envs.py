@@ -45,7 +45,7 @@ from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
 from lab.sim.scenario import Scenario, as_scenario
 from lab.sim.session import Session
-from runtime.motion import Capture, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
+from runtime.motion import Capture, FIG7_LEARNED, HeadPosture, MotionEngine, Stand, TurnInPlace, Walk
 from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 
 __all__ = ["AcquisitionEnv", "AcquisitionPolicyEnv", "BoxActions", "OBSERVATION_NAMES", "BOX_ACTION_NAMES",
@@ -461,7 +461,7 @@ class AcquisitionPolicyEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, gait: str = "kohl_stone_learned", capture_sensor: str = "head_tilt",
+    def __init__(self, gait: str = FIG7_LEARNED, capture_sensor: str = "head_tilt",
                  trial_timeout_s: float = 60.0, trials_per_episode: int = 12) -> None:
         if isinstance(trials_per_episode, bool) or not isinstance(trials_per_episode, int) \
                 or trials_per_episode < 1:

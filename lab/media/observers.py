@@ -17,7 +17,19 @@ from lab.media.recording import FrameRecorder, TruthRecorder, drain_to, frames_p
 from lab.sim.session import Observer
 from lab.sim.streams import Stream, stream_rng
 
-__all__ = ["Recording", "Video"]
+__all__ = ["Recording", "Video", "media_observers"]
+
+
+def media_observers(*, record: str | Path | None = None, video: str | Path | None = None,
+                    snapshot: str | Path | None = None) -> list[Observer]:
+    """The observers of ``ers7 run --record LOG --video FILE --snapshot FILE.png`` (none for None);
+    raises ``ConfigError`` for a file type they cannot write."""
+    out: list[Observer] = []
+    if record:
+        out.append(Recording(record))
+    if video or snapshot:
+        out.append(Video(video, snapshot))
+    return out
 
 
 class Recording(Observer):
@@ -77,6 +89,12 @@ class Video(Observer):
     Without the robot's own camera the panel shows a camera of the video's own (its own stream)."""
 
     def __init__(self, video: str | Path | None = None, snapshot: str | Path | None = None) -> None:
+        from lab.media.video import check_video_path
+
+        if video is not None:
+            check_video_path(video)  # refused now, not after the world is built
+        if snapshot is not None and Path(snapshot).suffix.lower() != ".png":
+            raise ConfigError(f"snapshot file {str(snapshot)!r} must end in .png")
         self.video, self.snapshot = video, snapshot
         self.viewer = None
 

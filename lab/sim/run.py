@@ -1,7 +1,8 @@
 """The run loops: both sides in one process (``ers7 run``), or each alone (``ers7 sim``, ``ers7 robot``).
 
 ``run_scenario`` plays a :class:`lab.sim.session.Session` to its end with the observers its
-options ask for (progress, recording, video, a tracer).  ``run_body`` and ``run_robot`` are the
+options ask for (progress, a tracer) and any others given (:mod:`lab.media.observers`: recording,
+video).  ``run_body`` and ``run_robot`` are the
 two halves for ``ers7 sim`` and ``ers7 robot`` as separate processes.  What they run is built by
 :mod:`lab.sim.assembly` from the scenario's kind (:mod:`lab.sim.kinds`).
 """
@@ -25,9 +26,8 @@ __all__ = ["run_scenario", "run_body", "run_robot", "lockstep_buffer", "exit_sta
 
 
 def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0,
-                 realtime: bool = False, record: str | Path | None = None, max_ticks: int | None = None,
-                 gait: GaitRef | None = None, video: str | Path | None = None,
-                 snapshot: str | Path | None = None, observer: Callable | None = None, progress: bool = False,
+                 realtime: bool = False, max_ticks: int | None = None, gait: GaitRef | None = None,
+                 observer: Callable | None = None, progress: bool = False,
                  observers: Iterable[Observer] = ()) -> dict:
     """Run a scenario (the object, or a scenario file read here) with both sides in this
     process; returns the JSON-ready report.
@@ -36,8 +36,8 @@ def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_
     ``observer(node, world, controller)``, if given, is called after every lockstep command
     buffer (a lab-side tracer; it may read ground truth, the robot never does).  ``progress``:
     a bar on stderr when it is a terminal (:class:`lab.sim.progress.RunProgress`; lockstep only).
-    ``record``, ``video``, ``snapshot``: :class:`lab.media.observers.Recording` and ``Video``;
-    ``observers``: any more, called after those."""
+    ``observers``: any more, called after those -- what ``--record``, ``--video`` and
+    ``--snapshot`` keep are :func:`lab.media.observers.media_observers`."""
     sc = as_scenario(scenario)
     chosen: list[Observer] = []
     if observer is not None:
@@ -46,14 +46,6 @@ def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_
         from lab.sim.progress import RunProgress
 
         chosen.append(RunProgress(sc.max_ticks if max_ticks is None else max_ticks, sc.name))
-    if record:
-        from lab.media.observers import Recording
-
-        chosen.append(Recording(record))
-    if video or snapshot:
-        from lab.media.observers import Video
-
-        chosen.append(Video(video, snapshot))
     chosen.extend(observers)
     with Session(sc, bus_url=bus_url, seed=seed, gait=gait, realtime=realtime, max_ticks=max_ticks,
                  observers=chosen) as session:

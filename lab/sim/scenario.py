@@ -320,7 +320,7 @@ def scenario_from_tables(data: Mapping[str, Any], source: Path | None = None) ->
         raise ConfigError(f"{origin}: missing [scenario] table")
     with located(top.sub("scenario")):
         kind = get_kind(head["kind"])
-    check_table(top, None, data, {**COMMON_TABLES, **kind.tables})
+    check_table(top, None, data, {**COMMON_TABLES, "scenario": head_spec, **kind.tables})
     world = _read_world(top.sub("world"), data.get("world", {}))
     poses = _read_poses(top.sub("poses"), data.get("poses", {}))
     faults = _read_faults(top.sub("faults"), data.get("faults", {}))

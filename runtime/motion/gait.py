@@ -40,6 +40,11 @@ from ers7 import spec
 from ers7.errors import ConfigError
 
 GAITS_DIR = Path(__file__).with_name("gaits")
+#: the shipped gaits' names (``GAITS_DIR/<name>.toml``), the one home of these strings:
+#: seed 002 Fig 7's initial and learned policies, and the three steerable L1 gaits of issue 11
+FIG7_INITIAL = "kohl_stone_initial"
+FIG7_LEARNED = "kohl_stone_learned"
+L1_GAITS = ("l1_a", "l1_b", "l1_c")
 
 
 @dataclass(frozen=True)
@@ -140,12 +145,12 @@ class GaitParams:
     @classmethod
     def kohl_stone_initial(cls) -> "GaitParams":
         """Seed 002 Fig 7's initial policy (from the shipped gait file)."""
-        return load_gait(GAITS_DIR / "kohl_stone_initial.toml")
+        return load_gait(GAITS_DIR / f"{FIG7_INITIAL}.toml")
 
     @classmethod
     def kohl_stone_learned(cls) -> "GaitParams":
         """Seed 002 Fig 7's best learned policy, 291 mm/s on the ERS-210 (shipped gait file)."""
-        return load_gait(GAITS_DIR / "kohl_stone_learned.toml")
+        return load_gait(GAITS_DIR / f"{FIG7_LEARNED}.toml")
 
 
 def check_param(name: str, value: float) -> None:

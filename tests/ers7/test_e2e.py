@@ -133,12 +133,13 @@ def test_the_dbc_names_the_states_and_gives_cycle_times():
 @pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
 def test_a_recording_marks_direction_as_the_runtime_saw_it_and_keeps_the_channel(tmp_path, suffix, channel_name):
     from lab.media.buslog import read_log
+    from lab.media.observers import media_observers
     from lab.sim.run import run_scenario
     from tests.conftest import ROOT
 
     log = tmp_path / f"run{suffix}"
-    run_scenario(ROOT / "scenarios" / "posture.toml", bus_url=f"virtual:{channel_name}", seed=0, record=log,
-                 max_ticks=40)
+    run_scenario(ROOT / "scenarios" / "posture.toml", bus_url=f"virtual:{channel_name}", seed=0,
+                 max_ticks=40, observers=media_observers(record=log))
     msgs = list(read_log(log))
     runtime_ids = {m.frame_id for m in CODEC.messages if RUNTIME_NODE in m.senders}
     assert msgs and all(m.is_rx == (m.arbitration_id not in runtime_ids) for m in msgs)

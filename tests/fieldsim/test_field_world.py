@@ -81,7 +81,7 @@ def test_head_ir_reads_the_wall_ahead():
     d = _standing_world(1400.0, 700.0, 0.0, wall_height_mm=300.0)
     d.stand(12)
     w = d.world
-    pose = head_pose(*[float(v) for v in d.servos.angle_rad[12:15]])
+    pose = head_pose(*[float(v) for v in d.servos.angle_rad[spec.HEAD]])
     cam = w.frame().to_world(head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1])))
     assert cam[2] < 300.0  # below the wall top: the head IR sees the wall
     axis = w.frame().dir_to_world(pose[1][0])
@@ -189,7 +189,7 @@ def _head_over_ball(tilt1_deg: float, nod_deg: float, gap_mm: float, lateral_mm:
     for _ in range(10):
         w.step(w.physics_dt_s, servos)
     w.place_ball(shape.TORSO_FRONT_MM + w.ball.radius_mm + gap_mm, lateral_mm)
-    pose = head_pose(*[float(v) for v in servos.angle_rad[12:15]])
+    pose = head_pose(*[float(v) for v in servos.angle_rad[spec.HEAD]])
     ha, hb, _, _ = pusher_positions(w.frame(), pose, w.body.last.feet_body_mm)
     centre = (*w.ball.body.position, w.ball.radius_mm)
     _, qh = _closest_on_segment(ha, hb, centre)

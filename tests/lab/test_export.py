@@ -17,6 +17,7 @@ from lab.media import export, recording
 from lab.media.export import iter_frames, main
 from lab.media.recording import frames_path, meta_path, truth_path
 from lab.media.replay import replay
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.media.video import yuv_to_bgr
 
@@ -29,7 +30,7 @@ TICKS = 320  # 2.6 s of robot time: 80 buffers, the ball seen from the start
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     log = tmp_path_factory.mktemp("rec") / "run.log"
-    report = run_scenario(SCENARIO, bus_url="virtual:export_rec", max_ticks=TICKS, record=log)
+    report = run_scenario(SCENARIO, bus_url="virtual:export_rec", max_ticks=TICKS, observers=media_observers(record=log))
     return log, report
 
 
@@ -115,7 +116,7 @@ def test_truth_recording_leaves_the_log_and_replay_alone(recorded, tmp_path, mon
     log, _ = recorded
     monkeypatch.setattr(recording.TruthRecorder, "sample", lambda *a, **k: None)
     bare = tmp_path / "bare.log"
-    run_scenario(SCENARIO, bus_url=f"virtual:{channel_name}", max_ticks=TICKS, record=bare)
+    run_scenario(SCENARIO, bus_url=f"virtual:{channel_name}", max_ticks=TICKS, observers=media_observers(record=bare))
     a, b = (json.loads(meta_path(p).read_text()) for p in (log, bare))
     assert a["log"] == b["log"] and a["frames_file"] == b["frames_file"]  # bit for bit
     assert a["truth_file"]["samples"] == TICKS // 4 and b["truth_file"]["samples"] == 0

@@ -10,6 +10,7 @@ import can
 import pytest
 
 from ers7.errors import ConfigError
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.media.replay import replay
 
@@ -22,7 +23,7 @@ def recorded(tmp_path, channel_name):
     sc = tmp_path / "short.toml"
     sc.write_text(SHORT)
     log = tmp_path / "run.log"
-    run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=4, record=log)
+    run_scenario(sc, bus_url=f"virtual:{channel_name}", seed=4, observers=media_observers(record=log))
     return log
 
 
@@ -69,7 +70,7 @@ def test_cli_replay_exit_code(recorded):
 
 def test_a_seeing_robot_s_run_replays_exactly_from_its_recorded_camera_frames(tmp_path, channel_name):
     log = tmp_path / "seeing.log"
-    r = run_scenario(ROOT / "scenarios" / "acquire-one.toml", bus_url=f"virtual:{channel_name}", seed=2, record=log)
+    r = run_scenario(ROOT / "scenarios" / "acquire-one.toml", bus_url=f"virtual:{channel_name}", seed=2, observers=media_observers(record=log))
     assert r["recorded_camera_frames"] == r["camera"]["frames"] > 50
     rep = replay(log)
     assert rep["reproduced"] and rep["replayed_runtime_frames"] == rep["recorded_runtime_frames"] > 700

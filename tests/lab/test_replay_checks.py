@@ -20,6 +20,7 @@ import ers7.contract.frame_ring as frame_ring
 from ers7.contract import RUNTIME_NODE, default_codec
 from ers7.errors import ConfigError
 from lab.media.replay import replay
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 
 from tests.conftest import ROOT
@@ -34,14 +35,14 @@ def posture(tmp_path_factory):
     d = tmp_path_factory.mktemp("posture")
     sc = d / "short.toml"
     sc.write_text(SHORT)
-    run_scenario(sc, bus_url=f"virtual:rc_posture{next(_n)}", seed=4, record=d / "run.log")
+    run_scenario(sc, bus_url=f"virtual:rc_posture{next(_n)}", seed=4, observers=media_observers(record=d / "run.log"))
     return d
 
 
 @pytest.fixture(scope="module")
 def seeing(tmp_path_factory):
     d = tmp_path_factory.mktemp("seeing")
-    run_scenario(ACQUIRE, bus_url=f"virtual:rc_seeing{next(_n)}", seed=2, record=d / "run.log")
+    run_scenario(ACQUIRE, bus_url=f"virtual:rc_seeing{next(_n)}", seed=2, observers=media_observers(record=d / "run.log"))
     return d
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from ers7 import spec
 from ers7.errors import BusUrlError, ConfigError
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.sim.scenario import load_scenario
 
@@ -45,7 +46,7 @@ def test_same_seed_records_identical_bus_logs_and_another_seed_does_not(tmp_path
     logs = []
     for i, seed in enumerate((7, 7, 8)):
         path = tmp_path / f"run{i}.log"
-        r = run_scenario(POSTURE, bus_url=f"virtual:{channel_name}", seed=seed, record=path)
+        r = run_scenario(POSTURE, bus_url=f"virtual:{channel_name}", seed=seed, observers=media_observers(record=path))
         # per 4-frame buffer: Sync, 4 JointState + 4 Sensors, 4 JointCommand, BufferDone
         assert r["finished"] and r["recorded_frames"] >= 14 * (r["ticks"] // spec.FRAMES_PER_BUFFER)
         logs.append(path.read_bytes())
@@ -61,7 +62,7 @@ def test_recorded_log_replays_with_sim_time_stamps_and_decodes(tmp_path, channel
     db = cantools.database.load_file(str(DBC_PATH))
     for suffix in (".log", ".asc", ".blf"):
         path = tmp_path / f"rec{suffix}"
-        r = run_scenario(short_scenario, bus_url=f"virtual:{channel_name}", seed=1, record=path)
+        r = run_scenario(short_scenario, bus_url=f"virtual:{channel_name}", seed=1, observers=media_observers(record=path))
         msgs = list(can.LogReader(str(path)))
         assert len(msgs) == r["recorded_frames"], suffix
         syncs = [db.decode_message(m.arbitration_id, m.data) for m in msgs if m.arbitration_id == 0x010]
@@ -76,7 +77,7 @@ def test_recorded_log_replays_with_sim_time_stamps_and_decodes(tmp_path, channel
 
 def test_unknown_record_extension_is_refused(tmp_path, channel_name, short_scenario):
     with pytest.raises(ConfigError, match=r"'\.mp3'.*\.log, \.asc, \.blf"):
-        run_scenario(short_scenario, bus_url=f"virtual:{channel_name}", record=tmp_path / "x.mp3")
+        run_scenario(short_scenario, bus_url=f"virtual:{channel_name}", observers=media_observers(record=tmp_path / "x.mp3"))
 
 
 def test_real_time_run_keeps_to_the_wall_clock_and_counts_lateness(channel_name, short_scenario):

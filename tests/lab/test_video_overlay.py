@@ -12,6 +12,7 @@ import numpy as np
 from ers7 import spec
 from fieldsim.field import FieldGeometry
 from lab.media import video
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.media.video import (BALL_BGR, BELIEF_BGR, FOV_BGR, LEGEND_W_PX, ROBOT_TRAIL_BGR, RunRecorder, legend_panel)
 
@@ -123,7 +124,7 @@ def test_a_seeing_run_draws_its_camera_and_belief_and_is_unchanged(tmp_path, cha
     monkeypatch.setattr(RunRecorder, "on_tick", spy)
     sc = ROOT / "scenarios" / "acquire-one.toml"
     snap = tmp_path / "a.png"
-    a = run_scenario(sc, bus_url=f"virtual:{channel_name}a", max_ticks=320, snapshot=snap)
+    a = run_scenario(sc, bus_url=f"virtual:{channel_name}a", max_ticks=320, observers=media_observers(snapshot=snap))
     assert len(seen) == 80 and all(c is not None for _, _, c, _ in seen)
     r, _, (cx, cy, yaw), _ = seen[0]
     # the lens is ahead of the body centre, looking about where the body heads at the start

@@ -17,6 +17,7 @@ from ers7 import spec
 from ers7.errors import ConfigError
 from fieldsim.field import FieldGeometry
 from lab.media import video
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.media.video import GIF_EVERY_FRAMES, FfmpegH264Writer, RunRecorder, VideoError, open_video, yuv_to_bgr
 
@@ -75,7 +76,7 @@ def test_recorder_writes_as_it_draws_and_keeps_no_frames(tmp_path, monkeypatch):
 def test_acquire_mp4_is_h264_reads_back_and_leaves_the_run_alone(tmp_path, channel_name):
     mp4, snap = tmp_path / "a.mp4", tmp_path / "a.png"
     sc = ROOT / "scenarios" / "acquire.toml"
-    a = run_scenario(sc, bus_url=f"virtual:{channel_name}a", max_ticks=800, video=mp4, snapshot=snap)
+    a = run_scenario(sc, bus_url=f"virtual:{channel_name}a", max_ticks=800, observers=media_observers(video=mp4, snapshot=snap))
     assert a["video_codec"] == "h264" and a["video_frames"] == 200
     n, shape, fourcc = read_back(mp4)
     assert n == 200 and shape == cv2.imread(str(snap)).shape and shape[0] == 320

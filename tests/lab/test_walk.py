@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ers7.errors import ConfigError
+from lab.media.observers import media_observers
 from lab.sim.run import run_scenario
 from lab.sim.scenario import load_scenario
 from fieldsim.drivers import TraversalDriver, TraversalTiming
@@ -55,7 +56,7 @@ def test_same_seed_same_trajectory_and_bus_log(tmp_path, channel_name):
     logs, speeds = [], []
     for i in range(2):
         path = tmp_path / f"w{i}.log"
-        r = run_scenario(write(tmp_path), bus_url=f"virtual:{channel_name}", seed=5, record=path)
+        r = run_scenario(write(tmp_path), bus_url=f"virtual:{channel_name}", seed=5, observers=media_observers(record=path))
         logs.append(path.read_bytes())
         speeds.append((r["traversal_speeds_mm_s"], r["distance_mm"], r["robot_time_s"]))
     assert logs[0] == logs[1] and speeds[0] == speeds[1]

@@ -21,6 +21,7 @@ from fieldsim.drivers import ExperimenterSettings
 from lab.sim.kinds import ScenarioKind
 from lab.sim.scenario import SECONDS, GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
 from lab.sim.streams import Stream, stream_rng
+from runtime.motion import FIG7_LEARNED
 
 POLICY4_KEYS = ("slowdown_dist_mm", "slowdown_factor", "capture_angle_deg", "capture_dist_mm")
 POLICY_SPEC = Table({k: Number() for k in (*POLICY4_KEYS, "turn_cutoff_deg")}, required=POLICY4_KEYS)
@@ -39,7 +40,7 @@ class Acquire:
     """The ``[acquire]`` table: walk ``gait``, act by ``policy`` (4 parameters for the chest IR,
     seed 001; 5 for the head tilt, seed 000), run the trials ``config`` describes."""
 
-    gait: GaitRef = "kohl_stone_learned"
+    gait: GaitRef = FIG7_LEARNED
     policy: AcquisitionPolicy = SEED000_INITIAL
     config: AcquisitionConfig = AcquisitionConfig()
 

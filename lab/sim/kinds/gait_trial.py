@@ -18,6 +18,7 @@ from fieldsim.drivers import ExperimenterSettings
 from lab.sim.kinds import ScenarioKind
 from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, seeing_percepts
 from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+from runtime.motion import FIG7_LEARNED
 
 GAIT_TRIAL_KEYS = {"gait": Text(),
                    **fields_spec(GaitTrialConfig, skip=("image_half_diagonal_px",),
@@ -31,7 +32,7 @@ _SHOWN = ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dis
 class GaitTrial:
     """The ``[gait_trial]`` table: walk ``gait`` in the trial ``config`` describes."""
 
-    gait: GaitRef = "kohl_stone_learned"
+    gait: GaitRef = FIG7_LEARNED
     config: GaitTrialConfig = GaitTrialConfig()
 
 

@@ -18,6 +18,7 @@ from fieldsim.steering import ApproachSettings, SteeredTiming
 from lab.sim.kinds import ScenarioKind
 from lab.sim.kinds.acquire import seeing_percepts
 from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+from runtime.motion import FIG7_INITIAL
 
 STEER_KEYS = {"gait": Text(), **fields_spec(SteerWalkConfig)}
 STEER_TIMING_KEYS = {**fields_spec(SteeredTiming), "traversals": Integer(lo=1, hi=10_000),
@@ -31,7 +32,7 @@ _INTEGERS = ("traversals", "max_attempts")
 class Steer:
     """The ``[steer]`` table: walk ``gait`` steered by ``config``'s law at its target."""
 
-    gait: GaitRef = "kohl_stone_initial"
+    gait: GaitRef = FIG7_INITIAL
     config: SteerWalkConfig = SteerWalkConfig()
 
 

@@ -14,6 +14,7 @@ from ers7.validation import Integer, Number, Table, Text, check_number, located
 from fieldsim.drivers import TraversalTiming
 from lab.sim.kinds import ScenarioKind
 from lab.sim.scenario import POS_MM, SECONDS, GaitRef, gait_from_table_value, gait_table_value
+from runtime.motion import FIG7_INITIAL
 
 WALK_KEYS = {"gait": Text(), "speed_fraction": Number(-1.0, 1.0), "turn_deg": Number(-90.0, 90.0),
              "stand_s": Number(0.0, 1e6)}
@@ -29,7 +30,7 @@ class Walk:
     """The ``[walk]`` table: walk ``gait`` at ``speed_fraction`` of its speed turning ``turn_deg``,
     after standing ``stand_s`` in its stance.  Raises ``ConfigError`` naming a bad value."""
 
-    gait: GaitRef = "kohl_stone_initial"
+    gait: GaitRef = FIG7_INITIAL
     speed_fraction: float = 1.0
     turn_deg: float = 0.0
     stand_s: float = 1.0

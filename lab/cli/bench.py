@@ -1,0 +1,195 @@
+"""``ers7 bench ...``: the speed and quality benchmarks (results: ``benchmarks/RESULTS.md``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ers7.errors import ConfigError
+from ers7.validation import check_output_path
+from lab.bench.bus import bench_bus
+from lab.bench.landing import bench_landing
+from lab.bench.landscape import bench_landscape
+from lab.bench.machine import machine
+from lab.bench.motion import bench_motion
+from lab.bench.pool import bench_pool
+from lab.bench.pose import add_bench_command as add_pose_bench
+from lab.bench.trial import bench_trial
+from lab.bench.vision import make_vision_sampler
+from lab.cli.common import count, emit, positive_count
+from runtime.motion import FIG7_LEARNED
+from vision.bench import add_bench_command as add_vision_bench
+
+
+def cmd_bench_bus(a) -> int:
+    report = bench_bus(ticks=a.ticks, vcan=a.vcan, repeat=a.repeat)
+    emit(report, a.json)
+    return 0
+
+
+def cmd_bench_motion(a) -> int:
+    emit(bench_motion(ticks=a.ticks), a.json)
+    return 0
+
+
+def cmd_bench_trial(a) -> int:
+    emit(bench_trial(trials=a.trials, seed=a.seed, profile=not a.no_profile, repeat=a.repeat), a.json)
+    return 0
+
+
+def _seed_list(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise SystemExit(f"ers7 bench landing: --seeds {text!r} must be integers separated by commas") from None
+    if not seeds:
+        raise SystemExit(f"ers7 bench landing: --seeds {text!r} names no seed")
+    return seeds
+
+
+def cmd_bench_acquisition(a) -> int:
+    from lab.bench.acquisition import SWEEPS, bench_acquisition
+
+    check_output_path("--out", a.out, folder=True)
+
+    sweeps = dict(SWEEPS)
+    if a.only:
+        names = [n.strip() for n in a.only.split(",") if n.strip()]
+        bad = [n for n in names if n not in SWEEPS]
+        if bad:
+            raise ConfigError(f"--only {a.only!r}: {', '.join(bad)} is not a policy parameter; "
+                              f"valid: {', '.join(SWEEPS)}")
+        sweeps = {n: SWEEPS[n] for n in names}
+    trials, grid = a.trials, ({} if a.no_grid or a.only else None)
+    if a.quick:
+        sweeps, grid, trials = {"capture_dist_mm": (100.0, 180.0)}, {}, 12
+    gaits = tuple(g.strip() for g in a.gaits.split(",") if g.strip())
+    r = bench_acquisition(gaits=gaits, trials=trials, robots=a.robots, out=a.out, oracle=a.oracle,
+                          sweeps=sweeps, grid=grid, progress=not a.json)
+    if a.json:
+        emit({k: v for k, v in r.items()}, True)
+        return 0
+    from lab.bench.acquisition import markdown
+
+    print(markdown(r, sweeps), end="")
+    print(f"written: {a.out / 'summary.json'}, {a.out / 'sweeps.md'}, {a.out / 'sweeps.png'}; "
+          f"wall {r['wall_time_s']} s")
+    return 0
+
+
+def cmd_bench_landing(a) -> int:
+    trials, seeds = (4, (1,)) if a.quick else (a.trials, _seed_list(a.seeds))
+    r = bench_landing(trials=trials, seeds=seeds, capture_sensor=a.sensor, gait=a.gait, robots=a.robots,
+                      progress=not a.json)
+    if a.json:
+        emit(r, True)
+        return 0
+    print(f"gait {r['gait']}, capture sensor {r['capture_sensor']}, {r['trials_per_seed']} trials x "
+          f"seeds {', '.join(map(str, r['seeds']))}")
+    print(f"{'policy':<24} {'per seed':<18} {'captures':>10} {'rate':>6}  {'Wilson 95 %':<13} {'truth':>6}")
+    for label, p in r["policies"].items():
+        per = " / ".join(map(str, p["per_seed"]))
+        lo, hi = p["wilson95"]
+        print(f"{label:<24} {per:<18} {p['captures']:>4}/{p['trials']:<5} {p['rate']:>6.0%}  "
+              f"{lo:.0%}-{hi:.0%}{'':<5} {p['captures_truth']:>6}")
+    print(f"expected: {r['expected']}")
+    for w in r["warnings"]:
+        print(f"warning: {w}")
+    print(f"wall_time_s: {r['wall_time_s']}")
+    return 0
+
+
+def cmd_bench_pool(a) -> int:
+    r = bench_pool(evaluations=a.evaluations, trials=a.trials, robots=a.robots, seed=a.seed, ray=a.ray)
+    if a.json:
+        emit(r, True)
+        return 0
+    print(f"{r['evaluations']} acquisition evaluations x {r['trials_per_evaluation']} trials")
+    print(f"{'backend':<8} {'robots':>6} {'startup s':>10} {'1st batch s':>12} {'wall s':>8} {'efficiency':>10}"
+          "  same scores")
+    for run in r["runs"]:
+        print(f"{run['backend']:<8} {run['robots']:>6} {run['startup_s']:>10} {run['first_batch_s']:>12} "
+              f"{run['wall_s']:>8} {run['efficiency']:>10}  {run['same_scores_as_inline']}")
+    return 0
+
+
+def cmd_bench_landscape(a) -> int:
+    check_output_path("--png", a.png)
+    emit(bench_landscape(seed=a.seed, seeds=a.seeds, random_n=a.random, png_path=a.png, quick=a.quick), a.json)
+    return 0
+
+
+def add_bench_command(sub):
+    """``bench`` and its benchmarks on the ``ers7`` parser's subcommands; returns the bench
+    subparsers (the learner adds its own benchmarks there)."""
+    p = sub.add_parser("bench", help="speed and quality benchmarks (results: benchmarks/RESULTS.md)")
+    bench = p.add_subparsers(dest="bench_command", required=True)
+    q = bench.add_parser("bus", help="lockstep ticks per second over the bus")
+    q.add_argument("--ticks", type=positive_count, default=5000)
+    q.add_argument("--vcan", default="auto", choices=("auto", "yes", "no"),
+                   help="also measure over socketcan:vcan0 (auto: if it exists)")
+    q.add_argument("--repeat", type=positive_count, default=1,
+                   help="measure the buses in turn this many times; report the best, each run and the median")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_bus)
+    q = bench.add_parser("motion", help="cost per 8 ms tick: gait + bus + servos + body + physics")
+    q.add_argument("--ticks", type=positive_count, default=3000)
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_motion)
+
+    q = bench.add_parser("trial", help="robot seconds per wall second of acquisition trials, whole stack")
+    q.add_argument("--trials", type=positive_count, default=4)
+    q.add_argument("--seed", type=count, default=0)
+    q.add_argument("--no-profile", action="store_true", help="skip the profiled run that gives cost shares")
+    q.add_argument("--repeat", type=positive_count, default=1,
+                   help="time the run this many times; report the best, each run and the median")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_trial)
+
+    q = bench.add_parser("landing", help="where acquisition lands: the seeds' initial vs learned policies")
+    q.add_argument("--trials", type=positive_count, default=24, help="trials per policy and seed (default 24)")
+    q.add_argument("--seeds", default="1,2,3,4", help="trial seeds, comma-separated (default 1,2,3,4)")
+    q.add_argument("--sensor", default="head_tilt", choices=("head_tilt", "chest_ir"),
+                   help="capture sensor: head_tilt compares seed 000's policies, chest_ir seed 001's")
+    q.add_argument("--gait", default=FIG7_LEARNED, help="gait TOML or shipped name")
+    q.add_argument("--robots", type=positive_count, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_landing)
+
+    q = bench.add_parser("acquisition", help="capture rate against each policy parameter, and ground truth's "
+                                             "account of why trials fail (issue 11)")
+    q.add_argument("--gaits", default=FIG7_LEARNED,
+                   help="shipped gait names, comma-separated (default kohl_stone_learned)")
+    q.add_argument("--trials", type=positive_count, default=36, help="trials per cell, a multiple of 12 (default 36)")
+    q.add_argument("--robots", type=positive_count, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--out", type=Path, default=Path("benchmarks/acquisition"),
+                   help="folder for cells.jsonl (resumable), summary.json, sweeps.md, sweeps.png")
+    q.add_argument("--no-grid", action="store_true", help="the one-at-a-time sweeps only")
+    q.add_argument("--only", default=None, help="sweep only these parameters, comma-separated")
+    q.add_argument("--oracle", action="store_true",
+                   help="diagnosis: the behaviour reads the true ball instead of its own estimate")
+    q.add_argument("--quick", action="store_true", help="a smoke version: capture_dist at two values, 12 trials")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_acquisition)
+
+    q = bench.add_parser("pool", help="parallel efficiency of a pool of robots: processes and Ray vs one robot")
+    q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")
+    q.add_argument("--trials", type=int, default=3, help="acquisition trials per evaluation (default 3)")
+    q.add_argument("--robots", type=int, default=2, help="robots in the pool (default 2)")
+    q.add_argument("--seed", type=count, default=0)
+    q.add_argument("--ray", default="auto", choices=("auto", "yes", "no"), help="also on a local Ray cluster")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_pool)
+
+    q = bench.add_parser("landscape", help="gait speed landscape: Fig 7 gaits, sweeps, random gaits")
+    q.add_argument("--seed", type=count, default=0)
+    q.add_argument("--seeds", type=positive_count, default=5, help="seeds per speed figure")
+    q.add_argument("--random", type=count, default=30, help="random gaits from the policy bounds")
+    q.add_argument("--png", default="benchmarks/landscape.png", help="where to write the sweep plot")
+    q.add_argument("--quick", action="store_true", help="a small smoke version")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_landscape)
+
+    add_vision_bench(bench, make_vision_sampler, host=machine)
+    add_pose_bench(bench, count, positive_count)
+    return bench
