@@ -20,11 +20,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from behaviors.acquisition_policy import SEED000_INITIAL
 import lab.gym.envs  # noqa: F401  -- registers ers7/Acquisition-v0 and ers7/AcquisitionPolicy-v0
 
 #: (label, slowdown_dist_mm, slowdown_factor, capture_angle_deg, capture_dist_mm, turn_cutoff_deg)
 ARMS = (
-    ("seed000 initial", 200.0, 0.8, 15.0, 110.0, 90.0),
+    ("seed000 initial", *SEED000_INITIAL.to_dict().values()),
     ("seed000 learned (gait A)", 193.0, 1.0, 32.0, 155.0, 80.0),
     ("capture late", 200.0, 0.8, 15.0, 70.0, 90.0),
     ("capture early, wide", 300.0, 0.6, 40.0, 200.0, 60.0),

@@ -26,14 +26,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from behaviors.acquisition_policy import SEED000_INITIAL
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from learner.stats import wilson_interval
 from runtime.motion import FIG7_LEARNED
 
 #: seed 000 Table 3, "Initial"
-BASE_POLICY = {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
-               "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}
+BASE_POLICY = SEED000_INITIAL.to_dict()
 #: one-at-a-time sweeps around BASE_POLICY (the issue's values, widened to both sides)
 SWEEPS = {
     "capture_dist_mm": (60.0, 100.0, 140.0, 180.0, 220.0),

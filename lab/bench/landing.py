@@ -9,6 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from tqdm import tqdm
 
+from behaviors.acquisition_policy import SEED000_INITIAL, AcquisitionPolicy4, AcquisitionPolicy5
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 from lab.experiments.tasks import AcquisitionTask
@@ -18,14 +19,11 @@ from runtime.motion import FIG7_LEARNED
 #: The policies ``bench_landing`` compares, per capture sensor: (label, policy), the seeds' own.
 LANDING_POLICIES = {
     "head_tilt": (  # seed 000 Table 3
-        ("seed000_initial", {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
-                             "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}),
-        ("seed000_learned_gait_a", {"slowdown_dist_mm": 193.0, "slowdown_factor": 1.0, "capture_angle_deg": 32.0,
-                                    "capture_dist_mm": 155.0, "turn_cutoff_deg": 80.0}),
+        ("seed000_initial", SEED000_INITIAL.to_dict()),
+        ("seed000_learned_gait_a", AcquisitionPolicy5.seed000_learned_gait_a().to_dict()),
     ),
     "chest_ir": (  # seed 001 Table II
-        ("seed001_initial", {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.7, "capture_angle_deg": 15.0,
-                             "capture_dist_mm": 110.0}),
+        ("seed001_initial", AcquisitionPolicy4.seed001_initial().to_dict()),
         ("seed001_best_pg", {"slowdown_dist_mm": 125.4, "slowdown_factor": 1.0, "capture_angle_deg": 17.4,
                              "capture_dist_mm": 152.4}),
     ),

@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib.util
 import time
 
+from behaviors.acquisition_policy import SEED000_INITIAL
 from ers7.errors import ConfigError
 from lab.bench.machine import machine
 import lab.experiments.tasks  # noqa: F401  (registers the robot tasks, among them "acquisition")
@@ -23,8 +24,7 @@ from learner.evaluate import make_evaluator
 from learner.tasks import TaskSpec
 
 #: the seed 000 initial policy (slowdown_dist, slowdown_factor, capture_angle, capture_dist, turn_cutoff)
-_BASE = {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.8, "capture_angle_deg": 15.0,
-         "capture_dist_mm": 110.0, "turn_cutoff_deg": 90.0}
+_BASE = SEED000_INITIAL.to_dict()
 
 
 def batch(n: int) -> list[dict]:

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError
-from ers7.files import atomic_write
+from ers7.files import AtomicFile, atomic_write
 
 __all__ = ["write_report", "SEED_TABLE3", "SEED_TABLE4", "PARAMS", "REPORT_KEYS"]
 
@@ -200,9 +200,8 @@ def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.partial.png")
-    fig.savefig(tmp)
-    tmp.replace(path)
+    with AtomicFile(path) as out:  # an exclusive temporary name, never a fixed one
+        fig.savefig(out.file, format="png")
 
 
 def write_report(run_dir: str | Path, results: Mapping[str, Any]) -> dict[str, Any]:

@@ -23,7 +23,6 @@ import hashlib
 import json
 import os
 import struct
-import tempfile
 from collections.abc import Iterable
 from contextlib import ExitStack
 from pathlib import Path
@@ -32,7 +31,7 @@ import numpy as np
 
 from ers7.contract.bus import open_bus
 from ers7.errors import ConfigError
-from ers7.files import atomic_write, fsync_dir
+from ers7.files import AtomicFile, atomic_write
 
 RECORD_SUFFIXES = (".log", ".asc", ".blf")
 BLOCK_FRAMES = 256  # frames per block digest in meta.json
@@ -84,24 +83,10 @@ class FrameRecorder:
 
     def save(self, path: Path) -> None:
         """Write ``LOG.frames.npz`` atomically (an exclusive temporary file in its folder)."""
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez_compressed(f, seq=np.array(self.seqs, np.int64),
-                                    capture_time_us=np.array(self.times_us, np.int64),
-                                    images=np.array(self.images, np.uint8))
-                f.flush()
-                os.fchmod(f.fileno(), 0o644)
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        fsync_dir(path.parent)
+        with AtomicFile(path) as out:
+            np.savez_compressed(out.file, seq=np.array(self.seqs, np.int64),
+                                capture_time_us=np.array(self.times_us, np.int64),
+                                images=np.array(self.images, np.uint8))
 
 
 class TruthRecorder:
@@ -116,9 +101,8 @@ class TruthRecorder:
     def __init__(self, log: str | Path) -> None:
         self.path = truth_path(log)
         self.samples = 0  # lines written
-        fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
-        self._raw = os.fdopen(fd, "wb")
-        self._gz = gzip.GzipFile(filename="", mode="wb", fileobj=self._raw, mtime=0)
+        self._out = AtomicFile(self.path)
+        self._gz = gzip.GzipFile(filename="", mode="wb", fileobj=self._out.file, mtime=0)
         self._closed = False
 
     def sample(self, t_s: float, truth: dict, controller) -> None:
@@ -136,15 +120,10 @@ class TruthRecorder:
             return
         self._closed = True
         self._gz.close()
-        self._raw.flush()
-        os.fchmod(self._raw.fileno(), 0o644)
-        os.fsync(self._raw.fileno())
-        self._raw.close()
         if keep:
-            os.replace(self._tmp, self.path)
-            fsync_dir(self.path.parent)
+            self._out.commit()
         else:
-            os.unlink(self._tmp)
+            self._out.discard()
 
     def __enter__(self) -> "TruthRecorder":
         return self
