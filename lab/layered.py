@@ -59,10 +59,13 @@ import numpy as np
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
 from ers7.validation import read_toml
-from learner.cli import load_run_policy, register_experiment_kind
+from learner.cli import register_experiment_kind
+from learner.config import RunConfig
 from learner.evaluate import Evaluation, make_evaluator
-from learner.records import EvaluationLog
-from learner.run import RunConfig, read_evaluations, run_learning
+from learner.folder import RunFolder
+from learner.records import EvaluationLog, read_evaluations
+from learner.report import write_reports
+from learner.run import run_learning
 from learner.stats import mean_ci, welch_t_test, wilson_interval
 from learner.tasks import TaskSpec, trial_seed
 
@@ -426,10 +429,10 @@ def _h1(exp: Experiment, run_dir: Path, gait: GaitSource) -> str:
 def base_policies(l2_dir: Path) -> list[dict[str, float]]:
     """π₀ … π_n of a finished (or partial) L2 run: candidate 0 of each told iteration (the base,
     with ``include_base``) and the run's incumbent after the last."""
-    policy, run = load_run_policy(l2_dir, "incumbent")
-    told = run["iterations"]
-    base = {ev.iteration: dict(ev.policy) for ev in read_evaluations(l2_dir / "evaluations.jsonl")
-            if ev.candidate == 0 and ev.iteration < told}
+    folder = RunFolder.open(l2_dir)
+    policy, _ = folder.policy("incumbent")
+    told = folder.iterations
+    base = {ev.iteration: dict(ev.policy) for ev in folder.evaluations if ev.candidate == 0 and ev.iteration < told}
     if sorted(base) != list(range(told)):
         raise ConfigError(f"{l2_dir}: base policies of iterations {sorted(set(range(told)) - set(base))} missing")
     return [base[i] for i in range(told)] + [dict(policy)]
@@ -522,13 +525,13 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
             f"evaluations, seed {config.seed} -> {sub}")
         r = run_learning(config, sub, backend=backend, robots=robots, resume=(sub / "config.json").exists(),
                          progress=progress, log=log)
+        write_reports(config, r)
         info = {"run_dir": str(sub.relative_to(run_dir)), "evaluations": r.evaluations, "iterations": r.iterations,
                 "best_score": r.best_score}
         if name.startswith("l1/"):
             gait = run_dir / "gaits" / f"l1_{name[3:]}.toml"
-            policy, run = load_run_policy(sub, "incumbent")
-            run["comments"] = [f"h1 of layered run {run_dir} (gait {name[3:]})"]
-            export_gait_file(gait, policy, run)
+            export_gait_file(gait, RunFolder.open(sub, log=log), "incumbent",
+                             [f"h1 of layered run {run_dir} (gait {name[3:]})"])
             info["gait_file"] = str(gait.relative_to(run_dir))
         stages.mark(name, info)
 

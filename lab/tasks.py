@@ -40,17 +40,19 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError
 from ers7.validation import check_bool, check_integer, check_number, check_text
+import lab.robot_spaces  # noqa: F401  (registers gait12, acquisition4 and acquisition5, the tasks' spaces)
 from lab.paths import SCENARIOS_DIR
 from lab.process import one_core_per_robot
 from lab.run import run_scenario
 from lab.scenario import load_scenario
 from learner.cli import register_exporter
+from learner.folder import RunFolder
 from learner.space import get_space
 from learner.tasks import register_task, task_names
 from runtime.motion import PARAM_BOUNDS, GaitParams
@@ -344,36 +346,53 @@ def _command(config: Mapping[str, Any]) -> str:
     return " ".join(parts)
 
 
-def export_gait_file(out: Path, policy: Mapping[str, float], run: Mapping[str, Any]) -> str:
-    """Write ``policy`` (a gait12 policy of the run described by ``run``) to the gait file ``out``.
+def _trial_costs(config: Mapping[str, Any]) -> tuple[float, float] | None:
+    """(robot time, wall time) in s summed over the trials of the task's ``trial_log``, when the
+    run's task kept one (a trial re-run after a crash counts once); None without one."""
+    log = (config.get("task") or {}).get("trial_log")
+    if not log or not Path(log).exists():
+        return None
+    rows = {}
+    for line in Path(log).read_text(encoding="utf-8").splitlines():
+        try:
+            r = json.loads(line)
+            rows[r["seed"]] = r
+        except (ValueError, KeyError, TypeError):
+            continue  # a line cut by a crash
+    return (sum(float(r.get("robot_time_s") or 0.0) for r in rows.values()),
+            sum(float(r.get("wall_time_s") or 0.0) for r in rows.values()))
 
-    ``run`` is what :func:`learner.cli.load_run_policy` returns beside the policy: the run folder,
-    its ``config.json``, which policy (``which``), evaluations, iterations, score and the
-    user's ``comments``.  Raises ``ConfigError`` when the run's space is not gait12 or ``out`` is
-    not a ``.toml`` path.  Returns a one-line message.
+
+def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", comments: Sequence[str] = ()) -> str:
+    """Write the ``which`` policy (``incumbent`` or ``best``) of the gait12 run ``folder`` to the
+    gait file ``out``, its header naming the run, its command line and the ``comments``.
+
+    Raises ``ConfigError`` when the run's space is not gait12, it has no such policy yet, or
+    ``out`` is not a ``.toml`` path.  Returns a one-line message.
     """
     from runtime.motion import expected_speed_mm_s, load_gait
 
     out = Path(out)
     if out.suffix != ".toml":
         raise ConfigError(f"--gait {out}: a gait file must end in .toml (--gait takes a path to one)")
-    space = run["space"]
-    if space.get("name") != "gait12":
-        raise ConfigError(f"run {run['run_dir']}: its policy space is {space.get('name')!r}, not 'gait12'; "
+    if folder.space.name != "gait12":
+        raise ConfigError(f"run {folder.path}: its policy space is {folder.space.name!r}, not 'gait12'; "
                           f"only gait runs export as a gait file")
+    policy, score = folder.policy(which)
     gait = gait_params(policy)
-    cfg = run["config"]
-    lines = [f"Exported by `ers7 learn export {run['run_dir']} --gait {out}`: the run's {run['which']} policy.",
+    cfg = folder.config
+    lines = [f"Exported by `ers7 learn export {folder.path} --gait {out}`: the run's {which} policy.",
              f"  {_command(cfg)}",
-             f"seed {cfg['seed']}; {run['evaluations']} evaluations in {run['iterations']} iterations",
+             f"seed {cfg['seed']}; {len(folder.evaluations)} evaluations in {folder.iterations} iterations",
              ]
-    if run.get("robot_time_s") is not None:
-        lines.append(f"robot time {run['robot_time_s']:.0f} s; wall time (sum over trials) {run['wall_time_s']:.0f} s")
-    if run.get("score") is not None:
-        lines.append(f"score in the run (noisy): {run['score']:.1f}")
+    costs = _trial_costs(cfg)
+    if costs is not None:
+        lines.append(f"robot time {costs[0]:.0f} s; wall time (sum over trials) {costs[1]:.0f} s")
+    if score is not None:
+        lines.append(f"score in the run (noisy): {score:.1f}")
     lines.append(f"no-slip speed of the straight trot: {expected_speed_mm_s(gait):.0f} mm/s")
-    lines += list(run.get("comments") or ())
-    text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {run['run_dir']}", comments=lines)
+    lines += list(comments)
+    text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {folder.path}", comments=lines)
     out.parent.mkdir(parents=True, exist_ok=True)
     # an exclusive temporary file beside the target, not a fixed <name>.tmp another writer could plant
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
@@ -387,7 +406,7 @@ def export_gait_file(out: Path, policy: Mapping[str, float], run: Mapping[str, A
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    return f"wrote {out} ({run['which']} of {run['run_dir']})"
+    return f"wrote {out} ({which} of {folder.path})"
 
 
 #: the robot tasks, registered with the learner from up here (it never names them itself)

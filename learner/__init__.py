@@ -7,7 +7,7 @@ those load only when the optimiser, evaluator back end or benchmark that needs t
 
 from .errors import CheckpointError, LearnerError, ScoreError, UnknownNameError
 from .optimiser import OPTIMISERS, Optimiser, make_optimiser, restore_optimiser
-from .space import SPACES, Param, PolicySpace, get_space
+from .space import Param, PolicySpace, get_space, register_space, space_names
 
 __all__ = [
     "CheckpointError",
@@ -18,8 +18,9 @@ __all__ = [
     "Optimiser",
     "make_optimiser",
     "restore_optimiser",
-    "SPACES",
     "Param",
     "PolicySpace",
     "get_space",
+    "register_space",
+    "space_names",
 ]

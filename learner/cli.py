@@ -8,6 +8,10 @@ the parsed arguments and returns an exit code: 0 success, 2 bad input (the messa
 ``learn export RUN_DIR --FORMAT FILE`` writes a run's incumbent (or ``--which best``) in a
 registered format: ``--policy out.json`` is the learner's own; code above the learner registers
 more with :func:`register_exporter` before the parser is built (``lab.tasks`` adds ``--gait``).
+The run is read as a :class:`~learner.folder.RunFolder`.
+
+``learn`` writes a run's reports (``curve.png``, ``summary.md``: :func:`learner.report.write_reports`)
+when :func:`~learner.run.run_learning` returns, after a fresh run and after a resumed one alike.
 
 ``learn EXPERIMENT.toml`` (or ``--config``) runs one learner run; an experiment file with a
 top-level ``kind`` (e.g. ``kind = "layered"``) is handed to the runner code above the learner
@@ -20,36 +24,41 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError, Ers7Error
 from ers7.validation import check_output_path, read_toml
 
-__all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main", "register_exporter",
-           "register_experiment_kind", "load_run_policy"]
+from .folder import RunFolder
 
-#: export format name -> (writer(out_path, policy, run) -> message, help text)
+__all__ = ["add_learn_command", "add_bench_commands", "build_parser", "main", "register_exporter",
+           "register_experiment_kind"]
+
+#: export format name -> (writer(out_path, folder, which, comments) -> message, help text)
 _EXPORTERS: dict[str, tuple[Callable[..., str], str]] = {}
 
 
 def register_exporter(name: str, writer: Callable[..., str], help_text: str) -> None:
-    """Register ``learn export --NAME FILE``: ``writer(out, policy, run)`` writes ``policy`` (a
-    dict) for the run described by ``run`` (see :func:`load_run_policy`) and returns a message.
-    Raises :class:`ConfigError` when the name is taken or not an identifier."""
+    """Register ``learn export --NAME FILE``: ``writer(out, folder, which, comments)`` writes the
+    ``which`` policy (``"incumbent"`` or ``"best"``: :meth:`RunFolder.policy`) of the run
+    ``folder`` (a :class:`~learner.folder.RunFolder`) to ``out``, with the user's ``comments``
+    (lines, possibly none), and returns a message. Raises :class:`ConfigError` when the name is
+    taken or not an identifier."""
     if not name.isidentifier() or name in _EXPORTERS or name in ("which", "comment"):
         raise ConfigError(f"exporter {name!r}: taken or not an identifier")
     _EXPORTERS[name] = (writer, help_text)
 
 
-def _write_policy_json(out: Path, policy: dict[str, float], run: dict[str, Any]) -> str:
+def _write_policy_json(out: Path, folder: RunFolder, which: str, comments: Sequence[str] = ()) -> str:
+    policy, score = folder.policy(which)
     out = Path(out)
-    doc = {"run_dir": str(run["run_dir"]), "which": run["which"], "evaluations": run["evaluations"],
-           "iterations": run["iterations"], "score": run.get("score"), "space": run["space"], "policy": policy}
+    doc = {"run_dir": str(folder.path), "which": which, "evaluations": len(folder.evaluations),
+           "iterations": folder.iterations, "score": score, "space": folder.space.to_json(), "policy": policy}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    return f"wrote {out} ({run['which']} of {run['run_dir']})"
+    return f"wrote {out} ({which} of {folder.path})"
 
 
 register_exporter("policy", _write_policy_json, "write the policy and its space as JSON")
@@ -107,56 +116,6 @@ def _experiment_kind(config: Path | None, resume: Path | None) -> str | None:
     return str(kind)
 
 
-def load_run_policy(run_dir: Path, which: str = "incumbent") -> tuple[dict[str, float], dict[str, Any]]:
-    """The ``incumbent`` (what the optimiser recommends: π for policy gradient) or ``best``
-    (highest observed score) policy of the run in ``run_dir``, from its newest valid checkpoint,
-    and a description of the run: ``run_dir``, ``config`` (``config.json``'s), ``space``,
-    ``which``, ``evaluations``, ``iterations``, ``score`` (the best's; None for the incumbent),
-    and ``robot_time_s`` / ``wall_time_s`` summed from the task's ``trial_log`` when it kept one.
-
-    Raises :class:`ConfigError` for a folder without a readable run, a bad ``which``, or a run
-    with no checkpoint yet.
-    """
-    from .run import _load_checkpoint, read_evaluations
-
-    if which not in ("incumbent", "best"):
-        raise ConfigError(f"--which {which!r}: valid: incumbent, best")
-    run_dir = Path(run_dir)
-    try:
-        doc = json.loads((run_dir / "config.json").read_text(encoding="utf-8"))
-        config, space, run_id = doc["config"], doc["space"], doc["run_id"]
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ConfigError(f"{run_dir}: no readable run (config.json: {e})") from e
-    loaded = _load_checkpoint(run_dir, run_id, lambda msg: print(f"ers7 learn export: {msg}", file=sys.stderr))
-    if loaded is None:
-        raise ConfigError(f"{run_dir}: no checkpoint yet")
-    iteration, opt = loaded[0], loaded[1]
-    score = None
-    if which == "best":
-        best = opt.best()
-        if best is None:
-            raise ConfigError(f"{run_dir}: nothing evaluated yet, so no best policy")
-        policy, score = best
-    else:
-        policy = opt.incumbent()
-    run: dict[str, Any] = {"run_dir": str(run_dir), "config": config, "space": space, "which": which,
-                           "evaluations": len(read_evaluations(run_dir / "evaluations.jsonl")),
-                           "iterations": iteration, "score": score, "robot_time_s": None, "wall_time_s": None}
-    log = (config.get("task") or {}).get("trial_log")
-    if log and Path(log).exists():
-        rows = {}
-        for line in Path(log).read_text(encoding="utf-8").splitlines():
-            try:
-                r = json.loads(line)
-                rows[r["seed"]] = r  # a trial re-run after a crash counts once
-            except (ValueError, KeyError, TypeError):
-                continue  # a line cut by a crash
-        run["trials_logged"] = len(rows)
-        run["robot_time_s"] = sum(float(r.get("robot_time_s") or 0.0) for r in rows.values())
-        run["wall_time_s"] = sum(float(r.get("wall_time_s") or 0.0) for r in rows.values())
-    return dict(policy), run
-
-
 def _kv(text: str) -> tuple[str, Any]:
     """``key=value`` with the value parsed as JSON when it is JSON (numbers, true, lists)."""
     if "=" not in text:
@@ -208,8 +167,11 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _learn(args: argparse.Namespace) -> int:
+    from .config import RunConfig, load_config
+    from .folder import extend_budget
     from .optimiser import OPTIMISERS
-    from .run import RunConfig, extend_budget, load_config, run_learning
+    from .report import write_reports
+    from .run import run_learning
     from .tasks import task_description, task_names
 
     formats = [n for n in _EXPORTERS if getattr(args, f"export_{n}", None) is not None]
@@ -293,6 +255,7 @@ def _learn(args: argparse.Namespace) -> int:
         result = run_learning(config, run_dir, backend=backend, robots=args.robots,
                               resume=args.resume is not None,
                               progress=not args.no_progress and sys.stderr.isatty())
+        write_reports(config, result)
     except ConfigError as e:
         print(f"ers7 learn: {e}", file=sys.stderr)
         return 2
@@ -312,10 +275,12 @@ def _export(args: argparse.Namespace, formats: list[str]) -> int:
             raise ConfigError("learn export needs a format: " + ", ".join(f"--{n} FILE" for n in _EXPORTERS))
         for name in formats:
             check_output_path(f"--{name}", getattr(args, f"export_{name}"))
-        policy, run = load_run_policy(args.export_dir, args.which)
-        run["comments"] = list(args.comment)
+        if args.which not in ("incumbent", "best"):
+            raise ConfigError(f"--which {args.which!r}: valid: incumbent, best")
+        folder = RunFolder.open(args.export_dir,
+                                log=lambda msg: print(f"ers7 learn export: {msg}", file=sys.stderr))
         for name in formats:
-            print(_EXPORTERS[name][0](getattr(args, f"export_{name}"), policy, run))
+            print(_EXPORTERS[name][0](getattr(args, f"export_{name}"), folder, args.which, list(args.comment)))
     except ConfigError as e:
         print(f"ers7 learn export: {e}", file=sys.stderr)
         return 2

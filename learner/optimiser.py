@@ -11,8 +11,8 @@ Subclasses fill four small hooks: ``_propose`` (the next batch as a k×N array),
 policy they currently recommend).
 
 >>> import numpy as np
->>> from learner.space import ACQUISITION_4D
->>> opt = make_optimiser("hill_climbing", ACQUISITION_4D, np.random.default_rng(0), {"t": 8})
+>>> from learner.space import get_space
+>>> opt = make_optimiser("hill_climbing", get_space("abstract12"), np.random.default_rng(0), {"t": 8})
 >>> batch = opt.ask(); len(batch)
 8
 >>> opt.tell(batch, [float(i) for i in range(8)]); opt.evaluations

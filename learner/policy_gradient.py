@@ -76,8 +76,8 @@ class PolicyGradient(Optimiser):
     """Seeds 002/003 policy gradient (see module docstring for the exact rules).
 
     >>> import numpy as np
-    >>> from learner.space import ACQUISITION_4D
-    >>> pg = PolicyGradient(ACQUISITION_4D, np.random.default_rng(1), PolicyGradientOptions(t=8, eta=1.0))
+    >>> from learner.space import get_space
+    >>> pg = PolicyGradient(get_space("abstract12"), np.random.default_rng(1), PolicyGradientOptions(t=8, eta=1.0))
     >>> len(pg.ask())
     8
     """

@@ -1,5 +1,8 @@
 """Run reports: the learning-curve PNG with 95 % bands and ``summary.md``.
 
+The caller of a run writes them once it returns (:func:`write_reports`; ``ers7 learn`` does), so
+the run itself (:mod:`learner.run`) never imports this module.
+
 Plotting uses matplotlib's object API with the Agg canvas (no pyplot, no global backend change),
 imported only when a report is written.
 
@@ -13,18 +16,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .config import RunConfig, RunResult
 from .evaluate import Evaluation
 from .stats import mean_ci
+from .tasks import task_unit
 
-if TYPE_CHECKING:
-    from .run import RunConfig, RunResult
-    from .space import PolicySpace
+__all__ = ["write_reports", "write_curve", "write_summary", "curve_blocks", "new_figure"]
 
-__all__ = ["write_curve", "write_summary", "curve_blocks", "new_figure"]
+
+def write_reports(config: RunConfig, result: RunResult) -> None:
+    """Write ``curve.png`` and ``summary.md`` of the run ``config`` made into ``result.run_dir``."""
+    write_curve(result.run_dir / "curve.png", result.records, title=f"{config.optimiser} on {config.task.name}",
+                ylabel=task_unit(config.task.name))
+    write_summary(result.run_dir / "summary.md", config, result)
 
 
 def new_figure(width_in: float = 7.0, height_in: float = 4.0):
@@ -85,15 +92,10 @@ def write_curve(path: Path, evaluations: Sequence[Evaluation], *, title: str = "
     fig.savefig(path)
 
 
-def write_summary(
-    path: Path,
-    config: RunConfig,
-    space: PolicySpace,
-    result: RunResult,
-    evaluations: Sequence[Evaluation],
-) -> None:
+def write_summary(path: Path, config: RunConfig, result: RunResult) -> None:
     """Write ``summary.md``: the run, best observed policy against the start, the incumbent."""
-    evs = _ordered(evaluations)
+    evs = _ordered(result.records)
+    space = result.space
     start = space.to_dict(space.initial)
     lines = [
         f"# Learning run {config.run_id()}",

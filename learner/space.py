@@ -1,25 +1,24 @@
-"""Policy spaces: named parameters with a unit, bounds and the perturbation size ε.
+"""Policy spaces: named parameters with a unit, bounds and the perturbation size ε, and the
+registry of named spaces.
 
 A policy is a ``dict`` mapping parameter name to value (in the parameter's unit); optimisers work
-on vectors in the space's parameter order and convert at the edge. The seeds' spaces ship here:
+on vectors in the space's parameter order and convert at the edge.
 
-* :data:`GAIT_12D` — seed 002 Fig 7 (fast trot, half-elliptical loci),
-* :data:`ACQUISITION_4D` — seed 001 Table I (ball acquisition, chest IR),
-* :data:`ACQUISITION_5D` — seed 000 Tables 2/3 (chin pinch, adds ``turn_cutoff``),
-* :data:`STABLE_GAIT_15D` — seed 004 §3.1 (stable gait with compensatory head motion).
+The learner knows no robot: its registry holds only its own spaces (``abstract12``, the seed 003
+abstract functions' inputs, :data:`learner.abstract.ABSTRACT_12D`). Code above registers more
+with :func:`register_space` when it is imported -- the robot's gait and acquisition spaces in
+``lab.robot_spaces``, which the robot tasks import, so every worker process that builds a robot
+task has them too -- and :func:`get_space` looks a space up by name.
 
-Departures from the papers: the seeds give no bounds, so every bound here is ours (chosen wide
-enough to contain every learned value the seeds report); seed 002 gives its lengths and the skew
-multiplier in cm, we store mm (values ×10) because the project's gait layer is in mm, and
-``gait12`` has exactly the gait engine's units, bounds and ε.
-
->>> s = ACQUISITION_4D
->>> s.to_dict(s.clamp(s.initial + 10 * s.epsilon))["slowdown_factor"]
+>>> s = PolicySpace("demo", (Param("speed_mm_s", "mm/s", 0.0, 300.0, 20.0, 200.0),
+...                          Param("gain", "1", 0.0, 1.0, 0.5, 0.7)))
+>>> s.to_dict(s.clamp(s.initial + 10 * s.epsilon))["gain"]
 1.0
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,16 +29,7 @@ import numpy as np
 
 from .errors import ConfigError, UnknownNameError
 
-__all__ = [
-    "Param",
-    "PolicySpace",
-    "GAIT_12D",
-    "ACQUISITION_4D",
-    "ACQUISITION_5D",
-    "STABLE_GAIT_15D",
-    "SPACES",
-    "get_space",
-]
+__all__ = ["Param", "PolicySpace", "register_space", "get_space", "space_names"]
 
 
 def _finite(name: str, what: str, value: float) -> float:
@@ -239,85 +229,35 @@ class PolicySpace:
             raise ConfigError(f"malformed policy space JSON: {e}") from e
 
 
-def _space(name: str, description: str, rows: Sequence[tuple]) -> PolicySpace:
-    return PolicySpace(name, tuple(Param(*r) for r in rows), description)
+#: the learner's own spaces, by the import path of the space (loaded on first lookup)
+_BUILTIN: dict[str, str] = {"abstract12": "learner.abstract:ABSTRACT_12D"}
+_REGISTRY: dict[str, PolicySpace] = {}
 
 
-#: Seed 002 Fig 7: initial values and ε; the cm values (lengths, heights and the skew multiplier)
-#: ×10 in mm, the times and the fraction as printed.  Units, bounds and ε are the gait engine's
-#: (``runtime.motion.PARAM_BOUNDS``: bounds ours), so a policy is a gait as it stands; a test in
-#: ``tests/lab`` checks they agree (the learner does not import the robot).
-GAIT_12D = _space(
-    "gait12",
-    "Fast trot, 12 parameters (seed 002 Fig 7; lengths in mm, skew in mm/deg, time in s)",
-    [
-        # name, unit, lower, upper, epsilon, initial
-        ("front_locus_height_mm", "mm", 0.0, 80.0, 3.5, 42.0),
-        ("front_locus_x_mm", "mm", -30.0, 60.0, 3.5, 28.0),
-        ("front_locus_y_mm", "mm", -20.0, 100.0, 3.5, 49.0),
-        ("rear_locus_height_mm", "mm", 0.0, 90.0, 3.5, 56.0),
-        ("rear_locus_x_mm", "mm", -30.0, 60.0, 3.5, 0.0),
-        ("rear_locus_y_mm", "mm", -90.0, 30.0, 3.5, -28.0),
-        ("locus_length_mm", "mm", 0.0, 120.0, 3.5, 48.93),
-        # mm of sideways stroke per degree of requested heading: Fig 7's 0.035 cm (ε 0.175 cm) ×10
-        ("locus_skew_multiplier", "mm/deg", -3.5, 3.5, 1.75, 0.35),
-        ("front_body_height_mm", "mm", 40.0, 145.0, 3.5, 77.0),
-        ("rear_body_height_mm", "mm", 40.0, 148.0, 3.5, 112.0),
-        ("locus_time_s", "s", 0.2, 2.0, 0.016, 0.704),
-        ("ground_fraction", "fraction", 0.1, 0.9, 0.05, 0.5),
-    ],
-)
+def register_space(space: PolicySpace) -> None:
+    """Register ``space`` under its name, for :func:`get_space`. Registering an equal space again
+    does nothing (a module imported twice); raises :class:`ConfigError` when another space has
+    the name."""
+    if not isinstance(space, PolicySpace):
+        raise ConfigError(f"register_space({space!r}): not a PolicySpace")
+    known = _REGISTRY.get(space.name)
+    if space.name in _BUILTIN or (known is not None and known != space):
+        raise ConfigError(f"policy space {space.name!r} is already registered")
+    _REGISTRY[space.name] = space
 
-#: Seed 001 Table I and §V: t = 8, η = 1, start policy 200, 0.7, 15, 110.
-ACQUISITION_4D = _space(
-    "acquisition4",
-    "Ball acquisition with the chest IR, 4 parameters (seed 001 Table I)",
-    [
-        ("slowdown_dist_mm", "mm", 0.0, 1000.0, 20.0, 200.0),
-        ("slowdown_factor", "1", 0.0, 1.0, 0.5, 0.7),
-        ("capture_angle_deg", "deg", 0.0, 90.0, 5.0, 15.0),
-        ("capture_dist_mm", "mm", 0.0, 400.0, 20.0, 110.0),
-    ],
-)
 
-#: Seed 000 Tables 2 and 3: t = 8, η = 2, start policy 200, 0.8, 15, 110, 90.
-ACQUISITION_5D = _space(
-    "acquisition5",
-    "Chin pinch with the head-tilt sensor, 5 parameters (seed 000 Tables 2-3)",
-    [
-        ("slowdown_dist_mm", "mm", 0.0, 1000.0, 10.0, 200.0),
-        ("slowdown_factor", "1", 0.0, 1.0, 0.1, 0.8),
-        ("capture_angle_deg", "deg", 0.0, 90.0, 5.0, 15.0),
-        ("capture_dist_mm", "mm", 0.0, 400.0, 10.0, 110.0),
-        ("turn_cutoff_deg", "deg", 0.0, 180.0, 10.0, 90.0),
-    ],
-)
-
-#: Seed 004 §3.1: the 12-D gait without the skew multiplier plus four head parameters. Seed 004
-#: states neither ε nor units for its Table 2 (its values are on another scale), so the eleven leg
-#: parameters reuse seed 002's start values, units and ε; the head start values, ε and increment
-#: bounds are ours; the ±10° limits are the paper's.
-STABLE_GAIT_15D = _space(
-    "stable_gait15",
-    "Stable gait with compensatory head motion, 15 parameters (seed 004 §3.1)",
-    [p for p in ((q.name, q.unit, q.lower, q.upper, q.epsilon, q.initial) for q in GAIT_12D.params)
-     if p[0] != "locus_skew_multiplier"]
-    + [
-        ("head_tilt_limit_deg", "deg", -10.0, 10.0, 1.0, 5.0),
-        ("head_tilt_increment_deg", "deg/step", 0.0, 5.0, 0.25, 1.0),
-        ("head_pan_limit_deg", "deg", -10.0, 10.0, 1.0, 5.0),
-        ("head_pan_increment_deg", "deg/step", 0.0, 5.0, 0.25, 1.0),
-    ],
-)
-
-SPACES: dict[str, PolicySpace] = {
-    s.name: s for s in (GAIT_12D, ACQUISITION_4D, ACQUISITION_5D, STABLE_GAIT_15D)
-}
+def space_names() -> list[str]:
+    """Registered space names, sorted."""
+    return sorted({*_BUILTIN, *_REGISTRY})
 
 
 def get_space(name: str) -> PolicySpace:
-    """The shipped space called ``name``; raises :class:`UnknownNameError` listing valid names."""
+    """The registered space called ``name``; raises :class:`UnknownNameError` listing the
+    registered names."""
+    if name in _BUILTIN and name not in _REGISTRY:
+        module, attr = _BUILTIN[name].split(":")
+        _REGISTRY[name] = getattr(importlib.import_module(module), attr)
     try:
-        return SPACES[name]
+        return _REGISTRY[name]
     except KeyError:
-        raise UnknownNameError("policy space", name, SPACES) from None
+        raise UnknownNameError("policy space", name, space_names()) from None

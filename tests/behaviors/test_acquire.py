@@ -246,6 +246,7 @@ def test_every_corner_of_the_learners_space_is_a_policy_the_robot_accepts(space_
     # a learning run refused a policy at the space's bound (capture_angle_deg = 0) after 3 minutes
     import itertools
 
+    import lab.robot_spaces  # noqa: F401  (registers the robot's spaces with the learner)
     from learner.space import get_space
 
     space = get_space(space_name)

@@ -8,7 +8,8 @@ import os
 import pytest
 
 from ers7.files import atomic_write
-from learner.run import RunConfig, run_learning
+from learner.config import RunConfig
+from learner.run import run_learning
 from learner.tasks import TaskSpec
 from vision.colour_table import ColourTable, default_table
 

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lab.tasks import GAIT_NAMES, gait_file_text, gait_params, gait_policy, toml_text
-from learner.space import GAIT_12D
+from lab.robot_spaces import GAIT_12D
 from runtime.motion import GAITS_DIR, PARAM_BOUNDS, GaitParams, load_gait
 
 

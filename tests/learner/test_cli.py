@@ -15,7 +15,7 @@ import pytest
 import lab.tasks  # noqa: F401 -- registers the robot's tasks, as the ers7 command line does: the list below names them
 from learner.cli import add_bench_commands, add_learn_command, main
 from learner.errors import ConfigError, UnknownNameError
-from learner.run import RunConfig, load_config
+from learner.config import RunConfig, load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 # learner run configs; files with a top-level `kind` are other runners' (tests/lab/test_layered*.py)
@@ -133,7 +133,8 @@ def test_commands_attach_to_a_foreign_parser():
 
 def test_importing_learner_needs_no_optional_package():
     code = (
-        "import sys; import learner, learner.cli, learner.run, learner.evaluate, learner.stats, learner.tasks;"
+        "import sys; import learner, learner.cli, learner.run, learner.evaluate, learner.stats, learner.tasks,"
+        " learner.config, learner.folder, learner.report;"
         "bad = [m for m in ('cv2', 'can', 'ray', 'cma', 'nevergrad', 'cocoex', 'matplotlib') if m in sys.modules];"
         "print(bad); sys.exit(1 if bad else 0)"
     )

@@ -6,8 +6,9 @@ import json
 
 import pytest
 
-from learner.cli import load_run_policy, main, register_exporter
+from learner.cli import main, register_exporter
 from learner.errors import ConfigError
+from learner.folder import RunFolder
 
 
 def test_policy_export_writes_the_incumbent_or_the_best(tmp_path):
@@ -17,13 +18,28 @@ def test_policy_export_writes_the_incumbent_or_the_best(tmp_path):
     out = tmp_path / "p.json"
     assert main(["learn", "export", str(run), "--policy", str(out)]) == 0
     doc = json.loads(out.read_text())
-    policy, info = load_run_policy(run)
-    assert doc["policy"] == policy and doc["iterations"] == info["iterations"] == 2
-    assert doc["evaluations"] == 8 and doc["space"]["name"] == info["space"]["name"]
-    best, info = load_run_policy(run, "best")
-    assert info["score"] is not None and best != policy
+    folder = RunFolder.open(run)
+    policy, score = folder.policy()
+    assert doc["policy"] == policy and doc["iterations"] == folder.iterations == 2 and score is None
+    assert doc["evaluations"] == len(folder.evaluations) == 8 and doc["space"]["name"] == folder.space.name
+    assert doc["space"] == json.loads((run / "config.json").read_text())["space"]
+    best, score = folder.policy("best")
+    assert score is not None and best != policy
+    assert score == max(e.score for e in folder.evaluations)
     with pytest.raises(ConfigError, match="--which 'worst'"):
-        load_run_policy(run, "worst")
+        folder.policy("worst")
+
+
+def test_a_run_folder_that_is_not_one_is_refused_naming_the_file(tmp_path):
+    with pytest.raises(ConfigError, match=r"none/config\.json: no readable run"):
+        RunFolder.open(tmp_path / "none")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "config.json").write_text('{"format": "something else"}')
+    with pytest.raises(ConfigError, match=r"bad/config\.json: not a run's config\.json"):
+        RunFolder.open(tmp_path / "bad")
+    (tmp_path / "bad" / "config.json").write_text('{"format": "ers7.learner.run", "config": {}}')
+    with pytest.raises(ConfigError, match=r"bad/config\.json: no readable run \('run_id'\)"):
+        RunFolder.open(tmp_path / "bad")
 
 
 def test_exporter_names_are_checked():

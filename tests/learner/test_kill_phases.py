@@ -1,5 +1,6 @@
 """100 kill -9s, at random lines of every phase of a run — resume, asking, evaluating, writing a
-record, fsync, telling, writing the checkpoint, the report — each followed by a resume; every run
+record, fsync, telling, writing the checkpoint, the report its caller writes (as ``ers7 learn``
+does) — each followed by a resume; every run
 ends with exactly the evaluations and optimiser state of an uninterrupted run, no finished
 evaluation is computed twice beyond the one in flight at each kill, and no kill looks like damage.
 
@@ -21,22 +22,24 @@ import pytest
 
 import learner.evaluate
 from learner.records import QUARANTINE_NAME, read_evaluations
-from learner.run import RunConfig, run_learning
+from learner.config import RunConfig
+from learner.report import write_reports
+from learner.run import run_learning
 from learner.tasks import TaskSpec
 
 KILLS = 100
 LEARNER = Path(learner.evaluate.__file__).parent
-FILES = {str(LEARNER / n) for n in ("run.py", "records.py", "evaluate.py", "policy_gradient.py", "optimiser.py",
-                                    "report.py")}
+FILES = {str(LEARNER / n) for n in ("run.py", "folder.py", "config.py", "records.py", "evaluate.py",
+                                    "policy_gradient.py", "optimiser.py", "report.py")}
 FILES.add(str(Path(__import__("ers7.files").files.__file__)))
 PHASE_OF_FUNCTION = {
-    "_write_checkpoint": "checkpoint", "_atomic_write": "checkpoint", "atomic_write": "checkpoint",
+    "write_checkpoint": "checkpoint", "write_file": "checkpoint", "atomic_write": "checkpoint",
     "fsync_dir": "checkpoint",
     "append": "record", "record": "record", "sync": "record",
     "evaluate": "evaluate", "_run": "evaluate", "run_trials": "evaluate",
-    "_load_checkpoint": "resume", "_read_checkpoint": "resume", "_read_told": "resume",
+    "load_checkpoint": "resume", "_read_checkpoint": "resume", "_read_told": "resume", "read_config": "resume",
     "scan_evaluations": "resume", "parse_record": "resume", "_reconcile": "resume", "_match_batch": "resume",
-    "__init__": "resume", "_move": "resume", "_open": "resume", "_refill": "resume", "_check_folder": "resume",
+    "__init__": "resume", "_move": "resume", "_open": "resume", "_refill": "resume", "check_folder": "resume",
     "run_learning": "loop",
 }
 PHASES = ("resume", "loop", "optimiser", "evaluate", "record", "checkpoint", "report")
@@ -80,8 +83,9 @@ def _child(run_dir: Path, phase: str | None, n: int, counts_fd: int, computed_fd
 
     learner.evaluate.run_trials = counted
     sys.settrace(tracer)
-    run_learning(_config(), run_dir, resume=(run_dir / "config.json").exists(), progress=False,
-                 log=lambda m: None)
+    config = _config()
+    write_reports(config, run_learning(config, run_dir, resume=(run_dir / "config.json").exists(), progress=False,
+                                       log=lambda m: None))
     sys.settrace(None)
     os.write(counts_fd, json.dumps(counts).encode())
 

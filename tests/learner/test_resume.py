@@ -16,7 +16,10 @@ from pathlib import Path
 import pytest
 
 from learner.errors import CheckpointError, ConfigError
-from learner.run import RunConfig, read_evaluations, run_learning
+from learner.config import RunConfig
+from learner.records import read_evaluations
+from learner.report import write_reports
+from learner.run import run_learning
 from learner.tasks import TaskSpec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -79,6 +82,9 @@ def test_kill_minus_nine_then_resume_loses_nothing(tmp_path, reference):
     assert len({(e.iteration, e.candidate) for e in evs}) == len(evs) == 60
     assert (state, evs) == reference
     assert result.evaluations == 60
+    # the run writes no report; its caller does (ers7 learn), from the result
+    assert not (run_dir / "curve.png").exists() and not (run_dir / "summary.md").exists()
+    write_reports(_config(delay=0.01), result)
     for name in ("config.json", "curve.png", "summary.md", "checkpoint.prev.json"):
         assert (run_dir / name).exists(), name
 

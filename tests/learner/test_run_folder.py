@@ -15,7 +15,8 @@ import pytest
 
 from learner.errors import ConfigError
 from learner.records import QUARANTINE_NAME, RecordError, parse_record, read_evaluations, record_digest
-from learner.run import RunConfig, run_learning
+from learner.config import RunConfig
+from learner.run import run_learning
 from learner.tasks import TaskSpec
 
 ROOT = Path(__file__).resolve().parents[2]

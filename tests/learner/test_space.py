@@ -1,23 +1,23 @@
-"""Policy spaces: the seeds' tables, validation, clamping (property-tested), JSON round trip."""
+"""Policy spaces: the seeds' tables (the robot's, from ``lab.robot_spaces``), validation, the
+registry, clamping (property-tested) and JSON round trip over every registered space."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lab.robot_spaces import ACQUISITION_4D, ACQUISITION_5D, GAIT_12D, STABLE_GAIT_15D
 from learner.errors import ConfigError, UnknownNameError
-from learner.space import (
-    ACQUISITION_4D,
-    ACQUISITION_5D,
-    GAIT_12D,
-    SPACES,
-    STABLE_GAIT_15D,
-    Param,
-    PolicySpace,
-    get_space,
-)
+from learner.space import Param, PolicySpace, get_space, register_space, space_names
+from tests.conftest import ROOT
+
+#: every space registered once lab.robot_spaces is imported: the learner's own and the robot's
+SPACES = space_names()
 
 
 def test_seed_spaces_have_the_papers_dimensions_and_values():
@@ -73,7 +73,7 @@ def test_duplicate_and_unknown_names():
     p = Param("a", "1", 0, 1, 0.1, 0.5)
     with pytest.raises(ConfigError, match="duplicate"):
         PolicySpace("d", (p, p))
-    with pytest.raises(UnknownNameError, match="acquisition4, acquisition5, gait12, stable_gait15"):
+    with pytest.raises(UnknownNameError, match="abstract12, acquisition4, acquisition5, gait12, stable_gait15"):
         get_space("gait13")
     with pytest.raises(ConfigError, match="unknown parameters"):
         ACQUISITION_4D.to_vector({**ACQUISITION_4D.to_dict(ACQUISITION_4D.initial), "x": 1.0})
@@ -81,19 +81,34 @@ def test_duplicate_and_unknown_names():
         ACQUISITION_4D.to_vector({"slowdown_factor": 1.0})
 
 
-@pytest.mark.parametrize("name", sorted(SPACES))
+def test_the_registry_takes_a_name_once_and_the_learner_alone_knows_no_robot_space():
+    assert SPACES == ["abstract12", "acquisition4", "acquisition5", "gait12", "stable_gait15"]
+    register_space(GAIT_12D)  # the same space again (a module imported twice): nothing changes
+    assert get_space("gait12") is GAIT_12D
+    other = PolicySpace("gait12", (Param("a", "1", 0, 1, 0.1, 0.5),))
+    with pytest.raises(ConfigError, match="'gait12' is already registered"):
+        register_space(other)
+    with pytest.raises(ConfigError, match="'abstract12' is already registered"):
+        register_space(PolicySpace("abstract12", (Param("a", "1", 0, 1, 0.1, 0.5),)))
+    assert get_space("gait12") is GAIT_12D
+    code = "from learner.space import space_names; import learner.run, learner.cli; print(space_names())"
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "['abstract12']", r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("name", SPACES)
 def test_json_round_trip(name):
-    s = SPACES[name]
+    s = get_space(name)
     assert type(s).from_json(s.to_json()) == s
 
 
 @settings(max_examples=200, deadline=None)
 @given(
-    space=st.sampled_from(sorted(SPACES)),
+    space=st.sampled_from(SPACES),
     steps=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=15, max_size=15),
 )
 def test_clamp_stays_in_bounds_and_is_identity_inside(space, steps):
-    s = SPACES[space]
+    s = get_space(space)
     x = s.initial + np.array(steps[: s.dim]) * s.epsilon
     c = s.clamp(x)
     assert s.contains(c)

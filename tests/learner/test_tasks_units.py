@@ -16,7 +16,7 @@ def test_robot_tasks_name_their_units_and_the_others_say_score():
 
 def test_the_curve_of_a_run_is_labelled_with_its_task_unit(tmp_path, monkeypatch):
     import learner.report as report
-    from learner.run import Evaluation  # noqa: F401 -- the record type write_curve reads
+    from learner.evaluate import Evaluation  # noqa: F401 -- the record type write_curve reads
 
     seen = {}
     real = report.new_figure
