@@ -275,8 +275,6 @@ def _export(args: argparse.Namespace, formats: list[str]) -> int:
             raise ConfigError("learn export needs a format: " + ", ".join(f"--{n} FILE" for n in _EXPORTERS))
         for name in formats:
             check_output_path(f"--{name}", getattr(args, f"export_{name}"))
-        if args.which not in ("incumbent", "best"):
-            raise ConfigError(f"--which {args.which!r}: valid: incumbent, best")
         folder = RunFolder.open(args.export_dir,
                                 log=lambda msg: print(f"ers7 learn export: {msg}", file=sys.stderr))
         for name in formats:
