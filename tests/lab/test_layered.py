@@ -160,7 +160,8 @@ def test_tiny_experiment_end_to_end(tiny_run):
     assert f"curve: {run / 'report' / 'fig4_a.png'}" in stdout
     assert f"summary: {run / 'report' / 'summary.md'}" in stdout
     for p in ("experiment.json", "stages.json", "gaits/l1_a.toml", "l1/a/checkpoint.json", "l2/a/checkpoint.json",
-              "l2/b/checkpoint.json", "eval/a/evaluations.jsonl", "eval/b/evaluations.jsonl"):
+              "l2/b/checkpoint.json", "eval/a/evaluations.jsonl", "eval/b/evaluations.jsonl",
+              "l1/a/curve.png", "l1/a/summary.md", "l2/b/curve.png", "l2/b/summary.md"):  # each run's reports
         assert (run / p).is_file(), p
     assert not (run / "l1" / "b").exists()  # b is a shipped gait: no L1 run
     l2a = json.loads((run / "l2" / "a" / "config.json").read_text())["config"]
