@@ -119,7 +119,9 @@ def run_learning(
     progress: bool = True,
     log: Callable[[str], None] = log_to_stderr,
 ) -> RunResult:
-    """Run (or with ``resume`` continue) a learning run into ``run_dir``.
+    """Run (or with ``resume`` continue) a learning run into ``run_dir``; returns its
+    :class:`RunResult`, from which the caller writes the reports
+    (:func:`learner.report.write_reports`).
 
     Raises :class:`ConfigError` when ``run_dir`` already holds a run and ``resume`` is False, or
     holds another run's config; :class:`CheckpointError` when no checkpoint there is usable.
