@@ -96,6 +96,16 @@ def test_the_registry_takes_a_name_once_and_the_learner_alone_knows_no_robot_spa
     assert r.returncode == 0 and r.stdout.strip() == "['abstract12']", r.stdout + r.stderr
 
 
+def test_a_worker_process_that_builds_a_robot_task_finds_its_space():
+    # a pool worker gets a TaskSpec with its factory path and nothing registered: importing the
+    # factory's module (lab.tasks) must register the robot's spaces too
+    code = ("from learner.tasks import TaskSpec; "
+            "t = TaskSpec('gait-speed', {'steer': False}, 'lab.tasks:GaitSpeedTask').build(); "
+            "print(t.space.name); t.close()")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "gait12", r.stdout + r.stderr
+
+
 @pytest.mark.parametrize("name", SPACES)
 def test_json_round_trip(name):
     s = get_space(name)
