@@ -8,8 +8,8 @@ import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lab.experiments.spaces import GAIT_12D
 from lab.experiments.tasks import GAIT_NAMES, gait_params, gait_policy
-from learner.space import GAIT_12D
 from runtime.motion import GAITS_DIR, PARAM_BOUNDS, GaitParams, gait_file_text, load_gait
 
 
