@@ -7,7 +7,7 @@
     ers7 bus dbc
     ers7 bench bus [--json]
     ers7 learn ... / ers7 bench abstract|bbob   (see docs/learner.md)
-    ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/experiments/layered.py)
+    ers7 learn experiments/chin-pinch.toml [--robots N]   (a layered experiment, lab/experiments/layered/schema.py)
     ers7 report RUN_DIR                         (its tables and Fig 4 into RUN_DIR/report/)
     ers7 export RUN.log --mcap run.mcap         (a recorded run for Foxglove, docs/export.md)
 

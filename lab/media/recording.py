@@ -21,7 +21,6 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
-import os
 import struct
 from collections.abc import Iterable
 from contextlib import ExitStack

@@ -180,16 +180,14 @@ class Session:
 
     def step(self) -> None:
         """One lockstep command buffer, then every observer's ``on_buffer``."""
-        observers = self.observers
         self.buffer_start_tick = self.node.tick  # the tick this buffer starts at (observers read it)
-        answered = None
-        if observers:
-            def answered() -> None:
-                for o in observers:
-                    o.on_answer(self)
-        lockstep_buffer(self.node, self.link, self._poll_s, answered=answered)
-        for o in observers:
+        lockstep_buffer(self.node, self.link, self._poll_s, answered=self._answered if self.observers else None)
+        for o in self.observers:
             o.on_buffer(self)
+
+    def _answered(self) -> None:
+        for o in self.observers:
+            o.on_answer(self)
 
     def run(self) -> dict:
         """Play the scenario to its end (lockstep: buffer by buffer; real time: the body on its

@@ -1,0 +1,244 @@
+"""Running a layered experiment: L1 learns a walk, L2 learns ball acquisition on that walk, then
+the seed's evaluation; one command, one resumable run folder.
+
+The run folder::
+
+    experiment.json              the experiment as resolved, its id and run seed
+    l1/<gait>/                   a learner run folder (``ers7 learn``) per learned gait
+    gaits/l1_<gait>.toml         h1 of that run: its incumbent as a gait file
+    l2/<gait>/                   a learner run folder per gait: L2 on h1
+    eval/<gait>/evaluations.jsonl  evaluation cells on that gait (the learner's record format)
+    stages.json                  stages that finished (a cache: deleting it costs re-checks only)
+    report/                      the reproduction report: tables, Fig 4 and summary
+                                 (:mod:`lab.experiments.chinpinch_report`)
+
+**Resume.** Every stage is resumable on its own: the learner's run folders resume as
+``ers7 learn --resume`` does, and an evaluation is cut into cells of ``chunk_trials`` trials (one
+scenario each, one record in ``evaluations.jsonl``, appended and flushed as it finishes), so a
+``kill -9`` anywhere loses only the cells in flight. A cell is identified by (group, chunk): the
+group names what it evaluates (``GROUP_CURVE`` + iteration, ``GROUP_INITIAL`` + repeat,
+``GROUP_LEARNED`` + repeat, ``GROUP_TRANSFER`` + repeat) and its trial seed is
+``trial_seed(evaluation seed, group, chunk, 0)``; a record whose policy or seed is not the one
+planned is quarantined and the cell runs again.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ers7.errors import ConfigError
+from ers7.files import atomic_write
+from lab.experiments.layered.results import base_policies, collect_results, pick_best, rate
+from lab.experiments.layered.schema import (EXPERIMENT_FORMAT, GROUP_CURVE, GROUP_INITIAL, GROUP_LEARNED,
+                                            GROUP_TRANSFER, KIND, Experiment, GaitSource, derived_seed,
+                                            load_experiment, open_run)
+from lab.experiments.layered.stages import Stages
+from learner.cli import register_experiment_kind
+from learner.config import RunConfig
+from learner.evaluate import Evaluation, make_evaluator
+from learner.folder import RunFolder
+from learner.records import EvaluationLog
+from learner.report import write_reports
+from learner.run import run_learning
+from learner.tasks import trial_seed
+
+__all__ = ["run_experiment"]
+
+
+def _stderr(msg: str) -> None:
+    print(f"ers7 learn: {msg}", file=sys.stderr)
+
+
+def _h1(exp: Experiment, run_dir: Path, gait: GaitSource) -> str:
+    """Gait ``gait``'s h1 as the task's ``gait`` value (a shipped name or an absolute path)."""
+    return gait.from_gait or str((run_dir / "gaits" / f"l1_{gait.key}.toml").resolve())
+
+
+class _Cells:
+    """The evaluation cells of one gait: ``eval/<gait>/evaluations.jsonl``, the evaluator when
+    one is needed, and a rate per group."""
+
+    def __init__(self, exp: Experiment, run_dir: Path, gait: str, h1: str, *, backend: str, robots: int,
+                 bar: Any, log: Callable[[str], None]) -> None:
+        self.exp, self.gait, self.h1, self.bar = exp, gait, h1, bar
+        self.seed = derived_seed(exp.seed, "eval", gait)
+        folder = run_dir / "eval" / gait
+        folder.mkdir(parents=True, exist_ok=True)
+        self.log = EvaluationLog(folder / "evaluations.jsonl", log=log)
+        self._backend, self._robots, self._evaluator = backend, robots, None
+
+    def seeds(self, group: int, chunk: int) -> tuple[int, ...]:
+        return (trial_seed(self.seed, group, chunk, 0),)
+
+    def run(self, group: int, policy: Mapping[str, float]) -> list[Evaluation]:
+        """Every cell of ``group`` with ``policy``, reusing the good records; returns them by chunk."""
+        n = self.exp.evaluation.chunks
+        done: dict[int, Evaluation] = {}
+        bad = {}
+        for e in self.log.entries:
+            ev = e.ev
+            if ev.iteration != group:
+                continue
+            if ev.candidate >= n or dict(ev.policy) != dict(policy) or ev.trial_seeds != self.seeds(group, ev.candidate):
+                bad[e] = f"not the planned cell (group {group}, chunk {ev.candidate}): policy or seed differs"
+            elif ev.candidate in done:
+                bad[e] = "duplicate of an earlier record of this cell"
+            else:
+                done[ev.candidate] = ev
+        self.log.quarantine(bad)
+        if len(done) == n:
+            return [done[c] for c in range(n)]
+        if self._evaluator is None:
+            self._evaluator = make_evaluator(self._backend, self.exp.eval_task(self.h1), trials=1,
+                                             run_seed=self.seed, robots=self._robots)
+
+        def record(ev: Evaluation) -> None:
+            self.log.append(ev)
+            self.bar.update(1)
+
+        evs = self._evaluator.evaluate([dict(policy)] * n, group, done=done, on_result=record)
+        self.log.sync()
+        return evs
+
+    def close(self) -> None:
+        if self._evaluator is not None:
+            self._evaluator.close()
+        self.log.close()
+
+
+def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inline", robots: int = 1,
+                   resume: bool = False, progress: bool = True,
+                   log: Callable[[str], None] = _stderr) -> dict[str, Any]:
+    """Run (or with ``resume`` continue) the layered experiment into ``run_dir``: every L1 run,
+    every L2 run, then the evaluation; returns :func:`collect_results`. Raises
+    :class:`ConfigError` when ``run_dir`` holds a run and ``resume`` is False, or another run."""
+    from tqdm import tqdm
+
+    from lab.experiments.tasks import export_gait_file
+
+    run_dir = Path(run_dir)
+    meta = run_dir / "experiment.json"
+    if resume:
+        if not meta.exists():
+            raise ConfigError(f"--resume {run_dir}: no experiment.json there")
+        if open_run(run_dir).experiment_id() != exp.experiment_id():
+            raise ConfigError(f"--resume {run_dir}: holds another experiment")
+    elif run_dir.exists() and any(run_dir.iterdir()):
+        raise ConfigError(f"run folder {run_dir} is not empty; use --resume {run_dir} to continue its run")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"run folder {run_dir}: cannot create ({e.strerror})") from e
+    if not resume:
+        atomic_write(meta, json.dumps({"format": EXPERIMENT_FORMAT, "kind": KIND, "id": exp.experiment_id(),
+                                       "source": exp.source, "experiment": exp.to_json()}, indent=2))
+    stages = Stages(run_dir)
+
+    def learn(name: str, config: RunConfig, sub: Path) -> None:
+        if name in stages.done:
+            return
+        log(f"{name}: {config.task.name} with {config.optimiser}, budget {config.budget_evaluations} "
+            f"evaluations, seed {config.seed} -> {sub}")
+        r = run_learning(config, sub, backend=backend, robots=robots, resume=(sub / "config.json").exists(),
+                         progress=progress, log=log)
+        write_reports(config, r)
+        info = {"run_dir": str(sub.relative_to(run_dir)), "evaluations": r.evaluations, "iterations": r.iterations,
+                "best_score": r.best_score}
+        if name.startswith("l1/"):
+            gait = run_dir / "gaits" / f"l1_{name[3:]}.toml"
+            export_gait_file(gait, RunFolder.open(sub, log=log), "incumbent",
+                             [f"h1 of layered run {run_dir} (gait {name[3:]})"])
+            info["gait_file"] = str(gait.relative_to(run_dir))
+        stages.mark(name, info)
+
+    (run_dir / "gaits").mkdir(exist_ok=True)
+    for g in exp.gaits:
+        if not g.from_gait:
+            learn(f"l1/{g.key}", exp.l1_config(g), run_dir / "l1" / g.key)
+    for g in exp.gaits:
+        learn(f"l2/{g.key}", exp.l2_config(g, _h1(exp, run_dir, g)), run_dir / "l2" / g.key)
+
+    ev = exp.evaluation
+    total = sum(ev.chunks * (2 * ev.repeats + (exp.iterations + 1 if g.key in ev.curve_gaits else 0))
+                for g in exp.gaits) + ev.chunks * ev.repeats * len(ev.transfer_to)
+    bar = tqdm(total=total, unit="cell", desc="evaluation", disable=not progress, file=sys.stderr,
+               dynamic_ncols=True)
+    try:
+        initial = exp.initial_policy()
+        best: dict[str, dict[str, float]] = {}
+        for g in exp.gaits:
+            cells = _Cells(exp, run_dir, g.key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar,
+                           log=log)
+            try:
+                bar.update(sum(1 for _ in cells.log.entries))
+                pis = base_policies(run_dir / "l2" / g.key)
+                rates = []
+                if g.key in ev.curve_gaits:
+                    for i, pi in enumerate(pis):
+                        rates.append(rate(cells.run(GROUP_CURVE + i, pi)))
+                best[g.key] = pick_best(pis, rates, ev.best)[1]
+                for r in range(ev.repeats):
+                    cells.run(GROUP_INITIAL + r, initial)
+                for r in range(ev.repeats):
+                    cells.run(GROUP_LEARNED + r, best[g.key])
+            finally:
+                cells.close()
+        for key in ev.transfer_to:
+            g = next(x for x in exp.gaits if x.key == key)
+            cells = _Cells(exp, run_dir, key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar, log=log)
+            try:
+                for r in range(ev.repeats):
+                    cells.run(GROUP_TRANSFER + r, best[ev.transfer_from])
+            finally:
+                cells.close()
+    finally:
+        bar.close()
+    stages.mark("evaluation", {"cells": total})
+    return collect_results(run_dir)
+
+
+# --- ``ers7 learn EXPERIMENT`` -------------------------------------------------------------------
+
+
+def _learn_layered(args: Any, experiment: Path | None, resume: Path | None) -> int:
+    """``ers7 learn EXPERIMENT.toml`` / ``--resume RUN_DIR`` for a layered experiment."""
+    from lab.experiments.chinpinch_report import write_report
+
+    for flag, value in (("--task", args.task), ("--optimiser", args.optimiser), ("--budget", args.budget),
+                        ("--trials", args.trials)):
+        if value is not None:
+            raise ConfigError(f"{flag} {value!r}: does not apply to a layered experiment (edit its TOML)")
+    if args.task_option or args.optimiser_option:
+        raise ConfigError("--task-option/--optimiser-option: do not apply to a layered experiment (edit its TOML)")
+    if args.robots < 1:
+        raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
+    if resume is not None:
+        exp, run_dir = open_run(resume), resume
+    else:
+        exp = load_experiment(experiment)
+        if args.seed is not None:
+            exp = exp.with_seed(args.seed)
+        run_dir = args.run_dir or Path("runs") / f"{exp.name}-{exp.experiment_id()}"
+    backend = args.backend or ("process" if args.robots > 1 else "inline")
+    progress = not args.no_progress and sys.stderr.isatty()
+    results = run_experiment(exp, run_dir, backend=backend, robots=args.robots, resume=resume is not None,
+                             progress=progress)
+    paths = write_report(run_dir, results)
+    print(f"run folder: {run_dir}")
+    for key, g in results["gaits"].items():
+        ini, lrn, t = g["initial"], g["learned"], g["t_test"]
+        if not (ini and lrn):
+            continue
+        p = f", Welch t-test p = {t['p_value']:.3g}" if t and t["p_value"] is not None else ""
+        print(f"gait {key}: capture rate before {ini['rate']:.0%} ({ini['captures']}/{ini['trials']}), "
+              f"after {lrn['rate']:.0%} ({lrn['captures']}/{lrn['trials']}){p}")
+    print(f"curve: {paths['curve']}")
+    print(f"summary: {paths['summary']}")
+    return 0
+
+
+register_experiment_kind(KIND, _learn_layered)
