@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from contextlib import ExitStack
 from pathlib import Path
 
-from ers7.contract.bus import DEFAULT_BUS_URL, open_bus
-from ers7.errors import LinkTimeout
-from lab.sim.assembly import RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose
+from ers7.contract.bus import DEFAULT_BUS_URL
 from lab.sim.reports import body_report, robot_report
 from lab.sim.scenario import GaitRef, Scenario, as_scenario
 from lab.sim.session import Observer, Session, Tracer, lockstep_buffer
-from lab.sim.streams import world_rng
 
 __all__ = ["run_scenario", "run_body", "run_robot", "lockstep_buffer", "exit_status", "EXIT_ENDED_BY_PEER"]
 
@@ -52,32 +48,21 @@ def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_
         return session.run()
 
 
-def run_body(*, bus_url: str, scenario: Scenario | str | Path | None, seed: int, realtime: bool,
+def run_body(*, bus_url: str, scenario: Scenario | str | Path, seed: int, realtime: bool,
              max_ticks: int | None, wait_s: float, lockstep_timeout_s: float = 2.0) -> dict:
-    """``ers7 sim``: the body node alone; waits up to ``wait_s`` for the runtime to appear."""
-    from fieldsim.node import VirtualERS7
-
-    sc = as_scenario(scenario) if scenario else None
-    rng = world_rng(seed)
-    world, driver = make_world(sc, rng) if sc else (None, None)
-    start = start_pose(sc) if sc else None
-    limit = max_ticks if max_ticks is not None else (sc.max_ticks if sc else None)
+    """``ers7 sim``: the body node alone (a :class:`~lab.sim.session.Session` of the body's side);
+    waits up to ``wait_s`` for the runtime to appear.  Raises ``LinkTimeout`` when none does."""
     wall0 = time.perf_counter()
-    with ExitStack() as stack:
-        camera = make_camera(sc, world, seed, stack, name=ring_name(bus_url)) if sc else None
-        bus = stack.enter_context(open_bus(bus_url))
-        node = stack.enter_context(VirtualERS7(bus, rng, world, driver=driver, camera=camera,
-                                               clock="realtime" if realtime else "lockstep",
-                                               initial_rad=start, lockstep_timeout_s=lockstep_timeout_s))
-        if not node.wait_for_runtime(wait_s):
-            raise LinkTimeout(f"no runtime on {bus_url} within {wait_s} s (start `ers7 robot --bus {bus_url}`)")
-        node.run(max_ticks=limit)
+    with Session(scenario, bus_url=bus_url, seed=seed, realtime=realtime, max_ticks=max_ticks, side="body",
+                 lockstep_timeout_s=lockstep_timeout_s) as session:
+        session.serve_body(wait_s)
+        node, sc = session.node, session.scenario
         out = body_report(node)
-        out.update(_body_end(node, limit, max_ticks is not None, world_decides_end(sc)))
+        out.update(_body_end(node, session.limit_ticks, max_ticks is not None, world_decides_end(sc)))
         out.update(node.driver.report())
         out["falls"] = node.world.ground_truth().get("falls", 0)
-        if camera is not None:
-            out["camera_frames"] = camera.frames
+        if session.camera is not None:
+            out["camera_frames"] = session.camera.frames
     out.update({"bus": bus_url, "wall_time_s": round(time.perf_counter() - wall0, 3),
                 "clock": "realtime" if realtime else "lockstep", "runtime_done": node.peer_done})
     return out
@@ -85,29 +70,18 @@ def run_body(*, bus_url: str, scenario: Scenario | str | Path | None, seed: int,
 
 def run_robot(*, bus_url: str, scenario: Scenario | str | Path, max_wall_s: float | None,
               gait: GaitRef | None = None, link_timeout_s: float | None = None) -> dict:
-    """``ers7 robot``: the onboard software alone, serving the body over the bus until done.
+    """``ers7 robot``: the onboard software alone (a :class:`~lab.sim.session.Session` of the
+    robot's side), serving the body over the bus until done.
 
     ``link_timeout_s``: wall seconds without a valid frame from the body before the link counts
     as lost (:class:`runtime.link.Link`'s watchdog, default ``LINK_TIMEOUT_S``; raise it on slow
     or emulated machines)."""
-    from runtime.link import LINK_TIMEOUT_S, Link
-
-    if link_timeout_s is None:
-        link_timeout_s = LINK_TIMEOUT_S
-    sc = as_scenario(scenario)
-    ring = RingWhenAnnounced(ring_name(bus_url)) if sc.world.camera else None
-    controller = make_controller(sc, gait, ring=ring)
-    perception = controller.perception
     wall0 = time.perf_counter()
-    with open_bus(bus_url) as bus, Link(bus, controller, link_timeout_s=link_timeout_s,
-                                        on_frame_ready=perception.on_frame_ready if perception else None) as link:
-        try:
-            link.run(max_wall_s=max_wall_s)
-        finally:
-            if ring is not None:
-                ring.close()
+    with Session(scenario, bus_url=bus_url, gait=gait, side="robot", link_timeout_s=link_timeout_s) as session:
+        session.serve_robot(max_wall_s)
+        link, controller, perception = session.link, session.controller, session.perception
         out = robot_report(link, controller)
-        out.update(_robot_end(link, controller, world_decides_end(sc)))
+        out.update(_robot_end(link, controller, world_decides_end(session.scenario)))
         if perception is not None:
             out["perception"] = {"frames_announced": perception.stats.announced,
                                  "frames_processed": perception.stats.processed,

@@ -26,12 +26,16 @@ from contextlib import ExitStack
 from typing import Any
 
 from ers7.contract.bus import DEFAULT_BUS_URL, is_in_process, open_bus, parse_bus_url
-from lab.sim.assembly import make_camera, make_controller, make_world, start_pose
+from ers7.errors import ConfigError, LinkTimeout
+from lab.sim.assembly import RingWhenAnnounced, make_camera, make_controller, make_world, ring_name, start_pose
 from lab.sim.reports import body_report, robot_report
 from lab.sim.scenario import GaitRef, Scenario, as_scenario
 from lab.sim.streams import Stream, stream_rng, world_rng
 
-__all__ = ["Session", "Observer", "Tracer", "lockstep_buffer"]
+__all__ = ["Session", "Observer", "Tracer", "lockstep_buffer", "SIDES"]
+
+#: what a session builds: both sides in this process, or one of them (the other is another process's)
+SIDES = ("both", "body", "robot")
 
 
 class Observer:
@@ -104,9 +108,16 @@ class Session:
 
     def __init__(self, scenario: Scenario | str, *, bus_url: str = DEFAULT_BUS_URL, seed: int = 0,
                  gait: GaitRef | None = None, realtime: bool = False, max_ticks: int | None = None,
-                 observers: Iterable[Observer] = (), controller: Callable[[Session], Any] | None = None) -> None:
+                 observers: Iterable[Observer] = (), controller: Callable[[Session], Any] | None = None,
+                 side: str = "both", lockstep_timeout_s: float | None = None,
+                 link_timeout_s: float | None = None) -> None:
+        if side not in SIDES:
+            raise ConfigError(f"session side {side!r} is not valid; valid: {', '.join(SIDES)}")
         self.scenario = as_scenario(scenario)
         parse_bus_url(bus_url)
+        self.side = side
+        self._lockstep_timeout_s, self._link_timeout_s = lockstep_timeout_s, link_timeout_s
+        self._ring = None
         self.bus_url, self.seed, self.gait, self.realtime = bus_url, int(seed), gait, bool(realtime)
         self.limit_ticks = self.scenario.max_ticks if max_ticks is None else int(max_ticks)
         self.observers = list(observers)
@@ -125,16 +136,23 @@ class Session:
     # --- building ------------------------------------------------------------------------------
 
     def _build(self) -> None:
+        if self.side == "robot":
+            return self._build_robot()
         from fieldsim.node import VirtualERS7
         from runtime.link import Link
 
         sc, stack, seed = self.scenario, self._stack, self.seed
         self.body_bus = stack.enter_context(open_bus(self.bus_url))
-        self.robot_bus = stack.enter_context(open_bus(self.bus_url))
+        if self.side == "both":
+            self.robot_bus = stack.enter_context(open_bus(self.bus_url))
         self.rng = world_rng(seed)
         self.world, self.driver = make_world(sc, self.rng)
-        self.camera = make_camera(sc, self.world, seed, stack)
-        if self._make_controller is not None:
+        # alone, the camera's ring is named, so that the runtime's process finds it
+        self.camera = make_camera(sc, self.world, seed, stack, name=ring_name(self.bus_url) if self.side == "body"
+                                  else None)
+        if self.side == "body":
+            pass  # the robot side is another process's
+        elif self._make_controller is not None:
             self.controller = self._make_controller(self)
         else:
             truth = sc.kind_spec.truth(self.world)
@@ -152,15 +170,35 @@ class Session:
             from fieldsim.faults import FaultyCamera
 
             self.camera = FaultyCamera(self.camera, faults, stream_rng(seed, Stream.CAMERA_FAULTS))
+        timeout = {} if self._lockstep_timeout_s is None else {"lockstep_timeout_s": self._lockstep_timeout_s}
         self.node = stack.enter_context(VirtualERS7(self.body_bus, self.rng, self.world, driver=self.driver,
                                                     camera=self.camera, clock=self.clock,
-                                                    initial_rad=start_pose(sc, self.gait)))
+                                                    initial_rad=start_pose(sc, self.gait), **timeout))
+        if self.side == "body":
+            return
         # in lockstep the whole system runs on sim time, so the link's supervision does too
         link_clock = time.monotonic if self.realtime else (lambda: self.node.sim_time_s)
         self.perception = getattr(self.controller, "perception", None)
         self.link = stack.enter_context(Link(self.robot_bus, self.controller, clock=link_clock,
                                              on_frame_ready=self.perception.on_frame_ready if self.perception else None))
         self._poll_s = 0.0 if is_in_process(self.bus_url) else 0.05
+
+    def _build_robot(self) -> None:
+        """The runtime alone, serving a body in another process over the bus (``ers7 robot``):
+        its camera frames come through that process's named ring, attached when first announced."""
+        from runtime.link import LINK_TIMEOUT_S, Link
+
+        sc = self.scenario
+        self._ring = RingWhenAnnounced(ring_name(self.bus_url)) if sc.world.camera else None
+        if self._ring is not None:
+            self._stack.callback(self._ring.close)
+        self.controller = make_controller(sc, self.gait, ring=self._ring, seed=self.seed)
+        self.robot_bus = self._stack.enter_context(open_bus(self.bus_url))
+        self.perception = getattr(self.controller, "perception", None)
+        timeout = LINK_TIMEOUT_S if self._link_timeout_s is None else self._link_timeout_s
+        self.link = self._stack.enter_context(Link(self.robot_bus, self.controller, link_timeout_s=timeout,
+                                                   on_frame_ready=self.perception.on_frame_ready if self.perception
+                                                   else None))
 
     @property
     def clock(self) -> str:
@@ -191,7 +229,10 @@ class Session:
 
     def run(self) -> dict:
         """Play the scenario to its end (lockstep: buffer by buffer; real time: the body on its
-        own thread against the wall clock) and return its report."""
+        own thread against the wall clock) and return its report.  Both sides only."""
+        if self.side != "both":
+            raise ConfigError(f"Session.run plays both sides; this one is the {self.side}'s alone "
+                              f"(serve_body / serve_robot)")
         if self.realtime:
             body = threading.Thread(target=self.node.run, kwargs={"max_ticks": self.limit_ticks}, name="ers7-body",
                                     daemon=True)
@@ -202,6 +243,23 @@ class Session:
             while not self.done:
                 self.step()
         return self.report()
+
+    def serve_body(self, wait_s: float) -> None:
+        """The body alone (``ers7 sim``): wait up to ``wait_s`` wall seconds for a runtime on the
+        bus, then play to the time limit or until the runtime says it is done.  Raises
+        ``LinkTimeout`` when none appears."""
+        if self.side != "body":
+            raise ConfigError(f"serve_body: this session's side is {self.side!r}")
+        if not self.node.wait_for_runtime(wait_s):
+            raise LinkTimeout(f"no runtime on {self.bus_url} within {wait_s} s (start `ers7 robot --bus {self.bus_url}`)")
+        self.node.run(max_ticks=self.limit_ticks)
+
+    def serve_robot(self, max_wall_s: float | None) -> None:
+        """The runtime alone (``ers7 robot``): serve the body until it or the runtime is done, or
+        ``max_wall_s`` passes."""
+        if self.side != "robot":
+            raise ConfigError(f"serve_robot: this session's side is {self.side!r}")
+        self.link.run(max_wall_s=max_wall_s)
 
     # --- the report ----------------------------------------------------------------------------
 
