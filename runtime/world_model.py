@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ers7 import compiled as _compiled
 from ers7.validation import check_fields, check_number
+
+from . import ball_filter_kernel
 
 
 @dataclass(frozen=True)
@@ -68,36 +69,19 @@ class BallState:
 class BallFilter:
     """Constant-velocity Kalman filter of the relative ball position (see the module docstring).
 
-    The 4 x 4 algebra is written out in plain floats, with the transition's and the rotation's
-    zeros left out, in a fixed order.  Two reasons: numpy hands even a 4 x 4 product to OpenBLAS,
-    whose kernel is picked per CPU at run time (its Haswell kernel fuses multiply-adds, its
-    generic one does not: on this project's machine they disagree in the last bit of 37 % of
-    random 3 x 3 and 4 x 4 products), so the filter's bits, and every report downstream, would
-    depend on the CPU; and a call cost ~25 us of numpy overhead, ~7 us now.  The maths is the
-    same filter; the last bits differ from any one BLAS kernel's.
-
-    ``compiled`` (default: unless ``ERS7_COMPILED=0``) runs the same arithmetic as one call of
-    :mod:`runtime.ball_filter_kernel` each, on float64 arrays instead of lists, bit for bit.
+    The 4 x 4 algebra is :mod:`runtime.ball_filter_kernel`'s, written out on plain floats (its
+    docstring says why not numpy's products: their bits depend on the CPU's BLAS kernel), one
+    call a predict, move or update; compiled unless ``ERS7_COMPILED=0``, the same bits either way.
     """
-
-    #: run the algebra compiled (class-wide; the tests set it per filter to compare the two)
-    compiled: bool = _compiled.ENABLED
 
     def __init__(self, params: BallFilterParams = BallFilterParams()) -> None:
         self.params = params
-        self._x = [0.0, 0.0, 0.0, 0.0]  # x, y mm; vx, vy mm/s
+        self._x = (0.0, 0.0, 0.0, 0.0)  # x, y mm; vx, vy mm/s
         self._P = _diag(1e8, 1e8, 1e6, 1e6)  # covariance, row-major 4 x 4
-        self._k = None
-        if self.compiled:  # the same values in arrays the kernels update in place
-            self._k = _ball_filter_kernel()
-            self._k.warm()  # compiled or loaded now, not inside a buffer
-            self._x, self._P = np.array(self._x), np.array(self._P)
-            self._q_scratch = np.zeros(16)  # the kernels' process noise, filled each predict
+        ball_filter_kernel.warm()  # compiled or loaded now, not inside a buffer
         self.t_s: float | None = None
         self.last_seen_s: float | None = None
         self.updates = 0
-        self._predict_key = None  # (dt, q) of the cached process noise
-        self._Q: list[float] = []
 
     @property
     def x(self) -> np.ndarray:
@@ -119,120 +103,44 @@ class BallFilter:
             raise ValueError(f"ball filter time went backward: {self.t_s!r} -> {t_s!r} s")
         if dt <= 0:
             return
-        if self._k is not None:  # Q built in the kernel: dt moves in its last bits sample to sample
-            self._k.predict(self._x, self._P, self._q_scratch, float(dt), float(self.params.accel_noise_mm_s2 ** 2))
-            self.t_s = t_s
-            return
-        Q = self._process_noise(dt)
-        x, y, vx, vy = self._x
-        self._x = [x + dt * vx, y + dt * vy, vx, vy]
-        # P <- F P F^T + Q, F = I + dt at (0, 2) and (1, 3): A = F P, then A F^T
-        p = self._P
-        a = [p[0] + dt * p[8], p[1] + dt * p[9], p[2] + dt * p[10], p[3] + dt * p[11],
-             p[4] + dt * p[12], p[5] + dt * p[13], p[6] + dt * p[14], p[7] + dt * p[15],
-             p[8], p[9], p[10], p[11],
-             p[12], p[13], p[14], p[15]]
-        out = []
-        for i in (0, 4, 8, 12):
-            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
-            out += (a0 + dt * a2 + Q[i], a1 + dt * a3 + Q[i + 1], a2 + Q[i + 2], a3 + Q[i + 3])
-        self._P = out
+        # plain floats: an int would compile the kernels anew, inside a buffer
+        self._x, self._P = ball_filter_kernel.predict(self._x, self._P, float(dt),
+                                                      float(self.params.accel_noise_mm_s2 ** 2))
         self.t_s = t_s
-
-    def _process_noise(self, dt: float):
-        """Q over ``dt`` s, row-major: built once a dt (the interpreted path's; the kernels build it)."""
-        q = self.params.accel_noise_mm_s2 ** 2
-        if self._predict_key != (dt, q):  # dt is one tick nearly always: build Q once
-            # Q = q G G^T with G = [[h, 0], [0, h], [dt, 0], [0, dt]], h = dt^2 / 2
-            h = dt * dt / 2
-            hh, hd, dd = q * (h * h), q * (h * dt), q * (dt * dt)
-            self._Q = [hh, 0.0, hd, 0.0,
-                       0.0, hh, 0.0, hd,
-                       hd, 0.0, dd, 0.0,
-                       0.0, hd, 0.0, dd]
-            self._predict_key = (dt, q)
-        return self._Q
 
     def move(self, t_s: float, dx_mm: float, dy_mm: float, dtheta_rad: float) -> None:
         """The robot moved by (dx, dy) mm and turned by ``dtheta_rad`` (in its frame before the
         step), ending at sim time ``t_s``: carry the ball estimate into the new robot frame.
 
         Odometry's own error (``odometry_noise_frac`` of the step) widens the position's
-        uncertainty.  Nothing to carry before the first sighting.
+        uncertainty.  Nothing to carry before the first sighting.  A step older than the
+        estimate (its sample was late on the bus) predicts nothing: the motion still happened,
+        so it is carried through, and the estimate's time stays where it is.
         """
         if self.t_s is None:
             return
-        if self._k is not None:
-            dt = t_s - self.t_s  # predict's: a step older than the estimate predicts nothing
-            if dt > 0:
-                self.t_s = t_s
-            q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
-            # plain floats: an int would compile the kernels anew, inside a buffer
-            self._k.move(self._x, self._P, self._q_scratch, float(dt) if dt > 0 else 0.0,
-                         float(self.params.accel_noise_mm_s2 ** 2), math.cos(dtheta_rad), math.sin(dtheta_rad),
-                         float(dx_mm), float(dy_mm), float(q))
-            return
-        if t_s >= self.t_s:
-            self.predict(t_s)
-        # else: a step older than the estimate (its sample was late on the bus): the motion
-        # still happened, so it is carried through; the estimate's time stays where it is
-        c, s = math.cos(dtheta_rad), math.sin(dtheta_rad)
-        x, y, vx, vy = self._x
-        px, py = x - dx_mm, y - dy_mm
-        # a point fixed in the old frame, seen from the new one: rotate by -dtheta
-        self._x = [c * px + s * py, -s * px + c * py, c * vx + s * vy, -s * vx + c * vy]
+        dt = t_s - self.t_s
+        if dt > 0:
+            self.t_s = t_s
         q = (self.params.odometry_noise_frac * math.hypot(dx_mm, dy_mm)) ** 2
-        # P <- T P T^T + diag(q, q, 0, 0), T = diag(R, R), R = [[c, s], [-s, c]]: A = T P, A T^T
-        p = self._P
-        a = []
-        for r in (0, 8):  # the two block rows of T
-            for j in range(4):
-                u, w = p[r + j], p[r + 4 + j]
-                a.append(c * u + s * w)
-            for j in range(4):
-                u, w = p[r + j], p[r + 4 + j]
-                a.append(-s * u + c * w)
-        out = []
-        for i in (0, 4, 8, 12):
-            a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
-            out += (c * a0 + s * a1, -s * a0 + c * a1, c * a2 + s * a3, -s * a2 + c * a3)
-        out[0] += q
-        out[5] += q
-        self._P = out
+        self._x, self._P = ball_filter_kernel.move(
+            self._x, self._P, float(dt) if dt > 0 else 0.0, float(self.params.accel_noise_mm_s2 ** 2),
+            math.cos(dtheta_rad), math.sin(dtheta_rad), float(dx_mm), float(dy_mm), float(q))
 
     def update(self, t_s: float, x_mm: float, y_mm: float) -> None:
-        """Fuse a ball percept at (x, y) mm seen at sim time ``t_s``."""
+        """Fuse a ball percept at (x, y) mm seen at sim time ``t_s``.  Raises ``ValueError`` for a
+        non-finite percept, ``ZeroDivisionError`` for a singular innovation covariance."""
         if not (math.isfinite(x_mm) and math.isfinite(y_mm)):
             raise ValueError(f"ball percept must be finite, got ({x_mm!r}, {y_mm!r})")
         fresh = self.last_seen_s is None or t_s - self.last_seen_s > self.params.lost_after_s
         self.predict(t_s)
         if fresh:  # first sighting, or long lost: start over at the percept
-            self._x = [float(x_mm), float(y_mm), 0.0, 0.0]  # the state stays Python floats
+            self._x = (float(x_mm), float(y_mm), 0.0, 0.0)
             self._P = _diag(1e4, 1e4, 1e6, 1e6)
-            if self._k is not None:
-                self._x, self._P = np.array(self._x), np.array(self._P)
         sd = self.params.meas_noise_mm + self.params.meas_noise_frac * math.hypot(x_mm, y_mm)
-        p = self._P
-        # the measurement is (x, y): H = [I 0], S = P[:2, :2] + sd^2 I, K = P[:, :2] S^-1
-        r2 = sd * sd
-        if self._k is not None:
-            if not self._k.update(self._x, self._P, float(x_mm), float(y_mm), r2):
-                raise ZeroDivisionError("ball filter: the innovation covariance is singular")
-            self.last_seen_s = t_s
-            self.updates += 1
-            return
-        s00, s01, s10, s11 = p[0] + r2, p[1], p[4], p[5] + r2
-        det = s00 * s11 - s01 * s10
-        i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
-        k = []
-        for i in (0, 4, 8, 12):
-            u, w = p[i], p[i + 1]
-            k += (u * i00 + w * i10, u * i01 + w * i11)
-        x = self._x
-        e0, e1 = x_mm - x[0], y_mm - x[1]
-        self._x = [x[i] + (k[2 * i] * e0 + k[2 * i + 1] * e1) for i in range(4)]
-        # P <- (I - K H) P
-        self._P = [p[4 * i + j] - (k[2 * i] * p[j] + k[2 * i + 1] * p[4 + j]) for i in range(4) for j in range(4)]
+        ok, self._x, self._P = ball_filter_kernel.update(self._x, self._P, float(x_mm), float(y_mm), sd * sd)
+        if not ok:
+            raise ZeroDivisionError("ball filter: the innovation covariance is singular")
         self.last_seen_s = t_s
         self.updates += 1
 
@@ -240,20 +148,13 @@ class BallFilter:
     def state(self) -> BallState:
         valid = (self.last_seen_s is not None and self.t_s is not None
                  and self.t_s - self.last_seen_s <= self.params.lost_after_s)
-        x, y, vx, vy = self._x.tolist() if self._k is not None else self._x
+        x, y, vx, vy = self._x
         return BallState(x, y, vx, vy, self.last_seen_s, valid)
 
 
-def _ball_filter_kernel():
-    """:mod:`runtime.ball_filter_kernel`, imported on first use (it imports numba)."""
-    from runtime import ball_filter_kernel  # noqa: PLC0415 -- numba only where the kernel runs
-
-    return ball_filter_kernel
-
-
-def _diag(a: float, b: float, c: float, d: float) -> list[float]:
+def _diag(a: float, b: float, c: float, d: float) -> tuple[float, ...]:
     """A 4 x 4 diagonal matrix, row-major."""
-    return [a, 0.0, 0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, 0.0, d]
+    return (a, 0.0, 0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, 0.0, d)
 
 
 @dataclass(frozen=True)
