@@ -31,18 +31,14 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.validation import check_fields
 
-from . import camera_pose
+from . import camera_pose, raster_kernel
 from .camera_pose import CameraPoseField
 from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
 from .raster import Rasteriser
-
-if _compiled.ENABLED:
-    from . import raster_kernel
 
 try:  # np.clip's own ufunc (fieldsim.servo does the same)
     from numpy._core.umath import clip as _clip

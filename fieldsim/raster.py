@@ -38,16 +38,14 @@ import math
 import cv2
 import numpy as np
 
-from ers7 import compiled as _compiled
+from ers7 import compiled
 from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_number
 
+from . import raster_kernel
 from .camera_pose import CameraPoseField
 from .field import FieldGeometry
-
-if _compiled.ENABLED:
-    from . import raster_kernel
 
 # object ids of the id image; beacons follow at BEACON0 + 3 * k + band (0 white base, 1, 2)
 BACKGROUND, CARPET, LINE, WALL, GOAL_YELLOW, GOAL_SKY_BLUE, BALL, BEACON0 = range(8)
@@ -158,13 +156,11 @@ class Rasteriser:
 
     ``materials[i]`` is the colour class of object id ``i`` (``room`` for the background).
     The beacons', goal mouths' and ball's ray casts, the image boxes, the wall polygons and their
-    fills run compiled (:mod:`fieldsim.raster_kernel`, bit for bit the numpy expressions and the
-    OpenCV fill here) unless ``ERS7_COMPILED=0``.  Raises ``ConfigError``
-    for a bad ball radius or a painted line that is not axis-aligned.
+    fills have two twins, bit for bit the same (``tests/twins.py``): the kernels'
+    (:mod:`fieldsim.raster_kernel`), compiled, and the numpy expressions and OpenCV's fill here,
+    which run where the kernels would run as Python (``ERS7_COMPILED=0``: seconds a frame).
+    Raises ``ConfigError`` for a bad ball radius or a painted line that is not axis-aligned.
     """
-
-    #: run the compiled parts (class-wide; the tests set it per rasteriser to compare the two)
-    compiled: bool = _compiled.ENABLED
 
     def __init__(self, geometry: FieldGeometry, width_px: int = spec.CAMERA_WIDTH_PX,
                  height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0) -> None:
@@ -173,6 +169,8 @@ class Rasteriser:
         #: the walls are filled by the kernel's copy of OpenCV's convex fill rather than by OpenCV
         #: (:func:`own_fill_agrees`); False when not compiled, or when this OpenCV fills otherwise
         self.own_fill = False
+        #: the kernels' twin (``ers7.compiled.ENABLED``; the twin harness sets it per rasteriser)
+        self.compiled = compiled.ENABLED
         if self.compiled:
             raster_kernel.warm()  # compiled or loaded once a process, its time recorded
             self.own_fill = own_fill_agrees()

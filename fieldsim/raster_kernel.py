@@ -2,7 +2,7 @@
 beacons, goal mouths and ball (one call each over the pixels of their image boxes), its image
 boxes and its wall polygons.
 
-The interpreted rasteriser casts these rays as numpy expressions over a box's pixels (~20
+The numpy twin casts these rays as numpy expressions over a box's pixels (~20
 array operations of a few hundred to a few thousand float32 values, each paying numpy's
 per-call cost) and projects the boxes' and walls' corners with a few small products; here one
 loop visits each pixel or corner once.  Bit for bit the numpy arithmetic it replaces, pixel by
@@ -16,13 +16,14 @@ pixel (issue 10: compiled kernels leave reports unchanged):
   infinities and NaNs as numpy's does (``ieee_division``);
 * ``np.where(c, x, inf)`` computes ``x`` everywhere and keeps it where ``c``: the same as
   computing it only there; ``np.minimum`` keeps the first operand when it is smaller or NaN;
-* the small products ``(p - c) @ R`` are summed in the fixed order the interpreted code uses too
+* the small products ``(p - c) @ R`` are summed in the fixed order the numpy twin uses too
   (``fieldsim.raster._to_camera``), not by a BLAS kernel; ``np.rint`` rounds half to even, as
   Python's ``round`` does.
 
-``tests/fieldsim/test_raster_kernel.py`` holds whole object-id images equal, compiled against
-interpreted, over random camera poses, balls at walls and in goals, and cameras in the goal
-mouths.  Compiled once a machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
+The numpy expressions stay beside the kernels as their twin, for ``ERS7_COMPILED=0`` (these
+loops run as Python would take seconds a frame); ``tests/twins.py`` holds whole object-id images
+equal, kernels against numpy, over random camera poses, balls at walls and in goals, and
+cameras in the goal mouths.  Compiled once a machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from ers7.compiled import jit, warm_once  # numba's settings for every kernel (S
 # test holds them equal)
 BACKGROUND, CARPET, GOAL_YELLOW, GOAL_SKY_BLUE, BALL = 0, 1, 4, 5, 6
 
-_TINY = np.float32(1e-9)  # the interpreted code's 1e-9 against float32 rays: cast to float32
+_TINY = np.float32(1e-9)  # the numpy twin's 1e-9 against float32 rays: cast to float32
 _INF = np.float32(np.inf)
 
 
@@ -83,7 +84,7 @@ def mouth(ids, v0, v1, u0, u1, ray_a, ray_b, R, sx, end_x, cx, cy, cz, half_goal
     """Pixels of a goal mouth's box whose rays go through the mouth: what they meet in the goal
     box (``Rasteriser._mouth`` and ``_goal``).  All float32: ``sx`` +1 at the yellow goal's end,
     -1 at the other; ``end_x`` = sx half_length - camera x, computed in float64 as the
-    interpreted code does; ``back_x`` = sx (half_length + goal_depth) as a float32 product;
+    numpy twin does; ``back_x`` = sx (half_length + goal_depth) as a float32 product;
     ``cx, cy, cz`` the camera (mm)."""
     gid = GOAL_YELLOW if sx > 0 else GOAL_SKY_BLUE
     for v in range(v0, v1):

@@ -54,12 +54,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ers7 import compiled as _compiled
-from ers7 import kinematics, spec
+from ers7 import compiled, spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_integer
 
-from . import field_map
+from . import field_map, odometry_kernel, particles_kernel
 from .field_map import BEACONS, GOALS
 
 try:  # np.clip's own ufunc: its Python wrapper costs ~1.5 us a call, two calls an 8 ms sample
@@ -145,7 +144,7 @@ def _atan2(y, x) -> np.ndarray:
     ``X86_V4`` loops) and differ from the C library in the last bit (measured on a Zen 5 host:
     7.8 % of random ``atan2`` values, 4.7 % of ``exp``), so a run's particles depended on the CPU
     it ran on, and the compiled kernels (``runtime.particles_kernel``, which call the C library)
-    disagreed with the interpreted path there. numpy's ``sin``, ``cos`` and ``hypot`` are the C
+    disagreed with the numpy twins there. numpy's ``sin``, ``cos`` and ``hypot`` are the C
     library's on every CPU measured (``tests/runtime/test_libm_agreement.py``)."""
     y, x = np.broadcast_arrays(np.asarray(y, dtype=np.float64), np.asarray(x, dtype=np.float64))
     out = np.fromiter(map(math.atan2, y.ravel().tolist(), x.ravel().tolist()), np.float64, y.size)
@@ -163,158 +162,112 @@ def _wrap(a):
     return _atan2(np.sin(a), np.cos(a))
 
 
-def ground_feet(leg_angles_rad, feet_mm=None) -> list[tuple[float, float]]:
-    """The four feet's (forward, left) positions (mm) in the ground-aligned body frame: the body
-    frame turned by the attitude of the plane through the feet (as ``vision.geometry`` does).
-    ``feet_mm``: the legs' forward kinematics, if the caller has it already."""
-    feet = kinematics.foot_positions_list(leg_angles_rad) if feet_mm is None else feet_mm
-    ab = kinematics.plane_slopes(feet)
-    _, (fx, fy, fz), (lx, ly, lz) = kinematics.ground_axes(*(ab if ab is not None else (0.0, 0.0)))
-    return [(px * fx + py * fy + pz * fz, px * lx + py * ly + pz * lz) for px, py, pz in feet]
+def predict_numpy(p, z, dx_mm, dy_mm, dtheta_rad, sd_t, sd_r, half_length_mm, half_width_mm) -> None:
+    """:func:`runtime.particles_kernel.predict` in numpy's column operations, the same bits: the
+    particles' motion update where the loops would run as Python (``ERS7_COMPILED=0``)."""
+    ex = dx_mm + z[0] * sd_t
+    ey = dy_mm + z[1] * sd_t
+    eh = dtheta_rad + z[2] * sd_r
+    h = p[:, 2]
+    c, s = np.cos(h), np.sin(h)
+    p[:, 0] += c * ex - s * ey
+    p[:, 1] += s * ex + c * ey
+    p[:, 2] = _wrap(h + eh)
+    # the robot cannot be outside the walls: pull strays back to the carpet's edge
+    _clip(p[:, 0], -half_length_mm, half_length_mm, out=p[:, 0])
+    _clip(p[:, 1], -half_width_mm, half_width_mm, out=p[:, 1])
+
+
+def likelihood_numpy(p, at_x, at_y, bearing_rad, bearing_sd, with_distance, distance_mm, distance_sd, floor,
+                     one_minus_floor, lik) -> None:
+    """:func:`runtime.particles_kernel.likelihood` in numpy's column operations, the same bits."""
+    dx, dy = at_x - p[:, 0], at_y - p[:, 1]
+    eb = _wrap(_atan2(dy, dx) - p[:, 2] - bearing_rad) / bearing_sd
+    z2 = eb * eb
+    if with_distance:
+        ed = (np.hypot(dx, dy) - distance_mm) / distance_sd
+        z2 = z2 + ed * ed
+    lik[:] = floor + one_minus_floor * _exp(-0.5 * z2)
+
+
+# the particles' twins, chosen by ``ers7.compiled.ENABLED``: the kernel's loops compiled, or
+# numpy's columns (the loops run as Python would cost ~1 ms a call); tests/twins.py holds them equal
+_predict = particles_kernel.predict if compiled.ENABLED else predict_numpy
+_likelihood = particles_kernel.likelihood if compiled.ENABLED else likelihood_numpy
 
 
 class LegOdometry:
     """The body's planar motion from the measured legs and paws (module docstring).
 
     :meth:`step` takes one 8 ms sample and returns the motion since the previous one as
-    (dx mm, dy mm, dtheta rad) in the previous sample's robot frame (x ahead, y left).
-
-    ``compiled`` (default: unless ``ERS7_COMPILED=0``) runs the step as
-    :mod:`runtime.odometry_kernel`, the same arithmetic bit for bit at ~1/5 of the cost; set it
-    on an instance before its first step (each path keeps its own state).
+    (dx mm, dy mm, dtheta rad) in the previous sample's robot frame (x ahead, y left);
+    :meth:`sample` does the same and updates the ground under the feet, in one call of
+    :mod:`runtime.odometry_kernel` (compiled unless ``ERS7_COMPILED=0``).
     """
 
-    compiled = _compiled.ENABLED
-
     def __init__(self) -> None:
-        self._feet: list[tuple[float, float]] | None = None
-        self._paws: tuple[bool, ...] = ()
-        self._last = (0.0, 0.0, 0.0)
         self.coasted = 0  # samples with no foot down in both: the body kept its last motion
-        # the compiled step's state: the previous ground feet (x, y), paws, and last motion
-        self._prev_xy = np.zeros((4, 2))
-        self._prev_paws = np.zeros(4, dtype=np.bool_)
-        self._last_motion = np.zeros(3)
+        # the step's state: the previous ground feet (x, y) x 4, their paws, and the last motion
+        self._prev, self._prev_paws = odometry_kernel.NO_FEET, odometry_kernel.NO_PAWS
+        self._last = odometry_kernel.NO_MOTION
         self._has_prev = False
-        if self.compiled:  # compile or load now, not inside a buffer (a real-time link would time out)
-            _odometry_kernel().warm()
+        odometry_kernel.warm()  # compiled or loaded now, not inside a buffer (a real-time link would time out)
 
     def reset(self) -> None:
-        self._feet = None
-        self._last = (0.0, 0.0, 0.0)
+        self._last = odometry_kernel.NO_MOTION
         self._has_prev = False
-        self._last_motion[:] = 0.0
 
-    def forward_kinematics(self, joints_rad):
-        """The four feet (mm, body frame) of the first 12 of ``joints_rad``: a (4, 3) array when
-        compiled, else :func:`ers7.kinematics.foot_positions_list`'s lists (the same values).
-        Raises ``ValueError`` for a non-finite angle."""
-        if not self.compiled:
-            return kinematics.foot_positions_list(joints_rad[: spec.LEG_JOINT_COUNT])
-        k = _odometry_kernel()
+    @staticmethod
+    def _legs(joints_rad) -> np.ndarray:
         q = np.ascontiguousarray(joints_rad, dtype=float)
         if q.ndim != 1 or q.shape[0] < spec.LEG_JOINT_COUNT:  # the kernel does not check its bounds
             raise ValueError(f"expected 12 finite leg angles in rad, got {joints_rad!r}")
-        ok, feet = k.feet(q[: spec.LEG_JOINT_COUNT], k.CONSTANTS)
+        return q[: spec.LEG_JOINT_COUNT]
+
+    def forward_kinematics(self, joints_rad) -> np.ndarray:
+        """The four feet (4, 3) mm in the body frame of the first 12 of ``joints_rad``.
+        Raises ``ValueError`` for fewer than 12 or a non-finite angle."""
+        q = self._legs(joints_rad)
+        ok, feet = odometry_kernel.feet(q, odometry_kernel.CONSTANTS)
         if not ok:
-            raise ValueError(f"expected 12 finite leg angles in rad, got {q[: spec.LEG_JOINT_COUNT]!r}")
+            raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
         return feet
 
     def step(self, joints_rad, paws, feet_mm=None) -> tuple[float, float, float]:
-        """``feet_mm``: the legs' forward kinematics of ``joints_rad``, if the caller has it."""
-        if self.compiled:
-            return self._step_compiled(joints_rad, paws, feet_mm)
-        feet = ground_feet(np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT], feet_mm)
-        prev, prev_paws = self._feet, self._paws
-        self._feet, self._paws = feet, tuple(bool(p) for p in paws)
-        if prev is None:
-            return (0.0, 0.0, 0.0)
-        stance = [i for i in range(4) if self._paws[i] and prev_paws[i]]
-        if not stance:
-            # no foot stayed down (a trot's change of diagonal, a hop): nothing pushes or holds
-            # the body, so it carries on as it was moving
-            self.coasted += 1
-            return self._last
-        # stance feet fixed on the carpet: find the body motion (R, t) with R b + t = a, where a
-        # is a foot in the previous frame and b the same foot now
-        a = [prev[i] for i in stance]
-        b = [feet[i] for i in stance]
-        k = len(stance)
-        ax, ay = sum(p[0] for p in a) / k, sum(p[1] for p in a) / k
-        bx, by = sum(p[0] for p in b) / k, sum(p[1] for p in b) / k
-        th = 0.0
-        if k >= 2:
-            s = sum((q[0] - bx) * (p[1] - ay) - (q[1] - by) * (p[0] - ax) for p, q in zip(a, b))
-            c = sum((q[0] - bx) * (p[0] - ax) + (q[1] - by) * (p[1] - ay) for p, q in zip(a, b))
-            th = math.atan2(s, c) if (s or c) else 0.0
-        co, si = math.cos(th), math.sin(th)
-        self._last = (ax - (co * bx - si * by), ay - (si * bx + co * by), th)
-        return self._last
-
-    def sample(self, joints_rad, paws, ground) -> tuple[tuple[np.ndarray, tuple[int, ...]], tuple[float, float, float]]:
-        """One 8 ms sample for both the ground under the feet and the odometry:
-        ``(ground.update(joints_rad, paws), self.step(joints_rad, paws))`` (``ground`` a
-        :class:`vision.geometry.GroundFeet`), the legs' forward kinematics computed once;
-        compiled, one kernel call (:func:`runtime.odometry_kernel.sample`) instead of three.
-        Raises ``ValueError`` for a non-finite angle, changing nothing."""
-        if not self.compiled:
-            feet = self.forward_kinematics(joints_rad)
-            return ground.update(joints_rad, paws, feet), self.step(joints_rad, paws, feet)
-        k = _odometry_kernel()
-        q = np.ascontiguousarray(joints_rad, dtype=float)
-        if q.ndim != 1 or q.shape[0] < spec.LEG_JOINT_COUNT:  # the kernel does not check its bounds
-            raise ValueError(f"expected 12 finite leg angles in rad, got {joints_rad!r}")
-        p = (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3]))
-        state, held = ground.state_for_update()
-        out = np.empty((4, 3))
-        ok, dx, dy, th, coasted = k.sample(q[: spec.LEG_JOINT_COUNT], p, self._prev_xy, self._prev_paws,
-                                           self._has_prev, self._last_motion, state, held, out, k.CONSTANTS)
-        if not ok:
-            if not held:
-                ground.reset()  # as if never asked: the interpreted path raises before updating it
-            raise ValueError(f"expected 12 finite leg angles in rad, got {q[: spec.LEG_JOINT_COUNT]!r}")
-        self._has_prev = True
-        self.coasted += coasted
-        down = tuple(i for i in range(4) if p[i])
-        return (out, down), (dx, dy, th)
-
-    def _step_compiled(self, joints_rad, paws, feet_mm) -> tuple[float, float, float]:
-        k = _odometry_kernel()
+        """``feet_mm``: the legs' forward kinematics (4, 3) of ``joints_rad``, if the caller has
+        it.  Raises ``ValueError`` for a non-finite angle or feet not (4, 3)."""
         if feet_mm is None:
             feet = self.forward_kinematics(joints_rad)
         else:
             feet = np.ascontiguousarray(feet_mm, dtype=float)
             if feet.shape != (4, 3):  # the kernel does not check its bounds
                 raise ValueError(f"expected the four feet (4, 3) in mm, got {feet_mm!r}")
-        dx, dy, th, coasted = k.step(feet, (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3])),
-                                     self._prev_xy, self._prev_paws, self._has_prev, self._last_motion,
-                                     k.CONSTANTS)
+        p = (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3]))
+        dx, dy, th, coasted, self._prev, self._prev_paws, self._last = odometry_kernel.step(
+            feet, p, self._prev, self._prev_paws, self._has_prev, self._last, odometry_kernel.CONSTANTS)
         self._has_prev = True
         self.coasted += coasted
         return (dx, dy, th)
 
-
-_KERNELS: dict = {}  # the kernel modules once imported: an import statement costs ~1 us a call
-
-
-def _particles_kernel():
-    """:mod:`runtime.particles_kernel`, imported on first use (it imports numba)."""
-    k = _KERNELS.get("particles")
-    if k is None:
-        from runtime import particles_kernel as k  # noqa: PLC0415 -- numba only where the kernel runs
-
-        _KERNELS["particles"] = k
-    return k
-
-
-def _odometry_kernel():
-    """:mod:`runtime.odometry_kernel`, imported on first use (it imports numba)."""
-    k = _KERNELS.get("odometry")
-    if k is None:
-        from runtime import odometry_kernel as k  # noqa: PLC0415 -- numba only where the kernel runs
-
-        _KERNELS["odometry"] = k
-    return k
+    def sample(self, joints_rad, paws, ground) -> tuple[tuple[np.ndarray, tuple[int, ...]], tuple[float, float, float]]:
+        """One 8 ms sample for both the ground under the feet and the odometry:
+        ``(ground.update(joints_rad, paws), self.step(joints_rad, paws))`` (``ground`` a
+        :class:`vision.geometry.GroundFeet`), the legs' forward kinematics computed once, in one
+        kernel call (:func:`runtime.odometry_kernel.sample`).  Raises ``ValueError`` for a
+        non-finite angle, changing nothing."""
+        q = self._legs(joints_rad)
+        p = (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3]))
+        state, held = ground.state_for_update()
+        ok, (dx, dy, th, coasted, prev, prev_paws, last) = odometry_kernel.sample(
+            q, p, self._prev, self._prev_paws, self._has_prev, self._last, state, held, odometry_kernel.CONSTANTS)
+        if not ok:
+            if not held:
+                ground.reset()  # as if never asked
+            raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
+        self._prev, self._prev_paws, self._last = prev, prev_paws, last
+        self._has_prev = True
+        self.coasted += coasted
+        return (state.copy(), tuple(i for i in range(4) if p[i])), (dx, dy, th)
 
 
 def compose(pose: tuple[float, float, float], delta: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -337,10 +290,6 @@ class Localiser:
     Raises ``ConfigError`` for an unknown landmark name or a non-finite sighting.
     """
 
-    #: run :meth:`predict`'s update as :mod:`runtime.particles_kernel` (class-wide; the tests set
-    #: it per filter to compare the two)
-    compiled: bool = _compiled.ENABLED
-
     def __init__(self, rng: np.random.Generator, params: LocalisationParams = LocalisationParams()) -> None:
         if not isinstance(rng, np.random.Generator):
             raise ConfigError(f"Localiser rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -353,8 +302,8 @@ class Localiser:
         self._gated_run = 0  # consecutive gated beacon sightings
         self.resets = 0  # particles redrawn from sightings or the whole field
         self.reset()
-        if self.compiled:  # compile or load now, not inside a buffer
-            _particles_kernel().warm()
+        if compiled.ENABLED:  # compile or load now, not inside a buffer
+            particles_kernel.warm()
 
     def reset(self) -> None:
         """Forget everything: particles spread uniformly over the field, any heading."""
@@ -385,21 +334,8 @@ class Localiser:
             return
         # one draw of 3 n normals: the same values, in the same order, as three draws of n
         z = self.rng.normal(0.0, 1.0, (3, n))
-        if self.compiled:  # the same arithmetic, compiled (runtime.particles_kernel)
-            _particles_kernel().predict(self.p, z, float(dx_mm), float(dy_mm), float(dtheta_rad), float(sd_t),
-                                        float(sd_r), field_map.HALF_LENGTH_MM, field_map.HALF_WIDTH_MM)
-            return
-        ex = dx_mm + z[0] * sd_t
-        ey = dy_mm + z[1] * sd_t
-        eh = dtheta_rad + z[2] * sd_r
-        h = self.p[:, 2]
-        c, s = np.cos(h), np.sin(h)
-        self.p[:, 0] += c * ex - s * ey
-        self.p[:, 1] += s * ex + c * ey
-        self.p[:, 2] = _wrap(h + eh)
-        # the robot cannot be outside the walls: pull strays back to the carpet's edge
-        _clip(self.p[:, 0], -field_map.HALF_LENGTH_MM, field_map.HALF_LENGTH_MM, out=self.p[:, 0])
-        _clip(self.p[:, 1], -field_map.HALF_WIDTH_MM, field_map.HALF_WIDTH_MM, out=self.p[:, 1])
+        _predict(self.p, z, float(dx_mm), float(dy_mm), float(dtheta_rad), float(sd_t), float(sd_r),
+                 field_map.HALF_LENGTH_MM, field_map.HALF_WIDTH_MM)
 
     # --- sightings --------------------------------------------------------------------------
     def observe_beacon(self, name: str, distance_mm: float | None, bearing_rad: float) -> None:
@@ -438,19 +374,9 @@ class Localiser:
         if distance_mm is not None:
             self._gated_run = 0
         sd = q.beacon_dist_sd_mm + q.beacon_dist_sd_frac * distance_mm if distance_mm is not None else 1.0
-        if self.compiled:  # the same expressions element by element (runtime.particles_kernel)
-            lik = np.empty(len(self.p))
-            _particles_kernel().likelihood(self.p, float(at[0]), float(at[1]), float(bearing_rad), float(bearing_sd),
-                                           distance_mm is not None, float(distance_mm or 0.0), float(sd),
-                                           float(q.outlier_floor), 1.0 - q.outlier_floor, lik)
-        else:
-            dx, dy = at[0] - self.p[:, 0], at[1] - self.p[:, 1]
-            eb = _wrap(_atan2(dy, dx) - self.p[:, 2] - bearing_rad) / bearing_sd
-            z2 = eb * eb
-            if distance_mm is not None:
-                ed = (np.hypot(dx, dy) - distance_mm) / sd
-                z2 = z2 + ed * ed
-            lik = q.outlier_floor + (1.0 - q.outlier_floor) * _exp(-0.5 * z2)
+        lik = np.empty(len(self.p))
+        _likelihood(self.p, float(at[0]), float(at[1]), float(bearing_rad), float(bearing_sd), distance_mm is not None,
+                    float(distance_mm or 0.0), float(sd), float(q.outlier_floor), 1.0 - q.outlier_floor, lik)
         mean_lik = float(np.dot(self.w, lik))
         w = self.w * lik
         self.w = w / w.sum()

@@ -3,16 +3,16 @@ after its normal draws; and a sighting's likelihood of each particle (``Localise
 elementwise part, ``likelihood``).
 
 The runtime predicts once a command buffer and weighs each new sighting, 300 particles each;
-interpreted, each is ~12 numpy calls on 300-element columns, much of its cost their per-call
-overhead. Here each is one loop, bit for bit the numpy expressions, element by element: each
-product and sum the same IEEE operation in the same order (no fused multiply-adds: no
-fastmath), ``cos``, ``sin``, ``atan2``, ``hypot`` and ``exp`` the C library's, as the interpreted
-path's are (numpy's ``sin``, ``cos`` and ``hypot`` are the C library's; its ``arctan2`` and ``exp``
-are vectorised on AVX-512 CPUs and differ in the last bit, so the interpreted path calls the C
-library's for those two: ``runtime.localisation._atan2``, ``_exp``), ``clip`` numpy's rule that
-a NaN passes. The normals stay
-numpy's draws (``Generator.normal``), passed in. ``tests/runtime/test_particles_kernel.py``
-holds the two equal. Compiled once a machine and cached beside this file.
+its numpy twin (``runtime.localisation.predict_numpy``, ``likelihood_numpy``, which run where
+these loops would run as Python, ``ERS7_COMPILED=0``) is ~12 numpy calls on 300-element columns,
+much of its cost their per-call overhead. Here each is one loop, bit for bit the numpy
+expressions, element by element: each product and sum the same IEEE operation in the same order
+(no fused multiply-adds: no fastmath), ``cos``, ``sin``, ``atan2``, ``hypot`` and ``exp`` the C
+library's, as the numpy twin's are (numpy's ``sin``, ``cos`` and ``hypot`` are the C library's;
+its ``arctan2`` and ``exp`` are vectorised on AVX-512 CPUs and differ in the last bit, so the
+twin calls the C library's for those two: ``runtime.localisation._atan2``, ``_exp``), ``clip``
+numpy's rule that a NaN passes. The normals stay numpy's draws (``Generator.normal``), passed
+in. ``tests/twins.py`` holds the two equal. Compiled once a machine and cached beside this file.
 """
 
 from __future__ import annotations

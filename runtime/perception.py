@@ -34,7 +34,8 @@ import numpy as np
 
 from ers7.contract.frame_ring import FrameRing
 from vision.colour_table import ColourTable, default_table
-from vision.geometry import CameraPose, warm_pose_kernel
+from vision import pose_kernel
+from vision.geometry import CameraPose
 from vision.recognise import Percepts, Recogniser
 from vision.segment import warm_segment_kernel
 
@@ -75,7 +76,7 @@ class Perception:
         self.last: Percepts | None = None
         self.last_capture_s: float | None = None
         # the kernels loaded now, not inside the first frame, where a real-time link would time out
-        warm_pose_kernel()
+        pose_kernel.warm()
         warm_segment_kernel()
 
     def on_frame_ready(self, values) -> None:

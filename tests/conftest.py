@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # ERS7_COMPILED=0 (the vcan VM): the kernel tests are not collected, rather than skipped at
 # collection -- a module-level skip counts as a skipped test even under ``-m vcan``, and the
 # vcan suite fails the build on any skip (scripts/vcan_suite.sh)
-collect_ignore = [] if compiled.ENABLED else ["fieldsim/test_body_kernel.py", "runtime/test_odometry_kernel.py",
+collect_ignore = [] if compiled.ENABLED else ["fieldsim/test_body_kernel.py",
                                               "runtime/motion/test_leg_ik_kernel.py",
                                               "runtime/test_particles_kernel.py"]
 _counter = itertools.count()

@@ -1,13 +1,14 @@
 """Colour classification compiled: :meth:`vision.colour_table.ColourTable.classify` as one pass.
 
-Interpreted, a frame is classified by OpenCV's ``cvtColor`` (each pixel's bytes padded to a
+Its numpy twin classifies a frame by OpenCV's ``cvtColor`` (each pixel's bytes padded to a
 32-bit word), a mask of that word to its cell's corner and numpy's ``take`` from a 16 MB table
 by whole colour: three passes over the frame and ~0.5 MB of temporaries, ~80-130 us a frame when
 the rest of a trial has cooled the caches.  Here each pixel's cell index is made from its three
 bytes and looked up in the table itself (``2^(y+u+v bits)`` bytes: 256 KB for the shipped
 6-6-6 table), one pass, ~55-75 us.  The class of a pixel is the table's entry at its cell either
-way, an integer computation: ``tests/vision/test_colour_kernel.py`` classifies every one of the
-2^24 colours both ways.  Importing this module imports numba.
+way, an integer computation: ``tests/twins.py`` classifies every one of the 2^24 colours both
+ways (the numpy way, :meth:`vision.colour_table.ColourTable.classify_numpy`, runs where this
+loop would run as Python, ``ERS7_COMPILED=0``).
 """
 
 from __future__ import annotations

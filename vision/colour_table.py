@@ -27,8 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ers7 import compiled as _compiled
+from ers7 import compiled
 from ers7.errors import ConfigError
+
+from . import colour_kernel
 
 MAGIC = b"ERS7CTAB"
 VERSION = 1
@@ -39,21 +41,6 @@ DISPLAY_RGB = {"none": (0, 0, 0), "carpet": (0, 140, 0), "white": (255, 255, 255
                "yellow": (255, 220, 0), "sky_blue": (80, 170, 255), "pink": (255, 90, 200),
                "orange": (255, 130, 0)}
 DEFAULT_TABLE_PATH = Path(__file__).with_name("default.ctab")
-#: classify in :mod:`vision.colour_kernel` (the same classes, one compiled pass) unless
-#: ``ERS7_COMPILED=0``; the tests set it to compare the two
-CLASSIFY_COMPILED: bool = _compiled.ENABLED
-_KERNEL = None
-
-
-def _colour_kernel():
-    """:mod:`vision.colour_kernel`, imported and warmed on first use (it imports numba)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from vision import colour_kernel  # noqa: PLC0415 -- numba only where the kernel runs
-
-        colour_kernel.warm()
-        _KERNEL = colour_kernel
-    return _KERNEL
 
 
 class ColourTableError(ConfigError):
@@ -122,22 +109,30 @@ class ColourTable:
     def classify(self, yuv: np.ndarray) -> np.ndarray:
         """(H, W) uint8 class image of an (H, W, 3) uint8 YUV image.  Raises ``ValueError``.
 
-        The same classes as ``table`` at ``cell_index``: compiled, one pass over the pixels
-        (:mod:`vision.colour_kernel`); interpreted, one ``take`` from :meth:`lookup` instead of
-        six passes of index arithmetic: a pixel's bytes padded to four, read as one word and
-        masked to its cell's corner, are its index there.
+        The same classes as ``table`` at ``cell_index``, by one of two twins chosen by
+        ``ers7.compiled.ENABLED`` (``tests/twins.py`` holds them equal): compiled, one pass over
+        the pixels (:meth:`classify_kernel`); else numpy's (:meth:`classify_numpy`), as the
+        kernel's loop run as Python would take seconds a frame.
         """
-        import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
-
         if yuv.dtype != np.uint8 or yuv.ndim != 3 or yuv.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) uint8 YUV image, got {yuv.dtype} {yuv.shape}")
         if yuv.size == 0:
             return np.zeros(yuv.shape[:2], np.uint8)
-        if CLASSIFY_COMPILED:  # one compiled pass over the pixels, the same classes (vision.colour_kernel)
-            out = np.empty(yuv.shape[:2], np.uint8)
-            yb, ub, vb = self._bits
-            _colour_kernel().classify(np.ascontiguousarray(yuv), self._flat, 8 - yb, 8 - ub, 8 - vb, ub, vb, out)
-            return out
+        return self.classify_kernel(yuv) if compiled.ENABLED else self.classify_numpy(yuv)
+
+    def classify_kernel(self, yuv: np.ndarray) -> np.ndarray:
+        """:meth:`classify` of a non-empty image as one pass over the pixels (:mod:`vision.colour_kernel`)."""
+        out = np.empty(yuv.shape[:2], np.uint8)
+        yb, ub, vb = self._bits
+        colour_kernel.classify(np.ascontiguousarray(yuv), self._flat, 8 - yb, 8 - ub, 8 - vb, ub, vb, out)
+        return out
+
+    def classify_numpy(self, yuv: np.ndarray) -> np.ndarray:
+        """:meth:`classify` of a non-empty image as one ``take`` from :meth:`lookup` instead of six
+        passes of index arithmetic: a pixel's bytes padded to four, read as one word and masked to
+        its cell's corner, are its index there."""
+        import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
+
         # bytes (v, u, y, 255) read as a little-endian word: 255 << 24 | y << 16 | u << 8 | v
         packed = cv2.cvtColor(np.ascontiguousarray(yuv), cv2.COLOR_RGB2BGRA).view("<u4")[..., 0]
         return self.lookup().take(packed & self._corner_mask)
@@ -145,8 +140,8 @@ class ColourTable:
     def prepare(self) -> None:
         """Make what :meth:`classify` needs now rather than on the first frame: the compiled
         kernel (loaded or compiled), or else the 16 MB :meth:`lookup`."""
-        if CLASSIFY_COMPILED:
-            _colour_kernel()
+        if compiled.ENABLED:
+            colour_kernel.warm()
         else:
             self.lookup()
 

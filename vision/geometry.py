@@ -18,15 +18,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
-from ers7 import compiled as _compiled
-from ers7 import kinematics, spec
-from ers7.kinematics import head_pose
+from ers7 import kinematics, kinematics_kernel, spec
 
-_TILT1 = spec.joint_index("neck_tilt1")
+from . import pose_kernel
 
 
 @dataclass(frozen=True)
@@ -82,13 +79,32 @@ class CameraIntrinsics:
 
 
 
-def camera_in_body(joints_rad) -> tuple[np.ndarray, np.ndarray]:
-    """Camera position (3,) and rotation (3x3, columns = camera x, y, z axes) in the body frame."""
-    q = joints_rad
-    o, (x, y, z) = head_pose(float(q[_TILT1]), float(q[_TILT1 + 1]), float(q[_TILT1 + 2]))
-    fx, fz = spec.CAMERA_FROM_TILT2_MM
-    p = np.array([o[i] + x[i] * fx + z[i] * fz for i in range(3)])
-    return p, np.array([x, y, z]).T
+def _pose_parts(q, ground) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(the camera's position in the body frame (3,), its axes as rows (3, 3), the body's
+    attitude rows forward, left, up (3, 3), the body's height mm) of 15 finite joint angles
+    ``q`` (a tuple of floats: :func:`_finite`) and ``ground`` as :meth:`CameraPose.from_joints` takes it: one call of
+    :func:`vision.pose_kernel.camera_pose_parts`, two when the feet lie in a line (no unique
+    plane: numpy's minimum-norm least squares, ``kinematics.ground_plane``, gives the slopes).
+    Raises ``ValueError`` for ground points not (4, 3) or feet down not in 0-3."""
+    touching = np.zeros(4, dtype=np.int64)
+    if ground is None:
+        feet, n = np.empty((4, 3)), 0
+    else:
+        feet = np.ascontiguousarray(ground[0], dtype=float)
+        if feet.shape != (4, 3):  # the kernel does not check its bounds
+            raise ValueError(f"expected the four ground points (4, 3) in mm, got {ground[0]!r}")
+        down = ground[1]
+        n = len(down)
+        if n > 4 or any(not 0 <= i < 4 for i in down):
+            raise ValueError(f"expected the indices of the feet down (0-3), got {down!r}")
+        touching[:n] = down
+    p_body, r_rows, m_rows = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    parts = (q, pose_kernel.CONSTANTS, feet, ground is None, touching, n)
+    ok, height = pose_kernel.camera_pose_parts(*parts, False, 0.0, 0.0, p_body, r_rows, m_rows)
+    if not ok:  # the feet lie in a line (q is finite: the callers check it)
+        _, a, b = kinematics.ground_plane(feet)
+        _, height = pose_kernel.camera_pose_parts(*parts, True, float(a), float(b), p_body, r_rows, m_rows)
+    return p_body, r_rows, m_rows, height
 
 
 def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -97,21 +113,32 @@ def body_basis_from_legs(joints_rad) -> tuple[np.ndarray, np.ndarray, np.ndarray
     The ground plane is the least-squares plane through the four feet (forward kinematics of
     the measured leg angles); the lowest foot is taken to touch the carpet.  During a trot two
     feet are lifted 40-60 mm, which tilts and raises this plane: :class:`GroundFeet` with the paw
-    switches is the estimate perception uses.  Runs once per camera frame, so the small vector
-    algebra is plain float arithmetic (numpy's per-call cost would be most of it).
+    switches is the estimate perception uses.  Raises ``ValueError`` for a non-finite angle.
     """
-    return body_basis_from_feet(kinematics.foot_positions_mm(np.asarray(joints_rad, dtype=float)[:12]))
+    q = np.zeros(spec.JOINT_COUNT)
+    q[: spec.LEG_JOINT_COUNT] = np.asarray(joints_rad, dtype=float)[: spec.LEG_JOINT_COUNT]
+    return _basis(_finite(q), None)
 
 
 def body_basis_from_feet(feet_mm, touching=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(up, forward, left, height mm) from four ground points in the body frame (the plane through
     them); the height is that of the feet in ``touching`` (indices), or of the lowest foot."""
-    feet = np.asarray(feet_mm, dtype=float)
-    up, fwd, left = kinematics.ground_axes(*_plane_slopes(feet))
-    ux, uy, uz = up
-    pts = feet.tolist() if not touching else [feet[i].tolist() for i in touching]
-    height = max(-(px * ux + py * uy + pz * uz) for px, py, pz in pts)
-    return np.array(up), np.array(fwd), np.array(left), float(height)
+    return _basis((0.0,) * spec.JOINT_COUNT, (feet_mm, tuple(touching or ())))
+
+
+def _basis(q, ground):
+    _, _, m_rows, height = _pose_parts(q, ground)
+    fwd, left, up = m_rows.copy()
+    return up, fwd, left, float(height)
+
+
+def _finite(q: np.ndarray) -> tuple[float, ...]:
+    """The angles of the float array ``q`` as a tuple of floats (the kernel's argument: plain
+    Python indexes it faster than an array), checked finite; raises ``ValueError`` if not."""
+    angles = tuple(q.tolist())
+    if not all(map(math.isfinite, angles)):  # numpy's all() wrapper cost more than the check
+        raise ValueError(f"expected {spec.JOINT_COUNT} finite joint angles, got {q!r}")
+    return angles
 
 
 class GroundFeet:
@@ -123,7 +150,8 @@ class GroundFeet:
     the estimated camera ~1.4 deg up and lifts it ~6 mm on the Fig 7 gaits, which reads every
     ball on the carpet ~35 mm (10 %) too far away; this keeps it to ~0.3 deg and ~1 mm (measured
     against ground truth while walking, ``docs/vision.md``).  Before any paw has touched down it
-    falls back to all four feet, as :func:`body_basis_from_legs`.
+    falls back to all four feet, as :func:`body_basis_from_legs`.  The update is
+    :func:`vision.pose_kernel.hold_ground`, which the leg odometry's sample runs too.
     """
 
     def __init__(self) -> None:
@@ -134,8 +162,8 @@ class GroundFeet:
 
     def state_for_update(self) -> tuple[np.ndarray, bool]:
         """(the ground points (4, 3), whether they hold points yet) for a caller that updates
-        them in place as :meth:`update` does (:meth:`runtime.localisation.LegOdometry.sample`,
-        compiled); from then on they count as held."""
+        them in place as :meth:`update` does (:meth:`runtime.localisation.LegOdometry.sample`);
+        from then on they count as held."""
         if self._feet is None:
             self._feet = np.zeros((4, 3))
             return self._feet, False
@@ -143,26 +171,23 @@ class GroundFeet:
 
     def update(self, joints_rad, paws, feet_mm=None) -> tuple[np.ndarray, tuple[int, ...]]:
         """(the four ground points (4, 3) mm in the body frame, indices of the feet down now).
-        ``feet_mm``: the legs' forward kinematics of ``joints_rad`` if the caller has it already
-        (:func:`ers7.kinematics.foot_positions_list`), so a sample costs one."""
-        fk = np.array(kinematics.foot_positions_list(np.asarray(joints_rad, dtype=float)[:12])
-                      if feet_mm is None else feet_mm)
-        down = tuple(i for i in range(4) if paws[i])
-        if self._feet is None:
-            self._feet = fk.copy()
-        for i in down:
-            self._feet[i] = fk[i]
-        return self._feet.copy(), down
-
-
-def _plane_slopes(feet_mm: np.ndarray) -> tuple[float, float]:
-    """Slopes (a, b) of the least-squares plane through the feet; feet in a line (no unique
-    plane) fall back to ``kinematics.ground_plane``'s minimum-norm solution."""
-    ab = kinematics.plane_slopes(feet_mm.tolist())
-    if ab is None:
-        _, a, b = kinematics.ground_plane(feet_mm)
-        return a, b
-    return ab
+        ``feet_mm``: the legs' forward kinematics (4, 3) of ``joints_rad`` if the caller has it
+        already, so a sample costs one.  Raises ``ValueError`` for a non-finite angle or feet
+        not (4, 3), changing nothing."""
+        if feet_mm is None:
+            q = np.ascontiguousarray(joints_rad, dtype=float)
+            fk = np.zeros((4, 3))
+            if q.ndim != 1 or q.shape[0] < spec.LEG_JOINT_COUNT or not kinematics_kernel.feet_into(
+                    q, pose_kernel.CONSTANTS, fk):  # the kernel does not check its bounds
+                raise ValueError(f"expected 12 finite leg angles in rad, got {joints_rad!r}")
+        else:
+            fk = np.ascontiguousarray(feet_mm, dtype=float)
+            if fk.shape != (4, 3):
+                raise ValueError(f"expected the four feet (4, 3) in mm, got {feet_mm!r}")
+        p = (bool(paws[0]), bool(paws[1]), bool(paws[2]), bool(paws[3]))
+        ground, held = self.state_for_update()
+        pose_kernel.hold_ground(fk, p, ground, held)
+        return ground.copy(), tuple(i for i in range(4) if p[i])
 
 
 @dataclass(frozen=True)
@@ -172,63 +197,21 @@ class CameraPose:
     position_mm: np.ndarray
     rotation: np.ndarray
 
-    #: compute the plain-float part in :mod:`vision.pose_kernel` (class-wide, unless
-    #: ``ERS7_COMPILED=0``; the tests set it to compare the two paths)
-    compiled: ClassVar[bool] = _compiled.ENABLED
-
     @classmethod
     def from_joints(cls, joints_rad, ground=None) -> "CameraPose":
         """The onboard estimate from 15 measured joint angles: the head's joints place the camera
         on the body, and the legs give the body's attitude -- through ``ground``, a
         :meth:`GroundFeet.update` answer, when the paw switches are at hand, else through all
-        four feet (:func:`body_basis_from_legs`)."""
+        four feet (:func:`body_basis_from_legs`).  Raises ``ValueError`` for angles that are not
+        15 finite numbers, or a bad ``ground``."""
         q = np.asarray(joints_rad, dtype=float)
-        # plain floats: numpy's all() wrapper cost more than the check (once per camera frame)
-        if q.shape != (spec.JOINT_COUNT,) or not all(map(math.isfinite, q.tolist())):
+        if q.shape != (spec.JOINT_COUNT,):
             raise ValueError(f"expected {spec.JOINT_COUNT} finite joint angles, got {q!r}")
-        if cls.compiled:
-            pose = cls._from_joints_compiled(q, ground)
-            if pose is not None:
-                return pose
-        up, fwd, left, h = body_basis_from_legs(q) if ground is None else body_basis_from_feet(*ground)
-        return cls.from_body(camera_in_body(q), (up, fwd, left), h)
-
-    @classmethod
-    def _from_joints_compiled(cls, q, ground) -> "CameraPose | None":
-        """:meth:`from_joints` with its plain-float part compiled; None when the feet lie in a
-        line (the interpreted path then takes numpy's least squares)."""
-        k = _pose_kernel()
-        touching = np.zeros(4, dtype=np.int64)
-        if ground is None:
-            feet, n = np.empty((4, 3)), 0
-        else:
-            feet = np.ascontiguousarray(ground[0], dtype=float)
-            if feet.shape != (4, 3):  # the kernel does not check its bounds
-                raise ValueError(f"expected the four ground points (4, 3) in mm, got {ground[0]!r}")
-            down = ground[1]
-            n = len(down)
-            if n > 4 or any(not 0 <= i < 4 for i in down):
-                raise ValueError(f"expected the indices of the feet down (0-3), got {down!r}")
-            touching[:n] = down
-        p_body, r_rows, m_rows = np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-        ok, height = k.camera_pose_parts(q, k.CONSTANTS, feet, ground is None, touching, n, p_body, r_rows,
-                                         m_rows)
-        if not ok:
-            return None
-        # numpy's products, on operands laid out as from_body's (np.array([x, y, z]).T is a view)
+        p_body, r_rows, m_rows, height = _pose_parts(_finite(q), ground)
+        # numpy's products, M = the attitude rows, the camera's axes its columns (R = r_rows.T)
         pos = m_rows @ p_body
         pos[2] += height
         return cls(pos, m_rows @ r_rows.T)
-
-    @classmethod
-    def from_body(cls, cam_body, basis, height_mm: float) -> "CameraPose":
-        """Compose a body-frame camera pose with the body's attitude basis (up, fwd, left)."""
-        p_b, R_b = cam_body
-        up, fwd, left = (np.asarray(v, dtype=float) for v in basis)
-        M = np.array([fwd, left, up])  # body vector -> robot ground frame
-        pos = M @ p_b
-        pos[2] += height_mm
-        return cls(pos, M @ R_b)
 
     def ray_robot(self, intr: CameraIntrinsics, u_px: float, v_px: float) -> np.ndarray:
         return self.rotation @ np.array(intr.ray_cam(u_px, v_px))
@@ -256,26 +239,3 @@ class CameraPose:
             return None
         t = (plane_z_mm - self.position_mm[2]) / d[2]
         return None if t <= 0 else self.position_mm + t * d
-
-
-_POSE_KERNEL = None
-
-
-def _pose_kernel():
-    """:mod:`vision.pose_kernel`, imported and warmed on first use (it imports numba; a runtime
-    calls this as it starts, not inside its first camera frame: :func:`warm_pose_kernel`)."""
-    global _POSE_KERNEL
-    if _POSE_KERNEL is None:
-        from vision import pose_kernel  # noqa: PLC0415 -- numba only where the kernel runs
-
-        pose_kernel.warm()
-        _POSE_KERNEL = pose_kernel
-    return _POSE_KERNEL
-
-
-def warm_pose_kernel() -> dict | None:
-    """Load (or compile) the camera pose's kernel now, if :attr:`CameraPose.compiled`; returns its
-    first call's ``{"first_call_s", "cached"}``, or None when the interpreted path is in use."""
-    if not CameraPose.compiled:
-        return None
-    return _pose_kernel().warm()

@@ -17,11 +17,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ers7 import compiled as _compiled
+from ers7 import compiled
 
-#: label in :mod:`vision.segment_kernel` (the same regions, compiled) unless ``ERS7_COMPILED=0``;
-#: the tests set it to compare the two
-SEGMENT_COMPILED: bool = _compiled.ENABLED
+from . import segment_kernel as _segment_kernel
 
 
 class Region(NamedTuple):
@@ -44,16 +42,25 @@ class Region(NamedTuple):
 
 def segment(class_img: np.ndarray, colours, min_area: int = 4,
             max_regions: int = 16) -> dict[int, list[Region]]:
-    """Regions of each colour in ``colours``, largest first, at least ``min_area`` pixels.
+    """Regions of each colour in ``colours``, largest first, at least ``min_area`` pixels, by one
+    of two twins chosen by ``ers7.compiled.ENABLED`` (``tests/twins.py`` holds them equal): the
+    compiled labelling (:func:`segment_by_kernel`), else OpenCV's (:func:`segment_by_opencv`), as the
+    kernel's loops run as Python would cost milliseconds a region.
 
     Raises ``ValueError`` for a class image that is not 2-D uint8.
     """
-    import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
-
     if class_img.dtype != np.uint8 or class_img.ndim != 2:
         raise ValueError(f"expected a 2-D uint8 class image, got {class_img.dtype} {class_img.shape}")
-    if SEGMENT_COMPILED:
-        return _segment_compiled(np.ascontiguousarray(class_img), colours, min_area, max_regions)
+    if compiled.ENABLED:
+        return segment_by_kernel(class_img, colours, min_area, max_regions)
+    return segment_by_opencv(class_img, colours, min_area, max_regions)
+
+
+def segment_by_opencv(class_img: np.ndarray, colours, min_area: int = 4,
+                      max_regions: int = 16) -> dict[int, list[Region]]:
+    """:func:`segment` of a 2-D uint8 class image by OpenCV's labelling."""
+    import cv2  # noqa: PLC0415 -- deferred: importing vision (and the runtime) needs no OpenCV
+
     out: dict[int, list[Region]] = {}
     for c in colours:
         mask = (class_img == c).view(np.uint8)
@@ -78,20 +85,14 @@ def segment(class_img: np.ndarray, colours, min_area: int = 4,
     return out
 
 
-_KERNEL = None
+def segment_by_kernel(class_img: np.ndarray, colours, min_area: int = 4,
+                      max_regions: int = 16) -> dict[int, list[Region]]:
+    """:func:`segment` of a 2-D uint8 class image through :func:`vision.segment_kernel.regions`
+    (its docstring says why the regions are OpenCV's, in the same order)."""
+    import cv2  # noqa: PLC0415 -- deferred, as in segment_by_opencv
 
-
-def _segment_compiled(class_img: np.ndarray, colours, min_area: int, max_regions: int) -> dict[int, list[Region]]:
-    """:func:`segment` through :func:`vision.segment_kernel.regions` (its docstring says why the
-    regions are the same, in the same order)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from vision import segment_kernel  # noqa: PLC0415 -- numba only where the kernel runs
-
-        segment_kernel.warm()
-        _KERNEL = segment_kernel
-    k = _KERNEL
-    import cv2  # noqa: PLC0415 -- deferred, as in segment
+    k = _segment_kernel
+    class_img = np.ascontiguousarray(class_img)
 
     rows = np.empty((max(int(max_regions), 0), 7))
     out: dict[int, list[Region]] = {}
@@ -110,7 +111,4 @@ def _segment_compiled(class_img: np.ndarray, colours, min_area: int, max_regions
 
 def warm_segment_kernel() -> dict | None:
     """Load (or compile) the segmentation kernel now, if it is in use; its first call's report."""
-    if not SEGMENT_COMPILED:
-        return None
-    _segment_compiled(np.zeros((1, 1), np.uint8), (), 4, 16)
-    return _KERNEL.warm()
+    return _segment_kernel.warm() if compiled.ENABLED else None

@@ -12,13 +12,14 @@ a union-find labelling of the box with 8-connectivity gives the same regions, th
   Spaghetti) makes the order of each component's first 2 x 2 block in block-raster order from
   the box's corner -- not the order of its first pixel (the two differ in ~70 % of random masks);
   the regions are then ranked by area, largest first, ties in that label order (numpy's stable
-  sort), as the interpreted code ranks them;
+  sort), as the OpenCV path ranks them;
 * areas, boxes and centroids as OpenCV computes them: integer sums, the centroid their double
   quotient by the area, plus the box offset and half a pixel as :func:`vision.segment.segment`
   adds them.
 
-``tests/vision/test_segment_kernel.py`` holds the regions equal to the OpenCV path's on random
-masks and on class images of the acquisition trial.  Importing this module imports numba.
+OpenCV's labelling stays beside it as its twin (:func:`vision.segment.segment_by_opencv`), for
+``ERS7_COMPILED=0``; ``tests/twins.py`` holds the regions equal to the OpenCV path's on random
+masks and on class images of rendered frames.
 """
 
 from __future__ import annotations

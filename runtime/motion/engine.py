@@ -3,8 +3,7 @@
 Each :meth:`MotionEngine.step` advances the trot clock by the sim time elapsed since the last
 call, moves every smoothed quantity (stroke, lift, posture, head) a rate-limited step toward what
 the current requests ask for, builds the four foot targets on their loci, and solves the leg IK
-(:func:`ers7.kinematics.leg_ik_into`; both in one compiled call, :mod:`runtime.motion.gait_kernel`,
-unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes, lift, body
+(both in one call of :mod:`runtime.motion.gait_kernel`, compiled unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes, lift, body
 heights, locus centres and the ground fraction all slew at bounded rates, the trot phase is
 integrated, and the head never exceeds Sony's joint speeds.  It reads no clock and no
 randomness: the same requests at the same sim times give the same targets, bit for bit.
@@ -25,9 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ers7 import compiled as _compiled
 from ers7 import spec
-from ers7.kinematics import leg_ik_into
+from runtime.motion import gait_kernel
 from runtime.motion.gait import (LEG_PHASE, LEG_X_SIGN, GaitParams, body_pitch, expected_speed_mm_s,
                                  locus_centres_mm)
 from runtime.motion.requests import (Capture, HeadPosture, Kick, MotionRequest, Stand,
@@ -79,19 +77,7 @@ def _rigid_fit(stroke, posture, stance_s: float) -> tuple[float, float, float]:
     return vx + w * my, vy - w * mx, w  # at the body centre, not the feet's centroid
 
 
-_GAIT_KERNEL = None
-_LEG_PHASE = np.array(LEG_PHASE)  # the kernel's copy
-
-
-def _gait_kernel():
-    """:mod:`runtime.motion.gait_kernel`, imported and warmed on first use (it imports numba)."""
-    global _GAIT_KERNEL
-    if _GAIT_KERNEL is None:
-        from runtime.motion import gait_kernel  # noqa: PLC0415 -- numba only where the kernel runs
-
-        gait_kernel.warm()
-        _GAIT_KERNEL = gait_kernel
-    return _GAIT_KERNEL
+_LEG_PHASE = tuple(float(v) for v in LEG_PHASE)  # the kernel's: floats, one signature
 
 
 def _slew(cur: float, goal: float, max_step: float) -> float:
@@ -109,11 +95,6 @@ class MotionEngine:
     ``gait`` is the :class:`GaitParams` to trot with (change it with :meth:`set_gait`).  The
     engine starts standing on the gait's stance posture with the head level.
     """
-
-    #: build the foot targets and solve the legs' IK compiled (:mod:`runtime.motion.gait_kernel`,
-    #: bit for bit ``_build_targets`` and ``leg_ik_into``; class-wide, the tests set it per engine
-    #: to compare the two)
-    compiled: bool = _compiled.ENABLED
 
     def __init__(self, gait: GaitParams) -> None:
         if not isinstance(gait, GaitParams):
@@ -139,13 +120,9 @@ class MotionEngine:
         self._script_from = (0.0,) * 6
         self._kick_leg = -1
         self._foot_offset = [0.0, 0.0, 0.0]
-        self._targets = [0.0] * 12
-        self._angles = [0.0] * 15
-        self._kernel = None
-        if self.compiled:  # arrays for the kernel, compiled or loaded now rather than in a buffer
-            self._kernel = _gait_kernel()
-            self._targets, self._angles = np.zeros(12), np.zeros(15)
-        self._posture_array = self._stroke_array = None  # the kernel's copies, renewed when they slew
+        self._angles = np.zeros(15)  # the kernel's output, the head's joints added after it
+        gait_kernel.warm()  # compiled or loaded now, not inside a buffer
+        self._posture_in = self._stroke_in = None  # the kernel's copies (floats), renewed when they slew
         self._clamped = 0
         self._clamped_total = 0
         self._turn_per_mm: tuple[GaitParams | None, float] = (None, 0.0)  # (gait, yaw rate per mm of skew)
@@ -286,18 +263,14 @@ class MotionEngine:
             self._lift = _slew(self._lift, self._lift_goal, LIFT_RATE_PER_S * dt)
 
         self._phase = (self._phase + dt / g.locus_time_s) % 1.0
-        k = self._kernel
-        if k is None:
-            self._build_targets()
-            self._clamped = leg_ik_into(self._targets, self._angles)
-        else:
-            if slewed or self._posture_array is None:  # posture and stroke change only by the slews above
-                self._posture_array, self._stroke_array = np.array(post), np.array(stroke)
-            sin_p, cos_p, hc, inv_air = self._pitch()
-            fo = self._foot_offset
-            self._clamped = k.targets_and_ik(self._posture_array, self._stroke_array, self._lift, self._phase,
-                                             _LEG_PHASE, sin_p, cos_p, hc, inv_air, self._kick_leg, fo[0], fo[1],
-                                             fo[2], self._targets, self._angles, k.IK, k.TWO_PI)
+        if slewed or self._posture_in is None:  # posture and stroke change only by the slews above
+            self._posture_in, self._stroke_in = tuple(map(float, post)), tuple(map(float, stroke))
+        sin_p, cos_p, hc, inv_air = self._pitch()
+        fo = self._foot_offset
+        self._clamped = gait_kernel.targets_and_ik(self._posture_in, self._stroke_in, self._lift, self._phase,
+                                                   _LEG_PHASE, sin_p, cos_p, hc, inv_air, self._kick_leg,
+                                                   fo[0], fo[1], fo[2], self._angles,
+                                                   gait_kernel.IK, gait_kernel.TWO_PI)
         self._clamped_total += self._clamped
 
         head, goal, rate = self._head, self._head_goal, self._head_rate
@@ -307,40 +280,6 @@ class MotionEngine:
                 head[j] = _slew(head[j], goal[j], rate[j] * dt)
             ang[12 + j] = head[j]
         return np.array(ang)
-
-    def _build_targets(self) -> None:
-        """Foot targets in the body frame from the smoothed posture, strokes and trot phase."""
-        p = self._posture
-        gf = p[12]
-        sin_p, cos_p, hc, inv_air = self._pitch()
-        lift_scale = self._lift
-        stroke = self._stroke
-        out = self._targets
-        for i in range(4):
-            cx, cy = p[2 + 2 * i], p[3 + 2 * i]
-            sx, sy = stroke[2 * i], stroke[2 * i + 1]
-            ph = self._phase + LEG_PHASE[i]
-            if ph >= 1.0:
-                ph -= 1.0
-            # Same locus as runtime.motion.gait.locus_point, inlined for the 8 ms budget.
-            if ph < gf:
-                k = 0.5 - ph / gf
-                Z = 0.0
-            else:
-                a = math.pi * (ph - gf) * inv_air
-                k = -0.5 * math.cos(a)
-                Z = lift_scale * p[10 if i < 2 else 11] * math.sin(a)
-            X = cx + k * sx
-            Y = cy + k * sy
-            if i == self._kick_leg:
-                X += self._foot_offset[0]
-                Y += self._foot_offset[1]
-                Z += self._foot_offset[2]
-            dz = Z - hc
-            j = 3 * i
-            out[j] = X * cos_p - dz * sin_p
-            out[j + 1] = Y
-            out[j + 2] = X * sin_p + dz * cos_p
 
     def _pitch(self) -> tuple[float, float, float, float]:
         """(sin, cos) of the body's pitch from the smoothed hip heights, their mean (mm) and

@@ -2,8 +2,8 @@
 
 numpy vectorises float64 ``arctan2`` and ``exp`` on CPUs with AVX-512 (its ``X86_V4`` loops),
 and there they differ from the C library in the last bit; the compiled kernels call the C
-library. So the interpreted localiser computes those two with the C library itself
-(``runtime.localisation._atan2``, ``_exp``), and keeps numpy's ``sin``, ``cos`` and ``hypot``,
+library. So the localiser's numpy twins compute those two with the C library itself
+(``runtime.localisation._atan2``, ``_exp``), and keep numpy's ``sin``, ``cos`` and ``hypot``,
 which these tests hold to be the C library's. The last test runs the localiser with numpy's
 AVX-512 loops switched off (``NPY_DISABLE_CPU_FEATURES``) and on, and requires the same bits.
 """
@@ -60,12 +60,15 @@ def test_numpys_sin_cos_and_hypot_are_the_c_librarys_here():
 
 _LOCALISER = """
 import hashlib, math, numpy as np
-from ers7 import compiled as _compiled
+from ers7 import compiled
+from runtime import localisation, particles_kernel
 from runtime.localisation import BEACONS, GOALS, Localiser
-for compiled in (False, True) if _compiled.ENABLED else (False,):
+twins = [(localisation.predict_numpy, localisation.likelihood_numpy)]
+if compiled.ENABLED:
+    twins.append((particles_kernel.predict, particles_kernel.likelihood))
+for localisation._predict, localisation._likelihood in twins:  # each twin in turn
     rng = np.random.default_rng(4)
     lf = Localiser(np.random.default_rng(21))
-    lf.compiled = compiled
     names = sorted(BEACONS) + sorted(GOALS)
     for i in range(200):
         lf.predict(float(rng.normal(0, 15)), float(rng.normal(0, 5)), float(rng.normal(0, 0.05)), 0.032)
@@ -82,6 +85,6 @@ def test_the_localiser_is_the_same_with_numpys_avx512_loops_off():
     # random sightings mostly contradict the belief: the sensor resets redraw particles (their
     # headings through atan2), and every likelihood goes through atan2 and exp
     assert all(int(line.split()[0]) > 1000 for line in native)
-    # the interpreted path (and the compiled one, when on) the same bits with the loops on and off,
+    # the numpy twins (and the kernels, when compiled) the same bits with the loops on and off,
     # and the two paths the same as each other
     assert native == off and len(set(native)) == 1

@@ -54,13 +54,15 @@ def test_over_a_trot_cycle_the_ground_feet_keep_the_gaits_own_pitch():
 
 
 def test_from_joints_without_ground_is_the_all_four_feet_estimate():
+    # no ground estimate: the plane through the legs' four feet, the height over the lowest
     q = np.asarray(_trot_frames(40)[-1], dtype=float)
     a = CameraPose.from_joints(q)
-    up, fwd, left, h = body_basis_from_legs(q)
-    b = CameraPose.from_body(__import__("vision.geometry", fromlist=["camera_in_body"]).camera_in_body(q),
-                             (up, fwd, left), h)
-    np.testing.assert_allclose(a.rotation, b.rotation)
-    assert a.position_mm[2] == pytest.approx(b.position_mm[2])
+    feet = kinematics.foot_positions_mm(q[:12])
+    b = CameraPose.from_joints(q, (feet, ()))
+    np.testing.assert_allclose(a.rotation, b.rotation, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.position_mm, b.position_mm, rtol=0, atol=1e-9)
+    up, _, _, h = body_basis_from_legs(q)
+    assert h == pytest.approx(float(np.max(-(feet @ up))))
 
 
 def test_one_forward_kinematics_serves_the_ground_and_the_odometry_exactly():
@@ -73,7 +75,7 @@ def test_one_forward_kinematics_serves_the_ground_and_the_odometry_exactly():
     g_alone, g_shared = GroundFeet(), GroundFeet()
     o_alone, o_shared = LegOdometry(), LegOdometry()
     for q, p in zip(frames, paws):
-        feet = kinematics.foot_positions_list(np.asarray(q)[:12])
+        feet = LegOdometry().forward_kinematics(q)
         a, b = g_alone.update(q, p), g_shared.update(q, p, feet)
         assert a[1] == b[1] and np.array_equal(a[0], b[0])
         assert o_alone.step(q, p) == o_shared.step(q, p, feet)

@@ -1,86 +1,55 @@
-"""The compiled camera pose (vision/pose_kernel.py) is the interpreted one, bit for bit: from the
-legs alone and from ground points with any set of feet down, over random joint angles; feet in
-a line fall back to the interpreted least squares; bad input is refused the same way."""
+"""The camera pose (one kernel, ``vision/pose_kernel.py``, compiled or not): feet in a line take
+numpy's least-squares plane, bad input is refused by name, and perception warms the kernel.  The
+poses' bits are pinned in ``tests/test_scalar_models.py``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ers7 import compiled
-from vision.geometry import CameraPose, GroundFeet
-
-pytestmark = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kernels are off (ERS7_COMPILED=0)")
+from ers7 import kinematics
+from vision.geometry import CameraPose, body_basis_from_feet
 
 STANCE = np.array([[80.0, 62.5, -110.0], [80.0, -62.5, -110.0], [-75.0, 62.5, -120.0], [-75.0, -62.5, -120.0]])
 
 
-@pytest.fixture
-def both_paths(monkeypatch):
-    def pose(q, ground=None):
-        monkeypatch.setattr(CameraPose, "compiled", True)
-        fast = CameraPose.from_joints(q, ground)
-        monkeypatch.setattr(CameraPose, "compiled", False)
-        slow = CameraPose.from_joints(q, ground)
-        return fast, slow
-    return pose
-
-
-def same(a, b):
-    return np.array_equal(a.position_mm, b.position_mm) and np.array_equal(a.rotation, b.rotation)
-
-
-def test_the_compiled_pose_is_the_interpreted_one(both_paths):
-    rng = np.random.default_rng(41)
-    for i in range(4000):
-        q = rng.uniform(-1.6, 1.6, 15)
-        ground = None
-        if i % 2:
-            down = tuple(int(j) for j in np.flatnonzero(rng.random(4) < 0.5))
-            ground = (STANCE + rng.normal(0.0, 40.0, (4, 3)), down)
-        fast, slow = both_paths(q, ground)
-        assert same(fast, slow), (q.tolist(), ground)
-
-
-def test_the_ground_estimate_of_a_walk_gives_the_same_pose(both_paths):
-    # GroundFeet's answers (lists of feet, any paws down) as perception passes them
-    rng = np.random.default_rng(42)
-    g = GroundFeet()
-    for _ in range(500):
-        q = rng.uniform(-0.8, 0.8, 15)
-        ground = g.update(q, rng.random(4) < 0.6)
-        fast, slow = both_paths(q, ground)
-        assert same(fast, slow)
-
-
-def test_feet_in_a_line_take_the_interpreted_least_squares(both_paths):
+def test_feet_in_a_line_take_the_minimum_norm_least_squares_plane():
     line = np.array([[0.0, 0.0, -100.0], [50.0, 0.0, -100.0], [100.0, 0.0, -100.0], [150.0, 0.0, -100.0]])
-    fast, slow = both_paths(np.zeros(15), (line, (0, 1)))
-    assert same(fast, slow)
-    assert np.isfinite(fast.rotation).all()
+    pose = CameraPose.from_joints(np.zeros(15), (line, (0, 1)))
+    assert np.isfinite(pose.rotation).all() and np.isfinite(pose.position_mm).all()
+    _, a, b = kinematics.ground_plane(line)
+    up, _, _, height = body_basis_from_feet(line, (0, 1))
+    np.testing.assert_allclose(up, kinematics.up_vector_in_body(a, b), atol=1e-12)
+    assert height == pytest.approx(100.0)
 
 
-def test_bad_input_is_refused_by_name(both_paths, monkeypatch):
-    monkeypatch.setattr(CameraPose, "compiled", True)
+def test_the_ground_points_set_the_height_over_the_feet_down():
+    # the height is over the feet touching the carpet, or over the lowest foot with none given
+    feet = STANCE.copy()
+    feet[3, 2] += 20.0  # a foot lifted
+    up, _, _, lowest = body_basis_from_feet(feet)
+    _, _, _, lifted = body_basis_from_feet(feet, (3,))
+    assert lowest > lifted > 0.0
+    assert lowest == pytest.approx(float(np.max(-(feet @ up))))
+    assert lifted == pytest.approx(float(-(feet[3] @ up)))
+
+
+def test_bad_input_is_refused_by_name():
     q = np.zeros(15)
     q[13] = np.nan
     with pytest.raises(ValueError, match="finite joint angles"):
         CameraPose.from_joints(q)
+    with pytest.raises(ValueError, match="finite joint angles"):
+        CameraPose.from_joints(np.zeros(14))
     with pytest.raises(ValueError, match="four ground points"):
         CameraPose.from_joints(np.zeros(15), (STANCE[:3], (0,)))
     with pytest.raises(ValueError, match="feet down"):
         CameraPose.from_joints(np.zeros(15), (STANCE, (0, 4)))
 
 
-def test_warming_compiles_the_signatures_perception_uses():
+def test_perception_warms_the_kernel_as_it_starts():
     from runtime.perception import Perception  # noqa: F401 -- its construction warms the kernel
-    from vision import pose_kernel as k
-    from vision.geometry import warm_pose_kernel
+    from vision import pose_kernel
 
-    assert warm_pose_kernel() is not None
-    before = list(k.camera_pose_parts.signatures)
-    g = GroundFeet()
-    for q in np.random.default_rng(43).uniform(-0.5, 0.5, (20, 15)):
-        CameraPose.from_joints(q)
-        CameraPose.from_joints(q.tolist(), g.update(q, (True, False, True, False)))
-    assert list(k.camera_pose_parts.signatures) == before
+    r = pose_kernel.warm()
+    assert set(r) == {"first_call_s", "cached"}

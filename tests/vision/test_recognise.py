@@ -20,7 +20,7 @@ from runtime.motion import MotionEngine, Stand
 from runtime.motion.gait import GaitParams
 from tests.fieldsim.helpers import settle
 from vision.colour_table import default_table
-from vision.geometry import CameraPose, head_pose
+from vision.geometry import CameraPose
 from vision.recognise import Recogniser
 
 LOW_WALLS = FieldSpec(wall_height_mm=100.0)  # the shipped border height, stated for the record
@@ -50,10 +50,19 @@ def rec():
 
 
 def test_the_runtime_and_the_simulator_share_one_head_model_and_it_is_a_rotation():
-    # one function (ers7.kinematics.head_pose) serves both sides, so camera and percepts agree
+    # one head model serves both sides, so camera and percepts agree: the simulator's
+    # (ers7.kinematics.head_pose) and the one the camera pose's kernel runs, bit for bit
+    from ers7 import kinematics_kernel  # noqa: PLC0415
+    from ers7.kinematics import head_pose  # noqa: PLC0415
+
     assert head_pose is sim_head_pose
     for t1, p, t2 in [(0, 0, 0), (-0.7, 0.5, 0.3), (-1.2, -1.4, -0.2)]:
         o, axes = head_pose(t1, p, t2)
+        fo, f_axes = head_pose(float(t1), float(p), float(t2))  # floats, as the kernel takes them
+        ko, *k_axes = kinematics_kernel.head_pose(float(t1), float(p), float(t2), spec.NECK_LENGTH_MM,
+                                                  *(float(v) for v in spec.NECK_TILT1_AXIS_MM))
+        assert np.array(ko).tobytes() == np.array(fo).tobytes()
+        assert np.array(k_axes).tobytes() == np.array(f_axes).tobytes()
         R = np.array(axes)
         assert np.allclose(R @ R.T, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)
         # the nod axis sits one neck length from the tilt1 axis

@@ -1,6 +1,6 @@
 """The compiled leg IK (``ers7.kinematics_kernel.leg_ik_into``) is ``ers7.kinematics.leg_ik_into``,
-bit for bit, and the gait engine gives the same targets with its compiled foot targets and IK
-(``runtime.motion.gait_kernel``) as without."""
+bit for bit.  (The gait engine's foot targets and IK, ``runtime.motion.gait_kernel``, are one
+source: their bits are pinned in ``tests/test_scalar_models.py``.)"""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ if not compiled.ENABLED:  # ERS7_COMPILED=0: numba is not to be imported
     pytest.skip("the compiled kernels are off (ERS7_COMPILED=0)", allow_module_level=True)
 
 from ers7 import kinematics_kernel  # noqa: E402
-from runtime.motion import Capture, GaitParams, HeadPosture, Kick, MotionEngine, Stand, TurnInPlace, Walk  # noqa: E402
 
 LO, HI = np.array(spec.JOINT_MIN_RAD[:12]), np.array(spec.JOINT_MAX_RAD[:12])
 
@@ -39,33 +38,3 @@ def test_random_targets_reachable_and_not_give_the_same_angles_to_the_last_bit()
         assert n_ref == n_got and ref.view(np.int64).tolist() == got.view(np.int64).tolist(), t
         clamped += n_ref
     assert clamped > 1000  # the clamping branches ran, not only the exact inverse
-
-
-@pytest.mark.parametrize("requests", [
-    [Walk(speed_fraction=1.0, turn_deg=20.0)], [TurnInPlace(rate_rad_s=-0.8)], [Stand()],
-    # a walk, then kicks (the kicking foot's offset), then a capture and a walk on
-    [Walk(speed_fraction=0.7, turn_deg=-10.0), Kick("left"), Kick("right"), Capture(),
-     Walk(speed_fraction=1.0, turn_deg=0.0)],
-], ids=["walk", "turn", "stand", "walk-kick-capture"])
-def test_the_engine_gives_the_same_targets_compiled_and_interpreted(requests):
-    engines = []
-    for flag in (False, True):
-        class Engine(MotionEngine):
-            compiled = flag
-
-        e = Engine(GaitParams.kohl_stone_initial())
-        e.request(HeadPosture(tilt1_rad=-0.4, pan_rad=0.3))
-        engines.append(e)
-    kicked = 0
-    for k in range(400 * len(requests)):
-        if k % 400 == 0:
-            for e in engines:
-                e.request(requests[k // 400])
-        a, b = (e.step(k * 0.008) for e in engines)
-        assert a.tobytes() == b.tobytes(), k
-        kicked += engines[1]._kick_leg >= 0
-        assert engines[0].status == engines[1].status and engines[0].odometry == engines[1].odometry
-    assert kicked > 0 or len(requests) == 1  # the kick's branch ran where kicks were asked for
-    from runtime.motion import gait_kernel  # noqa: PLC0415
-
-    assert len(gait_kernel.targets_and_ik.signatures) == 1  # no second compile inside a buffer
