@@ -158,7 +158,7 @@ class Rasteriser:
     The beacons', goal mouths' and ball's ray casts, the image boxes, the wall polygons and their
     fills have two twins, bit for bit the same (``tests/twins.py``): the kernels'
     (:mod:`fieldsim.raster_kernel`), compiled, and the numpy expressions and OpenCV's fill here,
-    which run where the kernels would run as Python (``ERS7_COMPILED=0``: seconds a frame).
+    which run where the kernels would run as Python (``ERS7_COMPILED=0``: ~7 times slower).
     Raises ``ConfigError`` for a bad ball radius or a painted line that is not axis-aligned.
     """
 

@@ -21,9 +21,10 @@ pixel (issue 10: compiled kernels leave reports unchanged):
   Python's ``round`` does.
 
 The numpy expressions stay beside the kernels as their twin, for ``ERS7_COMPILED=0`` (these
-loops run as Python would take seconds a frame); ``tests/twins.py`` holds whole object-id images
-equal, kernels against numpy, over random camera poses, balls at walls and in goals, and
-cameras in the goal mouths.  Compiled once a machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
+loops run as Python take ~7 times numpy's: 1.9 against 0.26 ms a frame's object ids);
+``tests/twins.py`` holds whole object-id images equal, kernels against numpy, over random camera
+poses, balls at walls and in goals, and cameras in the goal mouths.  Compiled once a machine and
+cached beside this file, like :mod:`fieldsim.body_kernel`.
 """
 
 from __future__ import annotations

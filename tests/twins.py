@@ -30,7 +30,7 @@ class Twin:
     kernel: Callable
     numpy: Callable
     cases: Callable[[np.random.Generator, bool], Iterable[tuple]]  # (rng, whole workload?) -> args
-    tally: Callable[[tuple, object], object] | None = None  # (a case's args, the kernel's answer) -> what covered counts
+    tally: Callable[[tuple, object], object] | None = None  # (a case's args, the kernel's answer) -> a count
     covered: Callable[[list], None] | None = None  # the whole workload's tallies -> asserts
 
 

@@ -111,8 +111,8 @@ class ColourTable:
 
         The same classes as ``table`` at ``cell_index``, by one of two twins chosen by
         ``ers7.compiled.ENABLED`` (``tests/twins.py`` holds them equal): compiled, one pass over
-        the pixels (:meth:`classify_kernel`); else numpy's (:meth:`classify_numpy`), as the
-        kernel's loop run as Python would take seconds a frame.
+        the pixels (:meth:`classify_kernel`); else numpy's (:meth:`classify_numpy`): the kernel's
+        loop run as Python takes ~70 ms a frame, numpy's ~0.1.
         """
         if yuv.dtype != np.uint8 or yuv.ndim != 3 or yuv.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) uint8 YUV image, got {yuv.dtype} {yuv.shape}")

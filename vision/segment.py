@@ -44,8 +44,8 @@ def segment(class_img: np.ndarray, colours, min_area: int = 4,
             max_regions: int = 16) -> dict[int, list[Region]]:
     """Regions of each colour in ``colours``, largest first, at least ``min_area`` pixels, by one
     of two twins chosen by ``ers7.compiled.ENABLED`` (``tests/twins.py`` holds them equal): the
-    compiled labelling (:func:`segment_by_kernel`), else OpenCV's (:func:`segment_by_opencv`), as the
-    kernel's loops run as Python would cost milliseconds a region.
+    compiled labelling (:func:`segment_by_kernel`), else OpenCV's (:func:`segment_by_opencv`): the
+    kernel's loops run as Python take ~13 times OpenCV's (0.66 against 0.05 ms a frame).
 
     Raises ``ValueError`` for a class image that is not 2-D uint8.
     """

@@ -3,9 +3,10 @@
 Each :meth:`MotionEngine.step` advances the trot clock by the sim time elapsed since the last
 call, moves every smoothed quantity (stroke, lift, posture, head) a rate-limited step toward what
 the current requests ask for, builds the four foot targets on their loci, and solves the leg IK
-(both in one call of :mod:`runtime.motion.gait_kernel`, compiled unless ``ERS7_COMPILED=0``).  Transitions are smooth because nothing jumps: strokes, lift, body
-heights, locus centres and the ground fraction all slew at bounded rates, the trot phase is
-integrated, and the head never exceeds Sony's joint speeds.  It reads no clock and no
+(both in one call of :mod:`runtime.motion.gait_kernel`, compiled unless ``ERS7_COMPILED=0``).
+Transitions are smooth because nothing jumps: strokes, lift, body heights, locus centres and the
+ground fraction all slew at bounded rates, the trot phase is integrated, and the head never
+exceeds Sony's joint speeds.  It reads no clock and no
 randomness: the same requests at the same sim times give the same targets, bit for bit.
 
 >>> from runtime.motion import MotionEngine, GaitParams, Walk, HeadPosture
