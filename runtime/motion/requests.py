@@ -15,10 +15,10 @@ from ers7 import spec
 from ers7.errors import ConfigError
 from ers7.validation import check_fields, check_number
 
-_TILT1, _PAN, _TILT2 = spec.NECK_TILT1, spec.NECK_PAN, spec.NECK_TILT2
 #: (field, lowest, highest angle) of HeadPosture's joints: the ers7.spec limits
 _HEAD_LIMITS_RAD = tuple((name, spec.JOINT_MIN_RAD[j], spec.JOINT_MAX_RAD[j])
-                         for name, j in (("tilt1_rad", _TILT1), ("pan_rad", _PAN), ("tilt2_rad", _TILT2)))
+                         for name, j in (("tilt1_rad", spec.NECK_TILT1), ("pan_rad", spec.NECK_PAN),
+                                         ("tilt2_rad", spec.NECK_TILT2)))
 
 
 @dataclass(frozen=True)
