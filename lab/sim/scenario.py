@@ -137,6 +137,12 @@ def gait_table_value(ref: GaitRef) -> str | dict[str, float]:
     return ref.as_dict() if isinstance(ref, GaitParams) else str(ref)
 
 
+def pop_gait(where: Where, table: dict[str, Any], default: GaitRef) -> GaitRef:
+    """The ``gait`` key taken out of a kind's ``table`` (:func:`gait_from_table_value`), or
+    ``default`` (the table type's) when it has none."""
+    return gait_from_table_value(where, table.pop("gait")) if "gait" in table else default
+
+
 def gait_from_table_value(where: Where, value: Any) -> GaitRef:
     """A gait key's value read from TOML: text (a name or a path) or an inline table of the 12
     parameters (:meth:`runtime.motion.GaitParams.from_mapping`)."""

@@ -19,7 +19,7 @@ from ers7.errors import ConfigError
 from ers7.validation import Bool, Integer, Number, Table, Text, located
 from fieldsim.drivers import ExperimenterSettings
 from lab.sim.kinds import ScenarioKind
-from lab.sim.scenario import SECONDS, GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+from lab.sim.scenario import SECONDS, GaitRef, config_table, fields_spec, gait_table_value, pop_gait
 from lab.sim.streams import Stream, stream_rng
 from runtime.motion import FIG7_LEARNED
 
@@ -92,7 +92,7 @@ class AcquireKind(ScenarioKind):
 
     def read(self, data, where) -> AcquireSettings:
         t = dict(data.get("acquire", {}))
-        gait = gait_from_table_value(where.sub("acquire"), t.pop("gait")) if "gait" in t else Acquire.gait
+        gait = pop_gait(where.sub("acquire"), t, Acquire.gait)
         policy = read_policy(where.sub("acquire.policy"), t.pop("policy")) if "policy" in t else SEED000_INITIAL
         with located(where.sub("acquire")):  # fail now, not when the robot side is built
             acquire = Acquire(gait, policy, AcquisitionConfig(**t))

@@ -17,7 +17,7 @@ from ers7.validation import Integer, Number, Table, Text, located
 from fieldsim.drivers import ExperimenterSettings
 from lab.sim.kinds import ScenarioKind
 from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, seeing_percepts
-from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_table_value, pop_gait
 from runtime.motion import FIG7_LEARNED
 
 GAIT_TRIAL_KEYS = {"gait": Text(),
@@ -53,7 +53,7 @@ class GaitTrialKind(ScenarioKind):
 
     def read(self, data, where) -> GaitTrialSettings:
         t = dict(data.get("gait_trial", {}))
-        gait = gait_from_table_value(where.sub("gait_trial"), t.pop("gait")) if "gait" in t else GaitTrial.gait
+        gait = pop_gait(where.sub("gait_trial"), t, GaitTrial.gait)
         with located(where.sub("gait_trial")):
             trial = GaitTrial(gait, GaitTrialConfig(**t))
         with located(where.sub("experimenter")):

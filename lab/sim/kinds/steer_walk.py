@@ -17,7 +17,7 @@ from ers7.validation import Integer, Number, Table, Text, located
 from fieldsim.steering import ApproachSettings, SteeredTiming
 from lab.sim.kinds import ScenarioKind
 from lab.sim.kinds.acquire import seeing_percepts
-from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_from_table_value, gait_table_value
+from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_table_value, pop_gait
 from runtime.motion import FIG7_INITIAL
 
 STEER_KEYS = {"gait": Text(), **fields_spec(SteerWalkConfig)}
@@ -60,7 +60,7 @@ class SteerWalkKind(ScenarioKind):
 
     def read(self, data, where) -> SteerWalkSettings:
         t = dict(data.get("steer", {}))
-        gait = gait_from_table_value(where.sub("steer"), t.pop("gait")) if "gait" in t else Steer.gait
+        gait = pop_gait(where.sub("steer"), t, Steer.gait)
         with located(where.sub("steer")):
             steer = Steer(gait, SteerWalkConfig(**{k: (v if k == "target" else float(v)) for k, v in t.items()}))
         have = [k for k in _WORLD_TABLES if k in data]

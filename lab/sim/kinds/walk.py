@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from ers7.validation import Integer, Number, Table, Text, check_number, located
 from fieldsim.drivers import TraversalTiming
 from lab.sim.kinds import ScenarioKind
-from lab.sim.scenario import POS_MM, SECONDS, GaitRef, gait_from_table_value, gait_table_value
+from lab.sim.scenario import POS_MM, SECONDS, GaitRef, gait_table_value, pop_gait
 from runtime.motion import FIG7_INITIAL
 
 WALK_KEYS = {"gait": Text(), "speed_fraction": Number(-1.0, 1.0), "turn_deg": Number(-90.0, 90.0),
@@ -58,7 +58,7 @@ class WalkKind(ScenarioKind):
 
     def read(self, data, where) -> WalkSettings:
         w = dict(data.get("walk", {}))
-        gait = gait_from_table_value(where.sub("walk"), w.pop("gait")) if "gait" in w else Walk.gait
+        gait = pop_gait(where.sub("walk"), w, Walk.gait)
         with located(where.sub("walk")):
             walk = Walk(gait=gait, **{k: float(v) for k, v in w.items()})
         with located(where.sub("timing")):
