@@ -1,34 +1,29 @@
-"""The body model's physics step, compiled: :class:`fieldsim.body.BodyModel`'s arithmetic.
+"""The body model's physics step: :class:`fieldsim.body.BodyModel`'s arithmetic, its one source.
 
 One call per physics step (8 ms) runs the whole of :meth:`BodyModel.step` -- the leg forward
 kinematics, attitude, support, vertical motion, stance-foot locomotion, traction, balance and
-falls, accelerometer and joint loads -- on a float64 state vector, where the interpreted model
-spent ~30-40 us a step in Python's per-operation cost.  ``fieldsim/body.py`` holds the model's
-description and its modelling assumptions; this module holds its arithmetic only.
+falls, accelerometer and joint loads -- on a float64 state vector.  ``fieldsim/body.py`` holds
+the model's description and its modelling assumptions; this module holds its arithmetic only.
 
-Bit for bit the interpreted model (issue 10: compiled kernels must leave reports unchanged):
+Compiled by numba (:func:`ers7.compiled.jit`), or run as plain Python under ``ERS7_COMPILED=0``;
+the two give the same bits (issue 10: compiled kernels must leave reports unchanged):
 
-* every expression keeps the interpreted model's operations in the same order (numba compiles
-  the same Python expressions; without ``fastmath`` LLVM neither reassociates nor fuses a
-  multiply and an add);
+* without ``fastmath`` LLVM neither reassociates nor fuses a multiply and an add, so every
+  expression is the IEEE operations Python does, in the same order;
 * ``sin``, ``cos``, ``atan2``, ``exp`` and ``sqrt`` are the C library's, as CPython's ``math``
-  calls them (Intel SVML is switched off below, so no loop is vectorised onto other maths);
-* ``x ** 2`` is CPython's: the C library's ``pow(|x|, 2.0)``, which is not ``x * x`` (they
-  differ in ~0.1 % of doubles on glibc).  The exponent is read from the constants vector at run
-  time, so LLVM cannot rewrite ``pow(x, 2.0)`` into ``x * x``;
-* ``math.hypot`` is CPython's own algorithm (``vector_norm`` in ``Modules/mathmodule.c``,
-  3.10+: scaling by a power of two, exact squares and a differential correction), not the C
-  library's ``hypot``; the squares' exact low parts come from Dekker's split, which equals
-  CPython's ``fma`` for every product that does not underflow (scaled coordinates below 1 and
-  above ~1e-146, far outside any distance in mm here);
-* Python's ``sum`` adds left to right from 0, ``min`` keeps the first smallest, ``sorted`` is
-  stable: the loops here do the same.
+  calls them (Intel SVML is off, so no loop is vectorised onto other maths);
+* ``x ** 2`` is written :func:`~ers7.kinematics_kernel.py_square`, CPython's: the C library's
+  ``pow(|x|, 2.0)``, which is not ``x * x`` (they differ in ~0.1 % of doubles on glibc).  The
+  exponent is read from the constants vector at run time, so LLVM cannot rewrite it;
+* ``math.hypot`` is written :func:`~ers7.kinematics_kernel.py_hypot`: compiled, CPython's own
+  algorithm (numba's would be the C library's); run as Python, CPython's ``math.hypot`` itself;
+* sums add left to right from 0, a minimum keeps the first smallest, the sort is stable.
 
-``tests/fieldsim/test_body_kernel.py`` checks the compiled kernel against the same functions
-run by the interpreter (``py_func``), and ``hypot``/``pow`` against CPython's on random values;
-``benchmarks/RESULTS.md`` records the scenario fingerprints before and after.
+The model's recorded trajectory (``tests/fieldsim/test_body_kernel.py``: the digest of the
+plain-Python model this replaced, at ae0fd9a) is reproduced compiled and, in a subprocess, with
+``ERS7_COMPILED=0``; ``benchmarks/RESULTS.md`` records the scenario fingerprints.
 
-The first call compiles (a few seconds) and caches the machine code beside this file
+The first compiled call compiles (a few seconds) and caches the machine code beside this file
 (``__pycache__``); later processes load it (:func:`warm` reports which, and how long).
 """
 

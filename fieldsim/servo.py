@@ -1,7 +1,7 @@
 """The ERS-7's 15 PID servos as one vectorised model: limits, speed caps, first-order lag, noise.
 
-The per-step loops over the joints are compiled (:mod:`fieldsim.servo_kernel`), bit for bit the
-numpy expressions they replaced.
+The per-step loops over the joints are :mod:`fieldsim.servo_kernel`'s (compiled, or plain Python
+under ``ERS7_COMPILED=0``, with the same bits).
 
 Each servo follows its setpoint with a first-order lag (time constant ``lag_s``), never faster
 than Sony's recommended maximum speed for that joint, inside the joint's software limits.  A
@@ -44,12 +44,10 @@ from itertools import compress
 
 import numpy as np
 
-from ers7 import compiled as _compiled
 from ers7 import spec
 from ers7.validation import check_fields
 
-if _compiled.ENABLED:
-    from . import servo_kernel
+from . import servo_kernel
 
 #: bit i of a joint mask's bus field, per joint (:meth:`ServoBank.bits`)
 _BIT_WEIGHTS = tuple(1 << i for i in range(spec.JOINT_COUNT))
@@ -86,14 +84,8 @@ class ServoParams:
 
 
 class ServoBank:
-    """All 15 joints in :data:`ers7.spec.JOINT_NAMES` order.
-
-    :attr:`compiled` (default: unless ``ERS7_COMPILED=0``) runs the per-step loops in
-    :mod:`fieldsim.servo_kernel`; otherwise the numpy expressions below, with the same results.
-    """
-
-    #: run the compiled loops (class-wide; the tests set it per bank to compare the two)
-    compiled: bool = _compiled.ENABLED
+    """All 15 joints in :data:`ers7.spec.JOINT_NAMES` order; the per-step loops are
+    :mod:`fieldsim.servo_kernel`'s."""
 
     def __init__(self, rng: np.random.Generator, params: ServoParams = ServoParams(),
                  initial_rad=None) -> None:
@@ -128,12 +120,6 @@ class ServoBank:
         sp = np.ascontiguousarray(setpoint_rad, dtype=np.float64)
         if sp.shape != (spec.JOINT_COUNT,):
             raise ValueError(f"expected {spec.JOINT_COUNT} setpoints, got shape {sp.shape}")
-        if not self.compiled:
-            clipped = _clip(sp, self.min_rad, self.max_rad)
-            self.fault = clipped != sp
-            self.clamped_commands += int(np.count_nonzero(self.fault))
-            self.setpoint_rad = clipped
-            return
         # new arrays each command: a caller may hold the last ones
         clipped, self.fault = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT, dtype=bool)
         self.clamped_commands += servo_kernel.command(sp, self.min_rad, self.max_rad, clipped, self.fault)
@@ -163,7 +149,7 @@ class ServoBank:
         are unloaded.  A joint moving against its load (the motor delivering power) has its top
         speed cut along the torque-speed line; moving with it (the motor braking) it keeps the
         supply's no-load speed.  Sets the top speeds of the following :meth:`step` calls (one
-        compiled loop: the world calls this every physics step).  Raises ``ValueError`` for more than 15
+        kernel call: the world calls this every physics step).  Raises ``ValueError`` for more than 15
         torques or a supply that is not positive.
         """
         n = len(torque_nm)
@@ -175,26 +161,9 @@ class ServoBank:
             self.supply_mv = float(supply_mv)
         v = self.supply_mv / self.params.reference_mv
         inv = 1.0 / self.params.stall_torque_nm
-        if self.compiled:  # reads only the first n torques; writes load_nm too
-            servo_kernel.set_load(np.ascontiguousarray(torque_nm, dtype=np.float64), n, v, inv, self._w0,
-                                  self.speed_up_rad_s, self.speed_down_rad_s, self.load_nm)
-            return
-        w0 = self._w0.tolist()
-        up = [0.0] * spec.JOINT_COUNT
-        down = [0.0] * spec.JOINT_COUNT
-        for i in range(spec.JOINT_COUNT):
-            t = torque_nm[i] * inv if i < n else 0.0
-            # moving up the motor must overcome -t (when t < 0); moving down, +t
-            f_up = v + t if t < 0.0 else v
-            f_dn = v - t if t > 0.0 else v
-            f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
-            f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
-            up[i] = w0[i] * f_up
-            down[i] = w0[i] * f_dn
-        self.speed_up_rad_s[:] = up
-        self.speed_down_rad_s[:] = down
-        self.load_nm[:n] = torque_nm
-        self.load_nm[n:] = 0.0
+        # reads only the first n torques; writes load_nm too
+        servo_kernel.set_load(np.ascontiguousarray(torque_nm, dtype=np.float64), n, v, inv, self._w0,
+                              self.speed_up_rad_s, self.speed_down_rad_s, self.load_nm)
 
     def step(self, dt_s: float) -> None:
         """Advance the servos by ``dt_s`` seconds (exact first-order response, then the caps)."""
@@ -210,19 +179,6 @@ class ServoBank:
             self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
                                * p.tracking_noise_rad * self._rng.standard_normal(spec.JOINT_COUNT))
             goal = _clip(goal + self._track_rad, self.min_rad, self.max_rad)
-        if not self.compiled:
-            want = (goal - self.angle_rad) * alpha
-            move = _clip(want, self.speed_down_rad_s * -dt_s, self.speed_up_rad_s * dt_s)
-            new = self.angle_rad + move
-            if self._blocking:
-                blocked = _clip(new, self._block_lo, self._block_hi)
-                self.saturated = (move != want) | (blocked != new)
-            else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
-                blocked = new
-                self.saturated = move != want
-            self.velocity_rad_s = (blocked - self.angle_rad) / dt_s
-            self.angle_rad = blocked
-            return
         new, self.velocity_rad_s = np.empty(spec.JOINT_COUNT), np.empty(spec.JOINT_COUNT)
         self.saturated = np.empty(spec.JOINT_COUNT, dtype=bool)
         # new arrays each step: a caller may hold the last angles
@@ -241,14 +197,8 @@ class ServoBank:
         """Write one frame's ``JointState`` readings into ``row`` (a float row of the message's
         data signals; ``row[0]``, the tick, is the caller's): :meth:`measured_rad` clipped to
         [lo, hi] into ``row[1:16]``, the fault and saturation bits (:meth:`bits`) into
-        ``row[16]`` and ``row[17]``. One compiled call for what is otherwise five numpy calls a
-        frame; the noise is drawn from the bank's generator exactly as :meth:`measured_rad`
-        draws it."""
-        if not self.compiled:
-            row[1:16] = _clip(self.measured_rad(), lo_rad, hi_rad)
-            row[16] = self.bits(self.fault)
-            row[17] = self.bits(self.saturated)
-            return
+        ``row[16]`` and ``row[17]``. One kernel call; the noise is drawn from the bank's generator
+        exactly as :meth:`measured_rad` draws it."""
         noisy = self.params.noise_rad != 0
         noise = self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT) if noisy else self._no_noise
         servo_kernel.read_state(self.angle_rad, noisy, noise, lo_rad, hi_rad, self.fault, self.saturated, row)

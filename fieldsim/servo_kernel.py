@@ -1,14 +1,16 @@
-"""The servo bank's per-step arithmetic, compiled: :class:`fieldsim.servo.ServoBank`'s command,
-step and load-to-speed loops over the 15 joints.
+"""The servo bank's per-step arithmetic: :class:`fieldsim.servo.ServoBank`'s command, step,
+load-to-speed and reading loops over the 15 joints, their one source.
 
-The interpreted bank made ~15 numpy calls a physics step on 15-element arrays, each costing more
-in numpy's per-call overhead than in arithmetic; here each method is one call.  Bit for bit the
-numpy arithmetic it replaces, element by element: subtraction, multiplication and division are
-IEEE operations either way, and ``clip`` is numpy's ``min(max(x, lo), hi)`` with its rule that a
-NaN ``x`` passes through (``_NPY_MAX``/``_NPY_MIN`` in numpy's ``clip.cpp``: ``a`` if ``a`` is
-NaN, else ``a > b ? a : b``).  ``tests/fieldsim/test_servo.py`` checks each against the numpy
-expressions on random inputs, NaNs, infinities and signed zeros included.  Compiled once a
-machine and cached beside this file, like :mod:`fieldsim.body_kernel`.
+Compiled, each method is one call where the numpy bank it replaced made ~15 numpy calls a
+physics step on 15-element arrays; under ``ERS7_COMPILED=0`` the same loops run as Python, with
+the same bits.  They are the numpy arithmetic they replaced, element by element: subtraction,
+multiplication and division are IEEE operations either way, and ``clip`` is numpy's
+``min(max(x, lo), hi)`` with its rule that a NaN ``x`` passes through (``_NPY_MAX``/``_NPY_MIN``
+in numpy's ``clip.cpp``: ``a`` if ``a`` is NaN, else ``a > b ? a : b``).
+``tests/fieldsim/test_servo.py`` checks each against the numpy expressions on random inputs,
+NaNs, infinities and signed zeros included, and a whole bank's run against the numpy bank's
+recorded digest, compiled and uncompiled.  Compiled once a machine and cached beside this file,
+like :mod:`fieldsim.body_kernel`.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ def command(setpoint, min_rad, max_rad, clipped, fault):
         clipped[i] = c
         f = c != setpoint[i]
         fault[i] = f
-        n += f
+        if f:  # not n += f: uncompiled, a numpy bool would make n a numpy integer
+            n += 1
     return n
 
 

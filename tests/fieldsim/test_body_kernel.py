@@ -1,4 +1,5 @@
-"""The compiled body step (fieldsim/body_kernel.py) is the interpreted model, bit for bit."""
+"""The body step (fieldsim/body_kernel.py) reproduces the recorded trajectory of the plain-Python
+model it replaced, compiled and run uncompiled (``ERS7_COMPILED=0``) alike."""
 
 from __future__ import annotations
 
@@ -14,24 +15,23 @@ import pytest
 
 from ers7 import compiled, kinematics
 
-if not compiled.ENABLED:  # ERS7_COMPILED=0: numba is not to be imported
-    pytest.skip("the compiled kernels are off (ERS7_COMPILED=0)", allow_module_level=True)
+from ers7.compiled import jit
+from fieldsim import body_kernel
+from fieldsim.body import BodyModel, BodyParams
 
-from ers7.compiled import jit  # noqa: E402
-from fieldsim import body_kernel  # noqa: E402
-from fieldsim.body import BodyParams, CompiledBodyModel, InterpretedBodyModel  # noqa: E402
+from tests.conftest import ROOT
 
-from tests.conftest import ROOT  # noqa: E402
+from .trot import Trot, cycle_table, stand_angles
 
-from .trot import Trot, cycle_table, stand_angles  # noqa: E402
+needs_numba = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kernels are off (ERS7_COMPILED=0)")
 
-#: SHA-256 of _trajectory()'s outputs from the interpreted BodyModel (pure Python, at ae0fd9a,
-#: the last commit before the kernel).  A change of the model's arithmetic changes it: say why
+#: SHA-256 of _trajectory()'s outputs from the plain-Python BodyModel the kernel replaced (at
+#: ae0fd9a, the last commit before the kernel; its twin was deleted in issue 27).  A change of the model's arithmetic changes it: say why
 #: where you update it.
 INTERPRETED_DIGEST = "b326b84588189c19921e3ebf7b4042ae4582059084c8ff1b1e1f45c4402f1c66"
 
 
-def _trajectory(model=CompiledBodyModel):
+def _trajectory(model=BodyModel):
     """Trots with noisy joints and random friction, then random poses that make the body tip,
     fly and fall (30 falls, 3,582 airborne steps); returns (digest, falls, airborne steps)."""
     h = hashlib.sha256()
@@ -55,18 +55,19 @@ def _trajectory(model=CompiledBodyModel):
     return h.hexdigest(), b.falls, airborne
 
 
-@pytest.mark.parametrize("model", [CompiledBodyModel, InterpretedBodyModel])
-def test_both_models_reproduce_the_interpreted_models_trajectory(model):
-    digest, falls, airborne = _trajectory(model)
+def test_the_model_reproduces_the_recorded_trajectory():
+    digest, falls, airborne = _trajectory()
     assert (falls, airborne) == (30, 3582)  # the trajectory reaches falls and flight
     assert digest == INTERPRETED_DIGEST
 
 
-def test_the_same_functions_interpreted_give_the_same_trajectory():
-    # NUMBA_DISABLE_JIT=1 runs the kernel's Python source as Python: what a debugger steps through
+@pytest.mark.parametrize("switch", [{"ERS7_COMPILED": "0"}, {"ERS7_COMPILED": "1", "NUMBA_DISABLE_JIT": "1"}])
+def test_the_same_functions_uncompiled_give_the_same_trajectory(switch):
+    # the kernel's Python source run as Python (the switch the stack uses, and numba's own, which
+    # is what a debugger steps through): the compiled run's trajectory, bit for bit
     code = "from tests.fieldsim.test_body_kernel import _trajectory; print(_trajectory()[0])"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
-                         env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)
+                         env=dict(os.environ, **switch), timeout=300)
     assert out.stdout.strip() == INTERPRETED_DIGEST
 
 
@@ -74,7 +75,7 @@ def test_the_kernels_feet_are_the_kinematics_feet():
     rng = np.random.default_rng(5)
     for _ in range(200):
         q = np.asarray(stand_angles(), float)[:12] + rng.normal(0, 0.5, 12)
-        assert CompiledBodyModel().step(q, 0.008).feet_body_mm == kinematics.foot_positions_list(q)
+        assert BodyModel().step(q, 0.008).feet_body_mm == kinematics.foot_positions_list(q)
 
 
 def _magnitudes(n: int, seed: int):
@@ -83,6 +84,7 @@ def _magnitudes(n: int, seed: int):
         yield r.choice((-1.0, 1.0)) * r.random() * 10.0 ** r.uniform(-8, 8)
 
 
+@needs_numba  # uncompiled, py_hypot is math.hypot itself
 def test_hypot_is_cpythons_not_the_c_librarys():
     pairs = list(zip(_magnitudes(50_000, 1), _magnitudes(50_000, 2)))
     pairs += [(0.0, 0.0), (3.0, 4.0), (-0.0, 5.0), (1e-300, 1e-300), (1e300, 1e300), (7.0, 7.0),
@@ -99,7 +101,7 @@ def test_square_is_cpythons_pow_which_is_not_x_times_x():
 
 
 def test_bad_angles_and_dt_are_refused_and_change_nothing():
-    b = CompiledBodyModel()
+    b = BodyModel()
     b.step(np.zeros(12), 0.008)
     before = b._st.copy()
     with pytest.raises(ValueError, match="12 finite leg angles"):
@@ -117,6 +119,7 @@ def test_warm_reports_the_first_calls_time():
     assert isinstance(w["cached"], bool)
 
 
+@needs_numba
 def test_without_a_writable_cache_the_kernels_compile_uncached(monkeypatch):
     import numba
 

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from ers7 import compiled, spec
+from ers7 import spec
 from fieldsim.servo import ServoBank, ServoParams
+
+from tests.conftest import ROOT
 
 
 def bank(**kw):
@@ -122,7 +128,7 @@ def test_a_flat_battery_slows_loaded_joints_and_a_stall_stops_them():
         ServoParams(stall_torque_nm=0.0)
 
 
-# --- the compiled loops (fieldsim/servo_kernel.py) against the numpy expressions they replaced ---
+# --- the kernels (fieldsim/servo_kernel.py) against the numpy expressions they replaced ---
 
 def _awkward(rng, n):
     """Random floats with NaNs, infinities and zeros of both signs among them."""
@@ -140,11 +146,7 @@ def _same(a, b):
     return np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
 
 
-needs_kernels = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kernels are off (ERS7_COMPILED=0)")
-
-
-@needs_kernels
-def test_compiled_clip_is_numpys_clip_nans_and_signed_zeros_included():
+def test_the_kernels_clip_is_numpys_clip_nans_and_signed_zeros_included():
     from fieldsim import servo_kernel
     rng = np.random.default_rng(4)
     x, lo, hi = _awkward(rng, 20000), -np.abs(_awkward(rng, 20000)), np.abs(_awkward(rng, 20000))
@@ -152,8 +154,7 @@ def test_compiled_clip_is_numpys_clip_nans_and_signed_zeros_included():
     assert _same(got, np.clip(x, lo, hi))
 
 
-@needs_kernels
-def test_compiled_command_step_and_load_are_the_numpy_expressions():
+def test_the_kernels_command_step_and_load_are_the_numpy_expressions():
     from fieldsim import servo_kernel
     rng = np.random.default_rng(8)
     lo, hi = np.array(spec.JOINT_MIN_RAD), np.array(spec.JOINT_MAX_RAD)
@@ -195,65 +196,76 @@ def test_compiled_command_step_and_load_are_the_numpy_expressions():
         assert _same(s_up, w0 * f_up) and _same(s_dn, w0 * f_dn) and _same(load, torque)
 
 
-@needs_kernels
-def test_the_compiled_bank_and_the_numpy_bank_run_the_same_steps():
+#: SHA-256 of _bank_run()'s states from the numpy bank the kernel replaced (its twin, deleted in
+#: issue 27; computed at d23e980 with ``compiled = False``).  A change of the servo arithmetic
+#: changes it: say why where you update it.
+NUMPY_BANK_DIGEST = "e4a8c0a17e80e8dab90968683762f1aca330c654f7d5f043cfde1241dfa494f7"
+
+
+def _bank_run() -> str:
+    """1,500 steps of a bank with tracking noise, awkward commands (NaN, infinities, -0.0), loads,
+    supplies, blocks and readings; the SHA-256 of every state's bytes."""
+    h = hashlib.sha256()
     rng = np.random.default_rng(12)
-    banks = []
-    for use_kernel in (True, False):
-        b = ServoBank(np.random.default_rng(1), ServoParams(tracking_noise_rad=0.005), initial_rad=np.full(15, 0.1))
-        b.compiled = use_kernel
-        banks.append(b)
+    b = ServoBank(np.random.default_rng(1), ServoParams(tracking_noise_rad=0.005, noise_rad=0.0003),
+                  initial_rad=np.full(15, 0.1))
+    lo, hi = np.full(15, -2.3561), np.full(15, 2.3561)
     for k in range(1500):
         sp, n = _awkward(rng, 15) * 2.0, int(rng.integers(0, 16))
         tq, mv = rng.normal(0, 0.6, n).tolist(), (None if k % 9 else float(rng.uniform(6000, 8400)))
         joint, edge = int(rng.integers(0, 15)), float(rng.normal(0, 0.3))
-        for b in banks:
-            if k % 4 == 0:
-                b.command(sp)
-            b.set_load(tq, mv)
-            if k % 50 == 10:
-                b.block(joint, lo_rad=edge)
-            if k % 50 == 40:
-                b.unblock()
-            with np.errstate(invalid="ignore"):
-                b.step(0.008)
-        a, c = banks
-        assert _same(a.angle_rad, c.angle_rad) and _same(a.velocity_rad_s, c.velocity_rad_s)
-        assert np.array_equal(a.saturated, c.saturated) and np.array_equal(a.fault, c.fault)
-        assert _same(a.speed_up_rad_s, c.speed_up_rad_s) and _same(a.speed_down_rad_s, c.speed_down_rad_s)
-        assert a.clamped_commands == c.clamped_commands
+        if k % 4 == 0:
+            b.command(sp)
+        b.set_load(tq, mv)
+        if k % 50 == 10:
+            b.block(joint, lo_rad=edge)
+        if k % 50 == 40:
+            b.unblock()
+        with np.errstate(invalid="ignore"):
+            b.step(0.008)
+        row = np.full(18, -1.0)
+        b.read_state(row, lo, hi)
+        for a in (b.angle_rad, b.velocity_rad_s, b.saturated, b.fault, b.speed_up_rad_s, b.speed_down_rad_s,
+                  b.load_nm, row):
+            h.update(np.ascontiguousarray(a).tobytes())
+        h.update(repr(b.clamped_commands).encode())
+    return h.hexdigest()
 
 
-@needs_kernels
+def test_the_bank_runs_the_numpy_banks_recorded_steps():
+    assert _bank_run() == NUMPY_BANK_DIGEST
+
+
+def test_the_same_kernels_uncompiled_run_the_same_steps():
+    # ERS7_COMPILED=0 runs the kernels' Python source as Python: the same bits as compiled
+    code = "from tests.fieldsim.test_servo import _bank_run; print(_bank_run())"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env=dict(os.environ, ERS7_COMPILED="0"), timeout=300)
+    assert out.stdout.strip() == NUMPY_BANK_DIGEST
+
+
 @pytest.mark.parametrize("noise_rad", [0.0, 0.0003])
-def test_the_compiled_read_state_is_the_numpy_readings(noise_rad):
-    """A frame's JointState readings (angles plus noise, clipped, and the two bit fields) from the
-    compiled kernel equal the numpy expressions, bit for bit and draw for draw: awkward angles
-    (NaN, infinities, -0.0) and masks, with and without sensor noise."""
+def test_read_state_is_the_numpy_readings(noise_rad):
+    """A frame's JointState readings (angles plus noise, clipped, and the two bit fields) equal
+    the numpy expressions, bit for bit and draw for draw: awkward angles (NaN, infinities, -0.0)
+    and masks, with and without sensor noise."""
     rng = np.random.default_rng(21)
     lo, hi = np.full(15, -2.3561), np.full(15, 2.3561)
-    banks = []
-    for use_kernel in (True, False):
-        b = ServoBank(np.random.default_rng(5), ServoParams(noise_rad=noise_rad))
-        b.compiled = use_kernel
-        banks.append(b)
+    b = ServoBank(np.random.default_rng(5), ServoParams(noise_rad=noise_rad))
+    ref_rng = np.random.default_rng(5)  # the bank's generator, drawn as measured_rad draws it
+    weights = 1 << np.arange(15)
     for _ in range(500):
         angle = _awkward(rng, 15) * 3.0
         fault, sat = rng.random(15) < rng.random(), rng.random(15) < rng.random()
-        rows = []
-        for b in banks:
-            b.angle_rad, b.fault, b.saturated = angle.copy(), fault.copy(), sat.copy()
-            row = np.full(18, -1.0)
-            b.read_state(row, lo, hi)
-            rows.append(row)
-        assert _same(rows[0], rows[1]) and rows[0][0] == -1.0  # the tick is the caller's
-        weights = 1 << np.arange(15)
-        assert rows[0][16] == int(np.dot(fault, weights)) and rows[0][17] == int(np.dot(sat, weights))
-    # both banks drew the same numbers from their generators, in the same order
-    assert banks[0]._rng.random() == banks[1]._rng.random()
+        b.angle_rad, b.fault, b.saturated = angle.copy(), fault.copy(), sat.copy()
+        row = np.full(18, -1.0)
+        b.read_state(row, lo, hi)
+        measured = angle + ref_rng.normal(0.0, noise_rad, 15) if noise_rad else angle
+        assert _same(row[1:16], np.clip(measured, lo, hi)) and row[0] == -1.0  # the tick is the caller's
+        assert row[16] == int(np.dot(fault, weights)) and row[17] == int(np.dot(sat, weights))
+    assert b._rng.random() == ref_rng.random()  # the same draws, in the same order
 
 
-@needs_kernels
 def test_read_state_without_noise_keeps_a_negative_zero():
     b = ServoBank(np.random.default_rng(5), ServoParams(noise_rad=0.0))
     b.angle_rad = np.full(15, -0.0)
