@@ -16,6 +16,11 @@ body x axis.  Modelling conventions (ours; the sources do not give one common co
 * At all-zero angles a leg hangs straight down, the pad offset forward (front) or backward
   (hind) by the pad vector's first component.
 
+The plain-float functions here (:func:`foot_positions_list`, :func:`plane_slopes`,
+:func:`ground_axes`, the IK, :func:`head_pose`) are checking wrappers of
+:mod:`ers7.kinematics_kernel`, the one source of their arithmetic, which the kernels of the body
+model, the odometry, the gait and the camera poses call directly.
+
 >>> import numpy as np
 >>> feet = foot_positions_mm(np.zeros(12))
 >>> [round(float(v), 1) for v in feet[0]]   # left front foot at zero angles
@@ -28,6 +33,7 @@ import math
 
 import numpy as np
 
+from ers7 import kinematics_kernel as _kk
 from ers7 import spec
 
 #: Leg order as in :data:`ers7.spec.LEGS`; per leg: fore/aft sign, left/right sign, pad vector.
@@ -52,36 +58,24 @@ def leg_plane_foot_mm(rotator_rad, knee_rad, pad_forward_mm, pad_down_mm):
     return u, z
 
 
-#: Per leg, as plain floats for :func:`foot_positions_list`: hip x, hip y, x sign, y sign, pad
-#: forward, pad down.
-_FK_LEGS = tuple((float(h[0]), float(h[1]), float(sx), float(sy), float(pv[0]), float(pv[1]))
-                 for h, sx, sy, pv in zip(HIP_POSITIONS_MM, LEG_X_SIGN, LEG_Y_SIGN, PAD_VECTORS_MM))
+#: Per leg, as plain floats: hip x, hip y, x sign, y sign, pad forward, pad down
+_FK_LEGS = _kk.FK_LEGS
+_FK_CONSTANTS = _kk.constants()
+_INDICES = np.arange(4)  # plane_slopes' rows: all of up to four points
 
 
 def foot_positions_list(leg_angles_rad) -> list:
     """:func:`foot_positions_mm` as a list of four ``[x, y, z]`` lists of floats (mm).
 
-    The physics step's fast path: plain float arithmetic, the same operations in the same order
-    as the vectorised form, so the values are identical.  Raises ``ValueError`` when the input
-    does not hold 12 finite angles.
+    :func:`ers7.kinematics_kernel.feet_into`: the same operations in the same order as the
+    vectorised :func:`leg_plane_foot_mm`, so the values are identical.  Raises ``ValueError``
+    when the input does not hold 12 finite angles.
     """
-    q = np.asarray(leg_angles_rad, dtype=float)
-    if q.shape != (12,):
+    q = np.ascontiguousarray(leg_angles_rad, dtype=np.float64)
+    feet = np.empty((4, 3))
+    if q.shape != (12,) or not _kk.feet_into(q, _FK_CONSTANTS, feet):
         raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
-    v = q.tolist()
-    if not all(map(math.isfinite, v)):
-        raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
-    upper = spec.UPPER_LEG_MM
-    sin, cos = math.sin, math.cos
-    out = []
-    for i, (hx, hy, sx, sy, pf, pd) in enumerate(_FK_LEGS):
-        r, ab, k = v[3 * i], v[3 * i + 1], v[3 * i + 2]
-        th = r + k
-        ct, st = cos(th), sin(th)
-        u = upper * sin(r) + pf * ct + pd * st
-        z = -upper * cos(r) + pf * st - pd * ct
-        out.append([hx + sx * u, hy + sy * (-z * sin(ab)), z * cos(ab)])
-    return out
+    return feet.tolist()
 
 
 def foot_positions_mm(leg_angles_rad) -> np.ndarray:
@@ -107,37 +101,22 @@ def plane_slopes(pts) -> tuple[float, float] | None:
     """Slopes (a, b) of the least-squares plane z = c + a x + b y through 3-D points (plain floats).
 
     The normal equations in centred coordinates -- the solution :func:`ground_plane` finds by
-    SVD, without numpy on a few points.  None when the points are (nearly) in a line:
-    det <= 1e-9 (sxx + syy)^2, so the test does not depend on the units.
+    SVD, without numpy's solver on a few points (:func:`ers7.kinematics_kernel.plane_slopes`).
+    None when the points are (nearly) in a line: det <= 1e-9 (sxx + syy)^2, so the test does not
+    depend on the units.
     """
-    n = len(pts)
-    sx = sum(p[0] for p in pts) / n
-    sy = sum(p[1] for p in pts) / n
-    sz = sum(p[2] for p in pts) / n
-    xx = xy = yy = xz = yz = 0.0
-    for x, y, z in pts:
-        dx, dy, dz = x - sx, y - sy, z - sz
-        xx += dx * dx
-        xy += dx * dy
-        yy += dy * dy
-        xz += dx * dz
-        yz += dy * dz
-    det = xx * yy - xy * xy
-    if not det > 1e-9 * (xx + yy) ** 2:
-        return None
-    return (xz * yy - yz * xy) / det, (yz * xx - xz * xy) / det
+    p = np.ascontiguousarray(pts, dtype=np.float64)
+    n = len(p)
+    ok, a, b = _kk.plane_slopes(p, _INDICES[:n] if n <= 4 else np.arange(n), n, 2.0)
+    return (a, b) if ok else None
 
 
 def ground_axes(a: float, b: float) -> tuple[tuple[float, float, float], ...]:
     """(up, forward, left) unit vectors in the body frame for a ground plane with slopes a, b:
     up is the plane's normal, forward the body x axis with its part along up removed, left
-    up x forward.  Plain floats: perception runs this on every 8 ms sample."""
-    n = math.sqrt(a * a + b * b + 1.0)
-    ux, uy, uz = -a / n, -b / n, 1.0 / n
-    fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
-    m = math.sqrt(fx * fx + fy * fy + fz * fz)
-    fx, fy, fz = fx / m, fy / m, fz / m
-    return (ux, uy, uz), (fx, fy, fz), (uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx)
+    up x forward (:func:`ers7.kinematics_kernel.ground_axes`).  Plain floats: perception runs
+    this on every 8 ms sample."""
+    return _kk.ground_axes(a, b)
 
 
 def up_vector_in_body(a: float, b: float) -> np.ndarray:
@@ -148,106 +127,18 @@ def up_vector_in_body(a: float, b: float) -> np.ndarray:
 
 # --- inverse kinematics -----------------------------------------------------------------------
 #
-# The exact inverse of ``foot_positions_mm``.  Per leg: the abductor is the angle of the foot
-# about the body x axis seen from the J1 axis; the rest is a planar two-link problem in the leg's
-# sagittal plane, the second link being the (straight) knee-to-pad vector of length ``L`` at a
-# fixed angle ``gamma`` = atan2(pad_forward, pad_down) from the shin, so the lower link points at
-# ``phi = knee + gamma`` from the upper leg.  We take the branch ``phi >= 0`` (knee >= -gamma,
-# the lower leg folded the way positive knee folds it), which covers the whole workspace; the
-# other branch (knee in [-25 deg, -gamma], at full extension) is used only when the folded one
-# would need a rotator beyond its limits.
+# The exact inverse of ``foot_positions_mm`` (:func:`ers7.kinematics_kernel.leg_ik`, whose
+# docstring gives the method).  Per leg: the abductor is the angle of the foot about the body x
+# axis seen from the J1 axis; the rest is a planar two-link problem in the leg's sagittal plane,
+# the second link being the (straight) knee-to-pad vector of length ``L`` at a fixed angle
+# ``gamma`` = atan2(pad_forward, pad_down) from the shin, so the lower link points at ``phi = knee
+# + gamma`` from the upper leg.  We take the branch ``phi >= 0`` (knee >= -gamma, the lower leg
+# folded the way positive knee folds it), which covers the whole workspace; the other branch
+# (knee in [-25 deg, -gamma], at full extension) is used only when the folded one would need a
+# rotator beyond its limits.
 
-_TWO_PI = 2.0 * math.pi
-
-
-class _LegIK:
-    """Constants of one leg's IK, precomputed so a solve is plain float arithmetic (no numpy)."""
-
-    __slots__ = ("hip_x", "hip_y", "sx", "sy", "upper", "lower", "gamma", "d_max", "d_min",
-                 "r_lo", "r_hi", "ab_lo", "ab_hi", "k_lo", "k_hi", "ul2", "two_ul")
-
-    def __init__(self, leg: int) -> None:
-        base = 3 * leg
-        self.hip_x = float(HIP_POSITIONS_MM[leg, 0])
-        self.hip_y = float(HIP_POSITIONS_MM[leg, 1])
-        self.sx = float(LEG_X_SIGN[leg])
-        self.sy = float(LEG_Y_SIGN[leg])
-        a, b = (float(v) for v in PAD_VECTORS_MM[leg])
-        self.upper = spec.UPPER_LEG_MM
-        self.lower = math.hypot(a, b)
-        self.gamma = math.atan2(a, b)
-        self.r_lo, self.r_hi = spec.JOINT_MIN_RAD[base], spec.JOINT_MAX_RAD[base]
-        self.ab_lo, self.ab_hi = spec.JOINT_MIN_RAD[base + 1], spec.JOINT_MAX_RAD[base + 1]
-        self.k_lo, self.k_hi = spec.JOINT_MIN_RAD[base + 2], spec.JOINT_MAX_RAD[base + 2]
-        self.ul2 = self.upper ** 2 + self.lower ** 2
-        self.two_ul = 2.0 * self.upper * self.lower
-        # Hip-to-foot distance spans [d(knee_max), d(-gamma)] on our branch: d^2 = U^2 + L^2 +
-        # 2UL cos(gamma + knee).
-        self.d_max = self.upper + self.lower
-        k_fold = min(self.k_hi, math.pi - self.gamma)
-        self.d_min = math.sqrt(self.ul2 + self.two_ul * math.cos(self.gamma + k_fold))
-
-    def solve(self, x: float, y: float, z: float) -> tuple[float, float, float, bool]:
-        """Joint angles (rotator, abductor, knee) in rad for a foot target in the body frame (mm).
-
-        Returns ``clamped=True`` when the target lay outside the workspace or the joint limits and
-        the angles reach the nearest point we could find instead (never NaN for finite input).
-        """
-        clamped = False
-        u = self.sx * (x - self.hip_x)          # along the leg's own 'forward'
-        w = self.sy * (y - self.hip_y)          # outward from the J1 axis
-        ab = math.atan2(w, -z)                  # FK: w = rho sin(ab), z = -rho cos(ab)
-        if ab < self.ab_lo or ab > self.ab_hi:
-            # The same plane with the foot above the J1 axis (rotator beyond 90 degrees).
-            alt = ab - math.pi if ab > 0.0 else ab + math.pi
-            if self.ab_lo <= alt <= self.ab_hi:
-                ab = alt
-            else:
-                # Out of the abductor's range: the limit whose plane passes nearer the target.
-                off_lo = abs(w * math.cos(self.ab_lo) + z * math.sin(self.ab_lo))
-                off_hi = abs(w * math.cos(self.ab_hi) + z * math.sin(self.ab_hi))
-                ab = self.ab_lo if off_lo <= off_hi else self.ab_hi
-                clamped = True
-        # In-plane depth below the J1 axis: the target projected onto the leg plane.
-        depth = w * math.sin(ab) - z * math.cos(ab)
-        d = math.hypot(u, depth)
-        if d > self.d_max or d < self.d_min:
-            if d < 1e-9:  # on the J1 axis: no direction, so reach straight down
-                u, depth, d = 0.0, 1.0, 1.0
-            scale = (self.d_max if d > self.d_max else self.d_min) / d
-            u, depth, d = u * scale, depth * scale, d * scale
-            clamped = True
-        c = (d * d - self.ul2) / self.two_ul
-        c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # rounding at the workspace edge
-        fold = math.acos(c)
-        beta = math.atan2(u, depth)              # target direction from straight down
-        # Knee branches: folded (knee = fold - gamma, the usual one) first, then extended.
-        for phi in (fold, -fold):
-            knee = phi - self.gamma
-            if knee > self.k_hi or knee < self.k_lo:
-                continue
-            rot = self._rotator(beta, phi)
-            if self.r_lo <= rot <= self.r_hi:
-                return rot, ab, knee, clamped
-        phi = fold
-        knee = phi - self.gamma
-        if knee > self.k_hi:
-            knee, phi = self.k_hi, self.gamma + self.k_hi
-        rot = self._rotator(beta, phi)
-        rot = self.r_lo if rot < self.r_lo else (self.r_hi if rot > self.r_hi else rot)
-        return rot, ab, knee, True
-
-    def _rotator(self, beta: float, phi: float) -> float:
-        """Rotator angle putting the foot at direction ``beta`` for relative link angle ``phi``."""
-        rot = beta - math.atan2(self.lower * math.sin(phi), self.upper + self.lower * math.cos(phi))
-        if rot > math.pi:
-            rot -= _TWO_PI
-        elif rot < -math.pi:
-            rot += _TWO_PI
-        return rot
-
-
-_LEG_IK = tuple(_LegIK(i) for i in range(4))
+_TWO_PI = _kk.TWO_PI
+_IK = _kk.ik_constants()
 
 
 def leg_ik_one(leg: int | str, foot_mm) -> tuple[tuple[float, float, float], bool]:
@@ -271,25 +162,20 @@ def leg_ik_one(leg: int | str, foot_mm) -> tuple[tuple[float, float, float], boo
     p = np.asarray(foot_mm, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"expected a finite (x, y, z) foot target in mm, got {foot_mm!r}")
-    rot, ab, knee, clamped = _LEG_IK[leg].solve(float(p[0]), float(p[1]), float(p[2]))
-    return (rot, ab, knee), clamped
+    rot, ab, knee, clamped = _kk.leg_ik(leg, float(p[0]), float(p[1]), float(p[2]), _IK, _TWO_PI)
+    return (rot, ab, knee), bool(clamped)
 
 
 def leg_ik_into(targets_mm, out: list) -> int:
-    """Fast path of :func:`leg_ik` for the 8 ms motion loop: plain floats, no validation.
+    """:func:`leg_ik` without validation: :func:`ers7.kinematics_kernel.leg_ik_into`.
 
     ``targets_mm`` is a flat sequence of 12 floats (x, y, z per leg, :data:`ers7.spec.LEGS`
     order); writes 12 angles into ``out[0:12]`` and returns how many legs were clamped.  The
     caller guarantees finite input (the gait engine builds its targets from validated values).
     """
-    n = 0
-    for i, ik in enumerate(_LEG_IK):
-        j = 3 * i
-        r, a, k, c = ik.solve(targets_mm[j], targets_mm[j + 1], targets_mm[j + 2])
-        out[j] = r
-        out[j + 1] = a
-        out[j + 2] = k
-        n += c
+    angles = np.empty(12)
+    n = _kk.leg_ik_into(np.ascontiguousarray(targets_mm, dtype=np.float64), angles, _IK, _TWO_PI)
+    out[0:12] = angles.tolist()
     return n
 
 
@@ -330,24 +216,11 @@ def head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float):
     >>> [round(v, 1) for v in o], [round(v, 3) for v in x]
     ([67.5, 0.0, 99.5], [1.0, 0.0, 0.0])
     """
-    # A = Ry_nosedown(-tilt1) * Rz(pan);  head = A * Ry_nosedown(-tilt2)
-    c1, s1 = math.cos(-tilt1_rad), math.sin(-tilt1_rad)
-    cp, sp = math.cos(pan_rad), math.sin(pan_rad)
-    c2, s2 = math.cos(-tilt2_rad), math.sin(-tilt2_rad)
-    # Ry_nd(t) = [[c,0,s],[0,1,0],[-s,0,c]]; Rz(p) = [[cp,-sp,0],[sp,cp,0],[0,0,1]]
-    A = ((c1 * cp, -c1 * sp, s1), (sp, cp, 0.0), (-s1 * cp, s1 * sp, c1))
-    # columns of Ry_nd(t2): x=(c2,0,-s2), y=(0,1,0), z=(s2,0,c2)
-    def col(v):
-        return (A[0][0] * v[0] + A[0][1] * v[1] + A[0][2] * v[2],
-                A[1][0] * v[0] + A[1][1] * v[1] + A[1][2] * v[2],
-                A[2][0] * v[0] + A[2][1] * v[1] + A[2][2] * v[2])
-    x_ax = col((c2, 0.0, -s2))
-    y_ax = col((0.0, 1.0, 0.0))
-    z_ax = col((s2, 0.0, c2))
-    L = spec.NECK_LENGTH_MM
-    t1x, t1y, t1z = spec.NECK_TILT1_AXIS_MM
-    o = (t1x + A[0][2] * L, t1y + A[1][2] * L, t1z + A[2][2] * L)
+    o, x_ax, y_ax, z_ax = _kk.head_pose(tilt1_rad, pan_rad, tilt2_rad, spec.NECK_LENGTH_MM, *_TILT1_AXIS_MM)
     return o, (x_ax, y_ax, z_ax)
+
+
+_TILT1_AXIS_MM = tuple(float(v) for v in spec.NECK_TILT1_AXIS_MM)
 
 
 def head_point(pose, p_head) -> tuple[float, float, float]:

@@ -1,12 +1,16 @@
-"""Compiled twins of :mod:`ers7.kinematics`' plain-float functions, for the kernels to share.
+"""The legs' and the head's kinematics as kernels: :mod:`ers7.kinematics`' arithmetic, its one source.
 
-The body model's step (:mod:`fieldsim.body_kernel`) and the runtime's leg odometry
-(:mod:`runtime.odometry_kernel`) both run the legs' forward kinematics and the least-squares
-ground plane through the feet on every 8 ms sample.  The functions here are those of
-:mod:`ers7.kinematics`, bit for bit (:mod:`fieldsim.body_kernel`'s docstring says how: the same
-operations in the same order, the C library's ``sin``/``cos``/``sqrt``/``atan2``, and CPython's
-own ``x ** 2`` and ``math.hypot``), compiled by :func:`ers7.compiled.jit`.  Importing this module
-imports numba: only a kernel module imports it.
+The body model's step (:mod:`fieldsim.body_kernel`), the runtime's leg odometry
+(:mod:`runtime.odometry_kernel`), the gait engine and the camera poses all run the legs' forward
+and inverse kinematics, the least-squares ground plane through the feet, or the head's pose, on
+every 8 ms sample; :mod:`ers7.kinematics`' plain-float functions call these too.  Compiled by
+:func:`ers7.compiled.jit`, or plain Python under ``ERS7_COMPILED=0``, with the same bits
+(:mod:`fieldsim.body_kernel`'s docstring says how: the same operations in the same order, the C
+library's ``sin``/``cos``/``sqrt``/``atan2``, and CPython's own ``x ** 2`` and ``math.hypot``).
+Inputs are read once into local ``float`` s (numba types them the same; as Python, the arithmetic
+is then on Python floats, several times faster than on numpy scalars).
+``tests/ers7/test_kinematics_kernel.py`` holds them to the recorded results of the plain-float
+functions they replaced.  Importing this module imports numba unless ``ERS7_COMPILED=0``.
 """
 
 from __future__ import annotations
@@ -15,19 +19,27 @@ import math
 
 import numpy as np
 
-from ers7 import kinematics, spec
+from ers7 import compiled, spec
 from ers7.compiled import jit
 
-#: :func:`constants`' layout: per leg (hip x, hip y, x sign, y sign, pad forward, pad down), 24
-#: floats, then the upper leg (mm) at ``UPPER`` and 2.0 (the exponent of ``x ** 2``, unknown to
-#: the compiler) at ``TWO``; the body kernel's constants begin with the same 25 floats
+#: Per leg (:data:`ers7.spec.LEGS` order): hip x, hip y (mm), fore/aft and left/right mirror
+#: signs, the lower leg's pad vector (forward, down, mm) at knee = 0
+FK_LEGS = tuple((spec.HIP_X_MM * sx, spec.HIP_Y_MM * sy, sx, sy, float(pad[0]), float(pad[1]))
+                for sx, sy, pad in zip((1.0, 1.0, -1.0, -1.0), (1.0, -1.0, 1.0, -1.0),
+                                       (spec.FRONT_LOWER_LEG_MM, spec.FRONT_LOWER_LEG_MM,
+                                        spec.HIND_LOWER_LEG_MM, spec.HIND_LOWER_LEG_MM)))
+TWO_PI = 2.0 * math.pi
+
+#: :func:`constants`' layout: per leg :data:`FK_LEGS`' six floats, 24 in all, then the upper leg
+#: (mm) at ``UPPER`` and 2.0 (the exponent of ``x ** 2``, unknown to the compiler) at ``TWO``;
+#: the body kernel's constants begin with the same 25 floats
 UPPER, TWO = 24, 25
 
 
 def constants() -> np.ndarray:
     """The legs' geometry as :func:`feet_into` reads it (passed in at run time, never frozen into
     cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
-    return np.array([v for leg in kinematics._FK_LEGS for v in leg] + [spec.UPPER_LEG_MM, 2.0])
+    return np.array([v for leg in FK_LEGS for v in leg] + [spec.UPPER_LEG_MM, 2.0])
 
 
 # --- CPython's float maths ----------------------------------------------------------------------
@@ -53,9 +65,9 @@ def _two_prod(x, y):
     return z, zz
 
 
-@jit
-def py_hypot(x, y):
-    """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates)."""
+def _py_hypot(x, y):
+    """CPython's ``math.hypot(x, y)`` (``vector_norm`` for two coordinates), for numba, whose
+    ``math.hypot`` is the C library's."""
     ax, ay = abs(x), abs(y)
     if math.isnan(x) or math.isnan(y):
         if math.isinf(x) or math.isinf(y):
@@ -93,6 +105,11 @@ def py_hypot(x, y):
     return h / scale
 
 
+#: CPython's ``math.hypot``: compiled, :func:`_py_hypot`; as Python, ``math.hypot`` itself (the
+#: reference the compiled one is tested against, and 20x faster there than the algorithm in Python)
+py_hypot = jit(_py_hypot) if compiled.ENABLED else math.hypot
+
+
 # --- kinematics ----------------------------------------------------------------------------------
 @jit
 def feet_into(q, cst, feet):
@@ -101,10 +118,11 @@ def feet_into(q, cst, feet):
     for i in range(12):
         if not math.isfinite(q[i]):
             return False
-    upper = cst[UPPER]
+    upper = float(cst[UPPER])
     for i in range(4):
-        hx, hy, sx, sy, pf, pd = cst[6 * i], cst[6 * i + 1], cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
-        r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+        hx, hy, sx, sy = float(cst[6 * i]), float(cst[6 * i + 1]), float(cst[6 * i + 2]), float(cst[6 * i + 3])
+        pf, pd = float(cst[6 * i + 4]), float(cst[6 * i + 5])
+        r, ab, k = float(q[3 * i]), float(q[3 * i + 1]), float(q[3 * i + 2])
         th = r + k
         ct, st = math.cos(th), math.sin(th)
         u = upper * math.sin(r) + pf * ct + pd * st
@@ -122,15 +140,15 @@ def plane_slopes(feet, idx, n, two):
     sy = 0.0
     sz = 0.0
     for j in range(n):
-        sx += feet[idx[j], 0]
+        sx += float(feet[idx[j], 0])
     for j in range(n):
-        sy += feet[idx[j], 1]
+        sy += float(feet[idx[j], 1])
     for j in range(n):
-        sz += feet[idx[j], 2]
+        sz += float(feet[idx[j], 2])
     sx, sy, sz = sx / n, sy / n, sz / n
     xx = xy = yy = xz = yz = 0.0
     for j in range(n):
-        x, y, z = feet[idx[j], 0], feet[idx[j], 1], feet[idx[j], 2]
+        x, y, z = float(feet[idx[j], 0]), float(feet[idx[j], 1]), float(feet[idx[j], 2])
         dx, dy, dz = x - sx, y - sy, z - sz
         xx += dx * dx
         xy += dx * dy
@@ -146,6 +164,7 @@ def plane_slopes(feet, idx, n, two):
 @jit
 def ground_axes(a, b):
     """kinematics.ground_axes(a, b): ((up), (forward), (left)) unit vectors in the body frame."""
+    a, b = float(a), float(b)
     n = math.sqrt(a * a + b * b + 1.0)
     ux, uy, uz = -a / n, -b / n, 1.0 / n
     fx, fy, fz = 1.0 - ux * ux, -ux * uy, -ux * uz
@@ -158,6 +177,7 @@ def ground_axes(a, b):
 def head_pose(tilt1, pan, tilt2, neck, axis_x, axis_y, axis_z):
     """kinematics.head_pose: the head's origin and its x, y and z axes in the body frame, as
     ((ox, oy, oz), (x...), (y...), (z...)), for the neck's length and the tilt1 axis (mm)."""
+    tilt1, pan, tilt2 = float(tilt1), float(pan), float(tilt2)
     c1, s1 = math.cos(-tilt1), math.sin(-tilt1)
     cp, sp = math.cos(pan), math.sin(pan)
     c2, s2 = math.cos(-tilt2), math.sin(-tilt2)
@@ -172,19 +192,39 @@ def head_pose(tilt1, pan, tilt2, neck, axis_x, axis_y, axis_z):
 
 
 # --- the legs' inverse kinematics ---------------------------------------------------------------
-#: :func:`ik_constants`' columns: one row per leg, the attributes of ``kinematics._LegIK``
+#: :func:`ik_constants`' columns: one row per leg
 IK_FIELDS = ("hip_x", "hip_y", "sx", "sy", "upper", "lower", "gamma", "d_max", "d_min",
              "r_lo", "r_hi", "ab_lo", "ab_hi", "k_lo", "k_hi", "ul2", "two_ul")
 
 
+def _ik_row(leg: int) -> tuple[float, ...]:
+    """One leg's IK constants in :data:`IK_FIELDS` order.  The lower link is the straight
+    knee-to-pad vector, ``gamma`` its angle from the shin; the hip-to-foot distance spans
+    [d(knee_max), d(-gamma)] on the folded branch: d^2 = U^2 + L^2 + 2UL cos(gamma + knee)."""
+    base = 3 * leg
+    hip_x, hip_y, sx, sy, a, b = FK_LEGS[leg]
+    upper = spec.UPPER_LEG_MM
+    lower = math.hypot(a, b)
+    gamma = math.atan2(a, b)
+    k_lo, k_hi = spec.JOINT_MIN_RAD[base + 2], spec.JOINT_MAX_RAD[base + 2]
+    ul2 = upper ** 2 + lower ** 2
+    two_ul = 2.0 * upper * lower
+    k_fold = min(k_hi, math.pi - gamma)
+    d_min = math.sqrt(ul2 + two_ul * math.cos(gamma + k_fold))
+    return (hip_x, hip_y, sx, sy, upper, lower, gamma, upper + lower, d_min,
+            spec.JOINT_MIN_RAD[base], spec.JOINT_MAX_RAD[base], spec.JOINT_MIN_RAD[base + 1],
+            spec.JOINT_MAX_RAD[base + 1], k_lo, k_hi, ul2, two_ul)
+
+
 def ik_constants() -> np.ndarray:
-    """The four legs' IK constants (4, 17) as :func:`leg_ik_into` reads them: ``kinematics._LEG_IK``'s
-    values, column by column in :data:`IK_FIELDS` order (passed in at run time, as :func:`constants`)."""
-    return np.array([[float(getattr(ik, f)) for f in IK_FIELDS] for ik in kinematics._LEG_IK])
+    """The four legs' IK constants (4, 17) as :func:`leg_ik_into` reads them, column by column in
+    :data:`IK_FIELDS` order (passed in at run time, as :func:`constants`)."""
+    return np.array([_ik_row(leg) for leg in range(4)], dtype=np.float64)
 
 
 @jit
 def _rotator(beta, phi, upper, lower, two_pi):
+    """Rotator angle putting the foot at direction ``beta`` for relative link angle ``phi``."""
     rot = beta - math.atan2(lower * math.sin(phi), upper + lower * math.cos(phi))
     if rot > math.pi:
         rot -= two_pi
@@ -194,63 +234,77 @@ def _rotator(beta, phi, upper, lower, two_pi):
 
 
 @jit
+def leg_ik(leg, x, y, z, ik, two_pi):
+    """:func:`ers7.kinematics.leg_ik_one`'s solve: (rotator, abductor, knee, clamped) in rad for
+    leg ``leg``'s foot target (x, y, z) mm in the body frame.  ``ik``: :func:`ik_constants`;
+    ``two_pi``: :data:`TWO_PI`.  Finite targets only.
+
+    The abductor is the angle of the foot about the body x axis seen from the J1 axis; the rest
+    is a planar two-link problem in the leg's sagittal plane, the lower link pointing at
+    ``phi = knee + gamma`` from the upper leg.  The folded branch (``phi >= 0``) covers the whole
+    workspace; the extended one is used only when the folded one needs a rotator beyond its
+    limits.  A target out of reach or beyond a joint limit is clamped (``clamped`` True)."""
+    hip_x, hip_y, sx, sy = float(ik[leg, 0]), float(ik[leg, 1]), float(ik[leg, 2]), float(ik[leg, 3])
+    upper, lower, gamma = float(ik[leg, 4]), float(ik[leg, 5]), float(ik[leg, 6])
+    d_max, d_min = float(ik[leg, 7]), float(ik[leg, 8])
+    r_lo, r_hi, ab_lo, ab_hi = float(ik[leg, 9]), float(ik[leg, 10]), float(ik[leg, 11]), float(ik[leg, 12])
+    k_lo, k_hi, ul2, two_ul = float(ik[leg, 13]), float(ik[leg, 14]), float(ik[leg, 15]), float(ik[leg, 16])
+    x, y, z = float(x), float(y), float(z)
+    clamped = False
+    u = sx * (x - hip_x)          # along the leg's own 'forward'
+    w = sy * (y - hip_y)          # outward from the J1 axis
+    ab = math.atan2(w, -z)        # FK: w = rho sin(ab), z = -rho cos(ab)
+    if ab < ab_lo or ab > ab_hi:
+        # the same plane with the foot above the J1 axis (rotator beyond 90 degrees)
+        alt = ab - math.pi if ab > 0.0 else ab + math.pi
+        if ab_lo <= alt <= ab_hi:
+            ab = alt
+        else:  # out of the abductor's range: the limit whose plane passes nearer the target
+            off_lo = abs(w * math.cos(ab_lo) + z * math.sin(ab_lo))
+            off_hi = abs(w * math.cos(ab_hi) + z * math.sin(ab_hi))
+            ab = ab_lo if off_lo <= off_hi else ab_hi
+            clamped = True
+    depth = w * math.sin(ab) - z * math.cos(ab)  # in-plane depth below the J1 axis
+    d = py_hypot(u, depth)
+    if d > d_max or d < d_min:
+        if d < 1e-9:  # on the J1 axis: no direction, so reach straight down
+            u, depth, d = 0.0, 1.0, 1.0
+        scale = (d_max if d > d_max else d_min) / d
+        u, depth, d = u * scale, depth * scale, d * scale
+        clamped = True
+    c = (d * d - ul2) / two_ul
+    c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # rounding at the workspace edge
+    fold = math.acos(c)
+    beta = math.atan2(u, depth)  # target direction from straight down
+    for branch in range(2):  # folded (knee = fold - gamma) first, then extended
+        phi = fold if branch == 0 else -fold
+        knee = phi - gamma
+        if knee > k_hi or knee < k_lo:
+            continue
+        rot = _rotator(beta, phi, upper, lower, two_pi)
+        if r_lo <= rot <= r_hi:
+            return rot, ab, knee, clamped
+    phi = fold
+    knee = phi - gamma
+    if knee > k_hi:
+        knee, phi = k_hi, gamma + k_hi
+    rot = _rotator(beta, phi, upper, lower, two_pi)
+    rot = r_lo if rot < r_lo else (r_hi if rot > r_hi else rot)
+    return rot, ab, knee, True
+
+
+@jit
 def leg_ik_into(targets, out, ik, two_pi):
-    """:func:`ers7.kinematics.leg_ik_into`: ``_LegIK.solve`` of each leg's (x, y, z) target in
+    """:func:`ers7.kinematics.leg_ik_into`: :func:`leg_ik` of each leg's (x, y, z) target in
     ``targets`` (12,) into ``out[0:12]``; returns how many legs were clamped.  ``ik``:
-    :func:`ik_constants`; ``two_pi``: ``kinematics._TWO_PI``.  Finite targets only, as there."""
+    :func:`ik_constants`; ``two_pi``: :data:`TWO_PI`.  Finite targets only."""
     n = 0
     for leg in range(4):
-        (hip_x, hip_y, sx, sy, upper, lower, gamma, d_max, d_min, r_lo, r_hi, ab_lo, ab_hi, k_lo, k_hi, ul2,
-         two_ul) = (ik[leg, 0], ik[leg, 1], ik[leg, 2], ik[leg, 3], ik[leg, 4], ik[leg, 5], ik[leg, 6],
-                    ik[leg, 7], ik[leg, 8], ik[leg, 9], ik[leg, 10], ik[leg, 11], ik[leg, 12], ik[leg, 13],
-                    ik[leg, 14], ik[leg, 15], ik[leg, 16])
-        x, y, z = targets[3 * leg], targets[3 * leg + 1], targets[3 * leg + 2]
-        clamped = False
-        u = sx * (x - hip_x)
-        w = sy * (y - hip_y)
-        ab = math.atan2(w, -z)
-        if ab < ab_lo or ab > ab_hi:
-            alt = ab - math.pi if ab > 0.0 else ab + math.pi
-            if ab_lo <= alt <= ab_hi:
-                ab = alt
-            else:
-                off_lo = abs(w * math.cos(ab_lo) + z * math.sin(ab_lo))
-                off_hi = abs(w * math.cos(ab_hi) + z * math.sin(ab_hi))
-                ab = ab_lo if off_lo <= off_hi else ab_hi
-                clamped = True
-        depth = w * math.sin(ab) - z * math.cos(ab)
-        d = py_hypot(u, depth)
-        if d > d_max or d < d_min:
-            if d < 1e-9:
-                u, depth, d = 0.0, 1.0, 1.0
-            scale = (d_max if d > d_max else d_min) / d
-            u, depth, d = u * scale, depth * scale, d * scale
-            clamped = True
-        c = (d * d - ul2) / two_ul
-        c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
-        fold = math.acos(c)
-        beta = math.atan2(u, depth)
-        done = False
-        rot, knee = 0.0, 0.0
-        for branch in range(2):  # folded (knee = fold - gamma) first, then extended
-            phi = fold if branch == 0 else -fold
-            knee = phi - gamma
-            if knee > k_hi or knee < k_lo:
-                continue
-            rot = _rotator(beta, phi, upper, lower, two_pi)
-            if r_lo <= rot <= r_hi:
-                done = True
-                break
-        if not done:
-            phi = fold
-            knee = phi - gamma
-            if knee > k_hi:
-                knee, phi = k_hi, gamma + k_hi
-            rot = _rotator(beta, phi, upper, lower, two_pi)
-            rot = r_lo if rot < r_lo else (r_hi if rot > r_hi else rot)
-            clamped = True
+        rot, ab, knee, clamped = leg_ik(leg, targets[3 * leg], targets[3 * leg + 1], targets[3 * leg + 2], ik,
+                                        two_pi)
         out[3 * leg] = rot
         out[3 * leg + 1] = ab
         out[3 * leg + 2] = knee
-        n += clamped
+        if clamped:  # not n += clamped: the count stays a Python int uncompiled
+            n += 1
     return n

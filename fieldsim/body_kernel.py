@@ -33,7 +33,8 @@ import math
 
 import numpy as np
 
-from ers7 import kinematics, spec
+from ers7 import kinematics_kernel as kk
+from ers7 import spec
 from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 from ers7.kinematics_kernel import feet_into as _feet
 from ers7.kinematics_kernel import plane_slopes as _plane_slopes
@@ -63,7 +64,7 @@ OUT_LOADS = 28
 def constants() -> np.ndarray:
     """The ERS-7's geometry and gravity as the kernel reads them (passed in, never frozen into
     the cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
-    legs = [v for leg in kinematics._FK_LEGS for v in leg]
+    legs = [v for leg in kk.FK_LEGS for v in leg]
     c = legs + [spec.UPPER_LEG_MM, spec.GRAVITY_MM_S2, spec.GRAVITY_M_S2,
                 spec.BODY_MASS_KG * spec.GRAVITY_M_S2, *shape.COM_BODY_MM, shape.TORSO_HALF_WIDTH_MM, 2.0]
     assert len(c) == N_CONST

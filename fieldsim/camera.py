@@ -111,8 +111,7 @@ class CameraRenderer:
         self.params = params
         self.W, self.H = width_px, height_px
         self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm)
-        if camera_pose.POSE_COMPILED:
-            camera_pose.warm_kernel()  # loaded now, not inside the first frame
+        camera_pose.warm_kernel()  # loaded now, not inside the first frame
         rgb = dict(COLOURS, room=ROOM_RGB)
         self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float32)
         self._y0 = np.ascontiguousarray(self._yuv0[:, 0])  # the palette's Y, scaled by the lighting

@@ -1,12 +1,14 @@
-"""The camera's field pose and image motion, compiled: :func:`fieldsim.camera_pose.camera_pose_in_field`
-and :func:`fieldsim.camera_pose.blur_from_poses` as one call each.
+"""The camera's field pose and image motion: :func:`fieldsim.camera_pose.camera_pose_in_field`
+and :func:`fieldsim.camera_pose.blur_from_poses` as one call each, their one source.
 
-Both are some hundred float operations in plain Python floats (the head's kinematics, the body's
-attitude and heading, two poses' relative motion), run twice a camera frame: ~30 us a pose and
-~15 us a blur in the acquisition trial.  Here they are the same operations in the same order, bit
-for bit (the head's kinematics are :func:`ers7.kinematics_kernel.head_pose`, the C library's
-``sin``/``cos``, no fastmath); ``tests/fieldsim/test_camera_pose_kernel.py`` compares the two
-paths.  Importing this module imports numba.
+Both are some hundred float operations (the head's kinematics, the body's attitude and heading,
+two poses' relative motion), run twice a camera frame.  Compiled by numba, or plain Python under
+``ERS7_COMPILED=0``, with the same bits (the head's kinematics are
+:func:`ers7.kinematics_kernel.head_pose`, the C library's ``sin``/``cos``, no fastmath).  Every
+input is read once into a local ``float`` (numba types it the same; as Python, later arithmetic
+is on Python floats, not numpy scalars, which is ~3x faster and returns Python floats).
+``tests/fieldsim/test_camera_pose_kernel.py`` holds both to the plain-float functions' recorded
+digest.
 """
 
 from __future__ import annotations
@@ -31,17 +33,20 @@ def pose_in_field(robot_x, robot_y, heading, up, fwd, left, height, tilt1, pan, 
     """``camera_pose_in_field`` into ``p_out`` (3) and ``r_out`` (3 x 3): the robot at
     (``robot_x``, ``robot_y``) mm facing ``heading`` rad, its body attitude (``up``, ``fwd``,
     ``left``, body-frame unit vectors) and ``height`` mm, the head angles (rad)."""
-    o, x, y, z = kk.head_pose(tilt1, pan, tilt2, cst[NECK], cst[AXIS], cst[AXIS + 1], cst[AXIS + 2])
-    cf, cz = cst[CAMERA], cst[CAMERA + 1]
+    o, x, y, z = kk.head_pose(tilt1, pan, tilt2, float(cst[NECK]), float(cst[AXIS]), float(cst[AXIS + 1]),
+                              float(cst[AXIS + 2]))
+    cf, cz = float(cst[CAMERA]), float(cst[CAMERA + 1])
     # head_point(pose, (forward, 0, up)): the origin plus the axes' multiples, left to right
     cam0 = o[0] + x[0] * cf + y[0] * 0.0 + z[0] * cz
     cam1 = o[1] + x[1] * cf + y[1] * 0.0 + z[1] * cz
     cam2 = o[2] + x[2] * cf + y[2] * 0.0 + z[2] * cz
     c, s = math.cos(heading), math.sin(heading)
+    f0, f1, f2 = float(fwd[0]), float(fwd[1]), float(fwd[2])
+    l0, l1, l2 = float(left[0]), float(left[1]), float(left[2])
     # H M, M = rows (fwd, left, up): body -> robot ground frame; H turns by the heading
-    hm = ((c * fwd[0] - s * left[0], c * fwd[1] - s * left[1], c * fwd[2] - s * left[2]),
-          (s * fwd[0] + c * left[0], s * fwd[1] + c * left[1], s * fwd[2] + c * left[2]),
-          (up[0], up[1], up[2]))
+    hm = ((c * f0 - s * l0, c * f1 - s * l1, c * f2 - s * l2),
+          (s * f0 + c * l0, s * f1 + c * l1, s * f2 + c * l2),
+          (float(up[0]), float(up[1]), float(up[2])))
     for i in range(3):
         r = hm[i]
         p_out[i] = r[0] * cam0 + r[1] * cam1 + r[2] * cam2
@@ -58,15 +63,15 @@ def image_motion(cur_p, cur_r, prev_p, prev_r, fx, fy, k):
     """``blur_from_poses`` for two poses (positions, rotations) and ``k`` = exposure / dt:
     (du, dv) px."""
     # a point 1 m along the current optical axis, seen from the earlier pose
-    d0 = (cur_p[0] + 1000.0 * cur_r[0, 0]) - prev_p[0]
-    d1 = (cur_p[1] + 1000.0 * cur_r[1, 0]) - prev_p[1]
-    d2 = (cur_p[2] + 1000.0 * cur_r[2, 0]) - prev_p[2]
-    l0 = (prev_r[0, 0] * d0 + prev_r[1, 0] * d1) + prev_r[2, 0] * d2
-    l1 = (prev_r[0, 1] * d0 + prev_r[1, 1] * d1) + prev_r[2, 1] * d2
-    l2 = (prev_r[0, 2] * d0 + prev_r[1, 2] * d1) + prev_r[2, 2] * d2
+    d0 = (float(cur_p[0]) + 1000.0 * float(cur_r[0, 0])) - float(prev_p[0])
+    d1 = (float(cur_p[1]) + 1000.0 * float(cur_r[1, 0])) - float(prev_p[1])
+    d2 = (float(cur_p[2]) + 1000.0 * float(cur_r[2, 0])) - float(prev_p[2])
+    l0 = (float(prev_r[0, 0]) * d0 + float(prev_r[1, 0]) * d1) + float(prev_r[2, 0]) * d2
+    l1 = (float(prev_r[0, 1]) * d0 + float(prev_r[1, 1]) * d1) + float(prev_r[2, 1]) * d2
+    l2 = (float(prev_r[0, 2]) * d0 + float(prev_r[1, 2]) * d1) + float(prev_r[2, 2]) * d2
     if l0 <= 1.0:
         return 0.0, 0.0
-    u_prev = -fx * l1 / l0
+    u_prev = -fx * l1 / l0  # l0 > 1: no division by zero, so plain Python needs no IEEE rule
     v_prev = -fy * l2 / l0
     return -u_prev * k, -v_prev * k
 

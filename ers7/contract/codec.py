@@ -182,24 +182,23 @@ class RowCodec:
     sealed in one call, a received frame decoded into an array.
 
     The bytes and values are the generated code's (:meth:`CompiledMessage.sealer`,
-    :meth:`CompiledMessage.receiver`), and so are its errors: the compiled kernels of
-    :mod:`ers7.contract.codec_kernel` unless ``ERS7_COMPILED=0``, the generated code row by row
-    then. One departure, on the error path only: a row that fails to encode raises before any
-    row of the call is returned, where a frame-by-frame sender would have sent the rows before
-    it. Built by :meth:`CompiledMessage.rows`.
+    :meth:`CompiledMessage.receiver`), and so are its errors, computed by the kernels of
+    :mod:`ers7.contract.codec_kernel` (compiled, or plain Python under ``ERS7_COMPILED=0``).
+    One departure, on the error path only: a row that fails to encode raises before any row of
+    the call is returned, where a frame-by-frame sender would have sent the rows before it.
+    Built by :meth:`CompiledMessage.rows`.
     """
 
     def __init__(self, m: CompiledMessage) -> None:
         import numpy as np  # noqa: PLC0415 -- the codec itself needs no numpy
 
-        from ers7 import compiled  # noqa: PLC0415
+        from ers7.contract import codec_kernel  # noqa: PLC0415 -- loads numba (unless ERS7_COMPILED=0)
 
         if not m.e2e:
             raise CodecError(f"message {m.name} carries no end-to-end protection")
         self.message = m
         self.n = len(m.signal_names) - 2  # the data signals
         self._np = np
-        self.compiled = compiled.ENABLED
         n, fmt = self.n, m.layout.format[1:]
         at, width, signed, pos = [], [], [], 0
         for ch in fmt:  # the layout: pad bytes, then one struct character a signal
@@ -216,10 +215,6 @@ class RowCodec:
                 # a 64-bit raw value is not exact as a float: a row of floats would round it
                 raise CodecError(f"message {m.name}: signal {m.signal_names[i]} is 64 bits wide; "
                                  f"its rows cannot be floats")
-        if not self.compiled:
-            return
-        from ers7.contract import codec_kernel  # noqa: PLC0415 -- loads numba
-
         codec_kernel.warm()  # compiled or loaded now, not inside a buffer
         # the generated code's rules (_generate_encoder, _generate_decoder)
         ident = [_identity(m, i) for i in range(n)]
@@ -246,10 +241,6 @@ class RowCodec:
             raise CodecError(f"message {m.name}: rows of shape {values.shape} given, "
                              f"(rows, {self.n}) expected")
         out = np.zeros((values.shape[0], m.length), dtype=np.uint8)  # the pad bytes stay 0
-        if not self.compiled:
-            for j, row in enumerate(values.tolist()):
-                out[j] = np.frombuffer(m.sealer(row, (counter0 + j) & 0xFFFF), dtype=np.uint8)
-            return out
         flags = values.flags
         if not (flags.c_contiguous and flags.writeable):
             values = np.array(values, order="C")  # another layout would cost the kernel a compile
@@ -265,8 +256,6 @@ class RowCodec:
         """A frame's data signals (length already checked) as a float array; raises
         :class:`SignalRangeError` for a value outside its signal's range."""
         np = self._np
-        if not self.compiled:
-            return np.array(self.message.receiver(data), dtype=np.float64)
         if type(data) is not bytearray:  # a frame's data is one (can.Message makes it so); any
             data = bytearray(data)  # other buffer would cost the kernel a compile inside a buffer
         out = np.empty(self.n)
@@ -282,9 +271,7 @@ class RowCodec:
         one call: their data signals as a float array (rows × data signals) if every row's CRC
         is right, row ``j`` carries end-to-end counter ``(counter0 + j) & 0xFFFF`` and every
         value lies in its range; else ``None`` (then check the frames one by one, which names
-        what is wrong).  Compiled only: ``None`` whenever ``ERS7_COMPILED=0``."""
-        if not self.compiled:
-            return None
+        what is wrong)."""
         m = self.message
         out = self._np.empty((frames.shape[0], self.n))
         if self._k.check_rows(frames, self._ints, self._floats, m.crc_at, m.crc_init, counter0, out) != self._k.OK:

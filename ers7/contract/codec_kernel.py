@@ -1,5 +1,7 @@
-"""The codec's per-frame arithmetic for whole rows of frames, compiled: sealing a buffer's frames
-of one message in one call, and decoding a received frame into an array.
+"""The codec's per-frame arithmetic for whole rows of frames: sealing a buffer's frames of one
+message in one call, decoding a received frame into an array, checking a burst -- the one source
+of :class:`ers7.contract.codec.RowCodec`'s arithmetic, compiled, or plain Python under
+``ERS7_COMPILED=0``.
 
 The generated straight-line code of :mod:`ers7.contract.codec` costs ~0.15 us a signal in the
 interpreter (a range check, a ``round`` and a ``struct`` field each); a buffer's four
@@ -20,8 +22,9 @@ and one call decodes a frame into an array, bit for bit the generated code:
   call (:func:`check_rows`), for :meth:`ers7.contract.validate.FrameValidator.check_burst`.
 
 A failure returns where it happened, and :class:`ers7.contract.codec.RowCodec` raises the
-generated code's error for it. ``tests/ers7/test_codec_kernel.py`` compares both paths on random
-rows, out-of-range values, NaNs and every message of the contract.  Compiled once a machine and
+generated code's error for it. ``tests/ers7/test_codec_kernel.py`` compares the rows with the
+generated code on random rows, out-of-range values, NaNs and every message of the contract, and
+the uncompiled kernels' frames and values with the compiled ones'.  Compiled once a machine and
 cached beside this file, like the other kernels (:mod:`ers7.compiled`).
 """
 

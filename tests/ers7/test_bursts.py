@@ -15,7 +15,9 @@ from ers7.contract.bus import fd_frame_maker, local_bus_class, open_bus
 from ers7.contract.validate import FrameValidator
 
 CODEC = default_codec()
-needs_kernels = pytest.mark.skipif(not compiled.ENABLED, reason="bursts are checked together only compiled")
+#: the nodes take bursts only compiled (:meth:`ers7.contract.endpoint.Endpoint.receiver`); uncompiled
+#: they take frames, and a run with bursts would compare frames with frames
+needs_kernels = pytest.mark.skipif(not compiled.ENABLED, reason="the nodes take bursts only compiled")
 
 
 def _valid_rows(m, rng, k):
@@ -42,7 +44,6 @@ def _seal(m, rows, counter0):
     return np.array(m.rows().seal_rows(rows, counter0))
 
 
-@needs_kernels
 @pytest.mark.parametrize("name", ["JointState", "Sensors", "JointCommand", "BufferDone", "HeartbeatBody"])
 def test_check_rows_decodes_what_receive_decodes(name):
     m = CODEC.message(name)
@@ -56,7 +57,6 @@ def test_check_rows_decodes_what_receive_decodes(name):
         assert m.rows().check_rows(frames, counter0 + 1) is None  # the counters are checked
 
 
-@needs_kernels
 def test_a_plain_burst_is_taken_as_its_frames_one_by_one():
     js, se = CODEC.message("JointState"), CODEC.message("Sensors")
     rng = np.random.default_rng(5)
@@ -87,7 +87,6 @@ def _body_burst(rng, js_counter, se_counter, spoil=None):
     return _burst([(js, a), (se, b)], [(p, k) for k in range(4) for p in (0, 1)])
 
 
-@needs_kernels
 @pytest.mark.parametrize("case", ["bad_crc", "counter_gap", "first_frames", "out_of_range", "not_a_burst_message"])
 def test_anything_but_the_plain_case_counts_nothing_and_is_left_to_the_frames(case):
     rng = np.random.default_rng(9)
@@ -116,7 +115,6 @@ def test_anything_but_the_plain_case_counts_nothing_and_is_left_to_the_frames(ca
     assert (v.accepted, dict(v.counters.last), dict(v.rejected)) == before
 
 
-@needs_kernels
 def test_a_spoilt_burst_is_counted_as_its_frames_would_be(channel_name):
     """The link fed a burst with a bad frame and a link fed its frames one by one end the same."""
     from lab.bench.bus import HoldPosture

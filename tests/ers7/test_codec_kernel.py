@@ -1,10 +1,14 @@
-"""A message's rows (``RowCodec``: the compiled ``ers7.contract.codec_kernel`` and its
-interpreted fallback) seal and receive frames byte for byte and value for value as the
-generated code does, with the same errors."""
+"""A message's rows (``RowCodec``: ``ers7.contract.codec_kernel``) seal, receive and check frames
+byte for byte and value for value as the generated code does, with the same errors, compiled
+and run uncompiled (``ERS7_COMPILED=0``) alike."""
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -15,6 +19,8 @@ from ers7.contract import default_codec
 from ers7.contract.codec import RowCodec
 from ers7.errors import CodecError, SignalRangeError
 
+from tests.conftest import ROOT
+
 from .test_codec import DB, off_grid_values, physical_values
 
 CODEC = default_codec()
@@ -24,9 +30,7 @@ ROWS = [m.name for m in CODEC.messages if m.name not in ("Sync", "FrameReady")]
 
 def _row_codecs(name):
     m = CODEC.message(name)
-    interpreted = RowCodec(m)
-    interpreted.compiled = False
-    return m, [m.rows(), interpreted]
+    return m, [m.rows()]
 
 
 def _data_rows(m, dicts):
@@ -171,10 +175,8 @@ def test_a_value_that_does_not_fit_its_raw_bits_is_refused_as_the_generated_code
     from ers7.contract.codec import FrameCodec
 
     m = FrameCodec(cantools.database.load_string(_NARROW_E2E_DBC, database_format="dbc")).message("Narrow")
-    interpreted = RowCodec(m)
-    interpreted.compiled = False
     good = np.array([[255.0, -64.0], [0.0, 63.5]])
-    for rc in (m.rows(), interpreted):
+    for rc in (m.rows(), RowCodec(m)):
         assert [f.tobytes() for f in rc.seal_rows(good, 9)] == [m.sealer(r.tolist(), 9 + j) for j, r in enumerate(good)]
         for row in ([256.0, 0.0], [0.0, 64.0]):
             with pytest.raises(SignalRangeError) as want:
@@ -195,3 +197,41 @@ def test_ties_round_half_to_even_as_the_generated_code_rounds_them():
     assert raws == [0.0, 1.0, 1.0]  # 0.5 -> 0, 1.5 -> 2, 2.5 -> 2 raw half-percents
     for rc in codecs:
         assert [f.tobytes() for f in rc.seal_rows(rows, 0)] == want
+
+
+def _rows_digest() -> str:
+    """Every row message's random rows sealed (across the counter's wrap), received and checked
+    as a burst, with a bad CRC, a skipped counter and a value out of range among them: the
+    SHA-256 of the frames, the values and the answers."""
+    h = hashlib.sha256()
+    rng = np.random.default_rng(33)
+    for name in ROWS:
+        m = CODEC.message(name)
+        rc = m.rows()
+        lo = np.array([max(v, -1e6) for v in m.minimums[:-2]])
+        hi = np.array([min(v, 1e6) for v in m.maximums[:-2]])
+        for trial in range(40):
+            rows = rng.uniform(lo, hi, (4, rc.n))
+            counter0 = int(rng.choice([0, 7, 65534]))
+            frames = rc.seal_rows(rows, counter0)
+            h.update(frames.tobytes())
+            for f in frames:
+                try:
+                    h.update(rc.receive(bytearray(f.tobytes())).tobytes())
+                except SignalRangeError as e:  # a range's end that decodes a bit outside it
+                    h.update(str(e).encode())
+            bad = frames.copy()
+            if trial % 3 == 1:
+                bad[2, int(rng.integers(0, m.length))] ^= 0x10  # a payload or CRC bit flipped
+            for c0 in (counter0, counter0 + 1):  # the right counters, then one skipped
+                got = rc.check_rows(bad, c0 & 0xFFFF)
+                h.update(b"None" if got is None else got.tobytes())
+    return h.hexdigest()
+
+
+def test_rows_uncompiled_are_the_compiled_rows():
+    # ERS7_COMPILED=0 runs the kernels' Python source as Python: the same frames and values
+    code = "from tests.ers7.test_codec_kernel import _rows_digest; print(_rows_digest())"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env=dict(os.environ, ERS7_COMPILED="0"), timeout=300)
+    assert out.stdout.strip() == _rows_digest()
