@@ -231,6 +231,7 @@ class RowCodec:
         for col, v in ((k.LO, m.minimums[:n]), (k.HI, m.maximums[:n]), (k.OFFSET, m.offsets[:n]),
                        (k.SCALE, m.scales[:n])):
             self._floats[:, col] = v
+        self._ints, self._floats = k.layout(self._ints), k.layout(self._floats)
 
     def seal_rows(self, values, counter0: int):
         """``values`` (rows × data signals, float) as a ``uint8`` array of frames, row ``j`` with

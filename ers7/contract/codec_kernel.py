@@ -30,8 +30,11 @@ cached beside this file, like the other kernels (:mod:`ers7.compiled`).
 
 from __future__ import annotations
 
+from binascii import crc_hqx
+
 import numpy as np
 
+from ers7 import compiled
 from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 
 #: CRC-16/CCITT-FALSE's table (polynomial 0x1021, MSB first): the CRC of each byte from 0
@@ -47,19 +50,31 @@ del _b, _c
 OK = -1
 
 
-@jit
-def crc(data, n, init, table):
-    """``binascii.crc_hqx(bytes(data[:n]), init)`` (``table``: :data:`CRC_TABLE`)."""
+def _crc(data, n, init, table):
+    """``binascii.crc_hqx(bytes(data[:n]), init)`` (``table``: :data:`CRC_TABLE`), for numba."""
     c = np.int64(init)
     for i in range(n):
         c = ((c << 8) & 0xFFFF) ^ np.int64(table[((c >> 8) ^ data[i]) & 0xFF])
     return c
 
 
+def _crc_hqx(data, n, init, table):
+    """``binascii.crc_hqx`` itself, of ``data[:n]`` from ``init``."""
+    return crc_hqx(bytes(data[:n]), init)
+
+
+#: the CRC: compiled, :func:`_crc`; as Python, ``binascii.crc_hqx`` itself (the function the
+#: compiled one reproduces, and ~50x faster there than the table loop in Python)
+crc = jit(_crc) if compiled.ENABLED else _crc_hqx
+
+
 @jit
 def _put(out, at, width, raw):
-    """``raw`` as a little-endian integer of ``width`` bytes at ``out[at:]`` (two's complement)."""
-    u = raw & ((1 << (8 * width)) - 1) if width < 8 else raw
+    """``raw`` as a little-endian integer of ``width`` bytes at ``out[at:]`` (two's complement).
+    A row's signals are at most 4 bytes wide (:class:`~ers7.contract.codec.RowCodec` refuses
+    64-bit ones), so ``raw`` as a Python int is exact."""
+    at, width = int(at), int(width)  # Python ints when uncompiled (numba types them the same)
+    u = int(raw) & ((1 << (8 * width)) - 1) if width < 8 else int(raw)
     for k in range(width):
         out[at + k] = (u >> (8 * k)) & 0xFF
 
@@ -70,6 +85,22 @@ AT, WIDTH, SIGNED, IDENT, RAW_CHECKED, CHECKED, RAW_LO, RAW_HI = range(8)
 LO, HI, OFFSET, SCALE = range(4)
 
 
+def layout(table: np.ndarray):
+    """A message's integer or float layout (rows × columns) as the kernels take it: the array
+    itself compiled; under ``ERS7_COMPILED=0`` its rows as lists, whose items Python reads ~3x
+    faster than an array's (the kernels read ``table[i][column]``, the same values either way)."""
+    return table if compiled.ENABLED else table.tolist()
+
+
+@jit
+def _rint(x):
+    """``x`` rounded half to even, as an integer: ``round(x)`` (numba: the same ``llvm.rint`` and
+    conversion as ``np.int64(np.rint(x))``), and, for an ``x`` beyond the int64 range (a value
+    the raw-range check then refuses), the integer x86's conversion gives, where ``round``
+    would raise as Python."""
+    return round(x) if -9.2e18 < x < 9.2e18 else -9223372036854775808
+
+
 @jit
 def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
     """Encode row ``j`` of ``values`` (data signals in payload order) into ``out[j]`` with
@@ -77,21 +108,35 @@ def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
     ``crc_init``.  ``ints`` and ``floats`` are the message's layout, a row a signal (the columns
     above).  Returns :data:`OK`, or ``2 * (j * n + i) + kind`` for the first failing signal ``i``
     of row ``j`` in the generated code's order: ``kind`` 0 outside ``[lo, hi]``, 1 outside the
-    raw range."""
+    raw range (then ``out`` holds part of the rows)."""
     rows, n = values.shape
+    err = OK
+    # signal by signal, its layout read once for all rows (as Python, reads cost most); the
+    # first failure in the generated code's row-major order is the smallest code, and after one
+    # in row j only the rows before it can hold an earlier one
+    for i in range(n):
+        lo, hi = float(floats[i][LO]), float(floats[i][HI])
+        offset, scale = float(floats[i][OFFSET]), float(floats[i][SCALE])
+        ident, raw_checked = ints[i][IDENT] != 0, ints[i][RAW_CHECKED] != 0
+        raw_lo, raw_hi = int(ints[i][RAW_LO]), int(ints[i][RAW_HI])
+        at, width = int(ints[i][AT]), int(ints[i][WIDTH])
+        mask = (1 << (8 * width)) - 1  # a row's signals are at most 4 bytes wide (RowCodec)
+        for j in range(rows if err == OK else (err // 2) // n):
+            v = float(values[j, i])
+            if not (lo <= v <= hi):  # also refuses NaN
+                err = 2 * (j * n + i)
+                break
+            r = _rint(v if ident else (v - offset) / scale)
+            if raw_checked and not (raw_lo <= r <= raw_hi):
+                err = 2 * (j * n + i) + 1
+                break
+            u = r & mask  # two's complement, little-endian
+            for k in range(width):
+                out[j, at + k] = (u >> (8 * k)) & 0xFF
+    if err != OK:
+        return err
     for j in range(rows):
         o = out[j]
-        for i in range(n):
-            v = values[j, i]
-            if not (floats[i, LO] <= v <= floats[i, HI]):  # also refuses NaN
-                return 2 * (j * n + i)
-            if ints[i, IDENT]:
-                r = np.int64(np.rint(v))
-            else:
-                r = np.int64(np.rint((v - floats[i, OFFSET]) / floats[i, SCALE]))
-            if ints[i, RAW_CHECKED] and not (ints[i, RAW_LO] <= r <= ints[i, RAW_HI]):
-                return 2 * (j * n + i) + 1
-            _put(o, ints[i, AT], ints[i, WIDTH], r)
         _put(o, crc_at - 2, 2, (counter0 + j) & 0xFFFF)
         _put(o, crc_at, 2, crc(o, crc_at, crc_init, CRC_TABLE))
     return OK
@@ -99,25 +144,26 @@ def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
 
 @jit
 def _get(data, at, width, signed):
-    """The little-endian integer of ``width`` bytes at ``data[at:]``."""
-    u = np.int64(0)
+    """The little-endian integer of ``width`` bytes at ``data[at:]`` (at most 4: see :func:`_put`)."""
+    at, width = int(at), int(width)
+    u = 0
     for k in range(width):
-        u |= np.int64(data[at + k]) << (8 * k)
-    if signed and width < 8 and u >= (np.int64(1) << (8 * width - 1)):
-        u -= np.int64(1) << (8 * width)
+        u |= int(data[at + k]) << (8 * k)
+    if signed and width < 8 and u >= (1 << (8 * width - 1)):
+        u -= 1 << (8 * width)
     return u
 
 
 @jit
 def receive(data, ints, floats, out):
     """Decode a frame's data signals into ``out`` (``raw * scale + offset``); returns :data:`OK`
-    or the first signal outside ``[lo, hi]`` among the ``CHECKED`` ones."""
-    n = out.size
-    for i in range(n):
-        out[i] = np.float64(_get(data, ints[i, AT], ints[i, WIDTH], ints[i, SIGNED])) * floats[i, SCALE] \
-            + floats[i, OFFSET]
-    for i in range(n):
-        if ints[i, CHECKED] and not (floats[i, LO] <= out[i] <= floats[i, HI]):
+    or the first signal outside ``[lo, hi]`` among the ``CHECKED`` ones (then ``out`` holds the
+    signals before it)."""
+    for i in range(out.size):
+        x = float(_get(data, ints[i][AT], ints[i][WIDTH], ints[i][SIGNED])) * float(floats[i][SCALE]) \
+            + float(floats[i][OFFSET])
+        out[i] = x
+        if ints[i][CHECKED] and not (float(floats[i][LO]) <= x <= float(floats[i][HI])):
             return i
     return OK
 
@@ -133,15 +179,15 @@ def check_rows(frames, ints, floats, crc_at, crc_init, counter0, out):
     rows, n = out.shape
     for j in range(rows):
         f = frames[j]
-        if crc(f, crc_at, crc_init, CRC_TABLE) != (np.int64(f[crc_at]) | (np.int64(f[crc_at + 1]) << 8)):
+        if crc(f, crc_at, crc_init, CRC_TABLE) != (int(f[crc_at]) | (int(f[crc_at + 1]) << 8)):
             return j
-        if (np.int64(f[crc_at - 2]) | (np.int64(f[crc_at - 1]) << 8)) != ((counter0 + j) & 0xFFFF):
+        if (int(f[crc_at - 2]) | (int(f[crc_at - 1]) << 8)) != ((counter0 + j) & 0xFFFF):
             return j
         for i in range(n):
-            out[j, i] = np.float64(_get(f, ints[i, AT], ints[i, WIDTH], ints[i, SIGNED])) * floats[i, SCALE] \
-                + floats[i, OFFSET]
-        for i in range(n):
-            if ints[i, CHECKED] and not (floats[i, LO] <= out[j, i] <= floats[i, HI]):
+            x = float(_get(f, ints[i][AT], ints[i][WIDTH], ints[i][SIGNED])) * float(floats[i][SCALE]) \
+                + float(floats[i][OFFSET])
+            out[j, i] = x
+            if ints[i][CHECKED] and not (float(floats[i][LO]) <= x <= float(floats[i][HI])):
                 return j
     return OK
 
@@ -152,7 +198,7 @@ def warm() -> dict:
     ``{"first_call_s", "cached"}`` of that first call, as :func:`fieldsim.body_kernel.warm`."""
     ints = np.zeros((1, 8), dtype=np.int64)
     ints[0, WIDTH] = 4
-    floats = np.array([[0.0, 1.0, 0.0, 1.0]])
+    ints, floats = layout(ints), layout(np.array([[0.0, 1.0, 0.0, 1.0]]))
     out = np.zeros((1, 8), dtype=np.uint8)
     seal_rows(np.zeros((1, 1)), 0, ints, floats, 6, 0xFFFF, out)
     receive(bytearray(8), ints, floats, np.zeros(1))
