@@ -121,16 +121,17 @@ class BodyModel:
     def __init__(self, params: BodyParams = BodyParams()) -> None:
         self.params = params
         body_kernel.warm()  # compiled or loaded once a process, its time recorded
-        self._cst = body_kernel.constants()
-        self._pp = np.array([float(getattr(params, n)) for n in body_kernel.PARAM_NAMES])
-        self._out = np.zeros(body_kernel.N_OUT)
-        self._st = body_kernel.new_state()
+        k = body_kernel
+        self._cst = k.vector(k.constants())
+        self._pp = k.vector(np.array([float(getattr(params, n)) for n in k.PARAM_NAMES]))
+        self._out = k.vector(np.zeros(k.N_OUT))
+        self._st = k.vector(k.new_state())
         self.reset()
 
     def reset(self) -> None:
         """Forget motion and support: the next step settles the body on its feet."""
         falls = self._st[body_kernel.FALLS]
-        self._st[:] = body_kernel.new_state()
+        self._st[:] = body_kernel.new_state().tolist()
         self._st[body_kernel.FALLS] = falls
         self.last: BodyStep | None = None
         self._publish()
@@ -149,7 +150,7 @@ class BodyModel:
 
     def _publish(self) -> None:
         """Copy the state's height and attitude axes out as plain floats (read every step)."""
-        s = self._st.tolist()
+        s = body_kernel.floats(self._st)
         k = body_kernel.BASIS
         #: Body origin above the floor (mm).
         self.height_mm = s[body_kernel.HEIGHT]
@@ -172,7 +173,7 @@ class BodyModel:
                                                                   self._cst, self._out):
             raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
         self._publish()
-        o = self._out.tolist()
+        o = body_kernel.floats(self._out)
         self.joint_load_nm = o[body_kernel.OUT_LOADS:body_kernel.OUT_LOADS + spec.LEG_JOINT_COUNT]
         self.last = BodyStep([o[0:3], o[3:6], o[6:9], o[9:12]],
                              (o[12] != 0.0, o[13] != 0.0, o[14] != 0.0, o[15] != 0.0),

@@ -33,8 +33,8 @@ import math
 
 import numpy as np
 
+from ers7 import compiled, spec
 from ers7 import kinematics_kernel as kk
-from ers7 import spec
 from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 from ers7.kinematics_kernel import feet_into as _feet
 from ers7.kinematics_kernel import plane_slopes as _plane_slopes
@@ -88,8 +88,8 @@ def _basis(st, a, b):
 @jit
 def _plane3(feet, i, j, k):
     """body._plane3 of feet i, j, k: (ok, a, b)."""
-    ux, uy, uz = feet[j, 0] - feet[i, 0], feet[j, 1] - feet[i, 1], feet[j, 2] - feet[i, 2]
-    vx, vy, vz = feet[k, 0] - feet[i, 0], feet[k, 1] - feet[i, 1], feet[k, 2] - feet[i, 2]
+    ux, uy, uz = float(feet[j, 0]) - float(feet[i, 0]), float(feet[j, 1]) - float(feet[i, 1]), float(feet[j, 2]) - float(feet[i, 2])
+    vx, vy, vz = float(feet[k, 0]) - float(feet[i, 0]), float(feet[k, 1]) - float(feet[i, 1]), float(feet[k, 2]) - float(feet[i, 2])
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
         return False, 0.0, 0.0
@@ -102,17 +102,17 @@ def _outside_distance(px, py, poly, n):
     if n == 0:
         return math.inf
     if n == 1:
-        return py_hypot(px - poly[0, 0], py - poly[0, 1])
+        return py_hypot(px - float(poly[0, 0]), py - float(poly[0, 1]))
     n_edges = 1 if n == 2 else n
     if n >= 3:
         area = 0.0
         for e in range(n):
-            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
             area += ax * by - bx * ay
         sign = 1.0 if area >= 0 else -1.0
         inside = True
         for e in range(n):
-            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
             if not sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0:
                 inside = False
                 break
@@ -120,7 +120,7 @@ def _outside_distance(px, py, poly, n):
             return 0.0
     best = math.inf
     for e in range(n_edges):
-        ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+        ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
         ex, ey = bx - ax, by - ay
         L2 = ex * ex + ey * ey
         if L2 == 0:
@@ -140,7 +140,7 @@ def _gaps(feet, a, b, gaps):
     """Each foot's gap above the plane, and the smallest (min: the first smallest)."""
     c = 0.0
     for i in range(4):
-        g = feet[i, 2] - a * feet[i, 0] - b * feet[i, 1]
+        g = float(feet[i, 2]) - a * float(feet[i, 0]) - b * float(feet[i, 1])
         gaps[i] = g
         if i == 0 or g < c:
             c = g
@@ -185,8 +185,8 @@ def _attitude(st, pp, cst, feet, gaps):
                 st[A], st[B] = a, b
         else:
             i, j = cand[0], cand[1]
-            x1, y1, z1 = feet[i, 0], feet[i, 1], feet[i, 2]
-            x2, y2, z2 = feet[j, 0], feet[j, 1], feet[j, 2]
+            x1, y1, z1 = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
+            x2, y2, z2 = float(feet[j, 0]), float(feet[j, 1]), float(feet[j, 2])
             dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
             d2 = dx * dx + dy * dy
             if d2 > 900.0:  # feet closer than 30 mm say nothing about attitude
@@ -205,19 +205,19 @@ def _rigid_fit(cur, prev, n):
     cxp = 0.0
     cyp = 0.0
     for j in range(n):
-        cxc += cur[j, 0]
+        cxc += float(cur[j, 0])
     for j in range(n):
-        cyc += cur[j, 1]
+        cyc += float(cur[j, 1])
     for j in range(n):
-        cxp += prev[j, 0]
+        cxp += float(prev[j, 0])
     for j in range(n):
-        cyp += prev[j, 1]
+        cyp += float(prev[j, 1])
     cxc, cyc, cxp, cyp = cxc / n, cyc / n, cxp / n, cyp / n
     if n == 1:
         return cxp - cxc, cyp - cyc, 0.0, 0.0
     s_dot = s_cross = 0.0
     for j in range(n):
-        ux, uy, vx, vy = cur[j, 0] - cxc, cur[j, 1] - cyc, prev[j, 0] - cxp, prev[j, 1] - cyp
+        ux, uy, vx, vy = float(cur[j, 0]) - cxc, float(cur[j, 1]) - cyc, float(prev[j, 0]) - cxp, float(prev[j, 1]) - cyp
         s_dot += ux * vx + uy * vy
         s_cross += ux * vy - uy * vx
     th = math.atan2(s_cross, s_dot)
@@ -226,7 +226,7 @@ def _rigid_fit(cur, prev, n):
     dy = cyp - (sth * cxc + cth * cyc)
     r2 = 0.0
     for j in range(n):
-        ux, uy, vx, vy = cur[j, 0], cur[j, 1], prev[j, 0], prev[j, 1]
+        ux, uy, vx, vy = float(cur[j, 0]), float(cur[j, 1]), float(prev[j, 0]), float(prev[j, 1])
         ex = cth * ux - sth * uy + dx - vx
         ey = sth * ux + cth * uy + dy - vy
         r2 += ex * ex + ey * ey
@@ -313,7 +313,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
     if not _feet(q, cst, feet):
         return 1
     for i in range(4):
-        out[3 * i], out[3 * i + 1], out[3 * i + 2] = feet[i, 0], feet[i, 1], feet[i, 2]
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
     if st[FALLEN] != 0.0:
         for j in range(12):
             out[OUT_LOADS + j] = 0.0
@@ -325,7 +325,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
         st[A], st[B] = (a, b) if ok else (0.0, 0.0)
         c = 0.0
         for i in range(4):
-            g = feet[i, 2] - st[A] * feet[i, 0] - st[B] * feet[i, 1]
+            g = float(feet[i, 2]) - st[A] * float(feet[i, 0]) - st[B] * float(feet[i, 1])
             if i == 0 or g < c:
                 c = g
         st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32]))
@@ -358,7 +358,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
     lx, ly, lz = st[BASIS + 6], st[BASIS + 7], st[BASIS + 8]
     horiz = np.empty((4, 2))
     for i in range(4):
-        x, y, z = feet[i, 0], feet[i, 1], feet[i, 2]
+        x, y, z = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
         horiz[i, 0] = x * fx + y * fy + z * fz
         horiz[i, 1] = x * lx + y * ly + z * lz
 
@@ -367,12 +367,13 @@ def step(q, dt_s, mu, st, pp, cst, out):
     st[VX], st[VY], st[WZ] = tx, ty, tw
     for i in range(4):
         st[PREV + 3 * i] = 1.0 if contacts[i] else 0.0
-        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = horiz[i, 0], horiz[i, 1]
+        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = float(horiz[i, 0]), float(horiz[i, 1])
 
     # BodyModel._joint_loads
     n_c = 0
     for i in range(4):
-        n_c += contacts[i]
+        if contacts[i]:  # not n_c += contacts[i]: uncompiled, a numpy bool makes a numpy integer
+            n_c += 1
     for j in range(12):
         out[OUT_LOADS + j] = 0.0
     if n_c > 0:
@@ -382,7 +383,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
             if not contacts[i]:
                 continue
             sx, sy, pf, pd = cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
-            r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+            r, ab, k = float(q[3 * i]), float(q[3 * i + 1]), float(q[3 * i + 2])
             sr, cr = math.sin(r), math.cos(r)
             s_t, c_t = math.sin(r + k), math.cos(r + k)
             sa, ca = math.sin(ab), math.cos(ab)
@@ -446,6 +447,19 @@ def new_state() -> np.ndarray:
     st[FALL_SIDE] = 1.0
     _basis(st, 0.0, 0.0)
     return st
+
+
+def vector(a: np.ndarray):
+    """A float vector (the state, parameters, constants or output) as :func:`step` takes it: the
+    array itself compiled; under ``ERS7_COMPILED=0`` a list of Python floats, which the
+    interpreter indexes and computes with several times faster than an array's numpy scalars
+    (the kernel reads and writes ``v[i]``: the same values either way)."""
+    return a if compiled.ENABLED else a.tolist()
+
+
+def floats(v) -> list:
+    """:func:`vector` ``v`` as a list of Python floats (a copy compiled; uncompiled, ``v`` itself)."""
+    return v.tolist() if compiled.ENABLED else v
 
 
 @warm_once(step)

@@ -24,9 +24,10 @@ from ers7.compiled import jit, warm_once  # numba's settings for every kernel (S
 
 @jit
 def clip(x, lo, hi):
-    """numpy's ``clip`` of one float: NaN ``x`` passes through."""
-    m = x if (math.isnan(x) or x > lo) else lo
-    return m if (math.isnan(m) or m < hi) else hi
+    """numpy's ``clip`` of one float: NaN ``x`` passes through (``x != x``: NaN, without a call
+    to ``math.isnan``, which costs the interpreter more than the rest)."""
+    m = x if (x > lo or x != x) else lo
+    return m if (m < hi or m != m) else hi
 
 
 @jit
@@ -35,9 +36,10 @@ def command(setpoint, min_rad, max_rad, clipped, fault):
     Returns how many changed."""
     n = 0
     for i in range(setpoint.size):
-        c = clip(setpoint[i], min_rad[i], max_rad[i])
+        sp = float(setpoint[i])
+        c = clip(sp, float(min_rad[i]), float(max_rad[i]))
         clipped[i] = c
-        f = c != setpoint[i]
+        f = c != sp
         fault[i] = f
         if f:  # not n += f: uncompiled, a numpy bool would make n a numpy integer
             n += 1
@@ -50,16 +52,17 @@ def step(goal, angle, speed_up, speed_down, block_lo, block_hi, blocking, alpha,
     """One servo step (``ServoBank.step`` after the tracking disturbance): the first-order
     response towards ``goal``, capped by the top speeds and, when ``blocking``, the blocks."""
     for i in range(goal.size):
-        want = (goal[i] - angle[i]) * alpha
-        move = clip(want, speed_down[i] * -dt_s, speed_up[i] * dt_s)
-        new = angle[i] + move
+        a = float(angle[i])  # a Python float uncompiled: the arithmetic below on floats, not numpy scalars
+        want = (float(goal[i]) - a) * alpha
+        move = clip(want, float(speed_down[i]) * -dt_s, float(speed_up[i]) * dt_s)
+        new = a + move
         if blocking:
-            blocked = clip(new, block_lo[i], block_hi[i])
+            blocked = clip(new, float(block_lo[i]), float(block_hi[i]))
             saturated[i] = (move != want) | (blocked != new)
         else:  # clipping to +-inf is the identity, and a NaN in new is already one in move != want
             blocked = new
             saturated[i] = move != want
-        velocity[i] = (blocked - angle[i]) / dt_s
+        velocity[i] = (blocked - a) / dt_s
         new_angle[i] = blocked
 
 
@@ -68,7 +71,7 @@ def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down, load_nm):
     """Top speeds from the loads (``ServoBank.set_load``'s loop): the first ``n`` torques,
     supply ratio ``v``, ``inv`` = 1 / stall torque; the torques, zero past ``n``, into ``load_nm``."""
     for i in range(w0.size):
-        t_nm = torque_nm[i] if i < n else 0.0
+        t_nm = float(torque_nm[i]) if i < n else 0.0
         load_nm[i] = t_nm
         t = t_nm * inv
         # moving up the motor must overcome -t (when t < 0); moving down, +t
@@ -76,8 +79,9 @@ def set_load(torque_nm, n, v, inv, w0, speed_up, speed_down, load_nm):
         f_dn = v - t if t > 0.0 else v
         f_up = 1.0 if f_up > 1.0 else (f_up if f_up > 0.0 else 0.0)
         f_dn = 1.0 if f_dn > 1.0 else (f_dn if f_dn > 0.0 else 0.0)
-        speed_up[i] = w0[i] * f_up
-        speed_down[i] = w0[i] * f_dn
+        w = float(w0[i])
+        speed_up[i] = w * f_up
+        speed_down[i] = w * f_dn
 
 
 @jit
@@ -89,7 +93,8 @@ def read_state(angle, noisy, noise, lo, hi, fault, saturated, row):
     saturated_bits = 0
     for i in range(angle.size):
         # without noise the angle itself (adding 0.0 would turn a -0.0 into +0.0)
-        row[1 + i] = clip(angle[i] + noise[i] if noisy else angle[i], lo[i], hi[i])
+        a = float(angle[i])
+        row[1 + i] = clip(a + float(noise[i]) if noisy else a, float(lo[i]), float(hi[i]))
         if fault[i]:
             fault_bits += 1 << i
         if saturated[i]:
