@@ -216,10 +216,13 @@ def _ik_row(leg: int) -> tuple[float, ...]:
             spec.JOINT_MAX_RAD[base + 1], k_lo, k_hi, ul2, two_ul)
 
 
-def ik_constants() -> np.ndarray:
+def ik_constants():
     """The four legs' IK constants (4, 17) as :func:`leg_ik_into` reads them, column by column in
-    :data:`IK_FIELDS` order (passed in at run time, as :func:`constants`)."""
-    return np.array([_ik_row(leg) for leg in range(4)], dtype=np.float64)
+    :data:`IK_FIELDS` order (passed in at run time, as :func:`constants`): an array compiled;
+    under ``ERS7_COMPILED=0`` a list of rows of Python floats, which the interpreter reads ~3x
+    faster (the kernel reads ``ik[leg][column]``, the same values either way)."""
+    ik = np.array([_ik_row(leg) for leg in range(4)], dtype=np.float64)
+    return ik if compiled.ENABLED else ik.tolist()
 
 
 @jit
@@ -244,11 +247,9 @@ def leg_ik(leg, x, y, z, ik, two_pi):
     ``phi = knee + gamma`` from the upper leg.  The folded branch (``phi >= 0``) covers the whole
     workspace; the extended one is used only when the folded one needs a rotator beyond its
     limits.  A target out of reach or beyond a joint limit is clamped (``clamped`` True)."""
-    hip_x, hip_y, sx, sy = float(ik[leg, 0]), float(ik[leg, 1]), float(ik[leg, 2]), float(ik[leg, 3])
-    upper, lower, gamma = float(ik[leg, 4]), float(ik[leg, 5]), float(ik[leg, 6])
-    d_max, d_min = float(ik[leg, 7]), float(ik[leg, 8])
-    r_lo, r_hi, ab_lo, ab_hi = float(ik[leg, 9]), float(ik[leg, 10]), float(ik[leg, 11]), float(ik[leg, 12])
-    k_lo, k_hi, ul2, two_ul = float(ik[leg, 13]), float(ik[leg, 14]), float(ik[leg, 15]), float(ik[leg, 16])
+    c = ik[leg]
+    hip_x, hip_y, sx, sy, upper, lower, gamma, d_max, d_min = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]
+    r_lo, r_hi, ab_lo, ab_hi, k_lo, k_hi, ul2, two_ul = c[9], c[10], c[11], c[12], c[13], c[14], c[15], c[16]
     x, y, z = float(x), float(y), float(z)
     clamped = False
     u = sx * (x - hip_x)          # along the leg's own 'forward'

@@ -15,8 +15,6 @@ like :mod:`fieldsim.body_kernel`.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)

@@ -93,15 +93,6 @@ def layout(table: np.ndarray):
 
 
 @jit
-def _rint(x):
-    """``x`` rounded half to even, as an integer: ``round(x)`` (numba: the same ``llvm.rint`` and
-    conversion as ``np.int64(np.rint(x))``), and, for an ``x`` beyond the int64 range (a value
-    the raw-range check then refuses), the integer x86's conversion gives, where ``round``
-    would raise as Python."""
-    return round(x) if -9.2e18 < x < 9.2e18 else -9223372036854775808
-
-
-@jit
 def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
     """Encode row ``j`` of ``values`` (data signals in payload order) into ``out[j]`` with
     end-to-end counter ``(counter0 + j) & 0xFFFF`` and its CRC over ``out[j, :crc_at]`` from
@@ -126,7 +117,11 @@ def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
             if not (lo <= v <= hi):  # also refuses NaN
                 err = 2 * (j * n + i)
                 break
-            r = _rint(v if ident else (v - offset) / scale)
+            q = v if ident else (v - offset) / scale
+            # round half to even: numba's round is the llvm.rint and conversion np.int64(np.rint(q))
+            # compiles to; beyond the int64 range (refused by the raw check then) the integer
+            # x86's conversion gives, where round would raise as Python
+            r = round(q) if -9.2e18 < q < 9.2e18 else -9223372036854775808
             if raw_checked and not (raw_lo <= r <= raw_hi):
                 err = 2 * (j * n + i) + 1
                 break
