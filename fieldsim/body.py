@@ -114,8 +114,9 @@ class BodyModel:
     State: ground plane in the body frame (slopes), height and vertical speed, planar velocity
     and yaw rate (robot frame), the stance feet of the last step, fall timers -- a float vector
     that :func:`fieldsim.body_kernel.step` advances (the model's arithmetic, compiled unless
-    ``ERS7_COMPILED=0``; this class is its Python face).  The pose in the field (x, y, heading) is *not* kept here: the field
-    world integrates the velocities in pymunk, where walls can stop the body.
+    ``ERS7_COMPILED=0``; this class is its Python face).  The pose in the field (x, y, heading)
+    is *not* kept here: the field world integrates the velocities in pymunk, where walls can
+    stop the body.
     """
 
     def __init__(self, params: BodyParams = BodyParams()) -> None:

@@ -88,8 +88,9 @@ def _basis(st, a, b):
 @jit
 def _plane3(feet, i, j, k):
     """body._plane3 of feet i, j, k: (ok, a, b)."""
-    ux, uy, uz = float(feet[j, 0]) - float(feet[i, 0]), float(feet[j, 1]) - float(feet[i, 1]), float(feet[j, 2]) - float(feet[i, 2])
-    vx, vy, vz = float(feet[k, 0]) - float(feet[i, 0]), float(feet[k, 1]) - float(feet[i, 1]), float(feet[k, 2]) - float(feet[i, 2])
+    x0, y0, z0 = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
+    ux, uy, uz = float(feet[j, 0]) - x0, float(feet[j, 1]) - y0, float(feet[j, 2]) - z0
+    vx, vy, vz = float(feet[k, 0]) - x0, float(feet[k, 1]) - y0, float(feet[k, 2]) - z0
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
         return False, 0.0, 0.0
@@ -107,12 +108,14 @@ def _outside_distance(px, py, poly, n):
     if n >= 3:
         area = 0.0
         for e in range(n):
-            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
+            f = (e + 1) % n
+            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
             area += ax * by - bx * ay
         sign = 1.0 if area >= 0 else -1.0
         inside = True
         for e in range(n):
-            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
+            f = (e + 1) % n
+            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
             if not sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0:
                 inside = False
                 break
@@ -120,7 +123,8 @@ def _outside_distance(px, py, poly, n):
             return 0.0
     best = math.inf
     for e in range(n_edges):
-        ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[(e + 1) % n, 0]), float(poly[(e + 1) % n, 1])
+        f = (e + 1) % n
+        ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
         ex, ey = bx - ax, by - ay
         L2 = ex * ex + ey * ey
         if L2 == 0:
@@ -217,7 +221,8 @@ def _rigid_fit(cur, prev, n):
         return cxp - cxc, cyp - cyc, 0.0, 0.0
     s_dot = s_cross = 0.0
     for j in range(n):
-        ux, uy, vx, vy = float(cur[j, 0]) - cxc, float(cur[j, 1]) - cyc, float(prev[j, 0]) - cxp, float(prev[j, 1]) - cyp
+        ux, uy = float(cur[j, 0]) - cxc, float(cur[j, 1]) - cyc
+        vx, vy = float(prev[j, 0]) - cxp, float(prev[j, 1]) - cyp
         s_dot += ux * vx + uy * vy
         s_cross += ux * vy - uy * vx
     th = math.atan2(s_cross, s_dot)

@@ -26,8 +26,8 @@ from .trot import Trot, cycle_table, stand_angles
 needs_numba = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kernels are off (ERS7_COMPILED=0)")
 
 #: SHA-256 of _trajectory()'s outputs from the plain-Python BodyModel the kernel replaced (at
-#: ae0fd9a, the last commit before the kernel; its twin was deleted in issue 27).  A change of the model's arithmetic changes it: say why
-#: where you update it.
+#: ae0fd9a, the last commit before the kernel; its twin was deleted in issue 27).  A change of
+#: the model's arithmetic changes it: say why where you update it.
 INTERPRETED_DIGEST = "b326b84588189c19921e3ebf7b4042ae4582059084c8ff1b1e1f45c4402f1c66"
 
 
