@@ -60,7 +60,7 @@ def leg_plane_foot_mm(rotator_rad, knee_rad, pad_forward_mm, pad_down_mm):
 
 #: Per leg, as plain floats: hip x, hip y, x sign, y sign, pad forward, pad down
 _FK_LEGS = _kk.FK_LEGS
-_FK_CONSTANTS = _kk.constants()
+_FK_CONSTANTS = _kk.vector(_kk.constants())
 _INDICES = np.arange(4)  # plane_slopes' rows: all of up to four points
 
 

@@ -42,6 +42,14 @@ def constants() -> np.ndarray:
     return np.array([v for leg in FK_LEGS for v in leg] + [spec.UPPER_LEG_MM, 2.0])
 
 
+def vector(a: np.ndarray):
+    """A float vector a kernel reads (constants, parameters, state) as the kernel should take it:
+    the array itself compiled; under ``ERS7_COMPILED=0`` a list of Python floats, which the
+    interpreter indexes and computes with several times faster than an array's numpy scalars
+    (a kernel reads and writes ``v[i]``: the same values either way)."""
+    return a if compiled.ENABLED else a.tolist()
+
+
 # --- CPython's float maths ----------------------------------------------------------------------
 @jit
 def py_square(x, two):

@@ -454,12 +454,9 @@ def new_state() -> np.ndarray:
     return st
 
 
-def vector(a: np.ndarray):
-    """A float vector (the state, parameters, constants or output) as :func:`step` takes it: the
-    array itself compiled; under ``ERS7_COMPILED=0`` a list of Python floats, which the
-    interpreter indexes and computes with several times faster than an array's numpy scalars
-    (the kernel reads and writes ``v[i]``: the same values either way)."""
-    return a if compiled.ENABLED else a.tolist()
+#: the state, parameters, constants and output as :func:`step` takes them (lists of Python floats
+#: under ``ERS7_COMPILED=0``, which the interpreter reads several times faster than arrays)
+vector = kk.vector
 
 
 def floats(v) -> list:
