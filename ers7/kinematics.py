@@ -61,7 +61,7 @@ def leg_plane_foot_mm(rotator_rad, knee_rad, pad_forward_mm, pad_down_mm):
 #: Per leg, as plain floats: hip x, hip y, x sign, y sign, pad forward, pad down
 _FK_LEGS = _kk.FK_LEGS
 _FK_CONSTANTS = _kk.vector(_kk.constants())
-_INDICES = np.arange(4)  # plane_slopes' rows: all of up to four points
+_INDICES = _kk.indices(4)  # plane_slopes' rows: all of up to four points
 
 
 def foot_positions_list(leg_angles_rad) -> list:
@@ -72,10 +72,10 @@ def foot_positions_list(leg_angles_rad) -> list:
     when the input does not hold 12 finite angles.
     """
     q = np.ascontiguousarray(leg_angles_rad, dtype=np.float64)
-    feet = np.empty((4, 3))
+    feet = _kk.scratch(4, 3)
     if q.shape != (12,) or not _kk.feet_into(q, _FK_CONSTANTS, feet):
         raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
-    return feet.tolist()
+    return _kk.as_lists(feet)
 
 
 def foot_positions_mm(leg_angles_rad) -> np.ndarray:
@@ -105,9 +105,9 @@ def plane_slopes(pts) -> tuple[float, float] | None:
     None when the points are (nearly) in a line: det <= 1e-9 (sxx + syy)^2, so the test does not
     depend on the units.
     """
-    p = np.ascontiguousarray(pts, dtype=np.float64)
+    p = _kk.rows(pts)
     n = len(p)
-    ok, a, b = _kk.plane_slopes(p, _INDICES[:n] if n <= 4 else np.arange(n), n, 2.0)
+    ok, a, b = _kk.plane_slopes(p, _INDICES[:n] if n <= 4 else _kk.indices(n), n, 2.0)
     return (a, b) if ok else None
 
 

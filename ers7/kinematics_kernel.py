@@ -42,12 +42,54 @@ def constants() -> np.ndarray:
     return np.array([v for leg in FK_LEGS for v in leg] + [spec.UPPER_LEG_MM, 2.0])
 
 
+# --- the kernels' vectors and tables, as each way of running them reads them fastest ------------
+# Compiled, numpy arrays; under ERS7_COMPILED=0 Python lists of Python floats, which the
+# interpreter indexes and computes with several times faster than an array's numpy scalars.  A
+# kernel reads and writes them as v[i] and t[i][j], which mean the same values either way.
+
 def vector(a: np.ndarray):
-    """A float vector a kernel reads (constants, parameters, state) as the kernel should take it:
-    the array itself compiled; under ``ERS7_COMPILED=0`` a list of Python floats, which the
-    interpreter indexes and computes with several times faster than an array's numpy scalars
-    (a kernel reads and writes ``v[i]``: the same values either way)."""
+    """A float vector a kernel reads (constants, parameters, state): the array itself compiled,
+    its list uncompiled."""
     return a if compiled.ENABLED else a.tolist()
+
+
+def rows(pts):
+    """Points (n, 3) or any table of floats a kernel reads as ``t[i][j]``: a C-ordered float64
+    array compiled; uncompiled, ``pts`` itself (any sequence of sequences)."""
+    return np.ascontiguousarray(pts, dtype=np.float64) if compiled.ENABLED else pts
+
+
+def as_lists(t) -> list:
+    """A table a kernel filled (:func:`scratch`) as a list of lists of Python floats."""
+    return t.tolist() if isinstance(t, np.ndarray) else t
+
+
+def indices(n: int):
+    """0 .. n - 1 as a kernel's index vector (int64 array compiled, a list uncompiled)."""
+    return np.arange(n) if compiled.ENABLED else list(range(n))
+
+
+def _scratch(n, m):
+    return np.empty((n, m))
+
+
+def _scratch_vector(n):
+    return np.empty(n)
+
+
+def _scratch_ints(n):
+    return np.empty(n, dtype=np.int64)
+
+
+def _scratch_bools(n):
+    return np.zeros(n, dtype=np.bool_)
+
+
+#: a kernel's scratch tables and vectors: (n, m) floats, n floats, n integers, n booleans (False)
+scratch = jit(_scratch) if compiled.ENABLED else (lambda n, m: [[0.0] * m for _ in range(n)])
+scratch_vector = jit(_scratch_vector) if compiled.ENABLED else (lambda n: [0.0] * n)
+scratch_ints = jit(_scratch_ints) if compiled.ENABLED else (lambda n: [0] * n)
+scratch_bools = jit(_scratch_bools) if compiled.ENABLED else (lambda n: [False] * n)
 
 
 # --- CPython's float maths ----------------------------------------------------------------------
@@ -135,9 +177,10 @@ def feet_into(q, cst, feet):
         ct, st = math.cos(th), math.sin(th)
         u = upper * math.sin(r) + pf * ct + pd * st
         z = -upper * math.cos(r) + pf * st - pd * ct
-        feet[i, 0] = hx + sx * u
-        feet[i, 1] = hy + sy * (-z * math.sin(ab))
-        feet[i, 2] = z * math.cos(ab)
+        f = feet[i]
+        f[0] = hx + sx * u
+        f[1] = hy + sy * (-z * math.sin(ab))
+        f[2] = z * math.cos(ab)
     return True
 
 
@@ -148,15 +191,15 @@ def plane_slopes(feet, idx, n, two):
     sy = 0.0
     sz = 0.0
     for j in range(n):
-        sx += float(feet[idx[j], 0])
+        sx += float(feet[idx[j]][0])
     for j in range(n):
-        sy += float(feet[idx[j], 1])
+        sy += float(feet[idx[j]][1])
     for j in range(n):
-        sz += float(feet[idx[j], 2])
+        sz += float(feet[idx[j]][2])
     sx, sy, sz = sx / n, sy / n, sz / n
     xx = xy = yy = xz = yz = 0.0
     for j in range(n):
-        x, y, z = float(feet[idx[j], 0]), float(feet[idx[j], 1]), float(feet[idx[j], 2])
+        x, y, z = float(feet[idx[j]][0]), float(feet[idx[j]][1]), float(feet[idx[j]][2])
         dx, dy, dz = x - sx, y - sy, z - sz
         xx += dx * dx
         xy += dx * dy

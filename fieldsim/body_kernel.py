@@ -88,9 +88,9 @@ def _basis(st, a, b):
 @jit
 def _plane3(feet, i, j, k):
     """body._plane3 of feet i, j, k: (ok, a, b)."""
-    x0, y0, z0 = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
-    ux, uy, uz = float(feet[j, 0]) - x0, float(feet[j, 1]) - y0, float(feet[j, 2]) - z0
-    vx, vy, vz = float(feet[k, 0]) - x0, float(feet[k, 1]) - y0, float(feet[k, 2]) - z0
+    x0, y0, z0 = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+    ux, uy, uz = float(feet[j][0]) - x0, float(feet[j][1]) - y0, float(feet[j][2]) - z0
+    vx, vy, vz = float(feet[k][0]) - x0, float(feet[k][1]) - y0, float(feet[k][2]) - z0
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
         return False, 0.0, 0.0
@@ -103,19 +103,19 @@ def _outside_distance(px, py, poly, n):
     if n == 0:
         return math.inf
     if n == 1:
-        return py_hypot(px - float(poly[0, 0]), py - float(poly[0, 1]))
+        return py_hypot(px - float(poly[0][0]), py - float(poly[0][1]))
     n_edges = 1 if n == 2 else n
     if n >= 3:
         area = 0.0
         for e in range(n):
             f = (e + 1) % n
-            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
+            ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
             area += ax * by - bx * ay
         sign = 1.0 if area >= 0 else -1.0
         inside = True
         for e in range(n):
             f = (e + 1) % n
-            ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
+            ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
             if not sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0:
                 inside = False
                 break
@@ -124,7 +124,7 @@ def _outside_distance(px, py, poly, n):
     best = math.inf
     for e in range(n_edges):
         f = (e + 1) % n
-        ax, ay, bx, by = float(poly[e, 0]), float(poly[e, 1]), float(poly[f, 0]), float(poly[f, 1])
+        ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
         ex, ey = bx - ax, by - ay
         L2 = ex * ex + ey * ey
         if L2 == 0:
@@ -144,7 +144,7 @@ def _gaps(feet, a, b, gaps):
     """Each foot's gap above the plane, and the smallest (min: the first smallest)."""
     c = 0.0
     for i in range(4):
-        g = float(feet[i, 2]) - a * float(feet[i, 0]) - b * float(feet[i, 1])
+        g = float(feet[i][2]) - a * float(feet[i][0]) - b * float(feet[i][1])
         gaps[i] = g
         if i == 0 or g < c:
             c = g
@@ -155,14 +155,14 @@ def _gaps(feet, a, b, gaps):
 def _attitude(st, pp, cst, feet, gaps):
     """BodyModel._attitude (with _attitude_feet and _fit_attitude): fits st[A], st[B]; returns c."""
     c = _gaps(feet, st[A], st[B], gaps)
-    cand = np.empty(4, dtype=np.int64)
+    cand = kk.scratch_ints(4)
     n = 0
     for i in range(4):
         if gaps[i] - c <= pp[1]:
             cand[n] = i
             n += 1
     if n < 3:
-        order = np.empty(4, dtype=np.int64)  # stable sort of range(4) by gap (insertion)
+        order = kk.scratch_ints(4)  # stable sort of range(4) by gap (insertion)
         for i in range(4):
             j = i
             while j > 0 and gaps[order[j - 1]] > gaps[i]:
@@ -173,9 +173,9 @@ def _attitude(st, pp, cst, feet, gaps):
             cand[0], cand[1] = order[0], order[1]
             n = 2
         if n == 2:
-            seg = np.empty((2, 2))
-            seg[0, 0], seg[0, 1] = feet[cand[0], 0], feet[cand[0], 1]
-            seg[1, 0], seg[1, 1] = feet[cand[1], 0], feet[cand[1], 1]
+            seg = kk.scratch(2, 2)
+            seg[0][0], seg[0][1] = feet[cand[0]][0], feet[cand[0]][1]
+            seg[1][0], seg[1][1] = feet[cand[1]][0], feet[cand[1]][1]
             if _outside_distance(cst[28], cst[29], seg, 2) > pp[5]:
                 cand[0], cand[1], cand[2] = order[0], order[1], order[2]
                 n = 3
@@ -189,8 +189,8 @@ def _attitude(st, pp, cst, feet, gaps):
                 st[A], st[B] = a, b
         else:
             i, j = cand[0], cand[1]
-            x1, y1, z1 = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
-            x2, y2, z2 = float(feet[j, 0]), float(feet[j, 1]), float(feet[j, 2])
+            x1, y1, z1 = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+            x2, y2, z2 = float(feet[j][0]), float(feet[j][1]), float(feet[j][2])
             dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
             d2 = dx * dx + dy * dy
             if d2 > 900.0:  # feet closer than 30 mm say nothing about attitude
@@ -209,20 +209,20 @@ def _rigid_fit(cur, prev, n):
     cxp = 0.0
     cyp = 0.0
     for j in range(n):
-        cxc += float(cur[j, 0])
+        cxc += float(cur[j][0])
     for j in range(n):
-        cyc += float(cur[j, 1])
+        cyc += float(cur[j][1])
     for j in range(n):
-        cxp += float(prev[j, 0])
+        cxp += float(prev[j][0])
     for j in range(n):
-        cyp += float(prev[j, 1])
+        cyp += float(prev[j][1])
     cxc, cyc, cxp, cyp = cxc / n, cyc / n, cxp / n, cyp / n
     if n == 1:
         return cxp - cxc, cyp - cyc, 0.0, 0.0
     s_dot = s_cross = 0.0
     for j in range(n):
-        ux, uy = float(cur[j, 0]) - cxc, float(cur[j, 1]) - cyc
-        vx, vy = float(prev[j, 0]) - cxp, float(prev[j, 1]) - cyp
+        ux, uy = float(cur[j][0]) - cxc, float(cur[j][1]) - cyc
+        vx, vy = float(prev[j][0]) - cxp, float(prev[j][1]) - cyp
         s_dot += ux * vx + uy * vy
         s_cross += ux * vy - uy * vx
     th = math.atan2(s_cross, s_dot)
@@ -231,7 +231,7 @@ def _rigid_fit(cur, prev, n):
     dy = cyp - (sth * cxc + cth * cyc)
     r2 = 0.0
     for j in range(n):
-        ux, uy, vx, vy = float(cur[j, 0]), float(cur[j, 1]), float(prev[j, 0]), float(prev[j, 1])
+        ux, uy, vx, vy = float(cur[j][0]), float(cur[j][1]), float(prev[j][0]), float(prev[j][1])
         ex = cth * ux - sth * uy + dx - vx
         ey = sth * ux + cth * uy + dy - vy
         r2 += ex * ex + ey * ey
@@ -242,13 +242,13 @@ def _rigid_fit(cur, prev, n):
 def _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu):
     """BodyModel._planar_velocity (with _friction_cap): (vx, vy, yaw rate)."""
     vx0, vy0, wz0 = st[VX], st[VY], st[WZ]
-    cur = np.empty((4, 2))
-    prev = np.empty((4, 2))
+    cur = kk.scratch(4, 2)
+    prev = kk.scratch(4, 2)
     n = 0
     for i in range(4):
         if contacts[i] and st[PREV + 3 * i] != 0.0:
-            cur[n, 0], cur[n, 1] = horiz[i, 0], horiz[i, 1]
-            prev[n, 0], prev[n, 1] = st[PREV + 3 * i + 1], st[PREV + 3 * i + 2]
+            cur[n][0], cur[n][1] = horiz[i][0], horiz[i][1]
+            prev[n][0], prev[n][1] = st[PREV + 3 * i + 1], st[PREV + 3 * i + 2]
             n += 1
     if airborne or n == 0:
         damp = math.exp(-pp[9] * dt_s)
@@ -314,28 +314,30 @@ def _lying(st, pp, cst, dt_s, out):
 def step(q, dt_s, mu, st, pp, cst, out):
     """One body step (BodyModel.step) on state ``st``; writes ``out``.  Returns 1 when an angle
     is not finite (nothing changed), else 0."""
-    feet = np.empty((4, 3))
+    feet = kk.scratch(4, 3)
     if not _feet(q, cst, feet):
         return 1
     for i in range(4):
-        out[3 * i], out[3 * i + 1], out[3 * i + 2] = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
     if st[FALLEN] != 0.0:
         for j in range(12):
             out[OUT_LOADS + j] = 0.0
         _lying(st, pp, cst, dt_s, out)
         return 0
     if st[SETTLED] == 0.0:  # BodyModel._settle
-        idx = np.arange(4)
+        idx = kk.scratch_ints(4)
+        for i in range(4):
+            idx[i] = i
         ok, a, b = _plane_slopes(feet, idx, 4, cst[32])
         st[A], st[B] = (a, b) if ok else (0.0, 0.0)
         c = 0.0
         for i in range(4):
-            g = float(feet[i, 2]) - st[A] * float(feet[i, 0]) - st[B] * float(feet[i, 1])
+            g = float(feet[i][2]) - st[A] * float(feet[i][0]) - st[B] * float(feet[i][1])
             if i == 0 or g < c:
                 c = g
         st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32]))
         st[SETTLED] = 1.0
-    gaps = np.empty(4)
+    gaps = kk.scratch_vector(4)
     c = _attitude(st, pp, cst, feet, gaps)
     vz_prev = st[VZ]
     # BodyModel._vertical
@@ -344,7 +346,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
     band = pp[0]
     g_mm = cst[25]
     h_free = st[HEIGHT] + vz_prev * dt_s - 0.5 * g_mm * dt_s * dt_s
-    contacts = np.zeros(4, dtype=np.bool_)
+    contacts = kk.scratch_bools(4)
     if h_free > h_kin:
         airborne = True
         h = h_free
@@ -361,18 +363,18 @@ def step(q, dt_s, mu, st, pp, cst, out):
     nx, ny, nz = st[BASIS], st[BASIS + 1], st[BASIS + 2]
     fx, fy, fz = st[BASIS + 3], st[BASIS + 4], st[BASIS + 5]
     lx, ly, lz = st[BASIS + 6], st[BASIS + 7], st[BASIS + 8]
-    horiz = np.empty((4, 2))
+    horiz = kk.scratch(4, 2)
     for i in range(4):
-        x, y, z = float(feet[i, 0]), float(feet[i, 1]), float(feet[i, 2])
-        horiz[i, 0] = x * fx + y * fy + z * fz
-        horiz[i, 1] = x * lx + y * ly + z * lz
+        x, y, z = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+        horiz[i][0] = x * fx + y * fy + z * fz
+        horiz[i][1] = x * lx + y * ly + z * lz
 
     vx0, vy0 = st[VX], st[VY]
     tx, ty, tw = _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu)
     st[VX], st[VY], st[WZ] = tx, ty, tw
     for i in range(4):
         st[PREV + 3 * i] = 1.0 if contacts[i] else 0.0
-        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = float(horiz[i, 0]), float(horiz[i, 1])
+        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = float(horiz[i][0]), float(horiz[i][1])
 
     # BodyModel._joint_loads
     n_c = 0
@@ -407,11 +409,11 @@ def step(q, dt_s, mu, st, pp, cst, out):
     cx, cy, cz = cst[28], cst[29], cst[30]
     com_x = cx * fx + cy * fy + cz * fz
     com_y = cx * lx + cy * ly + cz * lz
-    support = np.empty((4, 2))
+    support = kk.scratch(4, 2)
     n_s = 0
     for i in (0, 2, 3, 1):  # body._CCW
         if contacts[i]:
-            support[n_s, 0], support[n_s, 1] = horiz[i, 0], horiz[i, 1]
+            support[n_s][0], support[n_s][1] = horiz[i][0], horiz[i][1]
             n_s += 1
     outside = 0.0 if airborne else _outside_distance(com_x, com_y, support, n_s)
     if outside > pp[5]:
@@ -423,7 +425,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
         if n_s:
             s_y = 0.0
             for j in range(n_s):
-                s_y += support[j, 1]
+                s_y += support[j][1]
             side = com_y - s_y / n_s
         else:
             side = roll
