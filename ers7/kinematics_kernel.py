@@ -8,7 +8,8 @@ every 8 ms sample; :mod:`ers7.kinematics`' plain-float functions call these too.
 (:mod:`fieldsim.body_kernel`'s docstring says how: the same operations in the same order, the C
 library's ``sin``/``cos``/``sqrt``/``atan2``, and CPython's own ``x ** 2`` and ``math.hypot``).
 Inputs are read once into local ``float`` s (numba types them the same; as Python, the arithmetic
-is then on Python floats, several times faster than on numpy scalars).
+is then on Python floats, several times faster than on numpy scalars), and the kernels' vectors
+and scratch tables are lists uncompiled (:func:`vector`, :func:`scratch`, below).
 ``tests/ers7/test_kinematics_kernel.py`` holds them to the recorded results of the plain-float
 functions they replaced.  Importing this module imports numba unless ``ERS7_COMPILED=0``.
 """

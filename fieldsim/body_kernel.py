@@ -19,6 +19,12 @@ the two give the same bits (issue 10: compiled kernels must leave reports unchan
   algorithm (numba's would be the C library's); run as Python, CPython's ``math.hypot`` itself;
 * sums add left to right from 0, a minimum keeps the first smallest, the sort is stable.
 
+Run as Python it should not cost much more than the plain-float model it replaced (the vcan
+suite's VM runs the whole stack so): every value is read as a Python ``float`` (``float()`` of a
+float64 is nothing to numba), and the vectors and scratch tables are lists under
+``ERS7_COMPILED=0`` (:func:`ers7.kinematics_kernel.vector`, :func:`~ers7.kinematics_kernel.scratch`),
+indexed ``v[i]`` and ``t[i][j]`` as arrays are compiled.
+
 The model's recorded trajectory (``tests/fieldsim/test_body_kernel.py``: the digest of the
 plain-Python model this replaced, at ae0fd9a) is reproduced compiled and, in a subprocess, with
 ``ERS7_COMPILED=0``; ``benchmarks/RESULTS.md`` records the scenario fingerprints.
