@@ -140,7 +140,6 @@ def seal_rows(values, counter0, ints, floats, crc_at, crc_init, out):
 @jit
 def _get(data, at, width, signed):
     """The little-endian integer of ``width`` bytes at ``data[at:]`` (at most 4: see :func:`_put`)."""
-    at, width = int(at), int(width)
     u = 0
     for k in range(width):
         u |= int(data[at + k]) << (8 * k)
@@ -155,10 +154,10 @@ def receive(data, ints, floats, out):
     or the first signal outside ``[lo, hi]`` among the ``CHECKED`` ones (then ``out`` holds the
     signals before it)."""
     for i in range(out.size):
-        x = float(_get(data, ints[i][AT], ints[i][WIDTH], ints[i][SIGNED])) * float(floats[i][SCALE]) \
-            + float(floats[i][OFFSET])
+        c, f = ints[i], floats[i]  # the signal's layout (lists uncompiled: Python ints and floats)
+        x = float(_get(data, c[AT], c[WIDTH], c[SIGNED])) * f[SCALE] + f[OFFSET]
         out[i] = x
-        if ints[i][CHECKED] and not (float(floats[i][LO]) <= x <= float(floats[i][HI])):
+        if c[CHECKED] and not (f[LO] <= x <= f[HI]):
             return i
     return OK
 
@@ -179,10 +178,10 @@ def check_rows(frames, ints, floats, crc_at, crc_init, counter0, out):
         if (int(f[crc_at - 2]) | (int(f[crc_at - 1]) << 8)) != ((counter0 + j) & 0xFFFF):
             return j
         for i in range(n):
-            x = float(_get(f, ints[i][AT], ints[i][WIDTH], ints[i][SIGNED])) * float(floats[i][SCALE]) \
-                + float(floats[i][OFFSET])
+            c, s = ints[i], floats[i]
+            x = float(_get(f, c[AT], c[WIDTH], c[SIGNED])) * s[SCALE] + s[OFFSET]
             out[j, i] = x
-            if ints[i][CHECKED] and not (float(floats[i][LO]) <= x <= float(floats[i][HI])):
+            if c[CHECKED] and not (s[LO] <= x <= s[HI]):
                 return j
     return OK
 
