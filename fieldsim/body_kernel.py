@@ -1,34 +1,35 @@
-"""The body model's physics step, compiled: :class:`fieldsim.body.BodyModel`'s arithmetic.
+"""The body model's physics step: :class:`fieldsim.body.BodyModel`'s arithmetic, its one source.
 
 One call per physics step (8 ms) runs the whole of :meth:`BodyModel.step` -- the leg forward
 kinematics, attitude, support, vertical motion, stance-foot locomotion, traction, balance and
-falls, accelerometer and joint loads -- on a float64 state vector, where the interpreted model
-spent ~30-40 us a step in Python's per-operation cost.  ``fieldsim/body.py`` holds the model's
-description and its modelling assumptions; this module holds its arithmetic only.
+falls, accelerometer and joint loads -- on a float64 state vector.  ``fieldsim/body.py`` holds
+the model's description and its modelling assumptions; this module holds its arithmetic only.
 
-Bit for bit the interpreted model (issue 10: compiled kernels must leave reports unchanged):
+Compiled by numba (:func:`ers7.compiled.jit`), or run as plain Python under ``ERS7_COMPILED=0``;
+the two give the same bits (issue 10: compiled kernels must leave reports unchanged):
 
-* every expression keeps the interpreted model's operations in the same order (numba compiles
-  the same Python expressions; without ``fastmath`` LLVM neither reassociates nor fuses a
-  multiply and an add);
+* without ``fastmath`` LLVM neither reassociates nor fuses a multiply and an add, so every
+  expression is the IEEE operations Python does, in the same order;
 * ``sin``, ``cos``, ``atan2``, ``exp`` and ``sqrt`` are the C library's, as CPython's ``math``
-  calls them (Intel SVML is switched off below, so no loop is vectorised onto other maths);
-* ``x ** 2`` is CPython's: the C library's ``pow(|x|, 2.0)``, which is not ``x * x`` (they
-  differ in ~0.1 % of doubles on glibc).  The exponent is read from the constants vector at run
-  time, so LLVM cannot rewrite ``pow(x, 2.0)`` into ``x * x``;
-* ``math.hypot`` is CPython's own algorithm (``vector_norm`` in ``Modules/mathmodule.c``,
-  3.10+: scaling by a power of two, exact squares and a differential correction), not the C
-  library's ``hypot``; the squares' exact low parts come from Dekker's split, which equals
-  CPython's ``fma`` for every product that does not underflow (scaled coordinates below 1 and
-  above ~1e-146, far outside any distance in mm here);
-* Python's ``sum`` adds left to right from 0, ``min`` keeps the first smallest, ``sorted`` is
-  stable: the loops here do the same.
+  calls them (Intel SVML is off, so no loop is vectorised onto other maths);
+* ``x ** 2`` is written :func:`~ers7.kinematics_kernel.py_square`, CPython's: the C library's
+  ``pow(|x|, 2.0)``, which is not ``x * x`` (they differ in ~0.1 % of doubles on glibc).  The
+  exponent is read from the constants vector at run time, so LLVM cannot rewrite it;
+* ``math.hypot`` is written :func:`~ers7.kinematics_kernel.py_hypot`: compiled, CPython's own
+  algorithm (numba's would be the C library's); run as Python, CPython's ``math.hypot`` itself;
+* sums add left to right from 0, a minimum keeps the first smallest, the sort is stable.
 
-``tests/fieldsim/test_body_kernel.py`` checks the compiled kernel against the same functions
-run by the interpreter (``py_func``), and ``hypot``/``pow`` against CPython's on random values;
-``benchmarks/RESULTS.md`` records the scenario fingerprints before and after.
+Run as Python it should not cost much more than the plain-float model it replaced (the vcan
+suite's VM runs the whole stack so): every value is read as a Python ``float`` (``float()`` of a
+float64 is nothing to numba), and the vectors and scratch tables are lists under
+``ERS7_COMPILED=0`` (:func:`ers7.kinematics_kernel.vector`, :func:`~ers7.kinematics_kernel.scratch`),
+indexed ``v[i]`` and ``t[i][j]`` as arrays are compiled.
 
-The first call compiles (a few seconds) and caches the machine code beside this file
+The model's recorded trajectory (``tests/fieldsim/test_body_kernel.py``: the digest of the
+plain-Python model this replaced, at ae0fd9a) is reproduced compiled and, in a subprocess, with
+``ERS7_COMPILED=0``; ``benchmarks/RESULTS.md`` records the scenario fingerprints.
+
+The first compiled call compiles (a few seconds) and caches the machine code beside this file
 (``__pycache__``); later processes load it (:func:`warm` reports which, and how long).
 """
 
@@ -38,7 +39,8 @@ import math
 
 import numpy as np
 
-from ers7 import kinematics, spec
+from ers7 import compiled, spec
+from ers7 import kinematics_kernel as kk
 from ers7.compiled import jit, warm_once  # numba's settings for every kernel (SVML off, cached, no fastmath)
 from ers7.kinematics_kernel import feet_into as _feet
 from ers7.kinematics_kernel import plane_slopes as _plane_slopes
@@ -68,7 +70,7 @@ OUT_LOADS = 28
 def constants() -> np.ndarray:
     """The ERS-7's geometry and gravity as the kernel reads them (passed in, never frozen into
     the cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
-    legs = [v for leg in kinematics._FK_LEGS for v in leg]
+    legs = [v for leg in kk.FK_LEGS for v in leg]
     c = legs + [spec.UPPER_LEG_MM, spec.GRAVITY_MM_S2, spec.GRAVITY_M_S2,
                 spec.BODY_MASS_KG * spec.GRAVITY_M_S2, *shape.COM_BODY_MM, shape.TORSO_HALF_WIDTH_MM, 2.0]
     assert len(c) == N_CONST
@@ -92,8 +94,9 @@ def _basis(st, a, b):
 @jit
 def _plane3(feet, i, j, k):
     """body._plane3 of feet i, j, k: (ok, a, b)."""
-    ux, uy, uz = feet[j, 0] - feet[i, 0], feet[j, 1] - feet[i, 1], feet[j, 2] - feet[i, 2]
-    vx, vy, vz = feet[k, 0] - feet[i, 0], feet[k, 1] - feet[i, 1], feet[k, 2] - feet[i, 2]
+    x0, y0, z0 = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+    ux, uy, uz = float(feet[j][0]) - x0, float(feet[j][1]) - y0, float(feet[j][2]) - z0
+    vx, vy, vz = float(feet[k][0]) - x0, float(feet[k][1]) - y0, float(feet[k][2]) - z0
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     if abs(nz) < 1e-6 * (abs(nx) + abs(ny) + 1e-9) or abs(nz) < 1e-9:
         return False, 0.0, 0.0
@@ -106,17 +109,19 @@ def _outside_distance(px, py, poly, n):
     if n == 0:
         return math.inf
     if n == 1:
-        return py_hypot(px - poly[0, 0], py - poly[0, 1])
+        return py_hypot(px - float(poly[0][0]), py - float(poly[0][1]))
     n_edges = 1 if n == 2 else n
     if n >= 3:
         area = 0.0
         for e in range(n):
-            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            f = (e + 1) % n
+            ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
             area += ax * by - bx * ay
         sign = 1.0 if area >= 0 else -1.0
         inside = True
         for e in range(n):
-            ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            f = (e + 1) % n
+            ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
             if not sign * ((bx - ax) * (py - ay) - (by - ay) * (px - ax)) >= 0:
                 inside = False
                 break
@@ -124,7 +129,8 @@ def _outside_distance(px, py, poly, n):
             return 0.0
     best = math.inf
     for e in range(n_edges):
-        ax, ay, bx, by = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+        f = (e + 1) % n
+        ax, ay, bx, by = float(poly[e][0]), float(poly[e][1]), float(poly[f][0]), float(poly[f][1])
         ex, ey = bx - ax, by - ay
         L2 = ex * ex + ey * ey
         if L2 == 0:
@@ -144,7 +150,7 @@ def _gaps(feet, a, b, gaps):
     """Each foot's gap above the plane, and the smallest (min: the first smallest)."""
     c = 0.0
     for i in range(4):
-        g = feet[i, 2] - a * feet[i, 0] - b * feet[i, 1]
+        g = float(feet[i][2]) - a * float(feet[i][0]) - b * float(feet[i][1])
         gaps[i] = g
         if i == 0 or g < c:
             c = g
@@ -155,14 +161,14 @@ def _gaps(feet, a, b, gaps):
 def _attitude(st, pp, cst, feet, gaps):
     """BodyModel._attitude (with _attitude_feet and _fit_attitude): fits st[A], st[B]; returns c."""
     c = _gaps(feet, st[A], st[B], gaps)
-    cand = np.empty(4, dtype=np.int64)
+    cand = kk.scratch_ints(4)
     n = 0
     for i in range(4):
         if gaps[i] - c <= pp[1]:
             cand[n] = i
             n += 1
     if n < 3:
-        order = np.empty(4, dtype=np.int64)  # stable sort of range(4) by gap (insertion)
+        order = kk.scratch_ints(4)  # stable sort of range(4) by gap (insertion)
         for i in range(4):
             j = i
             while j > 0 and gaps[order[j - 1]] > gaps[i]:
@@ -173,9 +179,9 @@ def _attitude(st, pp, cst, feet, gaps):
             cand[0], cand[1] = order[0], order[1]
             n = 2
         if n == 2:
-            seg = np.empty((2, 2))
-            seg[0, 0], seg[0, 1] = feet[cand[0], 0], feet[cand[0], 1]
-            seg[1, 0], seg[1, 1] = feet[cand[1], 0], feet[cand[1], 1]
+            seg = kk.scratch(2, 2)
+            seg[0][0], seg[0][1] = feet[cand[0]][0], feet[cand[0]][1]
+            seg[1][0], seg[1][1] = feet[cand[1]][0], feet[cand[1]][1]
             if _outside_distance(cst[28], cst[29], seg, 2) > pp[5]:
                 cand[0], cand[1], cand[2] = order[0], order[1], order[2]
                 n = 3
@@ -189,8 +195,8 @@ def _attitude(st, pp, cst, feet, gaps):
                 st[A], st[B] = a, b
         else:
             i, j = cand[0], cand[1]
-            x1, y1, z1 = feet[i, 0], feet[i, 1], feet[i, 2]
-            x2, y2, z2 = feet[j, 0], feet[j, 1], feet[j, 2]
+            x1, y1, z1 = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+            x2, y2, z2 = float(feet[j][0]), float(feet[j][1]), float(feet[j][2])
             dx, dy, dz = x2 - x1, y2 - y1, z2 - z1
             d2 = dx * dx + dy * dy
             if d2 > 900.0:  # feet closer than 30 mm say nothing about attitude
@@ -209,19 +215,20 @@ def _rigid_fit(cur, prev, n):
     cxp = 0.0
     cyp = 0.0
     for j in range(n):
-        cxc += cur[j, 0]
+        cxc += float(cur[j][0])
     for j in range(n):
-        cyc += cur[j, 1]
+        cyc += float(cur[j][1])
     for j in range(n):
-        cxp += prev[j, 0]
+        cxp += float(prev[j][0])
     for j in range(n):
-        cyp += prev[j, 1]
+        cyp += float(prev[j][1])
     cxc, cyc, cxp, cyp = cxc / n, cyc / n, cxp / n, cyp / n
     if n == 1:
         return cxp - cxc, cyp - cyc, 0.0, 0.0
     s_dot = s_cross = 0.0
     for j in range(n):
-        ux, uy, vx, vy = cur[j, 0] - cxc, cur[j, 1] - cyc, prev[j, 0] - cxp, prev[j, 1] - cyp
+        ux, uy = float(cur[j][0]) - cxc, float(cur[j][1]) - cyc
+        vx, vy = float(prev[j][0]) - cxp, float(prev[j][1]) - cyp
         s_dot += ux * vx + uy * vy
         s_cross += ux * vy - uy * vx
     th = math.atan2(s_cross, s_dot)
@@ -230,7 +237,7 @@ def _rigid_fit(cur, prev, n):
     dy = cyp - (sth * cxc + cth * cyc)
     r2 = 0.0
     for j in range(n):
-        ux, uy, vx, vy = cur[j, 0], cur[j, 1], prev[j, 0], prev[j, 1]
+        ux, uy, vx, vy = float(cur[j][0]), float(cur[j][1]), float(prev[j][0]), float(prev[j][1])
         ex = cth * ux - sth * uy + dx - vx
         ey = sth * ux + cth * uy + dy - vy
         r2 += ex * ex + ey * ey
@@ -241,13 +248,13 @@ def _rigid_fit(cur, prev, n):
 def _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu):
     """BodyModel._planar_velocity (with _friction_cap): (vx, vy, yaw rate)."""
     vx0, vy0, wz0 = st[VX], st[VY], st[WZ]
-    cur = np.empty((4, 2))
-    prev = np.empty((4, 2))
+    cur = kk.scratch(4, 2)
+    prev = kk.scratch(4, 2)
     n = 0
     for i in range(4):
         if contacts[i] and st[PREV + 3 * i] != 0.0:
-            cur[n, 0], cur[n, 1] = horiz[i, 0], horiz[i, 1]
-            prev[n, 0], prev[n, 1] = st[PREV + 3 * i + 1], st[PREV + 3 * i + 2]
+            cur[n][0], cur[n][1] = horiz[i][0], horiz[i][1]
+            prev[n][0], prev[n][1] = st[PREV + 3 * i + 1], st[PREV + 3 * i + 2]
             n += 1
     if airborne or n == 0:
         damp = math.exp(-pp[9] * dt_s)
@@ -313,28 +320,30 @@ def _lying(st, pp, cst, dt_s, out):
 def step(q, dt_s, mu, st, pp, cst, out):
     """One body step (BodyModel.step) on state ``st``; writes ``out``.  Returns 1 when an angle
     is not finite (nothing changed), else 0."""
-    feet = np.empty((4, 3))
+    feet = kk.scratch(4, 3)
     if not _feet(q, cst, feet):
         return 1
     for i in range(4):
-        out[3 * i], out[3 * i + 1], out[3 * i + 2] = feet[i, 0], feet[i, 1], feet[i, 2]
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
     if st[FALLEN] != 0.0:
         for j in range(12):
             out[OUT_LOADS + j] = 0.0
         _lying(st, pp, cst, dt_s, out)
         return 0
     if st[SETTLED] == 0.0:  # BodyModel._settle
-        idx = np.arange(4)
+        idx = kk.scratch_ints(4)
+        for i in range(4):
+            idx[i] = i
         ok, a, b = _plane_slopes(feet, idx, 4, cst[32])
         st[A], st[B] = (a, b) if ok else (0.0, 0.0)
         c = 0.0
         for i in range(4):
-            g = feet[i, 2] - st[A] * feet[i, 0] - st[B] * feet[i, 1]
+            g = float(feet[i][2]) - st[A] * float(feet[i][0]) - st[B] * float(feet[i][1])
             if i == 0 or g < c:
                 c = g
         st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32]))
         st[SETTLED] = 1.0
-    gaps = np.empty(4)
+    gaps = kk.scratch_vector(4)
     c = _attitude(st, pp, cst, feet, gaps)
     vz_prev = st[VZ]
     # BodyModel._vertical
@@ -343,7 +352,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
     band = pp[0]
     g_mm = cst[25]
     h_free = st[HEIGHT] + vz_prev * dt_s - 0.5 * g_mm * dt_s * dt_s
-    contacts = np.zeros(4, dtype=np.bool_)
+    contacts = kk.scratch_bools(4)
     if h_free > h_kin:
         airborne = True
         h = h_free
@@ -360,23 +369,24 @@ def step(q, dt_s, mu, st, pp, cst, out):
     nx, ny, nz = st[BASIS], st[BASIS + 1], st[BASIS + 2]
     fx, fy, fz = st[BASIS + 3], st[BASIS + 4], st[BASIS + 5]
     lx, ly, lz = st[BASIS + 6], st[BASIS + 7], st[BASIS + 8]
-    horiz = np.empty((4, 2))
+    horiz = kk.scratch(4, 2)
     for i in range(4):
-        x, y, z = feet[i, 0], feet[i, 1], feet[i, 2]
-        horiz[i, 0] = x * fx + y * fy + z * fz
-        horiz[i, 1] = x * lx + y * ly + z * lz
+        x, y, z = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+        horiz[i][0] = x * fx + y * fy + z * fz
+        horiz[i][1] = x * lx + y * ly + z * lz
 
     vx0, vy0 = st[VX], st[VY]
     tx, ty, tw = _planar_velocity(st, pp, cst, horiz, contacts, airborne, vz_prev, dt_s, mu)
     st[VX], st[VY], st[WZ] = tx, ty, tw
     for i in range(4):
         st[PREV + 3 * i] = 1.0 if contacts[i] else 0.0
-        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = horiz[i, 0], horiz[i, 1]
+        st[PREV + 3 * i + 1], st[PREV + 3 * i + 2] = float(horiz[i][0]), float(horiz[i][1])
 
     # BodyModel._joint_loads
     n_c = 0
     for i in range(4):
-        n_c += contacts[i]
+        if contacts[i]:  # not n_c += contacts[i]: uncompiled, a numpy bool makes a numpy integer
+            n_c += 1
     for j in range(12):
         out[OUT_LOADS + j] = 0.0
     if n_c > 0:
@@ -386,7 +396,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
             if not contacts[i]:
                 continue
             sx, sy, pf, pd = cst[6 * i + 2], cst[6 * i + 3], cst[6 * i + 4], cst[6 * i + 5]
-            r, ab, k = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+            r, ab, k = float(q[3 * i]), float(q[3 * i + 1]), float(q[3 * i + 2])
             sr, cr = math.sin(r), math.cos(r)
             s_t, c_t = math.sin(r + k), math.cos(r + k)
             sa, ca = math.sin(ab), math.cos(ab)
@@ -405,11 +415,11 @@ def step(q, dt_s, mu, st, pp, cst, out):
     cx, cy, cz = cst[28], cst[29], cst[30]
     com_x = cx * fx + cy * fy + cz * fz
     com_y = cx * lx + cy * ly + cz * lz
-    support = np.empty((4, 2))
+    support = kk.scratch(4, 2)
     n_s = 0
     for i in (0, 2, 3, 1):  # body._CCW
         if contacts[i]:
-            support[n_s, 0], support[n_s, 1] = horiz[i, 0], horiz[i, 1]
+            support[n_s][0], support[n_s][1] = horiz[i][0], horiz[i][1]
             n_s += 1
     outside = 0.0 if airborne else _outside_distance(com_x, com_y, support, n_s)
     if outside > pp[5]:
@@ -421,7 +431,7 @@ def step(q, dt_s, mu, st, pp, cst, out):
         if n_s:
             s_y = 0.0
             for j in range(n_s):
-                s_y += support[j, 1]
+                s_y += support[j][1]
             side = com_y - s_y / n_s
         else:
             side = roll
@@ -450,6 +460,16 @@ def new_state() -> np.ndarray:
     st[FALL_SIDE] = 1.0
     _basis(st, 0.0, 0.0)
     return st
+
+
+#: the state, parameters, constants and output as :func:`step` takes them (lists of Python floats
+#: under ``ERS7_COMPILED=0``, which the interpreter reads several times faster than arrays)
+vector = kk.vector
+
+
+def floats(v) -> list:
+    """:func:`vector` ``v`` as a list of Python floats (a copy compiled; uncompiled, ``v`` itself)."""
+    return v.tolist() if compiled.ENABLED else v
 
 
 @warm_once(step)
