@@ -8,8 +8,6 @@ import pkgutil
 
 import pytest
 
-from ers7 import compiled
-
 PACKAGES = ("ers7", "vision", "fieldsim", "runtime", "behaviors", "learner", "lab")
 
 
@@ -21,8 +19,6 @@ def modules_with_examples() -> list[str]:
         for m in pkgutil.walk_packages(pkg.__path__, pkg_name + "."):
             if m.name.endswith("__main__"):
                 continue
-            if m.name.endswith("_kernel") and not compiled.ENABLED:
-                continue  # ERS7_COMPILED=0: numba is not to be imported (ers7/compiled.py)
             mod = importlib.import_module(m.name)
             if any(t.examples for t in finder.find(mod)):
                 out.append(m.name)
