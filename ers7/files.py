@@ -55,6 +55,11 @@ class AtomicFile:
         self.file = os.fdopen(fd, "wb")
         self._done = False
 
+    @property
+    def temp_path(self) -> Path:
+        """The temporary file being written (flush :attr:`file` before reading it)."""
+        return Path(self._tmp)
+
     def write(self, data: bytes) -> int:
         return self.file.write(data)
 

@@ -174,10 +174,12 @@ class BodyModel:
                                                                   self._cst, self._out):
             raise ValueError(f"expected 12 finite leg angles in rad, got {q!r}")
         self._publish()
-        o = body_kernel.floats(self._out)
-        self.joint_load_nm = o[body_kernel.OUT_LOADS:body_kernel.OUT_LOADS + spec.LEG_JOINT_COUNT]
-        self.last = BodyStep([o[0:3], o[3:6], o[6:9], o[9:12]],
-                             (o[12] != 0.0, o[13] != 0.0, o[14] != 0.0, o[15] != 0.0),
-                             o[16], o[17], o[18], (o[19], o[20]), o[21], (o[22], o[23], o[24]),
-                             o[25] != 0.0, o[26] != 0.0, o[27])
+        o, k = body_kernel.floats(self._out), body_kernel
+        self.joint_load_nm = o[k.OUT_LOADS:k.OUT_LOADS + spec.LEG_JOINT_COUNT]
+        f, c, v, a = k.OUT_FEET, k.OUT_CONTACTS, k.OUT_VELOCITY, k.OUT_ACCEL
+        self.last = BodyStep([o[f:f + 3], o[f + 3:f + 6], o[f + 6:f + 9], o[f + 9:f + 12]],
+                             (o[c] != 0.0, o[c + 1] != 0.0, o[c + 2] != 0.0, o[c + 3] != 0.0),
+                             o[k.OUT_HEIGHT], o[k.OUT_PITCH], o[k.OUT_ROLL], (o[v], o[v + 1]), o[k.OUT_YAW_RATE],
+                             (o[a], o[a + 1], o[a + 2]), o[k.OUT_AIRBORNE] != 0.0, o[k.OUT_FALLEN] != 0.0,
+                             o[k.OUT_COM_OUTSIDE])
         return self.last

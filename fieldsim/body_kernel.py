@@ -61,10 +61,13 @@ PARAM_NAMES = ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", 
 # leg, gravity mm/s^2, gravity m/s^2, weight N, COM x, y, z, torso half width, and 2.0 (the
 # exponent of x ** 2, unknown to the compiler)
 N_CONST = 33
-# output vector: feet 0-11, contacts 12-15, height 16, pitch 17, roll 18, vx 19, vy 20, yaw
-# rate 21, accelerometer 22-24, airborne 25, fallen 26, COM outside 27, joint loads 28-39
-N_OUT = 40
+# the output vector's layout, by name (fieldsim.body.BodyStep's fields, in its order): the feet
+# 0-11 (x, y, z a leg), contacts 12-15, height, pitch, roll, velocity (vx, vy), yaw rate, the
+# accelerometer (x, y, z), airborne, fallen, COM outside, then the 12 joint loads
+OUT_FEET, OUT_CONTACTS, OUT_HEIGHT, OUT_PITCH, OUT_ROLL = 0, 12, 16, 17, 18
+OUT_VELOCITY, OUT_YAW_RATE, OUT_ACCEL, OUT_AIRBORNE, OUT_FALLEN, OUT_COM_OUTSIDE = 19, 21, 22, 25, 26, 27
 OUT_LOADS = 28
+N_OUT = 40
 
 
 def constants() -> np.ndarray:
@@ -309,11 +312,11 @@ def _lying(st, pp, cst, dt_s, out):
     lying_on = st[FALL_SIDE]
     roll = -lying_on * math.pi / 2
     for i in range(4):
-        out[12 + i] = 0.0
-    out[16], out[17], out[18] = cst[31], 0.0, roll
-    out[19] = out[20] = out[21] = 0.0
-    out[22], out[23], out[24] = 0.0, -lying_on * g, 0.0
-    out[25], out[26], out[27] = 0.0, 1.0, 0.0
+        out[OUT_CONTACTS + i] = 0.0
+    out[OUT_HEIGHT], out[OUT_PITCH], out[OUT_ROLL] = cst[31], 0.0, roll
+    out[OUT_VELOCITY] = out[OUT_VELOCITY + 1] = out[OUT_YAW_RATE] = 0.0
+    out[OUT_ACCEL], out[OUT_ACCEL + 1], out[OUT_ACCEL + 2] = 0.0, -lying_on * g, 0.0
+    out[OUT_AIRBORNE], out[OUT_FALLEN], out[OUT_COM_OUTSIDE] = 0.0, 1.0, 0.0
 
 
 @jit
@@ -324,7 +327,8 @@ def step(q, dt_s, mu, st, pp, cst, out):
     if not _feet(q, cst, feet):
         return 1
     for i in range(4):
-        out[3 * i], out[3 * i + 1], out[3 * i + 2] = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
+        at = OUT_FEET + 3 * i
+        out[at], out[at + 1], out[at + 2] = float(feet[i][0]), float(feet[i][1]), float(feet[i][2])
     if st[FALLEN] != 0.0:
         for j in range(12):
             out[OUT_LOADS + j] = 0.0
@@ -444,13 +448,13 @@ def step(q, dt_s, mu, st, pp, cst, out):
     ay = (ty - vy0) / dt_s
     az = (st[VZ] - vz_prev) / dt_s + g_mm
     for i in range(4):
-        out[12 + i] = 1.0 if contacts[i] else 0.0
-    out[16], out[17], out[18] = h, pitch, roll
-    out[19], out[20], out[21] = tx, ty, tw
-    out[22] = (ax * fx + ay * lx + az * nx) * 1e-3
-    out[23] = (ax * fy + ay * ly + az * ny) * 1e-3
-    out[24] = (ax * fz + ay * lz + az * nz) * 1e-3
-    out[25], out[26], out[27] = 1.0 if airborne else 0.0, 0.0, outside
+        out[OUT_CONTACTS + i] = 1.0 if contacts[i] else 0.0
+    out[OUT_HEIGHT], out[OUT_PITCH], out[OUT_ROLL] = h, pitch, roll
+    out[OUT_VELOCITY], out[OUT_VELOCITY + 1], out[OUT_YAW_RATE] = tx, ty, tw
+    out[OUT_ACCEL] = (ax * fx + ay * lx + az * nx) * 1e-3
+    out[OUT_ACCEL + 1] = (ax * fy + ay * ly + az * ny) * 1e-3
+    out[OUT_ACCEL + 2] = (ax * fz + ay * lz + az * nz) * 1e-3
+    out[OUT_AIRBORNE], out[OUT_FALLEN], out[OUT_COM_OUTSIDE] = 1.0 if airborne else 0.0, 0.0, outside
     return 0
 
 

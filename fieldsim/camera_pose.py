@@ -57,7 +57,7 @@ def camera_pose_of_world(world, joints_rad) -> CameraPoseField:
     X, Y = cp.position(world.robot)
     q = np.asarray(joints_rad, dtype=float)
     return camera_pose_in_field((X, Y), cp.angle(world.robot), (up, fwd, left),
-                                world.body.height_mm, q[12:15])
+                                world.body.height_mm, q[spec.HEAD])
 
 
 def blur_from_poses(prev: CameraPoseField | None, cur: CameraPoseField, dt_s: float,

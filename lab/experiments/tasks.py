@@ -39,7 +39,6 @@ import itertools
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -48,6 +47,7 @@ from typing import Any
 from behaviors.acquire import AcquisitionConfig
 from behaviors.steer_walk import SteerWalkConfig
 from ers7.errors import ConfigError
+from ers7.files import AtomicFile
 from ers7.validation import Where, check_bool, check_integer, check_number, check_text
 from fieldsim.drivers import TraversalTiming
 from fieldsim.faults import BusFaults
@@ -355,18 +355,10 @@ def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", com
     lines += list(comments)
     text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {folder.path}", comments=lines)
     out.parent.mkdir(parents=True, exist_ok=True)
-    # an exclusive temporary file beside the target, not a fixed <name>.tmp another writer could plant
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        load_gait(Path(tmp))  # what --gait will read: refuse to leave a file it cannot
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with AtomicFile(out) as f:  # an exclusive temporary file beside the target, renamed over it
+        f.write(text.encode("utf-8"))
+        f.file.flush()
+        load_gait(f.temp_path)  # what --gait will read: refuse to leave a file it cannot
     return f"wrote {out} ({which} of {folder.path})"
 
 
