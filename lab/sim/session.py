@@ -4,8 +4,12 @@ A :class:`Session` puts the body node (``fieldsim``: world, servos, camera, the 
 driver) and the runtime link (the robot's controller) on one bus, in one process.  In lockstep
 (the default) :meth:`Session.step` plays one 32 ms command buffer with both sides on this
 thread, which is deterministic; in real time :meth:`Session.run` ticks the body on its own thread
-against the wall clock.  Every front end steps the same object: ``ers7 run`` (:func:`lab.sim.run.
-run_scenario`), the Gymnasium environments (a controller of their own), the benches.
+against the wall clock.  Every front end builds the same object: ``ers7 run``
+(:func:`lab.sim.run.run_scenario`), the Gymnasium environments (a controller of their own), the
+benches, and ``ers7 sim`` / ``ers7 robot``, each a session of one side (``side="body"``: the body
+serves a runtime in another process, its camera ring named for it; ``side="robot"``: the runtime
+serves a body in another process).  ``ers7 replay`` builds the robot side's controller the same
+way (:func:`lab.sim.assembly.make_controller`) and feeds it a recorded log.
 
 What a front end wants to see or keep comes in as :class:`Observer` objects -- the progress bar,
 the video, the bus/camera/truth recordings, a tracer -- never as branches here.  Observers only
