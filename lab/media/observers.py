@@ -99,7 +99,9 @@ class Video(Observer):
         self.viewer = None
 
     def on_build(self, session) -> None:
-        from lab.media.video import OwnCamera, RunRecorder
+        from lab.media.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
+
+        self._camera_on_field, self._believed_ball = camera_on_field, believed_ball_on_field  # once, not a buffer
 
         world = session.world
         if not hasattr(world, "field"):
@@ -110,8 +112,6 @@ class Video(Observer):
                                                                                          Stream.VIDEO_CAMERA))
 
     def on_buffer(self, session) -> None:
-        from lab.media.video import believed_ball_on_field, camera_on_field
-
         viewer, node, camera, world = self.viewer, session.node, session.camera, session.world
         tick = session.buffer_start_tick
         if camera is not None:
@@ -122,8 +122,8 @@ class Video(Observer):
         cam = believed = None
         if tick % viewer.every_ticks == 0:  # only for a frame drawn; both only read
             r = gt["robot"]
-            cam = camera_on_field(world, node.servos.angle_rad)
-            believed = believed_ball_on_field(session.controller, (r["x_mm"], r["y_mm"], r["heading_rad"]))
+            cam = self._camera_on_field(world, node.servos.angle_rad)
+            believed = self._believed_ball(session.controller, (r["x_mm"], r["y_mm"], r["heading_rad"]))
         viewer.on_tick(tick, gt, yuv, session.controller.state_path, camera=cam, believed_ball=believed)
 
     def on_end(self, session, report: dict) -> None:

@@ -69,6 +69,13 @@ def read_policy(where, table) -> AcquisitionPolicy:
         return AcquisitionPolicy5(**vals) if "turn_cutoff_deg" in vals else AcquisitionPolicy4(**vals)
 
 
+def experimenter_driver(scenario, world, rng):
+    """The person by the field of a trial kind (``settings.experimenter``: acquisition, gait trial)."""
+    from fieldsim.drivers import ExperimenterDriver
+
+    return ExperimenterDriver(world, rng, scenario.settings.experimenter)
+
+
 def seeing_percepts(ring, seed: int, *, localiser: bool = True):
     """What a seeing robot perceives through the camera ``ring``: vision and the world model,
     with the particle localiser on its own stream (the acquisition and gait trials)."""
@@ -110,9 +117,7 @@ class AcquireKind(ScenarioKind):
         return scenario.gait(override if override is not None else scenario.settings.acquire.gait)
 
     def driver(self, scenario, world, rng):
-        from fieldsim.drivers import ExperimenterDriver
-
-        return ExperimenterDriver(world, rng, scenario.settings.experimenter)
+        return experimenter_driver(scenario, world, rng)
 
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import AcquisitionController

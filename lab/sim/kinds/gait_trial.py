@@ -16,7 +16,7 @@ from behaviors.gait_trial import GaitTrialConfig
 from ers7.validation import Integer, Number, Table, Text, located
 from fieldsim.drivers import ExperimenterSettings
 from lab.sim.kinds import ScenarioKind
-from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, seeing_percepts
+from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, experimenter_driver, seeing_percepts
 from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_table_value, pop_gait
 from runtime.motion import FIG7_LEARNED
 
@@ -69,9 +69,7 @@ class GaitTrialKind(ScenarioKind):
         return scenario.gait(override if override is not None else scenario.settings.gait_trial.gait)
 
     def driver(self, scenario, world, rng):
-        from fieldsim.drivers import ExperimenterDriver
-
-        return ExperimenterDriver(world, rng, scenario.settings.experimenter)
+        return experimenter_driver(scenario, world, rng)
 
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import GaitTrialController
