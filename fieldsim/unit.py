@@ -12,7 +12,7 @@ trial and every run.  ``error_scale`` multiplies every departure from the ideal 
 magnitudes are scale 1; 0 is the ideal robot the simulator had before issue 28); it is the one
 free scale of the sensing mechanism, fitted once (``docs/sensing.md``, "The one fit").
 
->>> RobotUnit(unit_id=2).unit_rng("colour").integers(1000) == RobotUnit(2).unit_rng("colour").integers(1000)
+>>> int(RobotUnit(unit_id=2).unit_rng("colour").integers(1000)) == int(RobotUnit(2).unit_rng("colour").integers(1000))
 True
 """
 
