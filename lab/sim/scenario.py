@@ -33,6 +33,7 @@ from ers7.errors import ConfigError
 from ers7.validation import (Bool, Integer, Items, Number, Table, Text, Where, check_number, check_table, check_text,
                              located, read_toml)
 from fieldsim.faults import BusFaults
+from fieldsim.unit import DEFAULT_UNIT, RobotUnit
 from lab.paths import SCENARIOS_DIR
 from lab.sim.kinds import BUILTIN_KINDS, get_kind, kind_names
 from runtime.motion import GAITS_DIR, GaitParams, load_gait
@@ -53,6 +54,7 @@ RATE = Number(lo=0.0, hi=1.0)                    # a probability
 SCENARIO_KEYS = {"name": Text(), "kind": Text(tuple(BUILTIN_KINDS)), "description": Text(empty=True),
                  "max_robot_time_s": SECONDS}
 WORLD_KEYS = {"type": Text(WORLD_TYPES), "start_pose": Text(), "camera": Bool(), "battery_s": SECONDS,
+              "unit": Integer(0, 10**6), "error_scale": Number(0.0, 5.0),
               "robot": Table({"x_mm": POS_MM, "y_mm": POS_MM, "heading_deg": Number(-360.0, 360.0)}),
               "ball": Table({"x_mm": POS_MM, "y_mm": POS_MM}, required=("x_mm", "y_mm"))}
 FAULT_KEYS = {"drop_rate": RATE, "corrupt_rate": RATE, "camera_loss_rate": RATE, "camera_corrupt_rate": RATE,
@@ -86,8 +88,10 @@ class World:
     """The ``[world]`` table: ``type`` "empty" (flat ground) or "field" (the RoboCup field);
     ``camera``: the head camera renders (needs the field); ``start_pose``: a pose's name for the
     joints at tick 0 (None: all zeros, or a walk's stance); ``battery_s`` of robot time on one
-    charge.  ``robot`` None puts the robot at :class:`RobotPlacement`'s place.  Raises
-    ``ConfigError`` naming a bad value."""
+    charge.  ``robot`` None puts the robot at :class:`RobotPlacement`'s place.  ``unit`` is which
+    ERS-7 of the pool runs (its camera's colours and its body's tolerances,
+    :class:`fieldsim.unit.RobotUnit`), ``error_scale`` how far every sensing error is scaled
+    (1: the sourced magnitudes, 0: the ideal robot).  Raises ``ConfigError`` naming a bad value."""
 
     type: str = "empty"
     camera: bool = False
@@ -95,6 +99,8 @@ class World:
     battery_s: float = 3600.0
     robot: RobotPlacement | None = None
     ball: BallPlacement | None = None
+    unit: int = DEFAULT_UNIT
+    error_scale: float = 1.0
 
     def __post_init__(self) -> None:
         check_text("World", "type", self.type, choices=WORLD_TYPES)
@@ -103,6 +109,12 @@ class World:
         for key in ("robot", "ball"):
             if getattr(self, key) is not None and self.type != "field":
                 raise ConfigError(f"{key} placement needs type = \"field\"")
+        self.robot_unit  # checks unit and error_scale
+
+    @property
+    def robot_unit(self) -> RobotUnit:
+        """The ERS-7 that runs, as the world knows it."""
+        return RobotUnit(unit_id=self.unit, error_scale=self.error_scale)
 
     @property
     def field(self) -> bool:
@@ -250,7 +262,8 @@ class Scenario:
         head = {"name": self.name, "kind": self.kind, "description": self.description,
                 "max_robot_time_s": self.max_robot_time_s}
         w = self.world
-        world: dict[str, Any] = {"type": w.type, "camera": w.camera, "battery_s": w.battery_s}
+        world: dict[str, Any] = {"type": w.type, "camera": w.camera, "battery_s": w.battery_s,
+                                 "unit": w.unit, "error_scale": w.error_scale}
         if w.start_pose is not None:
             world["start_pose"] = w.start_pose
         if w.robot is not None:
@@ -283,7 +296,8 @@ def _read_world(where: Where, t: Mapping[str, Any]) -> World:
     r, b = t.get("robot"), t.get("ball")
     with located(where):
         return World(type=t.get("type", "empty"), camera=t.get("camera", False), start_pose=t.get("start_pose"),
-                     battery_s=float(t.get("battery_s", 3600.0)),
+                     battery_s=float(t.get("battery_s", 3600.0)), unit=t.get("unit", DEFAULT_UNIT),
+                     error_scale=float(t.get("error_scale", 1.0)),
                      robot=None if r is None else RobotPlacement(**{k: float(v) for k, v in r.items()}),
                      ball=None if b is None else BallPlacement(float(b["x_mm"]), float(b["y_mm"])))
 
