@@ -24,6 +24,30 @@ def cmd_report(a) -> int:
     return 0
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    from ers7.errors import ConfigError
+
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError(f"--grid {text!r}: must be numbers separated by commas (e.g. 0,0.5,1)") from None
+
+
+def cmd_fit_sensing(a) -> int:
+    from ers7.files import atomic_write
+    from lab.experiments.sensing_fit import fit_error_scale, fit_plot, fit_table
+
+    rec = fit_error_scale(a.out_dir, grid=_floats(a.grid), trials=a.trials, seeds=tuple(range(1, a.seeds + 1)),
+                          gait=a.gait, unit=a.unit, robots=a.robots, resume=not a.fresh)
+    table = fit_table(rec)
+    atomic_write(Path(a.out_dir) / "fit.md", table.encode())
+    png = fit_plot(rec, Path(a.out_dir) / "fit.png")
+    print(table)
+    print(f"chosen error_scale {rec['chosen_error_scale']:g}; record: {Path(a.out_dir) / 'fit.json'}"
+          + (f"; figure: {png}" if png else ""))
+    return 0
+
+
 def _experiment_list_text() -> str:
     from lab.paths import EXPERIMENTS_DIR, describe
 
@@ -41,3 +65,19 @@ def add_experiment_commands(sub, bench) -> None:
                                       "into RUN_DIR/report/")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
     p.set_defaults(func=cmd_report)
+
+    from fieldsim.unit import DEFAULT_UNIT
+    from lab.experiments.sensing_fit import FIT_GAIT, FIT_GRID
+
+    p = sub.add_parser("fit-sensing", help="the one fit of the sensing errors: seed 000's initial policy on its "
+                                           "hand-tuned gait over a grid of error scales, against its 36 %% "
+                                           "(docs/sensing.md)")
+    p.add_argument("out_dir", type=Path, metavar="OUT_DIR", help="where the cells, fit.json, fit.md and fit.png go")
+    p.add_argument("--grid", default=",".join(f"{s:g}" for s in FIT_GRID), help="error scales, comma separated")
+    p.add_argument("--trials", type=int, default=12, help="trials per cell (default 12)")
+    p.add_argument("--seeds", type=int, default=8, help="cells per scale, trial seeds 1..N (default 8: 96 trials)")
+    p.add_argument("--gait", default=FIT_GAIT)
+    p.add_argument("--unit", type=int, default=DEFAULT_UNIT, help="which robot of the pool")
+    p.add_argument("--robots", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--fresh", action="store_true", help="ignore finished cells in OUT_DIR (default: resume)")
+    p.set_defaults(func=cmd_fit_sensing)

@@ -217,11 +217,16 @@ def silences(every_s: float, length_s: float, horizon_s: float) -> tuple[tuple[f
 
 def acquisition_scenario(*, gait: GaitRef = FIG7_LEARNED, trials: int = 12, capture_sensor: str = "head_tilt",
                          trial_timeout_s: float = 60.0, faults: BusFaults = BusFaults(),
-                         policy: Mapping[str, float] | None = None) -> Scenario:
+                         policy: Mapping[str, float] | None = None, unit: int | None = None,
+                         error_scale: float | None = None) -> Scenario:
     """The shipped ``acquire`` scenario (its world and experimenter) with this gait, sensor,
-    trial count, timeout, bus faults and policy (default: the scenario's), and a time limit that
-    lets every trial run to its timeout.  Raises ``ConfigError`` naming a bad value."""
+    trial count, timeout, bus faults and policy (default: the scenario's), robot ``unit`` and
+    sensing ``error_scale`` (default: the world's), and a time limit that lets every trial run to
+    its timeout.  Raises ``ConfigError`` naming a bad value."""
     base = load_scenario(SCENARIOS_DIR / "acquire.toml")
+    w = base.world
+    base = dataclasses.replace(base, world=dataclasses.replace(
+        w, unit=w.unit if unit is None else unit, error_scale=w.error_scale if error_scale is None else error_scale))
     acquire = dataclasses.replace(base.settings.acquire, gait=gait, config=dataclasses.replace(
         AcquisitionConfig(), capture_sensor=capture_sensor, trials=int(trials), trial_timeout_s=trial_timeout_s))
     sc = dataclasses.replace(
@@ -245,12 +250,13 @@ class AcquisitionTask(_ScenarioTask):
 
     The trials are the shipped ``acquire`` scenario's (its world and experimenter) with the task's
     gait, sensor, trial count and timeout, and a time limit that lets every trial run to its
-    timeout; each evaluation replaces its policy."""
+    timeout, on robot ``unit`` at sensing ``error_scale`` (None: the world's defaults,
+    :class:`lab.sim.scenario.World`); each evaluation replaces its policy."""
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = FIG7_LEARNED,
                  trial_timeout_s: float = 60.0, trial_log: str = "", drop_rate: float = 0.0,
                  latency_ticks: int = 0, jitter_ticks: int = 0, silence_s: float = 0.0,
-                 silence_every_s: float = 0.0) -> None:
+                 silence_every_s: float = 0.0, unit: int | None = None, error_scale: float | None = None) -> None:
         check_text("task", "capture_sensor", capture_sensor, choices=("head_tilt", "chest_ir"))
         check_integer("task", "trials", trials, lo=1, hi=100_000)
         check_text("task", "gait", gait)
@@ -273,7 +279,8 @@ class AcquisitionTask(_ScenarioTask):
             gait=gait, trials=self.trials, capture_sensor=capture_sensor, trial_timeout_s=self.timeout,
             faults=BusFaults(drop_rate=float(drop_rate), latency_ticks=int(latency_ticks),
                              jitter_ticks=int(jitter_ticks),
-                             silences=silences(float(silence_every_s), float(silence_s), horizon_s)))
+                             silences=silences(float(silence_every_s), float(silence_s), horizon_s)),
+            unit=unit, error_scale=error_scale)
 
     def scenario_for(self, policy: Mapping[str, float]) -> Scenario:
         """The task's scenario with ``policy`` (every parameter of the task's space)."""
