@@ -75,6 +75,10 @@ class Perception:
         self._pending: list[tuple[int, int, int]] = []
         self.last: Percepts | None = None
         self.last_capture_s: float | None = None
+        #: lab-side listeners ``fn(seq, capture_time_us, percepts)``, called with every frame
+        #: recognised (late ones too): a recorder of what vision reported; nothing the robot
+        #: decides reads them (``lab.bench.recognition`` counts seed 004's Table 3 with one)
+        self.listeners: list = []
         # the kernels loaded now, not inside the first frame, where a real-time link would time out
         pose_kernel.warm()
         warm_segment_kernel()
@@ -139,6 +143,8 @@ class Perception:
             _log.warning("perception: frame %d failed: %s", seq, e)
             return None
         self.stats.processed += 1
+        for listen in self.listeners:
+            listen(seq, t_us, p)
         w = self.world
         if w.ball.t_s is not None and t_s < w.ball.t_s - 1e-9:
             # announced after the filter moved past its capture time (a FrameReady delayed on a

@@ -15,8 +15,8 @@ from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
-from lab.cli.common import count, emit, positive_count
-from runtime.motion import FIG7_LEARNED
+from lab.cli.common import count, emit, positive_count, seconds
+from runtime.motion import FIG7_INITIAL, FIG7_LEARNED
 from vision.bench import add_bench_command as add_vision_bench
 
 
@@ -98,6 +98,27 @@ def cmd_bench_landing(a) -> int:
     return 0
 
 
+def cmd_bench_recognition(a) -> int:
+    import shlex
+    import sys
+
+    from lab.bench.recognition import GaitArm, RecognitionConfig, bench_recognition, markdown
+
+    check_output_path("--out", a.out, folder=True)
+    runs, robot_s = (1, 8.0) if a.quick else (a.runs, a.robot_time_s)
+    config = RecognitionConfig(arms=(GaitArm("fast", a.fast), GaitArm("stable", a.stable)), runs=runs,
+                               first_seed=a.first_seed, robot_time_s=robot_s, min_visible_px=a.min_visible_px)
+    command = shlex.join(["ers7", *sys.argv[1:]]) if sys.argv[1:2] == ["bench"] else "ers7 bench recognition"
+    r = bench_recognition(config, out=a.out, resume=a.resume, robots=a.robots, progress=not a.json, command=command)
+    if a.json:
+        emit({k: v for k, v in r.items() if k != "runs"}, True)
+        return 0
+    print(markdown(r), end="")
+    print(f"written: {a.out / 'summary.json'}, {a.out / 'table3.md'}, {a.out / 'runs'}/; "
+          f"robot {r['robot_time_s']} s, wall {r['wall_time_s']} s")
+    return 0
+
+
 def cmd_bench_pool(a) -> int:
     r = bench_pool(evaluations=a.evaluations, trials=a.trials, robots=a.robots, seed=a.seed, ray=a.ray)
     if a.json:
@@ -171,6 +192,24 @@ def add_bench_command(sub):
     q.add_argument("--quick", action="store_true", help="a smoke version: capture_dist at two values, 12 trials")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_acquisition)
+
+    q = bench.add_parser("recognition", help="seed 004 Table 3: true/false positive ratios of vision against "
+                                             "ground truth, on a fast and a steady gait")
+    q.add_argument("--fast", default="l1_a", help="the fast gait: a shipped name or a gait file (default l1_a)")
+    q.add_argument("--stable", default=FIG7_INITIAL,
+                   help=f"the steady gait: a shipped name or a gait file (default {FIG7_INITIAL})")
+    q.add_argument("--runs", type=positive_count, default=4, help="runs per gait, seeds first-seed.. (default 4)")
+    q.add_argument("--first-seed", type=count, default=1)
+    q.add_argument("--robot-time-s", type=seconds, default=120.0, help="robot time per run (default 120 s)")
+    q.add_argument("--min-visible-px", type=positive_count, default=30,
+                   help="visible pixels that put an object in view (default 30)")
+    q.add_argument("--robots", type=positive_count, default=1, help="simulated robots (processes) in parallel")
+    q.add_argument("--out", type=Path, default=Path("benchmarks/recognition"),
+                   help="folder for runs/*.json (one a run), summary.json, table3.md")
+    q.add_argument("--resume", action="store_true", help="keep the runs already in --out (same configuration)")
+    q.add_argument("--quick", action="store_true", help="a smoke version: 1 run a gait of 8 s")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_recognition)
 
     q = bench.add_parser("pool", help="parallel efficiency of a pool of robots: processes and Ray vs one robot")
     q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from learner.errors import ConfigError
-from learner.stats import mean_ci, t_band, two_rates_exact_test, welch_t_test, wilson_interval
+from learner.stats import (mean_ci, permutation_test, t_band, two_proportion_z_test, two_rates_exact_test, welch_t_test,
+                           wilson_interval)
 
 
 def test_wilson_matches_the_closed_form():
@@ -60,3 +61,31 @@ def test_t_band_and_mean_ci():
     assert all(math.isnan(v) for v in mean_ci([1.0])[1:])
     with pytest.raises(ConfigError, match="confidence = 1.5"):
         t_band(runs, confidence=1.5)
+
+
+def test_permutation_test_matches_scipys_exact_enumeration():
+    from scipy.stats import permutation_test as scipy_permutation_test
+
+    a, b = [0.31, 0.35, 0.28, 0.40], [0.44, 0.47, 0.39, 0.52]
+    mine = permutation_test(a, b)
+    ref = scipy_permutation_test((a, b), lambda x, y: np.mean(x) - np.mean(y), permutation_type="independent",
+                                 n_resamples=10**6, alternative="two-sided")
+    assert mine.splits == 70
+    assert mine.p_value == pytest.approx(ref.pvalue, abs=1e-12)
+    assert mine.mean_difference == pytest.approx(np.mean(a) - np.mean(b))
+    # identical groups: every split is at least as extreme
+    assert permutation_test([1.0, 1.0], [1.0, 1.0]).p_value == 1.0
+    with pytest.raises(ConfigError, match="NaN"):
+        permutation_test([1.0, float("nan")], [2.0])
+    with pytest.raises(ConfigError, match="splits"):
+        permutation_test(list(range(15)), list(range(15)))
+
+
+def test_two_proportion_z_matches_the_formula():
+    # 33/100 vs 46/100: pooled p 0.395, se sqrt(0.395 * 0.605 * 0.02) = 0.069135, z = -1.8804
+    z, p = two_proportion_z_test(33, 100, 46, 100)
+    assert z == pytest.approx(-0.13 / math.sqrt(0.395 * 0.605 * 0.02), rel=1e-9)
+    assert p == pytest.approx(math.erfc(abs(z) / math.sqrt(2)), rel=1e-9)
+    assert two_proportion_z_test(0, 10, 0, 20) == (0.0, 1.0)
+    with pytest.raises(ConfigError):
+        two_proportion_z_test(3, 2, 1, 2)
