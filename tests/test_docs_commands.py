@@ -245,6 +245,10 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 bench landing [--sensor head_tilt|chest_ir] [--gait G] [--trials 24] [--seeds 1,2,3,4] [--robots 2] "
     "[--quick] [--json]": Parse("about 2 min, and --quick 15 s; tests/lab/test_bench_landing.py runs it on one "
                                 "robot and on two"),
+    "ers7 bench recognition [--fast G] [--stable G] [--runs 4] [--robot-time-s 120] [--min-visible-px 30] "
+    "[--robots N] [--out DIR] [--resume] [--quick] [--json]":
+        Parse("a usage line; docs/REPRODUCTION.md's `ers7 bench recognition --quick` is run here, and "
+              "tests/lab/test_recognition.py runs short ones"),
     "ers7 bench acquisition [--gaits G,G] [--trials 36] [--only PARAM,…] [--no-grid] [--oracle] [--out DIR] "
     "[--quick]": Parse("a usage line; docs/behaviors.md's `ers7 bench acquisition --quick` is run here"),
     "ers7 bench vision [--json]": Run("100 frames, not 500", add="--frames 100"),
@@ -284,6 +288,13 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
             keys=("run folder", "gait a", "curve", "summary"), doc="README.md", id="short",
             files=("{run:short}/experiment.json", "{run:short}/stages.json", "{run:short}/eval/a/evaluations.jsonl",
                    "{run:short}/report/fig4_a.png", "{run:short}/report/summary.md")),
+    "ers7 bench recognition --out benchmarks/recognition/after":
+        Parse("8 runs of 120 s of robot time, about 70 s on one core; its smoke version `--quick` is run here"),
+    "ers7 bench recognition --out benchmarks/recognition/after --resume":
+        Parse("the whole run again, keeping its finished runs; tests/lab/test_recognition.py resumes a short one"),
+    "ers7 bench recognition --quick --out runs/recognition-quick":
+        Run(files=("runs/recognition-quick/summary.json", "runs/recognition-quick/table3.md",
+                   "runs/recognition-quick/runs/fast-seed1.json")),
     # docs/behaviors.md
     "ers7 bench acquisition --gaits kohl_stone_learned,l1_a --trials 36 --out runs/acq":
         Parse("hours on 2 cores (≈ 15 min per gait at 24 trials a cell); its smoke version `--quick` is run here"),

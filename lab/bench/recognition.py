@@ -75,7 +75,7 @@ from ers7.files import atomic_write
 from ers7.validation import check_integer, check_number, check_text
 from lab.sim.scenario import GaitRef, Scenario, load_scenario, resolve_gait
 from lab.sim.session import Observer, Session
-from runtime.motion import FIG7_INITIAL, GaitParams
+from runtime.motion import FIG7_INITIAL, L1_GAITS, GaitParams
 
 __all__ = ["GaitArm", "RecognitionConfig", "RecognitionLedger", "FrameRecord", "frame_outcomes", "tally",
            "ratios", "group_counts", "recognition_scenario", "measure_run", "summarise", "markdown",
@@ -129,8 +129,8 @@ class GaitArm:
         return "a gait given as parameters" if isinstance(self.gait, GaitParams) else str(self.gait)
 
 
-#: the seed's two rows, ours: the fast L1 gait and the Fig 7 initial gait (slow and steady)
-DEFAULT_ARMS = (GaitArm("fast", "l1_a"), GaitArm("stable", FIG7_INITIAL))
+#: the seed's two rows, ours: the fast L1 gait A (``l1_a``) and the Fig 7 initial gait (slow and steady)
+DEFAULT_ARMS = (GaitArm("fast", L1_GAITS[0]), GaitArm("stable", FIG7_INITIAL))
 
 
 @dataclass(frozen=True)
@@ -368,8 +368,10 @@ def measure_run(arm: GaitArm, seed: int, robot_time_s: float, min_visible_px: in
            "frames_rendered": report.get("camera", {}).get("frames"),
            "frames_recognised": report.get("perception", {}).get("frames_processed"),
            "frames_without_truth": ledger.untruthed,
-           "traversals": len(report.get("traversal_speeds_mm_s") or report.get("speeds_mm_s") or []),
-           "speed_mm_s": report.get("speed_mm_s"), "falls": report.get("falls"),
+           # the robot's own gait-trial figures: timed traversals, their speed, seed 004's stability measures
+           "traversals": report.get("traversals"), "speed_mm_s": report.get("speed_mm_s"),
+           "stability": {k: report.get(k) for k in ("accel_std_m_s2", "m_d", "m_theta")},
+           "falls": report.get("falls"),
            "robot_time_s": report["robot_time_s"], "wall_time_s": round(time.perf_counter() - wall0, 3)}
     if keep_frames:
         out["frames"] = frames
@@ -481,11 +483,12 @@ def markdown(result: dict) -> str:
     """``table3.md``: seed 004's Table 3 beside ours, the tests, then the classes."""
     cfg, s = result["config"], result["summary"]["walking"]
     arms = [a["label"] for a in cfg["arms"]]
-    lines = [f"# Seed 004 Table 3: objects recognised on a fast and a steady gait", "",
+    lines = ["# Seed 004 Table 3: objects recognised on a fast and a steady gait", "",
              f"Command: `{result['command']}`  ", f"Robot time {result['robot_time_s']:.1f} s over "
              f"{result['runs_done']} runs, wall time {result['wall_time_s']:.1f} s; commit {result.get('commit')}.  ",
              f"{cfg['runs']} runs a gait (seeds {cfg['seeds'][0]}-{cfg['seeds'][-1]}, {cfg['robot_time_s']:g} s of "
-             f"robot time each), frames while walking; an object is in view with >= {cfg['min_visible_px']} visible px. "
+             f"robot time each), frames while walking; an object is in view with >= {cfg['min_visible_px']} "
+             "visible px. "
              "Ours: mean of the runs [t 95 %]. Definitions: lab/bench/recognition.py, docs/REPRODUCTION.md.", "",
              "| gait | TP ratio, seed 004 | TP ratio, ours | FP ratio, seed 004 | FP ratio, ours | frames |",
              "|---|---|---|---|---|---|"]
@@ -494,8 +497,9 @@ def markdown(result: dict) -> str:
         seed = SEED004_TABLE3.get(label, {})
         if row is None:
             continue
-        lines.append(f"| {label} ({a['gait']}) | {_fmt(seed.get('tp_ratio'), 2)} | {_cell(row['overall']['tp_ratio'])} | "
-                     f"{_fmt(seed.get('fp_ratio'), 3)} | {_cell(row['overall']['fp_ratio'], 4)} | {row['frames']} |")
+        o = row["overall"]
+        lines.append(f"| {label} ({a['gait']}) | {_fmt(seed.get('tp_ratio'), 2)} | {_cell(o['tp_ratio'])} | "
+                     f"{_fmt(seed.get('fp_ratio'), 3)} | {_cell(o['fp_ratio'], 4)} | {row['frames']} |")
     comp = s.get("comparison")
     if comp:
         o = comp["overall"]
@@ -531,8 +535,9 @@ def markdown(result: dict) -> str:
 
 
 def _commit() -> str | None:
+    """The code's commit (``-dirty``: with uncommitted changes), or None outside a git checkout."""
     try:
-        r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).resolve().parent,
+        r = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=7"], cwd=Path(__file__).resolve().parent,
                            capture_output=True, text=True, timeout=10, check=False)
     except (OSError, subprocess.SubprocessError):
         return None

@@ -16,7 +16,7 @@ from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.bench.vision import make_vision_sampler
 from lab.cli.common import count, emit, positive_count, seconds
-from runtime.motion import FIG7_INITIAL, FIG7_LEARNED
+from runtime.motion import FIG7_INITIAL, FIG7_LEARNED, L1_GAITS
 from vision.bench import add_bench_command as add_vision_bench
 
 
@@ -195,7 +195,8 @@ def add_bench_command(sub):
 
     q = bench.add_parser("recognition", help="seed 004 Table 3: true/false positive ratios of vision against "
                                              "ground truth, on a fast and a steady gait")
-    q.add_argument("--fast", default="l1_a", help="the fast gait: a shipped name or a gait file (default l1_a)")
+    q.add_argument("--fast", default=L1_GAITS[0],
+                   help=f"the fast gait: a shipped name or a gait file (default {L1_GAITS[0]})")
     q.add_argument("--stable", default=FIG7_INITIAL,
                    help=f"the steady gait: a shipped name or a gait file (default {FIG7_INITIAL})")
     q.add_argument("--runs", type=positive_count, default=4, help="runs per gait, seeds first-seed.. (default 4)")

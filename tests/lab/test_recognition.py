@@ -101,6 +101,7 @@ def test_the_ledger_counts_a_ball_in_view_as_seen(ball_ahead):
     frames = r["frames"]
     assert r["frames_without_truth"] == 0
     assert len(frames) == r["frames_recognised"] >= 55  # 2 s at 30 Hz
+    assert set(r["stability"]) == {"accel_std_m_s2", "m_d", "m_theta"}
     assert [f.seq for f in frames] == sorted(f.seq for f in frames)
     seen = [f for f in frames if f.visible_px["ball"] >= 30]
     assert seen, "the ball 500 mm ahead is in view at the start"
@@ -130,6 +131,7 @@ def test_two_seeded_runs_agree_exactly():
     b = measure_run(arm, 2, 3.0, keep_frames=True)
     assert a["frames"] == b["frames"]
     assert a["counts"] == b["counts"]
+    assert a["traversals"] == b["traversals"] and a["stability"] == b["stability"]
 
 
 def test_files_resume_and_a_changed_configuration(tmp_path):
@@ -146,6 +148,8 @@ def test_files_resume_and_a_changed_configuration(tmp_path):
     again = bench_recognition(cfg, out=tmp_path, resume=True, progress=False)
     assert again["runs_resumed"] == 2 and again["robot_time_s_this_call"] == 0
     assert again["summary"] == r["summary"]
+    pooled = bench_recognition(cfg, robots=2, progress=False)  # two processes: the same numbers
+    assert pooled["summary"] == r["summary"]
     with pytest.raises(ConfigError, match="differs in min_visible_px"):
         bench_recognition(dataclasses.replace(cfg, min_visible_px=10), out=tmp_path, resume=True, progress=False)
 
