@@ -45,11 +45,23 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ers7 import kinematics_kernel as _kk
 from ers7 import spec
 from ers7.kinematics import head_point, head_pose  # noqa: F401 -- the world and camera use them from here
 from ers7.validation import check_fields
 
 from . import body_kernel
+from .tolerances import BodyTolerances
+
+_TILT1_AXIS_MM = tuple(float(v) for v in spec.NECK_TILT1_AXIS_MM)
+
+
+def true_head_pose(tilt1_rad: float, pan_rad: float, tilt2_rad: float, neck_length_mm: float):
+    """:func:`ers7.kinematics.head_pose` on a robot whose neck is ``neck_length_mm`` long (its
+    true one, :attr:`fieldsim.tolerances.BodyTolerances.neck_length_mm`); the same bits as
+    ``head_pose`` at the nominal length."""
+    o, x_ax, y_ax, z_ax = _kk.head_pose(tilt1_rad, pan_rad, tilt2_rad, neck_length_mm, *_TILT1_AXIS_MM)
+    return o, (x_ax, y_ax, z_ax)
 
 _NO_LOAD = (0.0,) * spec.LEG_JOINT_COUNT
 
@@ -114,16 +126,20 @@ class BodyModel:
     State: ground plane in the body frame (slopes), height and vertical speed, planar velocity
     and yaw rate (robot frame), the stance feet of the last step, fall timers -- a float vector
     that :func:`fieldsim.body_kernel.step` advances (the model's arithmetic, compiled unless
-    ``ERS7_COMPILED=0``; this class is its Python face).  The pose in the field (x, y, heading)
-    is *not* kept here: the field world integrates the velocities in pymunk, where walls can
-    stop the body.
+    ``ERS7_COMPILED=0``; this class is its Python face).  ``tolerances``
+    (:class:`fieldsim.tolerances.BodyTolerances`) gives the robot's true lower legs (None:
+    nominal).  The pose in the field (x, y, heading) is *not* kept here: the field world
+    integrates the velocities in pymunk, where walls can stop the body.
     """
 
-    def __init__(self, params: BodyParams = BodyParams()) -> None:
+    def __init__(self, params: BodyParams = BodyParams(), tolerances: BodyTolerances | None = None) -> None:
         self.params = params
         body_kernel.warm()  # compiled or loaded once a process, its time recorded
         k = body_kernel
-        self._cst = k.vector(k.constants())
+        cst = k.constants()
+        # the robot's true legs (fieldsim.tolerances): the body stands and walks on them, while the
+        # runtime's kinematics use the nominal ones
+        self._cst = k.vector(cst if tolerances is None else tolerances.leg_constants(cst))
         self._pp = k.vector(np.array([float(getattr(params, n)) for n in k.PARAM_NAMES]))
         self._out = k.vector(np.zeros(k.N_OUT))
         self._st = k.vector(k.new_state())

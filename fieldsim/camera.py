@@ -102,11 +102,13 @@ class CameraRenderer:
 
     def __init__(self, geometry: FieldGeometry | None = None, params: CameraParams = CameraParams(),
                  width_px: int = spec.CAMERA_WIDTH_PX, height_px: int = spec.CAMERA_HEIGHT_PX,
-                 noise_seed: int = 12345, ball_radius_mm: float = 42.0) -> None:
+                 noise_seed: int = 12345, ball_radius_mm: float = 42.0, tolerances=None) -> None:
         self.geometry = geometry if geometry is not None else FieldGeometry.build(FieldSpec())
         self.params = params
         self.W, self.H = width_px, height_px
-        self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm)
+        # tolerances: the robot's true camera (fieldsim.tolerances.BodyTolerances; None: nominal)
+        intr = None if tolerances is None or tolerances.nominal else tolerances.intrinsics(width_px, height_px)
+        self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm, intr)
         camera_pose.warm_kernel()  # loaded now, not inside the first frame
         rgb = dict(COLOURS, room=ROOM_RGB)
         self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float32)

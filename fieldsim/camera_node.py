@@ -13,9 +13,11 @@ Wiring into :class:`fieldsim.node.VirtualERS7` (one call per 8 ms tick, after th
 ``on_tick`` returns a list of ``FrameReady`` value tuples in DBC signal order (empty when no
 frame is due).  Frames are due at 30 Hz of *sim* time: frame k is taken on the first tick whose
 time reaches ``k / 30`` s (so frames come 4 or 5 ticks apart, 30 per second on average), and its
-capture time is that tick's sim time.  ``measured_rad`` are the 15 measured joint angles sent in
-``JointState`` that tick (the camera pose uses the measured head angles, as the runtime will);
-the body's attitude and pose come from the world.  Motion blur comes from the camera's motion
+capture time is that tick's sim time.  ``measured_rad`` are the 15 joint angles sent in
+``JointState`` that tick less the joint sensors' offsets (:class:`fieldsim.servo.ServoBank`'s
+``sensor_offset_rad``): the head's true angles, with the sensors' noise, so that with exact
+sensors the camera and the runtime share the same angles; the body's attitude and pose, and the
+robot's true neck and camera, come from the world.  Motion blur comes from the camera's motion
 since the previous tick.  ``rng`` (a ``numpy.random.Generator``) draws the sensor noise.
 
 :class:`BenchSampler` generates frames with ground truth from random poses, standing and

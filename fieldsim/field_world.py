@@ -28,10 +28,11 @@ from ers7 import spec
 
 from . import chipmunk as cp
 from .ball_contact import BallContact, HoldParams, pusher_positions
-from .body import BodyModel, BodyParams, head_pose
+from .body import BodyModel, BodyParams, head_pose, true_head_pose
 from .field import DT_TOLERANCE_S, BallParams, CarpetFriction, Field, FieldSpec
 from .planar_body import BodyFrame, PlanarBody
 from .sensors import FieldSensors, SensorParams
+from .tolerances import BodyTolerances
 from .world import Battery, SensorFrame, World
 
 #: Beyond this distance (mm) neither the head nor the front feet can reach the ball or a wall
@@ -47,25 +48,42 @@ class FieldWorld(World):
     reads the wall clock; a ``carpet`` friction field is drawn once, from its own seeded
     generator, when it is built.  Every step the body model's stance-leg loads and the
     battery's voltage are passed to the servos (``ServoBank.set_load``).
+
+    ``tolerances`` is the robot as built (:class:`fieldsim.tolerances.BodyTolerances`; None: the
+    nominal ERS-7): its true legs carry the body, its true neck moves the head against the ball,
+    its true camera renders (:func:`fieldsim.camera_pose.camera_pose_of_world`), and its joint
+    sensors' offsets (:attr:`joint_sensor_offset_rad`) go to the node's servos.
     """
 
     def __init__(self, field_spec: FieldSpec = FieldSpec(), ball: BallParams = BallParams(),
                  body: BodyParams = BodyParams(), sensors: SensorParams = SensorParams(),
                  hold: HoldParams = HoldParams(), physics_dt_s: float = spec.TICK_S,
-                 battery: Battery | None = None, carpet: CarpetFriction | None = None) -> None:
+                 battery: Battery | None = None, carpet: CarpetFriction | None = None,
+                 tolerances: BodyTolerances | None = None) -> None:
         self.field = Field(field_spec, ball, physics_dt_s)
+        #: The robot as built (the nominal ERS-7 unless a unit's tolerances are given).
+        self.tolerances = tolerances if tolerances is not None else BodyTolerances()
+        nominal = self.tolerances.nominal
+        #: The camera pose kernel's true neck and camera offset, and the camera's mount in the head
+        #: (None: nominal, the kernel's own constants and no mount rotation)
+        self.head_constants = None if nominal else self.tolerances.head_constants()
+        self.camera_mount = self.tolerances.camera_mount()
+        #: Each joint sensor's reading less its true angle (15, rad), or None: exact sensors.
+        self.joint_sensor_offset_rad = self.tolerances.joint_sensor_offset_rad()
+        neck = self.tolerances.neck_length_mm
+        self._neck_mm = None if neck == spec.NECK_LENGTH_MM else neck  # None: the nominal head_pose
         #: Friction across the carpet (None: uniform, ``body.mu`` everywhere).
         self.carpet = carpet
         self.physics_dt_s = physics_dt_s
         self.battery = battery if battery is not None else Battery()
-        self.body = BodyModel(body)
+        self.body = BodyModel(body, None if nominal else self.tolerances)
         self.space = self.field.space
         self.ball = self.field.ball
         self.planar = PlanarBody(self.space, ball.robot_restitution, body.mu)
         #: The robot's pymunk body (its planar pose and velocity in the field frame).
         self.robot = self.planar.body
         self.contact = BallContact(self.space, self.ball, self.planar, hold)
-        self.sensors = FieldSensors(self.field, sensors)
+        self.sensors = FieldSensors(self.field, sensors, None if nominal else self.tolerances)
         self._closed = False
         self._time_s = 0.0
         self.place_robot(-1000.0, 0.0, 0.0)
@@ -134,7 +152,10 @@ class FieldWorld(World):
                          or abs(X) + abs(Y) > s_.half_length_mm + s_.half_width_mm
                          - s_.corner_leg_mm - _NEAR_MM)
             if near_ball or near_wall:
-                pose = head_pose(*(float(v) for v in q[spec.HEAD]))
+                if self._neck_mm is None:
+                    pose = head_pose(*(float(v) for v in q[spec.HEAD]))
+                else:  # the robot's true neck
+                    pose = true_head_pose(*(float(v) for v in q[spec.HEAD]), self._neck_mm)
                 # the head's circle against the walls follows the head's horizontal position
                 self.planar.follow_head(pose, self.body.basis)
             if near_ball:

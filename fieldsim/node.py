@@ -119,7 +119,8 @@ class VirtualERS7:
         self.camera = camera  # a fieldsim.camera_node.CameraNode, or None for a blind robot
         self.substeps = check_physics_dt(self.world.physics_dt_s)
         self.clock = clock
-        self.servos = ServoBank(rng, servo_params, initial_rad)
+        # the robot's joint sensors as built (fieldsim.tolerances; None: exact)
+        self.servos = ServoBank(rng, servo_params, initial_rad, getattr(self.world, "joint_sensor_offset_rad", None))
         self.lockstep_timeout_s = lockstep_timeout_s
         self.runtime_timeout_s = runtime_timeout_s  # real time: the runtime's link_timeout_s twin
         self.codec = default_codec()
@@ -200,9 +201,11 @@ class VirtualERS7:
         s = self.servos
         s.read_state(row, _MEASURED_LO_RAD, _MEASURED_HI_RAD)  # the angles clipped, the status bits
         if self.camera is not None:
-            measured = row[1:16].copy()
+            # the camera sees from the true head: the readings less the sensors' offsets (the
+            # sensors' noise kept, so at zero offsets camera and runtime share the same angles)
+            head = row[1:16] - s.sensor_offset_rad
             # the camera node shares this node's bus connection; its frames are its own, at 30 Hz
-            for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, measured):
+            for values in self.camera.on_tick(self.tick, self.sim_time_us, self.world, head):
                 self._send(self._m_frame, values)
         sf = self.world.sense(s, self.rng)
         self.last_sensors = sf

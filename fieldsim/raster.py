@@ -159,11 +159,14 @@ class Rasteriser:
     fills have two twins, bit for bit the same (``tests/twins.py``): the kernels'
     (:mod:`fieldsim.raster_kernel`), compiled, and the numpy expressions and OpenCV's fill here,
     which run where the kernels would run as Python (``ERS7_COMPILED=0``: ~7 times slower).
-    Raises ``ConfigError`` for a bad ball radius or a painted line that is not axis-aligned.
+    ``intrinsics`` = (fx, fy, cx, cy) px of the robot's true camera (None: Sony's field of view
+    and the image centre).  Raises ``ConfigError`` for a bad ball radius or intrinsics, or a
+    painted line that is not axis-aligned.
     """
 
     def __init__(self, geometry: FieldGeometry, width_px: int = spec.CAMERA_WIDTH_PX,
-                 height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0) -> None:
+                 height_px: int = spec.CAMERA_HEIGHT_PX, ball_radius_mm: float = 42.0,
+                 intrinsics: tuple[float, float, float, float] | None = None) -> None:
         self.ball_radius_mm = check_number("Rasteriser", "ball_radius_mm", ball_radius_mm, lo=0.0,
                                            lo_open=True)
         #: the walls are filled by the kernel's copy of OpenCV's convex fill rather than by OpenCV
@@ -179,6 +182,9 @@ class Rasteriser:
         self.fx = (width_px / 2) / math.tan(spec.CAMERA_FOV_H_RAD / 2)
         self.fy = (height_px / 2) / math.tan(spec.CAMERA_FOV_V_RAD / 2)
         self.cx, self.cy = width_px / 2, height_px / 2
+        if intrinsics is not None:  # the robot's true camera (fieldsim.tolerances), not the nominal one
+            self.fx, self.fy, self.cx, self.cy = (check_number("Rasteriser", n, v, lo=0.0, lo_open=True)
+                                                  for n, v in zip(("fx", "fy", "cx", "cy"), intrinsics))
         u = np.arange(width_px) + 0.5
         v = np.arange(height_px) + 0.5
         # camera-frame ray of pixel (v, u) is (1, a[u], b[v]): rays of any box by broadcasting

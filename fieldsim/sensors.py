@@ -26,7 +26,7 @@ from ers7.validation import check_fields, check_integer
 
 from . import chipmunk as cp
 from . import ers7_shape as shape
-from .body import BodyStep, head_point, head_pose
+from .body import BodyStep, head_point, head_pose, true_head_pose
 from .field import CAT_WALL, Field
 from .planar_body import BodyFrame
 from .world import Battery, SensorFrame
@@ -63,11 +63,17 @@ class SensorParams:
 class FieldSensors:
     """The IR sensors and the accelerometer of a robot in ``field`` (see the module docstring).
 
-    Deterministic: noise comes from the generator passed to :meth:`sense`.
+    Deterministic: noise comes from the generator passed to :meth:`sense`.  ``tolerances`` (a
+    :class:`fieldsim.tolerances.BodyTolerances`; None: nominal) places the head IR, which looks
+    along the head's axis from the camera's place, on the robot's true neck and camera offset.
     """
 
-    def __init__(self, field: Field, params: SensorParams = SensorParams()) -> None:
+    def __init__(self, field: Field, params: SensorParams = SensorParams(), tolerances=None) -> None:
         self.params = params
+        t = tolerances
+        self._neck_mm = None if t is None else t.neck_length_mm
+        self._head_ir_mm = (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1]) if t is None else (
+            t.camera_forward_mm, 0.0, t.camera_up_mm)
         self._field = field
         self._ticks = 0
         self._chest_ir = self._head_near = self._head_far = None
@@ -131,8 +137,9 @@ class FieldSensors:
                                           p.chest_noise_mm, p.chest_noise_frac, rng)
             if k % p.head_period_ticks == 0:
                 q = servos.angle_rad
-                pose = head_pose(*(float(v) for v in q[spec.HEAD]))
-                cam = head_point(pose, (spec.CAMERA_FROM_TILT2_MM[0], 0.0, spec.CAMERA_FROM_TILT2_MM[1]))
+                head = (float(v) for v in q[spec.HEAD])
+                pose = head_pose(*head) if self._neck_mm is None else true_head_pose(*head, self._neck_mm)
+                cam = head_point(pose, self._head_ir_mm)
                 near = (k // p.head_period_ticks) % 2 == 0
                 rr = spec.HEAD_NEAR_IR_RANGE_MM if near else spec.HEAD_FAR_IR_RANGE_MM
                 val = self._ir(frame, cam, pose[1][0], rr, p.head_noise_mm, p.head_noise_frac, rng)

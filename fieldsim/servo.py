@@ -8,7 +8,10 @@ than Sony's recommended maximum speed for that joint, inside the joint's softwar
 command outside the limits is clamped and raises that joint's fault bit (it stays up while the
 commands stay outside).  The world may block a joint (a ball under the chin stops the head-tilt
 servo short of its command); a blocked or speed-capped joint raises its saturated bit.  The
-measured angle carries Gaussian sensor noise from the generator passed in.
+measured angle carries Gaussian sensor noise from the generator passed in, and the joint
+sensor's fixed offset of the robot as built (``sensor_offset_rad``, :mod:`fieldsim.tolerances`):
+the servo closes its loop on its sensor, so a joint settles at its command less the offset, the
+reading shows the command, and the true angle is the reading less the offset.
 
 Modelling assumptions (no public source gives the ERS-7's servo dynamics): ``lag_s`` = 24 ms
 (three motion frames; the seeds note real loci lag and deviate from commands), measurement noise
@@ -88,15 +91,26 @@ class ServoBank:
     :mod:`fieldsim.servo_kernel`'s."""
 
     def __init__(self, rng: np.random.Generator, params: ServoParams = ServoParams(),
-                 initial_rad=None) -> None:
+                 initial_rad=None, sensor_offset_rad=None) -> None:
         self._rng = rng
         self.params = params
         self.min_rad = np.array(spec.JOINT_MIN_RAD)
         self.max_rad = np.array(spec.JOINT_MAX_RAD)
         self.max_speed_rad_s = np.array(spec.JOINT_MAX_SPEED_RAD_S)
+        #: Each joint sensor's reading less the true angle (rad; zeros: exact sensors).
+        self.sensor_offset_rad = np.zeros(spec.JOINT_COUNT)
+        self._offset = False  # any offset: the step's goal and the readings shift by it
+        if sensor_offset_rad is not None:
+            off = np.asarray(sensor_offset_rad, dtype=float)
+            if off.shape != (spec.JOINT_COUNT,) or not np.all(np.isfinite(off)):
+                raise ValueError(f"expected {spec.JOINT_COUNT} finite sensor offsets in rad, got {sensor_offset_rad!r}")
+            self.sensor_offset_rad = off.copy()
+            self._offset = bool(np.any(off != 0))
         start = np.zeros(spec.JOINT_COUNT) if initial_rad is None else np.asarray(initial_rad, float)
-        self.angle_rad = np.clip(start, self.min_rad, self.max_rad)
-        self.setpoint_rad = self.angle_rad.copy()
+        # the start pose is a reading (the runtime's pose); the joint stands at it less the offset
+        self.angle_rad = np.clip(start - self.sensor_offset_rad if self._offset else start, self.min_rad,
+                                 self.max_rad)
+        self.setpoint_rad = np.clip(start, self.min_rad, self.max_rad)
         self.velocity_rad_s = np.zeros(spec.JOINT_COUNT)
         self.fault = np.zeros(spec.JOINT_COUNT, dtype=bool)
         self.saturated = np.zeros(spec.JOINT_COUNT, dtype=bool)
@@ -174,6 +188,8 @@ class ServoBank:
             self._alpha = 1.0 - math.exp(-dt_s / p.lag_s)
         alpha = self._alpha
         goal = self.setpoint_rad
+        if self._offset:  # the loop closes on the sensor: the joint goes to the command less the offset
+            goal = _clip(goal - self.sensor_offset_rad, self.min_rad, self.max_rad)
         if p.tracking_noise_rad > 0:
             rho = math.exp(-dt_s / p.tracking_corr_s)
             self._track_rad = (rho * self._track_rad + math.sqrt(1.0 - rho * rho)
@@ -188,20 +204,22 @@ class ServoBank:
         self.angle_rad = new
 
     def measured_rad(self) -> np.ndarray:
-        """What the joint position sensors read: the true angle plus sensor noise."""
+        """What the joint position sensors read: the true angle plus the sensor's offset and noise."""
+        angle = self.angle_rad + self.sensor_offset_rad if self._offset else self.angle_rad
         if self.params.noise_rad == 0:
-            return self.angle_rad.copy()
-        return self.angle_rad + self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT)
+            return angle.copy()
+        return angle + self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT)
 
     def read_state(self, row: np.ndarray, lo_rad: np.ndarray, hi_rad: np.ndarray) -> None:
         """Write one frame's ``JointState`` readings into ``row`` (a float row of the message's
         data signals; ``row[0]``, the tick, is the caller's): :meth:`measured_rad` clipped to
-        [lo, hi] into ``row[1:16]``, the fault and saturation bits (:meth:`bits`) into
+        [lo, hi] into ``row[1:16]`` (with the sensors' offsets), the fault and saturation bits (:meth:`bits`) into
         ``row[16]`` and ``row[17]``. One kernel call; the noise is drawn from the bank's generator
         exactly as :meth:`measured_rad` draws it."""
         noisy = self.params.noise_rad != 0
         noise = self._rng.normal(0.0, self.params.noise_rad, spec.JOINT_COUNT) if noisy else self._no_noise
-        servo_kernel.read_state(self.angle_rad, noisy, noise, lo_rad, hi_rad, self.fault, self.saturated, row)
+        angle = self.angle_rad + self.sensor_offset_rad if self._offset else self.angle_rad
+        servo_kernel.read_state(angle, noisy, noise, lo_rad, hi_rad, self.fault, self.saturated, row)
 
     @staticmethod
     def bits(mask: np.ndarray) -> int:

@@ -34,9 +34,12 @@ def make_world(sc: Scenario, rng: np.random.Generator):
     if not sc.world.field:
         return EmptyWorld(), WorldDriver()
     from fieldsim.field_world import FieldWorld
+    from fieldsim.tolerances import BodyTolerances
     from fieldsim.world import Battery
 
-    world = FieldWorld(battery=Battery(capacity_s=float(sc.world.battery_s)))
+    # the robot as built: its unit's true camera, neck, legs and joint sensors (the runtime stays nominal)
+    world = FieldWorld(battery=Battery(capacity_s=float(sc.world.battery_s)),
+                       tolerances=BodyTolerances.sample(sc.world.robot_unit))
     r = sc.world.robot if sc.world.robot is not None else RobotPlacement()
     try:  # the field refuses a place off it (ValueError): name the file
         world.place_robot(float(r.x_mm), float(r.y_mm), math.radians(float(r.heading_deg)))
@@ -100,7 +103,7 @@ def make_camera(sc: Scenario, world, seed: int, stack: ExitStack, name: str | No
         if dead is not None:
             logging.getLogger(__name__).warning("removed stale frame ring %r of process %d", name, dead)
     ring = stack.enter_context(FrameRing.create(name=name, n_slots=4))
-    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
+    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm, tolerances=world.tolerances)
     return CameraNode(ring, renderer, stream_rng(seed, Stream.CAMERA))
 
 
