@@ -72,6 +72,35 @@ def test_the_runtime_and_the_simulator_share_one_head_model_and_it_is_a_rotation
     assert head_pose(-0.5, 0.0, 0.0)[0][0] > head_pose(0.0, 0.0, 0.0)[0][0]
 
 
+def test_at_error_scale_zero_the_world_builds_the_onboard_head_and_at_scale_one_it_differs_by_the_tolerance():
+    # the head model above is shared only by the nominal robot: a unit at error scale 0 is built
+    # to the drawing the onboard kernel reads; at scale 1 its neck, camera offset, camera mount
+    # and head sensors depart from it by the unit's drawn tolerances (fieldsim.tolerances)
+    from fieldsim.body import true_head_pose  # noqa: PLC0415
+    from fieldsim.tolerances import BodyTolerances  # noqa: PLC0415
+    from fieldsim.unit import RobotUnit  # noqa: PLC0415
+    from vision import pose_kernel  # noqa: PLC0415
+
+    onboard = np.asarray(pose_kernel.CONSTANTS[pose_kernel.NECK:pose_kernel.CAMERA + 2])
+    ideal = BodyTolerances.sample(RobotUnit(4, error_scale=0.0))
+    assert ideal.head_constants().tobytes() == onboard.tobytes()
+    assert ideal.camera_mount() is None and ideal.joint_sensor_offset_rad() is None
+    t = BodyTolerances.sample(RobotUnit(4, error_scale=1.0))
+    assert not np.array_equal(t.head_constants(), onboard)
+    reading = (0.0, 0.0, 0.0)  # the head as the robot reads it: level and straight
+    true = np.subtract(reading, t.head_sensor_offset_rad)
+    o, axes = sim_head_pose(*reading)  # what the robot believes
+    to, t_axes = true_head_pose(*true, t.neck_length_mm)
+    # the nod axis: one true neck length up the truly tilted neck, against one nominal one
+    assert np.linalg.norm(np.subtract(to, spec.NECK_TILT1_AXIS_MM)) == pytest.approx(t.neck_length_mm)
+    assert np.linalg.norm(np.subtract(to, o)) > abs(t.neck_length_mm - spec.NECK_LENGTH_MM)
+    # the optical axis: level in belief; truly raised by the mount less the two tilt sensors' offsets
+    cam_x = np.array(t_axes).T @ t.camera_mount()[:, 0]
+    assert axes[0][2] == pytest.approx(0.0, abs=1e-12)
+    o1, _, o2 = t.head_sensor_offset_rad
+    assert math.asin(cam_x[2]) == pytest.approx(t.camera_pitch_rad - o1 - o2, abs=math.radians(0.05))
+
+
 @pytest.mark.parametrize("ball,head", [((-600.0, 0.0), (-0.5, 0.0, 0.0)),
                                        ((0.0, 300.0), (-0.2, 0.3, 0.1)),
                                        ((700.0, -400.0), (0.0, -0.2, 0.1))])
