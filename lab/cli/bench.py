@@ -76,6 +76,24 @@ def cmd_bench_acquisition(a) -> int:
     return 0
 
 
+def _unit_list(text: str) -> tuple[int, ...]:
+    try:
+        units = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise SystemExit(f"ers7 bench calibration: --units {text!r} must be integers separated by commas") from None
+    if not units or min(units) < 0:
+        raise SystemExit(f"ers7 bench calibration: --units {text!r} must name robots 0 or above")
+    return units
+
+
+def cmd_bench_calibration(a) -> int:
+    from lab.bench.calibration import bench_calibration
+
+    units, samples = ((0, 1), 4) if a.quick else (_unit_list(a.units), a.samples)
+    emit(bench_calibration(units=units, samples=samples, seed=a.seed), a.json)
+    return 0
+
+
 def cmd_bench_landing(a) -> int:
     trials, seeds = (4, (1,)) if a.quick else (a.trials, _seed_list(a.seeds))
     r = bench_landing(trials=trials, seeds=seeds, capture_sensor=a.sensor, gait=a.gait, robots=a.robots,
@@ -189,6 +207,15 @@ def add_bench_command(sub):
     q.add_argument("--quick", action="store_true", help="a small smoke version")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landscape)
+
+    q = bench.add_parser("calibration", help="near-ball distance and bearing error of robots built off their "
+                                             "drawing (fieldsim.tolerances), slow and fast gait, error scale 1 and 0")
+    q.add_argument("--units", default="0,1,2,3,4,5,6,7", help="robots of the pool, comma-separated")
+    q.add_argument("--samples", type=positive_count, default=40, help="walking frames per robot, gait and scale")
+    q.add_argument("--seed", type=count, default=0)
+    q.add_argument("--quick", action="store_true", help="a small smoke version (robots 0, 1; 4 frames)")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_bench_calibration)
 
     add_vision_bench(bench, make_vision_sampler, host=machine)
     add_pose_bench(bench, count, positive_count)
