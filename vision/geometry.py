@@ -7,7 +7,10 @@ left, z up; image pixels (u right, v down), pixel centres at integer + 0.5.
 
 This is the *robot's own* model (vision must not import fieldsim).  The head kinematics repeat
 ``fieldsim.body.head_pose`` on purpose -- the onboard software has its own copy of the robot's
-geometry, as on the real ERS-7 -- and ``tests/vision/test_recognise.py`` proves the two agree.
+geometry, as on the real ERS-7 -- and ``tests/vision/test_recognise.py`` proves the two agree for
+the nominal robot.  The world's robot is built off that drawing by its unit's tolerances
+(``fieldsim.tolerances``); this model stays nominal, with no geometric calibration of its own
+(``docs/sensing.md``).
 
 >>> cam = CameraIntrinsics()
 >>> round(cam.fx_px, 1), round(cam.fy_px, 1)

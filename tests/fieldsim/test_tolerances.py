@@ -18,7 +18,6 @@ from fieldsim.camera import CameraRenderer
 from fieldsim.camera_pose import camera_pose_of_world
 from fieldsim.field_world import FieldWorld
 from fieldsim.node import VirtualERS7
-from fieldsim.raster import Rasteriser
 from fieldsim.servo import ServoBank, ServoParams
 from fieldsim.tolerances import BodyTolerances
 from fieldsim.unit import RobotUnit
