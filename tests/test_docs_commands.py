@@ -248,6 +248,9 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 bench acquisition [--gaits G,G] [--trials 36] [--only PARAM,…] [--no-grid] [--oracle] [--out DIR] "
     "[--quick]": Parse("a usage line; docs/behaviors.md's `ers7 bench acquisition --quick` is run here"),
     "ers7 bench vision [--json]": Run("100 frames, not 500", add="--frames 100"),
+    "ers7 bench calibration [--units 0,1,...] [--samples N] [--quick] [--json]":
+        Run("its short variant", argv="ers7 bench calibration --quick --json", keys=("summary", "per_unit"),
+            doc="docs/sensing.md"),
     "ers7 bench pose [--trials N] [--kick pose|default] [--json]":
         Run("one trial", argv="ers7 bench pose --trials 1 --kick pose --json"),
     "ers7 bench landscape [--json]": Run("its --quick version", add="--quick", files=("benchmarks/landscape.png",)),
