@@ -2,14 +2,18 @@
 
 :class:`CameraRenderer` composes the camera's parts, one module each: where it is
 (:mod:`fieldsim.camera_pose`), the scene drawn back to front into an object-id image
-(:mod:`fieldsim.raster`) and the ground truth per object (:mod:`fieldsim.camera_truth`).  Here
-an object-id image becomes YUV through a palette (with a per-frame lighting gain from the
-camera's position on the field and a fixed vignette), is smeared along the image motion of the
-exposure (1/100 s, Sony's default shutter) and gets Gaussian sensor noise.
+(:mod:`fieldsim.raster`, the ball in shading bands), the ground truth per object
+(:mod:`fieldsim.camera_truth`) and how this robot's camera errs (:mod:`fieldsim.camera_response`).
+Here an object-id image becomes YUV through a palette (the run's lighting where the camera looks,
+the ball's shading, the unit's colour response), is smeared along the image motion of the
+exposure (1/100 s) and then gets the unit's vignette (darker and bluer toward the corners) and
+sensor noise, in one pass.  Everything the unit adds is scaled by its ``error_scale``; without a
+unit the camera is clean.
 
 Departures from a real camera (modelling choices): motion blur is one linear kernel from the
 image motion at the image centre (a rolling head smears the edges more than this); lighting
-varies per frame with the camera's field position, not per pixel.
+varies per frame with where the camera looks, not per pixel; the noise is independent of the
+signal level.
 
 Ground truth per object (visible pixels, box, true distance and bearing from the robot) comes
 back only when ``truth=True``; it is never written into the frame.
@@ -34,8 +38,9 @@ import numpy as np
 from ers7 import spec
 from ers7.validation import check_fields
 
-from . import camera_pose, raster_kernel
+from . import camera_pose, camera_response, raster_kernel
 from .camera_pose import CameraPoseField
+from .camera_response import HIGHLIGHT_WHITE
 from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
 from .raster import Rasteriser
@@ -64,28 +69,20 @@ def rgb_to_yuv(rgb) -> tuple[int, int, int]:
 
 @dataclass(frozen=True)
 class CameraParams:
-    """Image effects (modelling assumptions; the ERS-7's noise figures are not public).
+    """The exposure: ``exposure_s``, the shutter time the motion blur integrates (Sony's default
+    1/100 s, which rUNSWift ran in games; RU05 ``robot/vision/Vision.cc``).  The image's other
+    faults are the unit's (:mod:`fieldsim.camera_response`)."""
 
-    ``noise_y``/``noise_uv``: Gaussian sensor noise (YUV levels, 1 sigma).  ``light_gain``:
-    brightness varies by up to this fraction across the field.  ``vignette``: relative
-    brightness loss in the image corners.  ``exposure_s``: shutter time the blur integrates.
-    """
-
-    noise_y: float = 4.0
-    noise_uv: float = 3.0
-    light_gain: float = 0.08
-    vignette: float = 0.12
     exposure_s: float = EXPOSURE_S
 
     def __post_init__(self) -> None:
-        check_fields(self, ("noise_y", "noise_uv", "exposure_s"), lo=0.0)
-        # mild effects: neither takes away half the brightness
-        check_fields(self, ("light_gain", "vignette"), lo=0.0, hi=0.5, hi_open=True)
+        check_fields(self, ("exposure_s",), lo=0.0)
 
 
 @dataclass(frozen=True)
 class RenderedFrame:
-    """A rendered frame: ``yuv`` (H, W, 3) uint8, and ground truth when it was asked for."""
+    """A rendered frame: ``yuv`` (H, W, 3) uint8, and ground truth when it was asked for
+    (``object_ids`` with the ball's shading bands as ``BALL``)."""
 
     yuv: np.ndarray
     object_ids: np.ndarray | None = None
@@ -96,42 +93,79 @@ class CameraRenderer:
     """Renders :class:`RenderedFrame` s of a field (see the module docstring): ``raster`` (a
     :class:`~fieldsim.raster.Rasteriser`) draws the scene, this turns it into a YUV frame.
 
-    Deterministic: noise comes from the generator passed to :meth:`render`.  Raises
+    ``unit`` (a :class:`~fieldsim.unit.RobotUnit`) is the robot whose camera this is: its
+    vignette, noise, colour response and the ball's shading, scaled by its ``error_scale``; None
+    is the clean camera (every error at scale 0).  ``lighting_rng`` (the run's
+    ``Stream.LIGHTING``) draws the run's lighting field; None is uniform nominal light.
+    Deterministic: per-frame noise comes from the generator passed to :meth:`render`.  Raises
     ``ConfigError`` for bad parameters.
     """
 
     def __init__(self, geometry: FieldGeometry | None = None, params: CameraParams = CameraParams(),
                  width_px: int = spec.CAMERA_WIDTH_PX, height_px: int = spec.CAMERA_HEIGHT_PX,
-                 noise_seed: int = 12345, ball_radius_mm: float = 42.0) -> None:
+                 noise_seed: int = 12345, ball_radius_mm: float = 42.0, unit=None,
+                 lighting_rng: np.random.Generator | None = None) -> None:
+        from .camera_response import (ColourResponse, LightingField, SensorNoise, ball_band_factors,
+                                      vignette_maps)
+        from .raster import BALL_BAND_MID_NL
+
         self.geometry = geometry if geometry is not None else FieldGeometry.build(FieldSpec())
         self.params = params
+        self.unit = unit
         self.W, self.H = width_px, height_px
         self.raster = Rasteriser(self.geometry, width_px, height_px, ball_radius_mm)
         camera_pose.warm_kernel()  # loaded now, not inside the first frame
+        camera_response.warm()
+        scale = 0.0 if unit is None else float(unit.error_scale)
+        self.scale = scale
+        self.response = ColourResponse() if unit is None else ColourResponse.sample(unit)
+        self.noise = SensorNoise() if unit is None else SensorNoise.sample(unit)
+        s = self.geometry.spec
+        self.lighting = LightingField.sample(lighting_rng, scale, s.length_mm, s.width_mm)
         rgb = dict(COLOURS, room=ROOM_RGB)
-        self._yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float32)
-        self._y0 = np.ascontiguousarray(self._yuv0[:, 0])  # the palette's Y, scaled by the lighting
-        # the palette as one 32-bit word per object id, bytes (y, u, v, 0) little-endian; u and v
-        # never change
-        self._uv_word = np.zeros(256, dtype=np.uint32)
-        self._uv_word[:len(self._yuv0)] = ((self._yuv0[:, 1].astype(np.uint32) << 8)
-                                           | (self._yuv0[:, 2].astype(np.uint32) << 16))
-        # a fixed vignette, subtracted from Y (the camera's lens and sensor, not the scene)
-        cx, cy = width_px / 2, height_px / 2
-        uu, vv = np.meshgrid(np.arange(width_px) + 0.5, np.arange(height_px) + 0.5)
-        r2 = (((uu - cx) / cx) ** 2 + ((vv - cy) / cy) ** 2) / 2.0
-        vig = np.zeros((height_px, width_px, 3), dtype=np.uint8)
-        vig[:, :, 0] = np.round(params.vignette * 200.0 * r2).astype(np.uint8)
-        self._vignette = vig
+        yuv0 = np.array([rgb_to_yuv(rgb[m]) for m in self.raster.materials], dtype=np.float64)
+        # the ball's shading bands: darker toward the underside, the highlight toward white
+        top, up, low, under, spot = self.raster.ball_ids
+        f = ball_band_factors(BALL_BAND_MID_NL, scale)
+        orange = yuv0[top].copy()
+        for oid, k in zip((top, up, low, under), f):
+            yuv0[oid] = (orange[0] * k, 128.0 + (orange[1] - 128.0) * k, 128.0 + (orange[2] - 128.0) * k)
+        w = scale * HIGHLIGHT_WHITE
+        yuv0[spot] = (orange[0] + w * (255.0 - orange[0]), 128.0 + (orange[1] - 128.0) * (1.0 - w),
+                      128.0 + (orange[2] - 128.0) * (1.0 - w))
+        self._yuv0 = yuv0.astype(np.float32)  # the scene's colours at nominal light
+        self._lut = np.zeros(256, dtype=np.uint32)
+        # vignette (affine per pixel and plane) and the noise bank, applied in one pass
+        A, B = vignette_maps(width_px, height_px, scale)
+        self._A, self._B = A.ravel(), B.ravel()  # flat, as the finishing pass reads them
+        self._finish = scale > 0 and (np.any(self._A != 1) or np.any(self._B != 0) or any(self.noise.sigma))
         # A bank of Gaussian noise, drawn once; each frame takes a window at a random offset
         # (drawing 100k normals per frame would cost more than the whole render).
         nrng = np.random.default_rng(noise_seed)
         n = height_px * width_px * 3
-        bank = nrng.normal(0.0, 1.0, (2 * n,)).reshape(-1, 3) * np.array(
-            [params.noise_y, params.noise_uv, params.noise_uv])
-        bank = np.round(bank).astype(np.int16).ravel()
-        self._noise_pos = np.clip(bank, 0, 255).astype(np.uint8)
-        self._noise_neg = np.clip(-bank, 0, 255).astype(np.uint8)
+        bank = nrng.normal(0.0, 1.0, (2 * n,)).reshape(-1, 3) * np.array(self.noise.sigma)
+        self._noise = np.clip(np.round(bank), -127, 127).astype(np.int8).ravel()
+
+    def light_factor(self, pose: CameraPoseField) -> float:
+        """The run's lighting where the camera looks: at the optical axis' floor point within
+        3 m, else under the camera (one factor a frame)."""
+        c, R = pose.position_mm, pose.rotation
+        x, y = float(c[0]), float(c[1])
+        dz = float(R[2][0])
+        if dz < -1e-3:
+            t = min(-float(c[2]) / dz, 3000.0)
+            x, y = x + t * float(R[0][0]), y + t * float(R[1][0])
+        return self.lighting.factor_at(x, y)
+
+    def palette(self, light: float) -> np.ndarray:
+        """The (n_materials, 3) uint8 colours of the object ids under a lighting factor: the
+        scene's colours scaled by the light (with the shutter and gain fixed, luma and chroma
+        alike), then the unit's colour response."""
+        c = self._yuv0 * np.float32(light)
+        c[:, 1:] += np.float32(128.0 * (1.0 - light))
+        if not self.response.is_identity:
+            c = self.response.apply(c)
+        return _clip(np.rint(c), 0, 255).astype(np.uint8)
 
     def render(self, pose: CameraPoseField, robot, ball_mm, rng: np.random.Generator,
                blur_px=(0.0, 0.0), truth: bool = False) -> RenderedFrame:
@@ -142,28 +176,27 @@ class CameraRenderer:
         pixels over the exposure.  Raises ``ValueError`` for a non-finite pose.
         """
         img_ids, beacon_whole, ball_whole = self.raster.object_ids(pose, ball_mm)
-        H, W, s = self.H, self.W, self.geometry.spec
-        N = H * W
-        cx, cy = float(pose.position_mm[0]), float(pose.position_mm[1])
-        # colour: palette with the field-position lighting gain, vignette, blur, noise
-        p = self.params
-        gain = 1.0 + p.light_gain * math.cos(math.pi * cx / s.length_mm * 2.0) * math.cos(
-            math.pi * cy / s.width_mm)
-        lut = self._uv_word.copy()
-        # np.round and np.clip's own ufuncs (their Python wrappers cost ~1.5 us a call), in float32
-        lut[:len(self._yuv0)] |= _clip(np.rint(self._y0 * gain), 0, 255).astype(np.uint32)
+        H, W = self.H, self.W
+        # colour: the palette under the run's light and the unit's response, blur, then the
+        # vignette and the sensor noise in one pass
+        pal = self.palette(self.light_factor(pose)).astype(np.uint32)
+        lut = self._lut
+        lut[:len(pal)] = pal[:, 0] | (pal[:, 1] << 8) | (pal[:, 2] << 16)
         # one lookup of the 32-bit palette, read as four bytes a pixel and the fourth dropped
         words = cv2.LUT(img_ids, lut.view(np.int32))
         yuv = cv2.cvtColor(words.view(np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
-        yuv = cv2.subtract(yuv, self._vignette)
         yuv = self._blur(yuv, blur_px)
-        off = int(rng.integers(0, self._noise_pos.size - N * 3 + 1) // 3 * 3)
-        yuv = cv2.add(yuv, self._noise_pos[off:off + N * 3].reshape(H, W, 3))
-        yuv = cv2.subtract(yuv, self._noise_neg[off:off + N * 3].reshape(H, W, 3))
+        off = int(rng.integers(0, self._noise.size - H * W * 3 + 1) // 3 * 3)
+        if self._finish:
+            flat = yuv.reshape(-1)  # a view: the passes write the frame in place
+            if self.raster.compiled:
+                camera_response.finish(flat, self._A, self._B, self._noise, off)
+            else:
+                camera_response.finish_numpy(flat, self._A, self._B, self._noise, off)
         if not truth:
             return RenderedFrame(yuv)
-        return RenderedFrame(yuv, img_ids,
-                             object_truth(img_ids, self.geometry, robot, ball_mm, beacon_whole, ball_whole))
+        ids = self.raster.unshaded(img_ids)
+        return RenderedFrame(yuv, ids, object_truth(ids, self.geometry, robot, ball_mm, beacon_whole, ball_whole))
 
     def _blur(self, yuv, blur_px):
         """Smear along the image motion (du, dv): a linear kernel of its length.  Longer than

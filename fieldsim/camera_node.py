@@ -16,7 +16,11 @@ time reaches ``k / 30`` s (so frames come 4 or 5 ticks apart, 30 per second on a
 capture time is that tick's sim time.  ``measured_rad`` are the 15 measured joint angles sent in
 ``JointState`` that tick (the camera pose uses the measured head angles, as the runtime will);
 the body's attitude and pose come from the world.  Motion blur comes from the camera's motion
-since the previous tick.  ``rng`` (a ``numpy.random.Generator``) draws the sensor noise.
+since the previous tick: the whole camera pose (the body's field pose, attitude and height, and
+the head's three joints), so body sway, turning and head rotation all smear; the tick's motion
+(8 ms) is stretched to the exposure (10 ms) as a straight line.  The head angles are the measured
+ones, which differ from the true ones by the encoders' noise only (0.0003 rad, ~0.06 px of
+smear).  ``rng`` (a ``numpy.random.Generator``) draws the sensor noise.
 
 :class:`BenchSampler` generates frames with ground truth from random poses, standing and
 walking, for ``ers7 bench vision`` and calibration.
@@ -91,10 +95,11 @@ class BenchSampler:
     the walking frames are for).  ``walk_engine_factory()`` must return an object whose
     ``step(sim_time_s)`` gives 15 joint targets of a walking gait (the runtime's MotionEngine
     already asked to ``Walk``); fieldsim does not import the runtime, so the caller passes it.
+    ``unit`` and ``lighting_rng`` are the camera's (:class:`~fieldsim.camera.CameraRenderer`).
     """
 
     def __init__(self, rng: np.random.Generator, walk_engine_factory=None, field_spec=None,
-                 params=None) -> None:
+                 params=None, unit=None, lighting_rng: np.random.Generator | None = None) -> None:
         from .camera import CameraParams
         from .field import FieldSpec
         from .field_world import FieldWorld
@@ -104,7 +109,8 @@ class BenchSampler:
         self.world = FieldWorld(field_spec if field_spec is not None else FieldSpec())
         self.renderer = CameraRenderer(self.world.field.geometry,
                                        params if params is not None else CameraParams(),
-                                       ball_radius_mm=self.world.ball.radius_mm)
+                                       ball_radius_mm=self.world.ball.radius_mm, unit=unit,
+                                       lighting_rng=lighting_rng)
         self.servos = ServoBank(rng)
         self.walk_engine_factory = walk_engine_factory
         self._stand = None
@@ -181,7 +187,9 @@ class BenchSampler:
                 prev_pose = camera_pose_of_world(w, self.servos.angle_rad)
         measured = self.servos.measured_rad()
         pose = camera_pose_of_world(w, measured)
-        blur = blur_from_poses(prev_pose, pose, spec.TICK_S, self.renderer.params.exposure_s)
+        # the smear is the true camera's motion over the last tick (both poses from the true joints)
+        blur = blur_from_poses(prev_pose, camera_pose_of_world(w, self.servos.angle_rad), spec.TICK_S,
+                               self.renderer.params.exposure_s)
         gt = w.ground_truth()
         gt["time_s"] -= t0
         X, Y = w.robot.position

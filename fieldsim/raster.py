@@ -45,10 +45,18 @@ from ers7.validation import check_number
 
 from . import raster_kernel
 from .camera_pose import CameraPoseField
+from .camera_response import HIGHLIGHT_DEG
 from .field import FieldGeometry
 
 # object ids of the id image; beacons follow at BEACON0 + 3 * k + band (0 white base, 1, 2)
 BACKGROUND, CARPET, LINE, WALL, GOAL_YELLOW, GOAL_SKY_BLUE, BALL, BEACON0 = range(8)
+
+#: The ball's shading bands by the cosine of its surface normal with the overhead light: the top
+#: (>= 0.5), the upper side (>= 0), the lower side (>= -0.5) and the underside (assumption: four
+#: bands, enough for the classified blob to lose its dark part; fieldsim.camera_response shades
+#: them), and their middle cosines
+BALL_BAND_EDGES = (0.5, 0.0, -0.5)
+BALL_BAND_MID_NL = (0.75, 0.25, -0.25, -0.75)
 
 #: Floor-plan image resolution (mm per cell) of the carpet and its lines.
 FLOOR_CELL_MM = 2.0
@@ -211,7 +219,16 @@ class Rasteriser:
         materials = ["room", "carpet", "white", "white", "yellow", "sky_blue", "orange"]
         for b in self.beacons:
             materials += [band.colour for band in b.bands]
+        # the ball's shading bands (fieldsim.camera_response: lit from overhead): the top keeps
+        # BALL, the upper side, lower side, underside and highlight follow the beacons
+        base = len(materials)
+        #: the ball's ids: top (``BALL``), upper side, lower side, underside, highlight
+        self.ball_ids = (BALL, base, base + 1, base + 2, base + 3)
+        materials += ["orange"] * 4
         self.materials = tuple(materials)
+        # object id -> the object it belongs to (every ball band -> BALL), for ground truth
+        self._unshade = np.arange(256, dtype=np.uint8)
+        self._unshade[list(self.ball_ids)] = BALL
         # boxes to project every frame, 8 corners each: per beacon its whole height and its
         # coloured bands, then the two goal mouths
         boxes = []
@@ -544,8 +561,38 @@ class Rasteriser:
         sub[hit] = band[hit]
         return hit & (band > base)
 
+    def unshaded(self, ids: np.ndarray) -> np.ndarray:
+        """``ids`` with every shading band of the ball as ``BALL`` (what ground truth counts)."""
+        return cv2.LUT(ids, self._unshade)
+
+    def _ball_shade(self, R, o, r) -> np.ndarray:
+        """The shading inputs of :func:`fieldsim.raster_kernel.ball_band` (float32): the light
+        (overhead, field +z) and the half vector between it and the view of the ball's centre,
+        in camera axes, 1/r, the highlight's cosine, the band thresholds and the band ids."""
+        L = (R[2, 0], R[2, 1], R[2, 2])  # field +z in camera axes: R^T z
+        n = math.sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]) or 1.0
+        h = [L[i] + o[i] / n for i in range(3)]
+        hn = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]) or 1.0
+        top, up, low, under, spot = self.ball_ids
+        return np.array([*L, *(x / hn for x in h), 1.0 / r, math.cos(math.radians(HIGHLIGHT_DEG)),
+                         *BALL_BAND_EDGES, spot, top, up, low, under], dtype=np.float32)
+
+    def _ball_bands_numpy(self, t, v0, v1, u0, u1, ox, oy, oz, shade) -> np.ndarray:
+        """:func:`fieldsim.raster_kernel.ball_band` over a box's depths ``t``: the same float32
+        operations in the same order."""
+        f32 = np.float32
+        px = f32(ox) + t
+        py = f32(oy) + t * self._a[None, u0:u1]
+        pz = f32(oz) + t * self._b[v0:v1, None]
+        s = shade
+        nh = ((px * s[3] + py * s[4]) + pz * s[5]) * s[6]
+        nl = ((px * s[0] + py * s[1]) + pz * s[2]) * s[6]
+        ids = np.select([nh >= s[7], nl >= s[8], nl >= s[9], nl >= s[10]], [s[11], s[12], s[13], s[14]], s[15])
+        return ids.astype(np.uint8)
+
     def _ball(self, ball_mm, R, c, ids) -> bool:
-        """Draw the ball where it is the nearest thing; True when wholly visible."""
+        """Draw the ball, in its shading bands, where it is the nearest thing; True when wholly
+        visible."""
         r = self.ball_radius_mm
         bx, by = ball_mm
         box = self._sphere_box(R, c, (bx, by, r), r)
@@ -555,17 +602,20 @@ class Rasteriser:
         # in camera axes (rotation-free): rays (1, a[u], b[v]), o = camera minus sphere centre
         ox, oy, oz = _point_to_camera((float(c[0]), float(c[1]), float(c[2])), (bx, by, r), R)
         inside = self.geometry.inside(bx, by, r + 1.0)
+        shade = self._ball_shade(R, (ox, oy, oz), r)
         if self.compiled:
             f32 = np.float32
             hit = np.empty((v1 - v0, u1 - u0), dtype=np.uint8)
             t = np.empty((v1 - v0, u1 - u0), dtype=np.float32)
+            band = np.zeros((v1 - v0, u1 - u0), dtype=np.uint8)
             n_all = raster_kernel.ball(ids, v0, v1, u0, u1, self._a, self._b, self._len2, f32(ox), f32(oy),
-                                       f32(oz), f32(ox * ox + oy * oy + oz * oz - r * r), inside, hit, t)
+                                       f32(oz), f32(ox * ox + oy * oy + oz * oz - r * r), inside, hit, t,
+                                       shade, band)
             hit = hit.view(bool)
             if inside:
                 clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
                 return n_all > 0 and not clipped
-            return self._ball_behind_scene(R, c, box, hit, t, ids)
+            return self._ball_behind_scene(R, c, box, hit, t, band, ids)
         a = self._len2[v0:v1, u0:u1]
         bq = (np.float32(ox) + np.float32(oz) * self._b[v0:v1, None]) + np.float32(oy) * self._a[None, u0:u1]
         cq = np.float32(ox * ox + oy * oy + oz * oz - r * r)
@@ -574,14 +624,16 @@ class Rasteriser:
         with np.errstate(invalid="ignore"):
             t = (-bq - np.sqrt(np.where(hit, disc, 0))) / a
         hit &= t > 0
+        with np.errstate(invalid="ignore"):
+            band = self._ball_bands_numpy(t, v0, v1, u0, u1, ox, oy, oz, shade)
         if not inside:
-            return self._ball_behind_scene(R, c, box, hit, t, ids)
+            return self._ball_behind_scene(R, c, box, hit, t, band, ids)
         # wholly inside the walls: nothing of the scene can be in front of it
-        ids[v0:v1, u0:u1][hit] = BALL
+        ids[v0:v1, u0:u1][hit] = band[hit]
         clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
         return int(np.count_nonzero(hit)) > 0 and not clipped
 
-    def _ball_behind_scene(self, R, c, box, hit, t, ids) -> bool:
+    def _ball_behind_scene(self, R, c, box, hit, t, band, ids) -> bool:
         """Draw a ball at a wall or in a goal, whose ``hit`` pixels (ray depths ``t``) the walls
         or the goal box may hide in part (cast only the rays that meet the ball); True when
         wholly visible."""
@@ -590,7 +642,7 @@ class Rasteriser:
         _, depth, _ = self._scene(dx[hit], dy[hit], dz[hit], c)
         vis = hit.copy()
         vis[hit] = t[hit] < depth
-        ids[v0:v1, u0:u1][vis] = BALL
+        ids[v0:v1, u0:u1][vis] = band[vis]
         n_all = int(np.count_nonzero(hit))
         clipped = v0 == 0 or u0 == 0 or v1 == self.H or u1 == self.W
         return n_all > 0 and not clipped and int(np.count_nonzero(vis)) == n_all

@@ -112,11 +112,14 @@ def mouth(ids, v0, v1, u0, u1, ray_a, ray_b, R, sx, end_x, cx, cy, cz, half_goal
 
 
 @jit(ieee_division=True)
-def ball(ids, v0, v1, u0, u1, ray_a, ray_b, len2, ox, oy, oz, cq, draw, hit_out, t_out):
+def ball(ids, v0, v1, u0, u1, ray_a, ray_b, len2, ox, oy, oz, cq, draw, hit_out, t_out, shade, band_out):
     """The ray-sphere test of ``Rasteriser._ball`` over box ``[v0, v1) x [u0, u1)``, in camera
     axes: ``ox, oy, oz`` camera minus ball centre, ``cq`` = |o|^2 - r^2, ``len2`` the squared
-    ray lengths (all float32).  Fills ``hit_out`` (uint8) and ``t_out`` (float32, box-sized);
-    with ``draw``, writes the ball into ``ids`` where it is hit.  Returns the pixels hit."""
+    ray lengths (all float32).  Fills ``hit_out`` (uint8), ``t_out`` (float32) and ``band_out``
+    (uint8: each hit pixel's shading band id, :func:`ball_band`), box-sized; with ``draw``,
+    writes the bands into ``ids`` where the ball is hit.  ``shade`` (float32): the light and
+    half vectors in camera axes, 1/r, the highlight's cosine and the band thresholds
+    (``Rasteriser._ball_shade``).  Returns the pixels hit."""
     n = 0
     for v in range(v0, v1):
         b = ray_b[v]
@@ -131,9 +134,31 @@ def ball(ids, v0, v1, u0, u1, ray_a, ray_b, len2, ox, oy, oz, cq, draw, hit_out,
             t_out[v - v0, u - u0] = t
             if hit:
                 n += 1
+                band = ball_band(ox + t, oy + t * ray_a[u], oz + t * b, shade)
+                band_out[v - v0, u - u0] = band
                 if draw:
-                    ids[v, u] = BALL
+                    ids[v, u] = band
     return n
+
+
+@jit
+def ball_band(px, py, pz, shade):
+    """The shading band of the ball's surface point (px, py, pz) (camera axes, from its centre,
+    float32): the highlight where the normal is within the spot of the half vector, else by the
+    normal's cosine with the light.  ``shade`` = (Lx, Ly, Lz, Hx, Hy, Hz, 1/r, cos spot,
+    thresholds of the top, upper-side and lower-side bands, ids of highlight, top, upper side,
+    lower side, underside)."""
+    nh = ((px * shade[3] + py * shade[4]) + pz * shade[5]) * shade[6]
+    if nh >= shade[7]:
+        return np.uint8(shade[11])
+    nl = ((px * shade[0] + py * shade[1]) + pz * shade[2]) * shade[6]
+    if nl >= shade[8]:
+        return np.uint8(shade[12])
+    if nl >= shade[9]:
+        return np.uint8(shade[13])
+    if nl >= shade[10]:
+        return np.uint8(shade[14])
+    return np.uint8(shade[15])
 
 
 @jit(ieee_division=True)
@@ -516,7 +541,7 @@ def blur_taps(du, dv, half, samples, ker):
         ker[y0 + 1, x0 + 1] += np.float32(ax * ay)
 
 
-@warm_once(beacon, mouth, ball, boxes, wall_polygons, fill_polygons, floor_homography, sky_polygon,
+@warm_once(beacon, mouth, ball, ball_band, boxes, wall_polygons, fill_polygons, floor_homography, sky_polygon,
            fill_convex_poly, blur_taps)
 def warm() -> dict:
     """Compile (or load from the cache) and run the kernels, once a process; returns
@@ -530,8 +555,9 @@ def warm() -> dict:
            f32(3), 7, box_u8)
     mouth(ids, 0, 2, 0, 2, ra, rb, R, f32(1), f32(1), f32(0), f32(0), f32(1), f32(1), f32(1),
           f32(1), f32(1), f32(1))
+    shade = np.array([0, 0, 1, 0, 0, 1, 1, 0.98, 0.5, 0, -0.5, 10, 6, 7, 8, 9], np.float32)
     ball(ids, 0, 2, 0, 2, ra, rb, np.ones((2, 2), np.float32), f32(1), f32(0), f32(0), f32(1),
-         True, box_u8, box_f32)
+         True, box_u8, box_f32, shade, box_u8.copy())
     c, R64 = np.zeros(3), np.eye(3)
     boxes(np.ones((1, 3)), np.ones(1), np.ones((1, 8, 3)), np.zeros(12, np.int64), np.ones(12, np.int64), c,
           R64, 0.5, 0.5, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 2, 2, np.zeros((1, 4), np.int64), np.zeros(1, np.uint8))

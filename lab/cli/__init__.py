@@ -21,6 +21,7 @@ import os
 import sys
 
 from ers7.errors import ConfigError, Ers7Error
+from lab.bench.vision import render_labelled_frames
 from lab.cli.bench import add_bench_command
 from lab.cli.common import Parser
 from lab.cli.experiments import add_experiment_commands
@@ -37,7 +38,7 @@ def build_parser() -> Parser:
     sub = ap.add_subparsers(dest="command", required=True)
     add_sim_commands(sub)
     bench = add_bench_command(sub)
-    add_vision_command(sub)
+    add_vision_command(sub, render_frames=render_labelled_frames)
     add_export_command(sub)
     add_experiment_commands(sub, bench)
     return ap

@@ -100,7 +100,9 @@ def make_camera(sc: Scenario, world, seed: int, stack: ExitStack, name: str | No
         if dead is not None:
             logging.getLogger(__name__).warning("removed stale frame ring %r of process %d", name, dead)
     ring = stack.enter_context(FrameRing.create(name=name, n_slots=4))
-    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm)
+    # the scenario's robot's camera (its vignette, noise, colour response), under the run's light
+    renderer = CameraRenderer(world.field.geometry, ball_radius_mm=world.ball.radius_mm,
+                              unit=sc.world.robot_unit, lighting_rng=stream_rng(seed, Stream.LIGHTING))
     return CameraNode(ring, renderer, stream_rng(seed, Stream.CAMERA))
 
 

@@ -27,6 +27,7 @@ class Stream(IntEnum):
     LOCALISER = 6       # runtime.localisation.Localiser: the particle filter
     E2E_INJECT = 13     # lab.bench.e2e: the frames injected into a running stack
     E2E_TWO_PROCESSES = 17  # lab.bench.e2e_two_processes: the same across two processes
+    LIGHTING = 21       # fieldsim.camera_response.LightingField: the run's lighting across the field
 
 
 def world_rng(seed: int) -> np.random.Generator:
