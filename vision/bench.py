@@ -10,6 +10,9 @@ builds it -- see :func:`add_bench_command`).
 Scores (JSON keys): ``ball_recall`` (ball recognised in frames where >= 30 of its pixels are
 visible), ``ball_false_positive_rate`` (a ball reported in frames where none of it is visible),
 ``ball_distance_median_rel_error`` (true distance <= 2 m), ``ball_bearing_median_error_deg``,
+``ball_blob_radius_ratio_median`` (whole balls found: the true silhouette's equivalent-disc
+radius over the classified blob's; rUNSWift's distance constant implies ~1.37) and
+``ball_radius_estimate_ratio_median`` (the same over the recogniser's radius estimate),
 ``beacon_id_accuracy`` (frames where a whole beacon is visible: every such beacon named and no
 wrong name), ``beacon_distance_median_rel_error`` and ``beacon_distance_median_signed_rel_error``
 (each whole beacon that was named: perceived distance against the true one from the body
@@ -50,6 +53,11 @@ def score(records) -> dict:
     rel = [abs(r["ball"][0] - r["ball_true_mm"]) / r["ball_true_mm"] for r in near]
     brg = [abs(math.degrees(math.remainder(r["ball"][1] - r["ball_bearing_rad"], 2 * math.pi)))
            for r in found]
+    # the classified blob against the ball's true silhouette (whole balls of >= 30 px found):
+    # equivalent-disc radius true / blob, and true / the recogniser's radius estimate
+    whole = [r for r in found if r.get("ball_whole") and r.get("ball_blob")]
+    blob_ratio = [math.sqrt(r["ball_px"] / max(r["ball_blob"][0], 1)) for r in whole]
+    rad_ratio = [math.sqrt(r["ball_px"] / math.pi) / max(r["ball_blob"][1], 0.5) for r in whole]
     bea = [r for r in records if r["whole_beacons"]]
     ok = [r for r in bea if set(r["whole_beacons"]) <= set(r["beacon_names"])
           and set(r["beacon_names"]) <= set(r["visible_beacons"])]
@@ -66,6 +74,8 @@ def score(records) -> dict:
                                      if unseen else None),
         "ball_distance_median_rel_error": _median(rel),
         "ball_bearing_median_error_deg": _median(brg),
+        "ball_blob_radius_ratio_median": _median(blob_ratio),
+        "ball_radius_estimate_ratio_median": _median(rad_ratio),
         "beacon_frames_whole": len(bea),
         "beacon_id_accuracy": len(ok) / len(bea) if bea else None,
         "beacon_distances_scored": len(bd),
@@ -113,6 +123,8 @@ def run_vision_bench(sampler, n_frames: int = 1000, table: ColourTable | None = 
             "ball_px": t["ball"].visible_px, "ball_true_mm": t["ball"].distance_mm,
             "ball_bearing_rad": t["ball"].bearing_rad,
             "ball": None if p.ball is None else (p.ball.distance_mm, p.ball.bearing_rad),
+            "ball_whole": bool(t["ball"].whole),
+            "ball_blob": None if p.ball is None else (p.ball.area_px, p.ball.radius_px),
             "whole_beacons": [k for k in beacons if t[k].whole],
             "visible_beacons": [k for k in beacons if t[k].visible_px > 0],
             "beacon_names": [b.name for b in p.beacons],
@@ -180,6 +192,9 @@ def format_report(res: dict) -> str:
         v = res.get(k)
         met = "n/a" if v is None else ("met" if (v >= tgt if op == ">=" else v <= tgt) else "MISSED")
         lines.append(f"  {k:34s} {'n/a' if v is None else f'{v:.4g}':>10s}  target {op} {tgt}  {met}")
+    for k in ("ball_blob_radius_ratio_median", "ball_radius_estimate_ratio_median"):
+        v = res.get(k)
+        lines.append(f"  {k:34s} {'n/a' if v is None else f'{v:.4g}':>10s}  (a prediction; rUNSWift's constant: ~1.37)")
     lines.append(f"  render {res['render_ms_per_frame']:.2f} ms + vision {res['vision_ms_per_frame']:.2f} ms"
                  f" (fastest of {len(res['ms_per_frame_passes'])} passes; median"
                  f" {res['ms_per_frame_median']:.3f} ms); whole-beacon frames {res['beacon_frames_whole']}")
