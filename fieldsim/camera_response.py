@@ -196,7 +196,7 @@ class LightingField:
             modes.append((k * math.cos(angle) / length_mm, k * math.sin(angle) / width_mm,
                           float(rng.uniform(0.0, 2.0 * math.pi)), float(rng.uniform(0.3, 1.0))))
         # normalised so that its largest deviation over the field is the amplitude
-        gx, gy = np.meshgrid(np.linspace(-length_mm / 2, length_mm / 2, 28), np.linspace(-width_mm / 2, width_mm / 2, 19))
+        gx, gy = np.meshgrid(np.linspace(-length_mm / 2, length_mm / 2, 55), np.linspace(-width_mm / 2, width_mm / 2, 37))
         f = sum(w * np.cos(kx * gx + ky * gy + ph) for kx, ky, ph, w in modes)
         norm = float(np.abs(f).max()) or 1.0
         modes = tuple((kx, ky, ph, w / norm) for kx, ky, ph, w in modes)

@@ -333,7 +333,27 @@ def _walls_covered(tallies):
     assert sum(tallies) > 200  # walls were drawn
 
 
+# --- the camera's finishing pass (fieldsim.camera_response: vignette and noise) -------------------
+def _finish_cases(rng, whole):
+    from fieldsim.camera_response import vignette_maps  # noqa: PLC0415
+
+    n = 160 * 208 * 3
+    for k in range(60 if whole else 2):
+        scale = (0.0, 1.0, 2.5, float(rng.uniform(0.0, 5.0)))[k % 4]
+        A, B = vignette_maps(208, 160, scale)
+        sigma = rng.uniform(0.0, 12.0, 3)  # up to far noisier than any ERS-7: the clip at both ends
+        bank = np.clip(np.round(rng.normal(0.0, 1.0, (2 * n // 3, 3)) * sigma), -127, 127).astype(np.int8).ravel()
+        img = rng.integers(0, 256, n).astype(np.uint8)
+        img[: n // 4] = rng.choice(np.array([0, 1, 254, 255], np.uint8), n // 4)  # the ends
+        yield img, A.ravel(), B.ravel(), bank, int(rng.integers(0, n // 3)) * 3
+
+
+def _finish_covered(tallies):
+    assert sum(tallies) > 0  # frames were changed
+
+
 def _twins() -> tuple[Twin, ...]:
+    from fieldsim import camera_response  # noqa: PLC0415
     from runtime import localisation, particles_kernel  # noqa: PLC0415
     from vision import segment  # noqa: PLC0415
     from vision.colour_table import ColourTable  # noqa: PLC0415
@@ -353,6 +373,8 @@ def _twins() -> tuple[Twin, ...]:
         Twin("raster.convex_fill", _fill_kernel, _fill_opencv, _fill_cases, lambda args, img: bool(img.any()),
              _fill_covered),
         Twin("raster.walls", _walls(0), _walls(1), _walls_cases, _walls_tally, _walls_covered),
+        Twin("camera.finish", _in_place(camera_response.finish), _in_place(camera_response.finish_numpy),
+             _finish_cases, lambda args, img: int(img.any()), _finish_covered),
     )
 
 

@@ -70,6 +70,7 @@ def pose_looking(from_xyz, at_xyz, roll_rad=0.0) -> CameraPoseField:
 
 def compare(r, pose, ball):
     got, _, _ = r.raster.object_ids(pose, ball)
+    got = r.raster.unshaded(got)  # the ball's silhouette: its shading bands as one id
     want = reference_ids(r, pose, ball)
     got = np.where(got == LINE, CARPET, got)
     return got, want, float(np.mean(got == want))

@@ -170,24 +170,28 @@ def test_a_goal_mouth_cast_over_its_box_equals_the_ray_by_ray_cast(renderer):
     assert seen > 20  # views into a goal were there to cast
 
 
-def test_the_palette_word_lookup_equals_a_lookup_per_channel(renderer):
+def test_the_palette_word_lookup_equals_a_lookup_per_channel():
+    # the render's one 32-bit lookup and its finishing pass (vignette, noise) equal a lookup per
+    # channel of the palette under the frame's light, then the numpy finishing pass
+    from fieldsim.camera import CameraRenderer
     from fieldsim.camera_pose import CameraPoseField
-    r = renderer
-    for c, R, ball in random_poses(renderer, 30, seed=13):
-        got = r.render(CameraPoseField(c, R), (0.0, 0.0, 0.0), ball, np.random.default_rng(1), truth=True)
-        s, p = r.geometry.spec, r.params
-        gain = 1.0 + p.light_gain * math.cos(math.pi * c[0] / s.length_mm * 2.0) * math.cos(
-            math.pi * c[1] / s.width_mm)
-        pal = r._yuv0.copy()
-        pal[:, 0] *= gain
+    from fieldsim.camera_response import finish_numpy
+    from fieldsim.unit import RobotUnit
+
+    r = CameraRenderer(unit=RobotUnit(2), lighting_rng=np.random.default_rng(4))
+    for c, R, ball in random_poses(r, 30, seed=13):
+        pose = CameraPoseField(c, R)
+        got = r.render(pose, (0.0, 0.0, 0.0), ball, np.random.default_rng(1), truth=True)
+        ids, _, _ = r.raster.object_ids(pose, ball)
+        pal = r.palette(r.light_factor(pose))
         lut = np.zeros((256, 3), np.uint8)
-        lut[:len(pal)] = np.clip(np.round(pal), 0, 255).astype(np.uint8)
-        want = cv2.subtract(cv2.merge([cv2.LUT(got.object_ids, lut[:, i].copy()) for i in range(3)]), r._vignette)
+        lut[:len(pal)] = pal
+        want = cv2.merge([cv2.LUT(ids, lut[:, i].copy()) for i in range(3)])
         n = r.H * r.W * 3
-        off = int(np.random.default_rng(1).integers(0, r._noise_pos.size - n + 1) // 3 * 3)
-        want = cv2.add(want, r._noise_pos[off:off + n].reshape(r.H, r.W, 3))
-        want = cv2.subtract(want, r._noise_neg[off:off + n].reshape(r.H, r.W, 3))
+        off = int(np.random.default_rng(1).integers(0, r._noise.size - n + 1) // 3 * 3)
+        finish_numpy(want.reshape(-1), r._A, r._B, r._noise, off)
         assert np.array_equal(got.yuv, want)
+        assert np.array_equal(got.object_ids, r.raster.unshaded(ids))
 
 
 def test_the_floor_plan_is_built_once_per_field_and_equals_a_fresh_build():
