@@ -40,10 +40,11 @@ from ers7.validation import check_fields
 
 from . import camera_pose, camera_response, raster_kernel
 from .camera_pose import CameraPoseField
-from .camera_response import HIGHLIGHT_WHITE
+from .camera_response import (HIGHLIGHT_WHITE, ColourResponse, LightingField, SensorNoise, ball_band_factors,
+                              vignette_maps)
 from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
-from .raster import Rasteriser
+from .raster import BALL_BAND_MID_NL, Rasteriser
 
 try:  # np.clip's own ufunc (fieldsim.servo does the same)
     from numpy._core.umath import clip as _clip
@@ -105,10 +106,6 @@ class CameraRenderer:
                  width_px: int = spec.CAMERA_WIDTH_PX, height_px: int = spec.CAMERA_HEIGHT_PX,
                  noise_seed: int = 12345, ball_radius_mm: float = 42.0, unit=None,
                  lighting_rng: np.random.Generator | None = None) -> None:
-        from .camera_response import (ColourResponse, LightingField, SensorNoise, ball_band_factors,
-                                      vignette_maps)
-        from .raster import BALL_BAND_MID_NL
-
         self.geometry = geometry if geometry is not None else FieldGeometry.build(FieldSpec())
         self.params = params
         self.unit = unit
