@@ -35,9 +35,18 @@ def _floats(text: str) -> tuple[float, ...]:
 
 def cmd_fit_sensing(a) -> int:
     from ers7.files import atomic_write
-    from lab.experiments.sensing_fit import fit_error_scale, fit_plot, fit_table
+    from lab.experiments.sensing_fit import fit_error_scale, fit_plot, fit_table, predict, predict_table
 
-    rec = fit_error_scale(a.out_dir, grid=_floats(a.grid), trials=a.trials, seeds=tuple(range(1, a.seeds + 1)),
+    seeds = tuple(range(1, a.seeds + 1))
+    if a.predict is not None:
+        rec = predict(a.out_dir, a.predict, trials=a.trials, seeds=seeds, unit=a.unit, robots=a.robots,
+                      resume=not a.fresh)
+        table = predict_table(rec)
+        atomic_write(Path(a.out_dir) / "predictions.md", table.encode())
+        print(table)
+        return 0
+
+    rec = fit_error_scale(a.out_dir, grid=_floats(a.grid), trials=a.trials, seeds=seeds,
                           gait=a.gait, unit=a.unit, robots=a.robots, resume=not a.fresh)
     table = fit_table(rec)
     atomic_write(Path(a.out_dir) / "fit.md", table.encode())
@@ -80,4 +89,7 @@ def add_experiment_commands(sub, bench) -> None:
     p.add_argument("--unit", type=int, default=DEFAULT_UNIT, help="which robot of the pool")
     p.add_argument("--robots", type=int, default=2, help="processes (default 2)")
     p.add_argument("--fresh", action="store_true", help="ignore finished cells in OUT_DIR (default: resume)")
+    p.add_argument("--predict", type=float, metavar="SCALE", default=None,
+                   help="instead of fitting: the initial policy on the L1 gaits at this (the fitted) scale, "
+                        "against seed 000's 14-26 %%")
     p.set_defaults(func=cmd_fit_sensing)

@@ -45,7 +45,9 @@ FIT_FIGURE = ("seed 000, footnote 2: the initial acquisition policy captures 36 
 FIT_TARGET = 0.36
 FIT_GAIT = "kohl_stone_initial"
 #: the grid of error scales the fit evaluates (0: the ideal robot; 1: the sourced magnitudes)
-FIT_GRID = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
+FIT_GRID = (0.0, 0.5, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0)
+#: seed 000's figures the fitted scale predicts with the initial policy: its rate on the L1 gaits
+PREDICTED_GAITS = {"l1_a": (0.14, 0.26), "l1_b": (0.14, 0.26), "l1_c": (0.14, 0.26)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,6 +190,39 @@ def fit_error_scale(out_dir: str | Path, *, grid: Sequence[float] = FIT_GRID, tr
               "wall_time_s_this_call": round(time.perf_counter() - wall0, 1)}
     atomic_write(Path(out_dir) / "fit.json", (json.dumps(record, indent=1) + "\n").encode())
     return record
+
+
+def overlaps(a: Sequence[float], b: Sequence[float]) -> bool:
+    """Whether intervals ``a`` and ``b`` (lo, hi) share a point."""
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+def predict(out_dir: str | Path, error_scale: float, *, trials: int = 12, seeds: Sequence[int] = tuple(range(1, 9)),
+            unit: int = DEFAULT_UNIT, robots: int = 2, resume: bool = True, progress: bool = True) -> dict[str, Any]:
+    """The initial policy on each L1 gait at the fitted ``error_scale``, against seed 000's
+    14-26 % (a prediction: nothing here is fitted); written to ``OUT/predictions.json``."""
+    pol = policy_items(SEED000_INITIAL.to_dict())
+    cells = [Cell(g, g, pol, int(seed), int(trials), int(unit), float(error_scale))
+             for g in PREDICTED_GAITS for seed in seeds]
+    res = run_cells(cells, out_dir, robots=robots, resume=resume, progress=progress, desc="predict")
+    by = rates(res)
+    record = {"error_scale": float(error_scale), "unit": unit, "policy": SEED000_INITIAL.to_dict(),
+              "gaits": {g: {**by[g], "seed000": list(PREDICTED_GAITS[g]),
+                            # held: our 95 % interval meets the seed's range
+                            "held": overlaps(by[g]["wilson95"], PREDICTED_GAITS[g])}
+                        for g in PREDICTED_GAITS}}
+    atomic_write(Path(out_dir) / "predictions.json", (json.dumps(record, indent=1) + "\n").encode())
+    return record
+
+
+def predict_table(record: Mapping[str, Any]) -> str:
+    lines = [f"The initial policy at error_scale {record['error_scale']:g} (unit {record['unit']}): a prediction.", "",
+             "| gait | captures / trials | rate (Wilson 95 %) | seed 000 | interval meets it |", "|---|---|---|---|---|"]
+    for g, r in record["gaits"].items():
+        lo, hi = r["seed000"]
+        lines.append(f"| `{g}` | {r['captures']} / {r['trials']} | {r['rate']:.0%} ({r['wilson95'][0]:.0%}–"
+                     f"{r['wilson95'][1]:.0%}) | {lo:.0%}–{hi:.0%} | {'yes' if r['held'] else 'no'} |")
+    return "\n".join(lines) + "\n"
 
 
 def fit_table(record: Mapping[str, Any]) -> str:

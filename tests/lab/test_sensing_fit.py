@@ -57,3 +57,19 @@ def test_a_real_cell_runs_the_whole_stack_and_is_deterministic(tmp_path):
     assert a["trials"] == 1 and a["robot_time_s"] > 0
     assert {k: a[k] for k in ("captures", "outcomes", "robot_time_s")} == \
         {k: b[k] for k in ("captures", "outcomes", "robot_time_s")}
+
+
+def test_a_prediction_holds_when_its_interval_meets_the_seeds_range(tmp_path, monkeypatch):
+    assert sf.overlaps((0.1, 0.2), (0.14, 0.26)) and not sf.overlaps((0.3, 0.5), (0.14, 0.26))
+
+    def fake(cell):  # l1_a captures 2 of 12, l1_b 11 of 12, l1_c 4 of 12
+        k = {"l1_a": 2, "l1_b": 11, "l1_c": 4}[cell.gait]
+        return {"cell": sf.dataclasses.asdict(cell), "trials": 12, "captures": k, "captures_truth": k,
+                "outcomes": {}, "robot_time_s": 1.0, "wall_time_s": 0.1}
+
+    monkeypatch.setattr(sf, "run_cell", fake)
+    rec = sf.predict(tmp_path, 1.25, seeds=(1,), robots=1, progress=False)
+    assert [rec["gaits"][g]["held"] for g in ("l1_a", "l1_b", "l1_c")] == [True, False, True]
+    assert "| `l1_b` | 11 / 12 |" in sf.predict_table(rec)
+    assert all(c["cell"]["error_scale"] == 1.25 for c in map(sf.json.loads, map(
+        lambda p: p.read_text(), (tmp_path / "cells").glob("*.json"))))
