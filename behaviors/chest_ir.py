@@ -16,9 +16,9 @@ def chest_ir_floor_mm(leg_angles_rad) -> float | None:
     """Where the chest IR's ray meets the floor (mm along the ray), from the measured leg angles.
 
     The robot's own estimate: the feet (forward kinematics) define the floor; the sensor sits at
-    ``spec.CHEST_IR_X_MM`` ahead of the body centre, at the centre's height (an assumption, as in
-    the simulator: ``ers7.spec`` gives no height), aimed ``CHEST_IR_DOWN_RAD`` below the body's
-    x axis.  None when the ray does not reach the floor.
+    (``spec.CHEST_IR_X_MM``, ``spec.CHEST_IR_Z_MM``) in the body frame, aimed
+    ``CHEST_IR_DOWN_RAD`` below the body's x axis (Sony's model information p.18, Tekkotsu's
+    ``ERS-7.kin``).  None when the ray does not reach the floor.
     """
     feet = kinematics.foot_positions_mm(leg_angles_rad)
     c, a, _ = kinematics.ground_plane(feet)
@@ -27,5 +27,5 @@ def chest_ir_floor_mm(leg_angles_rad) -> float | None:
     den = dz - a * dx
     if den >= 0:
         return None
-    t = (floor_c + a * spec.CHEST_IR_X_MM) / den
+    t = (floor_c + a * spec.CHEST_IR_X_MM - spec.CHEST_IR_Z_MM) / den
     return t if t > 0 else None

@@ -113,8 +113,17 @@ FOOT_DIAMETER_MM = 23.4
 NECK_TILT1_AXIS_MM = (67.5, 0.0, 19.5)
 NECK_LENGTH_MM = 80.0
 CAMERA_FROM_TILT2_MM = (81.06, 14.6)  # forward, up
-CHEST_IR_X_MM = 109.0
-CHEST_IR_DOWN_RAD = math.radians(60.0)
+#: The chest IR's acceptance point and beam (body frame).  Sony's model information, A.3
+#: "Direction of distance sensors" (p.18, chest side view): the beam points 30 deg below the body's
+#: horizontal, the acceptance point 35.5 + 12 = 47.5 mm along the beam from the neck tilt1 axis
+#: and 1 mm above it.  From the tilt1 axis at (67.5, 19.5): x = 67.5 + 47.5 cos 30 + 1 sin 30 =
+#: 109.14, z = 19.5 - 47.5 sin 30 + 1 cos 30 = -3.38 -- exactly Tekkotsu's ``ERS-7.kin`` chest
+#: chain (d = -3.38397, r = 109.13621, alpha 90 deg, then theta 60 deg and alpha 90 deg: the
+#: final z axis, the range axis, is (cos 30, 0, -sin 30)).  Until issue 28 this said 60 deg, the
+#: kin file's theta read as the beam's angle.
+CHEST_IR_X_MM = 109.136
+CHEST_IR_Z_MM = -3.384
+CHEST_IR_DOWN_RAD = math.radians(30.0)
 #: Body mass: no public source; the commonly quoted 1.6 kg is a modelling assumption.
 BODY_MASS_KG = 1.6
 

@@ -21,9 +21,6 @@ TORSO_FRONT_MM = 105.0
 TORSO_REAR_MM = -125.0
 TORSO_HALF_WIDTH_MM = 55.0
 
-#: Chest IR mount height in the body frame (``ers7.spec`` gives only x and the 60 deg tilt).
-CHEST_IR_Z_MM = 0.0
-
 #: Head collision volume: a capsule (segment + radius) in the head frame.  Its underside is the
 #: chin; the nose end holds the camera (spec.CAMERA_FROM_TILT2_MM lies inside the front cap).
 HEAD_CAPSULE_A_MM = (10.0, 0.0, -5.0)

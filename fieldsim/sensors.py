@@ -25,7 +25,6 @@ from ers7 import spec
 from ers7.validation import check_fields, check_integer
 
 from . import chipmunk as cp
-from . import ers7_shape as shape
 from .body import BodyStep, head_point, head_pose
 from .field import CAT_WALL, Field
 from .planar_body import BodyFrame
@@ -126,7 +125,7 @@ class FieldSensors:
                 frame = frame()
             if k % p.chest_period_ticks == 0:
                 cd = spec.CHEST_IR_DOWN_RAD
-                self._chest_ir = self._ir(frame, (spec.CHEST_IR_X_MM, 0.0, shape.CHEST_IR_Z_MM),
+                self._chest_ir = self._ir(frame, (spec.CHEST_IR_X_MM, 0.0, spec.CHEST_IR_Z_MM),
                                           (math.cos(cd), 0.0, -math.sin(cd)), spec.CHEST_IR_RANGE_MM,
                                           p.chest_noise_mm, p.chest_noise_frac, rng)
             if k % p.head_period_ticks == 0:

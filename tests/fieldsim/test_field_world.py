@@ -97,9 +97,9 @@ def test_chest_ir_reads_the_floor_when_nothing_is_ahead():
     reads = [f.chest_ir_mm for f in d.frames if f.chest_ir_mm is not None]
     w = d.world
     cd = spec.CHEST_IR_DOWN_RAD
-    exact = w.ray_mm((spec.CHEST_IR_X_MM, 0.0, shape.CHEST_IR_Z_MM), (math.cos(cd), 0.0, -math.sin(cd)), 900.0)
+    exact = w.ray_mm((spec.CHEST_IR_X_MM, 0.0, spec.CHEST_IR_Z_MM), (math.cos(cd), 0.0, -math.sin(cd)), 900.0)
     pitch = w.body.last.pitch_rad
-    height = w.body.height_mm + spec.CHEST_IR_X_MM * -math.sin(pitch)
+    height = w.body.height_mm + spec.CHEST_IR_X_MM * -math.sin(pitch) + spec.CHEST_IR_Z_MM * math.cos(pitch)
     assert exact == pytest.approx(height / math.sin(cd + pitch), rel=0.03)
     assert np.mean(reads) == pytest.approx(exact, rel=0.1)
 
@@ -115,10 +115,25 @@ def test_head_lowered_in_time_holds_the_ball_blocks_the_tilt_and_reads_near_on_t
     assert d.servos.setpoint_rad[12] == pytest.approx(HEAD_DOWN_RAD)
     chest = [f.chest_ir_mm for f in d.frames[-40:] if f.chest_ir_mm is not None]
     assert max(chest) < 120.0  # seed 001: the ball under the chin reads near
-    free = approach(lower_at_tick=60)[0]
-    free_chest = [f.chest_ir_mm for f in free.frames[-40:] if f.chest_ir_mm is not None]
-    assert np.mean(free_chest) > np.mean(chest) + 15.0
     assert d.ball_distance_mm() < shape.TORSO_FRONT_MM + 42.0 + 40.0
+    # the same stance with the ball gone: the 30 deg ray reaches the floor, far beyond the ball
+    d.world.place_ball(2000.0, 0.0)
+    d.stand(40, HEAD_DOWN_RAD)
+    free_chest = [f.chest_ir_mm for f in d.frames[-30:] if f.chest_ir_mm is not None]
+    assert np.mean(free_chest) > np.mean(chest) + 15.0
+
+
+def test_the_chest_irs_30_deg_ray_also_sees_a_ball_resting_a_few_cm_ahead_of_the_pocket():
+    # Sony p.18 / Tekkotsu aim the chest IR 30 deg down: from this tall stance (front 120 mm) the
+    # ray meets the floor ~210 mm out, so a ball the head knocked 70-80 mm ahead of the chest
+    # face still reads near -- the reading says "ball close ahead", not "ball held"
+    d, _ = approach(lower_at_tick=60)
+    gt = d.world.ground_truth()
+    assert not gt["ball_held"]
+    fx, _ = d.world.planar.to_robot_frame(gt["ball"]["x_mm"], gt["ball"]["y_mm"])
+    assert 40.0 < fx - 42.0 - shape.TORSO_FRONT_MM < 120.0
+    chest = [f.chest_ir_mm for f in d.frames[-40:] if f.chest_ir_mm is not None]
+    assert max(chest) < 120.0
 
 
 def test_head_lowered_too_early_knocks_the_ball_away():
