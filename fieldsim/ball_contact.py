@@ -110,8 +110,11 @@ class BallContact:
     ``journal`` on, ``events`` lists the :class:`ContactEvent` s (the world sets ``time_s``)."""
 
     def __init__(self, space: pymunk.Space, ball: Ball, robot: PlanarBody,
-                 params: HoldParams = HoldParams(), journal: bool = False) -> None:
+                 params: HoldParams = HoldParams(), journal: bool = False,
+                 geometry: shape.ContactGeometry = shape.ContactGeometry()) -> None:
         self.params = params
+        #: the chest face, pocket and pinch reach (``ers7_shape.ContactGeometry``)
+        self.geometry = geometry
         self._space = space
         self._ball = ball
         self._robot = robot
@@ -120,6 +123,8 @@ class BallContact:
         self._hold_anchor = (0.0, 0.0)
         self._unblock_pending = False
         self._prev_pushers = None
+        #: the ball's bounce off the head and feet (and, in pymunk, the chest): ``BallParams``'s
+        self.robot_restitution = ball.params.robot_restitution
         self.captures = 0
         self.releases = 0
         self.journal = journal
@@ -167,15 +172,16 @@ class BallContact:
         touching: set[str] = set()
         if self.journal:
             fx, fy = self._robot.to_robot_frame(bx, by)
-            if (-r <= fx - r - shape.TORSO_FRONT_MM <= 0.5   # at the chest face, not beside the torso
+            if (-r <= fx - r - self.geometry.torso_front_mm <= 0.5   # at the chest face, not beside the torso
                     and abs(fy) <= shape.TORSO_HALF_WIDTH_MM + 0.5 * r):
                 touching.add("chest")
         if self._hold_joint is None and d_head < reach:
             n = ((centre[0] - qh[0]) / d_head, (centre[1] - qh[1]) / d_head, (centre[2] - qh[2]) / d_head)
             fx, fy = self._robot.to_robot_frame(*cp.position(self._ball.body))
-            gap = fx - r - shape.TORSO_FRONT_MM
-            in_pocket = (shape.POCKET_GAP_MIN_MM <= gap <= shape.POCKET_GAP_MAX_MM
-                         and abs(fy) <= shape.POCKET_HALF_WIDTH_MM)
+            g = self.geometry
+            gap = fx - r - g.torso_front_mm
+            in_pocket = (g.pocket_gap_min_mm <= gap <= g.pocket_gap_max_mm
+                         and abs(fy) <= g.pocket_half_width_mm)
             on_top = -n[2] >= math.cos(math.radians(shape.POCKET_TOP_CONE_DEG))
             if in_pocket and on_top:
                 rvx, rvy = self._body.velocity_at_world_point((bx, by))
@@ -222,7 +228,7 @@ class BallContact:
         vbx, vby = self._ball.body.velocity
         rate = 0.0 if self._prev_tilt1 is None else (tilt1_rad - self._prev_tilt1) / dt_s
         self.events.append(ContactEvent(
-            self.time_s, part, fx - self._ball.radius_mm - shape.TORSO_FRONT_MM, fy, normal_z,
+            self.time_s, part, fx - self._ball.radius_mm - self.geometry.torso_front_mm, fy, normal_z,
             math.degrees(tilt1_rad), math.degrees(rate), vx * c + vy * s,
             math.hypot(vbx - rvx, vby - rvy)))
 
@@ -230,8 +236,9 @@ class BallContact:
         """The chin on the ball's top beyond its centre, the ball between the legs: a pinch."""
         c, s = math.cos(self._body.angle), math.sin(self._body.angle)
         toward_chest = n[0] * c + n[1] * s < 0.0
-        return (toward_chest and shape.POCKET_GAP_MIN_MM <= gap_mm <= shape.PINCH_REACH_MM
-                and abs(lateral_mm) <= shape.POCKET_HALF_WIDTH_MM)
+        g = self.geometry
+        return (toward_chest and g.pocket_gap_min_mm <= gap_mm <= g.pinch_reach_mm
+                and abs(lateral_mm) <= g.pocket_half_width_mm)
 
     def _pinch(self, n, overlap_mm: float, gap_mm: float) -> None:
         """The chin drags the ball back towards the chest: moved by the overlap, no bounce.
@@ -242,7 +249,7 @@ class BallContact:
         nh = math.hypot(n[0], n[1])
         c, s = math.cos(self._body.angle), math.sin(self._body.angle)
         k = 1.0 / max(nh, 0.5)
-        move = min(20.0, overlap_mm * k, max(0.0, gap_mm - shape.POCKET_GAP_MIN_MM))
+        move = min(20.0, overlap_mm * k, max(0.0, gap_mm - self.geometry.pocket_gap_min_mm))
         bx, by = self._ball.body.position
         self._ball.body.position = (bx - move * c, by - move * s)
         self._ball.body.velocity = self._body.velocity_at_world_point((bx, by))
@@ -260,7 +267,7 @@ class BallContact:
         vbx, vby = self._ball.body.velocity
         v_rel = (v_pusher[0] - vbx) * n[0] + (v_pusher[1] - vby) * n[1] + v_pusher[2] * n[2]
         if v_rel > 0:
-            dv = (1.0 + self._ball.params.robot_restitution) * v_rel * k
+            dv = (1.0 + self.robot_restitution) * v_rel * k
             self._ball.body.velocity = (vbx + dv * ux, vby + dv * uy)
         move = min(20.0, overlap_mm * k)
         bx, by = self._ball.body.position

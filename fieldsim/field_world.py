@@ -25,10 +25,12 @@ import math
 import numpy as np
 
 from ers7 import spec
+from ers7.validation import check_number
 
 from . import chipmunk as cp
 from .ball_contact import BallContact, HoldParams, pusher_positions
 from .body import BodyModel, BodyParams, head_pose
+from .ers7_shape import ContactGeometry
 from .field import DT_TOLERANCE_S, BallParams, CarpetFriction, Field, FieldSpec
 from .planar_body import BodyFrame, PlanarBody
 from .sensors import FieldSensors, SensorParams
@@ -52,7 +54,8 @@ class FieldWorld(World):
     def __init__(self, field_spec: FieldSpec = FieldSpec(), ball: BallParams = BallParams(),
                  body: BodyParams = BodyParams(), sensors: SensorParams = SensorParams(),
                  hold: HoldParams = HoldParams(), physics_dt_s: float = spec.TICK_S,
-                 battery: Battery | None = None, carpet: CarpetFriction | None = None) -> None:
+                 battery: Battery | None = None, carpet: CarpetFriction | None = None,
+                 contact: ContactGeometry = ContactGeometry()) -> None:
         self.field = Field(field_spec, ball, physics_dt_s)
         #: Friction across the carpet (None: uniform, ``body.mu`` everywhere).
         self.carpet = carpet
@@ -61,10 +64,10 @@ class FieldWorld(World):
         self.body = BodyModel(body)
         self.space = self.field.space
         self.ball = self.field.ball
-        self.planar = PlanarBody(self.space, ball.robot_restitution, body.mu)
+        self.planar = PlanarBody(self.space, ball.robot_restitution, body.mu, contact.torso_front_mm)
         #: The robot's pymunk body (its planar pose and velocity in the field frame).
         self.robot = self.planar.body
-        self.contact = BallContact(self.space, self.ball, self.planar, hold)
+        self.contact = BallContact(self.space, self.ball, self.planar, hold, geometry=contact)
         self.sensors = FieldSensors(self.field, sensors)
         self._closed = False
         self._time_s = 0.0
@@ -96,6 +99,20 @@ class FieldWorld(World):
         self.ball.body.position = (x_mm, y_mm)
         self.ball.body.velocity = (vx_mm_s, vy_mm_s)
         self.space.reindex_shapes_for_body(self.ball.body)
+
+    def set_contact(self, geometry: ContactGeometry | None = None, robot_restitution: float | None = None) -> None:
+        """Change the contact geometry (chest face, pocket, pinch reach) and/or the ball's
+        restitution off the robot (chest, head, feet) -- for a sensitivity sweep, between runs or
+        before the first contact.  Raises ``ValueError`` while the ball is held, ``ConfigError``
+        for a restitution outside [0, 1]."""
+        if self.contact.held:
+            raise ValueError("set_contact while the ball is held: release it first")
+        if robot_restitution is not None:
+            check_number("FieldWorld.set_contact", "robot_restitution", robot_restitution, lo=0.0, hi=1.0)
+            self.contact.robot_restitution = float(robot_restitution)
+        if geometry is not None:
+            self.contact.geometry = geometry
+        self.planar.reshape_torso(self.contact.geometry.torso_front_mm, self.contact.robot_restitution)
 
     def frame(self) -> BodyFrame:
         """The body-to-field transform now: the planar pose with the body model's attitude."""

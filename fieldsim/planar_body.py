@@ -67,19 +67,14 @@ class PlanarBody:
     that limits the drive joints' force.
     """
 
-    def __init__(self, space: pymunk.Space, restitution: float, mu: float) -> None:
+    def __init__(self, space: pymunk.Space, restitution: float, mu: float,
+                 torso_front_mm: float = shape.TORSO_FRONT_MM) -> None:
         self._space = space
         # the torso's footprint (chest = front edge), driven through a control body
         m = spec.BODY_MASS_KG
-        box = ((shape.TORSO_REAR_MM, -shape.TORSO_HALF_WIDTH_MM),
-               (shape.TORSO_FRONT_MM, -shape.TORSO_HALF_WIDTH_MM),
-               (shape.TORSO_FRONT_MM, shape.TORSO_HALF_WIDTH_MM),
-               (shape.TORSO_REAR_MM, shape.TORSO_HALF_WIDTH_MM))
+        box = self._torso_box(torso_front_mm)
         self.body = pymunk.Body(m, pymunk.moment_for_poly(m, box))
-        self.torso = pymunk.Poly(self.body, box)
-        self.torso.elasticity = restitution
-        self.torso.friction = 0.3
-        self.torso.filter = pymunk.ShapeFilter(categories=CAT_ROBOT, mask=CAT_WALL | CAT_BALL)
+        self.torso = self._torso(box, restitution)
         self.head_shape = pymunk.Circle(self.body, shape.HEAD_WALL_RADIUS_MM, (150.0, 0.0))
         self.head_shape.elasticity = 0.0
         self.head_shape.friction = 0.3
@@ -93,6 +88,25 @@ class PlanarBody:
         self._gear.max_bias = 0.0
         self._gear.max_force = traction_mN * 100.0  # the same traction at a 100 mm lever
         space.add(self.body, self.torso, self.head_shape, self.control, self._pivot, self._gear)
+
+    @staticmethod
+    def _torso_box(front_mm: float):
+        return ((shape.TORSO_REAR_MM, -shape.TORSO_HALF_WIDTH_MM), (front_mm, -shape.TORSO_HALF_WIDTH_MM),
+                (front_mm, shape.TORSO_HALF_WIDTH_MM), (shape.TORSO_REAR_MM, shape.TORSO_HALF_WIDTH_MM))
+
+    def _torso(self, box, restitution: float) -> pymunk.Poly:
+        torso = pymunk.Poly(self.body, box)
+        torso.elasticity = restitution
+        torso.friction = 0.3
+        torso.filter = pymunk.ShapeFilter(categories=CAT_ROBOT, mask=CAT_WALL | CAT_BALL)
+        return torso
+
+    def reshape_torso(self, front_mm: float, restitution: float) -> None:
+        """Replace the torso's shape: its front edge (the chest face, mm ahead of the centre) and
+        its bounce.  The body's mass and moment stay (a sweep changes the contact, not the inertia)."""
+        self._space.remove(self.torso)
+        self.torso = self._torso(self._torso_box(front_mm), restitution)
+        self._space.add(self.torso)
 
     def place(self, x_mm: float, y_mm: float, heading_rad: float) -> None:
         """Put the robot at (x, y) facing ``heading_rad`` (field frame), standing still."""

@@ -60,19 +60,24 @@ class OraclePercepts:
 
 class CaptureObserver:
     """A ``run_scenario`` observer: turns the contact journal on and notes each capture start.
-    ``oracle``: the behaviour reads the true ball (:class:`OraclePercepts`), for diagnosis only."""
+    ``oracle``: the behaviour reads the true ball (:class:`OraclePercepts`), for diagnosis only;
+    ``setup``: called once with the world before anything moves (a sensitivity sweep changes the
+    contact geometry there, ``FieldWorld.set_contact``)."""
 
-    def __init__(self, oracle: bool = False) -> None:
+    def __init__(self, oracle: bool = False, setup=None) -> None:
         self.captures: list[dict] = []
         self.world = None
         self.controller = None
         self.oracle = oracle
+        self.setup = setup
         self._in_capture = False
 
     def __call__(self, node, world, controller) -> None:
         if self.world is None:
             self.world, self.controller = world, controller
             world.contact.journal = True
+            if self.setup is not None:
+                self.setup(world)
             if self.oracle:
                 controller.behavior.percepts = OraclePercepts(controller.behavior.percepts, world)
         entering = "/acquire/capture" in controller.state_path
@@ -99,7 +104,7 @@ class CaptureObserver:
             "true_bearing_deg": math.degrees(math.atan2(fy, fx)),
             "dist_error_mm": (b.distance_mm - true_dist) if b.valid else None,
             "last_seen_age_s": (gt["time_s"] - b.last_seen_s) if b.last_seen_s is not None else None,
-            "true_gap_mm": fx - world.ball.radius_mm - 105.0,
+            "true_gap_mm": fx - world.ball.radius_mm - world.contact.geometry.torso_front_mm,
             "true_lateral_mm": fy,
             "robot_speed_mm_s": gt["robot"]["vx_mm_s"] * c + gt["robot"]["vy_mm_s"] * s,
             "tilt1_deg": math.degrees(tilt1_rad),
@@ -111,10 +116,11 @@ class CaptureObserver:
 
 
 def trace_acquisition(policy: Mapping[str, float], *, gait: str, trials: int, seed: int,
-                      oracle: bool = False) -> list[dict]:
+                      oracle: bool = False, setup=None) -> list[dict]:
     """Run ``trials`` acquisition trials and return one trace record per trial (module doc);
-    ``oracle``: with the true ball in place of the robot's estimate (diagnosis only)."""
-    obs = CaptureObserver(oracle)
+    ``oracle``: with the true ball in place of the robot's estimate (diagnosis only); ``setup``:
+    see :class:`CaptureObserver`."""
+    obs = CaptureObserver(oracle, setup)
     sc = acquisition_scenario(gait=gait, trials=trials, policy=policy)
     report = run_scenario(sc, bus_url=f"local:trace{seed}", seed=seed, observer=obs)
     results = obs.controller.behavior.log.results
