@@ -63,7 +63,7 @@ from runtime.motion.scripts import CAPTURE_POSE_RAD
 from runtime.percept_source import PerceptSource, Pose2D
 
 from .acquisition_policy import AcquisitionPolicy, AcquisitionPolicy4, AcquisitionPolicy5
-from .chest_ir import chest_ir_floor_mm
+from .chest_ir import body_pitch_rad, chest_ir_floor_mm
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
 from .results import Event, ResultLog
@@ -107,7 +107,8 @@ class AcquisitionConfig:
     min_turn_rate_rad_s: float = 0.6
     max_turn_rate_rad_s: float = 2.5
     scan_pan_deg: float = 80.0
-    scan_tilt1_deg: float = -15.0
+    scan_tilt1_deg: float = -30.0        # the near row (see search_far_depression_deg)
+    search_far_depression_deg: float = 10.0
     scan_s: float = 3.0                  # head scan before turning in place
     search_turn_rate_rad_s: float = 1.5
     lost_ball_limit_s: float = 15.0
@@ -149,6 +150,7 @@ class AcquisitionConfig:
                               f"max_turn_rate_rad_s = {self.max_turn_rate_rad_s}")
         check_fields(self, ("scan_pan_deg",), lo=0.0, hi=88.0)
         check_fields(self, ("scan_tilt1_deg",), lo=-75.0, hi=0.0)
+        check_fields(self, ("search_far_depression_deg",), lo=-20.0, hi=45.0)
         check_fields(self, ("turn_gain_per_s", "scan_s", "lost_ball_limit_s", "trial_timeout_s",
                             "stuck_window_s", "stuck_progress_mm", "capture_check_max_s",
                             "tilt_block_margin_deg", "chest_ir_capture_mm", "chest_window_s", "look_s",
@@ -397,20 +399,36 @@ class AcquisitionTrials:
         # Seeded: which way the head scans first and the body turns (no left/right bias).
         self._scan_sign = 1.0 if self.rng.random() < 0.5 else -1.0
 
+    def _search_head(self, far: bool, pan_rad: float = 0.0, speed_fraction: float = 1.0) -> HeadPosture:
+        """The search's two head rows.  Far: neck level, the nod set so the camera looks
+        ``search_far_depression_deg`` below the horizon whatever the stance's pitch (from the
+        robot's own leg angles): the 45 deg view then reaches past the field's far end and down to
+        ~260 mm from the body centre.  Near: the neck at ``scan_tilt1_deg``, for a ball closer."""
+        c = self.config
+        if not far:
+            return HeadPosture(tilt1_rad=math.radians(c.scan_tilt1_deg), pan_rad=pan_rad,
+                               speed_fraction=speed_fraction)
+        pitch = body_pitch_rad(self.inp.joints.angles_rad[:12]) if self.inp is not None else 0.0
+        nod = pitch - math.radians(c.search_far_depression_deg)  # positive tilt2 nods the head up
+        lo, hi = spec.JOINT_MIN_RAD[spec.NECK_TILT2], spec.JOINT_MAX_RAD[spec.NECK_TILT2]
+        return HeadPosture(tilt1_rad=0.0, pan_rad=pan_rad, tilt2_rad=min(hi, max(lo, nod)),
+                           speed_fraction=speed_fraction)
+
     def _scan_action(self, v) -> None:
         c = self.config
         self.motion.legs(Stand())
-        # Sweep pan between the two extremes; the engine rate-limits the head.
+        # Sweep pan between the two extremes, the far row then the near row; the engine
+        # rate-limits the head.
         period_s = 1.5
         k = int(v.state_time_s // period_s)
         side = self._scan_sign * (1.0 if k % 2 == 0 else -1.0)
-        self.motion.head(HeadPosture(tilt1_rad=math.radians(c.scan_tilt1_deg),
-                                     pan_rad=side * math.radians(c.scan_pan_deg),
-                                     speed_fraction=0.5))
+        self.motion.head(self._search_head(k % 2 == 0, side * math.radians(c.scan_pan_deg), 0.5))
 
     def _search_turn_action(self, v) -> None:
         c = self.config
-        self.motion.head(HeadPosture(tilt1_rad=math.radians(c.scan_tilt1_deg)))
+        # one whole turn with the far row, the next with the near row
+        rev_s = 2.0 * math.pi / c.search_turn_rate_rad_s
+        self.motion.head(self._search_head(int(v.state_time_s // rev_s) % 2 == 0))
         self.motion.legs(TurnInPlace(self._scan_sign * c.search_turn_rate_rad_s))
 
     # --- approach -------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Where the chest IR's ray meets the floor, from the robot's own leg angles.
+"""Where the chest IR's ray meets the floor, and the body's pitch, from the robot's own leg angles.
 
 The acquisition trial's ``chest_ir`` capture sensor reads "near" below a threshold; from some
 stances the floor itself lies nearer than that along the ray, and then a near reading is no
@@ -10,6 +10,13 @@ from __future__ import annotations
 import math
 
 from ers7 import kinematics, spec
+
+
+def body_pitch_rad(leg_angles_rad) -> float:
+    """The body's pitch (rad, positive nose down) over the plane of the feet, from the measured
+    leg angles (the robot's own estimate: forward kinematics on nominal geometry)."""
+    _, a, _ = kinematics.ground_plane(kinematics.foot_positions_mm(leg_angles_rad))
+    return math.atan(a)
 
 
 def chest_ir_floor_mm(leg_angles_rad) -> float | None:
