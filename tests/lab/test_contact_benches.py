@@ -38,3 +38,14 @@ def test_a_tiny_arrival_run_gives_percentiles_and_a_histogram(tmp_path):
     assert "| l1_a |" in arrival_markdown(r)
     png = histogram_png(r, tmp_path / "arrival.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_sourced_30_deg_aim_puts_a_held_ball_on_the_chest_irs_ray_and_the_floor_farther():
+    from lab.bench.chest_ir_aim import chest_ir_aim
+
+    (now,) = chest_ir_aim(("l1_c",))
+    (old,) = chest_ir_aim(("l1_c",), down_deg=60.0)
+    assert now["held_gap15"]["on_ball"] and not old["held_gap15"]["on_ball"]
+    assert now["floor_range_mm"] > old["floor_range_mm"] + 25.0
+    # but a held ball lies inside the sensor's 100 mm minimum range: it reads 100 mm
+    assert now["held_gap0"]["reads_mm"] == 100.0 and now["held_gap0"]["range_mm"] < 100.0
