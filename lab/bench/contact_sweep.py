@@ -116,7 +116,7 @@ def markdown(result: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m lab.bench.contact_sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--param", required=True, choices=PARAMS)
-    ap.add_argument("--values", required=True, help="comma-separated values")
+    ap.add_argument("--values", required=True, help="comma-separated values (negative ones: --values=-15,-10)")
     ap.add_argument("--gait", default="l1_a")
     ap.add_argument("--trials", type=int, default=12, help="trials per seed")
     ap.add_argument("--seeds", default="1,2,3,4")
