@@ -12,10 +12,11 @@ from lab.paths import resolve_experiment
 
 
 def cmd_report(a) -> int:
-    from lab.experiments.chinpinch_report import write_report
+    from lab.experiments.chinpinch_report import read_before, write_report
     from lab.experiments.layered import collect_results
 
-    paths = write_report(a.run_dir, collect_results(a.run_dir))
+    before = None if a.before is None else (f"`{a.before}`", read_before(a.before))
+    paths = write_report(a.run_dir, collect_results(a.run_dir), before=before)
     print(f"tables: {paths['tables']}")
     for key, fig in paths["figures"].items():
         print(f"figure 4 (gait {key}): {fig}")
@@ -73,6 +74,9 @@ def add_experiment_commands(sub, bench) -> None:
     p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4 "
                                       "into RUN_DIR/report/")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
+    p.add_argument("--before", metavar="REPORT", default=None,
+                   help="an earlier run's report/summary.json (or its run folder): its rates and policies "
+                        "beside this run's, in a before-and-after section")
     p.set_defaults(func=cmd_report)
 
     from fieldsim.unit import DEFAULT_UNIT

@@ -170,6 +170,29 @@ def _tables(results: Mapping[str, Any], figures: Mapping[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def before_section(results: Mapping[str, Any], before: Mapping[str, Any], label: str) -> str:
+    """This run beside an earlier run of the experiment (``before``: its ``collect_results``, as
+    its ``report/summary.json`` holds it), gait by gait: the initial and learned rates and the
+    final L2 policy -- so a model change's effect stays visible for a release."""
+    lines = [f"## Before and after: this run beside {label}", "",
+             "| gait | initial: before → now | learned: before → now | final L2 policy before | final L2 policy now |",
+             "|---|---|---|---|---|"]
+    for k, g in results["gaits"].items():
+        b = before.get("gaits", {}).get(k) or {}
+
+        def rate(x: Mapping[str, Any], which: str) -> str:
+            return _pct((x.get(which) or {}).get("rate"))
+
+        def final(x: Mapping[str, Any]) -> str:
+            pol = (x.get("l2") or {}).get("final_policy")
+            return NOT_RUN if pol is None else ", ".join(_policy_cells(pol))
+        lines.append(f"| {k.upper()} | {rate(b, 'initial')} → {rate(g, 'initial')} | {rate(b, 'learned')} → "
+                     f"{rate(g, 'learned')} | {final(b)} | {final(g)} |")
+    lines.append("")
+    lines.append("Policies: " + ", ".join(PARAMS) + ".")
+    return "\n".join(lines) + "\n"
+
+
 def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
     """Fig 4 for one gait (y axis: capture rate (%))."""
     from learner.report import new_figure
@@ -204,11 +227,26 @@ def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
         fig.savefig(out.file, format="png")
 
 
-def write_report(run_dir: str | Path, results: Mapping[str, Any]) -> dict[str, Any]:
+def read_before(path: str | Path) -> dict[str, Any]:
+    """An earlier run's results from its ``report/summary.json`` (or the run folder holding it).
+    Raises :class:`ConfigError` naming the file when it is missing or not a report."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "report" / "summary.json" if (p / "report").is_dir() else p / "summary.json"
+    try:
+        data = json.loads(p.read_text())
+        return dict(data["results"])
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(f"--before {str(path)!r}: not an ers7 report's summary.json ({e})") from e
+
+
+def write_report(run_dir: str | Path, results: Mapping[str, Any],
+                 before: tuple[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Write ``RUN_DIR/report/`` from ``results`` (:func:`lab.experiments.layered.collect_results` of that
     folder) and return its paths: ``tables``, ``summary`` (summary.md), ``json``, ``figures``
-    (gait -> PNG) and ``curve`` (the first figure, or None). Raises :class:`ConfigError` when
-    the folder cannot be written."""
+    (gait -> PNG) and ``curve`` (the first figure, or None).  ``before`` = (label, an earlier
+    run's results) adds a before-and-after section to the tables.  Raises :class:`ConfigError`
+    when the folder cannot be written."""
     run_dir = Path(run_dir)
     out = run_dir / "report"
     try:
@@ -222,7 +260,10 @@ def write_report(run_dir: str | Path, results: Mapping[str, Any]) -> dict[str, A
             _figure(path, key, g)
             figures[key] = str(path)
     tables = out / "tables.md"
-    atomic_write(tables, _tables(results, {k: Path(v).name for k, v in figures.items()}))
+    text = _tables(results, {k: Path(v).name for k, v in figures.items()})
+    if before is not None:
+        text += "\n" + before_section(results, before[1], before[0])
+    atomic_write(tables, text)
     found = findings(results)
     lines = [f"# {results['name']}", ""]
     for key, g in results["gaits"].items():

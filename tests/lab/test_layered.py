@@ -17,7 +17,7 @@ import pytest
 
 import lab.cli
 from ers7.errors import ConfigError
-from lab.experiments.chinpinch_report import REPORT_KEYS
+from lab.experiments.chinpinch_report import REPORT_KEYS, _pct, read_before
 from lab.experiments.layered import collect_results, derived_seed, load_experiment
 from learner.records import read_evaluations
 from tests.conftest import ROOT
@@ -193,6 +193,20 @@ def test_report_writes_its_keys(tiny_run, capsys):
                     "## Figure 4", "## The seed's findings"):
         assert heading in tables
     assert (run / "report" / "fig4_a.png").stat().st_size > 1000
+
+
+def test_report_sets_an_earlier_run_beside_this_one(tiny_run, tmp_path, capsys):
+    run, _ = tiny_run
+    assert lab.cli.main(["report", str(run)]) == 0
+    old = json.loads((run / "report" / "summary.json").read_text())
+    old["results"]["gaits"]["a"]["initial"]["rate"] = 0.7  # an earlier run that captured 70 %
+    (tmp_path / "summary.json").write_text(json.dumps(old))
+    assert lab.cli.main(["report", str(run), "--before", str(tmp_path / "summary.json")]) == 0
+    tables = (run / "report" / "tables.md").read_text()
+    now = _pct(json.loads((run / "report" / "summary.json").read_text())["results"]["gaits"]["a"]["initial"]["rate"])
+    assert "## Before and after" in tables and f"| A | 70% → {now} |" in tables
+    with pytest.raises(ConfigError, match="--before"):
+        read_before(tmp_path / "missing.json")
 
 
 def test_report_of_a_folder_without_a_layered_run_exits_2(tmp_path, capsys):
