@@ -9,8 +9,9 @@ world side (``fieldsim``) renders and moves with the unit's true values.
 
 A unit is drawn from its id alone, never from a run's seed: robot 3 is the same robot in every
 trial and every run.  ``error_scale`` multiplies every departure from the ideal (the sourced
-magnitudes are scale 1; 0 is the ideal robot the simulator had before issue 28); it is the one
-free scale of the sensing mechanism, fitted once (``docs/sensing.md``, "The one fit").
+magnitudes are scale 1; 0 is the ideal robot); it is the one free scale of the sensing
+mechanism, fitted once (:data:`FITTED_ERROR_SCALE`, the default; ``docs/sensing.md``, "The one
+fit").
 
 >>> int(RobotUnit(unit_id=2).unit_rng("colour").integers(1000)) == int(RobotUnit(2).unit_rng("colour").integers(1000))
 True
@@ -27,6 +28,12 @@ from ers7.validation import check_fields, check_integer
 
 #: the robot the shipped colour table was calibrated on (``vision/default.ctab``)
 CALIBRATION_UNIT = 0
+#: The one fitted scale of the sensing errors (issue 28 item 6, ``ers7 fit-sensing``): seed 000's
+#: initial policy on its hand-tuned gait (ours: ``kohl_stone_initial``) captured 36 % (its
+#: footnote 2).  Grid 0, 0.5, 1, 1.25, 1.5, 1.55, 1.6, 1.65, 1.7, 1.75, 2, 3 on unit 1, 96 trials
+#: each: 92, 90, 93, 81, 62, 53, 42, 26, 6, 4, 0, 0 %; 1.6 is the grid value nearest 36 %
+#: (42 %, Wilson 32-52 %).  Record: ``benchmarks/sensing_fit/`` and ``docs/sensing.md``.
+FITTED_ERROR_SCALE = 1.6
 #: the robot a scenario runs on unless it names one: not the calibration robot, as on a team
 #: whose one table served four robots (assumption: the typical robot is not the table's)
 DEFAULT_UNIT = 1
@@ -38,7 +45,7 @@ class RobotUnit:
     Raises ``ConfigError`` naming a bad value."""
 
     unit_id: int = DEFAULT_UNIT
-    error_scale: float = 1.0
+    error_scale: float = FITTED_ERROR_SCALE
 
     def __post_init__(self) -> None:
         check_integer("RobotUnit", "unit_id", self.unit_id, lo=0)

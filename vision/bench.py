@@ -222,8 +222,9 @@ def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
                    help="override the field's wall height (see docs/vision.md on beacons)")
     q.add_argument("--unit", type=lambda t: count(t, 0), default=None,
                    help="the robot whose camera renders (default: the simulator's default robot, 1)")
-    q.add_argument("--error-scale", type=float, default=1.0,
-                   help="that robot's error scale (0 = the clean camera, 1 = the sourced errors)")
+    q.add_argument("--error-scale", type=float, default=None,
+                   help="that robot's error scale (0 = the clean camera, 1 = the sourced errors; default: the "
+                        "simulator's fitted scale)")
     q.add_argument("--passes", type=lambda t: count(t, 1), default=5,
                    help="times the cost is measured over the same frames; the fastest is reported (>= 1)")
     q.add_argument("--json", action="store_true")
@@ -236,12 +237,13 @@ def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
         except ColourTableError as e:
             print(f"ers7 bench vision: {e}", file=sys.stderr)
             return 2
-        if not 0.0 <= a.error_scale <= 5.0:
+        if a.error_scale is not None and not 0.0 <= a.error_scale <= 5.0:
             print(f"ers7 bench vision: --error-scale {a.error_scale} must be in [0, 5]", file=sys.stderr)
             return 2
         with make_sampler(np.random.default_rng(a.seed), spec_kw, unit=a.unit, error_scale=a.error_scale) as sampler:
             res = run_vision_bench(sampler, a.frames, table, passes=a.passes)
-            res["camera"] = {"unit": getattr(sampler.renderer.unit, "unit_id", None), "error_scale": a.error_scale}
+            u = sampler.renderer.unit
+            res["camera"] = {"unit": getattr(u, "unit_id", None), "error_scale": getattr(u, "error_scale", None)}
         if host is not None:
             res["machine"] = {**res["machine"], **host()}
         print(json.dumps(res, sort_keys=True) if a.json else format_report(res))  # JSON: one line

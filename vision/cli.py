@@ -79,7 +79,8 @@ def _add_subcommands(p: argparse.ArgumentParser, render_frames=None) -> None:
         q.add_argument("--render", type=integer(1), default=None, metavar="N",
                        help="render N labelled frames (half walking) of one robot's camera instead")
         q.add_argument("--unit", type=integer(0), default=None, help="the robot rendered (default: the calibration robot, 0)")
-        q.add_argument("--error-scale", type=scale, default=1.0, help="its camera's error scale (default 1)")
+        q.add_argument("--error-scale", type=scale, default=None,
+                       help="its camera's error scale (default: the simulator's fitted scale)")
         q.add_argument("--seed", type=integer(0), default=0, help="the rendering run's seed (poses, light)")
         q.set_defaults(render_frames=render_frames)
     q.add_argument("--out", required=True)

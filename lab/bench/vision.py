@@ -10,14 +10,15 @@ from fieldsim.field import FieldSpec
 from runtime.motion import GaitParams, MotionEngine, Walk
 
 
-def make_vision_sampler(rng, field_spec_kwargs=None, unit: int | None = None, error_scale: float = 1.0):
+def make_vision_sampler(rng, field_spec_kwargs=None, unit: int | None = None, error_scale: float | None = None):
     """The vision benchmark's frame source: the simulator's camera on a walking or standing robot.
 
     ``unit`` is the robot whose camera renders (:class:`fieldsim.unit.RobotUnit` with
-    ``error_scale``; None: :data:`fieldsim.unit.DEFAULT_UNIT`; scale 0 is the clean camera); the
+    ``error_scale``; None: :data:`fieldsim.unit.DEFAULT_UNIT` at :data:`~fieldsim.unit.FITTED_ERROR_SCALE`;
+    scale 0 is the clean camera); the
     run's lighting comes from a generator spawned from ``rng`` (so the sampled poses are the
     same whichever the unit)."""
-    from fieldsim.unit import DEFAULT_UNIT, RobotUnit
+    from fieldsim.unit import DEFAULT_UNIT, FITTED_ERROR_SCALE, RobotUnit
 
     def walk_engine(stand: bool = False) -> MotionEngine:
         e = MotionEngine(GaitParams.kohl_stone_initial())
@@ -25,16 +26,18 @@ def make_vision_sampler(rng, field_spec_kwargs=None, unit: int | None = None, er
             e.request(Walk(speed_fraction=1.0))
         return e
 
-    robot = RobotUnit(unit_id=DEFAULT_UNIT if unit is None else unit, error_scale=error_scale)
+    robot = RobotUnit(unit_id=DEFAULT_UNIT if unit is None else unit,
+                      error_scale=FITTED_ERROR_SCALE if error_scale is None else error_scale)
     return BenchSampler(rng, walk_engine, FieldSpec(**(field_spec_kwargs or {})), unit=robot,
                         lighting_rng=rng.spawn(1)[0])
 
 
 
-def render_labelled_frames(n_frames: int, unit: int | None = None, error_scale: float = 1.0, seed: int = 0,
+def render_labelled_frames(n_frames: int, unit: int | None = None, error_scale: float | None = None, seed: int = 0,
                            walking_fraction: float = 0.5):
     """Yield ``n_frames`` (yuv, labels) pairs for :func:`vision.calibrate.build_table`: frames of
-    one robot's camera (``unit``, default :data:`fieldsim.unit.CALIBRATION_UNIT`) under one run's
+    one robot's camera (``unit``, default :data:`fieldsim.unit.CALIBRATION_UNIT`, at ``error_scale``,
+    default the fitted one) under one run's
     light, standing and walking as in ``ers7 bench vision``, each pixel labelled with the class
     of the object it shows (ground truth as the labeller: the ball's dark underside is labelled
     orange, as a person labelling the ball would).  Raises ``ValueError`` for a bad count."""

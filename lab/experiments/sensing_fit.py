@@ -36,7 +36,7 @@ from behaviors.acquisition_policy import SEED000_INITIAL
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
 from ers7.validation import check_integer, check_number, check_text
-from fieldsim.unit import DEFAULT_UNIT
+from fieldsim.unit import CALIBRATION_UNIT, DEFAULT_UNIT, FITTED_ERROR_SCALE
 from learner.stats import wilson_interval
 
 #: the declared figure: seed 000 footnote 2 (the initial policy on the gait it was tuned for)
@@ -45,7 +45,7 @@ FIT_FIGURE = ("seed 000, footnote 2: the initial acquisition policy captures 36 
 FIT_TARGET = 0.36
 FIT_GAIT = "kohl_stone_initial"
 #: the grid of error scales the fit evaluates (0: the ideal robot; 1: the sourced magnitudes)
-FIT_GRID = (0.0, 0.5, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0)
+FIT_GRID = (0.0, 0.5, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
 #: seed 000's figures the fitted scale predicts with the initial policy: its rate on the L1 gaits
 PREDICTED_GAITS = {"l1_a": (0.14, 0.26), "l1_b": (0.14, 0.26), "l1_c": (0.14, 0.26)}
 
@@ -61,8 +61,9 @@ class Cell:
     seed: int
     trials: int = 12
     unit: int = DEFAULT_UNIT
-    error_scale: float = 1.0
+    error_scale: float = FITTED_ERROR_SCALE
     capture_sensor: str = "head_tilt"
+    colour_table: str | None = None
 
     def __post_init__(self) -> None:
         check_text("Cell", "label", self.label)
@@ -91,7 +92,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     from lab.experiments.tasks import AcquisitionTask
 
     task = AcquisitionTask(trials=cell.trials, capture_sensor=cell.capture_sensor, gait=cell.gait,
-                           unit=cell.unit, error_scale=cell.error_scale)
+                           unit=cell.unit, error_scale=cell.error_scale, colour_table=cell.colour_table)
     wall0 = time.perf_counter()
     try:
         r = task.report(dict(cell.policy), cell.seed)
@@ -156,13 +157,35 @@ def rates(results: Iterable[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
+#: how the shipped table is calibrated (``ers7 vision calibrate --render 600 --unit 0 --seed 1``),
+#: and so how the fit calibrates one at each scale
+CALIBRATION_FRAMES, CALIBRATION_SEED = 600, 1
+
+
+def calibrated_table(out_dir: str | Path, error_scale: float) -> str:
+    """The colour table a team would have at ``error_scale``: calibrated on the calibration robot
+    (:data:`fieldsim.unit.CALIBRATION_UNIT`) at that scale, as the shipped table is at the fitted
+    one; built once into ``OUT/tables/`` (atomically) and its path returned."""
+    from lab.bench.vision import render_labelled_frames
+    from vision.calibrate import build_table
+
+    path = Path(out_dir) / "tables" / f"unit{CALIBRATION_UNIT}-scale{error_scale:g}.ctab"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        build_table(render_labelled_frames(CALIBRATION_FRAMES, unit=CALIBRATION_UNIT, error_scale=float(error_scale),
+                                           seed=CALIBRATION_SEED)).save(path)
+    return str(path)
+
+
 def fit_cells(grid: Sequence[float] = FIT_GRID, trials: int = 12, seeds: Sequence[int] = tuple(range(1, 9)),
-              gait: str = FIT_GAIT, unit: int = DEFAULT_UNIT) -> list[Cell]:
-    """The fit's cells: seed 000's initial policy on ``gait`` at every scale of ``grid``."""
+              gait: str = FIT_GAIT, unit: int = DEFAULT_UNIT, tables: Mapping[float, str] | None = None) -> list[Cell]:
+    """The fit's cells: seed 000's initial policy on ``gait`` at every scale of ``grid``, seeing
+    with ``tables[scale]`` (None: the shipped table)."""
     if not grid:
         raise ConfigError("the fit's grid names no error scale")
     pol = policy_items(SEED000_INITIAL.to_dict())
-    return [Cell(f"scale {s:g}", gait, pol, int(seed), int(trials), int(unit), float(s))
+    return [Cell(f"scale {s:g}", gait, pol, int(seed), int(trials), int(unit), float(s),
+                 colour_table=None if tables is None else tables[float(s)])
             for s in grid for seed in seeds]
 
 
@@ -175,14 +198,19 @@ def fit_error_scale(out_dir: str | Path, *, grid: Sequence[float] = FIT_GRID, tr
                     seeds: Sequence[int] = tuple(range(1, 9)), gait: str = FIT_GAIT, unit: int = DEFAULT_UNIT,
                     robots: int = 2, resume: bool = True, progress: bool = True) -> dict[str, Any]:
     """Run the fit's grid and write ``OUT/fit.json``: the figure, the grid, every scale's rate and
-    the value chosen (the record the fidelity rule asks for)."""
-    cells = fit_cells(grid, trials, seeds, gait, unit)
+    the value chosen (the record the fidelity rule asks for).  At each scale the robot sees with a
+    table calibrated on the calibration robot at that scale (:func:`calibrated_table`): the team
+    calibrates the robots it has."""
+    tables = {float(s): calibrated_table(out_dir, s) for s in grid}
+    cells = fit_cells(grid, trials, seeds, gait, unit, tables)
     wall0 = time.perf_counter()
     res = run_cells(cells, out_dir, robots=robots, resume=resume, progress=progress, desc="fit")
     by_label = rates(res)
     by_scale = {float(s): by_label[f"scale {s:g}"] for s in grid}
     chosen = choose(by_scale)
     record = {"figure": FIT_FIGURE, "target": FIT_TARGET, "gait": gait, "unit": unit,
+              "colour_tables": f"calibrated at each scale on unit {CALIBRATION_UNIT} ({CALIBRATION_FRAMES} "
+                               f"frames, seed {CALIBRATION_SEED})",
               "policy": SEED000_INITIAL.to_dict(), "trials_per_scale": trials * len(seeds),
               "grid": [float(s) for s in grid],
               "rates": {f"{s:g}": by_scale[s] for s in by_scale}, "chosen_error_scale": chosen,

@@ -218,11 +218,12 @@ def silences(every_s: float, length_s: float, horizon_s: float) -> tuple[tuple[f
 def acquisition_scenario(*, gait: GaitRef = FIG7_LEARNED, trials: int = 12, capture_sensor: str = "head_tilt",
                          trial_timeout_s: float = 60.0, faults: BusFaults = BusFaults(),
                          policy: Mapping[str, float] | None = None, unit: int | None = None,
-                         error_scale: float | None = None) -> Scenario:
+                         error_scale: float | None = None, colour_table: str | None = None) -> Scenario:
     """The shipped ``acquire`` scenario (its world and experimenter) with this gait, sensor,
     trial count, timeout, bus faults and policy (default: the scenario's), robot ``unit`` and
-    sensing ``error_scale`` (default: the world's), and a time limit that lets every trial run to
-    its timeout.  Raises ``ConfigError`` naming a bad value."""
+    sensing ``error_scale`` (default: the world's), the robot's ``colour_table`` (a ``.ctab`` path;
+    default the shipped one), and a time limit that lets every trial run to its timeout.  Raises
+    ``ConfigError`` naming a bad value."""
     base = load_scenario(SCENARIOS_DIR / "acquire.toml")
     w = base.world
     base = dataclasses.replace(base, world=dataclasses.replace(
@@ -233,7 +234,8 @@ def acquisition_scenario(*, gait: GaitRef = FIG7_LEARNED, trials: int = 12, capt
         base, source=None,
         # room for every trial to run to its timeout, so the time limit never cuts a trial short
         max_robot_time_s=max(1200.0, int(trials) * (trial_timeout_s + 10.0) + 60.0),
-        settings=dataclasses.replace(base.settings, acquire=acquire), faults=faults)
+        settings=dataclasses.replace(base.settings, acquire=acquire), faults=faults,
+        colour_table=None if colour_table is None else str(colour_table))
     return sc if policy is None else with_policy(sc, policy)
 
 
@@ -251,12 +253,14 @@ class AcquisitionTask(_ScenarioTask):
     The trials are the shipped ``acquire`` scenario's (its world and experimenter) with the task's
     gait, sensor, trial count and timeout, and a time limit that lets every trial run to its
     timeout, on robot ``unit`` at sensing ``error_scale`` (None: the world's defaults,
-    :class:`lab.sim.scenario.World`); each evaluation replaces its policy."""
+    :class:`lab.sim.scenario.World`) seeing with ``colour_table`` (None: the shipped table); each
+    evaluation replaces its policy."""
 
     def __init__(self, trials: int = 12, capture_sensor: str = "head_tilt", gait: str = FIG7_LEARNED,
                  trial_timeout_s: float = 60.0, trial_log: str = "", drop_rate: float = 0.0,
                  latency_ticks: int = 0, jitter_ticks: int = 0, silence_s: float = 0.0,
-                 silence_every_s: float = 0.0, unit: int | None = None, error_scale: float | None = None) -> None:
+                 silence_every_s: float = 0.0, unit: int | None = None, error_scale: float | None = None,
+                 colour_table: str | None = None) -> None:
         check_text("task", "capture_sensor", capture_sensor, choices=("head_tilt", "chest_ir"))
         check_integer("task", "trials", trials, lo=1, hi=100_000)
         check_text("task", "gait", gait)
@@ -280,7 +284,7 @@ class AcquisitionTask(_ScenarioTask):
             faults=BusFaults(drop_rate=float(drop_rate), latency_ticks=int(latency_ticks),
                              jitter_ticks=int(jitter_ticks),
                              silences=silences(float(silence_every_s), float(silence_s), horizon_s)),
-            unit=unit, error_scale=error_scale)
+            unit=unit, error_scale=error_scale, colour_table=colour_table)
 
     def scenario_for(self, policy: Mapping[str, float]) -> Scenario:
         """The task's scenario with ``policy`` (every parameter of the task's space)."""

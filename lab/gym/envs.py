@@ -155,12 +155,11 @@ class _Episode:
 
     def _agent(self, session: Session) -> _AgentController:
         """The robot side: the agent's controller, seeing through the session's camera."""
-        from runtime.percept_source import WorldModelPercepts
-        from runtime.perception import Perception
+        from lab.sim.kinds.acquire import seeing_percepts
 
-        # the behaviour's percepts without the localiser: its pose only picks the kick side
-        percepts = WorldModelPercepts(Perception(session.camera.ring))
         sc = session.scenario
+        # the behaviour's percepts without the localiser: its pose only picks the kick side
+        percepts = seeing_percepts(session.camera.ring, 0, localiser=False, colour_table=sc.colour_table_path)
         return _AgentController(sc.kind_spec.gait(sc, session.gait), percepts, self._handoff)
 
     def _serve(self) -> None:

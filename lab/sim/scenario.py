@@ -33,7 +33,7 @@ from ers7.errors import ConfigError
 from ers7.validation import (Bool, Integer, Items, Number, Table, Text, Where, check_number, check_table, check_text,
                              located, read_toml)
 from fieldsim.faults import BusFaults
-from fieldsim.unit import DEFAULT_UNIT, RobotUnit
+from fieldsim.unit import DEFAULT_UNIT, FITTED_ERROR_SCALE, RobotUnit
 from lab.paths import SCENARIOS_DIR
 from lab.sim.kinds import BUILTIN_KINDS, get_kind, kind_names
 from runtime.motion import GAITS_DIR, GaitParams, load_gait
@@ -62,8 +62,9 @@ FAULT_KEYS = {"drop_rate": RATE, "corrupt_rate": RATE, "camera_loss_rate": RATE,
               "silences": Items(Items(Number(0.0, 1e7), length=2, what="[start_s, duration_s]"),
                                 what="a list of [start_s, duration_s]")}
 #: the tables every scenario may hold, whatever its kind
+VISION_KEYS = {"colour_table": Text()}
 COMMON_TABLES = {"scenario": Table(SCENARIO_KEYS, required=("kind",)), "world": Table(WORLD_KEYS),
-                 "poses": Table(), "faults": Table(FAULT_KEYS)}
+                 "poses": Table(), "faults": Table(FAULT_KEYS), "vision": Table(VISION_KEYS)}
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,8 @@ class World:
     charge.  ``robot`` None puts the robot at :class:`RobotPlacement`'s place.  ``unit`` is which
     ERS-7 of the pool runs (its camera's colours and its body's tolerances,
     :class:`fieldsim.unit.RobotUnit`), ``error_scale`` how far every sensing error is scaled
-    (1: the sourced magnitudes, 0: the ideal robot).  Raises ``ConfigError`` naming a bad value."""
+    (1: the sourced magnitudes, 0: the ideal robot; default the fitted
+    :data:`fieldsim.unit.FITTED_ERROR_SCALE`).  Raises ``ConfigError`` naming a bad value."""
 
     type: str = "empty"
     camera: bool = False
@@ -100,7 +102,7 @@ class World:
     robot: RobotPlacement | None = None
     ball: BallPlacement | None = None
     unit: int = DEFAULT_UNIT
-    error_scale: float = 1.0
+    error_scale: float = FITTED_ERROR_SCALE
 
     def __post_init__(self) -> None:
         check_text("World", "type", self.type, choices=WORLD_TYPES)
@@ -178,6 +180,10 @@ class Scenario:
     poses: tuple[Pose, ...] = ()
     faults: BusFaults = BusFaults()
     source: Path | None = None
+    #: the robot side's colour table (``[vision] colour_table``, a ``.ctab`` path, relative to the
+    #: scenario's file); None: the shipped ``vision/default.ctab``.  The robot's own calibration,
+    #: never the world's truth.
+    colour_table: str | None = None
 
     def __post_init__(self) -> None:
         kind = get_kind(self.kind)  # an unknown kind: ConfigError listing the known ones
@@ -203,7 +209,21 @@ class Scenario:
                               f"defined: {', '.join(sorted(names))}")
         if self.faults.camera and not self.world.camera:
             raise ConfigError(f"{self.origin} [faults]: camera faults need [world] camera = true")
+        if self.colour_table is not None:
+            check_text(self.where("vision"), "colour_table", self.colour_table)
+            if not self.world.camera:
+                raise ConfigError(f"{self.origin} [vision]: colour_table needs [world] camera = true")
         kind.check(self)
+
+    @property
+    def colour_table_path(self) -> Path | None:
+        """``colour_table`` as a path (tried as given, then beside the scenario's file), or None."""
+        if self.colour_table is None:
+            return None
+        p = Path(self.colour_table)
+        if not p.is_absolute() and not p.exists() and self.source is not None:
+            p = self.source.parent / p
+        return p
 
     @property
     def origin(self) -> str:
@@ -278,6 +298,8 @@ class Scenario:
             f = dataclasses.asdict(self.faults)
             f["silences"] = [list(s) for s in self.faults.silences]
             out["faults"] = {k: v for k, v in f.items() if v != getattr(BusFaults(), k)}
+        if self.colour_table is not None:
+            out["vision"] = {"colour_table": self.colour_table}
         out.update(self.kind_spec.to_tables(self.settings))
         return out
 
@@ -297,7 +319,7 @@ def _read_world(where: Where, t: Mapping[str, Any]) -> World:
     with located(where):
         return World(type=t.get("type", "empty"), camera=t.get("camera", False), start_pose=t.get("start_pose"),
                      battery_s=float(t.get("battery_s", 3600.0)), unit=t.get("unit", DEFAULT_UNIT),
-                     error_scale=float(t.get("error_scale", 1.0)),
+                     error_scale=float(t.get("error_scale", FITTED_ERROR_SCALE)),
                      robot=None if r is None else RobotPlacement(**{k: float(v) for k, v in r.items()}),
                      ball=None if b is None else BallPlacement(float(b["x_mm"]), float(b["y_mm"])))
 
@@ -349,7 +371,7 @@ def scenario_from_tables(data: Mapping[str, Any], source: Path | None = None) ->
         return Scenario(kind=kind.name, settings=settings, name=str(head.get("name", source.stem if source else "")),
                         description=str(head.get("description", "")),
                         max_robot_time_s=float(head.get("max_robot_time_s", 60.0)), world=world, poses=poses,
-                        faults=faults, source=source)
+                        faults=faults, source=source, colour_table=data.get("vision", {}).get("colour_table"))
     except ConfigError as e:
         if str(e).startswith(origin):
             raise
@@ -363,6 +385,13 @@ def load_scenario(path: str | Path) -> Scenario:
     sc = scenario_from_tables(read_toml(p, "scenario file"), p)
     sc.poses_rad()
     sc.kind_spec.check_files(sc)  # fail now, not half-way through a run
+    if sc.colour_table_path is not None:
+        from vision.colour_table import ColourTable, ColourTableError
+
+        try:
+            ColourTable.load(sc.colour_table_path)
+        except ColourTableError as e:
+            raise ConfigError(f"{sc.origin} [vision] colour_table: {e}") from e
     return sc
 
 

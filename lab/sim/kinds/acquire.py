@@ -11,6 +11,7 @@ ground truth labels each trial's outcome beside the robot's own label (recorded,
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 from behaviors.acquire import AcquisitionConfig
@@ -76,18 +77,28 @@ def experimenter_driver(scenario, world, rng):
     return ExperimenterDriver(world, rng, scenario.settings.experimenter)
 
 
-def seeing_percepts(ring, seed: int, *, localiser: bool = True):
-    """What a seeing robot perceives through the camera ``ring``: vision and the world model,
-    with the particle localiser on its own stream (the acquisition and gait trials)."""
+def seeing_percepts(ring, seed: int, *, localiser: bool = True, colour_table=None):
+    """What a seeing robot perceives through the camera ``ring``: vision (with ``colour_table``,
+    a ``.ctab`` path, or the shipped table) and the world model, with the particle localiser on
+    its own stream (the acquisition and gait trials)."""
     from runtime.localisation import Localiser
     from runtime.percept_source import WorldModelPercepts
     from runtime.perception import Perception
 
     if ring is None:
         raise ConfigError("a scenario whose robot sees needs the camera's frame ring")
+    perception = Perception(ring, table=None if colour_table is None else _load_table(str(colour_table)))
     if not localiser:
-        return WorldModelPercepts(Perception(ring))
-    return WorldModelPercepts(Perception(ring), localiser=Localiser(stream_rng(seed, Stream.LOCALISER)))
+        return WorldModelPercepts(perception)
+    return WorldModelPercepts(perception, localiser=Localiser(stream_rng(seed, Stream.LOCALISER)))
+
+
+@functools.lru_cache(maxsize=8)
+def _load_table(path: str):
+    """A colour table read once per process (a learning run reads the same one every evaluation)."""
+    from vision.colour_table import ColourTable
+
+    return ColourTable.load(path)
 
 
 class AcquireKind(ScenarioKind):
@@ -122,7 +133,7 @@ class AcquireKind(ScenarioKind):
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import AcquisitionController
 
-        percepts = seeing_percepts(ring, seed)
+        percepts = seeing_percepts(ring, seed, colour_table=scenario.colour_table_path)
         a = scenario.settings.acquire
         return AcquisitionController(self.gait(scenario, gait), a.policy, percepts,
                                      rng=stream_rng(seed, Stream.BEHAVIOUR), config=a.config,

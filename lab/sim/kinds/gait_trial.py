@@ -74,7 +74,7 @@ class GaitTrialKind(ScenarioKind):
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import GaitTrialController
 
-        return GaitTrialController(self.gait(scenario, gait), seeing_percepts(ring, seed),
+        return GaitTrialController(self.gait(scenario, gait), seeing_percepts(ring, seed, colour_table=scenario.colour_table_path),
                                    config=scenario.settings.gait_trial.config)
 
     def headline(self, report) -> str:

@@ -102,8 +102,8 @@ class SteerWalkKind(ScenarioKind):
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.steer_walk import SteerWalkController
 
-        return SteerWalkController(self.gait(scenario, gait), seeing_percepts(ring, seed, localiser=False),
-                                   config=scenario.settings.steer.config)
+        percepts = seeing_percepts(ring, seed, localiser=False, colour_table=scenario.colour_table_path)
+        return SteerWalkController(self.gait(scenario, gait), percepts, config=scenario.settings.steer.config)
 
     def headline(self, report) -> str:
         if "reached" in report:
