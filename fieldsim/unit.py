@@ -30,10 +30,10 @@ from ers7.validation import check_fields, check_integer
 CALIBRATION_UNIT = 0
 #: The one fitted scale of the sensing errors (issue 28 item 6, ``ers7 fit-sensing``): seed 000's
 #: initial policy on its hand-tuned gait (ours: ``kohl_stone_initial``) captured 36 % (its
-#: footnote 2).  Grid 0, 0.5, 1, 1.25, 1.5, 1.55, 1.6, 1.65, 1.7, 1.75, 2, 3 on unit 1, 96 trials
-#: each: 92, 90, 93, 81, 62, 53, 42, 26, 6, 4, 0, 0 %; 1.6 is the grid value nearest 36 %
-#: (42 %, Wilson 32-52 %).  Record: ``benchmarks/sensing_fit/`` and ``docs/sensing.md``.
-FITTED_ERROR_SCALE = 1.6
+#: footnote 2).  Grid 0, 0.5, 1, 1.25, 1.5, 1.75, 2, 2.5, 3 on unit 1, 96 trials each, a colour
+#: table calibrated on unit 0 at each scale: 96, 90, 93, 65, 55, 41, 38, 59, 0 %; 2 is the grid
+#: value nearest 36 % (38 %, Wilson 28-47 %).  Record: ``benchmarks/sensing_fit/``, ``docs/sensing.md``.
+FITTED_ERROR_SCALE = 2.0
 #: the robot a scenario runs on unless it names one: not the calibration robot, as on a team
 #: whose one table served four robots (assumption: the typical robot is not the table's)
 DEFAULT_UNIT = 1
