@@ -42,3 +42,24 @@ def _no_leaked_in_process_buses():
               for kind, reg in registries.items() for k, v in reg.items() if len(v) > before[kind].get(k, 0)}
     if leaked:
         pytest.fail(f"test leaked open in-process buses: {leaked}")
+
+
+@pytest.fixture(scope="session")
+def ideal_colour_table(tmp_path_factory) -> str:
+    """A colour table calibrated on the ideal robot (error_scale 0), as the shipped one is on the
+    fitted world: for tests whose claim is about something other than sensing (a gait's turn, a
+    reward's plumbing), run on the ideal robot with the table made for it."""
+    from lab.sim.camera_frames import render_labelled_frames
+    from vision.calibrate import build_table
+
+    path = tmp_path_factory.mktemp("tables") / "ideal.ctab"
+    build_table(render_labelled_frames(600, unit=0, error_scale=0.0, seed=1)).save(path)
+    return str(path)
+
+
+def ideal_robot(scenario, colour_table: str):
+    """``scenario`` on the ideal robot (error_scale 0) seeing with ``colour_table``."""
+    import dataclasses
+
+    return dataclasses.replace(scenario, colour_table=colour_table,
+                               world=dataclasses.replace(scenario.world, error_scale=0.0))

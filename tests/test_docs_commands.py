@@ -272,7 +272,13 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
             files=("benchmarks/learner/bbob_table.md",)),
     "ers7 learn EXPERIMENT.toml [--robots N] [--backend process|ray]":
         Parse(f"a usage line; its instance `{LAYERED_RUN}` is run here"),
-    "ers7 report RUN_DIR": Same("ers7 report runs/chin-pinch-<id>", "RUN_DIR is a layered run's folder"),
+    "ers7 report RUN_DIR [--before OLD/report/summary.json]":
+        Parse("a usage line; its instance `ers7 report runs/chin-pinch-<id>` is run here, and "
+              "tests/lab/test_layered.py runs --before"),
+    "ers7 fit-sensing OUT_DIR [--grid 0,1,2] [--predict SCALE]":
+        Run("one scale, one one-trial cell, on one robot",
+            argv="ers7 fit-sensing {work}/fit --grid 1 --trials 1 --seeds 1 --robots 1",
+            files=("{work}/fit/fit.json", "{work}/fit/fit.md", "{work}/fit/fit.png"), doc="docs/sensing.md"),
     # docs/REPRODUCTION.md
     "ers7 learn experiments/chin-pinch.toml --robots 2":
         Parse(f"the whole experiment, hours on 2 cores (about 5,700 trials and 3,100 traversals): its short version `{LAYERED_RUN}` is run here, and "

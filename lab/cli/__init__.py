@@ -21,7 +21,7 @@ import os
 import sys
 
 from ers7.errors import ConfigError, Ers7Error
-from lab.bench.vision import render_labelled_frames
+from lab.sim.camera_frames import render_labelled_frames
 from lab.cli.bench import add_bench_command
 from lab.cli.common import Parser
 from lab.cli.experiments import add_experiment_commands

@@ -14,7 +14,7 @@ from lab.bench.motion import bench_motion
 from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
-from lab.bench.vision import make_vision_sampler
+from lab.sim.camera_frames import make_vision_sampler
 from lab.cli.common import count, emit, positive_count, seconds
 from runtime.motion import FIG7_INITIAL, FIG7_LEARNED, L1_GAITS
 from vision.bench import add_bench_command as add_vision_bench

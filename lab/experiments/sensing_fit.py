@@ -166,7 +166,7 @@ def calibrated_table(out_dir: str | Path, error_scale: float) -> str:
     """The colour table a team would have at ``error_scale``: calibrated on the calibration robot
     (:data:`fieldsim.unit.CALIBRATION_UNIT`) at that scale, as the shipped table is at the fitted
     one; built once into ``OUT/tables/`` (atomically) and its path returned."""
-    from lab.bench.vision import render_labelled_frames
+    from lab.sim.camera_frames import render_labelled_frames
     from vision.calibrate import build_table
 
     path = Path(out_dir) / "tables" / f"unit{CALIBRATION_UNIT}-scale{error_scale:g}.ctab"

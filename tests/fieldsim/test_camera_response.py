@@ -112,14 +112,16 @@ def test_two_units_colours_differ_and_one_unit_is_the_same_in_two_renderers():
     fa = a.render(pose, (0.0, 0.0, 0.0), (-600.0, 50.0), np.random.default_rng(3)).yuv
     fb = b.render(pose, (0.0, 0.0, 0.0), (-600.0, 50.0), np.random.default_rng(3)).yuv
     assert np.array_equal(fa, fb)
-    # within rUNSWift's ranges (gain, and offset per plane; our U is its V = Cb, our V its U = Cr)
+    # within rUNSWift's ranges at the sourced magnitudes, scale 1 (gain, and offset per plane; our
+    # U is its V = Cb, our V its U = Cr)
     for k in range(12):
-        resp = cr.ColourResponse.sample(RobotUnit(k))
+        resp = cr.ColourResponse.sample(RobotUnit(k, error_scale=1.0))
         for p in range(3):
             assert cr.RESPONSE_GAIN[p][0] <= resp.gain[p] <= cr.RESPONSE_GAIN[p][1]
             assert cr.RESPONSE_OFFSET[p][0] <= resp.offset[p] <= cr.RESPONSE_OFFSET[p][1]
     # the departure from the identity scales with error_scale
-    full, half = cr.ColourResponse.sample(RobotUnit(4)), cr.ColourResponse.sample(RobotUnit(4, error_scale=0.5))
+    full, half = (cr.ColourResponse.sample(RobotUnit(4, error_scale=1.0)),
+                  cr.ColourResponse.sample(RobotUnit(4, error_scale=0.5)))
     assert np.allclose(np.array(half.gain) - 1, (np.array(full.gain) - 1) / 2)
     assert np.allclose(half.offset, np.array(full.offset) / 2)
     assert cr.ColourResponse.sample(RobotUnit(4, error_scale=0.0)).is_identity

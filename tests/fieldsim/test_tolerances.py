@@ -48,7 +48,8 @@ def test_scale_zero_is_the_nominal_robot_exactly_and_the_scale_multiplies_every_
 
 
 def test_the_draws_have_the_sourced_spread_over_a_pool():
-    pool = np.array([deviations(BodyTolerances.sample(RobotUnit(u))) for u in range(400)])
+    # the sourced magnitudes are scale 1 (the fitted default scales them, fieldsim.unit)
+    pool = np.array([deviations(BodyTolerances.sample(RobotUnit(u, error_scale=1.0))) for u in range(400)])
     # rUNSWift RobotDef.h: pan 95 % within 4 deg, tilt within 3 deg
     pan95 = np.percentile(np.abs(np.degrees(pool[:, 10])), 95)
     tilt95 = np.percentile(np.abs(np.degrees(pool[:, [9, 11]])), 95)
@@ -200,7 +201,7 @@ def test_the_scenario_world_is_its_units_robot():
     w, _ = make_world(built, np.random.default_rng(0))
     w0, _ = make_world(ideal, np.random.default_rng(0))
     try:
-        assert w.tolerances == BodyTolerances.sample(RobotUnit(6))
+        assert w.tolerances == BodyTolerances.sample(RobotUnit(6, error_scale=1.0))
         assert w0.tolerances == BodyTolerances()
         with ExitStack() as stack:
             cam = make_camera(built, w, 0, stack)

@@ -21,7 +21,9 @@ from gymnasium.utils.env_checker import check_env
 import lab.gym.envs
 from ers7.errors import ConfigError
 from lab.gym.envs import OBSERVATION_NAMES
-from tests.conftest import ROOT
+from lab.paths import SCENARIOS_DIR
+from lab.sim.scenario import load_scenario
+from tests.conftest import ROOT, ideal_robot
 
 POLICY_KW = {"trial_timeout_s": 8.0, "trials_per_episode": 3}
 INITIAL = np.array([200.0, 0.8, 15.0, 110.0, 90.0], dtype=np.float32)  # seed 000's initial policy
@@ -108,8 +110,10 @@ def test_two_seeded_policy_rollouts_are_equal():
         b.close()
 
 
-def test_a_scripted_fig3_agent_captures_and_is_rewarded():
-    env = gym.make("ers7/Acquisition-v0")
+def test_a_scripted_fig3_agent_captures_and_is_rewarded(ideal_colour_table):
+    # the reward's plumbing, on the ideal robot (on the fitted world this seed's trial is lost)
+    sc = ideal_robot(load_scenario(SCENARIOS_DIR / "acquire.toml"), ideal_colour_table)
+    env = gym.make("ers7/Acquisition-v0", scenario=sc)
     try:
         obs, _ = env.reset(seed=3)
         total, steps = 0.0, 0

@@ -11,7 +11,7 @@ from lab.sim.scenario import load_scenario
 from lab.experiments.tasks import GaitSpeedTask
 from learner.tasks import TaskSpec
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, ideal_robot
 
 SCENARIOS = ROOT / "scenarios"
 
@@ -87,8 +87,11 @@ def test_steer_walk_scenarios_validate_their_tables(tmp_path):
 @pytest.mark.parametrize("gait, facing", [("kohl_stone_initial", True), ("kohl_stone_learned", True),
                                           ("sim_learned_pg", False), ("l1_a", True), ("l1_b", True),
                                           ("l1_c", True)])
-def test_turning_check_walks_at_a_ball_45_deg_off_axis(gait, facing):
-    r = run_scenario(SCENARIOS / "steer-ball.toml", bus_url=f"local:ball{gait[-7:]}", seed=1, gait=gait)
+def test_turning_check_walks_at_a_ball_45_deg_off_axis(gait, facing, ideal_colour_table):
+    # the gait's turn, on the ideal robot: on the fitted world unit 1's bearing bias (about -3 deg)
+    # and its worse vision bring kohl_stone_initial in at 32 deg, past facing_deg, after 15.5 s
+    sc = ideal_robot(load_scenario(SCENARIOS / "steer-ball.toml"), ideal_colour_table)
+    r = run_scenario(sc, bus_url=f"local:ball{gait[-7:]}", seed=1, gait=gait)
     assert r["start_bearing_deg"] == pytest.approx(45.0, abs=0.1)
     assert r["arrived_facing"] is facing
     if facing:

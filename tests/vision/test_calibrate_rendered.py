@@ -7,7 +7,8 @@ import json
 
 import numpy as np
 
-from lab.bench.vision import render_labelled_frames
+from fieldsim.unit import FITTED_ERROR_SCALE
+from lab.sim.camera_frames import render_labelled_frames
 from lab.cli import main
 from vision.colour_table import CLASSES, ColourTable, default_table
 
@@ -44,7 +45,7 @@ def test_calibrate_wants_files_or_render_not_both(tmp_path, capsys):
 def test_bench_vision_runs_a_given_unit_and_the_clean_camera(capsys):
     assert main(["bench", "vision", "--frames", "4", "--passes", "1", "--unit", "2", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
-    assert res["camera"] == {"unit": 2, "error_scale": 1.0}
+    assert res["camera"] == {"unit": 2, "error_scale": FITTED_ERROR_SCALE}  # the simulator's default
     assert main(["bench", "vision", "--frames", "4", "--passes", "1", "--error-scale", "0", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["camera"]["error_scale"] == 0.0 and "ball_blob_radius_ratio_median" in res

@@ -1,6 +1,9 @@
-"""The frame source of ``ers7 bench vision``: the simulator's camera on a walking or standing robot.
+"""Frames of one robot's camera with their truth: the source of ``ers7 bench vision`` and of the
+robot's colour calibration (``ers7 vision calibrate --render``, the fit's tables).
 
-It lives here because ``vision`` may not import ``fieldsim``; ``vision.bench`` is handed it.
+It lives in ``lab.sim`` because ``vision`` may not import ``fieldsim`` (``vision.bench`` and
+``vision.calibrate`` are handed these), and because the benches, the experiments and the CLI
+above all use it.
 """
 
 from __future__ import annotations
