@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from ers7 import spec
+from fieldsim.unit import FITTED_ERROR_SCALE
 
 #: the gaits measured: the Fig 7 initial (slow, steady) gait and the L1 fast one
 GAITS = ("kohl_stone_initial", "l1_a")
@@ -172,9 +173,10 @@ def per_unit(records: list[dict]) -> dict:
     return out
 
 
-def bench_calibration(units=tuple(range(8)), scales=(1.0, 0.0), gaits=GAITS, samples: int = 40,
+def bench_calibration(units=tuple(range(8)), scales=(FITTED_ERROR_SCALE, 1.0, 0.0), gaits=GAITS, samples: int = 40,
                       seed: int = 0) -> dict:
-    """The benchmark (module docstring): ``samples`` frames per gait, unit and scale."""
+    """The benchmark (module docstring): ``samples`` frames per gait, unit and scale (default:
+    the fitted scale, the sourced magnitudes and the ideal robot)."""
     if not (isinstance(samples, int) and samples >= 1):
         raise ValueError(f"samples must be a positive integer, got {samples!r}")
     bad = [g for g in gaits if g not in GAITS]

@@ -249,7 +249,7 @@ def add_bench_command(sub):
     q.set_defaults(func=cmd_bench_landscape)
 
     q = bench.add_parser("calibration", help="near-ball distance and bearing error of robots built off their "
-                                             "drawing (fieldsim.tolerances), slow and fast gait, error scale 1 and 0")
+                                             "drawing (fieldsim.tolerances), slow and fast gait, error scale fitted, 1 and 0")
     q.add_argument("--units", default="0,1,2,3,4,5,6,7", help="robots of the pool, comma-separated")
     q.add_argument("--samples", type=positive_count, default=40, help="walking frames per robot, gait and scale")
     q.add_argument("--seed", type=count, default=0)

@@ -10,7 +10,7 @@ from lab.bench.calibration import bench_calibration, sample_unit
 
 @pytest.fixture(scope="module")
 def short():
-    return bench_calibration(units=(0, 1), samples=6, seed=3)
+    return bench_calibration(units=(0, 1), scales=(1.0, 0.0), samples=6, seed=3)
 
 
 def test_the_ideal_robot_reads_a_near_ball_within_a_few_mm_and_a_built_one_errs_more(short):
@@ -23,6 +23,13 @@ def test_the_ideal_robot_reads_a_near_ball_within_a_few_mm_and_a_built_one_errs_
         assert built["bearing_abs_err_deg_p90"] > 2 * ideal["bearing_abs_err_deg_p90"]
         assert built["dist_abs_err_mm_p90"] > ideal["dist_abs_err_mm_p90"]
         assert 60.0 < ideal["runswift_dist_sigma_mm"] < 85.0
+
+
+def test_by_default_it_measures_the_fitted_world_the_sourced_magnitudes_and_the_ideal_robot():
+    from fieldsim.unit import FITTED_ERROR_SCALE
+
+    r = bench_calibration(units=(1,), gaits=("l1_a",), samples=1, seed=3)
+    assert r["scales"] == [FITTED_ERROR_SCALE, 1.0, 0.0]
 
 
 def test_each_robot_has_its_own_bias_and_the_scales_see_the_same_balls():
