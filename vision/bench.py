@@ -24,7 +24,6 @@ centre to the beacon's axis; signed < 0 reads short), ``beacon_bearing_median_er
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import platform
@@ -205,14 +204,10 @@ def add_bench_command(bench_subparsers, make_sampler, host=None) -> None:
     """Register ``vision`` under ``ers7 bench``.  ``make_sampler(rng, field_spec_kwargs)`` builds
     the frame source (the caller imports the simulator; vision does not); ``host()``, if given,
     describes the machine for the report's ``machine`` (the CLI's, with its host speed reading)."""
+    from .cli import integer_at_least
+
     def count(text: str, lo: int) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{text!r} must be >= {lo}")
-        return v
+        return integer_at_least(lo)(text)
 
     q = bench_subparsers.add_parser("vision", help="vision accuracy vs ground truth, and ms per frame")
     q.add_argument("--frames", type=lambda t: count(t, 1), default=1000, help="sampled frames (>= 1)")

@@ -51,21 +51,25 @@ def cmd_check(a) -> int:
     return 0
 
 
+def integer_at_least(lo: int):
+    """An argparse type: an integer >= ``lo``, or a usage error naming the text."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {lo}")
+        return v
+    return parse
+
+
 def _add_subcommands(p: argparse.ArgumentParser, render_frames=None) -> None:
     sub = p.add_subparsers(dest="vision_command", required=True)
     q = sub.add_parser("calibrate", help="build a colour table from labelled frames (.npz or rendered)")
     q.add_argument("frames", nargs="*", help=".npz files with yuv, labels, classes")
     if render_frames is not None:
-        def integer(lo: int):
-            def parse(text: str) -> int:
-                try:
-                    v = int(text)
-                except ValueError:
-                    raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-                if v < lo:
-                    raise argparse.ArgumentTypeError(f"{text!r} must be >= {lo}")
-                return v
-            return parse
+        integer = integer_at_least
 
         def scale(text: str) -> float:
             try:

@@ -21,7 +21,6 @@ writes the JSON, a markdown table (``.md``) and the histogram (``.png``) side by
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
@@ -35,6 +34,7 @@ from fieldsim.ers7_shape import POCKET_HALF_WIDTH_MM
 from runtime.motion import FIG7_INITIAL, L1_GAITS
 
 from .acquisition_trace import trace_acquisition
+from .outputs import write_result
 
 GAITS = L1_GAITS + (FIG7_INITIAL,)
 PERCENTILES = (5, 25, 50, 75, 95)
@@ -156,11 +156,7 @@ def main(argv=None) -> int:
     table = markdown(r)
     print(table)
     if a.out:
-        out = Path(a.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(r, indent=1) + "\n")
-        out.with_suffix(".md").write_text(table + "\n")
-        histogram_png(r, out.with_suffix(".png"))
+        write_result(a.out, r, table, histogram_png)
     return 0
 
 

@@ -18,11 +18,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import multiprocessing as mp
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 from behaviors.acquisition_policy import SEED000_INITIAL
 from ers7.errors import ConfigError
@@ -30,6 +28,7 @@ from fieldsim.ers7_shape import ContactGeometry
 from learner.stats import wilson_interval
 
 from .acquisition_trace import failure_kind, trace_acquisition
+from .outputs import write_result
 
 GEOMETRY_PARAMS = tuple(f.name for f in dataclasses.fields(ContactGeometry))
 PARAMS = GEOMETRY_PARAMS + ("robot_restitution",)
@@ -128,10 +127,7 @@ def main(argv=None) -> int:
     table = markdown(r)
     print(table)
     if a.out:
-        out = Path(a.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(r, indent=1) + "\n")
-        out.with_suffix(".md").write_text(table + "\n")
+        write_result(a.out, r, table)
     return 0
 
 
