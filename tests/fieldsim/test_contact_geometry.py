@@ -3,12 +3,10 @@ different behaves differently (the sensitivity sweeps of issue 28 item 4 rest on
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
 
-from ers7 import spec
 from ers7.errors import ConfigError
 from fieldsim import ers7_shape as shape
 from fieldsim.ers7_shape import ContactGeometry
