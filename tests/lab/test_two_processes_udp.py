@@ -67,7 +67,10 @@ def test_python_cans_own_logger_watches_a_live_run(tmp_path):
                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         time.sleep(2.0)  # the logger joins the group
-        sim, robot = start_pair(bus, "scenarios/posture.toml", ("--seed", "4"))
+        # in real time, as a live robot runs: a lock-stepped run sends as fast as two busy cores
+        # allow, and a passive UDP listener (which nothing waits for) then loses datagrams when
+        # the host is loaded -- CI lost 7 of 340 Syncs so while an experiment ran beside it
+        sim, robot = start_pair(bus, "scenarios/posture.toml", ("--seed", "4", "--realtime"))
         body, rt, _ = finish_pair(sim, robot, timeout_s=600)
         time.sleep(0.5)
     finally:
