@@ -262,3 +262,46 @@ class ExperimenterDriver(WorldDriver):
 
     def report(self) -> dict:
         return {"ball_replacements": self.ball_replacements, "battery_swaps": self.battery_swaps}
+
+
+class Stopwatch(WorldDriver):
+    """The experimenter's stopwatch and tape beside a trial the robot times itself (seed 002's
+    Fig 5 course): ``inner`` drives the world as before, and the robot's true position is kept
+    after every tick, so each traversal the robot clocked can be measured again on ground truth
+    (:meth:`measure`).  World side only: the robot never reads it.
+    """
+
+    def __init__(self, inner: WorldDriver) -> None:
+        self.inner = inner
+        self._x_mm: list[float] = []
+        self._y_mm: list[float] = []
+
+    @property
+    def finished(self) -> bool:
+        return self.inner.finished
+
+    def after_tick(self, world, tick: int) -> None:
+        self.inner.after_tick(world, tick)
+        x, y = world.robot.position  # after tick ``tick``: at (tick + 1) * TICK_S
+        self._x_mm.append(x)
+        self._y_mm.append(y)
+
+    def report(self) -> dict:
+        return self.inner.report()
+
+    def position_at(self, t_s: float) -> tuple[float, float] | None:
+        """The robot's true (x, y) mm at robot time ``t_s`` (the nearest tick), None outside the run."""
+        k = round(t_s / spec.TICK_S) - 1
+        if not 0 <= k < len(self._x_mm):
+            return None
+        return self._x_mm[k], self._y_mm[k]
+
+    def measure(self, start_s: float, end_s: float) -> dict | None:
+        """The true straight-line distance (mm) covered between robot times ``start_s`` and
+        ``end_s``, and the speed over it (mm/s): what a tape from the start mark to the finish
+        mark and a stopwatch give.  None when the interval is empty or outside the run."""
+        a, b = self.position_at(start_s), self.position_at(end_s)
+        if a is None or b is None or end_s <= start_s:
+            return None
+        d = math.hypot(b[0] - a[0], b[1] - a[1])
+        return {"distance_mm": d, "speed_mm_s": d / (end_s - start_s)}

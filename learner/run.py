@@ -32,7 +32,7 @@ from .folder import Told, check_folder, load_checkpoint, log_to_stderr, read_con
 from .optimiser import make_optimiser, optimiser_class
 from .records import EvaluationLog, Entry
 
-__all__ = ["run_learning"]
+__all__ = ["run_learning", "replay_incumbents", "optimiser_options"]
 
 
 def _reconcile(evlog: EvaluationLog, told: Told, seeds: Callable[[int, int], tuple[int, ...]],
@@ -109,6 +109,45 @@ def _refill(evaluator, evlog: EvaluationLog, told: Told, missing: list[tuple[int
     evlog.sync()
 
 
+def optimiser_options(config: RunConfig) -> dict:
+    """The options a run's optimiser is made with: the config's, and for an optimiser that plans
+    for a budget (nevergrad's) the run's budget unless the config sets one."""
+    options = dict(config.optimiser_options)
+    if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
+        options.setdefault("budget", config.budget_evaluations)
+    return options
+
+
+def replay_incumbents(run_dir: str | Path, log: Callable[[str], None] = log_to_stderr) -> list[dict[str, float]]:
+    """π₀ … π_n of a run: the policy its optimiser recommended (``incumbent``) before the first
+    iteration and after each told one, by replaying the checkpoint's ledger into a fresh optimiser
+    made as the run made its own (same seed, so the same batches).  Runs nothing.  Raises
+    :class:`ConfigError` when the run has no ledger, or a replayed batch is not the one told (the
+    optimiser's code changed since the run)."""
+    from .folder import RunFolder
+
+    folder = RunFolder.open(run_dir, log=log)
+    config = folder.run_config()
+    ck = folder.checkpoint
+    if ck is None:
+        return [dict(folder.space.to_dict(folder.space.initial))]
+    if ck.told is None:
+        raise ConfigError(f"{run_dir}: its checkpoint predates the ledger of told evaluations; cannot replay")
+    opt = make_optimiser(config.optimiser, folder.space, np.random.default_rng(config.seed), optimiser_options(config))
+    out = [dict(opt.incumbent())]
+    for it in range(ck.iteration):
+        told = ck.told.get(it)
+        batch = opt.ask()
+        if told is None or len(told) != len(batch) or any(
+                not np.allclose(folder.space.to_vector(b), folder.space.to_vector(t["policy"]), rtol=0, atol=1e-9)
+                for b, t in zip(batch, told)):
+            raise ConfigError(f"{run_dir}: iteration {it} replays to another batch than the one told "
+                              f"(has the optimiser's code changed since the run?)")
+        opt.tell(batch, [t["score"] for t in told])
+        out.append(dict(opt.incumbent()))
+    return out
+
+
 def run_learning(
     config: RunConfig,
     run_dir: str | Path,
@@ -139,10 +178,7 @@ def run_learning(
         run_id = read_config(run_dir).get("run_id", run_id)
     elif cfg_path.exists():
         raise ConfigError(f"run folder {run_dir} already holds a run; use --resume {run_dir}")
-    options = dict(config.optimiser_options)
-    # nevergrad plans for a budget: default it to the run's, unless the config sets one.
-    if "budget" in {f.name for f in dataclasses.fields(optimiser_class(config.optimiser).Options)}:
-        options.setdefault("budget", config.budget_evaluations)
+    options = optimiser_options(config)
     if not resume:
         # a budget smaller than the optimiser's first batch runs nothing: say so before a folder is
         # made (a throwaway optimiser with the run's seed asks it; the run's own is built below)

@@ -1,4 +1,4 @@
-"""Learning tasks on the simulated robot: what ``ers7 learn --task gait-speed|acquisition`` scores.
+"""Learning tasks on the simulated robot: what ``ers7 learn --task gait-speed|gait-trial|acquisition`` scores.
 
 Each evaluation is a whole scenario run through the stack -- bus, servos, body, field, and where
 the robot sees, the camera and vision -- with the trial seed the learner derives from (run seed,
@@ -22,6 +22,9 @@ worker processes find them again by the factory's import path, which the registr
   The learner's gait12 space has the gait engine's units and bounds (a test checks), so a policy
   becomes a :class:`runtime.motion.GaitParams` unchanged (:func:`gait_params`); values outside
   the engine's bounds (possible only with ``[space.bounds]`` overrides) are clamped to them.
+* ``gait-trial`` (space ``gait12``, seed 002's own score): the robot times itself by vision
+  between two landmarks (the ``gait-trial`` scenario), the experimenter's stopwatch in the trial
+  log beside it (:class:`GaitTrialTask`).
 * ``acquisition`` (space ``acquisition5`` for the head-tilt sensor, ``acquisition4`` for the chest
   IR; seeds 000/001): captures / trials, as the robot counts them from its own capture sensor.
   Bus faults while learning (issue 13 item 5): ``drop_rate``, ``latency_ticks``, ``jitter_ticks``
@@ -120,7 +123,8 @@ class _ScenarioTask:
     ``dataclasses.replace`` of it.
 
     ``trial_log``, if given, is a JSON-lines file each trial appends ``{seed, score, robot_time_s,
-    wall_time_s}`` to -- the run's cost, for its report; it never reaches a score.
+    wall_time_s}`` and the task's ground truth (:meth:`truth`) to -- the run's cost and what the
+    experimenter saw, for its report; it never reaches a score.
     """
 
     def __init__(self, trial_log: str = "") -> None:
@@ -130,11 +134,15 @@ class _ScenarioTask:
     def _run(self, scenario: Scenario, seed: int, **kw) -> dict:
         return run_scenario(scenario, bus_url=f"local:task{next(_channels)}", seed=int(seed), **kw)
 
+    def truth(self, report: Mapping[str, Any]) -> dict[str, Any]:
+        """Ground truth's figures beside the score, for the trial log (never for the score)."""
+        return {}
+
     def _log(self, seed: int, score: float, report: Mapping[str, Any]) -> None:
         if not self.trial_log:
             return
         line = json.dumps({"seed": int(seed), "score": score, "robot_time_s": report.get("robot_time_s"),
-                           "wall_time_s": report.get("wall_time_s")}) + "\n"
+                           "wall_time_s": report.get("wall_time_s"), **self.truth(report)}) + "\n"
         # one short O_APPEND write per trial: lines from several robots do not interleave
         fd = os.open(self.trial_log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
@@ -199,11 +207,57 @@ class GaitSpeedTask(_ScenarioTask):
         r.setdefault("wall_time_s", round(time.perf_counter() - t0, 3))
         return r
 
+    def truth(self, report: Mapping[str, Any]) -> dict[str, Any]:
+        return {"traversal_speeds_mm_s": list(report["traversal_speeds_mm_s"])}
+
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)
         speeds = r["traversal_speeds_mm_s"]
         n = len(r["traversal_outcomes"]) or 1
         score = float(sum(speeds) / n)  # failed traversals count as 0 mm/s
+        self._log(seed, score, r)
+        return score
+
+
+class GaitTrialTask(_ScenarioTask):
+    """Speed (mm/s) of a 12-D trot as the robot times itself, by vision, walking back and forth
+    between two landmarks (seed 002 Fig 5: the shipped ``gait-trial`` scenario, its course and
+    experimenter): the mean of ``traversals`` timed traversals, one the robot did not time before
+    the trial's time limit (fallen, lost) counting 0 mm/s.  Seed 002's own score: "instructing
+    it to time itself as it walked between two fixed landmarks".  The trial log keeps the
+    experimenter's stopwatch beside it (``truth_speed_mm_s`` per traversal).  Raises
+    ``ConfigError`` naming a bad option."""
+
+    def __init__(self, traversals: int = 3, max_robot_time_s: float | None = None, trial_log: str = "") -> None:
+        check_integer("task", "traversals", traversals, lo=1, hi=1000)
+        if max_robot_time_s is not None:
+            check_number("task", "max_robot_time_s", max_robot_time_s, lo=0.0, hi=1e6, lo_open=True)
+        check_text("task", "trial_log", trial_log, empty=True)
+        super().__init__(trial_log)
+        self.space = get_space("gait12")
+        self.traversals = int(traversals)
+        base = load_scenario(SCENARIOS_DIR / "gait-trial.toml")
+        g = base.settings.gait_trial
+        # the shipped limit (300 s for its 3 traversals), scaled with the traversals asked
+        limit = base.max_robot_time_s * self.traversals / g.config.traversals if max_robot_time_s is None \
+            else float(max_robot_time_s)
+        self.scenario = dataclasses.replace(base, source=None, max_robot_time_s=limit, settings=dataclasses.replace(
+            base.settings, gait_trial=dataclasses.replace(g, config=dataclasses.replace(
+                g.config, traversals=self.traversals))))
+
+    def report(self, policy: Mapping[str, float], seed: int) -> dict:
+        """The whole ``ers7 run`` report of one trial of ``policy`` (trial seed ``seed``)."""
+        return self._run(self.scenario, seed, gait=gait_params(policy))
+
+    def truth(self, report: Mapping[str, Any]) -> dict[str, Any]:
+        rs = report.get("results") or []
+        return {"traversal_speeds_mm_s": [r["speed_mm_s"] for r in rs],
+                "truth_speeds_mm_s": [r.get("truth_speed_mm_s") for r in rs]}
+
+    def __call__(self, policy: Mapping[str, float], seed: int) -> float:
+        r = self.report(policy, seed)
+        speeds = [x["speed_mm_s"] for x in (r.get("results") or [])][: self.traversals]
+        score = float(sum(v for v in speeds if math.isfinite(v)) / self.traversals)
         self._log(seed, score, r)
         return score
 
@@ -294,6 +348,11 @@ class AcquisitionTask(_ScenarioTask):
         """The whole ``ers7 run`` report of ``trials`` trials with ``policy`` (trial seed ``seed``)."""
         return self._run(self.scenario_for(policy), seed)
 
+    def truth(self, report: Mapping[str, Any]) -> dict[str, Any]:
+        # the robot's own count is the score; the world's is recorded beside it
+        return {"trials": report["trials"], "captures": report["captures"],
+                "captures_truth": report.get("captures_truth")}
+
     def __call__(self, policy: Mapping[str, float], seed: int) -> float:
         r = self.report(policy, seed)
         score = float(r["captures"]) / float(r["trials"])
@@ -378,6 +437,9 @@ ROBOT_TASKS = {
     "gait-speed": (GaitSpeedTask, "Speed (mm/s) of the seed 002 trot on the simulated ERS-7, steered from a "
                                   "45 deg off-axis start (steer=false: straight; traversals, start/finish lines)",
                    "mean traversal speed (mm/s)"),
+    "gait-trial": (GaitTrialTask, "Speed (mm/s) of the seed 002 trot as the robot times itself by vision between "
+                                  "two landmarks (seed 002 Fig 5; traversals)",
+                   "mean traversal speed, timed by the robot (mm/s)"),
     "acquisition": (AcquisitionTask, "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 "
                                      "(trials, capture_sensor, gait)",
                     "capture rate (captures / trials)"),

@@ -15,23 +15,23 @@ The run folder::
 **Resume.** Every stage is resumable on its own: the learner's run folders resume as
 ``ers7 learn --resume`` does, and an evaluation is cut into cells of ``chunk_trials`` trials (one
 scenario each, one record in ``evaluations.jsonl``, appended and flushed as it finishes), so a
-``kill -9`` anywhere loses only the cells in flight. A cell is identified by (group, chunk): the
+``kill -9`` anywhere loses only the cells in flight (:mod:`lab.experiments.cells`). A cell's
 group names what it evaluates (``GROUP_CURVE`` + iteration, ``GROUP_INITIAL`` + repeat,
-``GROUP_LEARNED`` + repeat, ``GROUP_TRANSFER`` + repeat) and its trial seed is
-``trial_seed(evaluation seed, group, chunk, 0)``; a record whose policy or seed is not the one
-planned is quarantined and the cell runs again.
+``GROUP_LEARNED`` + repeat, ``GROUP_TRANSFER`` + repeat); its trial seed is
+``trial_seed(evaluation seed, group, chunk, 0)``.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
+from lab.experiments.cells import Cells
 from lab.experiments.layered.results import base_policies, collect_results, pick_best, rate
 from lab.experiments.layered.schema import (EXPERIMENT_FORMAT, GROUP_CURVE, GROUP_INITIAL, GROUP_LEARNED,
                                             GROUP_TRANSFER, KIND, Experiment, GaitSource, derived_seed,
@@ -39,12 +39,9 @@ from lab.experiments.layered.schema import (EXPERIMENT_FORMAT, GROUP_CURVE, GROU
 from lab.experiments.layered.stages import Stages
 from learner.cli import register_experiment_kind
 from learner.config import RunConfig
-from learner.evaluate import Evaluation, make_evaluator
 from learner.folder import RunFolder
-from learner.records import EvaluationLog
 from learner.report import write_reports
 from learner.run import run_learning
-from learner.tasks import trial_seed
 
 __all__ = ["run_experiment"]
 
@@ -58,56 +55,10 @@ def _h1(exp: Experiment, run_dir: Path, gait: GaitSource) -> str:
     return gait.from_gait or str((run_dir / "gaits" / f"l1_{gait.key}.toml").resolve())
 
 
-class _Cells:
-    """The evaluation cells of one gait: ``eval/<gait>/evaluations.jsonl``, the evaluator when
-    one is needed, and a rate per group."""
-
-    def __init__(self, exp: Experiment, run_dir: Path, gait: str, h1: str, *, backend: str, robots: int,
-                 bar: Any, log: Callable[[str], None]) -> None:
-        self.exp, self.gait, self.h1, self.bar = exp, gait, h1, bar
-        self.seed = derived_seed(exp.seed, "eval", gait)
-        folder = run_dir / "eval" / gait
-        folder.mkdir(parents=True, exist_ok=True)
-        self.log = EvaluationLog(folder / "evaluations.jsonl", log=log)
-        self._backend, self._robots, self._evaluator = backend, robots, None
-
-    def seeds(self, group: int, chunk: int) -> tuple[int, ...]:
-        return (trial_seed(self.seed, group, chunk, 0),)
-
-    def run(self, group: int, policy: Mapping[str, float]) -> list[Evaluation]:
-        """Every cell of ``group`` with ``policy``, reusing the good records; returns them by chunk."""
-        n = self.exp.evaluation.chunks
-        done: dict[int, Evaluation] = {}
-        bad = {}
-        for e in self.log.entries:
-            ev = e.ev
-            if ev.iteration != group:
-                continue
-            if ev.candidate >= n or dict(ev.policy) != dict(policy) or ev.trial_seeds != self.seeds(group, ev.candidate):
-                bad[e] = f"not the planned cell (group {group}, chunk {ev.candidate}): policy or seed differs"
-            elif ev.candidate in done:
-                bad[e] = "duplicate of an earlier record of this cell"
-            else:
-                done[ev.candidate] = ev
-        self.log.quarantine(bad)
-        if len(done) == n:
-            return [done[c] for c in range(n)]
-        if self._evaluator is None:
-            self._evaluator = make_evaluator(self._backend, self.exp.eval_task(self.h1), trials=1,
-                                             run_seed=self.seed, robots=self._robots)
-
-        def record(ev: Evaluation) -> None:
-            self.log.append(ev)
-            self.bar.update(1)
-
-        evs = self._evaluator.evaluate([dict(policy)] * n, group, done=done, on_result=record)
-        self.log.sync()
-        return evs
-
-    def close(self) -> None:
-        if self._evaluator is not None:
-            self._evaluator.close()
-        self.log.close()
+def _cells(exp: Experiment, run_dir: Path, gait: str, h1: str, **kw: Any) -> Cells:
+    """The evaluation cells of one gait: ``eval/<gait>/evaluations.jsonl``, L2's task on ``h1``."""
+    return Cells(run_dir / "eval" / gait, derived_seed(exp.seed, "eval", gait), exp.eval_task(h1),
+                 exp.evaluation.chunks, **kw)
 
 
 def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inline", robots: int = 1,
@@ -171,10 +122,10 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
         initial = exp.initial_policy()
         best: dict[str, dict[str, float]] = {}
         for g in exp.gaits:
-            cells = _Cells(exp, run_dir, g.key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar,
+            cells = _cells(exp, run_dir, g.key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar,
                            log=log)
             try:
-                bar.update(sum(1 for _ in cells.log.entries))
+                bar.update(cells.recorded())
                 pis = base_policies(run_dir / "l2" / g.key)
                 rates = []
                 if g.key in ev.curve_gaits:
@@ -189,7 +140,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
                 cells.close()
         for key in ev.transfer_to:
             g = next(x for x in exp.gaits if x.key == key)
-            cells = _Cells(exp, run_dir, key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar, log=log)
+            cells = _cells(exp, run_dir, key, _h1(exp, run_dir, g), backend=backend, robots=robots, bar=bar, log=log)
             try:
                 for r in range(ev.repeats):
                     cells.run(GROUP_TRANSFER + r, best[ev.transfer_from])

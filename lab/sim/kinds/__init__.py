@@ -103,6 +103,10 @@ class ScenarioKind:
         """Ground truth's verdict on a finished trial, ``label(trial_index, robot_outcome)``, or None."""
         return None
 
+    def complete_report(self, report: dict, driver) -> None:
+        """Add to a finished run's ``report`` what needs the robot's figures and the world's
+        ``driver`` together (ground truth beside the robot's own measure); by default nothing."""
+
     def headline(self, report: Mapping[str, Any]) -> str:
         """One line that says how the run went, for a reader of ``ers7 run``'s output."""
         return f"{self.name}: {'finished' if report.get('finished') else 'not finished'}"

@@ -1,10 +1,13 @@
 """The ``gait-trial`` kind: traversals between two landmarks, timed by the robot itself by vision
-(seeds 002, 004).
+(seeds 002, 004), with the experimenter's stopwatch beside it.
 
 Tables: ``[gait_trial]`` (:class:`GaitTrial`: the gait and the trial's
 :class:`behaviors.gait_trial.GaitTrialConfig`, whose keys sit in the table beside ``gait``) and
 ``[experimenter]`` (:class:`fieldsim.drivers.ExperimenterSettings`).  The robot side is
-:class:`behaviors.controllers.GaitTrialController`, seeing through the camera.
+:class:`behaviors.controllers.GaitTrialController`, seeing through the camera.  The world side
+keeps the robot's true track (:class:`fieldsim.drivers.Stopwatch`), and the report gives each
+traversal's true distance and speed over the interval the robot clocked (``truth_speed_mm_s``
+beside its own ``speed_mm_s``).
 """
 
 from __future__ import annotations
@@ -69,7 +72,20 @@ class GaitTrialKind(ScenarioKind):
         return scenario.gait(override if override is not None else scenario.settings.gait_trial.gait)
 
     def driver(self, scenario, world, rng):
-        return experimenter_driver(scenario, world, rng)
+        from fieldsim.drivers import Stopwatch
+
+        return Stopwatch(experimenter_driver(scenario, world, rng))
+
+    def complete_report(self, report, driver) -> None:
+        # the experimenter's stopwatch and tape over each interval the robot clocked by vision:
+        # the robot believes it covered its course (start_dist - finish_dist from the landmark)
+        truths = []
+        for r in report.get("results") or []:
+            m = driver.measure(r["start_s"], r["end_s"]) if "start_s" in r else None
+            if m is not None:
+                r["truth_distance_mm"], r["truth_speed_mm_s"] = m["distance_mm"], m["speed_mm_s"]
+                truths.append(m["speed_mm_s"])
+        report["truth_speed_mm_s"] = sum(truths) / len(truths) if truths else None
 
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import GaitTrialController
