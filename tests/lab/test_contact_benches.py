@@ -49,3 +49,32 @@ def test_the_sourced_30_deg_aim_puts_a_held_ball_on_the_chest_irs_ray_and_the_fl
     assert now["floor_range_mm"] > old["floor_range_mm"] + 25.0
     # but a held ball lies inside the sensor's 100 mm minimum range: it reads 100 mm
     assert now["held_gap0"]["reads_mm"] == 100.0 and now["held_gap0"]["range_mm"] < 100.0
+
+
+def test_on_runswift_stance_the_chest_ir_tells_a_held_ball_from_the_bare_floor():
+    # issue 31 item 3: the settled stance in the field world, the simulator's own ray
+    from behaviors.acquire import AcquisitionConfig
+    from ers7 import spec
+    from lab.bench.chest_ir_aim import chest_ir_aim, near_probability
+
+    near_mm = AcquisitionConfig().chest_ir_capture_mm
+    (r,) = chest_ir_aim(("runswift_stance",))
+    assert r["height_mm"] == pytest.approx(116.0, abs=1.0) and r["pitch_deg"] == pytest.approx(14.3, abs=0.2)
+    # the bare floor lies past the sensor's minimum and the capture threshold, and reads so
+    assert r["floor_range_mm"] > near_mm + 10.0 and r["floor_reads_mm"] > near_mm + 10.0
+    # a held ball (gaps 0-30 mm) is on the ray, inside the minimum range: it reads the minimum
+    for gap in (0, 15, 30):
+        held = r[f"held_gap{gap}"]
+        assert held["on_ball"] and held["reads_mm"] == spec.CHEST_IR_RANGE_MM[0]
+    # one noisy reading: the held ball is "near" ~9 times in 10, the floor under 1 in 10
+    assert near_probability(r["held_gap15"]["range_mm"]) > 0.85 > 0.1 > r["floor_near_prob"]
+    # and the robot's own estimate agrees the floor is past the threshold: no blind checks
+    assert r["floor_estimate_mm"] > near_mm + 20.0
+
+
+def test_on_l1_a_the_bare_floor_reads_the_same_as_a_held_ball():
+    from lab.bench.chest_ir_aim import chest_ir_aim
+
+    (r,) = chest_ir_aim(("l1_a",))
+    assert r["floor_reads_mm"] == r["held_gap15"]["reads_mm"] == 100.0
+    assert r["floor_near_prob"] > 0.85

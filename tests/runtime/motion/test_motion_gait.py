@@ -120,3 +120,12 @@ def test_skew_for_a_left_turn_moves_front_stance_feet_right_and_hind_feet_left()
     d = np.array(foot_targets_mm(gait, late, 1.0, 30.0)) - np.array(foot_targets_mm(gait, early, 1.0, 30.0))
     assert d[0, 1] < 0 and d[3, 1] > 0        # lf moves right (-y), rh moves left (+y)
     assert d[0, 0] < 0 and d[3, 0] < 0        # and both still push the body forward
+
+
+def test_runswift_stance_is_l1_a_on_runswifts_body_heights():
+    # issue 31 item 3: l1_a's loci and timing, front / rear J1 heights 100 / 132 mm (REFERENCE.md, RU)
+    rs, l1 = load_gait(GAITS_DIR / "runswift_stance.toml"), load_gait(GAITS_DIR / "l1_a.toml")
+    assert (rs.front_height_mm, rs.rear_height_mm) == (100.0, 132.0)
+    for name in GAIT_PARAM_NAMES:
+        if name not in ("front_height_mm", "rear_height_mm"):
+            assert getattr(rs, name) == getattr(l1, name), name
