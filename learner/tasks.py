@@ -116,6 +116,15 @@ class TaskSpec:
             object.__setattr__(self, "factory", _REGISTRY[self.name][0])
         object.__setattr__(self, "params", dict(self.params))
 
+    def accepts(self, key: str) -> bool:
+        """Whether the task's factory takes parameter ``key`` (an optional one, such as a robot
+        task's ``trial_log``)."""
+        try:
+            sig = inspect.signature(_resolve(self.factory))
+        except (TypeError, ValueError):
+            return False
+        return key in sig.parameters or any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+
     def build(self) -> Task:
         """Construct the task; unknown parameters are refused naming key and value."""
         factory = _resolve(self.factory)

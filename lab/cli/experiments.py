@@ -6,15 +6,36 @@ from __future__ import annotations
 from pathlib import Path
 
 import learner.cli as learner_cli
+import lab.experiments.compare  # noqa: F401  (registers comparisons with ``ers7 learn``)
 import lab.experiments.layered  # noqa: F401  (registers layered experiments with ``ers7 learn``)
 import lab.experiments.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
 from lab.paths import resolve_experiment
 
 
+def _run_kind(run_dir: Path) -> str | None:
+    import json
+
+    try:
+        return json.loads((Path(run_dir) / "experiment.json").read_text(encoding="utf-8")).get("kind")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def cmd_report(a) -> int:
+    from ers7.errors import ConfigError
     from lab.experiments.chinpinch_report import read_before, write_report
     from lab.experiments.layered import collect_results
 
+    if _run_kind(a.run_dir) == "compare":
+        from lab.experiments.compare.report import write_report as write_comparison
+        from lab.experiments.compare.results import collect
+
+        if a.before is not None:
+            raise ConfigError(f"--before {a.before}: applies to a layered run; {a.run_dir} is a comparison")
+        paths = write_comparison(a.run_dir, collect(a.run_dir))
+        for key in ("curves", "volume", "summary", "json"):
+            print(f"{key}: {paths[key]}")
+        return 0
     before = None if a.before is None else (f"`{a.before}`", read_before(a.before))
     paths = write_report(a.run_dir, collect_results(a.run_dir), before=before)
     print(f"tables: {paths['tables']}")
@@ -71,8 +92,8 @@ def add_experiment_commands(sub, bench) -> None:
     learner_cli.set_experiment_finder(resolve_experiment, _experiment_list_text)
     learner_cli.add_bench_commands(bench)
 
-    p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4 "
-                                      "into RUN_DIR/report/")
+    p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4, or a "
+                                      "comparison's tables, curves and search volume, into RUN_DIR/report/")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
     p.add_argument("--before", metavar="REPORT", default=None,
                    help="an earlier run's report/summary.json (or its run folder): its rates and policies "
