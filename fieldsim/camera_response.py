@@ -244,15 +244,13 @@ def finish(yuv, A, B, noise, off):
     noise``, rounded (half up) and clipped to 0..255; ``A``, ``B`` flat float32, ``noise`` a flat
     int8 bank read from ``off``.  All float32, in :func:`finish_numpy`'s order (below 0 and from
     255 on the floor is the clip's either way, so a truncation stands in for it)."""
-    half = np.float32(0.5)
+    half, lo, hi = np.float32(0.5), np.float32(0.0), np.float32(255.0)
+    bank = noise[off:off + yuv.shape[0]]
+    # branch-free (a clamp, then a truncation of a value in 0..255), so that numba vectorises the
+    # loop: the same IEEE float32 arithmetic in the same order, ~4x faster than with branches
     for i in range(yuv.shape[0]):
-        x = ((A[i] * np.float32(yuv[i]) + B[i]) + np.float32(noise[off + i])) + half
-        if x < 0:
-            yuv[i] = 0
-        elif x >= 255:
-            yuv[i] = 255
-        else:
-            yuv[i] = np.uint8(x)
+        x = ((A[i] * np.float32(yuv[i]) + B[i]) + np.float32(bank[i])) + half
+        yuv[i] = np.uint8(np.int32(min(max(x, lo), hi)))
 
 
 def finish_numpy(yuv, A, B, noise, off):
