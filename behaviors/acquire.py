@@ -606,7 +606,10 @@ class AcquisitionTrials:
             "trials": len(rs), "captures": captures,
             "score": captures / len(rs) if rs else None,
             "outcomes": outcomes, "outcomes_truth": truth or None,
-            "captures_truth": truth.get("captured") if truth else None,
+            # the world's count: trials that ended with the ball held, whatever the robot said
+            # (its captures that were held, and the holds it missed); None without a truth hook
+            "captures_truth": (truth.get("captured", 0) + truth.get("held_but_missed", 0)
+                               if self.truth_hook is not None else None),
             "kicks": {s: sum(1 for r in rs if r.kick == s) for s in ("left", "right")},
             "chest_ir_blind_checks": self._chest_blind_checks,
             "warnings": warnings,

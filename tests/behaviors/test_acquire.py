@@ -282,6 +282,20 @@ def test_ground_truth_may_say_the_capture_sensor_was_wrong(label):
     w.run(c, 20000)
     assert c.finished and [r.truth for r in c.results.results] == [label]
     assert c.report_dict()["outcomes_truth"] == {label: 1}
+    # the world's count: a hold the robot missed is a capture, a "capture" not held is none
+    assert c.report_dict()["captures_truth"] == (1 if label == "held_but_missed" else 0)
+
+
+def test_ground_truth_agreeing_with_every_miss_counts_zero_captures_not_none():
+    w = FakeWorld(body_mm=100.0)
+    c, _, _ = acquisition(LEARNED, w.percepts, trials=1)
+    c.behavior.truth_hook = lambda i, o: None  # the world agrees with the robot's non-capture
+    w.run(c, 20000)
+    r = c.report_dict()
+    assert r["trials"] == 1 and r["captures_truth"] == 0 and r["outcomes_truth"] is None
+    # without a hook there is no world to ask
+    c2, _, _ = acquisition(LEARNED, FakeWorld(body_mm=100.0).percepts, trials=1)
+    assert c2.report_dict()["captures_truth"] is None
 
 
 def test_a_ground_truth_hook_returning_an_unknown_label_is_refused():

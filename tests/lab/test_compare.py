@@ -94,6 +94,16 @@ def test_shipped_comparisons_load(name):
     assert comp.task["name"] == "gait-trial" and comp.initial_gait == "kohl_stone_initial"
 
 
+@pytest.mark.parametrize("name", ["acquisition-4p", "acquisition-4p-short"])
+def test_the_seed_001_comparisons_use_the_chest_ir_on_a_stance_that_sees_the_floor(name):
+    comp = load_comparison(ROOT / "experiments" / f"{name}.toml")
+    assert comp.task["capture_sensor"] == "chest_ir" and comp.task["gait"] == "runswift_stance"
+    assert comp.initial_policy() == {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.7, "capture_angle_deg": 15.0,
+                                     "capture_dist_mm": 110.0}  # seed 001 Table II, "Initial"
+    pg = next(m for m in comp.methods if m.label == "policy_gradient")
+    assert pg.optimiser["include_base"] is True and pg.optimiser["eta"] == 1.0  # seed 001 Fig 3, Table I
+
+
 def test_the_full_experiments_are_the_seeds():
     pg = load_comparison(ROOT / "experiments" / "gait-pg.toml")
     (m,) = pg.methods
@@ -208,3 +218,20 @@ def test_the_short_robot_variant_times_itself_beside_the_stopwatch(tmp_path, cap
     assert "summary:" in out and (run / "report" / "volume.png").exists()
     text = (run / "report" / "summary.md").read_text(encoding="utf-8")
     assert "ground truth" in text and "## The learned parameters" in text
+
+
+def test_the_short_seed_001_variant_counts_beside_ground_truth(tmp_path):
+    run = tmp_path / "a4"
+    assert lab.cli.main(["learn", str(ROOT / "experiments" / "acquisition-4p-short.toml"), "--run-dir", str(run)]) == 0
+    res = collect(run)
+    assert set(res["methods"]) == {"policy_gradient", "hill_climbing"} and res["initial"] is None
+    for label, m in res["methods"].items():
+        f = m["final"]
+        # 2 cells of 2 trials: the robot's own count and the world's, each with its Wilson interval
+        for key in ("count", "count_truth"):
+            c = f[key]
+            assert c["trials"] == 4 and 0 <= c["captures"] <= 4
+            assert c["wilson95"][0] <= c["rate"] <= c["wilson95"][1]
+        assert f["mean"] == pytest.approx(f["count"]["rate"])  # the score is the robot's own count
+    text = (run / "report" / "summary.md").read_text(encoding="utf-8")
+    assert "robot's count (Wilson 95 %)" in text and "ground truth's count (Wilson 95 %)" in text
