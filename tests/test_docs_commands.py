@@ -364,6 +364,17 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 learn --resume DIR [--robots N]":
         Run("DIR: the short run's folder", argv="ers7 learn --resume {run:short} --robots 1", needs=("short",)),
     "ers7 report DIR": Same("ers7 report runs/chin-pinch-<id>", "DIR is a layered run's folder"),
+    # docs/learner.md: Comparisons (tests/lab/test_compare.py runs the short variants end to end,
+    # resumes one after two kills, and writes their reports)
+    "ers7 learn experiments/gait-pg.toml --robots 2":
+        Parse("seed 002 on the robot, hours of robot time: gait-pg-short is run by tests/lab/test_compare.py"),
+    "ers7 learn experiments/gait-compare.toml --robots 2":
+        Parse("seed 003 Fig 9 on the robot, ~45 h of robot time: the comparison machinery is run by "
+              "tests/lab/test_compare.py"),
+    "ers7 learn experiments/acquisition-4p.toml --robots 2":
+        Parse("seed 001 on the robot: acquisition-4p-short is run by tests/lab/test_compare.py"),
+    "ers7 learn experiments/gait-pg-short.toml":
+        Parse("run end to end, and reported, by tests/lab/test_compare.py"),
 }
 
 
