@@ -183,6 +183,21 @@ def summary_text(res: Mapping[str, Any], run_dir: Path) -> str:
             lines.append(f"| {k} | {v:.4g} | " + " | ".join(f"{p[k]:.4g}" for _, p in finals)
                          + (f" | {learned[k]:.4g} |" if k in learned else (" | — |" if learned else " |")))
         lines.append("")
+    eps = res.get("epsilon") or {}
+    moved = [(r["name"], r["checkpoints"]) for m in res["methods"].values() for r in m["runs"] if r["checkpoints"]]
+    if moved and ini and eps:
+        lines += ["## What the learner changed, in steps of ε", "",
+                  "Each re-scored incumbent against the one before it (the first against the initial policy): "
+                  "the three parameters that moved most, in units of their ε.", "",
+                  "| run | after evaluations | largest moves (ε) |", "|---|---|---|"]
+        for name, cks in moved:
+            prev = ini["policy"]
+            for ck in cks:
+                d = sorted(((k, (ck["policy"][k] - prev[k]) / eps[k]) for k in prev if eps.get(k)),
+                           key=lambda kv: -abs(kv[1]))[:3]
+                lines.append(f"| {name} | {ck['evaluations']} | " + ", ".join(f"{k} {v:+.1f}" for k, v in d) + " |")
+                prev = ck["policy"]
+        lines.append("")
     if paper.get("notes"):
         lines += ["## Beside the seed", "", str(paper["notes"]), ""]
     lines += ["Figures: `curves.png` (training and re-scored incumbents), `volume.png` (search volume).",

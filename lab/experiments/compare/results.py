@@ -163,6 +163,7 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
             train_rows = trial_rows(sub / "trials.jsonl")
             robot_s += sum(float(r.get("robot_time_s") or 0.0) for r in train_rows.values())
             trials += len(train_rows)
+            out.setdefault("epsilon", folder.space.to_dict(folder.space.epsilon))
             run: dict[str, Any] = {
                 "name": name, "evaluations": len(folder.evaluations), "iterations": folder.iterations,
                 "finished": f"runs/{name}" in stages.done,
