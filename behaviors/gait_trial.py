@@ -65,6 +65,12 @@ class GaitTrialConfig:
     # The trot pitches the body nose-down (about 15 deg for the Fig 7 gaits); nodding the head up
     # keeps a beacon's two bands in view, which its identity needs.
     head_nod_up_rad: float = 0.3
+    # A traversal clocked faster than this many times the gait's no-slip speed (the engine's
+    # kinematic bound for a trot whose feet do not slip) is a timing error -- a landmark's
+    # distance read wrong at the start or the finish line -- and is discarded and walked again,
+    # as a team would discard an Aibo clocked at 1.7 m/s.  Assumption, range 1.25-2: plausible
+    # traversals reach about 0.8x, the errors seen 4-10x.
+    max_speed_ratio: float = 1.5
 
     def __post_init__(self) -> None:
         n = "GaitTrialConfig"
@@ -82,6 +88,7 @@ class GaitTrialConfig:
             raise ConfigError(f"{n}.start_dist_mm = {self.start_dist_mm}: must exceed "
                               f"finish_dist_mm = {self.finish_dist_mm}")
         check_fields(self, ("speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
+        check_fields(self, ("max_speed_ratio",), lo=1.0, hi=1e3)
         check_fields(self, ("find_turn_rate_rad_s",), lo=0.0, hi=MAX_TURN_RATE_RAD_S, lo_open=True)
 
     @property
@@ -273,7 +280,15 @@ class GaitTrials:
 
     def _arrive(self, v) -> None:
         if self._clock_s is not None and self._walk_open:
-            self._append_traversal()
+            c = self.config
+            t = self._finish_s - self._clock_s
+            bound = c.max_speed_ratio * self.motion.engine.nominal_speed_mm_s(c.speed_fraction)
+            if t > 0 and c.course_mm / t <= bound:
+                self._append_traversal()
+            else:
+                self.log.append(Event(v.t_s, "traversal_implausible",
+                                      f"to {self.target}: {c.course_mm:.0f} mm in {t:.2f} s is faster than "
+                                      f"{bound:.0f} mm/s ({c.max_speed_ratio:g}x the gait's no-slip speed)"))
         else:
             self.log.append(Event(v.t_s, "traversal_untimed",
                                   f"to {self.target}: started inside the start line"))

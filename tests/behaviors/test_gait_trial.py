@@ -18,6 +18,9 @@ from .fakeworld import FakeWorld
 from .helpers import GAIT, Driver
 
 MARKS = {"beacon_a": (-2000.0, 0.0), "beacon_b": (2000.0, 0.0)}
+#: the fake world's walking speed: within what GAIT's feet can push (its no-slip speed, 181 mm/s,
+#: times the trial's max_speed_ratio 1.5), so that the robot believes its clock
+V_MM_S = 250.0
 
 
 def test_crossing_time_is_interpolated_between_frames():
@@ -27,7 +30,7 @@ def test_crossing_time_is_interpolated_between_frames():
 
 
 def test_three_traversals_timed_from_vision_score_the_walking_speed():
-    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=300.0)
+    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=V_MM_S)
     c = GaitTrialController(GAIT, w.percepts, config=GaitTrialConfig())
     w.run(c, 20000)
     assert c.finished
@@ -35,7 +38,7 @@ def test_three_traversals_timed_from_vision_score_the_walking_speed():
     assert [r.to for r in rs] == ["beacon_b", "beacon_a", "beacon_b"]
     for r in rs:
         assert r.course_mm == 1500.0
-        assert r.speed_mm_s == pytest.approx(300.0, rel=0.03)
+        assert r.speed_mm_s == pytest.approx(V_MM_S, rel=0.03)
         assert r.time_s == pytest.approx(1500.0 / r.speed_mm_s)
     rep = c.report_dict()
     assert rep["speed_mm_s"] == pytest.approx(sum(r.speed_mm_s for r in rs) / 3)
@@ -45,7 +48,7 @@ def test_three_traversals_timed_from_vision_score_the_walking_speed():
 
 def test_a_slower_gait_scores_lower():
     speeds = []
-    for v in (300.0, 150.0):
+    for v in (V_MM_S, V_MM_S / 2):
         w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=v)
         c = GaitTrialController(GAIT, w.percepts)
         w.run(c, 30000)
@@ -54,16 +57,35 @@ def test_a_slower_gait_scores_lower():
 
 
 def test_a_leg_started_inside_the_start_line_is_walked_but_not_timed():
-    w = FakeWorld(robot=(0.0, 0.0, 0.0), landmarks=MARKS)   # 2000 mm from b < 2200 start line
+    w = FakeWorld(robot=(0.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=V_MM_S)  # 2000 mm from b < 2200 start line
     c = GaitTrialController(GAIT, w.percepts, config=GaitTrialConfig(traversals=1))
     w.run(c, 20000)
     assert c.results.results[0].to == "beacon_a"
     assert c.results.event_counts()["traversal_untimed"] == 1
 
 
+def test_a_traversal_clocked_faster_than_the_gait_can_walk_is_discarded_and_walked_again():
+    # a world that carries the robot at 5x what this gait's feet could push it (a timing error,
+    # to the robot): the leg is logged as implausible and walked again, never scored
+    from runtime.motion import expected_speed_mm_s
+
+    nominal = expected_speed_mm_s(GAIT)
+    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=5.0 * nominal)
+    c = GaitTrialController(GAIT, w.percepts, config=GaitTrialConfig(traversals=1))
+    w.run(c, 20000)
+    assert len(c.results.results) == 0 and c.results.event_counts()["traversal_implausible"] >= 2
+    # at the ratio's edge the same world is timed: 1.2x the no-slip speed is plausible
+    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=1.2 * nominal)
+    c = GaitTrialController(GAIT, w.percepts, config=GaitTrialConfig(traversals=1))
+    w.run(c, 20000)
+    assert len(c.results.results) == 1 and "traversal_implausible" not in c.results.event_counts()
+
+
 def _walk_with_measures(accel_z, offset_px, slope_deg):
     p = StaticPercepts()
-    c = GaitTrialController(GAIT, p, config=GaitTrialConfig(traversals=1))
+    # 312 mm/s of landmark closing is 1.7x GAIT's no-slip speed: this test is about the measures,
+    # so its bound on a plausible clock is set above that
+    c = GaitTrialController(GAIT, p, config=GaitTrialConfig(traversals=1, max_speed_ratio=2.0))
     d = Driver(c)
     dist = 2500.0
     k = 0
@@ -118,9 +140,9 @@ def test_no_landmark_at_all_stops_the_trial_explicitly():
 
 
 def test_a_fall_discards_the_traversal_in_progress():
-    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS)
+    w = FakeWorld(robot=(-1500.0, 0.0, 0.0), landmarks=MARKS, max_speed_mm_s=V_MM_S)
     c = GaitTrialController(GAIT, w.percepts, config=GaitTrialConfig(traversals=1))
-    w.run(c, 600)    # past the start line
+    w.run(c, 700)    # past the start line
     w.accel = (0.0, 9.81, 0.0)
     w.run(c, 200)
     w.accel = (0.0, 0.0, 9.81)
