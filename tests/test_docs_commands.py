@@ -363,7 +363,8 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Parse(f"the whole experiment, hours on 2 cores (about 5,700 trials and 3,100 traversals): its short version `{LAYERED_RUN}` is run here"),
     "ers7 learn --resume DIR [--robots N]":
         Run("DIR: the short run's folder", argv="ers7 learn --resume {run:short} --robots 1", needs=("short",)),
-    "ers7 report DIR": Same("ers7 report runs/chin-pinch-<id>", "DIR is a layered run's folder"),
+    "ers7 report DIR": Same("ers7 report runs/chin-pinch-<id>", "DIR is a layered run's folder; tests/lab/test_compare.py "
+                                                                "runs it on a comparison's"),
     # docs/learner.md: Comparisons (tests/lab/test_compare.py runs the short variants end to end,
     # resumes one after two kills, and writes their reports)
     "ers7 learn experiments/gait-pg.toml --robots 2":
@@ -375,6 +376,11 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Parse("seed 001 on the robot: acquisition-4p-short is run by tests/lab/test_compare.py"),
     "ers7 learn experiments/gait-pg-short.toml":
         Parse("run end to end, and reported, by tests/lab/test_compare.py"),
+    "ers7 learn experiments/acquisition-4p-short.toml":
+        Parse("run end to end, and reported, by tests/lab/test_compare.py"),
+    "ers7 learn experiments/gait-compare-short.toml":
+        Parse("the comparison of two methods in a run is run end to end by tests/lab/test_compare.py "
+              "(on the abstract task) and the robot task by gait-pg-short there"),
 }
 
 
