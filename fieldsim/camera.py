@@ -46,11 +46,6 @@ from .camera_truth import ObjectTruth, object_truth
 from .field import COLOURS, FieldGeometry, FieldSpec
 from .raster import BALL_BAND_MID_NL, Rasteriser
 
-try:  # np.clip's own ufunc (fieldsim.servo does the same)
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover -- numpy < 2
-    _clip = np.clip
-
 #: Colour of whatever lies beyond the walls (the room): a dim warm grey (assumption).
 ROOM_RGB = (85, 80, 72)
 #: Sony's default shutter: the exposure over which camera motion smears the image.
@@ -133,6 +128,9 @@ class CameraRenderer:
         yuv0[spot] = (orange[0] + w * (255.0 - orange[0]), 128.0 + (orange[1] - 128.0) * (1.0 - w),
                       128.0 + (orange[2] - 128.0) * (1.0 - w))
         self._yuv0 = yuv0.astype(np.float32)  # the scene's colours at nominal light
+        self._respond = not self.response.is_identity  # the unit's colour response, per plane
+        self._gain = np.asarray(self.response.gain, dtype=np.float32)
+        self._offset = np.asarray(self.response.offset, dtype=np.float32)
         self._lut = np.zeros(256, dtype=np.uint32)
         # vignette (affine per pixel and plane) and the noise bank, applied in one pass
         A, B = vignette_maps(width_px, height_px, scale)
@@ -160,11 +158,8 @@ class CameraRenderer:
         """The (n_materials, 3) uint8 colours of the object ids under a lighting factor: the
         scene's colours scaled by the light (with the shutter and gain fixed, luma and chroma
         alike), then the unit's colour response."""
-        c = self._yuv0 * np.float32(light)
-        c[:, 1:] += np.float32(128.0 * (1.0 - light))
-        if not self.response.is_identity:
-            c = self.response.apply(c)
-        return _clip(np.rint(c), 0, 255).astype(np.uint8)
+        return camera_response.palette_numpy(self._yuv0, np.float32(light), np.float32(128.0 * (1.0 - light)),
+                                             self._gain, self._offset, self._respond)
 
     def render(self, pose: CameraPoseField, robot, ball_mm, rng: np.random.Generator,
                blur_px=(0.0, 0.0), truth: bool = False) -> RenderedFrame:
@@ -178,9 +173,14 @@ class CameraRenderer:
         H, W = self.H, self.W
         # colour: the palette under the run's light and the unit's response, blur, then the
         # vignette and the sensor noise in one pass
-        pal = self.palette(self.light_factor(pose)).astype(np.uint32)
         lut = self._lut
-        lut[:len(pal)] = pal[:, 0] | (pal[:, 1] << 8) | (pal[:, 2] << 16)
+        light = self.light_factor(pose)
+        if self.raster.compiled:
+            camera_response.palette_words(self._yuv0, np.float32(light), np.float32(128.0 * (1.0 - light)),
+                                          self._gain, self._offset, self._respond, lut)
+        else:
+            pal = self.palette(light).astype(np.uint32)
+            lut[:len(pal)] = pal[:, 0] | (pal[:, 1] << 8) | (pal[:, 2] << 16)
         # one lookup of the 32-bit palette, read as four bytes a pixel and the fourth dropped
         words = cv2.LUT(img_ids, lut.view(np.int32))
         yuv = cv2.cvtColor(words.view(np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)

@@ -261,9 +261,43 @@ def finish_numpy(yuv, A, B, noise, off):
     yuv[...] = np.clip(x, 0, 255).astype(np.uint8)
 
 
-@warm_once(finish)
+# --- the palette under a light: one small kernel a frame -----------------------------------------
+@jit
+def palette_words(yuv0, light, shift, gain, offset, respond, lut):
+    """Into ``lut[:n]``: each material's colour under the light, as a 32-bit LUT word (Y | U << 8
+    | V << 16).  ``yuv0`` (n, 3) float32 at nominal light; ``light`` and ``shift`` (the chroma's
+    128 (1 - light)) float32; with ``respond``, ``gain`` and ``offset`` (3,) float32 per plane.
+    The same float32 operations in the same order as :func:`palette_numpy` (its twin, and the
+    ``ERS7_COMPILED=0`` path): a scale, the chroma shift, the response, round half to even, a
+    clip to 0..255.  ~1 us, where the dozen numpy calls on a 17 x 3 array cost ~25."""
+    for m in range(yuv0.shape[0]):
+        word = np.uint32(0)
+        for p in range(3):
+            c = yuv0[m, p] * light
+            if p > 0:
+                c = c + shift
+            if respond:
+                c = c * gain[p] + offset[p]
+            c = min(max(np.rint(c), np.float32(0.0)), np.float32(255.0))
+            word |= np.uint32(np.uint8(np.int32(c))) << np.uint32(8 * p)
+        lut[m] = word
+
+
+def palette_numpy(yuv0, light, shift, gain, offset, respond) -> np.ndarray:
+    """The (n, 3) uint8 palette: :func:`palette_words`' twin in numpy expressions."""
+    c = yuv0 * light
+    c[:, 1:] += shift
+    if respond:
+        c = c * gain + offset
+    return np.clip(np.rint(c), 0, 255).astype(np.uint8)
+
+
+@warm_once(finish, palette_words)
 def warm() -> dict:
-    """Compile (or load) the kernel once a process."""
+    """Compile (or load) the kernels once a process."""
     img = np.zeros(12, np.uint8)
     f = np.ones(12, np.float32)
     finish(img, f, f, np.zeros(12, np.int8), 0)
+    g = np.ones(3, np.float32)
+    palette_words(np.ones((2, 3), np.float32), np.float32(1.0), np.float32(0.0), g, g, True,
+                  np.zeros(4, np.uint32))

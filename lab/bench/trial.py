@@ -43,7 +43,8 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
                 repeat: int = 1) -> dict:
     """Robot-time seconds per wall second of acquisition trials with the whole stack in the loop.
 
-    Runs ``scenarios/acquire.toml`` (shortened to ``trials``) in lockstep on an in-process bus
+    Runs ``scenarios/acquire.toml`` (shortened to ``trials``), after one untimed warm-up run and
+    with OpenCV kept to this thread as in a learning task, in lockstep on an in-process bus
     (``local:``, ers7's python-can bus without per-receiver deep copies; ``bus_url`` may name
     another): camera frames rendered into the shared-memory ring, vision, world model, the Fig 3
     behaviour, gait engine, servos, body model and pymunk.  A second, profiled run gives each
@@ -56,8 +57,14 @@ def bench_trial(trials: int = 4, seed: int = 0, profile: bool = True, bus_url: s
     """
     if not (isinstance(repeat, int) and repeat >= 1):
         raise ValueError(f"repeat must be a positive integer, got {repeat!r}")
+    from lab.process import one_core_per_robot
+
     kernels = compiled_kernels()  # before the timed runs: a first compile takes seconds
+    one_core_per_robot()  # as every learning task runs: OpenCV on this thread, not on both cores
     with acquisition_scenario(int(trials)) as sc:
+        # one untimed run first: the colour table, the camera's maps and the caches warm, as in a
+        # learning run, where they are paid once for hundreds of trials
+        run_scenario(sc, bus_url=bus_url, seed=seed)
         runs = [run_scenario(sc, bus_url=bus_url, seed=seed, progress=on_terminal()) for _ in range(repeat)]
         for other in runs[1:]:
             if _without_wall(other) != _without_wall(runs[0]):
