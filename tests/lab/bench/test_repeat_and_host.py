@@ -77,8 +77,11 @@ def test_a_repeat_below_one_is_refused_by_value(fn):
 
 
 def test_bench_trial_refuses_repeats_that_disagree(monkeypatch):
-    # a stand-in for a non-deterministic simulation: the second run captures one ball more
-    reports = iter([{"trials": 1, "captures": 0, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
+    # a stand-in for a non-deterministic simulation: the second timed run captures one ball more
+    # (the first report is the untimed warm-up run's)
+    warm = {"trials": 1, "captures": 0, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
+            "camera": {"frames": 300}}
+    reports = iter([warm, {"trials": 1, "captures": 0, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
                      "camera": {"frames": 300}},
                     {"trials": 1, "captures": 1, "robot_time_s": 10.0, "wall_time_s": 1.0, "realtime_factor": 10.0,
                      "camera": {"frames": 300}}])
