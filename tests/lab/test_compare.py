@@ -6,11 +6,8 @@ with the experimenter's stopwatch beside the robot's own timing."""
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -23,6 +20,7 @@ from lab.experiments.compare.run import checkpoints
 from learner.folder import RunFolder
 from learner.run import replay_incumbents
 from tests.conftest import ROOT
+from tests.killing import run_until
 
 #: two methods, two runs each, on abstract function 0; incumbents re-scored every 8 evaluations
 SMALL = """\
@@ -159,26 +157,8 @@ def test_a_second_run_into_the_folder_is_refused(small_run):
         run_comparison(load_comparison(small_run.parent / "cmp.toml"), small_run, progress=False)
 
 
-def _lines(path: Path) -> int:
-    return len(path.read_text(encoding="utf-8").splitlines()) if path.exists() else 0
-
-
-def _run_until(cmd: list[str], path: Path, lines: int) -> None:
-    """Start ``cmd`` and SIGKILL it once ``path`` has ``lines`` lines (it must not finish first)."""
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 240
-        while _lines(path) < lines:
-            assert proc.poll() is None, f"finished before the kill: {proc.stderr.read().decode()}"
-            assert time.monotonic() < deadline, "no progress"
-            time.sleep(0.02)
-        os.kill(proc.pid, signal.SIGKILL)
-        assert proc.wait(timeout=30) == -signal.SIGKILL
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        proc.stderr.close()
+def _run_until_fast(cmd, path, count):
+    run_until(cmd, path, count, poll_s=0.02)  # the abstract task's trials are short: look often
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
@@ -188,9 +168,9 @@ def test_killed_twice_and_resumed_gives_the_uninterrupted_results(small_run, tmp
     ref = run_comparison(load_comparison(_write(tmp_path, slow, "ref.toml")), tmp_path / "ref", progress=False)
     exp = _write(tmp_path, slow)
     run = tmp_path / "run"
-    _run_until([sys.executable, "-m", "lab.cli", "learn", str(exp), "--run-dir", str(run)],
+    _run_until_fast([sys.executable, "-m", "lab.cli", "learn", str(exp), "--run-dir", str(run)],
                run / "runs" / "hill_climbing-0" / "evaluations.jsonl", 5)
-    _run_until([sys.executable, "-m", "lab.cli", "learn", "--resume", str(run)],
+    _run_until_fast([sys.executable, "-m", "lab.cli", "learn", "--resume", str(run)],
                run / "eval" / "hill_climbing-0" / "evaluations.jsonl", 4)
     assert lab.cli.main(["learn", "--resume", str(run), "--robots", "2", "--backend", "process"]) == 0
     got, want = collect(run), collect(ref)

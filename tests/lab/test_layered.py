@@ -6,11 +6,9 @@ of two robots) ends with the very results of the uninterrupted run."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -21,6 +19,7 @@ from lab.experiments.chinpinch_report import REPORT_KEYS, _pct, read_before
 from lab.experiments.layered import collect_results, derived_seed, load_experiment
 from learner.records import read_evaluations
 from tests.conftest import ROOT
+from tests.killing import run_until
 
 #: a tiny experiment: L1 learned on gait a (one iteration of 2 one-traversal policies), b is a
 #: shipped gait, L2 one iteration of 2 one-trial policies, 1-trial evaluations, transfer a -> b
@@ -214,40 +213,15 @@ def test_report_of_a_folder_without_a_layered_run_exits_2(tmp_path, capsys):
     assert "experiment.json" in capsys.readouterr().err
 
 
-def _lines(path: Path) -> int:
-    try:
-        return path.read_bytes().count(b"\n")
-    except FileNotFoundError:
-        return 0
-
-
-def _run_until(cmd: list[str], path: Path, lines: int) -> None:
-    """Start ``cmd`` and SIGKILL it once ``path`` has ``lines`` lines (it must not finish first)."""
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 240
-        while _lines(path) < lines:
-            assert proc.poll() is None, f"finished before the kill: {proc.stderr.read().decode()}"
-            assert time.monotonic() < deadline, "no progress"
-            time.sleep(0.05)
-        os.kill(proc.pid, signal.SIGKILL)
-        assert proc.wait(timeout=30) == -signal.SIGKILL
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        proc.stderr.close()
-
-
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
 def test_killed_twice_and_resumed_gives_the_uninterrupted_results(tiny_run, tmp_path):
     ref, _ = tiny_run
     exp = _write(tmp_path, TINY)
     run = tmp_path / "run"
     # first kill inside L2 on gait a, then inside the evaluation on gait a
-    _run_until([sys.executable, "-m", "lab.cli", "learn", str(exp), "--run-dir", str(run)],
+    run_until([sys.executable, "-m", "lab.cli", "learn", str(exp), "--run-dir", str(run)],
                run / "l2" / "a" / "evaluations.jsonl", 1)
-    _run_until([sys.executable, "-m", "lab.cli", "learn", "--resume", str(run)],
+    run_until([sys.executable, "-m", "lab.cli", "learn", "--resume", str(run)],
                run / "eval" / "a" / "evaluations.jsonl", 3)
     assert lab.cli.main(["learn", "--resume", str(run), "--robots", "2", "--backend", "process"]) == 0
     got, want = collect_results(run), collect_results(ref)

@@ -32,6 +32,7 @@ from typing import Any
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
 from lab.experiments.cells import Cells
+from lab.experiments.experiment_cli import experiment_run
 from lab.experiments.compare.schema import (GROUP_INITIAL, KIND, Comparison, Method, derived_seed, load_comparison,
                                             open_comparison)
 from lab.experiments.layered.schema import EXPERIMENT_FORMAT
@@ -157,23 +158,8 @@ def _learn_compare(args: Any, experiment: Path | None, resume: Path | None) -> i
     from lab.experiments.compare.report import write_report
     from lab.experiments.compare.results import collect
 
-    for flag, value in (("--task", args.task), ("--optimiser", args.optimiser), ("--budget", args.budget),
-                        ("--trials", args.trials)):
-        if value is not None:
-            raise ConfigError(f"{flag} {value!r}: does not apply to a comparison (edit its TOML)")
-    if args.task_option or args.optimiser_option:
-        raise ConfigError("--task-option/--optimiser-option: do not apply to a comparison (edit its TOML)")
-    if args.robots < 1:
-        raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
-    if resume is not None:
-        comp, run_dir = open_comparison(resume), resume
-    else:
-        comp = load_comparison(experiment)
-        if args.seed is not None:
-            comp = comp.with_seed(args.seed)
-        run_dir = args.run_dir or Path("runs") / f"{comp.name}-{comp.experiment_id()}"
-    backend = args.backend or ("process" if args.robots > 1 else "inline")
-    progress = not args.no_progress and sys.stderr.isatty()
+    comp, run_dir, backend, progress = experiment_run(args, experiment, resume, what="a comparison",
+                                                   load=load_comparison, open_run=open_comparison)
     run_comparison(comp, run_dir, backend=backend, robots=args.robots, resume=resume is not None, progress=progress)
     results = collect(run_dir)
     paths = write_report(run_dir, results)

@@ -32,7 +32,8 @@ import numpy as np
 
 from ers7.errors import ConfigError
 from ers7.validation import read_toml
-from lab.experiments.layered.schema import EXPERIMENT_FORMAT, _gait_path
+# the file-reading helpers every experiment schema shares (errors naming file, key and value)
+from lab.experiments.layered.schema import EXPERIMENT_FORMAT, _gait_path, _int, _table, _where
 from learner.config import RunConfig
 from learner.tasks import TaskSpec
 
@@ -55,24 +56,6 @@ def derived_seed(run_seed: int, method: str, run: int | str) -> int:
 def _keeps_log(task: Mapping[str, Any]) -> bool:
     """Whether the task keeps a trial log (the robot tasks do; the abstract ones have no robot time)."""
     return TaskSpec(str(task["name"])).accepts("trial_log")
-
-
-def _where(source: str, key: str, value: Any) -> str:
-    return f"{source}: {key} = {value!r}"
-
-
-def _int(data: Mapping[str, Any], key: str, default: int, lo: int, source: str, prefix: str = "") -> int:
-    v = data.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ConfigError(f"{_where(source, prefix + key, v)}: must be an integer ≥ {lo}")
-    return v
-
-
-def _table(data: Mapping[str, Any], key: str, source: str, prefix: str = "") -> dict[str, Any]:
-    v = data.get(key, {})
-    if not isinstance(v, Mapping):
-        raise ConfigError(f"{_where(source, prefix + key, v)}: must be a table")
-    return dict(v)
 
 
 @dataclass(frozen=True)

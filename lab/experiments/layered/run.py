@@ -32,6 +32,7 @@ from typing import Any
 from ers7.errors import ConfigError
 from ers7.files import atomic_write
 from lab.experiments.cells import Cells
+from lab.experiments.experiment_cli import experiment_run
 from lab.experiments.layered.results import base_policies, collect_results, pick_best, rate
 from lab.experiments.layered.schema import (EXPERIMENT_FORMAT, GROUP_CURVE, GROUP_INITIAL, GROUP_LEARNED,
                                             GROUP_TRANSFER, KIND, Experiment, GaitSource, derived_seed,
@@ -159,23 +160,8 @@ def _learn_layered(args: Any, experiment: Path | None, resume: Path | None) -> i
     """``ers7 learn EXPERIMENT.toml`` / ``--resume RUN_DIR`` for a layered experiment."""
     from lab.experiments.chinpinch_report import write_report
 
-    for flag, value in (("--task", args.task), ("--optimiser", args.optimiser), ("--budget", args.budget),
-                        ("--trials", args.trials)):
-        if value is not None:
-            raise ConfigError(f"{flag} {value!r}: does not apply to a layered experiment (edit its TOML)")
-    if args.task_option or args.optimiser_option:
-        raise ConfigError("--task-option/--optimiser-option: do not apply to a layered experiment (edit its TOML)")
-    if args.robots < 1:
-        raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
-    if resume is not None:
-        exp, run_dir = open_run(resume), resume
-    else:
-        exp = load_experiment(experiment)
-        if args.seed is not None:
-            exp = exp.with_seed(args.seed)
-        run_dir = args.run_dir or Path("runs") / f"{exp.name}-{exp.experiment_id()}"
-    backend = args.backend or ("process" if args.robots > 1 else "inline")
-    progress = not args.no_progress and sys.stderr.isatty()
+    exp, run_dir, backend, progress = experiment_run(args, experiment, resume, what="a layered experiment",
+                                                   load=load_experiment, open_run=open_run)
     results = run_experiment(exp, run_dir, backend=backend, robots=args.robots, resume=resume is not None,
                              progress=progress)
     paths = write_report(run_dir, results)

@@ -68,14 +68,14 @@ def _check_keys(table: Mapping[str, Any], allowed: set[str], source: str, prefix
             raise ConfigError(f"{_where(source, prefix + k, v)}: unknown key; valid: {', '.join(sorted(allowed))}")
 
 
-def _table(data: Mapping[str, Any], key: str, source: str, prefix: str) -> dict[str, Any]:
+def _table(data: Mapping[str, Any], key: str, source: str, prefix: str = "") -> dict[str, Any]:
     v = data.get(key, {})
     if not isinstance(v, Mapping):
         raise ConfigError(f"{_where(source, prefix + key, v)}: must be a table")
     return dict(v)
 
 
-def _int(data: Mapping[str, Any], key: str, default: int, lo: int, source: str, prefix: str) -> int:
+def _int(data: Mapping[str, Any], key: str, default: int, lo: int, source: str, prefix: str = "") -> int:
     v = data.get(key, default)
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
         raise ConfigError(f"{_where(source, prefix + key, v)}: must be an integer ≥ {lo}")
