@@ -22,20 +22,16 @@ evaluated, then run 1 of every method, ...: a partial run already compares every
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ers7.errors import ConfigError
-from ers7.files import atomic_write
 from lab.experiments.cells import Cells
-from lab.experiments.experiment_cli import experiment_run
+from lab.experiments.experiment_cli import experiment_run, open_run_folder
 from lab.experiments.compare.schema import (GROUP_INITIAL, KIND, Comparison, Method, derived_seed, load_comparison,
                                             open_comparison)
-from lab.experiments.layered.schema import EXPERIMENT_FORMAT
 from lab.experiments.layered.stages import Stages
 from learner.cli import register_experiment_kind
 from learner.folder import RunFolder
@@ -81,22 +77,7 @@ def run_comparison(comp: Comparison, run_dir: str | Path, *, backend: str = "inl
 
     from lab.experiments.tasks import export_gait_file
 
-    run_dir = Path(run_dir)
-    meta = run_dir / "experiment.json"
-    if resume:
-        if not meta.exists():
-            raise ConfigError(f"--resume {run_dir}: no experiment.json there")
-        if open_comparison(run_dir).experiment_id() != comp.experiment_id():
-            raise ConfigError(f"--resume {run_dir}: holds another experiment")
-    elif run_dir.exists() and any(run_dir.iterdir()):
-        raise ConfigError(f"run folder {run_dir} is not empty; use --resume {run_dir} to continue its run")
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ConfigError(f"run folder {run_dir}: cannot create ({e.strerror})") from e
-    if not resume:
-        atomic_write(meta, json.dumps({"format": EXPERIMENT_FORMAT, "kind": KIND, "id": comp.experiment_id(),
-                                       "source": comp.source, "experiment": comp.to_json()}, indent=2))
+    run_dir = open_run_folder(run_dir, comp, kind=KIND, resume=resume, open_run=open_comparison)
     stages = Stages(run_dir)
     ev = comp.evaluation
 

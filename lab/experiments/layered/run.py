@@ -23,18 +23,15 @@ group names what it evaluates (``GROUP_CURVE`` + iteration, ``GROUP_INITIAL`` + 
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ers7.errors import ConfigError
-from ers7.files import atomic_write
 from lab.experiments.cells import Cells
-from lab.experiments.experiment_cli import experiment_run
+from lab.experiments.experiment_cli import experiment_run, open_run_folder
 from lab.experiments.layered.results import base_policies, collect_results, pick_best, rate
-from lab.experiments.layered.schema import (EXPERIMENT_FORMAT, GROUP_CURVE, GROUP_INITIAL, GROUP_LEARNED,
+from lab.experiments.layered.schema import (GROUP_CURVE, GROUP_INITIAL, GROUP_LEARNED,
                                             GROUP_TRANSFER, KIND, Experiment, GaitSource, derived_seed,
                                             load_experiment, open_run)
 from lab.experiments.layered.stages import Stages
@@ -72,22 +69,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
 
     from lab.experiments.tasks import export_gait_file
 
-    run_dir = Path(run_dir)
-    meta = run_dir / "experiment.json"
-    if resume:
-        if not meta.exists():
-            raise ConfigError(f"--resume {run_dir}: no experiment.json there")
-        if open_run(run_dir).experiment_id() != exp.experiment_id():
-            raise ConfigError(f"--resume {run_dir}: holds another experiment")
-    elif run_dir.exists() and any(run_dir.iterdir()):
-        raise ConfigError(f"run folder {run_dir} is not empty; use --resume {run_dir} to continue its run")
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ConfigError(f"run folder {run_dir}: cannot create ({e.strerror})") from e
-    if not resume:
-        atomic_write(meta, json.dumps({"format": EXPERIMENT_FORMAT, "kind": KIND, "id": exp.experiment_id(),
-                                       "source": exp.source, "experiment": exp.to_json()}, indent=2))
+    run_dir = open_run_folder(run_dir, exp, kind=KIND, resume=resume, open_run=open_run)
     stages = Stages(run_dir)
 
     def learn(name: str, config: RunConfig, sub: Path) -> None:
