@@ -215,3 +215,25 @@ def test_the_short_seed_001_variant_counts_beside_ground_truth(tmp_path):
         assert f["mean"] == pytest.approx(f["count"]["rate"])  # the score is the robot's own count
     text = (run / "report" / "summary.md").read_text(encoding="utf-8")
     assert "robot's count (Wilson 95 %)" in text and "ground truth's count (Wilson 95 %)" in text
+
+
+def test_a_copied_partial_run_resumes_where_it_was_copied_to(small_run, tmp_path):
+    # the long runs are committed part-done and resumed from the copy on another machine
+    import shutil
+
+    part = tmp_path / "part"
+    shutil.copytree(small_run, part)
+    stages = json.loads((part / "stages.json").read_text(encoding="utf-8"))
+    for k in ("eval/hill_climbing-1", "runs/hill_climbing-1"):
+        stages.pop(k)
+    (part / "stages.json").write_text(json.dumps(stages), encoding="utf-8")
+    shutil.rmtree(part / "eval" / "hill_climbing-1")
+    log = part / "runs" / "hill_climbing-1" / "evaluations.jsonl"
+    log.write_text("".join(log.read_text(encoding="utf-8").splitlines(keepends=True)[:-5]), encoding="utf-8")
+    moved = tmp_path / "moved"
+    shutil.move(part, moved)
+    assert lab.cli.main(["learn", "--resume", str(moved), "--no-progress"]) == 0
+    got, want = collect(moved), collect(small_run)
+    for r in (got, want):
+        r.pop("costs")
+    assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True)
