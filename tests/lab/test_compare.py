@@ -16,7 +16,7 @@ import lab.cli
 from ers7.errors import ConfigError
 from lab.experiments.compare import load_comparison, run_comparison
 from lab.experiments.compare.results import collect
-from lab.experiments.compare.run import checkpoints
+from lab.experiments.compare.results import checkpoints
 from learner.folder import RunFolder
 from learner.run import replay_incumbents
 from tests.conftest import ROOT

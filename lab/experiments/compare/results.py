@@ -26,8 +26,7 @@ from typing import Any
 import numpy as np
 
 from ers7.errors import ConfigError
-from lab.experiments.compare.run import checkpoints, run_name
-from lab.experiments.compare.schema import GROUP_INITIAL, open_comparison
+from lab.experiments.compare.schema import GROUP_INITIAL, Method, open_comparison
 from lab.experiments.layered.stages import Stages
 from learner.evaluate import Evaluation
 from learner.folder import RunFolder
@@ -37,11 +36,33 @@ from learner.stats import mean_ci, welch_t_test, wilson_interval
 from learner.tasks import task_unit
 from learner.volume import hull_volume
 
-__all__ = ["collect", "trial_rows", "score_summary", "VOLUME_AT"]
+__all__ = ["collect", "checkpoints", "run_name", "trial_rows", "score_summary", "VOLUME_AT"]
 
 #: evaluation counts at which the search volume is measured (seed 003 Fig 10's axis), and the end
 VOLUME_AT = (15, 30, 60, 100, 150, 200, 250, 300, 350)
 _VOLUME_DIRECTIONS = 200  # LPs of the radial hull estimator per point (learner.volume)
+
+
+def run_name(method: Method | str, run: int) -> str:
+    return f"{method.label if isinstance(method, Method) else method}-{run}"
+
+
+def checkpoints(folder: RunFolder, every_evaluations: int) -> list[int]:
+    """The iterations (counted done: 1 … n) whose incumbent is re-scored: the first at or past each
+    multiple of ``every_evaluations`` evaluations (none when 0), and the last."""
+    ck = folder.checkpoint
+    n = 0 if ck is None else ck.iteration
+    if n == 0:
+        return []
+    spent, its = 0, []
+    mark = every_evaluations
+    for i in range(n):
+        spent += len((ck.told or {}).get(i, ()))
+        if every_evaluations and spent >= mark:
+            its.append(i + 1)
+            while mark <= spent:
+                mark += every_evaluations
+    return sorted(set(its) | {n})
 
 
 def _finite(x: float) -> float | None:

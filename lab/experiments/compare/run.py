@@ -30,41 +30,20 @@ from typing import Any
 
 from lab.experiments.cells import Cells
 from lab.experiments.experiment_cli import experiment_run, open_run_folder
-from lab.experiments.compare.schema import (GROUP_INITIAL, KIND, Comparison, Method, derived_seed, load_comparison,
+from lab.experiments.compare.schema import (GROUP_INITIAL, KIND, Comparison, derived_seed, load_comparison,
                                             open_comparison)
 from lab.experiments.layered.stages import Stages
+from lab.experiments.compare.results import checkpoints, run_name
 from learner.cli import register_experiment_kind
 from learner.folder import RunFolder
 from learner.report import write_reports
 from learner.run import replay_incumbents, run_learning
 
-__all__ = ["run_comparison", "checkpoints", "run_name"]
+__all__ = ["run_comparison"]
 
 
 def _stderr(msg: str) -> None:
     print(f"ers7 learn: {msg}", file=sys.stderr)
-
-
-def run_name(method: Method | str, run: int) -> str:
-    return f"{method.label if isinstance(method, Method) else method}-{run}"
-
-
-def checkpoints(folder: RunFolder, every_evaluations: int) -> list[int]:
-    """The iterations (counted done: 1 … n) whose incumbent is re-scored: the first at or past each
-    multiple of ``every_evaluations`` evaluations (none when 0), and the last."""
-    ck = folder.checkpoint
-    n = 0 if ck is None else ck.iteration
-    if n == 0:
-        return []
-    spent, its = 0, []
-    mark = every_evaluations
-    for i in range(n):
-        spent += len((ck.told or {}).get(i, ()))
-        if every_evaluations and spent >= mark:
-            its.append(i + 1)
-            while mark <= spent:
-                mark += every_evaluations
-    return sorted(set(its) | {n})
 
 
 def run_comparison(comp: Comparison, run_dir: str | Path, *, backend: str = "inline", robots: int = 1,
