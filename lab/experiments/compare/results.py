@@ -32,6 +32,7 @@ from learner.evaluate import Evaluation
 from learner.folder import RunFolder
 from learner.records import read_evaluations
 from learner.report import curve_blocks
+from learner.run import replay_incumbents
 from learner.stats import mean_ci, welch_t_test, wilson_interval
 from learner.tasks import task_unit
 from learner.volume import hull_volume
@@ -197,8 +198,6 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
                 trials += len(rows)
                 evs = read_evaluations(evdir / "evaluations.jsonl")
                 spent = np.cumsum([len((folder.checkpoint.told or {}).get(i, ())) for i in range(folder.iterations)])
-                from learner.run import replay_incumbents
-
                 pis = replay_incumbents(sub)
                 for i in checkpoints(folder, comp.evaluation.every_evaluations):
                     cell = sorted((e for e in evs if e.iteration == i), key=lambda e: e.candidate)  # file order is
