@@ -35,7 +35,7 @@ from .optimiser import Optimiser, optimiser_class, restore_optimiser
 from .records import QUARANTINE_NAME, read_evaluations
 from .space import PolicySpace
 
-__all__ = ["RunFolder", "Checkpoint", "Told", "extend_budget", "CHECKPOINT_FORMAT", "RUN_FORMAT"]
+__all__ = ["RunFolder", "Checkpoint", "Told", "extend_budget", "verify_run_folder", "started_config", "CHECKPOINT_FORMAT", "RUN_FORMAT"]
 
 CHECKPOINT_FORMAT = "ers7.learner.checkpoint"
 RUN_FORMAT = "ers7.learner.run"
@@ -89,10 +89,15 @@ def read_config(run_dir: Path) -> dict[str, Any]:
     return doc
 
 
-def write_checkpoint(run_dir: Path, run_id: str, iteration: int, opt: Optimiser, told: Told) -> None:
-    """Write the checkpoint after ``iteration`` iterations, keeping the last as ``checkpoint.prev.json``."""
-    payload = {"format": CHECKPOINT_FORMAT, "version": 2, "run_id": run_id, "iteration": iteration,
-               "optimiser": opt.state(), "told": {str(k): v for k, v in sorted(told.items())}}
+def write_checkpoint(run_dir: Path, run_id: str, iteration: int, opt: Optimiser, told: Told,
+                     started: Mapping[str, Any] | None = None) -> None:
+    """Write the checkpoint after ``iteration`` iterations, keeping the last as ``checkpoint.prev.json``.
+    ``started``: the configuration the run started with (:func:`started_config`), kept so that a
+    resume can name the field an edited ``config.json`` changed (version 3)."""
+    payload = {"format": CHECKPOINT_FORMAT, "version": 2 if started is None else 3, "run_id": run_id,
+               "iteration": iteration, "optimiser": opt.state(), "told": {str(k): v for k, v in sorted(told.items())}}
+    if started is not None:
+        payload["config"] = dict(started)
     doc = {**payload, "sha256": _digest(payload)}
     cur = run_dir / "checkpoint.json"
     if cur.exists():
@@ -176,6 +181,102 @@ def log_to_stderr(msg: str) -> None:
     print(f"ers7 learn: {msg}", file=sys.stderr)
 
 
+def started_config(doc: Mapping[str, Any]) -> dict[str, Any]:
+    """The configuration a run started with, from its ``config.json`` document: the stored one with
+    the budget it started with (``budget_history[0]``; :func:`extend_budget` changes only that)."""
+    config = dict(doc["config"])
+    history = doc.get("budget_history")
+    if isinstance(history, list) and history:
+        config["budget_evaluations"] = history[0]
+    return config
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    """``{"a.b": leaf, "c.0": leaf}`` for nested mappings and lists (the field names a refused
+    resume reports)."""
+    if isinstance(value, (Mapping, list)):
+        out: dict[str, Any] = {}
+        items = value.items() if isinstance(value, Mapping) else enumerate(value)
+        for k, v in items:
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out if out else {prefix[:-1]: value}
+    return {prefix[:-1]: value}
+
+
+def changed_fields(stored: Mapping[str, Any], started: Mapping[str, Any], then: str = "the run started with") -> str:
+    """``"seed = 5 (the run started with 0); ..."`` for each field that differs."""
+    now, was = _flat(stored), _flat(started)
+    parts = [f"{k} = {json.dumps(now.get(k, '(missing)'))} ({then} "
+             f"{json.dumps(was.get(k, '(missing)'))})" for k in sorted(set(now) | set(was)) if now.get(k) != was.get(k)]
+    return "; ".join(parts)
+
+
+def _checkpoint_identities(run_dir: Path) -> list[tuple[str, Mapping[str, Any] | None]]:
+    """(run id, started configuration or None before version 3) of each checkpoint whose content
+    digest holds, newest first (a damaged one is refused later, by :func:`load_checkpoint`)."""
+    out = []
+    for name in ("checkpoint.json", "checkpoint.prev.json"):
+        try:
+            doc = json.loads((run_dir / name).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if not isinstance(doc, dict) or doc.get("format") != CHECKPOINT_FORMAT:
+            continue
+        digest = doc.pop("sha256", None)
+        if digest == _digest(doc) and isinstance(doc.get("run_id"), str):
+            config = doc.get("config")
+            out.append((doc["run_id"], config if isinstance(config, Mapping) else None))
+    return out
+
+
+def verify_run_folder(run_dir: str | Path) -> tuple[dict[str, Any], RunConfig]:
+    """Open the run in ``run_dir`` for a resume, refusing one whose ``config.json`` was edited since
+    it started: (its document, its validated configuration).
+
+    The run id is the digest of the configuration the run started with
+    (:meth:`RunConfig.run_id`).  The configuration stored now (with its starting budget,
+    :func:`started_config`) must digest to ``config.json``'s run id, that id must be a checkpoint's
+    (when there is a sound one), the budget must be the last of ``budget_history``, and the stored
+    policy space must be the configuration's.  Raises :class:`ConfigError` (exit 2) naming each
+    changed field, from the checkpoint's copy of the starting configuration (version 3
+    checkpoints), else naming the run id and the digest.  A foreign checkpoint beside a sound one
+    is left to :func:`load_checkpoint` (refused, the sound one used).  Reads only: a refused resume
+    touches nothing."""
+    run_dir = Path(run_dir)
+    doc = read_config(run_dir)
+    path = run_dir / "config.json"
+    started = started_config(doc)
+    try:
+        config = RunConfig.from_mapping(started)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e} (edited since the run started?)") from e
+    stored_id, digest = doc.get("run_id"), config.run_id()
+    checkpoints = _checkpoint_identities(run_dir)
+    copy = {run_id: cfg for run_id, cfg in reversed(checkpoints)}  # the newest of each id wins
+    what = ""
+    if digest != stored_id:
+        if copy.get(stored_id) is not None:
+            what = changed_fields(started, copy[stored_id])
+        elif digest in copy:
+            what = f"run_id = {json.dumps(stored_id)} (its configuration's digest and checkpoint say {json.dumps(digest)})"
+        what = what or f"its configuration digests to {digest}, not to the run id {stored_id}"
+    elif checkpoints and stored_id not in copy and checkpoints[0][1] is not None:
+        # config and run id edited together: the checkpoints still say what the run started with
+        what = changed_fields(started, checkpoints[0][1]) + f" (its checkpoints belong to run {checkpoints[0][0]})"
+    if what:
+        raise ConfigError(f"{path} was edited since the run started: {what}; restore it, or start a new run")
+    history = doc.get("budget_history")
+    if isinstance(history, list) and history and doc["config"].get("budget_evaluations") != history[-1]:
+        raise ConfigError(f"{path} was edited since the run started: budget_evaluations = "
+                          f"{json.dumps(doc['config'].get('budget_evaluations'))} (its budget_history ends at "
+                          f"{json.dumps(history[-1])}); change a budget with --budget, or restore it")
+    space = config.resolved_space().to_json()
+    if doc.get("space") != space:
+        what = changed_fields({"space": doc.get("space")}, {"space": space}, "the configuration resolves it to") or "space"
+        raise ConfigError(f"{path} was edited since the run started: {what}; restore it, or start a new run")
+    return doc, config
+
+
 def extend_budget(run_dir: str | Path, budget: int, log: Callable[[str], None] | None = None) -> tuple[int, int]:
     """Set the run in ``run_dir`` to ``budget`` policy evaluations before it is resumed; returns
     (old, new).  The run keeps its identity and its evaluations; ``config.json`` records each
@@ -183,8 +284,9 @@ def extend_budget(run_dir: str | Path, budget: int, log: Callable[[str], None] |
     evaluations already made, and for an optimiser that planned its search for the old budget
     (nevergrad's ``budget`` option): that needs a new run."""
     run_dir = Path(run_dir)
-    doc = read_config(run_dir)
-    config = RunConfig.from_mapping(doc["config"])
+    doc, started = verify_run_folder(run_dir)
+    config = dataclasses.replace(started, budget_evaluations=doc["config"].get("budget_evaluations",
+                                                                                started.budget_evaluations))
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ConfigError(f"--budget {budget!r}: must be an integer >= 1")
     old = config.budget_evaluations

@@ -28,7 +28,8 @@ import numpy as np
 from .config import RunConfig, RunResult
 from .errors import ConfigError
 from .evaluate import Evaluation, make_evaluator
-from .folder import Told, check_folder, load_checkpoint, log_to_stderr, read_config, write_checkpoint, write_config
+from .folder import (Told, changed_fields, check_folder, load_checkpoint, log_to_stderr, started_config, verify_run_folder,
+                     write_checkpoint, write_config)
 from .optimiser import make_optimiser, optimiser_class
 from .records import EvaluationLog, Entry
 
@@ -174,10 +175,17 @@ def run_learning(
         if not cfg_path.exists():
             raise ConfigError(f"--resume {run_dir}: no config.json there")
         # the run's identity is fixed when it starts: a budget extended since (extend_budget)
-        # changes the config's digest but not the run its checkpoints belong to
-        run_id = read_config(run_dir).get("run_id", run_id)
+        # changes the config's digest but not the run its checkpoints belong to; an edited
+        # config.json, or a configuration other than the stored one, is refused before anything is written
+        doc, _ = verify_run_folder(run_dir)
+        if config.to_json() != doc["config"]:
+            raise ConfigError(f"--resume {run_dir}: the configuration given differs from the run's: "
+                              f"{changed_fields(config.to_json(), doc['config'], 'the run has')}")
+        run_id, started = doc["run_id"], started_config(doc)
     elif cfg_path.exists():
         raise ConfigError(f"run folder {run_dir} already holds a run; use --resume {run_dir}")
+    else:
+        started = config.to_json()
     options = optimiser_options(config)
     if not resume:
         # a budget smaller than the optimiser's first batch runs nothing: say so before a folder is
@@ -197,7 +205,7 @@ def run_learning(
     if loaded is None:
         iteration, told = 0, {}
         opt = make_optimiser(config.optimiser, space, np.random.default_rng(config.seed), options)
-        write_checkpoint(run_dir, run_id, iteration, opt, told)
+        write_checkpoint(run_dir, run_id, iteration, opt, told, started)
     else:
         iteration, opt, told = loaded.iteration, loaded.optimiser, loaded.told
         log(f"resumed at iteration {iteration} ({opt.evaluations} evaluations)")
@@ -236,7 +244,7 @@ def run_learning(
                 evlog.sync()
                 told[iteration] = [{"policy": dict(p), "score": float(x)} for p, x in zip(batch, scores)]
                 iteration += 1
-                write_checkpoint(run_dir, run_id, iteration, opt, told)
+                write_checkpoint(run_dir, run_id, iteration, opt, told, started)
                 current = float(np.mean(scores))
                 best = opt.best()
                 bar.set_postfix(iter=iteration, best=f"{best[1]:.4g}" if best else "-", current=f"{current:.4g}")
