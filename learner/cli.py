@@ -154,7 +154,7 @@ def add_learn_command(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--robots", type=int, default=1, help="simulated robots evaluating in parallel")
     p.add_argument("--backend", choices=("inline", "process", "ray"),
                    help="evaluator back end (default: inline for 1 robot, process for more)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress: no bar on a terminal, no status lines elsewhere")
     p.add_argument("--list", action="store_true", help="list optimisers and tasks, then exit")
     for name, (_, help_text) in _EXPORTERS.items():
         p.add_argument(f"--{name}", type=Path, metavar="FILE", dest=f"export_{name}",
@@ -255,7 +255,7 @@ def _learn(args: argparse.Namespace) -> int:
         backend = args.backend or ("process" if args.robots > 1 else "inline")
         result = run_learning(config, run_dir, backend=backend, robots=args.robots,
                               resume=args.resume is not None,
-                              progress=not args.no_progress and sys.stderr.isatty())
+                              progress=not args.no_progress)  # a bar on a terminal, status lines elsewhere
         write_reports(config, result)
     except ConfigError as e:
         print(f"ers7 learn: {e}", file=sys.stderr)

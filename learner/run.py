@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -215,11 +214,12 @@ def run_learning(
             told = {}
     jsonl = run_dir / "evaluations.jsonl"
 
-    from tqdm import tqdm
+    from ers7.progress import progress_bar
 
-    # The bar's ETA reads the wall clock; that is display only and never reaches a result.
-    bar = tqdm(total=config.budget_evaluations, initial=opt.evaluations, unit="eval",
-               disable=not progress, file=sys.stderr, dynamic_ncols=True)
+    # The bar's ETA reads the wall clock; that is display only and never reaches a result.  Off a
+    # terminal it is one status line an iteration (ers7.progress.StatusLines).
+    bar = progress_bar(config.budget_evaluations, f"{run_dir.name} ({config.optimiser}, {config.task.name})",
+                       "eval", initial=opt.evaluations, enabled=progress, prefix="ers7 learn: ")
     current = math.nan
     with make_evaluator(backend, config.task, trials=config.trials_per_policy, run_seed=config.seed,
                         robots=robots) as evaluator, EvaluationLog(jsonl, log=log) as evlog:

@@ -4,7 +4,6 @@ and the progress bars."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ def experiment_run(args: Any, experiment: Path | None, resume: Path | None, *, w
             exp = exp.with_seed(args.seed)
         run_dir = args.run_dir or Path("runs") / f"{exp.name}-{exp.experiment_id()}"
     backend = args.backend or ("process" if args.robots > 1 else "inline")
-    return exp, run_dir, backend, not args.no_progress and sys.stderr.isatty()
+    return exp, run_dir, backend, not args.no_progress  # a bar on a terminal, status lines elsewhere
 
 
 def open_run_folder(run_dir: str | Path, exp: Any, *, kind: str, resume: bool,

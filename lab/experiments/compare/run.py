@@ -52,8 +52,7 @@ def run_comparison(comp: Comparison, run_dir: str | Path, *, backend: str = "inl
     """Run (or with ``resume`` continue) the comparison into ``run_dir`` (module docstring);
     returns the folder.  Raises :class:`ConfigError` when ``run_dir`` holds a run and ``resume``
     is False, or another run."""
-    from tqdm import tqdm
-
+    from ers7.progress import progress_bar
     from lab.experiments.tasks import export_gait_file
 
     run_dir = open_run_folder(run_dir, comp, kind=KIND, resume=resume, open_run=open_comparison)
@@ -71,8 +70,9 @@ def run_comparison(comp: Comparison, run_dir: str | Path, *, backend: str = "inl
         t0 = time.perf_counter()
         cells = Cells(folder, seed, comp.eval_task(str((folder / "trials.jsonl").resolve())), ev.cells,
                       backend=backend, robots=robots, log=log)
-        bar = tqdm(total=ev.cells * len(groups), initial=min(cells.recorded(), ev.cells * len(groups)),
-                   unit="cell", desc=f"eval {name}", disable=not progress, file=sys.stderr, dynamic_ncols=True)
+        bar = progress_bar(ev.cells * len(groups), f"eval {name}", "cell",
+                           initial=min(cells.recorded(), ev.cells * len(groups)), enabled=progress,
+                           per_update=True, prefix="ers7 learn: ")
         cells.bar = bar
         try:
             for group, policy in groups:

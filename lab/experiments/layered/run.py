@@ -65,7 +65,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
     """Run (or with ``resume`` continue) the layered experiment into ``run_dir``: every L1 run,
     every L2 run, then the evaluation; returns :func:`collect_results`. Raises
     :class:`ConfigError` when ``run_dir`` holds a run and ``resume`` is False, or another run."""
-    from tqdm import tqdm
+    from ers7.progress import progress_bar
 
     from lab.experiments.tasks import export_gait_file
 
@@ -99,8 +99,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
     ev = exp.evaluation
     total = sum(ev.chunks * (2 * ev.repeats + (exp.iterations + 1 if g.key in ev.curve_gaits else 0))
                 for g in exp.gaits) + ev.chunks * ev.repeats * len(ev.transfer_to)
-    bar = tqdm(total=total, unit="cell", desc="evaluation", disable=not progress, file=sys.stderr,
-               dynamic_ncols=True)
+    bar = progress_bar(total, "evaluation", "cell", enabled=progress, per_update=True, prefix="ers7 learn: ")
     try:
         initial = exp.initial_policy()
         best: dict[str, dict[str, float]] = {}
