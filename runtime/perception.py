@@ -63,8 +63,16 @@ class WorldModel:
         self.landmarks = LandmarkTracker()
 
 
+def ball_at_lower_edge(ball, height_px: int) -> bool:
+    """Does the recognised ball's disc reach the image's last row (a ball the robot is walking
+    over leaves the view there)?  ``ball`` a :class:`vision.recognise.BallPercept`."""
+    return ball.centre_px[1] + ball.radius_px >= height_px - 1
+
+
 class Perception:
-    """The runtime's perception loop (see the module docstring)."""
+    """The runtime's perception loop (see the module docstring).  A ball that leaves the image
+    through its lower edge is held at rest over the carpet from then on
+    (:meth:`runtime.world_model.BallFilter.hold_still`)."""
 
     def __init__(self, ring: FrameRing, table: ColourTable | None = None,
                  world: WorldModel | None = None) -> None:
@@ -79,6 +87,8 @@ class Perception:
         #: recognised (late ones too): a recorder of what vision reported; nothing the robot
         #: decides reads them (``lab.bench.recognition`` counts seed 004's Table 3 with one)
         self.listeners: list = []
+        #: the last ball recognised touched the image's lower edge (``_process``)
+        self._ball_at_bottom = False
         # the kernels loaded now, not inside the first frame, where a real-time link would time out
         pose_kernel.warm()
         warm_segment_kernel()
@@ -156,8 +166,17 @@ class Perception:
         if p.ball is not None:
             self.stats.ball_seen += 1
             w.ball.update(t_s, p.ball.x_mm, p.ball.y_mm)
+            self._ball_at_bottom = ball_at_lower_edge(p.ball, self.recogniser.intr.height_px)
         else:
             w.ball.predict(t_s)
+            if self._ball_at_bottom:
+                # It left through the lower edge: the robot walked over it (the view's lower
+                # edge meets the carpet ~150 mm ahead of the neck).  From here on the ball is
+                # dead-reckoned by odometry alone, at rest over the carpet -- not carried on at
+                # the filter's velocity, which a distance-dependent percept bias makes up on the
+                # approach (BallFilter.hold_still; docs/sensing.md, "Seed 001's stance").
+                w.ball.hold_still()
+                self._ball_at_bottom = False
         for b in p.beacons:
             w.landmarks.observe(LandmarkObservation(b.name, t_s, b.distance_mm, b.bearing_rad,
                                                     b.centroid_offset_px, b.slope_deg))

@@ -144,6 +144,22 @@ class BallFilter:
         self.last_seen_s = t_s
         self.updates += 1
 
+    def hold_still(self) -> None:
+        """Take the ball as at rest over the carpet from now on: its velocity 0, the position kept
+        (and its variance), the velocity's variances kept and its correlations with the position
+        dropped, so the next sighting learns a velocity anew.  For a ball the robot's own walk
+        carried out of view (:meth:`runtime.perception.Perception` calls it when the ball left
+        through the image's lower edge): a velocity learnt from percepts whose distance bias
+        changes with distance is no measurement of the ball rolling, and dead reckoning it would
+        move the ball with the robot (``docs/sensing.md``, "Seed 001's stance")."""
+        x0, x1, _, _ = self._x
+        P = list(self._P)
+        for i in (2, 3):
+            for j in (0, 1):
+                P[4 * i + j] = P[4 * j + i] = 0.0
+        P[4 * 2 + 3] = P[4 * 3 + 2] = 0.0
+        self._x, self._P = (x0, x1, 0.0, 0.0), tuple(P)
+
     @property
     def state(self) -> BallState:
         valid = (self.last_seen_s is not None and self.t_s is not None
