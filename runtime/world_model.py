@@ -7,7 +7,10 @@
   and turn), so the velocity is the ball's own, over the carpet; a robot that walks on with the
   ball out of view (it is under the chin from ~200 mm on) still knows where it is.  Without
   odometry the velocity is the ball's relative to the robot, and the robot's motion must be
-  inferred from the sightings.
+  inferred from the sightings.  A percept bias that changes with distance (a unit's tilt
+  calibration reads the ball ~40 % short at 700 mm and ~0 at 170) makes the velocity up on an
+  approach (+100...150 mm/s for a ball at rest); :meth:`BallFilter.hold_still` drops it when the
+  robot walks over the ball (docs/sensing.md, "Seed 001's stance").
 * :class:`LandmarkTracker` -- the latest observation of each beacon and goal, and running means
   of seed 004's stability measures: the beacon centroid's distance from the image centre (M_d,
   pixels; normalised by the image half-diagonal in ``m_d``) and the beacon axis's deviation from

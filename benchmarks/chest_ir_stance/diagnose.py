@@ -138,7 +138,7 @@ def analyse(tr: Tracer) -> dict:
             continue
         chest.append({"t": round(e.time_s, 2), "state": q["state"].split("/acquire/")[-1], "bel": q["bel"] and round(q["bel"]),
                       "true": round(q["true"]), "since_seen_s": q["last_seen"] is not None and round(q["t"] - q["last_seen"], 2),
-                      "filter_vx": round(q["fvx"]), "robot_speed_est_mm_s": None})
+                      "filter_vx": round(q["fvx"])})
     return {"chest_contacts": chest, "captures": caps, "odometry_over_true_forward": round(tot_o / tot_t, 3) if tot_t else None,
             "segment_ratios": ratios, "percept_err_by_true_dist": vis}
 
