@@ -7,7 +7,10 @@
   and turn), so the velocity is the ball's own, over the carpet; a robot that walks on with the
   ball out of view (it is under the chin from ~200 mm on) still knows where it is.  Without
   odometry the velocity is the ball's relative to the robot, and the robot's motion must be
-  inferred from the sightings.
+  inferred from the sightings.  A percept bias that changes with distance (a unit's tilt
+  calibration reads the ball ~40 % short at 700 mm and ~0 at 170) makes the velocity up on an
+  approach (+100...150 mm/s for a ball at rest); :meth:`BallFilter.hold_still` drops it when the
+  robot walks over the ball (docs/sensing.md, "Seed 001's stance").
 * :class:`LandmarkTracker` -- the latest observation of each beacon and goal, and running means
   of seed 004's stability measures: the beacon centroid's distance from the image centre (M_d,
   pixels; normalised by the image half-diagonal in ``m_d``) and the beacon axis's deviation from
@@ -143,6 +146,22 @@ class BallFilter:
             raise ZeroDivisionError("ball filter: the innovation covariance is singular")
         self.last_seen_s = t_s
         self.updates += 1
+
+    def hold_still(self) -> None:
+        """Take the ball as at rest over the carpet from now on: its velocity 0, the position kept
+        (and its variance), the velocity's variances kept and its correlations with the position
+        dropped, so the next sighting learns a velocity anew.  For a ball the robot's own walk
+        carried out of view (:meth:`runtime.perception.Perception` calls it when the ball left
+        through the image's lower edge): a velocity learnt from percepts whose distance bias
+        changes with distance is no measurement of the ball rolling, and dead reckoning it would
+        move the ball with the robot (``docs/sensing.md``, "Seed 001's stance")."""
+        x0, x1, _, _ = self._x
+        P = list(self._P)
+        for i in (2, 3):
+            for j in (0, 1):
+                P[4 * i + j] = P[4 * j + i] = 0.0
+        P[4 * 2 + 3] = P[4 * 3 + 2] = 0.0
+        self._x, self._P = (x0, x1, 0.0, 0.0), tuple(P)
 
     @property
     def state(self) -> BallState:
