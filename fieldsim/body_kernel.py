@@ -59,8 +59,11 @@ PARAM_NAMES = ("contact_band_mm", "attitude_band_mm", "mu", "slip_residual_mm", 
                "stability_margin_mm", "fall_after_s", "max_tilt_rad", "get_up_after_s", "air_damping_per_s")
 # constants: per leg (hip x, hip y, x sign, y sign, pad forward, pad down) 24 floats, then upper
 # leg, gravity mm/s^2, gravity m/s^2, weight N, COM x, y, z, torso half width, and 2.0 (the
-# exponent of x ** 2, unknown to the compiler)
-N_CONST = 33
+# exponent of x ** 2, unknown to the compiler), then the foot pad's radius
+N_CONST = 34
+#: index of the foot pad's radius in :func:`constants`: the feet are pad centres, and a pad (a
+#: sphere, ``spec.FOOT_DIAMETER_MM``) touches the floor one radius below its centre whatever the tilt
+PAD_RADIUS = 33
 # the output vector's layout, by name (fieldsim.body.BodyStep's fields, in its order): the feet
 # 0-11 (x, y, z a leg), contacts 12-15, height, pitch, roll, velocity (vx, vy), yaw rate, the
 # accelerometer (x, y, z), airborne, fallen, COM outside, then the 12 joint loads
@@ -75,7 +78,8 @@ def constants() -> np.ndarray:
     the cached machine code, so a changed ``spec`` cannot meet a stale cache)."""
     legs = [v for leg in kk.FK_LEGS for v in leg]
     c = legs + [spec.UPPER_LEG_MM, spec.GRAVITY_MM_S2, spec.GRAVITY_M_S2,
-                spec.BODY_MASS_KG * spec.GRAVITY_M_S2, *shape.COM_BODY_MM, shape.TORSO_HALF_WIDTH_MM, 2.0]
+                spec.BODY_MASS_KG * spec.GRAVITY_M_S2, *shape.COM_BODY_MM, shape.TORSO_HALF_WIDTH_MM, 2.0,
+                spec.FOOT_DIAMETER_MM / 2]
     assert len(c) == N_CONST
     return np.array(c, dtype=np.float64)
 
@@ -345,14 +349,15 @@ def step(q, dt_s, mu, st, pp, cst, out):
             g = float(feet[i][2]) - st[A] * float(feet[i][0]) - st[B] * float(feet[i][1])
             if i == 0 or g < c:
                 c = g
-        st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32]))
+        # the origin's distance from the plane of the lowest pad centres, plus a pad radius
+        st[HEIGHT] = -c / math.sqrt(1 + py_square(st[A], cst[32]) + py_square(st[B], cst[32])) + cst[PAD_RADIUS]
         st[SETTLED] = 1.0
     gaps = kk.scratch_vector(4)
     c = _attitude(st, pp, cst, feet, gaps)
     vz_prev = st[VZ]
     # BodyModel._vertical
     a, b = st[A], st[B]
-    h_kin = -c / math.sqrt(1.0 + a * a + b * b)
+    h_kin = -c / math.sqrt(1.0 + a * a + b * b) + cst[PAD_RADIUS]  # pads touch one radius below their centres
     band = pp[0]
     g_mm = cst[25]
     h_free = st[HEIGHT] + vz_prev * dt_s - 0.5 * g_mm * dt_s * dt_s

@@ -26,7 +26,8 @@ DIGESTS = {
     "ball_filter": "ec96be232b17d62a6faa14bcaab929c9f2df2086166d484a3c20707ed6d4e882",
     "gait_engine": "a80a182ecb34592d826e884a6cee0b75bde7a7725b91e0592a19e95803697a26",
     "odometry": "9b5d5a4b28b4fcf7d8a1370c771df00bb5c7bf3c4126637580f97c56b856d2f1",
-    "vision_pose": "1e7085d1c18f58c7bd39c694ddd1dc8dce5962641b19ea19ec482cc7c89c9860",
+    # issue 31: the height is over the floor, a pad radius below the pad centres
+    "vision_pose": "6667f47dda500ad53f47f156c8420d5a82a6089fd0528943321cd1ce7b2bcae0",
 }
 
 

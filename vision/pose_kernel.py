@@ -23,14 +23,15 @@ from ers7 import spec
 from ers7.compiled import jit, warm_once
 
 #: :func:`constants`' layout after the legs' (:func:`ers7.kinematics_kernel.constants`): the
-#: neck's length, the tilt1 axis (x, y, z), the camera's offset from tilt2 (forward, up), in mm
-NECK, AXIS, CAMERA = 26, 27, 30
+#: neck's length, the tilt1 axis (x, y, z), the camera's offset from tilt2 (forward, up), the
+#: foot pad's radius, in mm
+NECK, AXIS, CAMERA, PAD_RADIUS = 26, 27, 30, 32
 
 
 def constants() -> np.ndarray:
     """The geometry the kernel reads, passed in at run time (never frozen into cached code)."""
     return np.concatenate([kk.constants(), [spec.NECK_LENGTH_MM], np.asarray(spec.NECK_TILT1_AXIS_MM, float),
-                           np.asarray(spec.CAMERA_FROM_TILT2_MM, float)])
+                           np.asarray(spec.CAMERA_FROM_TILT2_MM, float), [spec.FOOT_DIAMETER_MM / 2]])
 
 
 #: a tuple: plain Python indexes it ~3x faster than an array, and numba as fast
@@ -44,8 +45,8 @@ def camera_pose_parts(q, cst, feet, from_legs, touching, n_touching, slopes_give
     ``p_body`` (3), its axes (the head's x, y, z) as the rows of ``r_rows`` (3 x 3), the body's
     attitude rows (forward, left, up) into ``m_rows`` (3 x 3); returns (ok, height mm).
     ``from_legs``: the feet are the legs' forward kinematics of ``q`` (written into ``feet``,
-    4 x 3), else ``feet`` are the ground points given, and the height is over
-    ``touching[:n_touching]`` (all four when 0).  The ground plane's slopes are the least squares
+    4 x 3), else ``feet`` are the ground points given, and the height is over the floor under
+    ``touching[:n_touching]`` (all four when 0): the feet are pad centres, a pad radius above it.  The ground plane's slopes are the least squares
     through the feet, or (``slopes_given``) ``a``, ``b``.  Not ok when the feet lie in a line (no
     unique plane: the caller then gives numpy's minimum-norm slopes) or an angle is not finite."""
     for i in range(15):
@@ -77,7 +78,7 @@ def camera_pose_parts(q, cst, feet, from_legs, touching, n_touching, slopes_give
     p_body[0] = o0 + r_rows[0, 0] * cam_f + r_rows[2, 0] * cam_z
     p_body[1] = o1 + r_rows[0, 1] * cam_f + r_rows[2, 1] * cam_z
     p_body[2] = o2 + r_rows[0, 2] * cam_f + r_rows[2, 2] * cam_z
-    return True, height
+    return True, height + cst[PAD_RADIUS]
 
 
 @jit

@@ -15,7 +15,10 @@ from runtime.motion import HeadPosture
 
 from .trot import Trot, cycle_table, stand_angles
 
-TROT = Trot()
+#: the scripted trot's pad centres stand a pad radius less below the body than ``Trot()``'s, so its
+#: body stands 120 / 130 mm above the floor, the geometry the chin-pinch scenes were built for
+#: (before issue 31 the body model stood the pad centres, not the pads, on the floor)
+TROT = Trot(front_height_mm=120.0 - spec.FOOT_DIAMETER_MM / 2, rear_height_mm=130.0 - spec.FOOT_DIAMETER_MM / 2)
 TABLE = np.c_[cycle_table(TROT), np.zeros((len(cycle_table(TROT)), 3))]
 STAND = np.r_[stand_angles(TROT), 0.0, 0.0, 0.0]
 HEAD_DOWN_RAD = math.radians(-75.0)

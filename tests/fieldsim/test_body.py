@@ -34,9 +34,11 @@ def test_standing_on_four_feet_level_and_at_the_right_height():
     r = b.step(q, DT)
     feet = kinematics.foot_positions_mm(q)
     assert r.contacts == (True, True, True, True)
-    # front feet 120 mm, hind 130 mm below the body: nose-down pitch, height in between
+    # front pad centres 120 mm, hind 130 mm below the body: nose-down pitch, height in between,
+    # plus the pad radius (the pads, not their centres, touch the floor)
     assert r.pitch_rad == pytest.approx(math.atan2(10.0, feet[0, 0] - feet[2, 0]), abs=1e-6)
-    assert 120.0 < r.height_mm < 130.0
+    pad_mm = spec.FOOT_DIAMETER_MM / 2
+    assert 120.0 + pad_mm < r.height_mm < 130.0 + pad_mm
     assert abs(r.roll_rad) < 1e-9
     for _ in range(20):
         r = b.step(q, DT)
@@ -130,7 +132,7 @@ def test_legs_pulled_up_fast_leave_the_body_airborne_then_it_lands():
     assert r.airborne and r.accel_m_s2[2] == pytest.approx(0.0, abs=1e-6)
     for _ in range(20):
         r = b.step(low, DT)
-    assert not r.airborne and r.height_mm < 120.0
+    assert not r.airborne and r.height_mm < 120.0 + spec.FOOT_DIAMETER_MM / 2  # landed on the low stance
 
 
 @pytest.mark.parametrize("kw", [{"mu": 0.0}, {"fall_after_s": -1.0}, {"single_foot_traction": 2.0}])

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from ers7 import compiled, kinematics
+from ers7 import compiled, kinematics, spec
 
 from ers7.compiled import jit
 from fieldsim import body_kernel
@@ -27,8 +27,10 @@ needs_numba = pytest.mark.skipif(not compiled.ENABLED, reason="the compiled kern
 
 #: SHA-256 of _trajectory()'s outputs from the plain-Python BodyModel the kernel replaced (at
 #: ae0fd9a, the last commit before the kernel; its twin was deleted in issue 27).  A change of
-#: the model's arithmetic changes it: say why where you update it.
-INTERPRETED_DIGEST = "b326b84588189c19921e3ebf7b4042ae4582059084c8ff1b1e1f45c4402f1c66"
+#: the model's arithmetic changes it: say why where you update it.  Updated in issue 31: the body
+#: stands one pad radius higher (pads, not their centres, touch the floor); falls and flight are
+#: unchanged (the assertion beside it), and so is every output but the height.
+INTERPRETED_DIGEST = "ca323cf7ddd80605b763750f046b9a5123fb38ed43406d6f146e0b2be014a376"
 
 
 def _trajectory(model=BodyModel):
@@ -53,6 +55,16 @@ def _trajectory(model=BodyModel):
         h.update(repr((r, b.height_mm, b.basis, list(b.joint_load_nm), b.fallen)).encode())
         airborne += r.airborne
     return h.hexdigest(), b.falls, airborne
+
+
+def test_the_pads_touch_the_floor_not_their_centres():
+    """Standing still, the lowest pad centre is one pad radius above the floor (spec.FOOT_DIAMETER_MM)."""
+    b = BodyModel()
+    for _ in range(50):
+        r = b.step(np.asarray(stand_angles(), float), 0.008)
+    up = np.asarray(b.basis[0])
+    centres_above_floor = [b.height_mm + float(np.dot(up, f)) for f in r.feet_body_mm]
+    assert min(centres_above_floor) == pytest.approx(spec.FOOT_DIAMETER_MM / 2, abs=1e-9)
 
 
 def test_the_model_reproduces_the_recorded_trajectory():

@@ -17,7 +17,7 @@ from fieldsim.field_world import FieldWorld
 from fieldsim.servo import ServoBank, ServoParams
 
 from .helpers import HEAD_DOWN_RAD, STAND, Driver, approach
-from .trot import Trot, cycle_table
+from .trot import Trot, cycle_table, stand_angles
 
 
 def test_world_rejects_a_foreign_dt_and_bad_placements():
@@ -278,7 +278,7 @@ def test_a_kick_releases_the_ball():
 def test_falls_show_in_ground_truth():
     d = Driver()
     d.world.place_robot(0.0, 0.0, 0.0)
-    bad = STAND.copy()
+    bad = np.r_[stand_angles(Trot()), 0.0, 0.0, 0.0]  # Trot()'s stance, front legs swung back: it tips
     bad[0] = bad[3] = -0.9
     bad[2] = bad[5] = 0.2
     for _ in range(100):

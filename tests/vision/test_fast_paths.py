@@ -84,4 +84,4 @@ def test_body_basis_equals_the_least_squares_ground_plane():
         want_fwd /= np.linalg.norm(want_fwd)
         assert np.allclose(up, want_up, atol=1e-12) and np.allclose(fwd, want_fwd, atol=1e-12)
         assert np.allclose(left, np.cross(want_up, want_fwd), atol=1e-12)
-        assert height == pytest.approx(float(np.max(-(feet @ want_up))), abs=1e-9)
+        assert height == pytest.approx(float(np.max(-(feet @ want_up))) + spec.FOOT_DIAMETER_MM / 2, abs=1e-9)  # pads touch the floor

@@ -62,7 +62,7 @@ def test_from_joints_without_ground_is_the_all_four_feet_estimate():
     np.testing.assert_allclose(a.rotation, b.rotation, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.position_mm, b.position_mm, rtol=0, atol=1e-9)
     up, _, _, h = body_basis_from_legs(q)
-    assert h == pytest.approx(float(np.max(-(feet @ up))))
+    assert h == pytest.approx(float(np.max(-(feet @ up))) + spec.FOOT_DIAMETER_MM / 2)  # pads touch the floor
 
 
 def test_one_forward_kinematics_serves_the_ground_and_the_odometry_exactly():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ers7 import kinematics
+from ers7 import kinematics, spec
 from vision.geometry import CameraPose, body_basis_from_feet
 
 STANCE = np.array([[80.0, 62.5, -110.0], [80.0, -62.5, -110.0], [-75.0, 62.5, -120.0], [-75.0, -62.5, -120.0]])
@@ -20,7 +20,7 @@ def test_feet_in_a_line_take_the_minimum_norm_least_squares_plane():
     _, a, b = kinematics.ground_plane(line)
     up, _, _, height = body_basis_from_feet(line, (0, 1))
     np.testing.assert_allclose(up, kinematics.up_vector_in_body(a, b), atol=1e-12)
-    assert height == pytest.approx(100.0)
+    assert height == pytest.approx(100.0 + spec.FOOT_DIAMETER_MM / 2)  # pad centres 100 mm down, pads touching
 
 
 def test_the_ground_points_set_the_height_over_the_feet_down():
@@ -30,8 +30,8 @@ def test_the_ground_points_set_the_height_over_the_feet_down():
     up, _, _, lowest = body_basis_from_feet(feet)
     _, _, _, lifted = body_basis_from_feet(feet, (3,))
     assert lowest > lifted > 0.0
-    assert lowest == pytest.approx(float(np.max(-(feet @ up))))
-    assert lifted == pytest.approx(float(-(feet[3] @ up)))
+    assert lowest == pytest.approx(float(np.max(-(feet @ up))) + spec.FOOT_DIAMETER_MM / 2)
+    assert lifted == pytest.approx(float(-(feet[3] @ up)) + spec.FOOT_DIAMETER_MM / 2)
 
 
 def test_bad_input_is_refused_by_name():
