@@ -1,6 +1,7 @@
 """The robot's own chest-IR floor estimate (behaviors/chest_ir.py) on the shipped stances: seed 001's
 runswift_stance puts the floor past the sensor's minimum range and the capture threshold, the
-lower L1 / Fig 7 stances do not (issue 31 item 3)."""
+lower L1 / Fig 7 stances do not (issue 31 item 3); and the estimate is where the simulator's
+floor is (the body stands on its pads, not their centres)."""
 
 from __future__ import annotations
 
@@ -36,6 +37,16 @@ def test_runswift_stance_is_l1_a_lifted_so_its_floor_is_farther_by_the_lift_over
     lifted, low = chest_ir_floor_mm(_stance_legs("runswift_stance")), chest_ir_floor_mm(_stance_legs("l1_a"))
     lift_mm = (100.0 + 132.0) / 2 - (84.07478822039587 + 116.13092652229524) / 2
     assert lifted - low == pytest.approx(lift_mm / math.sin(math.radians(30.0 + 14.25)), abs=0.5)
+
+
+@pytest.mark.parametrize("gait", ["l1_a", "l1_b", "l1_c", "kohl_stone_initial", "runswift_stance"])
+def test_the_robots_floor_estimate_is_where_the_simulators_ray_meets_the_floor(gait):
+    # the world's truth (a test may read it; the robot never does): the chest IR's ray cast in
+    # the field world, the robot settled on the stance; before the pads touched the floor the
+    # estimate was ~16 mm farther than the simulator's floor on every stance
+    from lab.bench.chest_ir_aim import chest_ir_aim
+    row, = chest_ir_aim((gait,))
+    assert row["floor_estimate_mm"] == pytest.approx(row["floor_range_mm"], abs=2.0)
 
 
 @pytest.mark.parametrize("gait", ["l1_b", "kohl_stone_initial"])

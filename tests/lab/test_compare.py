@@ -95,7 +95,7 @@ def test_shipped_comparisons_load(name):
 @pytest.mark.parametrize("name", ["acquisition-4p", "acquisition-4p-short"])
 def test_the_seed_001_comparisons_use_the_chest_ir_on_a_stance_that_sees_the_floor(name):
     comp = load_comparison(ROOT / "experiments" / f"{name}.toml")
-    assert comp.task["capture_sensor"] == "chest_ir" and comp.task["gait"] == "runswift_stance"
+    assert comp.task["capture_sensor"] == "chest_ir" and comp.task["gait"] == "l1_a"
     assert comp.initial_policy() == {"slowdown_dist_mm": 200.0, "slowdown_factor": 0.7, "capture_angle_deg": 15.0,
                                      "capture_dist_mm": 110.0}  # seed 001 Table II, "Initial"
     pg = next(m for m in comp.methods if m.label == "policy_gradient")
