@@ -44,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from ers7.errors import ConfigError
-from lab.media.recording import file_sha256, frames_path, meta_digest, meta_path, truth_path
+from ers7.files import AtomicFile
+from lab.media.recording import LogDigest, file_sha256, frames_path, meta_digest, meta_path, truth_path
 
 IMAGE_FORMATS = ("jpeg", "png", "raw")
 JPEG_QUALITY = 90  # 208x160 camera frames: ~6 kB each, the noise and the colour edges intact
@@ -138,6 +139,7 @@ class _Export:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
+        self.bus_digest = LogDigest()  # the frames read from the bus log, decodable or not
 
     def channel(self, topic: str, schema_name: str, schema: dict) -> int:
         if topic not in self._channels:
@@ -168,6 +170,7 @@ def _bus_messages(log: Path, codec, db, ex: _Export, skipped: list[int]) -> Iter
     tables = {m.frame_id: (m.name, {s.name: s.choices for s in m.signals if s.choices}) for m in db.messages}
     try:
         for m in reader:
+            ex.bus_digest.add(m)
             fid = m.arbitration_id
             try:
                 values = codec.decode(fid, bytes(m.data))
@@ -284,6 +287,27 @@ def _truth_messages(path: Path, ex: _Export) -> Iterator[tuple]:
         raise ConfigError(f"{path}: not a readable truth file ({type(e).__name__}: {e})") from e
 
 
+def _vouched(stream: Iterator[tuple], what: str, warnings: list[str], *, required: bool = False) -> Iterator[tuple]:
+    """``stream``'s messages up to the first that its file cannot give (a cut, truncated or garbled
+    file): the rest is named under ``warnings`` and not exported.  A ``required`` stream (the bus
+    log) that gives nothing at all refuses the export (:class:`ConfigError`, one line)."""
+    n = 0
+    it = iter(stream)
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except Exception as e:  # noqa: BLE001 -- python-can, gzip, json and zip readers raise many kinds
+            why = f"{type(e).__name__}: {e}" if not isinstance(e, ConfigError) else str(e)
+            if n == 0 and required:
+                raise ConfigError(f"cannot read {what}: {why}") from e
+            warnings.append(f"{what} is unreadable after {n} messages ({why}): the rest of it is not exported")
+            return
+        n += 1
+        yield item
+
+
 def export_mcap(log: str | Path, out: str | Path, *, images: str = "jpeg") -> dict:
     """Write the recording ``log`` (with its frames, truth and meta files where they exist) to
     ``out`` as MCAP; returns a report: ``mcap``, ``messages`` (per topic), ``topics``,
@@ -327,26 +351,42 @@ def export_mcap(log: str | Path, out: str | Path, *, images: str = "jpeg") -> di
     codec, db = default_codec(), load_database()
     skipped = [0]
     out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out, "wb") as f:
-        writer = Writer(f)
-        writer.start(profile="", library="ers7 export (mcap python)")
-        ex = _Export(writer)
-        streams = [_bus_messages(log, codec, db, ex, skipped)]
-        if frames_path(log).exists():
-            streams.append(_image_messages(frames_path(log), images, ex))
-        if truth_path(log).exists():
-            streams.append(_truth_messages(truth_path(log), ex))
-        # by time; at one time bus frames first, then images, then truth (the key's second item)
-        for t_ns, _, (ch, topic, msg) in heapq.merge(*streams, key=lambda e: (e[0], e[1])):
-            ex.write(ch, topic, t_ns, msg)
-        writer.add_metadata("ers7.recording", {k: json.dumps(v) if not isinstance(v, str) else v
-                                               for k, v in meta.items() if k not in ("log",)})
-        writer.finish()
+    if out.is_dir():
+        raise ConfigError(f"--mcap {str(out)!r} is a folder; give a file name")
+    # written to an exclusive temporary name and renamed at the end: a refused or failed export
+    # leaves no half-written MCAP where the old one (if any) was
+    with AtomicFile(out) as f:
+        counts, read = _write_mcap(f.file, Writer, log, meta, images, codec, db, skipped, warnings)
+    recorded = meta.get("log") if isinstance(meta.get("log"), dict) else None
+    if recorded is not None and read["sha256"] != recorded.get("sha256"):
+        warnings.append(f"{log.name}'s frames differ from those {meta_path(log).name} recorded ({read['frames']} "
+                        f"read, {recorded.get('frames')!r} recorded): cut or edited since; exported as read")
     if skipped[0]:
         warnings.append(f"{skipped[0]} bus frames could not be decoded with the DBC (not exported)")
-    return {"mcap": str(out), "messages": dict(sorted(ex.counts.items())), "topics": len(ex.counts),
-            "total_messages": sum(ex.counts.values()), "warnings": warnings,
+    return {"mcap": str(out), "messages": dict(sorted(counts.items())), "topics": len(counts),
+            "total_messages": sum(counts.values()), "warnings": warnings,
             "wall_time_s": round(time.perf_counter() - wall0, 3)}
+
+
+def _write_mcap(f, Writer, log: Path, meta: dict, images: str, codec, db, skipped: list[int],
+                warnings: list[str]) -> tuple[dict[str, int], int]:
+    """The MCAP of ``log`` into the open binary file ``f``; returns (messages per topic, bus frames read)."""
+    writer = Writer(f)
+    writer.start(profile="", library="ers7 export (mcap python)")
+    ex = _Export(writer)
+    streams = [_vouched(_bus_messages(log, codec, db, ex, skipped), f"bus log {log.name}", warnings,
+                        required=True)]
+    if frames_path(log).exists():
+        streams.append(_vouched(_image_messages(frames_path(log), images, ex), frames_path(log).name, warnings))
+    if truth_path(log).exists():
+        streams.append(_vouched(_truth_messages(truth_path(log), ex), truth_path(log).name, warnings))
+    # by time; at one time bus frames first, then images, then truth (the key's second item)
+    for t_ns, _, (ch, topic, msg) in heapq.merge(*streams, key=lambda e: (e[0], e[1])):
+        ex.write(ch, topic, t_ns, msg)
+    writer.add_metadata("ers7.recording", {k: json.dumps(v) if not isinstance(v, str) else v
+                                           for k, v in meta.items() if k not in ("log",)})
+    writer.finish()
+    return dict(ex.counts), ex.bus_digest.as_dict()
 
 
 DESCRIPTION = ("Write a recording (ers7 run ... --record RUN.log) as MCAP for Foxglove: decoded bus messages, "
