@@ -285,15 +285,29 @@ def located(where: Where) -> Iterator[None]:
 def check_output_path(what: str, path: str | Path, *, folder: bool = False) -> Path:
     """``path`` as a ``Path`` if a file (``folder``: a folder) can be written there, checked before
     a run rather than after it: refused, with ``what`` (e.g. ``--record``) and the path, when it is
-    a folder (a file), when a file stands where a folder is needed (``x.txt/run.log``), or when its
-    nearest existing folder refuses a new file (``/proc``, no permission; tried with an exclusive
-    temporary file, removed at once).  Raises ``ConfigError``."""
+    a folder (a file), a device, pipe or socket, a symlink loop (the path or a folder on its way),
+    when a file stands where a folder is needed (``x.txt/run.log``), or when its nearest existing
+    folder refuses a new file (``/proc``, no permission; tried with an exclusive temporary file,
+    removed at once).  Raises ``ConfigError``.  Writers then write atomically
+    (:mod:`ers7.files`)."""
+    import errno
     import os
+    import stat
     import tempfile
 
     p = Path(path)
+    for q in (*reversed(p.parents), p):  # a symlink loop anywhere on the way: exists() just says False
+        try:
+            os.stat(q)
+        except OSError as e:
+            if e.errno == errno.ELOOP:
+                raise ConfigError(f"{what} {str(p)!r}: {str(q)!r} is a symlink loop") from None
+            if e.errno == errno.ENOTDIR:
+                continue  # a file where a folder is needed: said below
     if p.exists() and p.is_dir() != folder:
         raise ConfigError(f"{what} {str(p)!r}: is {'not a folder' if folder else 'a folder'}")
+    if p.exists() and not folder and not stat.S_ISREG(os.stat(p).st_mode):
+        raise ConfigError(f"{what} {str(p)!r}: is not a regular file (a device, a pipe or a socket)")
     anc = p if folder else p.parent
     while not anc.exists() and anc != anc.parent:
         anc = anc.parent

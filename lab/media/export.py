@@ -45,6 +45,7 @@ import numpy as np
 
 from ers7.errors import ConfigError
 from ers7.files import AtomicFile
+from ers7.validation import check_output_path
 from lab.media.recording import LogDigest, file_sha256, frames_path, meta_digest, meta_path, truth_path
 
 IMAGE_FORMATS = ("jpeg", "png", "raw")
@@ -350,9 +351,8 @@ def export_mcap(log: str | Path, out: str | Path, *, images: str = "jpeg") -> di
 
     codec, db = default_codec(), load_database()
     skipped = [0]
+    check_output_path("--mcap", out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if out.is_dir():
-        raise ConfigError(f"--mcap {str(out)!r} is a folder; give a file name")
     # written to an exclusive temporary name and renamed at the end: a refused or failed export
     # leaves no half-written MCAP where the old one (if any) was
     with AtomicFile(out) as f:
@@ -409,9 +409,6 @@ def _configure(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_export(a) -> int:
-    from ers7.validation import check_output_path
-
-    check_output_path("--mcap", a.mcap)
     report = export_mcap(a.log, a.mcap, images=a.images)
     if a.json:
         print(json.dumps(report, sort_keys=True))

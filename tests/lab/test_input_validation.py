@@ -287,14 +287,25 @@ def test_a_bad_optimiser_option_exits_2_naming_it(optimiser, option, needle, tra
     (["run", "scenarios/posture.toml", "--seed", "1.5"], "'1.5' is not an integer"),
     (["run", "does-not-exist.toml"], "'does-not-exist.toml' does not exist"),
     (["run", "{dir}"], "cannot read it"),
+    (["run", "scenarios/posture.toml", "--record", "{loop}/x.log"], "is a symlink loop"),
+    (["run", "scenarios/posture.toml", "--report", "{loop}"], "is a symlink loop"),
+    (["run", "scenarios/posture.toml", "--report", "/dev/null"], "is not a regular file"),
+    (["export", "{file}", "--mcap", "{loop}"], "is a symlink loop"),
+    (["export", "{file}", "--mcap", "{dir}"], "is a folder"),
+    (["export", "{file}", "--mcap", "{file}/x.mcap"], "is a file, not a folder"),
+    (["learn", "--task", "abstract", "--optimiser", "amoeba", "--run-dir", "{loop}/run"], "is a symlink loop"),
 ], ids=["snapshot-proc", "record-proc", "video-proc", "record-under-file", "snapshot-under-file",
         "record-is-dir", "run-dir-proc", "run-dir-under-file", "png-under-file", "bench-out-proc",
         "abstract-out-file", "vision-frames-0", "vision-table-not-a-table", "vision-passes-0", "export-proc", "seed-float",
-        "no-scenario", "scenario-is-dir"])
+        "no-scenario", "scenario-is-dir", "record-in-loop", "report-loop", "report-device", "mcap-loop",
+        "mcap-dir", "mcap-under-file", "run-dir-in-loop"])
 def test_a_bad_flag_or_output_path_exits_2_before_anything_runs(argv, needle, tmp_path, trapped, capsys):
     f = tmp_path / "a-file.txt"
     f.write_text("x")
-    argv = [a.replace("{file}", str(f)).replace("{dir}", str(tmp_path)) for a in argv]
+    loop = tmp_path / "loop-a"
+    loop.symlink_to(tmp_path / "loop-b")
+    (tmp_path / "loop-b").symlink_to(loop)
+    argv = [a.replace("{file}", str(f)).replace("{dir}", str(tmp_path)).replace("{loop}", str(loop)) for a in argv]
     assert_refused(*run_cli(argv, capsys), needle)
 
 
