@@ -92,6 +92,12 @@ def test_shipped_comparisons_load(name):
     assert comp.task["name"] == "gait-trial" and comp.initial_gait == "kohl_stone_initial"
 
 
+def test_the_fast_start_is_gait_pg_from_l1_a():
+    fast, base = (load_comparison(ROOT / "experiments" / f"{n}.toml") for n in ("gait-pg-from-l1a", "gait-pg"))
+    assert fast.initial_gait == "l1_a" and fast.task == base.task and fast.methods == base.methods
+    assert fast.budget_evaluations == base.budget_evaluations and fast.evaluation == base.evaluation
+
+
 @pytest.mark.parametrize("name", ["acquisition-4p", "acquisition-4p-short"])
 def test_the_seed_001_comparisons_use_the_chest_ir_on_a_stance_that_sees_the_floor(name):
     comp = load_comparison(ROOT / "experiments" / f"{name}.toml")
