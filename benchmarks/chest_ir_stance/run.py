@@ -2,7 +2,7 @@
 and ground truth's, side by side (issue 31 item 3).
 
     python benchmarks/chest_ir_stance/run.py GAIT [--seeds 1-9] [--trials 12] [--tag TAG]
-        [--sensor chest_ir|head_tilt] [--policy seed001_initial|seed000_initial]
+        [--sensor chest_ir|head_tilt] [--policy seed001_initial|seed000_initial|seed001_pg|seed001_amoeba|seed001_hc]
 
 Each seed is one ``AcquisitionTask`` run of ``trials`` trials (the shipped ``acquire`` scenario,
 capture_sensor = "chest_ir", policy ``AcquisitionPolicy4.seed001_initial()``: 200 mm, 0.7, 15 deg,
@@ -25,6 +25,10 @@ from lab.bench.landing import _landing_run
 from learner.stats import wilson_interval
 
 HERE = Path(__file__).parent
+#: seed 001 Table II, the best policy each method learned on the real ERS-7 (slowdown_dist mm,
+#: slowdown_factor, capture_angle deg, capture_dist mm): is the seed's gain there to be found here?
+SEED001_BEST = {"seed001_pg": (125.4, 1.0, 17.4, 152.4), "seed001_amoeba": (208.4, 1.0, 33.4, 161.7),
+                "seed001_hc": (240.0, 1.0, 35.0, 170.0)}
 
 
 def main(argv=None) -> int:
@@ -34,7 +38,7 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=12, help="trials per seed (seed 001: 12 per evaluation)")
     ap.add_argument("--tag", default="", help="output name prefix (before, after, ...)")
     ap.add_argument("--sensor", default="chest_ir", choices=("chest_ir", "head_tilt"))
-    ap.add_argument("--policy", default="seed001_initial", choices=("seed001_initial", "seed000_initial"))
+    ap.add_argument("--policy", default="seed001_initial", choices=("seed001_initial", "seed000_initial", *SEED001_BEST))
     a = ap.parse_args(argv)
     lo, hi = (int(x) for x in a.seeds.split("-"))
     stem = f"{a.tag}_{a.gait}" if a.tag else a.gait
@@ -46,8 +50,11 @@ def main(argv=None) -> int:
         for line in log.read_text().splitlines():
             c = json.loads(line)
             done[c["seed"]] = c
-    policy = (AcquisitionPolicy4.seed001_initial() if a.policy == "seed001_initial"
-              else AcquisitionPolicy5.seed000_initial()).to_dict()
+    if a.policy in SEED001_BEST:
+        policy = AcquisitionPolicy4(*SEED001_BEST[a.policy]).to_dict()
+    else:
+        policy = (AcquisitionPolicy4.seed001_initial() if a.policy == "seed001_initial"
+                  else AcquisitionPolicy5.seed000_initial()).to_dict()
     for seed in range(lo, hi + 1):
         if seed in done:
             continue
