@@ -51,6 +51,7 @@ class AtomicFile:
 
     def __init__(self, path: str | Path, *, mode: int = 0o644) -> None:
         self.path, self.mode = Path(path), mode
+        self.path.parent.mkdir(parents=True, exist_ok=True)  # a new folder on the way is made, as --record's is
         fd, self._tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
         self.file = os.fdopen(fd, "wb")
         self._done = False

@@ -29,6 +29,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ers7.argtypes import MAX_ROBOTS, finite_nonnegative
 from ers7.errors import ConfigError, Ers7Error
 from ers7.validation import check_output_path, read_toml
 
@@ -211,8 +212,8 @@ def _learn(args: argparse.Namespace) -> int:
             print(_EXPERIMENT_LISTING())
         return 0
     try:
-        if args.robots < 1:
-            raise ConfigError(f"--robots = {args.robots}: must be ≥ 1")
+        if not 1 <= args.robots <= MAX_ROBOTS:  # a huge pool meets a C int in multiprocessing first
+            raise ConfigError(f"--robots = {args.robots}: must be 1 … {MAX_ROBOTS}")
         if args.resume is not None:
             for flag, value in (("--seed", args.seed), ("--trials", args.trials)):
                 if value is not None:
@@ -295,7 +296,7 @@ def add_bench_commands(bench_subparsers: Any) -> None:
     a = bench_subparsers.add_parser("abstract", help="seed 003 abstract benchmark (Fig 11) and search volume (Fig 10)")
     a.add_argument("--seeds", type=int, default=10, help="runs per function and noise level (≥ 1)")
     a.add_argument("--budget", type=int, default=350, help="policy evaluations per run")
-    a.add_argument("--noise", type=float, nargs="+", default=None, help="noise levels (default 0 … 0.4)")
+    a.add_argument("--noise", type=finite_nonnegative, nargs="+", default=None, help="noise levels (default 0 … 0.4)")
     a.add_argument("--functions", type=int, default=10, help="how many of the ten functions")
     a.add_argument("--volume-seeds", type=int, default=2, help="runs per algorithm for the search-volume figure (0: skip)")
     a.add_argument("--out", type=Path, default=Path("benchmarks/learner"), help="output folder")

@@ -15,7 +15,7 @@ from lab.bench.pool import bench_pool
 from lab.bench.pose import add_bench_command as add_pose_bench
 from lab.bench.trial import bench_trial
 from lab.sim.camera_frames import make_vision_sampler
-from lab.cli.common import count, emit, positive_count, seconds
+from lab.cli.common import MAX_COUNT, count, emit, positive_count, robots, seconds
 from runtime.motion import FIG7_INITIAL, FIG7_LEARNED, L1_GAITS
 from vision.bench import add_bench_command as add_vision_bench
 
@@ -40,9 +40,11 @@ def _seed_list(text: str) -> tuple[int, ...]:
     try:
         seeds = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
-        raise SystemExit(f"ers7 bench landing: --seeds {text!r} must be integers separated by commas") from None
+        raise ConfigError(f"--seeds {text!r}: must be integers separated by commas") from None
     if not seeds:
-        raise SystemExit(f"ers7 bench landing: --seeds {text!r} names no seed")
+        raise ConfigError(f"--seeds {text!r}: names no seed")
+    if not all(0 <= v <= MAX_COUNT for v in seeds):
+        raise ConfigError(f"--seeds {text!r}: each seed must be 0 … 2**63 - 1")
     return seeds
 
 
@@ -80,9 +82,9 @@ def _unit_list(text: str) -> tuple[int, ...]:
     try:
         units = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
-        raise SystemExit(f"ers7 bench calibration: --units {text!r} must be integers separated by commas") from None
-    if not units or min(units) < 0:
-        raise SystemExit(f"ers7 bench calibration: --units {text!r} must name robots 0 or above")
+        raise ConfigError(f"--units {text!r}: must be integers separated by commas") from None
+    if not units or min(units) < 0 or max(units) > MAX_COUNT:
+        raise ConfigError(f"--units {text!r}: must name robots 0 or above")
     return units
 
 
@@ -190,7 +192,7 @@ def add_bench_command(sub):
     q.add_argument("--sensor", default="head_tilt", choices=("head_tilt", "chest_ir"),
                    help="capture sensor: head_tilt compares seed 000's policies, chest_ir seed 001's")
     q.add_argument("--gait", default=FIG7_LEARNED, help="gait TOML or shipped name")
-    q.add_argument("--robots", type=positive_count, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--robots", type=robots, default=2, help="simulated robots (processes) in parallel")
     q.add_argument("--quick", action="store_true", help="a smoke version: 4 trials, seed 1")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_bench_landing)
@@ -200,7 +202,7 @@ def add_bench_command(sub):
     q.add_argument("--gaits", default=FIG7_LEARNED,
                    help="shipped gait names, comma-separated (default kohl_stone_learned)")
     q.add_argument("--trials", type=positive_count, default=36, help="trials per cell, a multiple of 12 (default 36)")
-    q.add_argument("--robots", type=positive_count, default=2, help="simulated robots (processes) in parallel")
+    q.add_argument("--robots", type=robots, default=2, help="simulated robots (processes) in parallel")
     q.add_argument("--out", type=Path, default=Path("benchmarks/acquisition"),
                    help="folder for cells.jsonl (resumable), summary.json, sweeps.md, sweeps.png")
     q.add_argument("--no-grid", action="store_true", help="the one-at-a-time sweeps only")
@@ -222,7 +224,7 @@ def add_bench_command(sub):
     q.add_argument("--robot-time-s", type=seconds, default=120.0, help="robot time per run (default 120 s)")
     q.add_argument("--min-visible-px", type=positive_count, default=30,
                    help="visible pixels that put an object in view (default 30)")
-    q.add_argument("--robots", type=positive_count, default=1, help="simulated robots (processes) in parallel")
+    q.add_argument("--robots", type=robots, default=1, help="simulated robots (processes) in parallel")
     q.add_argument("--out", type=Path, default=Path("benchmarks/recognition"),
                    help="folder for runs/*.json (one a run), summary.json, table3.md")
     q.add_argument("--resume", action="store_true", help="keep the runs already in --out (same configuration)")
@@ -231,9 +233,9 @@ def add_bench_command(sub):
     q.set_defaults(func=cmd_bench_recognition)
 
     q = bench.add_parser("pool", help="parallel efficiency of a pool of robots: processes and Ray vs one robot")
-    q.add_argument("--evaluations", type=int, default=8, help="policy evaluations in the batch (default 8)")
-    q.add_argument("--trials", type=int, default=3, help="acquisition trials per evaluation (default 3)")
-    q.add_argument("--robots", type=int, default=2, help="robots in the pool (default 2)")
+    q.add_argument("--evaluations", type=positive_count, default=8, help="policy evaluations in the batch (default 8)")
+    q.add_argument("--trials", type=positive_count, default=3, help="acquisition trials per evaluation (default 3)")
+    q.add_argument("--robots", type=robots, default=2, help="robots in the pool (default 2)")
     q.add_argument("--seed", type=count, default=0)
     q.add_argument("--ray", default="auto", choices=("auto", "yes", "no"), help="also on a local Ray cluster")
     q.add_argument("--json", action="store_true")

@@ -5,44 +5,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
+# the argparse types live in ers7.argtypes (the learner's command line shares them); re-exported
+from ers7.argtypes import MAX_COUNT, MAX_ROBOTS, count, finite_nonnegative, positive_count, robots, seconds
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.files import atomic_write
 from lab.sim.progress import report_lines
 
+__all__ = ["MAX_COUNT", "MAX_ROBOTS", "count", "finite_nonnegative", "positive_count", "robots", "seconds",
+           "BUS_HELP", "Parser", "emit"]
+
 BUS_HELP = f"bus URL (default {DEFAULT_BUS_URL}); valid forms: {'; '.join(VALID_FORMS)}"
-
-
-def count(text: str) -> int:
-    """An argparse type: an integer >= 0 (a seed, a count); the error names the value."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return v
-
-
-def positive_count(text: str) -> int:
-    """An argparse type: an integer >= 1."""
-    v = count(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return v
-
-
-def seconds(text: str) -> float:
-    """An argparse type: a finite number of seconds > 0 (``nan`` would wait for ever)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of seconds > 0")
-    return v
 
 
 def emit(report: dict, as_json: bool, report_file: str | None = None) -> None:

@@ -10,6 +10,7 @@ import lab.experiments.compare  # noqa: F401  (registers comparisons with ``ers7
 import lab.experiments.layered  # noqa: F401  (registers layered experiments with ``ers7 learn``)
 import lab.experiments.tasks  # noqa: F401  (registers the robot learning tasks with the learner)
 from lab.paths import resolve_experiment
+from lab.cli.common import count, finite_nonnegative, positive_count, robots
 
 
 def _run_kind(run_dir: Path) -> str | None:
@@ -57,8 +58,10 @@ def _floats(text: str) -> tuple[float, ...]:
 
 def cmd_fit_sensing(a) -> int:
     from ers7.files import atomic_write
+    from ers7.validation import check_output_path
     from lab.experiments.sensing_fit import fit_error_scale, fit_plot, fit_table, predict, predict_table
 
+    check_output_path("OUT_DIR", a.out_dir, folder=True)
     seeds = tuple(range(1, a.seeds + 1))
     if a.predict is not None:
         rec = predict(a.out_dir, a.predict, trials=a.trials, seeds=seeds, unit=a.unit, robots=a.robots,
@@ -108,13 +111,13 @@ def add_experiment_commands(sub, bench) -> None:
                                            "(docs/sensing.md)")
     p.add_argument("out_dir", type=Path, metavar="OUT_DIR", help="where the cells, fit.json, fit.md and fit.png go")
     p.add_argument("--grid", default=",".join(f"{s:g}" for s in FIT_GRID), help="error scales, comma separated")
-    p.add_argument("--trials", type=int, default=12, help="trials per cell (default 12)")
-    p.add_argument("--seeds", type=int, default=8, help="cells per scale, trial seeds 1..N (default 8: 96 trials)")
+    p.add_argument("--trials", type=positive_count, default=12, help="trials per cell (default 12)")
+    p.add_argument("--seeds", type=positive_count, default=8, help="cells per scale, trial seeds 1..N (default 8: 96 trials)")
     p.add_argument("--gait", default=FIT_GAIT)
-    p.add_argument("--unit", type=int, default=DEFAULT_UNIT, help="which robot of the pool")
-    p.add_argument("--robots", type=int, default=2, help="processes (default 2)")
+    p.add_argument("--unit", type=count, default=DEFAULT_UNIT, help="which robot of the pool")
+    p.add_argument("--robots", type=robots, default=2, help="processes (default 2)")
     p.add_argument("--fresh", action="store_true", help="ignore finished cells in OUT_DIR (default: resume)")
-    p.add_argument("--predict", type=float, metavar="SCALE", default=None,
+    p.add_argument("--predict", type=finite_nonnegative, metavar="SCALE", default=None,
                    help="instead of fitting: the initial policy on the L1 gaits at this (the fitted) scale, "
                         "against seed 000's 14-26 %%")
     p.set_defaults(func=cmd_fit_sensing)
