@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import contextlib
+import importlib
 import io
 import multiprocessing.pool
 import os
@@ -57,6 +58,14 @@ def _options() -> list[tuple[tuple[str, ...], argparse.Action]]:
 
 
 OPTIONS = _options()
+
+# the optional learners' libraries, imported before any alarm: an alarm that lands inside an
+# import leaves a module half made (nevergrad's registry then refuses its own names)
+for _lib in ("nevergrad", "cma", "cocoex"):
+    try:
+        importlib.import_module(_lib)
+    except ImportError:
+        pass
 
 #: what each value is; "typed_bad" values must be refused by any option with a number type
 VALUES = {
