@@ -29,7 +29,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from ers7.argtypes import MAX_ROBOTS, finite_nonnegative
+from ers7.validation import MAX_ROBOTS, finite_nonnegative
 from ers7.errors import ConfigError, Ers7Error
 from ers7.validation import check_output_path, read_toml
 

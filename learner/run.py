@@ -214,10 +214,10 @@ def run_learning(
             told = {}
     jsonl = run_dir / "evaluations.jsonl"
 
-    from ers7.progress import progress_bar
+    from learner.progress import progress_bar
 
     # The bar's ETA reads the wall clock; that is display only and never reaches a result.  Off a
-    # terminal it is one status line an iteration (ers7.progress.StatusLines).
+    # terminal it is one status line an iteration (learner.progress.StatusLines).
     bar = progress_bar(config.budget_evaluations, f"{run_dir.name} ({config.optimiser}, {config.task.name})",
                        "eval", initial=opt.evaluations, enabled=progress, prefix="ers7 learn: ")
     current = math.nan

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import io
 
-from ers7.progress import StatusLines, _duration
+from learner.progress import StatusLines, _duration
 from learner.cli import main
 
 CFG = ('seed = 3\nbudget_evaluations = 20\n[task]\nname = "abstract"\nfunction = 2\nnoise = 0.1\n'

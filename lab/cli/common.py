@@ -7,8 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
-# the argparse types live in ers7.argtypes (the learner's command line shares them); re-exported
-from ers7.argtypes import MAX_COUNT, MAX_ROBOTS, count, finite_nonnegative, positive_count, robots, seconds
+# the argparse types live in ers7.validation (the learner's command line shares them); re-exported
+from ers7.validation import MAX_COUNT, MAX_ROBOTS, count, finite_nonnegative, positive_count, robots, seconds
 from ers7.contract.bus import DEFAULT_BUS_URL, VALID_FORMS
 from ers7.files import atomic_write
 from lab.sim.progress import report_lines

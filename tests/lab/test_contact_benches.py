@@ -45,7 +45,9 @@ def test_the_sourced_30_deg_aim_puts_a_held_ball_on_the_chest_irs_ray_and_the_fl
 
     (now,) = chest_ir_aim(("l1_c",))
     (old,) = chest_ir_aim(("l1_c",), down_deg=60.0)
-    assert now["held_gap15"]["on_ball"] and not old["held_gap15"]["on_ball"]
+    # (since the body stands on its pads, issue 31, the old 60 deg ray meets a held ball too; the
+    # aim's difference is the floor, 40 mm farther along the sourced ray)
+    assert now["held_gap15"]["on_ball"]
     assert now["floor_range_mm"] > old["floor_range_mm"] + 25.0
     # but a held ball lies inside the sensor's 100 mm minimum range: it reads 100 mm
     assert now["held_gap0"]["reads_mm"] == 100.0 and now["held_gap0"]["range_mm"] < 100.0
@@ -59,7 +61,10 @@ def test_on_runswift_stance_the_chest_ir_tells_a_held_ball_from_the_bare_floor()
 
     near_mm = AcquisitionConfig().chest_ir_capture_mm
     (r,) = chest_ir_aim(("runswift_stance",))
-    assert r["height_mm"] == pytest.approx(116.0, abs=1.0) and r["pitch_deg"] == pytest.approx(14.3, abs=0.2)
+    # the gait's heights are to the pad centres (rUNSWift's front 100 / rear 132 mm); the body
+    # origin stands a pad radius (11.7 mm) higher over the floor
+    assert r["height_mm"] == pytest.approx(116.0 + spec.FOOT_DIAMETER_MM / 2, abs=1.0)
+    assert r["pitch_deg"] == pytest.approx(14.3, abs=0.2)
     # the bare floor lies past the sensor's minimum and the capture threshold, and reads so
     assert r["floor_range_mm"] > near_mm + 10.0 and r["floor_reads_mm"] > near_mm + 10.0
     # a held ball (gaps 0-30 mm) is on the ray, inside the minimum range: it reads the minimum
@@ -72,10 +77,16 @@ def test_on_runswift_stance_the_chest_ir_tells_a_held_ball_from_the_bare_floor()
     assert r["floor_estimate_mm"] > near_mm + 20.0
 
 
-def test_on_l1_a_the_bare_floor_reads_the_same_as_a_held_ball():
+def test_on_l1_a_the_floor_reads_past_a_held_ball_and_on_l1_b_it_does_not():
+    # since the body stands on its pads (issue 31): l1_a's floor at 117 mm along the ray, past the
+    # 110 mm threshold (near in about 1 reading of 5); l1_b's at 104 mm, near as a held ball is
+    from behaviors.acquire import AcquisitionConfig
     from lab.bench.chest_ir_aim import chest_ir_aim
 
-    (r,) = chest_ir_aim(("l1_a",))
-    # the floor at 100.1 mm along the ray: the minimum range, as a held ball reads
-    assert r["held_gap15"]["reads_mm"] == 100.0 and r["floor_reads_mm"] == pytest.approx(100.0, abs=1.0)
-    assert r["floor_near_prob"] > 0.85
+    near_mm = AcquisitionConfig().chest_ir_capture_mm
+    a, b = chest_ir_aim(("l1_a", "l1_b"))
+    assert a["held_gap15"]["reads_mm"] == b["held_gap15"]["reads_mm"] == 100.0
+    assert a["floor_reads_mm"] > near_mm + 5.0 and a["floor_near_prob"] < 0.3
+    assert b["floor_reads_mm"] < near_mm and b["floor_near_prob"] > 0.7
+    # and the robot's own estimate says which is which (the blind-check warning's condition)
+    assert a["floor_estimate_mm"] > near_mm > b["floor_estimate_mm"]

@@ -52,7 +52,7 @@ def run_comparison(comp: Comparison, run_dir: str | Path, *, backend: str = "inl
     """Run (or with ``resume`` continue) the comparison into ``run_dir`` (module docstring);
     returns the folder.  Raises :class:`ConfigError` when ``run_dir`` holds a run and ``resume``
     is False, or another run."""
-    from ers7.progress import progress_bar
+    from learner.progress import progress_bar
     from lab.experiments.tasks import export_gait_file
 
     run_dir = open_run_folder(run_dir, comp, kind=KIND, resume=resume, open_run=open_comparison)

@@ -65,7 +65,7 @@ def run_experiment(exp: Experiment, run_dir: str | Path, *, backend: str = "inli
     """Run (or with ``resume`` continue) the layered experiment into ``run_dir``: every L1 run,
     every L2 run, then the evaluation; returns :func:`collect_results`. Raises
     :class:`ConfigError` when ``run_dir`` holds a run and ``resume`` is False, or another run."""
-    from ers7.progress import progress_bar
+    from learner.progress import progress_bar
 
     from lab.experiments.tasks import export_gait_file
 
