@@ -118,8 +118,9 @@ def _read_told(doc: Mapping[str, Any], name: str) -> Told | None:
     return told
 
 
-def _read_checkpoint(path: Path, run_id: str) -> dict[str, Any]:
-    """Parse and verify one checkpoint; raises :class:`CheckpointError` saying why not."""
+def _read_checkpoint(path: Path, run_id: str | None) -> dict[str, Any]:
+    """Parse and verify one checkpoint (of run ``run_id``; None: of any run); raises
+    :class:`CheckpointError` saying why not."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as e:
@@ -131,7 +132,7 @@ def _read_checkpoint(path: Path, run_id: str) -> dict[str, Any]:
     digest = doc.pop("sha256", None)
     if digest != _digest(doc):
         raise CheckpointError(f"{path.name}: corrupt (content digest mismatch)")
-    if doc.get("run_id") != run_id:
+    if run_id is not None and doc.get("run_id") != run_id:
         raise CheckpointError(f"{path.name}: foreign (run {doc.get('run_id')!r}, this run is {run_id!r})")
     it = doc.get("iteration")
     if isinstance(it, bool) or not isinstance(it, int) or it < 0:
@@ -217,13 +218,10 @@ def _checkpoint_identities(run_dir: Path) -> list[tuple[str, Mapping[str, Any] |
     out = []
     for name in ("checkpoint.json", "checkpoint.prev.json"):
         try:
-            doc = json.loads((run_dir / name).read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            doc = _read_checkpoint(run_dir / name, None)
+        except CheckpointError:
             continue
-        if not isinstance(doc, dict) or doc.get("format") != CHECKPOINT_FORMAT:
-            continue
-        digest = doc.pop("sha256", None)
-        if digest == _digest(doc) and isinstance(doc.get("run_id"), str):
+        if isinstance(doc.get("run_id"), str):
             config = doc.get("config")
             out.append((doc["run_id"], config if isinstance(config, Mapping) else None))
     return out
