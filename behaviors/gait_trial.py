@@ -5,7 +5,8 @@ vision alone.  Each leg of the walk (``gait/...``)::
 
     begin (decision: enough traversals -> done, else find)
     find        turn in place until the landmark ahead is seen within align_tol_deg
-    walk        walk at it with the current gait, head steady; the clock starts when the
+    walk        walk at it with the current gait, head steady (or sweeping seed 004's compensatory
+                ellipse, behaviors.head_compensation, when the config's head values ask); the clock starts when the
                 landmark's perceived distance crosses start_dist_mm and stops when it crosses
                 finish_dist_mm ("close enough": the robot then turns to the other landmark)
 
@@ -38,9 +39,15 @@ from runtime.motion.requests import MAX_TURN_RATE_RAD_S
 from runtime.percept_source import PerceptSource
 from runtime.world_model import LandmarkObservation
 
+from .head_compensation import HeadMotion
 from .machine import Machine, State, Transition
 from .motion_port import MotionPort
 from .results import Event, ResultLog
+
+
+#: the head's ellipse is centred at most this far off the body's axis (a landmark further round
+#: is lost to the walk anyway: find turns the body to it)
+_MAX_PAN_CENTRE_RAD = math.radians(45.0)
 
 
 @dataclass(frozen=True)
@@ -71,6 +78,12 @@ class GaitTrialConfig:
     # as a team would discard an Aibo clocked at 1.7 m/s.  Assumption, range 1.25-2: plausible
     # traversals reach about 0.8x, the errors seen 4-10x.
     max_speed_ratio: float = 1.5
+    # Seed 004's compensatory head motion while walking (behaviors.head_compensation; all zero:
+    # none, the head held level and centred as seed 002's trial and seed 004's first experiment).
+    head_tilt_limit_deg: float = 0.0
+    head_tilt_increment_deg: float = 0.0
+    head_pan_limit_deg: float = 0.0
+    head_pan_increment_deg: float = 0.0
 
     def __post_init__(self) -> None:
         n = "GaitTrialConfig"
@@ -90,6 +103,12 @@ class GaitTrialConfig:
         check_fields(self, ("speed_fraction",), lo=0.0, hi=1.0, lo_open=True)
         check_fields(self, ("max_speed_ratio",), lo=1.0, hi=1e3)
         check_fields(self, ("find_turn_rate_rad_s",), lo=0.0, hi=MAX_TURN_RATE_RAD_S, lo_open=True)
+        self.head_motion  # noqa: B018  (checks the four head values, naming a bad one)
+
+    @property
+    def head_motion(self) -> HeadMotion:
+        return HeadMotion(self.head_tilt_limit_deg, self.head_tilt_increment_deg,
+                          self.head_pan_limit_deg, self.head_pan_increment_deg)
 
     @property
     def course_mm(self) -> float:
@@ -156,6 +175,8 @@ class GaitTrials:
         self._walk_open = False
         self._since_s = -math.inf
         self._last_frame_s: float | None = None
+        self._head = config.head_motion
+        self._pan_centre_rad = 0.0
         self.stopped = False
         tr, c = Transition, config
         self.machine = Machine("gait", [
@@ -261,6 +282,7 @@ class GaitTrials:
 
     def _enter_walk(self, v) -> None:
         # The aligning sighting was made in find; walk keeps using sightings from then on.
+        self._pan_centre_rad = self.seen.bearing_rad if self.seen is not None else 0.0
         self._prev = None
         self._clock_s = self._finish_s = None
         self._accel, self._offsets, self._slopes = [], [], []
@@ -274,8 +296,15 @@ class GaitTrials:
         if s is not None and not self._lost():
             turn = max(-c.max_heading_turn_deg,
                        min(c.max_heading_turn_deg, c.heading_gain * math.degrees(s.bearing_rad)))
-        # Head level and centred: seed 004's image measures assume a steady forward camera.
-        self.motion.head(HeadPosture(tilt2_rad=self.config.head_nod_up_rad))
+        if self._head.moves:
+            # seed 004 Fig 2: the head sweeps its ellipse about the landmark's direction
+            if s is not None and not self._lost():
+                self._pan_centre_rad = max(-_MAX_PAN_CENTRE_RAD, min(_MAX_PAN_CENTRE_RAD, s.bearing_rad))
+            tilt_off, pan_off = self._head.offsets_rad(v.state_time_s, 0.0)
+            self.motion.head(HeadPosture(tilt2_rad=c.head_nod_up_rad + tilt_off, pan_rad=self._pan_centre_rad + pan_off))
+        else:
+            # Head level and centred: seed 004's image measures assume a steady forward camera.
+            self.motion.head(HeadPosture(tilt2_rad=c.head_nod_up_rad))
         self.motion.legs(Walk(speed_fraction=c.speed_fraction, turn_deg=turn))
 
     def _arrive(self, v) -> None:

@@ -5,7 +5,8 @@
 * :data:`ACQUISITION_5D` (``acquisition5``) -- seed 000 Tables 2/3 (chin pinch, adds
   ``turn_cutoff``),
 * :data:`STABLE_GAIT_15D` (``stable_gait15``) -- seed 004 §3.1 (stable gait with compensatory
-  head motion).
+  head motion), and :data:`STABLE_GAIT_11D` (``stable_gait11``), its eleven leg parameters (§4.1,
+  no head motion).
 
 They live up here, beside the robot tasks (:mod:`lab.experiments.tasks`, which imports this module), because
 the learner knows nothing of the robot; :func:`learner.space.get_space` finds them by name once
@@ -31,7 +32,7 @@ from learner.space import Param, PolicySpace, register_space
 
 _SEED001 = AcquisitionPolicy4.seed001_initial()  # seed 001 Table II, "Initial"
 
-__all__ = ["GAIT_12D", "ACQUISITION_4D", "ACQUISITION_5D", "STABLE_GAIT_15D", "ROBOT_SPACES"]
+__all__ = ["GAIT_12D", "ACQUISITION_4D", "ACQUISITION_5D", "STABLE_GAIT_15D", "STABLE_GAIT_11D", "ROBOT_SPACES"]
 
 
 def _space(name: str, description: str, rows: Sequence[tuple]) -> PolicySpace:
@@ -105,7 +106,14 @@ STABLE_GAIT_15D = _space(
     ],
 )
 
+#: Seed 004 §4.1's first experiment, without head motion: the 15-D space's eleven leg parameters.
+STABLE_GAIT_11D = _space(
+    "stable_gait11",
+    "Stable gait without head motion, the 11 leg parameters of seed 004 §3.1",
+    [(q.name, q.unit, q.lower, q.upper, q.epsilon, q.initial) for q in STABLE_GAIT_15D.params[:11]],
+)
+
 #: every robot space, registered with the learner below
-ROBOT_SPACES = (GAIT_12D, ACQUISITION_4D, ACQUISITION_5D, STABLE_GAIT_15D)
+ROBOT_SPACES = (GAIT_12D, ACQUISITION_4D, ACQUISITION_5D, STABLE_GAIT_15D, STABLE_GAIT_11D)
 for _each in ROBOT_SPACES:
     register_space(_each)

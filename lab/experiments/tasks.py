@@ -1,4 +1,4 @@
-"""Learning tasks on the simulated robot: what ``ers7 learn --task gait-speed|gait-trial|acquisition`` scores.
+"""Learning tasks on the simulated robot: what ``ers7 learn --task gait-speed|gait-trial|stable-gait|acquisition`` scores.
 
 Each evaluation is a whole scenario run through the stack -- bus, servos, body, field, and where
 the robot sees, the camera and vision -- with the trial seed the learner derives from (run seed,
@@ -25,6 +25,9 @@ worker processes find them again by the factory's import path, which the registr
 * ``gait-trial`` (space ``gait12``, seed 002's own score): the robot times itself by vision
   between two landmarks (the ``gait-trial`` scenario), the experimenter's stopwatch in the trial
   log beside it (:class:`GaitTrialTask`).
+* ``stable-gait`` (spaces ``stable_gait11`` and, with ``head = true``, ``stable_gait15``; seed
+  004): its Eq. 1, F, from the robot's own timing and stability measures on the gait trial's
+  course (:class:`StableGaitTask`, :mod:`lab.sim.kinds.stable_gait`).
 * ``acquisition`` (space ``acquisition5`` for the head-tilt sensor, ``acquisition4`` for the chest
   IR; seeds 000/001): captures / trials, as the robot counts them from its own capture sensor.
   Bus faults while learning (issue 13 item 5): ``drop_rate``, ``latency_ticks``, ``jitter_ticks``
@@ -262,6 +265,90 @@ class GaitTrialTask(_ScenarioTask):
         return score
 
 
+#: the head parameters of the ``stable_gait15`` space, by the gait trial's config names (the same)
+HEAD_NAMES = ("head_tilt_limit_deg", "head_tilt_increment_deg", "head_pan_limit_deg", "head_pan_increment_deg")
+
+
+class StableGaitTask(_ScenarioTask):
+    """Seed 004's fast-and-stable score (its Eq. 1) of a gait, the robot timing itself and
+    measuring its stability by its own sensors on the gait trial's course (the shipped
+    ``stable-gait`` scenario, :mod:`lab.sim.kinds.stable_gait`, which says how each M is
+    normalised): the mean F of ``traversals`` traversals, one it did not time scoring 0.
+
+    ``weights``: seed 004's weighting ``"p1"`` (0.4, 0.1, 0.4, 0.1), ``"p2"`` (0.3, 0.3, 0.2, 0.2) or
+    four numbers summing to 1.  ``head``: learn seed 004's four head parameters too (space
+    ``stable_gait15``) or not (``stable_gait11``, the head held steady).  Seed 004's space has no
+    skew multiplier; the trot needs one to steer at the beacon, so it is held at
+    ``skew_multiplier`` (mm/deg; default Fig 7's initial 0.35).  Raises ``ConfigError`` naming a
+    bad option."""
+
+    def __init__(self, weights: str | Sequence[float] = "p2", head: bool = False, traversals: int = 3,
+                 skew_multiplier: float = 0.35, max_robot_time_s: float | None = None, trial_log: str = "") -> None:
+        from lab.sim.kinds.stable_gait import StabilityObjective
+
+        check_bool("task", "head", head)
+        check_integer("task", "traversals", traversals, lo=1, hi=1000)
+        b = PARAM_BOUNDS["skew_multiplier"]
+        check_number("task", "skew_multiplier", skew_multiplier, lo=b.lo, hi=b.hi)
+        if max_robot_time_s is not None:
+            check_number("task", "max_robot_time_s", max_robot_time_s, lo=0.0, hi=1e6, lo_open=True)
+        check_text("task", "trial_log", trial_log, empty=True)
+        try:
+            objective = StabilityObjective.of(weights)
+        except ConfigError as e:
+            raise ConfigError(f"task.{e}") from e
+        super().__init__(trial_log)
+        self.head = bool(head)
+        self.space = get_space("stable_gait15" if head else "stable_gait11")
+        self.traversals, self.skew = int(traversals), float(skew_multiplier)
+        base = load_scenario(SCENARIOS_DIR / "stable-gait.toml")
+        g = base.settings.gait_trial
+        limit = base.max_robot_time_s * self.traversals / g.config.traversals if max_robot_time_s is None \
+            else float(max_robot_time_s)
+        self.scenario = dataclasses.replace(base, source=None, max_robot_time_s=limit, settings=dataclasses.replace(
+            base.settings, objective=objective, gait_trial=dataclasses.replace(g, config=dataclasses.replace(
+                g.config, traversals=self.traversals))))
+
+    def gait(self, policy: Mapping[str, float]) -> GaitParams:
+        """The trot of a policy's eleven leg parameters, the skew held at the task's."""
+        return gait_params({**{k: policy[k] for k in GAIT_NAMES if k != "locus_skew_multiplier"},
+                            "locus_skew_multiplier": self.skew})
+
+    def scenario_for(self, policy: Mapping[str, float]) -> Scenario:
+        """The task's scenario with the policy's head motion (none without ``head``)."""
+        if not self.head:
+            return self.scenario
+        for k in HEAD_NAMES:
+            v = float(policy[k])
+            if not math.isfinite(v):
+                raise ConfigError(f"stable gait policy {k} = {v!r} is not finite")
+        s = self.scenario.settings
+        g = s.gait_trial
+        config = dataclasses.replace(g.config, **{k: float(policy[k]) for k in HEAD_NAMES})
+        return dataclasses.replace(self.scenario, settings=dataclasses.replace(
+            s, gait_trial=dataclasses.replace(g, config=config)))
+
+    def report(self, policy: Mapping[str, float], seed: int) -> dict:
+        """The whole ``ers7 run`` report of one trial of ``policy`` (trial seed ``seed``)."""
+        return self._run(self.scenario_for(policy), seed, gait=self.gait(policy))
+
+    def truth(self, report: Mapping[str, Any]) -> dict[str, Any]:
+        # the speeds beside F: the robot's clock and the stopwatch; F with the stopwatch's time
+        rs = report.get("results") or []
+        return {"objective_truth": report.get("objective_truth"), "components": report.get("components"),
+                "components_truth": report.get("components_truth"),
+                "robot_speeds_mm_s": [r["speed_mm_s"] for r in rs],
+                "stopwatch_speeds_mm_s": [r.get("truth_speed_mm_s") for r in rs],
+                "accel_std_m_s2": report.get("accel_std_m_s2"), "m_d": report.get("m_d"),
+                "m_theta": report.get("m_theta")}
+
+    def __call__(self, policy: Mapping[str, float], seed: int) -> float:
+        r = self.report(policy, seed)
+        score = float(r["objective"])
+        self._log(seed, score, r)
+        return score
+
+
 def silences(every_s: float, length_s: float, horizon_s: float) -> tuple[tuple[float, float], ...]:
     """A bus silence of ``length_s`` every ``every_s`` of robot time, up to ``horizon_s``."""
     if length_s <= 0:
@@ -440,6 +527,9 @@ ROBOT_TASKS = {
     "gait-trial": (GaitTrialTask, "Speed (mm/s) of the seed 002 trot as the robot times itself by vision between "
                                   "two landmarks (seed 002 Fig 5; traversals)",
                    "mean traversal speed, timed by the robot (mm/s)"),
+    "stable-gait": (StableGaitTask, "Seed 004's fast-and-stable objective F of a trot (weights p1 / p2, head motion "
+                                    "or none), the robot timing and measuring itself by its own sensors",
+                    "F = 1 - weighted normalised time, acceleration s.d., landmark offset and slope error"),
     "acquisition": (AcquisitionTask, "Ball acquisition success rate on the simulated ERS-7, seed 000 Fig 3 "
                                      "(trials, capture_sensor, gait)",
                     "capture rate (captures / trials)"),

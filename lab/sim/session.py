@@ -276,7 +276,7 @@ class Session:
         report.update(robot_report(link, controller))
         report["finished"] = self.finished
         report.update(self.driver.report())
-        sc.kind_spec.complete_report(report, self.driver)
+        sc.kind_spec.complete_report(report, self.driver, sc)
         report["falls"] = self.world.ground_truth().get("falls", 0)
         faults = self.faults
         if faults.any or faults.camera:

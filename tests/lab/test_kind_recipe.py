@@ -79,5 +79,5 @@ def test_an_unknown_kind_names_every_registered_one(walk_for, tmp_path):
     p = tmp_path / "x.toml"
     p.write_text(SCENARIO.replace('"walk-for"', '"walk-fast"'))
     with pytest.raises(ConfigError, match=r"kind = 'walk-fast': must be one of: posture, walk, acquire, gait-trial, "
-                                          r"steer-walk, walk-for"):
+                                          r"steer-walk, stable-gait, walk-for"):
         load_scenario(p)

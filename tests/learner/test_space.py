@@ -73,7 +73,7 @@ def test_duplicate_and_unknown_names():
     p = Param("a", "1", 0, 1, 0.1, 0.5)
     with pytest.raises(ConfigError, match="duplicate"):
         PolicySpace("d", (p, p))
-    with pytest.raises(UnknownNameError, match="abstract12, acquisition4, acquisition5, gait12, stable_gait15"):
+    with pytest.raises(UnknownNameError, match="abstract12, acquisition4, acquisition5, gait12, stable_gait11, stable_gait15"):
         get_space("gait13")
     with pytest.raises(ConfigError, match="unknown parameters"):
         ACQUISITION_4D.to_vector({**ACQUISITION_4D.to_dict(ACQUISITION_4D.initial), "x": 1.0})
@@ -82,7 +82,7 @@ def test_duplicate_and_unknown_names():
 
 
 def test_the_registry_takes_a_name_once_and_the_learner_alone_knows_no_robot_space():
-    assert SPACES == ["abstract12", "acquisition4", "acquisition5", "gait12", "stable_gait15"]
+    assert SPACES == ["abstract12", "acquisition4", "acquisition5", "gait12", "stable_gait11", "stable_gait15"]
     register_space(GAIT_12D)  # the same space again (a module imported twice): nothing changes
     assert get_space("gait12") is GAIT_12D
     other = PolicySpace("gait12", (Param("a", "1", 0, 1, 0.1, 0.5),))

@@ -89,6 +89,8 @@ def _truth_score(row: Mapping[str, Any] | None, traversals: int) -> float | None
     """Ground truth's value of one trial, in the score's unit, or None when the task keeps none."""
     if row is None:
         return None
+    if row.get("objective_truth") is not None:  # seed 004's F with the stopwatch's time
+        return float(row["objective_truth"])
     if row.get("captures_truth") is not None:
         return float(row["captures_truth"]) / float(row["trials"])
     if "truth_speeds_mm_s" in row:

@@ -13,7 +13,7 @@ recipe is in ``docs/scenarios.md``).  There is no ``if kind ==`` anywhere else.
 >>> get_kind("swim")
 Traceback (most recent call last):
 ...
-ers7.errors.ConfigError: scenario.kind = 'swim': must be one of: posture, walk, acquire, gait-trial, steer-walk
+ers7.errors.ConfigError: scenario.kind = 'swim': must be one of: posture, walk, acquire, gait-trial, steer-walk, stable-gait
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ BUILTIN_KINDS = {
     "acquire": "lab.sim.kinds.acquire:KIND",
     "gait-trial": "lab.sim.kinds.gait_trial:KIND",
     "steer-walk": "lab.sim.kinds.steer_walk:KIND",
+    "stable-gait": "lab.sim.kinds.stable_gait:KIND",
 }
 _REGISTRY: dict[str, ScenarioKind] = {}
 
@@ -103,9 +104,10 @@ class ScenarioKind:
         """Ground truth's verdict on a finished trial, ``label(trial_index, robot_outcome)``, or None."""
         return None
 
-    def complete_report(self, report: dict, driver) -> None:
+    def complete_report(self, report: dict, driver, scenario) -> None:
         """Add to a finished run's ``report`` what needs the robot's figures and the world's
-        ``driver`` together (ground truth beside the robot's own measure); by default nothing."""
+        ``driver`` together (ground truth beside the robot's own measure), or the ``scenario``'s
+        settings (a score made of the robot's figures); by default nothing."""
 
     def headline(self, report: Mapping[str, Any]) -> str:
         """One line that says how the run went, for a reader of ``ers7 run``'s output."""

@@ -76,7 +76,7 @@ class GaitTrialKind(ScenarioKind):
 
         return Stopwatch(experimenter_driver(scenario, world, rng))
 
-    def complete_report(self, report, driver) -> None:
+    def complete_report(self, report, driver, scenario) -> None:
         # the experimenter's stopwatch and tape over each interval the robot clocked by vision:
         # the robot believes it covered its course (start_dist - finish_dist from the landmark)
         truths = []
