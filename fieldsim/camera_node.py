@@ -59,6 +59,10 @@ class CameraNode:
         self._prev_pose: CameraPoseField | None = None
         self._prev_us: int | None = None
         self.last: RenderedFrame | None = None
+        # the last frame's true camera pose and image motion over its exposure (du, dv px): what
+        # a lab observer measures the shake by (seed 004's rotated and blurred frames)
+        self.last_pose: CameraPoseField | None = None
+        self.last_blur_px: tuple[float, float] = (0.0, 0.0)
 
     def _due(self, sim_time_us: int) -> bool:
         # integer arithmetic: frame k is due at ceil(k * 1e6 / fps) us (floats drift at the edges)
@@ -82,7 +86,7 @@ class CameraNode:
         X, Y = cp.position(world.robot)
         frame = self.renderer.render(pose, (X, Y, cp.angle(world.robot)), world.ball.position_mm,
                                      self.rng, blur_px=blur, truth=truth)
-        self.last = frame
+        self.last, self.last_pose, self.last_blur_px = frame, pose, (float(blur[0]), float(blur[1]))
         seq, slot = self.ring.write(frame.yuv, int(sim_time_us))
         self.frames += 1
         return [(seq, slot, int(sim_time_us))]

@@ -175,6 +175,8 @@ class FrameRecord:
     state: str
     visible_px: Mapping[str, int]
     reported: frozenset[str]
+    roll_deg: float | None = None    # the image's true rotation about the optical axis (horizon tilt)
+    blur_px: float | None = None     # the image's true motion over the exposure (the smear's length)
 
     @property
     def walking(self) -> bool:
@@ -263,8 +265,8 @@ class _TruthTap:
     truth is computed from the object ids after the frame is made); keeps each frame's visible
     pixels per object by sequence number.  Everything else is the camera's."""
 
-    def __init__(self, camera, keep: dict[int, dict[str, int]]) -> None:
-        self.camera, self._keep = camera, keep
+    def __init__(self, camera, keep: dict[int, dict[str, int]], motion: dict[int, tuple[float, float]]) -> None:
+        self.camera, self._keep, self._motion = camera, keep, motion
 
     def __getattr__(self, name):
         return getattr(self.camera, name)
@@ -273,7 +275,16 @@ class _TruthTap:
         out = self.camera.on_tick(tick, sim_time_us, world, measured_rad, True)
         for seq, _slot, _t_us in out:
             self._keep[int(seq)] = {k: int(t.visible_px) for k, t in self.camera.last.truth.items()}
+            self._motion[int(seq)] = camera_motion(self.camera.last_pose, self.camera.last_blur_px)
         return out
+
+
+def camera_motion(pose, blur_px) -> tuple[float, float]:
+    """(roll, smear) of one frame: the angle (deg) of the image's horizontal axis out of the
+    field's horizontal plane -- how far a vertical beacon leans in the image -- and the length
+    (px) of the image motion over the exposure, what the renderer blurs the frame along."""
+    horizontal_z = float(pose.rotation[2][1])  # column 1: the image's u axis in the field frame
+    return math.degrees(math.asin(max(-1.0, min(1.0, horizontal_z)))), math.hypot(*blur_px)
 
 
 class RecognitionLedger(Observer):
@@ -286,6 +297,7 @@ class RecognitionLedger(Observer):
         self.frames: list[FrameRecord] = []
         self.untruthed = 0  # frames recognised with no truth kept for them (none expected)
         self._truth: dict[int, dict[str, int]] = {}
+        self._motion: dict[int, tuple[float, float]] = {}
         self._session = None
 
     def on_build(self, session) -> None:
@@ -295,7 +307,7 @@ class RecognitionLedger(Observer):
         if perception is None:
             raise ConfigError(f"{session.scenario.origin}: the recognition ledger needs a robot that sees")
         self._session = session
-        session.camera = _TruthTap(session.camera, self._truth)
+        session.camera = _TruthTap(session.camera, self._truth, self._motion)
         perception.listeners.append(self._heard)
 
     def _heard(self, seq: int, t_us: int, percepts) -> None:
@@ -303,8 +315,9 @@ class RecognitionLedger(Observer):
         if truth is None:
             self.untruthed += 1
             return
+        roll, blur = self._motion.pop(int(seq), (None, None))
         self.frames.append(FrameRecord(int(seq), t_us * 1e-6, self._session.controller.state_path, truth,
-                                       reported_names(percepts)))
+                                       reported_names(percepts), roll, blur))
 
     def on_end(self, session, report: dict) -> None:
         report["recognition_frames"] = len(self.frames)
@@ -364,6 +377,8 @@ def measure_run(arm: GaitArm, seed: int, robot_time_s: float, min_visible_px: in
                       "min_visible_px": int(min_visible_px), "scenario": SCENARIO_FILE},
            "counts": {"walking": tally((f for f in frames if f.walking), min_visible_px),
                       "all": tally(frames, min_visible_px)},
+           "camera_motion": {"walking": motion_summary(f for f in frames if f.walking),
+                             "all": motion_summary(frames)},
            "frames_by_state": dict(sorted(states.items())),
            "frames_rendered": report.get("camera", {}).get("frames"),
            "frames_recognised": report.get("perception", {}).get("frames_processed"),
@@ -376,6 +391,27 @@ def measure_run(arm: GaitArm, seed: int, robot_time_s: float, min_visible_px: in
     if keep_frames:
         out["frames"] = frames
     return out
+
+
+def motion_summary(frames: Iterable[FrameRecord]) -> dict[str, float | None]:
+    """How rotated and blurred the frames were (truth, :func:`camera_motion`): the mean |roll|
+    and the roll's s.d. (deg), the mean and 90th-percentile smear (px), and the share of frames
+    smeared over 2 px (a 6 px ball band's third)."""
+    import numpy as np
+
+    rows = [(f.roll_deg, f.blur_px) for f in frames if f.roll_deg is not None]
+    if not rows:
+        return {"frames": 0, "roll_abs_mean_deg": None, "roll_sd_deg": None, "blur_mean_px": None,
+                "blur_p90_px": None, "blurred_share": None}
+    roll, blur = (np.array(x, dtype=float) for x in zip(*rows))
+    return {"frames": len(rows), "roll_abs_mean_deg": float(np.abs(roll).mean()), "roll_sd_deg": float(roll.std()),
+            "blur_mean_px": float(blur.mean()), "blur_p90_px": float(np.percentile(blur, 90)),
+            "blurred_share": float((blur > BLURRED_PX).mean())}
+
+
+#: a frame smeared over this many pixels counts as blurred (a third of the recognisers' 6 px band gate; ours)
+BLURRED_PX = 2.0
+MOTION_KEYS = ("roll_abs_mean_deg", "roll_sd_deg", "blur_mean_px", "blur_p90_px", "blurred_share")
 
 
 def _run_job(job: tuple) -> dict:
@@ -463,9 +499,53 @@ def summarise(runs: Sequence[dict], arms: Sequence[GaitArm], *, subset: str = "w
     check_text("summarise", "subset", subset, choices=SUBSETS)
     by_arm = {a.label: sorted((r for r in runs if r["arm"] == a.label), key=lambda r: r["seed"]) for a in arms}
     out: dict[str, Any] = {"subset": subset, "arms": {k: _arm_summary(v, subset) for k, v in by_arm.items() if v}}
+    for k, v in by_arm.items():
+        if v:
+            out["arms"][k]["shake"] = _shake_summary(v, subset)
     if len(arms) >= 2 and all(by_arm[a.label] for a in arms[:2]):
         a, b = arms[0].label, arms[1].label
         out["comparison"] = {"a": a, "b": b, **_compare(out["arms"][a], out["arms"][b], by_arm[a], by_arm[b], subset)}
+        out["comparison"]["shake"] = _shake_compare(out["arms"][a]["shake"], out["arms"][b]["shake"])
+    return out
+
+
+#: the robot's own figures of a run beside the camera's truth: its vision-timed speed and seed 004's measures
+ROBOT_KEYS = ("speed_mm_s", "accel_std_m_s2", "m_d", "m_theta")
+
+
+def _run_shake(r: Mapping[str, Any], subset: str) -> dict[str, float | None]:
+    m = (r.get("camera_motion") or {}).get(subset) or {}
+    st = r.get("stability") or {}
+    return {**{k: m.get(k) for k in MOTION_KEYS}, "speed_mm_s": r.get("speed_mm_s"),
+            **{k: st.get(k) for k in ROBOT_KEYS[1:]}}
+
+
+def _shake_summary(runs: Sequence[dict], subset: str) -> dict:
+    """Per measure (:data:`MOTION_KEYS`, the camera's truth; :data:`ROBOT_KEYS`, the robot's own):
+    each run's value and their mean with a t 95 % interval (runs made before the camera's motion
+    was kept have none)."""
+    from learner.stats import mean_ci
+
+    per_run = [_run_shake(r, subset) for r in runs]
+    out = {}
+    for k in (*MOTION_KEYS, *ROBOT_KEYS):
+        vals = [p[k] for p in per_run if p[k] is not None]
+        m, lo, hi = mean_ci(vals) if vals else (None, None, None)
+        out[k] = {"per_run": [_round(p[k]) for p in per_run], "mean": _round(m), "t95": [_round(lo), _round(hi)]}
+    return out
+
+
+def _shake_compare(a: Mapping[str, Any], b: Mapping[str, Any]) -> dict:
+    """Arm a against arm b on every shake measure: the exact permutation test over runs."""
+    from learner.stats import permutation_test
+
+    out = {}
+    for k in (*MOTION_KEYS, *ROBOT_KEYS):
+        va = [v for v in a[k]["per_run"] if v is not None]
+        vb = [v for v in b[k]["per_run"] if v is not None]
+        if va and vb:
+            p = permutation_test(va, vb)
+            out[k] = {"difference": _round(p.mean_difference), "permutation_p": _round(p.p_value)}
     return out
 
 
@@ -521,6 +601,20 @@ def markdown(result: dict) -> str:
             c = comp[k][ratio] if comp else {}
             ps.append(f"{_fmt(c.get('permutation_p'), 3)} ({_fmt(c.get('frame_z_p'), 4)})")
         lines.append(f"| {k} | " + " | ".join(cells) + " | " + " | ".join(ps) + " |")
+    shake_names = {"roll_abs_mean_deg": "image roll, mean absolute deg (truth)", "roll_sd_deg": "image roll, s.d. deg (truth)",
+                   "blur_mean_px": "smear over the exposure, mean px (truth)",
+                   "blur_p90_px": "smear, 90th percentile px (truth)",
+                   "blurred_share": f"frames smeared over {BLURRED_PX:g} px (truth)",
+                   "speed_mm_s": "speed, robot's clock mm/s", "accel_std_m_s2": "accelerometer s.d. m/s² (robot)",
+                   "m_d": "M_d, centroid offset / half-diagonal (robot)", "m_theta": "M_θ, slope error / 90° (robot)"}
+    if all("shake" in (s["arms"].get(a) or {}) for a in arms):
+        lines += ["", "How shaken the frames were (the camera's truth) and the robot's own measures, frames while "
+                  "walking: mean of the runs [t 95 %]; p: exact permutation test over runs.", "",
+                  "| measure | " + " | ".join(arms) + " | p |", "|---|" + "---|" * len(arms) + "---|"]
+        for k, label in shake_names.items():
+            cells = [_cell(s["arms"][a]["shake"][k], 3) for a in arms]
+            pk = (comp or {}).get("shake", {}).get(k, {}).get("permutation_p")
+            lines.append(f"| {label} | " + " | ".join(cells) + f" | {_fmt(pk, 3)} |")
     lines += ["", "Counts per class, runs pooled (tp / fn / fp / tn / partial / partial reported):", ""]
     for label in arms:
         row = s["arms"].get(label)

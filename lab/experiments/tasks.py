@@ -265,6 +265,8 @@ class GaitTrialTask(_ScenarioTask):
         return score
 
 
+#: the spaces whose policies are (or hold) a trot, so export as a gait file
+GAIT_SPACES = ("gait12", "stable_gait11", "stable_gait15")
 #: the head parameters of the ``stable_gait15`` space, by the gait trial's config names (the same)
 HEAD_NAMES = ("head_tilt_limit_deg", "head_tilt_increment_deg", "head_pan_limit_deg", "head_pan_increment_deg")
 
@@ -482,10 +484,11 @@ def _trial_costs(config: Mapping[str, Any]) -> tuple[float, float] | None:
 
 
 def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", comments: Sequence[str] = ()) -> str:
-    """Write the ``which`` policy (``incumbent`` or ``best``) of the gait12 run ``folder`` to the
-    gait file ``out``, its header naming the run, its command line and the ``comments``.
+    """Write the ``which`` policy (``incumbent`` or ``best``) of the gait run ``folder`` (gait12, or
+    a stable-gait run's legs with its task's skew) to the gait file ``out``, its header naming the
+    run, its command line and the ``comments``.
 
-    Raises ``ConfigError`` when the run's space is not gait12, it has no such policy yet, or
+    Raises ``ConfigError`` when the run's space is not a gait's, it has no such policy yet, or
     ``out`` is not a ``.toml`` path.  Returns a one-line message.
     """
     from runtime.motion import expected_speed_mm_s, load_gait
@@ -493,12 +496,24 @@ def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", com
     out = Path(out)
     if out.suffix != ".toml":
         raise ConfigError(f"--gait {out}: a gait file must end in .toml (--gait takes a path to one)")
-    if folder.space.name != "gait12":
-        raise ConfigError(f"run {folder.path}: its policy space is {folder.space.name!r}, not 'gait12'; "
-                          f"only gait runs export as a gait file")
+    if folder.space.name not in GAIT_SPACES:
+        raise ConfigError(f"run {folder.path}: its policy space is {folder.space.name!r}, not one of "
+                          f"{', '.join(GAIT_SPACES)}; only gait runs export as a gait file")
     policy, score = folder.policy(which)
-    gait = gait_params(policy)
     cfg = folder.config
+    extra: list[str] = []
+    if folder.space.name == "gait12":
+        gait = gait_params(policy)
+    else:
+        # seed 004's space: the legs, with the skew its task held (a gait file has no head motion)
+        skew = float((cfg.get("task") or {}).get("skew_multiplier", 0.35))
+        gait = gait_params({**{k: policy[k] for k in GAIT_NAMES if k != "locus_skew_multiplier"},
+                            "locus_skew_multiplier": skew})
+        extra.append(f"seed 004 space {folder.space.name}: skew multiplier held at {skew:g} mm/deg by the task")
+        head = {k: policy[k] for k in HEAD_NAMES if k in policy}
+        if head:
+            extra.append("head motion learned with it (not part of a gait file): "
+                         + ", ".join(f"{k} = {v:.3f}" for k, v in head.items()))
     lines = [f"Exported by `ers7 learn export {folder.path} --gait {out}`: the run's {which} policy.",
              f"  {_command(cfg)}",
              f"seed {cfg['seed']}; {len(folder.evaluations)} evaluations in {folder.iterations} iterations",
@@ -509,7 +524,7 @@ def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", com
     if score is not None:
         lines.append(f"score in the run (noisy): {score:.1f}")
     lines.append(f"no-slip speed of the straight trot: {expected_speed_mm_s(gait):.0f} mm/s")
-    lines += list(comments)
+    lines += extra + list(comments)
     text = gait_file_text(gait, name=out.stem, source=f"ers7 learn run {folder.path}", comments=lines)
     out.parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(out) as f:  # an exclusive temporary file beside the target, renamed over it
@@ -537,4 +552,5 @@ ROBOT_TASKS = {
 for _name, (_factory, _description, _unit) in ROBOT_TASKS.items():
     if _name not in task_names():
         register_task(_name, _factory, _description, unit=_unit)
-register_exporter("gait", export_gait_file, "write the policy as a gait file that --gait accepts (gait12 runs)")
+register_exporter("gait", export_gait_file, "write the policy as a gait file that --gait accepts "
+                                            "(gait12 and stable-gait runs)")

@@ -166,3 +166,31 @@ def test_bad_configurations_are_refused():
     with pytest.raises(ConfigError, match="no_such_gait"):
         bench_recognition(RecognitionConfig(arms=(GaitArm("x", "no_such_gait"),), runs=1, robot_time_s=1.0),
                           progress=False)
+
+
+def test_the_camera_roll_is_the_image_horizontal_out_of_the_field_plane():
+    import math
+
+    import numpy as np
+
+    from fieldsim.camera_pose import CameraPoseField
+    from lab.bench.recognition import camera_motion
+
+    level = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # columns: optical axis, u, v
+    a = math.radians(7.0)
+    # rolled about the optical axis (field x): u and v turn in the y-z plane
+    rolled = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(a), -math.sin(a)], [0.0, math.sin(a), math.cos(a)]])
+    assert camera_motion(CameraPoseField(np.zeros(3), level), (0.0, 0.0)) == (0.0, 0.0)
+    roll, smear = camera_motion(CameraPoseField(np.zeros(3), rolled), (3.0, 4.0))
+    assert roll == pytest.approx(7.0) and smear == 5.0
+
+
+def test_a_fast_gait_shakes_the_frames_more_than_a_steady_one():
+    # seed 004's premise, in the camera's truth: the fast L1 gait against Fig 7's slow initial one,
+    # the same seed and start; issue 32 item 6 (more rotated and more blurred frames)
+    fast, steady = (measure_run(GaitArm(k, g), 4, 8.0)["camera_motion"]["walking"]
+                    for k, g in (("fast", "l1_a"), ("stable", FIG7_INITIAL)))
+    assert fast["frames"] > 50 and steady["frames"] > 50
+    assert fast["roll_sd_deg"] > 3 * steady["roll_sd_deg"]
+    assert fast["blur_mean_px"] > 2 * steady["blur_mean_px"]
+    assert fast["blurred_share"] > steady["blurred_share"]

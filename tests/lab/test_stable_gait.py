@@ -123,3 +123,12 @@ def test_the_short_variant_runs_and_reports_f_beside_ground_truth(tmp_path):
     for s in (res["initial"], *r["checkpoints"]):
         assert s["n"] == 2 and 0.5 < s["mean"] < 1.0
         assert abs(s["truth"]["mean"] - s["mean"]) < 0.05  # F with the stopwatch's time
+    # the learned legs export as a gait file --gait takes, the skew the task held
+    from learner.folder import RunFolder
+    from runtime.motion import load_gait
+
+    out = tmp_path / "stable.toml"
+    assert lab.cli.main(["learn", "export", str(run / "runs" / "policy_gradient-0"), "--gait", str(out)]) == 0
+    g, (pol, _) = load_gait(out), RunFolder.open(run / "runs" / "policy_gradient-0").policy("incumbent")
+    assert g.skew_multiplier == 0.35 and g.locus_length_mm == pytest.approx(pol["locus_length_mm"])
+    assert "stable_gait11" in out.read_text(encoding="utf-8")

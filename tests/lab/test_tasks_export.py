@@ -54,7 +54,7 @@ def test_export_refuses_bad_input_naming_it(tmp_path, capsys):
     assert main(["learn", "--task", "abstract", "--optimiser", "hill_climbing", "--optimiser-option", "t=2",
                  "--budget", "2", "--run-dir", str(run), "--no-progress"]) == 0
     assert main(["learn", "export", str(run), "--gait", str(tmp_path / "g.toml")]) == 2
-    assert "not 'gait12'" in capsys.readouterr().err
+    assert "not one of gait12, stable_gait11, stable_gait15" in capsys.readouterr().err
     _learn(tmp_path / "gait")
     assert main(["learn", "export", str(tmp_path / "gait"), "--gait", str(tmp_path / "g.txt")]) == 2
     assert "must end in .toml" in capsys.readouterr().err
