@@ -372,6 +372,19 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
     "ers7 learn experiments/gait-compare.toml --robots 2":
         Parse("seed 003 Fig 9 on the robot, ~45 h of robot time: the comparison machinery is run by "
               "tests/lab/test_compare.py"),
+    "ers7 learn experiments/gait-pg-from-l1a.toml --robots 2":
+        Parse("seed 002 from a fast start, 5.3 h of robot time: the comparison machinery is run by "
+              "tests/lab/test_compare.py"),
+    **{f"ers7 learn experiments/stable-gait{h}-{w}.toml --robots 2":
+       Parse("seed 004 on the robot, hours of robot time: its short variants are run by tests/lab/test_stable_gait.py "
+             "and tests/lab/test_compare.py")
+       for h in ("", "-head") for w in ("p1", "p2")},
+    "ers7 learn experiments/stable-gait-short.toml":
+        Parse("run end to end, and reported, by tests/lab/test_stable_gait.py"),
+    "ers7 learn --task stable-gait --task-option weights=p1 --task-option head=true --optimiser policy_gradient "
+    "--optimiser-option t=19 --budget 38":
+        Run("1 iteration of 2 one-traversal policies", add="--task-option traversals=1",
+            sub=(("t=19 --budget 38", "t=2 --budget 2"),)),
     "ers7 learn experiments/acquisition-4p.toml --robots 2":
         Parse("seed 001 on the robot: acquisition-4p-short is run by tests/lab/test_compare.py"),
     "ers7 learn experiments/gait-pg-short.toml":
