@@ -123,6 +123,15 @@ def test_the_short_variant_runs_and_reports_f_beside_ground_truth(tmp_path):
     for s in (res["initial"], *r["checkpoints"]):
         assert s["n"] == 2 and 0.5 < s["mean"] < 1.0
         assert abs(s["truth"]["mean"] - s["mean"]) < 0.05  # F with the stopwatch's time
+        st = s["stability"]  # seed 004's components, and the speeds by both clocks
+        assert set(st["components"]) == {"m_t", "m_a", "m_d", "m_theta"}
+        assert 0.0 < st["components"]["m_t"]["mean"] < 1.0 and 50.0 < st["speed_stopwatch_mm_s"]["mean"] < 400.0
+    tc = r["training_components"]
+    assert tc["iteration"] == [0.0, 1.0] and all(0.0 < v < 1.0 for v in tc["m_a"])
+    assert lab.cli.main(["report", str(run)]) == 0
+    text = (run / "report" / "summary.md").read_text(encoding="utf-8")
+    assert "## Seed 004 Table 1" in text and "| seed 004, p2 |" in text
+    assert (run / "report" / "stability.png").stat().st_size > 10_000
     # the learned legs export as a gait file --gait takes, the skew the task held
     from learner.folder import RunFolder
     from runtime.motion import load_gait

@@ -1,5 +1,7 @@
 """A comparison's report: ``report/summary.md`` (tables beside the seed's figures), ``curves.png``
-(seed 002 Fig 6 / seed 003 Fig 9 style), ``volume.png`` (seed 003 Fig 10) and ``results.json``.
+(seed 002 Fig 6 / seed 003 Fig 9 style), ``volume.png`` (seed 003 Fig 10) and ``results.json``;
+for a stable-gait run also seed 004's components and Table 1 in the summary and ``stability.png``
+(its Figs 6 and 7).
 
 Written by ``ers7 learn COMPARISON`` at its end and by ``ers7 report RUN_DIR`` at any time (a
 partial run reports what it has).  Plots use :func:`learner.report.new_figure` (Agg, no pyplot).
@@ -198,6 +200,7 @@ def summary_text(res: Mapping[str, Any], run_dir: Path) -> str:
                 lines.append(f"| {name} | {ck['evaluations']} | " + ", ".join(f"{k} {v:+.1f}" for k, v in d) + " |")
                 prev = ck["policy"]
         lines.append("")
+    lines += stability_lines(res)
     if paper.get("notes"):
         lines += ["## Beside the seed", "", str(paper["notes"]), ""]
     lines += ["Figures: `curves.png` (training and re-scored incumbents), `volume.png` (search volume).",
@@ -206,12 +209,105 @@ def summary_text(res: Mapping[str, Any], run_dir: Path) -> str:
     return "\n".join(lines)
 
 
+_M_NAMES = {"m_t": "M_t", "m_a": "M_a", "m_d": "M_d", "m_theta": "M_θ"}
+#: seed 004 Table 1: percentage reduction of each component, without head motion, per weighting
+SEED004_TABLE1 = {"p1": {"m_t": -4.76, "m_a": 34.7, "m_d": 60.0, "m_theta": 76.9},
+                  "p2": {"m_t": -4.5, "m_a": 32.6, "m_d": 57.14, "m_theta": 51.2}}
+
+
+def reduction_pct(start: float, end: float) -> float | None:
+    """Seed 004 Table 1's figure: how much a component fell, in % of its start (negative: it rose)."""
+    return None if not start else 100.0 * (start - end) / start
+
+
+def stability_lines(res: Mapping[str, Any]) -> list[str]:
+    """The stable-gait sections (seed 004 Tables 1 and 2 of one comparison), or none for another task."""
+    ini = res.get("initial") or {}
+    if "stability" not in ini:
+        return []
+    weights = (res.get("task") or {}).get("weights")
+    seed_t1 = SEED004_TABLE1.get(weights) if isinstance(weights, str) and not (res.get("task") or {}).get("head") else None
+    lines = ["## Seed 004's components and speeds, every re-scored policy", "",
+             "The robot's own components (mean over the cell's trials [t 95 %]) and its speed by its clock and by "
+             "the stopwatch (lab/sim/kinds/stable_gait.py: each M over its whole range).", "",
+             "| policy | F (robot) | M_t | M_a | M_d | M_θ | speed, robot's clock | speed, stopwatch |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def row(name: str, s: Mapping[str, Any]) -> str:
+        st = s["stability"]
+        comps = " | ".join(_ci(st["components"][c], 4) for c in _M_NAMES)
+        return (f"| {name} | {_ci(s, 4)} | {comps} | {_ci(st['speed_robot_mm_s'])} | "
+                f"{_ci(st['speed_stopwatch_mm_s'])} |")
+
+    lines.append(row("initial", ini))
+    finals = []
+    for m in res["methods"].values():
+        for r in m["runs"]:
+            for ck in r["checkpoints"]:
+                if "stability" in ck:
+                    lines.append(row(f"{r['name']} after {ck['evaluations']}", ck))
+            if r.get("final") and "stability" in r["final"]:
+                finals.append((r["name"], r["final"]))
+    lines.append("")
+    if finals:
+        lines += ["## Seed 004 Table 1: percentage reduction in each component, initial to final", "",
+                  "| run | " + " | ".join(_M_NAMES.values()) + " | speed (stopwatch) |",
+                  "|---|" + "---|" * (len(_M_NAMES) + 1)]
+        for name, f in finals:
+            red = [reduction_pct(ini["stability"]["components"][c]["mean"], f["stability"]["components"][c]["mean"])
+                   for c in _M_NAMES]
+            v0, v1 = ini["stability"]["speed_stopwatch_mm_s"]["mean"], f["stability"]["speed_stopwatch_mm_s"]["mean"]
+            lines.append(f"| {name} | " + " | ".join(_num(x, 1) for x in red) + f" | {v0:.0f} → {v1:.0f} mm/s |")
+        if seed_t1:
+            lines.append(f"| seed 004, {weights} | " + " | ".join(_num(seed_t1[c], 1) for c in _M_NAMES) + " | — |")
+        lines.append("")
+    return lines
+
+
+def write_stability(path: Path, res: Mapping[str, Any]) -> Path | None:
+    """Seed 004 Figs 6 / 7 style: per training iteration F and its four components (the
+    iteration's mean), the re-scored incumbents' F with 95 % bars; None for another task."""
+    runs = [r for m in res["methods"].values() for r in m["runs"] if r.get("training_components")]
+    if not runs:
+        return None
+    fig = new_figure(8.0, 6.0)
+    top, bottom = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2)
+    for r in runs:
+        tc = r["training_components"]
+        top.plot(tc["iteration"], tc["objective"], label=f"{r['name']}: training mean", lw=1.2)
+        cks = [c for c in r["checkpoints"] if "stability" in c]
+        if cks:
+            x = [c["iteration"] for c in cks]
+            y = [c["mean"] for c in cks]
+            err = [[c["mean"] - (c["low"] if c["low"] is not None else c["mean"]) for c in cks],
+                   [(c["high"] if c["high"] is not None else c["mean"]) - c["mean"] for c in cks]]
+            top.errorbar(x, y, yerr=err, fmt="o", capsize=3, label=f"{r['name']}: incumbent re-scored (95 %)")
+        for c, name in _M_NAMES.items():
+            bottom.plot(tc["iteration"], tc[c], label=f"{name} ({r['name']})" if len(runs) > 1 else name)
+    ini = res.get("initial") or {}
+    if "mean" in ini:
+        top.axhline(ini["mean"], color="grey", ls=":", label="initial, re-scored")
+    top.set_ylabel("F (seed 004 Eq. 1)")
+    top.set_title(f"{res['name']}: F and its components by iteration (seed 004 Figs 6, 7)")
+    top.legend(fontsize=7)
+    bottom.set_xlabel("iteration")
+    bottom.set_ylabel("component (each over its range)")
+    bottom.set_yscale("log")
+    bottom.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
 def write_report(run_dir: str | Path, res: Mapping[str, Any]) -> dict[str, Path]:
     """Write ``report/`` for the comparison run in ``run_dir`` from :func:`collect`'s ``res``."""
     run_dir = Path(run_dir)
     out = run_dir / "report"
     out.mkdir(exist_ok=True)
     paths = {"curves": write_curves(out / "curves.png", res), "volume": write_volume(out / "volume.png", res)}
+    stability = write_stability(out / "stability.png", res)
+    if stability is not None:
+        paths["stability"] = stability
     atomic_write(out / "summary.md", summary_text(res, run_dir).encode())
     atomic_write(out / "results.json", json.dumps(res, indent=1).encode())
     paths.update(summary=out / "summary.md", json=out / "results.json")

@@ -120,8 +120,52 @@ def score_summary(evs: Sequence[Evaluation], rows: Mapping[int, Mapping[str, Any
         if all(r.get("captures_truth") is not None for r in trows):
             kt = sum(int(r["captures_truth"]) for r in trows)
             out["count_truth"] = {"captures": kt, "trials": n, "rate": kt / n, "wilson95": list(wilson_interval(kt, n))}
+    if trows and all(r is not None and r.get("components") for r in trows):
+        out["stability"] = stability_summary(trows, traversals)
     rt = [float(r.get("robot_time_s") or 0.0) for r in trows if r is not None]
     out["robot_time_s"] = sum(rt)
+    return out
+
+
+#: seed 004's four components, in the order of its Eq. 1 and Table 1
+COMPONENTS = ("m_t", "m_a", "m_d", "m_theta")
+
+
+def stability_summary(trows: Sequence[Mapping[str, Any]], traversals: int) -> dict[str, Any]:
+    """A stable-gait policy's trials: each of seed 004's four components (the robot's, and with
+    the stopwatch's time) with its t 95 % interval over trials, and the speeds by the robot's
+    clock and the stopwatch (a traversal not timed counts 0 mm/s, as the gait trial's score)."""
+    out: dict[str, Any] = {}
+    for key in ("components", "components_truth"):
+        out[key] = {}
+        for c in COMPONENTS:
+            m, lo, hi = mean_ci([float(r[key][c]) for r in trows])
+            out[key][c] = {"mean": m, "low": _finite(lo), "high": _finite(hi)}
+    for key, name in (("robot_speeds_mm_s", "speed_robot_mm_s"), ("stopwatch_speeds_mm_s", "speed_stopwatch_mm_s")):
+        per = [float(sum(v for v in (r.get(key) or [])[:traversals] if v is not None and np.isfinite(v))) / traversals
+               for r in trows]
+        m, lo, hi = mean_ci(per)
+        out[name] = {"mean": m, "low": _finite(lo), "high": _finite(hi)}
+    return out
+
+
+def training_components(folder: RunFolder, rows: Mapping[int, Mapping[str, Any]]) -> dict[str, list[float]] | None:
+    """Per iteration of a stable-gait run's training: the mean of each component over the
+    iteration's trials (seed 004 Figs 6 and 7's subcomponents), or None for another task."""
+    by_it: dict[int, list[Mapping[str, Any]]] = {}
+    for e in folder.evaluations:
+        for sd in e.trial_seeds:
+            r = rows.get(int(sd))
+            if r is None or not r.get("components"):
+                return None
+            by_it.setdefault(e.iteration, []).append(r)
+    if not by_it:
+        return None
+    its = sorted(by_it)
+    out: dict[str, list[float]] = {"iteration": [float(i) for i in its]}
+    for c in COMPONENTS:
+        out[c] = [float(np.mean([r["components"][c] for r in by_it[i]])) for i in its]
+    out["objective"] = [float(np.mean([r["score"] for r in by_it[i]])) for i in its]
     return out
 
 
@@ -192,6 +236,7 @@ def collect(run_dir: str | Path) -> dict[str, Any]:
                 "name": name, "evaluations": len(folder.evaluations), "iterations": folder.iterations,
                 "finished": f"runs/{name}" in stages.done,
                 "training": {k2: [float(x) for x in v] for k2, v in blocks.items()},
+                "training_components": training_components(folder, train_rows),
                 "volume": _volume(folder, comp.seed + k), "checkpoints": []}
             evdir = run_dir / "eval" / name
             if (evdir / "evaluations.jsonl").exists() and run["finished"]:
