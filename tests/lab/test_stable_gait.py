@@ -132,6 +132,13 @@ def test_the_short_variant_runs_and_reports_f_beside_ground_truth(tmp_path):
     text = (run / "report" / "summary.md").read_text(encoding="utf-8")
     assert "## Seed 004 Table 1" in text and "| seed 004, p2 |" in text
     assert (run / "report" / "stability.png").stat().st_size > 10_000
+    # seed 004's Tables 1 and 2 across runs (here the one), and a run given as the wrong arm refused
+    from lab.experiments import stable_tables
+
+    assert stable_tables.main(["--p2", str(run), "--out", str(tmp_path / "t")]) == 0
+    tables = (tmp_path / "t" / "tables.md").read_text(encoding="utf-8")
+    assert "| ours, p2 |" in tables and "| stable, p2 | 259 |" in tables
+    assert stable_tables.main(["--p1", str(run), "--out", str(tmp_path / "t")]) == 2
     # the learned legs export as a gait file --gait takes, the skew the task held
     from learner.folder import RunFolder
     from runtime.motion import load_gait
