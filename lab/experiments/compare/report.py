@@ -112,7 +112,9 @@ def write_volume(path: Path, res: Mapping[str, Any]) -> Path:
 
 def summary_text(res: Mapping[str, Any], run_dir: Path) -> str:
     unit, rate = res["unit"], "rate" in res["unit"]
-    nd = 3 if rate else 1
+    ini = res.get("initial") or {}
+    # a rate, or a score on [0, 1] like seed 004's F, needs three decimals; speeds one
+    nd = 3 if rate or abs(ini.get("mean", 100.0)) < 10.0 else 1
     paper = res.get("seed_paper") or {}
     lines = [f"# {res['name']}", "", res["description"], "",
              f"Task `{res['task']['name']}` {dict((k, v) for k, v in res['task'].items() if k != 'name')}; "
