@@ -36,6 +36,10 @@ def _resolve(kind: str, folder: Path, given: str | Path, listing: str) -> Path:
     name = p.name[:-5] if p.name.endswith(".toml") else p.name
     if p.parent == Path(".") and (folder / f"{name}.toml").is_file():
         return folder / f"{name}.toml"
+    if not p.exists() and (folder / f"{name}.toml").is_file():
+        # a path from inside the checkout given elsewhere (scenarios/walk.toml): name the shipped file
+        raise ConfigError(f"{kind} {str(given)!r} does not exist here; the shipped {kind} of that name is "
+                          f"{name!r} (give it by name, or as {str(folder / (name + '.toml'))!r})")
     if p.suffix or p.parent != Path(".") or p.exists():
         return p  # a path: its reader says what is wrong with it (missing, a folder, unreadable)
     raise ConfigError(f"{kind} {str(given)!r}: no such file, and not a shipped {kind}; shipped: "

@@ -73,9 +73,9 @@ def welch_t_test(a: Sequence[float], b: Sequence[float]) -> TTestResult:
     if np.isnan(a).any() or np.isnan(b).any():
         raise ConfigError("welch_t_test: NaN in a sample")
     r = ttest_ind(a, b, equal_var=False, alternative="two-sided", nan_policy="raise")
-    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1)) if va + vb > 0 else float("inf")
-    return TTestResult(float(r.statistic), float(r.pvalue), float(df), float(a.mean() - b.mean()))
+    # Welch-Satterthwaite df is scipy's; two constant samples have none (scipy says 1), we say inf
+    df = float(r.df) if a.var(ddof=1) + b.var(ddof=1) > 0 else float("inf")
+    return TTestResult(float(r.statistic), float(r.pvalue), df, float(a.mean() - b.mean()))
 
 
 def two_rates_exact_test(k1: int, n1: int, k2: int, n2: int) -> float:

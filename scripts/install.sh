@@ -27,8 +27,8 @@ if [[ ! -x .venv/bin/python ]]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip 2>&1 | grep -v "^WARNING: Location" || true
-extras=""
-[[ $want_test == 1 ]] && extras="[test,peers,ray,coco]"
+extras="[fast]"
+[[ $want_test == 1 ]] && extras="[fast,test,peers,ray,coco]"
 .venv/bin/python -m pip install -q -e ".${extras}" 2>&1 | grep -v "^WARNING: Location" || true
 .venv/bin/python -c "import ers7, runtime, fieldsim, can, cantools, pymunk, cv2" \
   || { echo "ers7 install: the package did not install" >&2; exit 1; }

@@ -45,7 +45,7 @@ from ers7.errors import ConfigError, Ers7Error
 
 try:  # ISA-L's CRC-32 (carry-less multiply): zlib's checksum, the same value, ~12x faster a frame
     from isal.isal_zlib import crc32
-except ImportError:  # pragma: no cover -- isal is a dependency; where it has no wheel, zlib's
+except ImportError:  # the optional `fast` extra (pip install ers7[fast]); without it zlib's, the same value
     from zlib import crc32
 
 MAGIC = b"ERS7RING"

@@ -27,15 +27,24 @@ def cmd_report(a) -> int:
     from lab.experiments.chinpinch_report import read_before, write_report
     from lab.experiments.layered import collect_results
 
-    if _run_kind(a.run_dir) == "compare":
+    kind = _run_kind(a.run_dir)
+    if kind is None and (Path(a.run_dir) / "config.json").is_file():
+        # a single `ers7 learn --task ...` run: its summary and curve are written as it runs
+        raise ConfigError(f"{a.run_dir}: a single learning run (config.json, no experiment.json); ers7 report "
+                          f"reports the runs of an experiment file, layered or compare -- this run's own "
+                          f"summary is {Path(a.run_dir) / 'summary.md'} and its curve curve.png")
+    if kind not in (None, "compare", "layered"):
+        raise ConfigError(f"{a.run_dir}: an experiment of kind {kind!r}; ers7 report reports layered and compare runs")
+    if kind == "compare":
         from lab.experiments.compare.report import write_report as write_comparison
         from lab.experiments.compare.results import collect
 
         if a.before is not None:
             raise ConfigError(f"--before {a.before}: applies to a layered run; {a.run_dir} is a comparison")
         paths = write_comparison(a.run_dir, collect(a.run_dir))
-        for key in ("curves", "volume", "summary", "json"):
-            print(f"{key}: {paths[key]}")
+        for key in ("curves", "volume", "stability", "summary", "json"):
+            if key in paths:
+                print(f"{key}: {paths[key]}")
         return 0
     before = None if a.before is None else (f"`{a.before}`", read_before(a.before))
     paths = write_report(a.run_dir, collect_results(a.run_dir), before=before)
@@ -97,7 +106,9 @@ def add_experiment_commands(sub, bench) -> None:
 
     p = sub.add_parser("report", help="a layered run's tables (seed 000 Tables 3, 4, the t-test) and Fig 4, or a "
                                       "comparison's tables, curves and search volume, into RUN_DIR/report/")
-    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a folder made by ers7 learn EXPERIMENT.toml")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                   help="a folder made by ers7 learn EXPERIMENT.toml, layered or compare (a single --task run "
+                        "writes its own summary.md as it runs)")
     p.add_argument("--before", metavar="REPORT", default=None,
                    help="an earlier run's report/summary.json (or its run folder): its rates and policies "
                         "beside this run's, in a before-and-after section")

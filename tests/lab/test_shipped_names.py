@@ -39,6 +39,15 @@ def test_a_name_that_is_neither_lists_the_shipped_ones(capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+def test_a_checkout_path_given_outside_the_checkout_names_the_shipped_file(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # scenarios/walk.toml is the checkout's path; here it does not exist
+    assert main(["run", "scenarios/walk.toml"]) == 2
+    err = capsys.readouterr().err
+    assert "the shipped scenario of that name is 'walk'" in err and len(err.strip().splitlines()) == 1
+    assert main(["learn", "experiments/gait-pg-short.toml"]) == 2
+    assert "the shipped experiment of that name is 'gait-pg-short'" in capsys.readouterr().err
+
+
 def test_run_list_names_every_shipped_scenario_with_its_description(capsys):
     assert main(["run", "--list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
