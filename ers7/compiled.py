@@ -43,6 +43,76 @@ def jit(fn=None, *, ieee_division: bool = False):
         return numba.njit(**options)(fn)
 
 
+#: every module compiled with :func:`jit`, from the checkout's root (a test checks the list is whole)
+KERNEL_MODULES = (
+    "ers7/contract/codec_kernel.py", "ers7/kinematics_kernel.py",
+    "fieldsim/body_kernel.py", "fieldsim/camera_pose_kernel.py", "fieldsim/camera_response.py",
+    "fieldsim/raster_kernel.py", "fieldsim/servo_kernel.py",
+    "runtime/ball_filter_kernel.py", "runtime/motion/gait_kernel.py", "runtime/odometry_kernel.py",
+    "runtime/particles_kernel.py",
+    "vision/colour_kernel.py", "vision/pose_kernel.py", "vision/segment_kernel.py",
+)
+#: a cold cache's cost, measured on a 2-core Zen 5 (benchmarks/RESULTS.md, "A cold kernel cache")
+COLD_COMPILE_NOTE = "about 40 s on a 2-core Zen 5"
+
+
+def uncached_kernels(root=None, cache_dirs=None) -> list[str]:
+    """The kernel modules (:data:`KERNEL_MODULES`, under ``root``: the checkout) that numba has no
+    cache for yet, so that their first use compiles them: none has an index file (``.nbi``) where
+    numba looks -- in ``NUMBA_CACHE_DIR`` when it is set (numba then uses it alone), else beside the
+    module in ``__pycache__`` or in numba's user-wide cache (``cache_dirs`` replaces both; in each
+    the module's folder is numba's sub-folder name for it).  Empty when the kernels are off."""
+    from pathlib import Path  # noqa: PLC0415
+
+    if not ENABLED:
+        return []
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    user_dir = os.environ.get("NUMBA_CACHE_DIR")
+    cold = []
+    for rel in KERNEL_MODULES:
+        mod = root / rel
+        mirror = _cache_subpath(mod)
+        if cache_dirs is not None:
+            places = [Path(d) / mirror for d in cache_dirs] + [mod.parent / "__pycache__"]
+        elif user_dir:
+            places = [Path(user_dir) / mirror]
+        else:
+            places = [mod.parent / "__pycache__", Path.home() / ".cache" / "numba" / mirror]
+        if not any(p.is_dir() and any(p.glob(f"{mod.stem}.*.nbi")) for p in places):
+            cold.append(rel)
+    return cold
+
+
+def _cache_subpath(module_file) -> str:
+    """numba's folder for a module's cache inside a cache directory (``_CacheLocator.
+    get_suitable_cache_subpath``: the folder's name and the SHA-1 of its absolute path)."""
+    import hashlib  # noqa: PLC0415
+
+    folder = os.path.dirname(os.path.abspath(module_file))
+    return "_".join([os.path.split(folder)[-1], hashlib.sha1(folder.encode()).hexdigest()])
+
+
+_COLD_NOTED: list[bool] = []
+
+
+def note_cold_cache(stream=None) -> bool:
+    """Once a process, before the first kernel is loaded: say on ``stream`` (stderr) that the
+    kernels compile now, when some have no cache -- a cold start is otherwise a silent minute.
+    Returns whether it said so."""
+    import sys  # noqa: PLC0415
+
+    if _COLD_NOTED:
+        return False
+    _COLD_NOTED.append(True)
+    cold = uncached_kernels()
+    if not cold:
+        return False
+    print(f"ers7: compiling {len(cold)} of {len(KERNEL_MODULES)} kernel modules once on this machine "
+          f"({COLD_COMPILE_NOTE}; later runs load them from numba's cache)",
+          file=sys.stderr if stream is None else stream, flush=True)
+    return True
+
+
 def warm_once(*kernels):
     """Decorator for a kernel module's ``warm()``: the function's calls (one per signature the
     stack uses, compiling or loading each kernel) run once a process, and every call returns
@@ -57,6 +127,7 @@ def warm_once(*kernels):
         @functools.wraps(calls)
         def warm() -> dict:
             if not first:
+                note_cold_cache()
                 t0 = time.perf_counter()
                 calls()
                 hits = [sum(k.stats.cache_hits.values()) for k in kernels if hasattr(k, "stats")]

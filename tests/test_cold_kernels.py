@@ -1,0 +1,58 @@
+"""A cold numba cache is announced once, before the first kernel compiles (issue 29 item 1): the
+list of kernel modules is whole, the cache is found where numba keeps it, and the note is one
+line, said once a process."""
+
+from __future__ import annotations
+
+import io
+import re
+
+import pytest
+
+from ers7 import compiled
+from tests.conftest import ROOT
+
+
+def test_the_kernel_list_names_every_module_compiled_with_jit():
+    found = set()
+    for package in ("ers7", "fieldsim", "runtime", "vision", "behaviors", "lab", "learner"):
+        for p in (ROOT / package).rglob("*.py"):
+            text = p.read_text(encoding="utf-8")
+            if p.name != "compiled.py" and re.search(r"^@jit\b", text, re.M):
+                found.add(str(p.relative_to(ROOT)))
+    assert found == set(compiled.KERNEL_MODULES)
+
+
+@pytest.mark.skipif(not compiled.ENABLED, reason="the kernels are off (ERS7_COMPILED=0)")
+def test_a_module_with_an_index_in_a_cache_folder_is_warm_and_one_without_is_cold(tmp_path):
+    root = tmp_path / "checkout"
+    for rel in compiled.KERNEL_MODULES:
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text("", encoding="utf-8")
+    cache = tmp_path / "cache"
+    assert compiled.uncached_kernels(root, [cache]) == list(compiled.KERNEL_MODULES)
+    # beside the module, as numba writes it where it can
+    body = root / "fieldsim" / "body_kernel.py"
+    (body.parent / "__pycache__").mkdir()
+    (body.parent / "__pycache__" / "body_kernel._attitude-154.py311.nbi").write_bytes(b"")
+    # and in a cache folder, under numba's sub-folder name for the module's folder
+    vision = root / "vision" / "pose_kernel.py"
+    sub = cache / compiled._cache_subpath(vision)
+    sub.mkdir(parents=True)
+    (sub / "pose_kernel.pose-10.py311.nbi").write_bytes(b"")
+    cold = compiled.uncached_kernels(root, [cache])
+    assert "fieldsim/body_kernel.py" not in cold and "vision/pose_kernel.py" not in cold
+    assert len(cold) == len(compiled.KERNEL_MODULES) - 2
+
+
+def test_the_note_is_one_line_once_a_process(monkeypatch):
+    monkeypatch.setattr(compiled, "_COLD_NOTED", [])
+    monkeypatch.setattr(compiled, "uncached_kernels", lambda: ["fieldsim/body_kernel.py"])
+    out = io.StringIO()
+    assert compiled.note_cold_cache(out) is True
+    assert compiled.note_cold_cache(out) is False
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ers7: compiling 1 of 14 kernel modules once")
+    monkeypatch.setattr(compiled, "_COLD_NOTED", [])
+    monkeypatch.setattr(compiled, "uncached_kernels", lambda: [])
+    assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1
