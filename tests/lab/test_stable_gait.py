@@ -148,3 +148,15 @@ def test_the_short_variant_runs_and_reports_f_beside_ground_truth(tmp_path):
     g, (pol, _) = load_gait(out), RunFolder.open(run / "runs" / "policy_gradient-0").policy("incumbent")
     assert g.skew_multiplier == 0.35 and g.locus_length_mm == pytest.approx(pol["locus_length_mm"])
     assert "stable_gait11" in out.read_text(encoding="utf-8")
+
+
+def test_the_fast_start_variant_starts_from_the_fast_gait_with_its_own_skew():
+    from runtime.motion import GAITS_DIR, load_gait
+
+    fast, base = (load_comparison(ROOT / "experiments" / f"{n}.toml") for n in ("stable-gait-p2-from-fast", "stable-gait-p2"))
+    g = load_gait(GAITS_DIR / "gait_trial_pg.toml")
+    ini = fast.initial_policy()
+    assert ini["locus_length_mm"] == g.locus_length_mm and ini["locus_time_s"] == g.locus_time_s
+    assert "locus_skew_multiplier" not in ini and fast.task["skew_multiplier"] == g.skew_multiplier
+    assert fast.methods == base.methods and fast.budget_evaluations == base.budget_evaluations
+    assert {k: v for k, v in fast.task.items() if k != "skew_multiplier"} == base.task

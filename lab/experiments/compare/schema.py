@@ -160,8 +160,21 @@ class Comparison:
             from lab.experiments.tasks import gait_policy
             from runtime.motion import load_gait
 
-            space.setdefault("initial", gait_policy(load_gait(_gait_path(self.initial_gait))))
+            policy = gait_policy(load_gait(_gait_path(self.initial_gait)))
+            names = self._task_space_names()
+            # seed 004's spaces hold the trot without its skew (the task holds that): the gait's other values
+            space.setdefault("initial", {k: v for k, v in policy.items() if k in names})
         return space
+
+    def _task_space_names(self) -> set[str]:
+        """The parameter names of the learning task's space (the task built once, then closed)."""
+        task = TaskSpec(str(self.task["name"]), {k: v for k, v in self.task.items() if k != "name"}).build()
+        try:
+            return set(task.space.names)
+        finally:
+            close = getattr(task, "close", None)
+            if close is not None:
+                close()
 
     def run_config(self, method: Method, run: int, trial_log: str = "") -> RunConfig:
         """The learner's configuration of run ``run`` of ``method``, its trials' costs and ground
