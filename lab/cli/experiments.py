@@ -28,6 +28,14 @@ def cmd_report(a) -> int:
     from lab.experiments.layered import collect_results
 
     kind = _run_kind(a.run_dir)
+    exp = Path(a.run_dir) / "experiment.json"
+    if kind is None and exp.is_file():
+        import json
+
+        try:
+            json.loads(exp.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"{exp}: unreadable ({e}); it names the experiment the run folder holds") from None
     if kind is None and (Path(a.run_dir) / "config.json").is_file():
         # a single `ers7 learn --task ...` run: its summary and curve are written as it runs
         raise ConfigError(f"{a.run_dir}: a single learning run (config.json, no experiment.json); ers7 report "
