@@ -379,6 +379,12 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
        Parse("seed 004 on the robot, hours of robot time: its short variants are run by tests/lab/test_stable_gait.py "
              "and tests/lab/test_compare.py")
        for h in ("", "-head") for w in ("p1", "p2")},
+    "ers7 learn experiments/stable-gait-p2-from-fast.toml --robots 2":
+        Parse("seed 004 from the fast gait, hours of robot time: its machinery is the stable-gait short variant's"),
+    "ers7 bench recognition --fast gait_trial_pg --stable benchmarks/stable_gait/gaits/stable_p2.toml "
+    "--out benchmarks/recognition/stable_p2":
+        Run("one run of 8 s a gait", sub=(("--out benchmarks/recognition/stable_p2", "--out {work}/rec_stable"),),
+            add="--runs 1 --robot-time-s 8"),
     "ers7 learn experiments/stable-gait-short.toml":
         Parse("run end to end, and reported, by tests/lab/test_stable_gait.py"),
     "ers7 learn --task stable-gait --task-option weights=p1 --task-option head=true --optimiser policy_gradient "
