@@ -383,7 +383,8 @@ COMMANDS: dict[str, Run | Parse | Same | Skip] = {
         Parse("seed 004 from the fast gait, hours of robot time: its machinery is the stable-gait short variant's"),
     "ers7 bench recognition --fast gait_trial_pg --stable benchmarks/stable_gait/gaits/stable_p2.toml "
     "--out benchmarks/recognition/stable_p2":
-        Run("one run of 8 s a gait", sub=(("--out benchmarks/recognition/stable_p2", "--out {work}/rec_stable"),),
+        Run("one run of 8 s a gait", sub=(("--out benchmarks/recognition/stable_p2", "--out {work}/rec_stable"),
+                                          ("benchmarks/stable_gait", "{root}/benchmarks/stable_gait")),
             add="--runs 1 --robot-time-s 8"),
     "ers7 learn experiments/stable-gait-short.toml":
         Parse("run end to end, and reported, by tests/lab/test_stable_gait.py"),
