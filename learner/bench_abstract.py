@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.files import atomic_write
+
 from .abstract import ABSTRACT_12D, N_FUNCTIONS, AbstractTask
 from .errors import ConfigError
 from .optimiser import OURS, make_optimiser
@@ -153,7 +155,7 @@ def run_abstract_benchmark(
     table = "\n".join(rows)
     note = (f"Mean normalised noise-free final value over {n_functions} functions × {seeds} seeds "
             f"(95 % t-interval), budget {budget} evaluations; best per noise level in bold.")
-    (out_dir / "abstract_table.md").write_text(note + "\n\n" + table + "\n", encoding="utf-8")
+    atomic_write(out_dir / "abstract_table.md", note + "\n\n" + table + "\n")
     _plot_fig11(out_dir / "abstract_fig11.png", levels, stats)
     files = ["abstract_fig11.png", "abstract_table.md"]
 
@@ -173,10 +175,10 @@ def run_abstract_benchmark(
         for alg, runs in volume.items():
             arr = np.array(runs)
             vrows.append(f"| {alg} | " + " | ".join(f"{v:.3g}" for v in arr.mean(axis=0)) + " |")
-        (out_dir / "abstract_volume.md").write_text(
+        atomic_write(out_dir / "abstract_volume.md",
             f"Mean convex-hull volume (ε units, radial estimator beyond {len(ABSTRACT_12D.names) + 14} points) of all "
             f"policies evaluated so far, {volume_seeds} runs per algorithm, function 0, noise 0.1.\n\n"
-            + "\n".join(vrows) + "\n", encoding="utf-8")
+            + "\n".join(vrows) + "\n")
         _plot_fig10(out_dir / "abstract_fig10_volume.png", volume)
         files += ["abstract_fig10_volume.png", "abstract_volume.md"]
 

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from ers7.files import atomic_write
+
 from .bbob import FUNCTIONS, bbob_space
 from .errors import ConfigError
 from .optimiser import OURS, PEERS, make_optimiser
@@ -176,10 +178,10 @@ def run_bbob_benchmark(
         lines.append(f"| {d} | {g} | " + " | ".join(
             (f"**{vals[a]:.2f}**" if vals[a] == best else f"{vals[a]:.2f}") for a in algs) + " |")
     table = "\n".join(lines)
-    (out_dir / "bbob_table.md").write_text(
+    atomic_write(out_dir / "bbob_table.md",
         f"bbob-noisy, {len(funcs)} functions, instance 1, {seeds} seeds, budget {budget} noisy evaluations. "
         "Top: mean rank of the median final precision (1 = best) and wins. Bottom: median over the group of "
-        "the per-function median log10 Δf (lower is better; −8 = solved).\n\n" + table + "\n", encoding="utf-8")
+        "the per-function median log10 Δf (lower is better; −8 = solved).\n\n" + table + "\n")
     _plot(out_dir / "bbob_ranks.png", list(dims), ranks)
     return {
         "benchmark": "bbob-noisy",

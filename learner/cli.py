@@ -31,6 +31,7 @@ from typing import Any
 
 from ers7.validation import MAX_ROBOTS, finite_nonnegative
 from ers7.errors import ConfigError, Ers7Error
+from ers7.files import atomic_write
 from ers7.validation import check_output_path, read_toml
 
 from .folder import RunFolder
@@ -55,11 +56,10 @@ def register_exporter(name: str, writer: Callable[..., str], help_text: str) -> 
 
 def _write_policy_json(out: Path, folder: RunFolder, which: str, comments: Sequence[str] = ()) -> str:
     policy, score = folder.policy(which)
-    out = Path(out)
+    out = check_output_path("--policy", out)
     doc = {"run_dir": str(folder.path), "which": which, "evaluations": len(folder.evaluations),
            "iterations": folder.iterations, "score": score, "space": folder.space.to_json(), "policy": policy}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    atomic_write(out, json.dumps(doc, indent=2) + "\n")  # makes the parent folders
     return f"wrote {out} ({which} of {folder.path})"
 
 

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ers7.files import atomic_write
+
 from .config import RunConfig, RunResult
 from .evaluate import Evaluation
 from .stats import mean_ci
@@ -118,4 +120,4 @@ def write_summary(path: Path, config: RunConfig, result: RunResult) -> None:
         lines.append(f"| {p.name} | {p.unit} | {start[p.name]:.6g} | {result.best_policy[p.name]:.6g} | "
                      f"{result.incumbent[p.name]:.6g} |")
     lines.append("")
-    path.write_text("\n".join(lines), encoding="utf-8")
+    atomic_write(path, "\n".join(lines))

@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from behaviors.acquisition_policy import SEED000_INITIAL
 from ers7.errors import ConfigError
+from ers7.files import atomic_write
 from lab.bench.machine import machine
 from learner.stats import wilson_interval
 from runtime.motion import FIG7_LEARNED
@@ -156,8 +157,8 @@ def bench_acquisition(gaits=(FIG7_LEARNED,), trials: int = 36, robots: int = 2, 
                "cells": sorted(mine, key=lambda c: (c["gait"], c["label"], _key(c["policy"]))),
                "wall_time_s": round(time.perf_counter() - wall0, 1), "machine": machine()}
     if out is not None:
-        (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-        (out / "sweeps.md").write_text(markdown(summary, sweeps))
+        atomic_write(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+        atomic_write(out / "sweeps.md", markdown(summary, sweeps))
         plot(summary, out / "sweeps.png", sweeps)
     return summary
 

@@ -47,3 +47,16 @@ def test_exporter_names_are_checked():
         register_exporter("policy", lambda *a: "", "again")
     with pytest.raises(ConfigError, match="'no-dash'"):
         register_exporter("no-dash", lambda *a: "", "bad")
+
+
+def test_policy_export_refuses_a_folder_or_a_loop_in_one_line_and_writes_nothing(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["learn", "--task", "abstract", "--optimiser", "hill_climbing", "--optimiser-option", "t=2",
+                 "--budget", "2", "--run-dir", str(run), "--no-progress"]) == 0
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    for bad, needle in ((tmp_path, "is a folder"), (tmp_path / "loop", "loop")):
+        capsys.readouterr()
+        assert main(["learn", "export", str(run), "--policy", str(bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "--policy" in err and needle in err, err
+    assert not list(tmp_path.glob(".*tmp*"))  # no temporary file left behind
