@@ -45,21 +45,35 @@ class RunProgress(Observer):
     scenario's limit, with the controller's own counts (trials, captures, traversals, keyframes)
     and the real-time factor.  A context manager; :meth:`close` is idempotent."""
 
-    def __init__(self, limit_ticks: int, desc: str, *, enabled: bool | None = None) -> None:
-        self._bar = bar(round(limit_ticks * spec.TICK_S, 1), desc, unit="robot s", enabled=enabled)
-        self._bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.0f} robot s{postfix}"
+    def __init__(self, limit_ticks: int, desc: str, *, enabled: bool | None = None,
+                 work: tuple[int, str, str] | None = None) -> None:
+        # the bar counts the run's work when its kind says what that is (trials, traversals:
+        # ScenarioKind.work), else robot time against the scenario's limit
+        self._work = work
+        if work is None:
+            self._bar = bar(round(limit_ticks * spec.TICK_S, 1), desc, unit="robot s", enabled=enabled)
+            self._bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.0f} robot s{postfix}"
+        else:
+            total, unit, _ = work
+            self._bar = bar(total, desc, unit=unit, enabled=enabled)
+            self._bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n}/{total} " + unit + "s{postfix}"
         self._wall0 = time.perf_counter()
         self._buffers = 0
         self.enabled = not self._bar.disable
 
-    def __call__(self, node, world, controller) -> None:
+    def __call__(self, node, world, controller, *, force: bool = False) -> None:
         self._buffers += 1
-        if not self.enabled or self._buffers % _REFRESH_BUFFERS:
+        if not self.enabled or (self._buffers % _REFRESH_BUFFERS and not force):
             return
         robot_s = node.sim_time_s
-        self._bar.n = round(robot_s, 1)
         post = {}
         counts = controller.report_dict() if hasattr(controller, "report_dict") else {}
+        if self._work is None:
+            self._bar.n = round(robot_s, 1)
+        else:
+            done = counts.get(self._work[2], 0)
+            self._bar.n = min(self._work[0], len(done) if isinstance(done, (list, tuple)) else int(done or 0))
+            post["robot s"] = f"{robot_s:.0f}"
         for key in ("trials", "captures", "traversals_done", "keyframes_done"):
             v = counts.get(key)
             if isinstance(v, (list, tuple)):
@@ -75,6 +89,8 @@ class RunProgress(Observer):
         self(session.node, session.world, session.controller)
 
     def on_close(self, session, ok: bool) -> None:
+        if ok and self.enabled:
+            self(session.node, session.world, session.controller, force=True)  # the last count, not the last refresh's
         self.close()
 
     def close(self) -> None:

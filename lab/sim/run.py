@@ -41,7 +41,7 @@ def run_scenario(scenario: Scenario | str | Path, *, bus_url: str = DEFAULT_BUS_
     if progress and not realtime:
         from lab.sim.progress import RunProgress
 
-        chosen.append(RunProgress(sc.max_ticks if max_ticks is None else max_ticks, sc.name))
+        chosen.append(RunProgress(sc.max_ticks if max_ticks is None else max_ticks, sc.name, work=sc.kind_spec.work(sc)))
     chosen.extend(observers)
     with Session(sc, bus_url=bus_url, seed=seed, gait=gait, realtime=realtime, max_ticks=max_ticks,
                  observers=chosen) as session:

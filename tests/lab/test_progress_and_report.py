@@ -41,6 +41,13 @@ def test_a_run_on_a_terminal_shows_robot_time_trials_captures_and_speed():
     p, err = _run_with_stderr_on_a_terminal(["run", "acquire-one"])
     assert p.returncode == 0
     assert "robot s" in err and "trials=" in err and "captures=" in err and "real time" in err
+    # the bar counts the run's work, its one trial, and ends full (not at robot time / the time limit)
+    assert "1/1 trials" in err and "100%" in err
+
+
+def test_a_run_whose_work_is_its_robot_time_shows_it_against_the_limit():
+    p, err = _run_with_stderr_on_a_terminal(["run", "posture"])
+    assert p.returncode == 0 and "robot s" in err and "trials" not in err
 
 
 def test_a_run_whose_stderr_is_not_a_terminal_prints_no_progress():

@@ -109,6 +109,12 @@ class ScenarioKind:
         ``driver`` together (ground truth beside the robot's own measure), or the ``scenario``'s
         settings (a score made of the robot's figures); by default nothing."""
 
+    def work(self, scenario) -> tuple[int, str, str] | None:
+        """What a progress bar counts for this scenario: (how many, the unit's name, the key of
+        the controller's report that counts them done), e.g. (12, "trial", "trials"); None: the
+        run's work is its robot time (the bar then shows it against the time limit)."""
+        return None
+
     def headline(self, report: Mapping[str, Any]) -> str:
         """One line that says how the run went, for a reader of ``ers7 run``'s output."""
         return f"{self.name}: {'finished' if report.get('finished') else 'not finished'}"

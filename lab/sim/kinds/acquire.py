@@ -130,6 +130,9 @@ class AcquireKind(ScenarioKind):
     def driver(self, scenario, world, rng):
         return experimenter_driver(scenario, world, rng)
 
+    def work(self, scenario):
+        return (scenario.settings.acquire.config.trials, "trial", "trials")
+
     def controller(self, scenario, gait, *, ring, seed, truth):
         from behaviors.controllers import AcquisitionController
 

@@ -71,6 +71,11 @@ class GaitTrialKind(ScenarioKind):
     def gait(self, scenario, override):
         return scenario.gait(override if override is not None else scenario.settings.gait_trial.gait)
 
+    def work(self, scenario):
+        n = scenario.settings.gait_trial.config.traversals
+        # a walk of a time, not of traversals (recognition's 10,000): its bar is robot time
+        return (n, "traversal", "traversals") if n < 10_000 else None
+
     def driver(self, scenario, world, rng):
         from fieldsim.drivers import Stopwatch
 
