@@ -27,6 +27,7 @@ from typing import Any
 
 from ers7.errors import ConfigError
 from ers7.files import AtomicFile, atomic_write
+from learner.stats import wilson_interval
 
 __all__ = ["write_report", "SEED_TABLE3", "SEED_TABLE4", "PARAMS", "REPORT_KEYS"]
 
@@ -39,6 +40,9 @@ SEED_TABLE3 = {
     "b": ((187, 1, 19, 155, 69), "84%"),
     "c": ((228, 1, 31, 129, 84), "52%"),
 }
+#: seed 000's rates per gait, (initial, best learned) in %: its Table 3 (Fig 4's own points are missing
+#: from the text; the initial rates are §5's "14-26 %" split as Table 3 prints them)
+SEED_FIG4_RATES = {"a": (26.0, 77.0), "b": (14.0, 84.0), "c": (14.0, 52.0)}
 #: seed 000 Table 4: gait -> (natively learned, best on gait A)
 SEED_TABLE4 = {"b": ("84%", "91%"), "c": ("52%", "53%")}
 #: the keys of summary.json (a test checks them)
@@ -193,8 +197,8 @@ def before_section(results: Mapping[str, Any], before: Mapping[str, Any], label:
     return "\n".join(lines) + "\n"
 
 
-def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
-    """Fig 4 for one gait (y axis: capture rate (%))."""
+def _figure(path: Path, key: str, g: Mapping[str, Any]) -> list[str]:
+    """Fig 4 for one gait (y axis: capture rate (%)); returns its legend's labels."""
     from learner.report import new_figure
 
     fig = new_figure()
@@ -206,13 +210,27 @@ def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
     hi = [100 * (c["wilson95"][1] - c["rate"]) for c in curve]
     ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=3, color="C0",
                 label=f"base policy, {curve[0]['trials'] if curve else 0} trials (Wilson 95 %)")
+    best_it = (g["best"] or {}).get("iteration")
+    chosen = next((c for c in curve if c["iteration"] == best_it), None)
+    if chosen is not None:  # the curve's highest point, the one the rule picked: its noisy value
+        ax.plot([best_it], [100 * chosen["rate"]], marker="*", ms=14, color="C2", ls="none",
+                label=f"chosen as best: iteration {best_it}, {100 * chosen['rate']:.0f} % on the curve")
     for label, s, x, colour in (("initial", g["initial"], 0, "C3"),
-                                ("best learned", g["learned"], (g["best"] or {}).get("iteration"), "C2")):
-        if s and x is not None and s["mean_ci95"] and s["mean_ci95"][0] is not None:
+                                ("best learned, re-measured", g["learned"], best_it, "C2")):
+        if s and x is not None and s.get("rates"):
             m = 100 * sum(s["rates"]) / len(s["rates"])
-            ax.errorbar([x + 0.12], [m], yerr=[[m - 100 * s["mean_ci95"][0]], [100 * s["mean_ci95"][1] - m]],
-                        fmt="s", capsize=4, color=colour,
-                        label=f"{label}: mean of {len(s['rates'])} evaluations (t 95 %)")
+            n = len(s["rates"])
+            if n >= 3 and s["mean_ci95"] and s["mean_ci95"][0] is not None:  # a t interval over the evaluations
+                err, how = [[m - 100 * s["mean_ci95"][0]], [100 * s["mean_ci95"][1] - m]], "t 95 %"
+            else:  # fewer than 3 repeats: the pooled trials' Wilson interval
+                lo_, hi_ = wilson_interval(int(s["captures"]), int(s["trials"]))
+                err, how = [[m - 100 * lo_], [100 * hi_ - m]], "pooled Wilson 95 %"
+            ax.errorbar([x + 0.12], [m], yerr=err, fmt="s", capsize=4, color=colour,
+                        label=f"{label}: {m:.0f} %, mean of {n} evaluation{'s' * (n != 1)} ({how})")
+    seed = SEED_FIG4_RATES.get(key)
+    if seed is not None:  # the seed's own numbers beside ours (its Table 3; Fig 4 itself is missing)
+        ax.axhline(seed[0], color="C3", ls=":", lw=1, label=f"seed 000: initial {seed[0]:.0f} %")
+        ax.axhline(seed[1], color="C2", ls=":", lw=1, label=f"seed 000: best learned {seed[1]:.0f} %")
     from matplotlib.ticker import MaxNLocator
 
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -221,10 +239,16 @@ def _figure(path: Path, key: str, g: Mapping[str, Any]) -> None:
     ax.set_ylim(0, 100)
     ax.set_title(f"Acquisition learning on gait {key.upper()} (seed 000 Fig 4)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    ax.legend(loc="best", fontsize=7)
+    trials = curve[0]["trials"] if curve else 0
+    fig.text(0.01, 0.01, f"Iteration 0 is the initial policy scored once on the curve's own {trials} trials; 'initial' "
+             "is its mean over the t-test's evaluations,\non other trial seeds: the two differ by noise. The star is the "
+             "curve's highest point, which the rule picks; the green square re-measures it.",
+             fontsize=6.5, color="0.3")
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     with AtomicFile(path) as out:  # an exclusive temporary name, never a fixed one
         fig.savefig(out.file, format="png")
+    return [t.get_text() for t in ax.get_legend().get_texts()]
 
 
 def read_before(path: str | Path) -> dict[str, Any]:

@@ -237,3 +237,24 @@ def test_killed_twice_and_resumed_gives_the_uninterrupted_results(tiny_run, tmp_
         b = {(e.iteration, e.candidate): (e.policy, e.trial_seeds, e.score)
              for e in read_evaluations(ref / part / "evaluations.jsonl")}
         assert a == b, part
+
+
+def _gait(n_learned):
+    curve = [{"iteration": i, "rate": r, "wilson95": [r - 0.05, r + 0.05], "trials": 100, "captures": int(100 * r)}
+             for i, r in enumerate((0.3, 0.5, 0.8, 0.6))]
+    ev = lambda rates: {"rates": rates, "captures": int(100 * sum(rates)), "trials": 100 * len(rates),  # noqa: E731
+                        "mean_ci95": [min(rates) - 0.02, max(rates) + 0.02] if len(rates) >= 2 else [None, None]}
+    return {"curve": curve, "best": {"iteration": 2}, "initial": ev([0.6, 0.62, 0.64, 0.6, 0.62]),
+            "learned": ev([0.74, 0.72][:n_learned])}
+
+
+@pytest.mark.parametrize("n_learned, how", [(1, "pooled Wilson 95 %"), (2, "pooled Wilson 95 %")])
+def test_fig4_marks_the_chosen_best_its_re_measure_and_the_seeds_numbers(tmp_path, n_learned, how):
+    from lab.experiments.chinpinch_report import _figure
+
+    labels = _figure(tmp_path / "f.png", "a", _gait(n_learned))
+    assert (tmp_path / "f.png").stat().st_size > 1000
+    assert "chosen as best: iteration 2, 80 % on the curve" in labels
+    assert any(lb.startswith("best learned, re-measured") and how in lb for lb in labels)
+    assert any(lb.startswith("initial: 62 %") and "t 95 %" in lb for lb in labels)  # five repeats: a t interval
+    assert "seed 000: initial 26 %" in labels and "seed 000: best learned 77 %" in labels
