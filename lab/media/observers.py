@@ -97,6 +97,7 @@ class Video(Observer):
             raise ConfigError(f"snapshot file {str(snapshot)!r} must end in .png")
         self.video, self.snapshot = video, snapshot
         self.viewer = None
+        self._work, self._work_tick = None, 0
 
     def on_build(self, session) -> None:
         from lab.media.video import OwnCamera, RunRecorder, believed_ball_on_field, camera_on_field
@@ -124,7 +125,31 @@ class Video(Observer):
             r = gt["robot"]
             cam = self._camera_on_field(world, node.servos.angle_rad)
             believed = self._believed_ball(session.controller, (r["x_mm"], r["y_mm"], r["heading_rad"]))
-        viewer.on_tick(tick, gt, yuv, session.controller.state_path, camera=cam, believed_ball=believed)
+        label = session.controller.state_path
+        if tick % viewer.every_ticks == 0:
+            label = f"{self._progress(session, tick)}  {label}"
+        perception = getattr(session.controller, "perception", None)
+        viewer.on_tick(tick, gt, yuv, label, camera=cam, believed_ball=believed,
+                       percepts=getattr(perception, "last", None))
+
+    def _progress(self, session, tick: int) -> str:
+        """'trial k/N, captures c' (or the kind's own unit) for the frame's label, refreshed once a
+        second of robot time (the controller's report is not free to build)."""
+        if self._work is None or tick - self._work_tick >= 128:
+            self._work_tick = tick
+            work = session.scenario.kind_spec.work(session.scenario)
+            counts = session.controller.report_dict() if hasattr(session.controller, "report_dict") else {}
+            if work is None:
+                self._work = ""
+            else:
+                total, unit, key = work
+                done = counts.get(key, 0)
+                done = len(done) if isinstance(done, (list, tuple)) else int(done or 0)
+                text = f"{unit} {min(done + 1, total)}/{total}"
+                if counts.get("captures") is not None:
+                    text += f", captures {counts['captures']}"
+                self._work = text
+        return self._work
 
     def on_end(self, session, report: dict) -> None:
         report.update(self.viewer.close())

@@ -204,6 +204,34 @@ def legend_panel(height_px: int = _PANEL_H, width_px: int = LEGEND_W_PX) -> np.n
     return img
 
 
+#: what vision reported, drawn on the camera panel (BGR)
+PERCEPT_BGR = (0, 255, 255)
+
+
+def draw_percepts(camera_bgr: np.ndarray, percepts, scale: float = 2.0) -> np.ndarray:
+    """The camera panel (the frame at ``scale``) with vision's report drawn on a copy: the ball's
+    circle, each beacon's centroid and name, and how many goals it saw; unchanged without one."""
+    import cv2
+
+    if percepts is None:
+        return camera_bgr
+    img = camera_bgr.copy()
+    b = percepts.ball
+    if b is not None:
+        c = (int(round(b.centre_px[0] * scale)), int(round(b.centre_px[1] * scale)))
+        cv2.circle(img, c, max(3, int(round(b.radius_px * scale))), PERCEPT_BGR, 1, cv2.LINE_AA)
+    for bc in percepts.beacons:
+        u, v = int(round(bc.centroid_px[0] * scale)), int(round(bc.centroid_px[1] * scale))
+        cv2.drawMarker(img, (u, v), PERCEPT_BGR, cv2.MARKER_CROSS, 10, 1)
+        cv2.putText(img, bc.name.replace("beacon_", ""), (u + 6, v - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
+                    PERCEPT_BGR, 1, cv2.LINE_AA)
+    seen = ["ball"] * (b is not None) + [f"{len(percepts.beacons)} beacon(s)"] * bool(percepts.beacons) \
+        + [f"goal {g.colour}" for g in percepts.goals]
+    cv2.putText(img, "vision: " + (", ".join(seen) or "nothing"), (6, img.shape[0] - 8), cv2.FONT_HERSHEY_SIMPLEX,
+                0.4, PERCEPT_BGR, 1, cv2.LINE_AA)
+    return img
+
+
 def camera_on_field(world, joints_rad) -> tuple[float, float, float]:
     """Where a :class:`~fieldsim.field_world.FieldWorld` robot's camera is and looks: (x_mm, y_mm)
     of the lens and the yaw (rad, field frame) of its optical axis projected on the carpet, from
@@ -474,11 +502,13 @@ class RunRecorder:
 
     def on_tick(self, tick: int, ground_truth: dict, camera_yuv: np.ndarray | None, label: str, *,
                 camera: tuple[float, float, float] | None = None,
-                believed_ball: tuple[float, float] | None = None) -> None:
+                believed_ball: tuple[float, float] | None = None, percepts=None) -> None:
         """Note this tick; ``camera_yuv`` is the newest camera frame (None: keep the last), held as
         it is and converted when the next frame is drawn.  ``camera`` is where the camera is and
         looks (x_mm, y_mm, yaw_rad: :func:`camera_on_field`), ``believed_ball`` the robot's ball
-        estimate on the field (x_mm, y_mm: :func:`believed_ball_on_field`); either may be None."""
+        estimate on the field (x_mm, y_mm: :func:`believed_ball_on_field`); either may be None.
+        ``percepts`` (:class:`vision.recognise.Percepts`, the robot's latest) are drawn on the
+        camera panel: the ball's circle, each beacon's centroid and name, the goals seen."""
         import cv2
 
         if camera_yuv is not None:
@@ -498,6 +528,7 @@ class RunRecorder:
                                       (spec.CAMERA_WIDTH_PX * 2, spec.CAMERA_HEIGHT_PX * 2),
                                       interpolation=cv2.INTER_NEAREST)
             self._camera_yuv = None
+        camera_panel = draw_percepts(self._camera, percepts)  # on a copy: the panel itself stays clean
         top = self.view.draw(robot, ball, self._robot_track, self._ball_track,
                              f"t={tick * spec.TICK_S:6.2f} s  {label}", camera=camera, believed=believed_ball)
         legend = self._legend.copy()
@@ -508,7 +539,7 @@ class RunRecorder:
         else:
             belief = f"belief off by {math.dist(ball, believed_ball):.0f} mm"
         cv2.putText(legend, belief, (8, _PANEL_H - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.36, BELIEF_BGR, 1, cv2.LINE_AA)
-        frame = np.concatenate([self._camera, top, legend], axis=1)
+        frame = np.concatenate([camera_panel, top, legend], axis=1)
         self.last = frame
         self.frames_drawn += 1
         if self.video is not None:

@@ -116,10 +116,16 @@ def test_a_seeing_run_draws_its_camera_and_belief_and_is_unchanged(tmp_path, cha
     seen = []
     on_tick = RunRecorder.on_tick
 
-    def spy(self, tick, gt, yuv, label, *, camera=None, believed_ball=None):
+    labels, percepts = [], []
+
+    def spy(self, tick, gt, yuv, label, *, camera=None, believed_ball=None, percepts=None):
         if tick % self.every_ticks == 0:
             seen.append((gt["robot"], gt["ball"], camera, believed_ball))
-        return on_tick(self, tick, gt, yuv, label, camera=camera, believed_ball=believed_ball)
+            labels.append(label)
+            percept_list.append(percepts)
+        return on_tick(self, tick, gt, yuv, label, camera=camera, believed_ball=believed_ball, percepts=percepts)
+
+    percept_list = percepts
 
     monkeypatch.setattr(RunRecorder, "on_tick", spy)
     sc = ROOT / "scenarios" / "acquire-one.toml"
@@ -133,7 +139,25 @@ def test_a_seeing_run_draws_its_camera_and_belief_and_is_unchanged(tmp_path, cha
     assert len(believed) > 40  # the ball is 500 mm ahead: seen, and believed, most of the time
     errors = [math.dist((b["x_mm"], b["y_mm"]), bb) for b, bb in believed]
     assert max(errors) < 250, errors  # the filter's estimate, placed on the field, is near the truth
+    # the label says which trial of how many, and the captures so far; vision's report is drawn
+    assert labels[0].startswith("trial 1/1, captures 0") and "supervise/" in labels[0]
+    assert sum(p is not None and p.ball is not None for p in percepts) > 40
     b = run_scenario(sc, bus_url=f"virtual:{channel_name}b", max_ticks=320)
     wall = {"bus", "wall_time_s", "realtime_factor"}
     assert {k: v for k, v in a.items() if k not in wall and k != "snapshot"} == \
         {k: v for k, v in b.items() if k not in wall}
+
+
+def test_vision_s_report_is_drawn_on_a_copy_of_the_camera_panel():
+    from vision.recognise import BallPercept, BeaconPercept, Percepts
+
+    panel = np.zeros((spec.CAMERA_HEIGHT_PX * 2, spec.CAMERA_WIDTH_PX * 2, 3), np.uint8)
+    ball = BallPercept(1.0, 800.0, 0.0, 800.0, 0.0, (100.0, 80.0), 10.0, 300)
+    beacon = BeaconPercept("beacon_yellow_left", 1.0, 2000.0, 0.1, (40.0, 30.0), (-64.0, -50.0), 90.0)
+    out = video.draw_percepts(panel, Percepts(ball=ball, beacons=(beacon,)))
+    assert panel.max() == 0  # the panel itself is untouched
+    ring = out[160 - 20:160 + 21, 200 - 20:200 + 21]  # the ball's circle, radius 20 px at twice the size
+    assert (ring.astype(int).sum(axis=2) > 200).sum() > 60  # drawn anti-aliased: bright, not exact
+    assert (out[160 - 4:160 + 5, 200 - 4:200 + 5] == 0).all()  # a circle, not a disc
+    assert (out[60, 70:91] == video.PERCEPT_BGR).all(axis=1).any()  # the beacon's cross at (80, 60)
+    assert video.draw_percepts(panel, None) is panel
