@@ -102,6 +102,20 @@ def markdown(t: Mapping[str, Any], command: str = "") -> str:
         if not head:
             seed = SEED004_TABLE1[w]
             lines.append(f"| seed 004, {w} | " + " | ".join(_f(seed[c]) for c in COMPONENTS) + " | | |")
+    lines += ["", "## The final incumbents' components, with and without head motion", "",
+              "Seed 004 Fig 7: with head motion \"the overall effect ... is negative\". The components of each "
+              "final incumbent (10 fresh trials), and the head motion it learned.", "",
+              "| arm | F | " + " | ".join(COMPONENTS.values()) + " | head limits tilt / pan (deg) |",
+              "|---|---|" + "---|" * (len(COMPONENTS) + 1)]
+    for w, head in ARMS:
+        a = arms.get(f"{w}{'-head' if head else ''}")
+        if a is None:
+            continue
+        comps = " | ".join(f"{a['final']['components'][c]['mean']:.4f}" for c in COMPONENTS)
+        limits = (f"{a['policy']['head_tilt_limit_deg']:.2f} / {a['policy']['head_pan_limit_deg']:.2f} "
+                  f"(from {a['initial_policy']['head_tilt_limit_deg']:.0f} / {a['initial_policy']['head_pan_limit_deg']:.0f})"
+                  if head else "—")
+        lines.append(f"| {w}{', head motion' if head else ''} | {a['final']['F']:.3f} | {comps} | {limits} |")
     lines += ["", "## Table 2: speeds (mm/s)", "",
               "| gait | seed 004 | ours: robot's clock | ours: stopwatch |", "|---|---|---|---|"]
     first = next(iter(arms.values()), None)
