@@ -514,7 +514,12 @@ class AcquisitionPolicyEnv(gym.Env):
         super().close()
 
 
+#: the registered episode lengths, in steps: the defaults' own limits (60 s of 32 ms buffers; 12
+#: trials), so gymnasium's TimeLimit and the env's own truncation agree; a make() with another
+#: max_episode_s or trials_per_episode should pass max_episode_steps to match
+MAX_EPISODE_STEPS = {"ers7/Acquisition-v0": int(round(60.0 / spec.BUFFER_S)), "ers7/AcquisitionPolicy-v0": 12}
+
 for _id, _entry in (("ers7/Acquisition-v0", "lab.gym.envs:AcquisitionEnv"),
                     ("ers7/AcquisitionPolicy-v0", "lab.gym.envs:AcquisitionPolicyEnv")):
     if _id not in gym.registry:
-        gym.register(id=_id, entry_point=_entry)
+        gym.register(id=_id, entry_point=_entry, max_episode_steps=MAX_EPISODE_STEPS[_id])

@@ -68,6 +68,9 @@ def test_both_ids_are_registered_on_import():
     assert "ers7/Acquisition-v0" in gym.registry and "ers7/AcquisitionPolicy-v0" in gym.registry
     assert gym.spec("ers7/Acquisition-v0").entry_point == "lab.gym.envs:AcquisitionEnv"
     assert gym.spec("ers7/AcquisitionPolicy-v0").entry_point == "lab.gym.envs:AcquisitionPolicyEnv"
+    # the episode lengths are in the spec, equal to the envs' own default limits
+    assert gym.spec("ers7/Acquisition-v0").max_episode_steps == 1875  # 60 s of 32 ms buffers
+    assert gym.spec("ers7/AcquisitionPolicy-v0").max_episode_steps == 12  # the seeds' 12 trials
 
 
 def test_acquisition_env_passes_gymnasiums_checker():
