@@ -93,6 +93,30 @@ def _cache_subpath(module_file) -> str:
 
 
 _COLD_NOTED: list[bool] = []
+#: a pool's robots compile together: the note is said by the first of them within this long
+_NOTE_WINDOW_S = 300.0
+
+
+def _first_to_say_so() -> bool:
+    """Whether no other process of this checkout said the note in the last few minutes (a pool of
+    robots starts cold together; one line is enough): an exclusive marker file in the temp folder."""
+    import hashlib  # noqa: PLC0415
+    import tempfile  # noqa: PLC0415
+    import time  # noqa: PLC0415 -- when the marker was made; display only
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    marker = os.path.join(tempfile.gettempdir(), f"ers7-compiling-{hashlib.sha1(root.encode()).hexdigest()[:12]}")
+    try:
+        if time.time() - os.path.getmtime(marker) < _NOTE_WINDOW_S:
+            return False
+        os.unlink(marker)
+    except OSError:
+        pass  # no marker yet (or another process removed it first)
+    try:
+        os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+    except OSError:
+        return False  # another process made it first: it says so
+    return True
 
 
 def note_cold_cache(stream=None) -> bool:
@@ -105,7 +129,7 @@ def note_cold_cache(stream=None) -> bool:
         return False
     _COLD_NOTED.append(True)
     cold = uncached_kernels()
-    if not cold:
+    if not cold or not _first_to_say_so():
         return False
     print(f"ers7: compiling {len(cold)} of {len(KERNEL_MODULES)} kernel modules once on this machine "
           f"({COLD_COMPILE_NOTE}; later runs load them from numba's cache)",

@@ -45,7 +45,8 @@ def test_a_module_with_an_index_in_a_cache_folder_is_warm_and_one_without_is_col
     assert len(cold) == len(compiled.KERNEL_MODULES) - 2
 
 
-def test_the_note_is_one_line_once_a_process(monkeypatch):
+def test_the_note_is_one_line_once_a_process(monkeypatch, tmp_path):
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))  # a marker folder of the test's own
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
     monkeypatch.setattr(compiled, "uncached_kernels", lambda: ["fieldsim/body_kernel.py"])
     out = io.StringIO()
@@ -53,6 +54,9 @@ def test_the_note_is_one_line_once_a_process(monkeypatch):
     assert compiled.note_cold_cache(out) is False
     lines = out.getvalue().splitlines()
     assert len(lines) == 1 and lines[0].startswith("ers7: compiling 1 of 14 kernel modules once")
+    # a second process of a pool, starting cold at the same time: the first one said it
+    monkeypatch.setattr(compiled, "_COLD_NOTED", [])
+    assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
     monkeypatch.setattr(compiled, "uncached_kernels", lambda: [])
     assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1
