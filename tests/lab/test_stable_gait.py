@@ -114,6 +114,15 @@ def test_the_full_experiments_are_the_seeds(name):
     assert ini["locus_length_mm"] == 48.93 and ini["locus_time_s"] == 0.704
 
 
+def test_the_short_head_variant_learns_the_head_parameters_too(tmp_path):
+    run = tmp_path / "sghs"
+    assert lab.cli.main(["learn", str(ROOT / "experiments" / "stable-gait-head-short.toml"), "--run-dir", str(run)]) == 0
+    res = collect(run)
+    (r,) = res["methods"]["policy_gradient"]["runs"]
+    assert set(r["final"]["policy"]) >= {"head_tilt_limit_deg", "head_pan_increment_deg"}
+    assert 0.5 < r["final"]["mean"] < 1.0 and "stability" in r["final"]
+
+
 def test_the_short_variant_runs_and_reports_f_beside_ground_truth(tmp_path):
     run = tmp_path / "sgs"
     assert lab.cli.main(["learn", str(ROOT / "experiments" / "stable-gait-short.toml"), "--run-dir", str(run)]) == 0
