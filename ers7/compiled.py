@@ -93,8 +93,8 @@ def _cache_subpath(module_file) -> str:
 
 
 _COLD_NOTED: list[bool] = []
-#: a pool's robots compile together: the note is said by the first of them within this long
-_NOTE_WINDOW_S = 300.0
+#: a pool's robots start cold together: the note is said by the first of them within this long (s)
+_NOTE_WINDOW_S = 60.0
 
 
 def _first_to_say_so() -> bool:
@@ -119,21 +119,27 @@ def _first_to_say_so() -> bool:
     return True
 
 
-def note_cold_cache(stream=None) -> bool:
-    """Once a process, before the first kernel is loaded: say on ``stream`` (stderr) that the
-    kernels compile now, when some have no cache -- a cold start is otherwise a silent minute.
-    Returns whether it said so."""
+def note_cold_cache(stream=None, module_file: str | None = None) -> bool:
+    """Once a process, when a kernel is about to compile: say on ``stream`` (stderr) that the
+    kernels compile now -- a cold start is otherwise a silent minute.  ``module_file``: the kernel
+    module being loaded (said only if it has no cache); None: any of them.  Returns whether it
+    said so."""
     import sys  # noqa: PLC0415
 
     if _COLD_NOTED:
         return False
-    _COLD_NOTED.append(True)
     cold = uncached_kernels()
-    if not cold or not _first_to_say_so():
+    if module_file is not None:
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        rel = os.path.relpath(os.path.abspath(module_file), root)
+        cold = [c for c in cold if c == rel]
+    if not cold:
+        return False  # this kernel loads from the cache: nothing to say (yet)
+    _COLD_NOTED.append(True)
+    if not _first_to_say_so():
         return False
-    print(f"ers7: compiling {len(cold)} of {len(KERNEL_MODULES)} kernel modules once on this machine "
-          f"({COLD_COMPILE_NOTE}; later runs load them from numba's cache)",
-          file=sys.stderr if stream is None else stream, flush=True)
+    print(f"ers7: compiling the kernels once on this machine ({COLD_COMPILE_NOTE}; "
+          f"later runs load them from numba's cache)", file=sys.stderr if stream is None else stream, flush=True)
     return True
 
 
@@ -143,6 +149,7 @@ def warm_once(*kernels):
     ``{"first_call_s", "cached"}`` of that first run -- its seconds, and whether every one of
     ``kernels`` came from numba's cache rather than being compiled."""
     import functools  # noqa: PLC0415
+    import sys  # noqa: PLC0415
     import time  # noqa: PLC0415 -- the first call's time is reported, not used
 
     def wrap(calls):
@@ -151,7 +158,7 @@ def warm_once(*kernels):
         @functools.wraps(calls)
         def warm() -> dict:
             if not first:
-                note_cold_cache()
+                note_cold_cache(module_file=getattr(sys.modules.get(calls.__module__), "__file__", None))
                 t0 = time.perf_counter()
                 calls()
                 hits = [sum(k.stats.cache_hits.values()) for k in kernels if hasattr(k, "stats")]

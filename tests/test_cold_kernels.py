@@ -53,7 +53,11 @@ def test_the_note_is_one_line_once_a_process(monkeypatch, tmp_path):
     assert compiled.note_cold_cache(out) is True
     assert compiled.note_cold_cache(out) is False
     lines = out.getvalue().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("ers7: compiling 1 of 14 kernel modules once")
+    assert len(lines) == 1 and lines[0].startswith("ers7: compiling the kernels once on this machine")
+    # a kernel that loads from the cache says nothing, even while others are cold
+    monkeypatch.setattr(compiled, "_COLD_NOTED", [])
+    assert compiled.note_cold_cache(out, module_file=str(ROOT / "vision" / "pose_kernel.py")) is False
+    assert compiled._COLD_NOTED == []  # and does not use up the process's one note
     # a second process of a pool, starting cold at the same time: the first one said it
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
     assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1
