@@ -6,7 +6,7 @@ lost or duplicated.
 
 The run is ``ers7 learn --task gait-speed --task-option steer=false`` (seed 002's straight walk,
 the cheapest robot task: ≈ 0.4 s of wall time a traversal), policy gradient t = 6, on 2 robots (a
-pool: a kill takes the whole process group, workers too).  The killer waits a random 0.3-6 s
+pool: a kill takes the whole process group, workers too).  The killer waits a random 0.3-5 s
 (its own seeded generator: the moments are random, the run's results must not depend on them)
 after each start, then SIGKILLs the group; a kill can land while Python starts, mid-evaluation,
 mid-checkpoint or between iterations.  After the last kill the run is resumed to its end.
@@ -33,7 +33,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 ERS7 = [sys.executable, "-m", "lab.cli"]
 LEARN = ["learn", "--task", "gait-speed", "--task-option", "steer=false", "--optimiser", "policy_gradient",
-         "--optimiser-option", "t=6", "--budget", "1200", "--seed", "7", "--robots", "2", "--no-progress"]
+         "--optimiser-option", "t=6", "--budget", "3000", "--seed", "7", "--robots", "2", "--no-progress"]
 
 
 def evaluations(run: Path) -> list[dict]:
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
                                                                        "--no-progress"], log)
         first = False
         try:
-            proc.wait(timeout=float(rng.uniform(0.3, 6.0)))
+            proc.wait(timeout=float(rng.uniform(0.3, 5.0)))
             finished_early = True  # it ended before the kill: the run is complete
             break
         except subprocess.TimeoutExpired:
