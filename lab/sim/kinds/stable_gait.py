@@ -19,7 +19,7 @@ whole possible range, so it lies in [0, 1] on every gait:
 * M_θ = |landmark slope - 90°| / 90°.
 
 A consequence, stated here rather than found later: on the gaits seen so far M_t is 0.1-0.35 and
-M_a 0.1-0.2, while M_d is about 0.05 and M_θ under 0.01, so time and acceleration carry most of
+M_a 0.1-0.2, while M_d is about 0.05 and M_θ about 0.02, so time and acceleration carry most of
 F's differences.  A traversal the robot did not time (fallen, lost, timed out) scores every M = 1
 (F = 0), as the gait trial counts it 0 mm/s.  The score of a trial is the mean F of its
 ``traversals``.  ``objective_truth`` is the same with the experimenter's stopwatch for the time
