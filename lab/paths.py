@@ -11,7 +11,7 @@ checkout.  A command that takes a scenario or an experiment takes a path or a sh
 >>> resolve_scenario("no-such")
 Traceback (most recent call last):
 ...
-ers7.errors.ConfigError: scenario 'no-such': no such file, and not a shipped scenario; shipped: acquire, acquire-one, gait-trial, posture, steer, steer-ball, walk (ers7 run --list)
+ers7.errors.ConfigError: scenario 'no-such': no such file, and not a shipped scenario; shipped: acquire, acquire-one, gait-trial, posture, stable-gait, steer, steer-ball, walk (ers7 run --list)
 """
 
 from __future__ import annotations
