@@ -229,14 +229,24 @@ class AcquisitionEnv(gym.Env):
     ``scenarios/acquire.toml``: random open-field starts).  ``info`` carries ``robot_time_s`` and,
     at the end, ``captured`` (the robot's count) and ``ball_held_truth`` (ground truth's).
     ``render_mode="rgb_array"``: :meth:`render` returns the robot's newest camera frame (RGB,
-    uint8, 160 x 208).  Raises ``ConfigError`` for a bad argument, :class:`EnvError` if the
-    simulation fails.
+    uint8, 160 x 208).  ``capture`` is sticky, as the behaviour's is: random actions would start it
+    within the first steps; ``capture_within_mm`` (None: off) takes a capture only while the
+    robot's own ball is valid and that near, so random exploration walks and looks first.  Raises
+    ``ConfigError`` for a bad argument, :class:`EnvError` if the simulation fails.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / spec.BUFFER_S}
 
     def __init__(self, gait: str | None = None, max_episode_s: float = 60.0, bus: str = "local",
-                 scenario: Scenario | str | Path = SCENARIOS_DIR / "acquire.toml", render_mode: str | None = None) -> None:
+                 scenario: Scenario | str | Path = SCENARIOS_DIR / "acquire.toml", render_mode: str | None = None,
+                 capture_within_mm: float | None = None) -> None:
+        if capture_within_mm is not None and (isinstance(capture_within_mm, bool)
+                                              or not isinstance(capture_within_mm, (int, float))
+                                              or not 0.0 < capture_within_mm < 1e5):
+            raise ConfigError(f"capture_within_mm = {capture_within_mm!r}: must be a positive distance in mm, or None")
+        # a capture asked for while the robot's own ball is not valid and this near is ignored (None: every one
+        # is taken, as the Fig 3 behaviour's own capture is): random exploration then walks and looks first
+        self.capture_within_mm = None if capture_within_mm is None else float(capture_within_mm)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ConfigError(f"render_mode {render_mode!r} is not valid; valid: None, "
                               f"{', '.join(self.metadata['render_modes'])}")
@@ -287,6 +297,10 @@ class AcquisitionEnv(gym.Env):
             raise gym.error.ResetNeeded("call reset() before step(), and again after an episode ends")
         legs, head = self._requests(action)
         ctl = self._ep.controller
+        if head is None and self._capture_t0_s is None and self.capture_within_mm is not None:
+            b = ctl.percepts.ball()
+            if not (b.valid and b.distance_mm <= self.capture_within_mm):
+                head = self._held_head()  # not near enough by the robot's own belief: the head stays
         if head is None and self._capture_t0_s is None:
             self._capture_t0_s = ctl.inp.sim_time_s  # the buffer the Capture fills
         if self._capture_t0_s is not None:
@@ -327,6 +341,11 @@ class AcquisitionEnv(gym.Env):
             return legs, None
         h = np.clip(head, _HEAD_LO, _HEAD_HI)
         return legs, HeadPosture(tilt1_rad=float(h[0]), pan_rad=float(h[1]), tilt2_rad=float(h[2]))
+
+    def _held_head(self) -> HeadPosture:
+        """The head where it is (measured), for a capture the gate refused."""
+        h = np.clip(self._ep.controller.inp.joints.angles_rad[list(_HEAD)], _HEAD_LO, _HEAD_HI)
+        return HeadPosture(tilt1_rad=float(h[0]), pan_rad=float(h[1]), tilt2_rad=float(h[2]))
 
     def _capture_check(self, t_s: float) -> bool | None:
         """The behaviour's capture check (``AcquisitionTrials._capture_action``): once the commanded

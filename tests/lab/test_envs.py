@@ -284,3 +284,27 @@ def test_the_bandit_example_runs_quick_and_saves_its_curve(tmp_path):
     assert r.returncode == 0, r.stderr
     assert png.stat().st_size > 1000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "best arm" in r.stdout
+
+
+def test_random_exploration_is_not_cut_short_by_the_sticky_capture_behind_its_gate():
+    def episode_steps(**kwargs):
+        env = gym.make("ers7/Acquisition-v0", **kwargs)
+        try:
+            env.reset(seed=7)
+            env.action_space.seed(7)
+            steps, done, capturing = 0, False, 0
+            while not done and steps < 400:
+                obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+                capturing = max(capturing, int(obs[OBSERVATION_NAMES.index("capturing")]))
+                steps += 1
+                done = terminated or truncated
+            return steps, done, capturing
+        finally:
+            env.close()
+
+    steps, done, _ = episode_steps()
+    assert done and steps < 60  # a sampled capture = 1 ends the episode at once
+    steps_gated, done_gated, capturing = episode_steps(capture_within_mm=150.0)
+    assert steps_gated > 5 * steps and (not done_gated or capturing)  # it explores; a capture only near the ball
+    with pytest.raises(ConfigError, match="capture_within_mm"):
+        gym.make("ers7/Acquisition-v0", capture_within_mm=-1.0)
