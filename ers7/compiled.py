@@ -56,8 +56,8 @@ KERNEL_MODULES = (
 COLD_COMPILE_NOTE = "about 40 s on a 2-core Zen 5"
 
 
-def uncached_kernels(root=None, cache_dirs=None) -> list[str]:
-    """The kernel modules (:data:`KERNEL_MODULES`, under ``root``: the checkout) that numba has no
+def uncached_kernels(root=None, cache_dirs=None, modules=KERNEL_MODULES) -> list[str]:
+    """The kernel ``modules`` (:data:`KERNEL_MODULES`, under ``root``: the checkout) that numba has no
     cache for yet, so that their first use compiles them: none has an index file (``.nbi``) where
     numba looks -- in ``NUMBA_CACHE_DIR`` when it is set (numba then uses it alone), else beside the
     module in ``__pycache__`` or in numba's user-wide cache (``cache_dirs`` replaces both; in each
@@ -69,7 +69,7 @@ def uncached_kernels(root=None, cache_dirs=None) -> list[str]:
     root = Path(__file__).resolve().parent.parent if root is None else Path(root)
     user_dir = os.environ.get("NUMBA_CACHE_DIR")
     cold = []
-    for rel in KERNEL_MODULES:
+    for rel in modules:
         mod = root / rel
         mirror = _cache_subpath(mod)
         if cache_dirs is not None:
@@ -128,11 +128,12 @@ def note_cold_cache(stream=None, module_file: str | None = None) -> bool:
 
     if _COLD_NOTED:
         return False
-    cold = uncached_kernels()
-    if module_file is not None:
+    if module_file is None:
+        cold = uncached_kernels()
+    else:  # only the module being loaded: a kernel this run never uses has nothing to do with it
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         rel = os.path.relpath(os.path.abspath(module_file), root)
-        cold = [c for c in cold if c == rel]
+        cold = uncached_kernels(modules=(rel,)) if rel in KERNEL_MODULES else []
     if not cold:
         return False  # this kernel loads from the cache: nothing to say (yet)
     _COLD_NOTED.append(True)

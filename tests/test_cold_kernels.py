@@ -48,7 +48,8 @@ def test_a_module_with_an_index_in_a_cache_folder_is_warm_and_one_without_is_col
 def test_the_note_is_one_line_once_a_process(monkeypatch, tmp_path):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))  # a marker folder of the test's own
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
-    monkeypatch.setattr(compiled, "uncached_kernels", lambda: ["fieldsim/body_kernel.py"])
+    monkeypatch.setattr(compiled, "uncached_kernels",  # the body kernel alone is cold
+                        lambda modules=compiled.KERNEL_MODULES: [m for m in ["fieldsim/body_kernel.py"] if m in modules])
     out = io.StringIO()
     assert compiled.note_cold_cache(out) is True
     assert compiled.note_cold_cache(out) is False
@@ -62,5 +63,5 @@ def test_the_note_is_one_line_once_a_process(monkeypatch, tmp_path):
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
     assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1
     monkeypatch.setattr(compiled, "_COLD_NOTED", [])
-    monkeypatch.setattr(compiled, "uncached_kernels", lambda: [])
+    monkeypatch.setattr(compiled, "uncached_kernels", lambda modules=compiled.KERNEL_MODULES: [])
     assert compiled.note_cold_cache(out) is False and len(out.getvalue().splitlines()) == 1

@@ -333,7 +333,9 @@ def recognition_scenario(gait: GaitRef, robot_time_s: float, *, base: Scenario |
 
     sc = base if base is not None else load_scenario(SCENARIOS_DIR / SCENARIO_FILE)
     gt = sc.settings.gait_trial
-    trial = dataclasses.replace(gt, gait=gait, config=dataclasses.replace(gt.config, traversals=10_000))
+    from lab.sim.kinds.gait_trial import UNLIMITED_TRAVERSALS
+
+    trial = dataclasses.replace(gt, gait=gait, config=dataclasses.replace(gt.config, traversals=UNLIMITED_TRAVERSALS))
     settings = dataclasses.replace(sc.settings, gait_trial=trial,
                                    experimenter=dataclasses.replace(sc.settings.experimenter, random_start=True))
     return dataclasses.replace(sc, settings=settings, max_robot_time_s=float(robot_time_s),

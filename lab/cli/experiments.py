@@ -14,12 +14,20 @@ from lab.cli.common import count, finite_nonnegative, positive_count, robots
 
 
 def _run_kind(run_dir: Path) -> str | None:
+    """The ``kind`` its ``experiment.json`` names, or None without one; raises ``ConfigError`` for
+    one that does not read."""
     import json
 
-    try:
-        return json.loads((Path(run_dir) / "experiment.json").read_text(encoding="utf-8")).get("kind")
-    except (OSError, ValueError, AttributeError):
+    from ers7.errors import ConfigError
+
+    exp = Path(run_dir) / "experiment.json"
+    if not exp.is_file():
         return None
+    try:
+        doc = json.loads(exp.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{exp}: unreadable ({e}); it names the experiment the run folder holds") from None
+    return doc.get("kind") if isinstance(doc, dict) else None
 
 
 def cmd_report(a) -> int:
@@ -28,14 +36,6 @@ def cmd_report(a) -> int:
     from lab.experiments.layered import collect_results
 
     kind = _run_kind(a.run_dir)
-    exp = Path(a.run_dir) / "experiment.json"
-    if kind is None and exp.is_file():
-        import json
-
-        try:
-            json.loads(exp.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            raise ConfigError(f"{exp}: unreadable ({e}); it names the experiment the run folder holds") from None
     if kind is None and (Path(a.run_dir) / "config.json").is_file():
         # a single `ers7 learn --task ...` run: its summary and curve are written as it runs
         raise ConfigError(f"{a.run_dir}: a single learning run (config.json, no experiment.json); ers7 report "

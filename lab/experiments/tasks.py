@@ -111,6 +111,13 @@ def gait_params(policy: Mapping[str, float]) -> GaitParams:
     return GaitParams(**values)
 
 
+def stable_gait_params(policy: Mapping[str, float], skew_multiplier: float) -> GaitParams:
+    """The trot of a seed 004 policy (``stable_gait11`` / ``stable_gait15``: the legs without the
+    skew multiplier, which seed 004's space lacks) with the skew held at ``skew_multiplier``."""
+    legs = {k: policy[k] for k in GAIT_NAMES if k != "locus_skew_multiplier"}
+    return gait_params({**legs, "locus_skew_multiplier": skew_multiplier})
+
+
 def gait_policy(gait: GaitParams) -> dict[str, float]:
     """The learner gait12 policy of a gait (the inverse of :func:`gait_params` inside the bounds)."""
     return {ours: float(getattr(gait, theirs)) for ours, theirs in GAIT_NAMES.items()}
@@ -313,8 +320,7 @@ class StableGaitTask(_ScenarioTask):
 
     def gait(self, policy: Mapping[str, float]) -> GaitParams:
         """The trot of a policy's eleven leg parameters, the skew held at the task's."""
-        return gait_params({**{k: policy[k] for k in GAIT_NAMES if k != "locus_skew_multiplier"},
-                            "locus_skew_multiplier": self.skew})
+        return stable_gait_params(policy, self.skew)
 
     def scenario_for(self, policy: Mapping[str, float]) -> Scenario:
         """The task's scenario with the policy's head motion (none without ``head``)."""
@@ -507,8 +513,7 @@ def export_gait_file(out: Path, folder: RunFolder, which: str = "incumbent", com
     else:
         # seed 004's space: the legs, with the skew its task held (a gait file has no head motion)
         skew = float((cfg.get("task") or {}).get("skew_multiplier", 0.35))
-        gait = gait_params({**{k: policy[k] for k in GAIT_NAMES if k != "locus_skew_multiplier"},
-                            "locus_skew_multiplier": skew})
+        gait = stable_gait_params(policy, skew)
         extra.append(f"seed 004 space {folder.space.name}: skew multiplier held at {skew:g} mm/deg by the task")
         head = {k: policy[k] for k in HEAD_NAMES if k in policy}
         if head:

@@ -137,15 +137,15 @@ class Video(Observer):
         second of robot time (the controller's report is not free to build)."""
         if self._work is None or tick - self._work_tick >= 128:
             self._work_tick = tick
+            from lab.sim.progress import work_done
+
             work = session.scenario.kind_spec.work(session.scenario)
             counts = session.controller.report_dict() if hasattr(session.controller, "report_dict") else {}
             if work is None:
                 self._work = ""
             else:
-                total, unit, key = work
-                done = counts.get(key, 0)
-                done = len(done) if isinstance(done, (list, tuple)) else int(done or 0)
-                text = f"{unit} {min(done + 1, total)}/{total}"
+                total, unit, _ = work
+                text = f"{unit} {min(work_done(counts, work) + 1, total)}/{total}"
                 if counts.get("captures") is not None:
                     text += f", captures {counts['captures']}"
                 self._work = text

@@ -40,6 +40,13 @@ def bar(total: float | None, desc: str, unit: str = "it", *, enabled: bool | Non
                 disable=not (on_terminal() if enabled is None else enabled))
 
 
+def work_done(counts: dict, work: tuple[int, str, str]) -> int:
+    """How much of a kind's ``work`` (:meth:`lab.sim.kinds.ScenarioKind.work`) the controller's
+    report ``counts`` says is done (a count, or a list of finished items), at most its total."""
+    done = counts.get(work[2], 0)
+    return min(work[0], len(done) if isinstance(done, (list, tuple)) else int(done or 0))
+
+
 class RunProgress(Observer):
     """A session observer (``run_scenario(progress=True)``): a bar of robot time against the
     scenario's limit, with the controller's own counts (trials, captures, traversals, keyframes)
@@ -71,8 +78,7 @@ class RunProgress(Observer):
         if self._work is None:
             self._bar.n = round(robot_s, 1)
         else:
-            done = counts.get(self._work[2], 0)
-            self._bar.n = min(self._work[0], len(done) if isinstance(done, (list, tuple)) else int(done or 0))
+            self._bar.n = work_done(counts, self._work)
             post["robot s"] = f"{robot_s:.0f}"
         for key in ("trials", "captures", "traversals_done", "keyframes_done"):
             v = counts.get(key)

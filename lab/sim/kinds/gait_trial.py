@@ -23,9 +23,11 @@ from lab.sim.kinds.acquire import EXPERIMENTER_KEYS, experimenter_driver, seeing
 from lab.sim.scenario import GaitRef, config_table, fields_spec, gait_table_value, pop_gait
 from runtime.motion import FIG7_LEARNED
 
+#: a trial of this many traversals walks until its time limit (recognition's runs: no traversal count)
+UNLIMITED_TRAVERSALS = 10_000
 GAIT_TRIAL_KEYS = {"gait": Text(),
                    **fields_spec(GaitTrialConfig, skip=("image_half_diagonal_px",),
-                                 traversals=Integer(lo=1, hi=10_000),
+                                 traversals=Integer(lo=1, hi=UNLIMITED_TRAVERSALS),
                                  start_dist_mm=Number(0.0, 1e5, lo_open=True),
                                  finish_dist_mm=Number(0.0, 1e5, lo_open=True))}
 _SHOWN = ("landmark_a", "landmark_b", "traversals", "start_dist_mm", "finish_dist_mm")
@@ -73,8 +75,8 @@ class GaitTrialKind(ScenarioKind):
 
     def work(self, scenario):
         n = scenario.settings.gait_trial.config.traversals
-        # a walk of a time, not of traversals (recognition's 10,000): its bar is robot time
-        return (n, "traversal", "traversals") if n < 10_000 else None
+        # a walk of a time, not of traversals: its bar is robot time
+        return (n, "traversal", "traversals") if n < UNLIMITED_TRAVERSALS else None
 
     def driver(self, scenario, world, rng):
         from fieldsim.drivers import Stopwatch

@@ -37,7 +37,7 @@ from typing import Any
 from ers7.errors import ConfigError
 from ers7.validation import Number, Table, check_fields, located
 from lab.sim.kinds.acquire import EXPERIMENTER_KEYS
-from lab.sim.kinds.gait_trial import GAIT_TRIAL_KEYS, GaitTrial, GaitTrialKind
+from lab.sim.kinds.gait_trial import GAIT_TRIAL_KEYS, UNLIMITED_TRAVERSALS, GaitTrial, GaitTrialKind
 from fieldsim.drivers import ExperimenterSettings
 
 #: standard gravity (m/s²), for the accelerometers' ±2 g range
@@ -150,7 +150,7 @@ class StableGaitKind(GaitTrialKind):
         s = scenario.settings
         obj, cfg = s.objective, s.gait_trial.config
         rs = report.get("results") or []
-        n = max(cfg.traversals, len(rs)) if cfg.traversals < 10_000 else max(1, len(rs))
+        n = max(cfg.traversals, len(rs)) if cfg.traversals < UNLIMITED_TRAVERSALS else max(1, len(rs))
         report["objective"], report["components"] = obj.score(rs, n, cfg.traversal_timeout_s)
         report["objective_truth"], report["components_truth"] = obj.score(rs, n, cfg.traversal_timeout_s, truth=True)
         for r in rs:
